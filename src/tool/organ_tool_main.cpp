@@ -1,10 +1,63 @@
+// organ_tool: the command line of the particle organ model (ROS-free).
+#include <cstring>
+#include <exception>
 #include <iostream>
 #include <string>
 
+#include "commands.hpp"
+#include "particle_organ_model/core/errors.hpp"
+
+namespace {
+
+struct CommandEntry {
+  const char* name;
+  const char* summary;
+  int (*run)(const particle_organ_model::tool::Args&);
+};
+
+// One line per subcommand.
+const CommandEntry kCommands[] = {
+    {"bench", "benchmarks: 'bench lj --box B --steps S --threads T' (LAMMPS in.lj system)",
+     &particle_organ_model::tool::runBench},
+};
+
+void printHelp(std::ostream& os) {
+  os << "usage: organ_tool <command> [options]   (organ_tool <command> --help for details)\n\n"
+        "Particle-based organ model for radiotherapy: reconstruction of organ volumes from closed\n"
+        "boundaries and their animation under respiration. SI units (metres) throughout.\n\n"
+        "commands:\n";
+  for (const auto& c : kCommands) {
+    os << "  " << c.name << std::string(13 - std::strlen(c.name), ' ') << c.summary << "\n";
+  }
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  if (argc < 2 || std::string(argv[1]) == "--help") {
-    std::cout << "organ_tool: particle organ model command line\n";
+  if (argc < 2) {
+    printHelp(std::cerr);
+    return 2;
+  }
+  const std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    printHelp(std::cout);
     return 0;
   }
-  return 1;
+  particle_organ_model::tool::Args args(argv + 2, argv + argc);
+  for (const auto& c : kCommands) {
+    if (name != c.name) continue;
+    try {
+      return c.run(args);
+    } catch (const particle_organ_model::core::Error& e) {
+      std::cerr << "organ_tool " << name << ": " << particle_organ_model::core::errorCodeName(e.code())
+                << ": " << e.what() << "\n";
+      return 1;
+    } catch (const std::exception& e) {
+      std::cerr << "organ_tool " << name << ": error: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  std::cerr << "organ_tool: unknown command '" << name << "'\n";
+  printHelp(std::cerr);
+  return 2;
 }

@@ -1,0 +1,16 @@
+// Subcommands of organ_tool. Each lives in its own src/tool/cmd_<name>.cpp and is listed in the
+// table in organ_tool_main.cpp. A command gets the arguments after its name and returns the exit
+// status (0 ok, 1 the input cannot be used, 2 bad usage); errors go to stderr.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace particle_organ_model {
+namespace tool {
+
+using Args = std::vector<std::string>;
+
+int runBench(const Args& args);        // organ_tool bench lj|...
+}  // namespace tool
+}  // namespace particle_organ_model
