@@ -93,7 +93,7 @@ if(CATKIN_ENABLE_TESTING)
   foreach(test_src ${POM_UNIT_TESTS})
     get_filename_component(test_name ${test_src} NAME_WE)
     catkin_add_gtest(${test_name} ${test_src} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} TIMEOUT 600)
-    target_link_libraries(${test_name} particle_organ_model_core)
+    target_link_libraries(${test_name} particle_organ_model_core gtest_main)
     target_compile_definitions(${test_name} PRIVATE
       POM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" POM_TOOL_PATH="$<TARGET_FILE:organ_tool>")
     add_dependencies(${test_name} organ_tool)
