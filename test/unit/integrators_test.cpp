@@ -359,8 +359,3 @@ TEST(StableTimeStep, SpringAndLjBounds) {
   EXPECT_NEAR(diag[0], 72.0, 1e-9);
   EXPECT_NEAR(stableTimeStep(lj2, diag, off), 2.0 * std::sqrt(0.5 / 72.0), 1e-12);
 }
-
-int main(int argc, char** argv) {
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

@@ -228,8 +228,3 @@ TEST(LennardJones, FilterExcludesPairs) {
   EXPECT_EQ(lj.compute(ps, ns), 0.0);
   EXPECT_EQ(ps.force[0], Vec3::Zero());
 }
-
-int main(int argc, char** argv) {
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

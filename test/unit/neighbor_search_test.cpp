@@ -171,8 +171,3 @@ TEST(CellGrid, WithinEqualsBruteForce) {
     }
   }
 }
-
-int main(int argc, char** argv) {
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}

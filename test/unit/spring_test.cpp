@@ -122,8 +122,3 @@ TEST(Spring, RejectsBadSprings) {
   ps.add(Vec3(0, 0, 0), 0.01, 1.0);
   EXPECT_THROW(s.compute(ps), InvalidArgument);
 }
-
-int main(int argc, char** argv) {
-  testing::InitGoogleTest(&argc, argv);
-  return RUN_ALL_TESTS();
-}
