@@ -1,0 +1,70 @@
+/// @file node_options.hpp
+/// The node's options, read in one place from its private parameters (strict: a missing required
+/// parameter, a wrong type, a value out of range or an unknown parameter is an error that names the
+/// parameter). The organs, obstacles, respiration and integrator come from the patient config YAML
+/// (the scene format, core/scene.hpp), whose loader is strict in the same way.
+#pragma once
+
+#include <ros/node_handle.h>
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "particle_organ_model/core/types.hpp"
+#include "particle_organ_model/ros/markers.hpp"
+
+namespace particle_organ_model_ros {
+
+namespace core = ::particle_organ_model::core;
+
+struct NodeOptions {
+  /// Path of the patient config YAML (scene format). Required.
+  std::string patient_config;
+  std::string world_frame = "world";      ///< parent of the patient frame (static tf)
+  std::string patient_frame = "patient";  ///< frame of every published datum
+  /// Pose of the patient frame in the world frame: [x, y, z [m], roll, pitch, yaw [rad]].
+  std::vector<double> patient_pose = {0, 0, 0, 0, 0, 0};
+  bool publish_tf = true;  ///< broadcast world -> patient (static)
+
+  double dt = 0.0;             ///< [s] integrator step override; 0 = the patient config's dt
+  bool real_time = true;       ///< pace the simulation to real time (false: as fast as possible)
+  double time_scale = 1.0;     ///< simulated seconds per wall second when real_time (0.1 to 10)
+  double publish_rate = 30.0;  ///< [Hz] rate of ~particles, ~markers, ~surfaces, ~state
+  double diagnostic_period = 1.0;  ///< [s] diagnostic_updater period
+  bool start_paused = false;       ///< start with the simulation paused (~resume starts it)
+  bool reconstruct_on_start =
+      true;  ///< fill every organ at start (false: empty until ~reconstruct)
+
+  bool publish_particles = true;  ///< ~particles (PointCloud2)
+  bool publish_markers = true;    ///< ~markers (MarkerArray)
+  MarkerOptions markers;          ///< ~marker_surfaces, ~marker_particles, ...
+
+  /// Directories from which mesh files (~reconstruct mesh_uri) may be read, besides package://.
+  std::vector<std::string> allowed_mesh_dirs;
+  /// Directories where ~save_model may write and ~load_model may read (besides package:// for
+  /// load).
+  std::vector<std::string> allowed_model_dirs;
+  std::int64_t max_file_bytes = 256LL << 20;    ///< [bytes] largest mesh / model file read
+  std::int64_t max_request_vertices = 2000000;  ///< largest mesh accepted on a service or topic
+  std::int64_t max_request_triangles = 4000000;
+  std::int64_t max_particles = 2000000;  ///< largest total particle count after a change
+
+  /// Obstacles that follow a tf frame: obstacle name -> frame id (looked up in the patient frame
+  /// at every publish period).
+  std::map<std::string, std::string> follow_tf;
+
+  /// @throw core::ConfigError naming the parameter when a value is out of range.
+  void validate() const;
+};
+
+/// Names of every private parameter the node reads (for the unknown-key check).
+const std::vector<std::string>& knownParameterNames();
+
+/// Read and validate the options from the private node handle `pnh`.
+/// @throw core::ConfigError naming the parameter (with its full name, e.g. "/organ_model/dt") when
+///        one is missing, has the wrong type, is out of range or is unknown.
+NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh);
+
+}  // namespace particle_organ_model_ros

@@ -1,0 +1,227 @@
+#include "particle_organ_model/ros/markers.hpp"
+
+#include <cmath>
+#include <map>
+
+#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/ros/constants.hpp"
+
+namespace particle_organ_model_ros {
+namespace {
+
+std_msgs::ColorRGBA rgba(float r, float g, float b, float a = 1.0f) {
+  std_msgs::ColorRGBA c;
+  c.r = r;
+  c.g = g;
+  c.b = b;
+  c.a = a;
+  return c;
+}
+
+geometry_msgs::Point point(const core::Vec3& v, const char* what) {
+  if (!v.allFinite()) throw core::NumericalError(std::string(what) + " position is not finite");
+  geometry_msgs::Point p;
+  p.x = v.x();
+  p.y = v.y();
+  p.z = v.z();
+  return p;
+}
+
+visualization_msgs::Marker baseMarker(const std_msgs::Header& header, const std::string& ns, int id,
+                                      int type) {
+  visualization_msgs::Marker m;
+  m.header = header;
+  m.ns = ns;
+  m.id = id;
+  m.type = type;
+  m.action = visualization_msgs::Marker::ADD;
+  m.pose.orientation.w = 1.0;
+  m.scale.x = m.scale.y = m.scale.z = 1.0;
+  m.frame_locked = false;
+  return m;
+}
+
+visualization_msgs::Marker triangleList(const std_msgs::Header& header, const std::string& ns,
+                                        int id, const core::TriangleMesh& mesh,
+                                        const std_msgs::ColorRGBA& color, const char* what) {
+  visualization_msgs::Marker m =
+      baseMarker(header, ns, id, visualization_msgs::Marker::TRIANGLE_LIST);
+  m.color = color;
+  m.points.reserve(3 * mesh.triangles.size());
+  for (const core::Triangle& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) m.points.push_back(point(mesh.vertices[t[k]], what));
+  }
+  return m;
+}
+
+visualization_msgs::Marker label(const std_msgs::Header& header, const std::string& ns, int id,
+                                 const std::string& text, const core::Vec3& where, double height) {
+  visualization_msgs::Marker m =
+      baseMarker(header, ns, id, visualization_msgs::Marker::TEXT_VIEW_FACING);
+  m.text = text;
+  m.pose.position = point(where, "label");
+  m.scale.x = m.scale.y = m.scale.z = height;
+  m.color = rgba(1.0f, 1.0f, 1.0f, 1.0f);
+  return m;
+}
+
+core::Aabb meshBounds(const core::TriangleMesh& mesh) {
+  core::Aabb box;
+  for (const auto& v : mesh.vertices) box.extend(v);
+  return box;
+}
+
+}  // namespace
+
+void MarkerOptions::validate() const {
+  auto unit = [](double v, const char* key) {
+    if (!(v >= 0.0 && v <= 1.0)) {
+      throw core::ConfigError(std::string("marker option '") + key + "' must be in [0, 1]");
+    }
+  };
+  unit(surface_alpha, "surface_alpha");
+  unit(obstacle_alpha, "obstacle_alpha");
+  if (!(particle_scale > 0.0 && particle_scale <= 10.0)) {
+    throw core::ConfigError("marker option 'particle_scale' must be in (0, 10]");
+  }
+  if (!(label_height > 0.0 && label_height <= 1.0)) {
+    throw core::ConfigError("marker option 'label_height' must be in (0, 1] m");
+  }
+}
+
+std_msgs::ColorRGBA layerColor(int layer) {
+  // Saturated primaries for the three default layers so that they are easy to tell apart (and to
+  // find in a screenshot); further layers from a fixed palette.
+  static const std::array<std::array<float, 3>, 6> kPalette = {{{0.90f, 0.10f, 0.10f},
+                                                                {0.10f, 0.80f, 0.10f},
+                                                                {0.15f, 0.35f, 1.00f},
+                                                                {0.95f, 0.85f, 0.10f},
+                                                                {0.85f, 0.15f, 0.85f},
+                                                                {0.10f, 0.85f, 0.85f}}};
+  const auto& c = kPalette[static_cast<std::size_t>(std::abs(layer)) % kPalette.size()];
+  return rgba(c[0], c[1], c[2]);
+}
+
+std_msgs::ColorRGBA organColor(int index) {
+  static const std::array<std::array<float, 3>, 6> kPalette = {{{0.95f, 0.60f, 0.45f},
+                                                                {0.60f, 0.75f, 0.95f},
+                                                                {0.70f, 0.45f, 0.30f},
+                                                                {0.95f, 0.90f, 0.60f},
+                                                                {0.75f, 0.60f, 0.90f},
+                                                                {0.55f, 0.90f, 0.70f}}};
+  const auto& c = kPalette[static_cast<std::size_t>(std::abs(index)) % kPalette.size()];
+  return rgba(c[0], c[1], c[2]);
+}
+
+visualization_msgs::Marker deleteAllMarker(const std_msgs::Header& header) {
+  visualization_msgs::Marker m;
+  m.header = header;
+  m.action = visualization_msgs::Marker::DELETEALL;
+  m.pose.orientation.w = 1.0;
+  return m;
+}
+
+visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
+                                             const std_msgs::Header& header,
+                                             const MarkerOptions& options, bool delete_all_first) {
+  visualization_msgs::MarkerArray array;
+  if (delete_all_first) array.markers.push_back(deleteAllMarker(header));
+  const auto& names = input.organ_names;
+  auto organName = [&](int index) {
+    return (index >= 0 && static_cast<std::size_t>(index) < names.size())
+               ? names[static_cast<std::size_t>(index)]
+               : "organ" + std::to_string(index);
+  };
+
+  if (options.surfaces && input.surfaces) {
+    for (const auto& s : *input.surfaces) {
+      int index = 0;
+      for (std::size_t i = 0; i < names.size(); ++i) {
+        if (names[i] == s.name) index = static_cast<int>(i);
+      }
+      std_msgs::ColorRGBA c = organColor(index);
+      c.a = static_cast<float>(options.surface_alpha);
+      array.markers.push_back(triangleList(header, kOrganMarkerNamespacePrefix + s.name,
+                                           kSurfaceMarkerId, s.mesh, c, "surface vertex"));
+    }
+  }
+
+  if (options.particles && input.particles) {
+    // One SPHERE_LIST per (organ, layer); the sphere size is the layer's mean diameter.
+    struct Group {
+      visualization_msgs::Marker marker;
+      double radius_sum = 0.0;
+    };
+    std::map<std::pair<int, int>, Group> groups;
+    const core::ParticleSet& p = *input.particles;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const std::pair<int, int> key(p.organ[i], p.layer[i]);
+      auto it = groups.find(key);
+      if (it == groups.end()) {
+        Group g;
+        g.marker =
+            baseMarker(header, kOrganMarkerNamespacePrefix + organName(key.first),
+                       kLayerMarkerIdBase + key.second, visualization_msgs::Marker::SPHERE_LIST);
+        g.marker.color = layerColor(key.second);
+        it = groups.emplace(key, std::move(g)).first;
+      }
+      it->second.marker.points.push_back(point(p.position[i], "particle"));
+      it->second.radius_sum += p.radius[i];
+    }
+    for (auto& [key, g] : groups) {
+      const double mean_r = g.radius_sum / static_cast<double>(g.marker.points.size());
+      if (!std::isfinite(mean_r)) throw core::NumericalError("particle radius is not finite");
+      g.marker.scale.x = g.marker.scale.y = g.marker.scale.z =
+          2.0 * mean_r * options.particle_scale;
+      array.markers.push_back(std::move(g.marker));
+    }
+  }
+
+  if (options.labels) {
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      core::Vec3 where = core::Vec3::Zero();
+      bool have = false;
+      if (input.surfaces) {
+        for (const auto& s : *input.surfaces) {
+          if (s.name != names[i] || s.mesh.vertices.empty()) continue;
+          const core::Aabb box = meshBounds(s.mesh);
+          where =
+              core::Vec3(box.center().x(), box.center().y(), box.max.z() + options.label_height);
+          have = true;
+        }
+      }
+      if (!have && input.metrics) {
+        for (const auto& m : *input.metrics) {
+          if (m.name == names[i] && m.particles > 0) {
+            where = m.centroid;
+            have = true;
+          }
+        }
+      }
+      if (have) {
+        array.markers.push_back(label(header, kOrganMarkerNamespacePrefix + names[i],
+                                      kLabelMarkerId, names[i], where, options.label_height));
+      }
+    }
+  }
+
+  if (options.obstacles && input.obstacles) {
+    int id = 0;
+    for (const auto& o : *input.obstacles) {
+      std_msgs::ColorRGBA c = rgba(0.7f, 0.7f, 0.7f, static_cast<float>(options.obstacle_alpha));
+      if (!o.mesh.triangles.empty()) {
+        array.markers.push_back(
+            triangleList(header, kObstacleMarkerNamespace, id, o.mesh, c, "obstacle vertex"));
+      }
+      ++id;
+      if (options.labels) {
+        array.markers.push_back(label(header, kObstacleMarkerNamespace, id, o.name,
+                                      o.pose.translation(), options.label_height));
+      }
+      ++id;
+    }
+  }
+  return array;
+}
+
+}  // namespace particle_organ_model_ros
