@@ -287,6 +287,37 @@ std::vector<NamedIsometry> fromMessage(const ::particle_organ_model::NamedPoseAr
   return msg;
 }
 
+::particle_organ_model::ReconstructionReport toMessage(const core::QualityReport& report,
+                                                       const std::string& organ,
+                                                       const std::string& source) {
+  const std::string who = "report of '" + organ + "' ";
+  requireFiniteOutput(report.filled_fraction, who + "filled_fraction");
+  requireFiniteOutput(report.coverage_max, who + "coverage_max");
+  requireFiniteOutput(report.coverage_p95, who + "coverage_p95");
+  requireFiniteOutput(report.min_pair_ratio, who + "min_pair_ratio");
+  requireFiniteOutput(report.seconds, who + "seconds");
+  ::particle_organ_model::ReconstructionReport msg;
+  msg.organ = organ;
+  msg.boundary = source;
+  for (const auto& l : report.layers) {
+    requireFiniteOutput(l.radius, who + "layer '" + l.name + "' radius");
+    ::particle_organ_model::LayerReport lr;
+    lr.name = l.name;
+    lr.count = static_cast<std::uint32_t>(l.count);
+    lr.radius = l.radius;
+    msg.layers.push_back(lr);
+  }
+  msg.particles = static_cast<std::uint32_t>(report.particles);
+  msg.filled_fraction = report.filled_fraction;
+  msg.coverage_max = report.coverage_max;
+  msg.coverage_p95 = report.coverage_p95;
+  msg.outside = static_cast<std::uint32_t>(report.outside);
+  msg.min_pair_ratio = report.min_pair_ratio;
+  msg.iterations = static_cast<std::uint32_t>(report.iterations);
+  msg.seconds = report.seconds;
+  return msg;
+}
+
 sensor_msgs::PointCloud2 toPointCloud(const core::ParticleSet& particles,
                                       const std_msgs::Header& header) {
   const std::size_t n = particles.size();

@@ -8,3 +8,25 @@ foreach(t ${POM_ROS_GTESTS})
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(${t} particle_organ_model_ros ${GTEST_MAIN_LIBRARIES})
 endforeach()
+
+# Node integration tests: each .test file runs under its own rostest master.
+find_package(rostest REQUIRED)
+if(TARGET organ_model_node)
+  add_rostest_gtest(node_test ${PROJECT_SOURCE_DIR}/test/ros/node.test
+    ${PROJECT_SOURCE_DIR}/test/ros/node_test.cpp)
+  target_link_libraries(node_test particle_organ_model_ros ${GTEST_LIBRARIES})
+  add_dependencies(node_test organ_model_node)
+
+  add_rostest_gtest(bad_config_test ${PROJECT_SOURCE_DIR}/test/ros/bad_config.test
+    ${PROJECT_SOURCE_DIR}/test/ros/bad_config_test.cpp)
+  target_link_libraries(bad_config_test ${GTEST_LIBRARIES})
+  target_compile_definitions(bad_config_test PRIVATE
+    POM_NODE_PATH="$<TARGET_FILE:organ_model_node>" POM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(bad_config_test organ_model_node)
+
+  # Headless rviz screenshot check: runs only when POM_FULL_TESTS=1 (./scripts/test --full);
+  # otherwise it prints that it was skipped and passes.
+  add_test(NAME rviz_check COMMAND ${PROJECT_SOURCE_DIR}/test/ros/rviz_check
+    WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+  set_tests_properties(rviz_check PROPERTIES TIMEOUT 300)
+endif()

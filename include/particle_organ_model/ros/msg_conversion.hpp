@@ -25,6 +25,7 @@
 #include "particle_organ_model/RespirationSample.h"
 #include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/particle_set.hpp"
+#include "particle_organ_model/core/reconstruction.hpp"
 #include "particle_organ_model/core/types.hpp"
 #include "particle_organ_model/core/world.hpp"
 
@@ -122,6 +123,12 @@ std::vector<NamedIsometry> fromMessage(const ::particle_organ_model::NamedPoseAr
                                                     const std::vector<core::OrganMetrics>& metrics,
                                                     const std_msgs::Header& header,
                                                     double sim_time);
+
+/// A reconstruction's quality report for organ `organ` whose boundary is described by `source`.
+/// @throw core::NumericalError when a figure is NaN/Inf.
+::particle_organ_model::ReconstructionReport toMessage(const core::QualityReport& report,
+                                                       const std::string& organ,
+                                                       const std::string& source);
 
 /// The particles as a PointCloud2 with fields x, y, z, radius (float32 [m]) and organ, layer,
 /// zone (int32), filled with the sensor_msgs iterators; unorganised (height 1), dense.

@@ -1,0 +1,176 @@
+/// @file organ_model_node.hpp
+/// The ROS node: a thin class that owns the core World and wires it to topics,
+/// services, timers, tf and diagnostics (after cartographer_ros's Node).
+/// Threads:
+///  - the simulation thread steps the World at its dt, paced to real time
+///  (times ~time_scale) or as
+///    fast as possible (~real_time false);
+///  - ROS callbacks (publish timer, services, subscriptions) run on an
+///  AsyncSpinner.
+/// Every access to the World holds `world_mutex_`, for short times only: the
+/// publish timer copies a snapshot under the lock and builds the messages
+/// outside it; ~reconstruct fills the new organ model without the lock and
+/// swaps it in under the lock (a second ~reconstruct of the same organ while
+/// one runs answers BUSY).
+#pragma once
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/ros.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+#include <tf2_ros/transform_listener.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "particle_organ_model/AddParticles.h"
+#include "particle_organ_model/GetModelInfo.h"
+#include "particle_organ_model/LoadModel.h"
+#include "particle_organ_model/NamedMesh.h"
+#include "particle_organ_model/NamedPoseArray.h"
+#include "particle_organ_model/Reconstruct.h"
+#include "particle_organ_model/ReconstructionReport.h"
+#include "particle_organ_model/RemoveParticles.h"
+#include "particle_organ_model/Reset.h"
+#include "particle_organ_model/RespirationSample.h"
+#include "particle_organ_model/SaveModel.h"
+#include "particle_organ_model/SetObstacleMotion.h"
+#include "particle_organ_model/SetRespiration.h"
+#include "particle_organ_model/Trigger.h"
+#include "particle_organ_model/core/scene.hpp"
+#include "particle_organ_model/core/world.hpp"
+#include "particle_organ_model/ros/node_options.hpp"
+#include "particle_organ_model/ros/reconstruct_request.hpp"
+
+namespace particle_organ_model_ros {
+
+namespace core = ::particle_organ_model::core;
+namespace msgs = ::particle_organ_model;
+
+class OrganModelNode {
+ public:
+  /// Reads the options (private parameters of `pnh`), loads the patient config,
+  /// builds the World (reconstructing every organ unless ~reconstruct_on_start
+  /// is false), advertises everything and starts the simulation thread.
+  /// @throw core::Error (ConfigError naming the parameter or the config key and
+  /// file, ParseError,
+  ///        MeshDefect, ...) when the node cannot start; nothing is left
+  ///        running then.
+  OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHandle& pnh);
+  /// Stops the simulation thread and the timers.
+  ~OrganModelNode();
+
+  OrganModelNode(const OrganModelNode&) = delete;
+  OrganModelNode& operator=(const OrganModelNode&) = delete;
+
+  const NodeOptions& options() const { return options_; }
+
+ private:
+  /// What the publish timer copies from the World under the lock.
+  struct Snapshot {
+    ::ros::Time stamp;
+    double sim_time = 0.0;
+    double amplitude = 0.0;
+    double phase = 0.0;
+    bool paused = false;
+    ::ros::Time respiration_stamp;  ///< stamp of the latest respiration sample
+                                    ///< the state reflects
+    std::vector<std::string> organ_names;
+    core::ParticleSet particles;
+    std::vector<core::NamedMesh> surfaces;
+    std::vector<core::ObstacleView> obstacles;
+    std::vector<core::OrganMetrics> metrics;
+  };
+
+  // Threads and timers.
+  void simulationLoop();
+  void publishTimer(const ::ros::TimerEvent& event);
+  void followTfTimer(const ::ros::TimerEvent& event);
+  void diagnosticsTimer(const ::ros::TimerEvent& event);
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  Snapshot takeSnapshot();  ///< under world_mutex_ (taken here)
+  void publishSnapshot(const Snapshot& s);
+
+  // Subscriptions.
+  void respirationCallback(const msgs::RespirationSample::ConstPtr& msg);
+  void obstaclePosesCallback(const msgs::NamedPoseArray::ConstPtr& msg);
+  void boundaryMeshCallback(const msgs::NamedMesh::ConstPtr& msg);
+
+  // Services.
+  bool reconstructService(msgs::Reconstruct::Request& req, msgs::Reconstruct::Response& res);
+  bool setObstacleMotionService(msgs::SetObstacleMotion::Request& req,
+                                msgs::SetObstacleMotion::Response& res);
+  bool setRespirationService(msgs::SetRespiration::Request& req,
+                             msgs::SetRespiration::Response& res);
+  bool addParticlesService(msgs::AddParticles::Request& req, msgs::AddParticles::Response& res);
+  bool removeParticlesService(msgs::RemoveParticles::Request& req,
+                              msgs::RemoveParticles::Response& res);
+  bool resetService(msgs::Reset::Request& req, msgs::Reset::Response& res);
+  bool getModelInfoService(msgs::GetModelInfo::Request& req, msgs::GetModelInfo::Response& res);
+  bool saveModelService(msgs::SaveModel::Request& req, msgs::SaveModel::Response& res);
+  bool loadModelService(msgs::LoadModel::Request& req, msgs::LoadModel::Response& res);
+  bool pauseService(msgs::Trigger::Request& req, msgs::Trigger::Response& res);
+  bool resumeService(msgs::Trigger::Request& req, msgs::Trigger::Response& res);
+
+  /// Validates the request, fills the organ off-lock, swaps it in. @throw
+  /// core::Error.
+  msgs::ReconstructionReport reconstruct(const ReconstructRequest& request);
+  /// Index of `organ` in the patient config. @throw core::NotFound naming it.
+  const core::OrganConfig& organConfig(const std::string& organ) const;
+
+  NodeOptions options_;
+  core::SceneConfig scene_;
+  std::string scene_dir_;  ///< directory of the patient config (relative paths
+                           ///< in driver YAML)
+
+  ::ros::NodeHandle nh_;
+  ::ros::NodeHandle pnh_;
+
+  mutable std::mutex world_mutex_;  ///< guards world_ and the members marked (W)
+  std::unique_ptr<core::World> world_;
+  ::ros::Time pending_respiration_stamp_;  ///< (W) latest sample pushed
+  ::ros::Time applied_respiration_stamp_;  ///< (W) latest sample a step has used
+  bool markers_need_reset_ = true;         ///< (W) send DELETEALL with the next markers
+
+  std::mutex busy_mutex_;
+  std::set<std::string> busy_organs_;  ///< organs being reconstructed
+
+  // Simulation thread.
+  std::thread sim_thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> paused_{false};
+  std::atomic<bool> rebase_{true};  ///< restart real-time pacing (after resume, reset, load)
+  std::mutex sim_wait_mutex_;
+  std::condition_variable sim_wait_;
+  std::atomic<std::uint64_t> steps_{0};
+  std::atomic<std::uint64_t> refused_steps_{0};
+  std::atomic<std::uint64_t> substeps_{0};
+  std::atomic<std::uint64_t> late_{0};  ///< pacing restarts because the simulation fell behind
+
+  // Diagnostics window.
+  std::uint64_t diag_steps_ = 0;
+  double diag_sim_time_ = 0.0;
+  std::chrono::steady_clock::time_point diag_wall_;
+  std::mutex metrics_mutex_;
+  double max_volume_drift_ = 0.0;  ///< largest |volume_ratio - 1| in the last snapshot
+  std::string last_step_message_;
+
+  ::ros::Publisher particles_pub_, markers_pub_, surfaces_pub_, state_pub_, report_pub_;
+  ::ros::Subscriber respiration_sub_, obstacle_poses_sub_, boundary_mesh_sub_;
+  std::vector<::ros::ServiceServer> services_;
+  ::ros::Timer publish_timer_, follow_tf_timer_, diagnostics_timer_;
+
+  tf2_ros::Buffer tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  tf2_ros::StaticTransformBroadcaster static_broadcaster_;
+  diagnostic_updater::Updater updater_;
+};
+
+}  // namespace particle_organ_model_ros

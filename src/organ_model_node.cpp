@@ -1,0 +1,23 @@
+// organ_model_node: the ROS node of the particle organ model (see
+// docs/node.md).
+#include "particle_organ_model/ros/organ_model_node.hpp"
+
+#include <ros/ros.h>
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "organ_model");
+  try {
+    particle_organ_model_ros::OrganModelNode node(ros::NodeHandle(), ros::NodeHandle("~"));
+    ros::AsyncSpinner spinner(4);  // a long ~reconstruct must not stop the other callbacks
+    spinner.start();
+    ros::waitForShutdown();
+  } catch (const particle_organ_model::core::Error& e) {
+    ROS_FATAL("POM_START_REFUSED: %s: %s", particle_organ_model::core::errorCodeName(e.code()),
+              e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    ROS_FATAL("POM_START_REFUSED: INTERNAL: %s", e.what());
+    return 1;
+  }
+  return 0;
+}

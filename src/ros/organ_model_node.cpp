@@ -1,0 +1,697 @@
+#include "particle_organ_model/ros/organ_model_node.hpp"
+
+#include <pthread.h>
+#include <tf2_eigen/tf2_eigen.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "particle_organ_model/OrganStateArray.h"
+#include "particle_organ_model/OrganSurfaceArray.h"
+#include "particle_organ_model/StatusCode.h"
+#include "particle_organ_model/ros/constants.hpp"
+#include "particle_organ_model/ros/markers.hpp"
+#include "particle_organ_model/ros/msg_conversion.hpp"
+#include "particle_organ_model/ros/path_security.hpp"
+
+namespace particle_organ_model_ros {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::string directoryOf(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+// Runs a service body; every failure becomes {code, message} and a throttled,
+// searchable log line "POM_<WHAT>_FAILED: <CODE>: <message>".
+template <typename Response, typename Body>
+bool answer(const char* what, Response& res, Body&& body) {
+  try {
+    body();
+    res.code = msgs::StatusCode::OK;
+    if (res.message.empty()) res.message = "ok";
+  } catch (const core::Error& e) {
+    res.code = toStatusCode(e.code());
+    res.message = std::string(core::errorCodeName(e.code())) + ": " + e.what();
+    ROS_WARN_STREAM_THROTTLE(1.0, "POM_" << what << "_FAILED: " << res.message);
+  } catch (const std::exception& e) {
+    res.code = msgs::StatusCode::INTERNAL;
+    res.message = std::string("INTERNAL: ") + e.what();
+    ROS_ERROR_STREAM_THROTTLE(1.0, "POM_" << what << "_FAILED: " << res.message);
+  }
+  return true;  // the answer carries the outcome; the call itself succeeded
+}
+
+// The same for topic callbacks (nothing to answer).
+template <typename Body>
+void guard(const char* what, Body&& body) {
+  try {
+    body();
+  } catch (const core::Error& e) {
+    ROS_WARN_STREAM_THROTTLE(
+        1.0, "POM_" << what << "_REFUSED: " << core::errorCodeName(e.code()) << ": " << e.what());
+  } catch (const std::exception& e) {
+    ROS_ERROR_STREAM_THROTTLE(1.0, "POM_" << what << "_REFUSED: INTERNAL: " << e.what());
+  }
+}
+
+// RAII: marks an organ busy for the time of a reconstruction.
+class BusyGuard {
+ public:
+  BusyGuard(std::mutex& m, std::set<std::string>& busy, const std::string& organ)
+      : m_(m), busy_(busy), organ_(organ) {
+    std::lock_guard<std::mutex> lock(m_);
+    if (!busy_.insert(organ_).second) {
+      throw core::Error(core::ErrorCode::kBusy,
+                        "organ '" + organ_ + "' is already being reconstructed");
+    }
+  }
+  ~BusyGuard() {
+    std::lock_guard<std::mutex> lock(m_);
+    busy_.erase(organ_);
+  }
+  BusyGuard(const BusyGuard&) = delete;
+  BusyGuard& operator=(const BusyGuard&) = delete;
+
+ private:
+  std::mutex& m_;
+  std::set<std::string>& busy_;
+  std::string organ_;
+};
+
+void checkMeshSize(const shape_msgs::Mesh& mesh, const NodeOptions& o) {
+  if (static_cast<std::int64_t>(mesh.vertices.size()) > o.max_request_vertices ||
+      static_cast<std::int64_t>(mesh.triangles.size()) > o.max_request_triangles) {
+    throw core::LimitExceeded("mesh of " + std::to_string(mesh.vertices.size()) + " vertices and " +
+                              std::to_string(mesh.triangles.size()) +
+                              " triangles exceeds the limits (max_request_vertices " +
+                              std::to_string(o.max_request_vertices) + ", max_request_triangles " +
+                              std::to_string(o.max_request_triangles) + ")");
+  }
+}
+
+}  // namespace
+
+OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHandle& pnh)
+    : options_(readNodeOptions(pnh)),
+      scene_(core::loadScene(options_.patient_config)),
+      scene_dir_(directoryOf(options_.patient_config)),
+      nh_(nh),
+      pnh_(pnh),
+      updater_(nh, pnh) {
+  if (options_.dt > 0.0) scene_.integrator.dt = options_.dt;
+  scene_.validate();
+
+  ROS_INFO_STREAM("POM_START: patient config " << options_.patient_config << ": "
+                                               << scene_.organs.size() << " organs, "
+                                               << scene_.obstacles.size() << " obstacles");
+  auto last_log = std::make_shared<Clock::time_point>(Clock::now() - std::chrono::seconds(10));
+  core::World::Progress progress = [last_log](const std::string& organ, double fraction,
+                                              const std::string& text) {
+    if (Clock::now() - *last_log < std::chrono::milliseconds(500) && fraction < 1.0) return;
+    *last_log = Clock::now();
+    ROS_INFO("POM_PROGRESS: %s %3.0f%% %s", organ.c_str(), 100.0 * fraction, text.c_str());
+  };
+  world_ = std::make_unique<core::World>(scene_, options_.reconstruct_on_start, progress);
+  for (const auto& [obstacle, frame] : options_.follow_tf) {
+    bool found = false;
+    for (const auto& o : scene_.obstacles) found = found || o.name == obstacle;
+    if (!found) {
+      throw core::ConfigError("parameter 'follow_tf/" + obstacle +
+                              "': no obstacle of that name in " + options_.patient_config);
+    }
+  }
+  paused_ = options_.start_paused;
+
+  if (options_.publish_tf) {
+    static_broadcaster_.sendTransform(
+        toTransformStamped(isometryFromXyzRpy(options_.patient_pose), options_.world_frame,
+                           options_.patient_frame, ::ros::Time::now()));
+  }
+  tf_listener_ = std::make_unique<tf2_ros::TransformListener>(tf_buffer_, nh_);
+
+  ::ros::NodeHandle& p = pnh_;
+  particles_pub_ = p.advertise<sensor_msgs::PointCloud2>(kParticlesTopic, 1);
+  markers_pub_ = p.advertise<visualization_msgs::MarkerArray>(kMarkersTopic, 1);
+  surfaces_pub_ = p.advertise<msgs::OrganSurfaceArray>(kSurfacesTopic, 1);
+  state_pub_ = p.advertise<msgs::OrganStateArray>(kStateTopic, 10);
+  report_pub_ = p.advertise<msgs::ReconstructionReport>(kReconstructionTopic, 16, /*latch=*/true);
+
+  respiration_sub_ = p.subscribe(kRespirationTopic, 100, &OrganModelNode::respirationCallback, this,
+                                 ::ros::TransportHints().tcpNoDelay());
+  obstacle_poses_sub_ =
+      p.subscribe(kObstaclePosesTopic, 10, &OrganModelNode::obstaclePosesCallback, this);
+  boundary_mesh_sub_ =
+      p.subscribe(kBoundaryMeshTopic, 2, &OrganModelNode::boundaryMeshCallback, this);
+
+  services_.push_back(
+      p.advertiseService(kReconstructService, &OrganModelNode::reconstructService, this));
+  services_.push_back(p.advertiseService(kSetObstacleMotionService,
+                                         &OrganModelNode::setObstacleMotionService, this));
+  services_.push_back(
+      p.advertiseService(kSetRespirationService, &OrganModelNode::setRespirationService, this));
+  services_.push_back(
+      p.advertiseService(kAddParticlesService, &OrganModelNode::addParticlesService, this));
+  services_.push_back(
+      p.advertiseService(kRemoveParticlesService, &OrganModelNode::removeParticlesService, this));
+  services_.push_back(p.advertiseService(kResetService, &OrganModelNode::resetService, this));
+  services_.push_back(
+      p.advertiseService(kGetModelInfoService, &OrganModelNode::getModelInfoService, this));
+  services_.push_back(
+      p.advertiseService(kSaveModelService, &OrganModelNode::saveModelService, this));
+  services_.push_back(
+      p.advertiseService(kLoadModelService, &OrganModelNode::loadModelService, this));
+  services_.push_back(p.advertiseService(kPauseService, &OrganModelNode::pauseService, this));
+  services_.push_back(p.advertiseService(kResumeService, &OrganModelNode::resumeService, this));
+
+  updater_.setHardwareID("particle_organ_model");
+  updater_.add("simulation", this, &OrganModelNode::diagnose);
+  diag_wall_ = Clock::now();
+
+  // Reports of the organs reconstructed at start, latched.
+  {
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    for (const auto& name : world_->organNames()) {
+      try {
+        report_pub_.publish(toMessage(world_->organReconstruction(name).report, name,
+                                      world_->organReconstruction(name).source));
+      } catch (const core::Error&) {
+        // An organ without a model yet (reconstruct_on_start false) has no
+        // report.
+      }
+    }
+  }
+
+  sim_thread_ = std::thread(&OrganModelNode::simulationLoop, this);
+  publish_timer_ = nh_.createTimer(::ros::Duration(1.0 / options_.publish_rate),
+                                   &OrganModelNode::publishTimer, this);
+  if (!options_.follow_tf.empty()) {
+    follow_tf_timer_ = nh_.createTimer(::ros::Duration(1.0 / options_.publish_rate),
+                                       &OrganModelNode::followTfTimer, this);
+  }
+  diagnostics_timer_ = nh_.createTimer(::ros::Duration(options_.diagnostic_period),
+                                       &OrganModelNode::diagnosticsTimer, this);
+  ROS_INFO("POM_READY: publishing in frame '%s' at %.1f Hz, dt %.3g s, %s",
+           options_.patient_frame.c_str(), options_.publish_rate, scene_.integrator.dt,
+           options_.real_time ? "real-time pacing" : "as fast as possible");
+}
+
+OrganModelNode::~OrganModelNode() {
+  publish_timer_.stop();
+  follow_tf_timer_.stop();
+  diagnostics_timer_.stop();
+  stop_ = true;
+  sim_wait_.notify_all();
+  if (sim_thread_.joinable()) sim_thread_.join();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Simulation thread.
+
+void OrganModelNode::simulationLoop() {
+  pthread_setname_np(pthread_self(), "pom_sim");  // visible in top -H and in node_bench.py
+  const double dt = scene_.integrator.dt;
+  Clock::time_point base_wall = Clock::now();
+  double base_sim = 0.0;
+  while (!stop_) {
+    if (paused_) {
+      std::unique_lock<std::mutex> lock(sim_wait_mutex_);
+      sim_wait_.wait_for(lock, std::chrono::milliseconds(20));
+      rebase_ = true;
+      continue;
+    }
+    double sim_now = 0.0;
+    {
+      std::lock_guard<std::mutex> lock(world_mutex_);
+      sim_now = world_->time();
+    }
+    if (rebase_.exchange(false)) {
+      base_wall = Clock::now();
+      base_sim = sim_now;
+    }
+    int due = 64;  // as fast as possible: steps per lock
+    if (options_.real_time) {
+      const double wall = std::chrono::duration<double>(Clock::now() - base_wall).count();
+      const double target = base_sim + wall * options_.time_scale;
+      const double behind = target - sim_now;
+      if (behind < dt) {
+        // Ahead of real time: sleep until the next step is due (at least 1 ms,
+        // so that a small dt does not turn into a busy loop; the steps then
+        // come in bursts).
+        const double wait = std::max(1e-3, (dt - behind) / options_.time_scale);
+        std::unique_lock<std::mutex> lock(sim_wait_mutex_);
+        sim_wait_.wait_for(lock, std::chrono::duration<double>(std::min(wait, 0.05)));
+        continue;
+      }
+      if (behind > 0.5 * options_.time_scale) {
+        // More than half a second behind: the machine cannot keep up; drop the
+        // backlog.
+        ++late_;
+        ROS_WARN_THROTTLE(5.0,
+                          "POM_SIM_BEHIND: the simulation cannot keep real "
+                          "time (%.2f s behind); "
+                          "real-time factor below %.2f",
+                          behind, options_.time_scale);
+        rebase_ = true;
+      }
+      due = static_cast<int>(std::min(behind / dt, 64.0));
+      due = std::max(due, 1);
+    }
+    for (int k = 0; k < due && !stop_ && !paused_; ++k) {
+      core::StepReport report;
+      {
+        std::lock_guard<std::mutex> lock(world_mutex_);
+        const ::ros::Time pending = pending_respiration_stamp_;
+        report = world_->step();
+        applied_respiration_stamp_ = pending;
+      }
+      ++steps_;
+      substeps_ += static_cast<std::uint64_t>(std::max(report.substeps, 1));
+      if (report.refused_steps > 0 || !report.ok) {
+        refused_steps_ += static_cast<std::uint64_t>(std::max(report.refused_steps, 1));
+        {
+          std::lock_guard<std::mutex> lock(metrics_mutex_);
+          last_step_message_ = report.message;
+        }
+        ROS_WARN_THROTTLE(1.0, "POM_STEP_REFUSED: %s", report.message.c_str());
+      }
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Publishing.
+
+OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
+  Snapshot s;
+  const bool want_particles =
+      (options_.publish_particles && particles_pub_.getNumSubscribers() > 0) ||
+      (options_.publish_markers && options_.markers.particles &&
+       markers_pub_.getNumSubscribers() > 0);
+  const bool want_surfaces = surfaces_pub_.getNumSubscribers() > 0 ||
+                             (options_.publish_markers && markers_pub_.getNumSubscribers() > 0);
+  const bool want_obstacles = options_.publish_markers && markers_pub_.getNumSubscribers() > 0;
+  std::lock_guard<std::mutex> lock(world_mutex_);
+  s.stamp = ::ros::Time::now();
+  s.sim_time = world_->time();
+  s.amplitude = world_->respirationAmplitude();
+  s.phase = world_->respirationPhase();
+  s.paused = paused_;
+  s.respiration_stamp = applied_respiration_stamp_;
+  s.organ_names = world_->organNames();
+  if (want_particles) s.particles = world_->particles();
+  if (want_surfaces) s.surfaces = world_->surfaces();
+  if (want_obstacles) s.obstacles = world_->obstacles();
+  s.metrics = world_->metrics();
+  return s;
+}
+
+void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
+  guard("PUBLISH", [&] {
+    const Snapshot s = takeSnapshot();
+    std_msgs::Header header;
+    header.stamp = s.stamp;
+    header.frame_id = options_.patient_frame;
+    // Build every message first: a NaN anywhere throws and nothing of this
+    // frame is published.
+    msgs::OrganStateArray state =
+        toMessage(s.metrics, header, s.sim_time, s.amplitude, s.phase, s.paused);
+    state.respiration_stamp = s.respiration_stamp;
+    sensor_msgs::PointCloud2 cloud;
+    const bool cloud_out = options_.publish_particles && particles_pub_.getNumSubscribers() > 0;
+    if (cloud_out) cloud = toPointCloud(s.particles, header);
+    msgs::OrganSurfaceArray surfaces;
+    const bool surfaces_out = surfaces_pub_.getNumSubscribers() > 0;
+    if (surfaces_out) surfaces = toMessage(s.surfaces, s.metrics, header, s.sim_time);
+    visualization_msgs::MarkerArray markers;
+    const bool markers_out = options_.publish_markers && markers_pub_.getNumSubscribers() > 0;
+    if (markers_out) {
+      bool reset = false;
+      {
+        std::lock_guard<std::mutex> lock(world_mutex_);
+        reset = markers_need_reset_;
+        markers_need_reset_ = false;
+      }
+      MarkerInput in;
+      in.organ_names = s.organ_names;
+      in.particles = &s.particles;
+      in.surfaces = &s.surfaces;
+      in.obstacles = &s.obstacles;
+      in.metrics = &s.metrics;
+      markers = buildMarkers(in, header, options_.markers, reset);
+    }
+    double drift = 0.0;
+    for (const auto& m : s.metrics) {
+      if (m.rest_volume > 0.0) drift = std::max(drift, std::abs(m.volume_ratio - 1.0));
+    }
+    {
+      std::lock_guard<std::mutex> lock(metrics_mutex_);
+      max_volume_drift_ = drift;
+    }
+    state_pub_.publish(state);
+    if (cloud_out) particles_pub_.publish(cloud);
+    if (surfaces_out) surfaces_pub_.publish(surfaces);
+    if (markers_out) markers_pub_.publish(markers);
+  });
+}
+
+void OrganModelNode::followTfTimer(const ::ros::TimerEvent&) {
+  for (const auto& [obstacle, frame] : options_.follow_tf) {
+    guard("FOLLOW_TF", [&] {
+      geometry_msgs::TransformStamped t;
+      try {
+        t = tf_buffer_.lookupTransform(options_.patient_frame, frame, ::ros::Time(0));
+      } catch (const tf2::TransformException& e) {
+        throw core::NotFound("no transform from '" + frame + "' to '" + options_.patient_frame +
+                             "' for obstacle '" + obstacle + "': " + e.what());
+      }
+      geometry_msgs::Pose pose;
+      pose.position.x = t.transform.translation.x;
+      pose.position.y = t.transform.translation.y;
+      pose.position.z = t.transform.translation.z;
+      pose.orientation = t.transform.rotation;
+      const core::Isometry3 iso = toIsometry(pose, "tf " + frame);
+      std::lock_guard<std::mutex> lock(world_mutex_);
+      world_->setObstaclePose(obstacle, iso);
+    });
+  }
+}
+
+void OrganModelNode::diagnosticsTimer(const ::ros::TimerEvent&) { updater_.update(); }
+
+void OrganModelNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  const auto now = Clock::now();
+  double sim_time = 0.0;
+  std::size_t particles = 0;
+  {
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    sim_time = world_->time();
+    particles = world_->particles().size();
+  }
+  const std::uint64_t steps = steps_;
+  const double wall = std::chrono::duration<double>(now - diag_wall_).count();
+  const double step_rate = wall > 0 ? static_cast<double>(steps - diag_steps_) / wall : 0.0;
+  double rtf = wall > 0 ? (sim_time - diag_sim_time_) / wall : 0.0;
+  if (rtf < 0) rtf = 0.0;  // a reset moved the clock back
+  diag_steps_ = steps;
+  diag_sim_time_ = sim_time;
+  diag_wall_ = now;
+  double drift = 0.0;
+  std::string last_message;
+  {
+    std::lock_guard<std::mutex> lock(metrics_mutex_);
+    drift = max_volume_drift_;
+    last_message = last_step_message_;
+  }
+  const std::uint64_t refused = refused_steps_;
+  if (paused_) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "paused");
+  } else if (options_.real_time && rtf < 0.9 * options_.time_scale && wall > 0.5) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "simulation slower than real time");
+  } else if (refused > 0) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "steps were refused: " + last_message);
+  } else {
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
+  }
+  status.add("step rate [1/s]", step_rate);
+  status.add("real-time factor", rtf);
+  status.add("simulated time [s]", sim_time);
+  status.add("max volume drift [1]", drift);
+  status.add("refused steps", refused);
+  status.add("sub-steps", static_cast<std::uint64_t>(substeps_));
+  status.add("pacing restarts (fell behind)", static_cast<std::uint64_t>(late_));
+  status.add("particles", particles);
+  status.add("dt [s]", scene_.integrator.dt);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Subscriptions.
+
+void OrganModelNode::respirationCallback(const msgs::RespirationSample::ConstPtr& msg) {
+  guard("RESPIRATION", [&] {
+    const RespirationInput in = fromMessage(*msg);
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    // Samples are applied at the simulated time they arrive (the live driver
+    // holds the latest).
+    world_->pushRespirationSample(world_->time(), in.amplitude, in.phase);
+    pending_respiration_stamp_ = msg->header.stamp;
+  });
+}
+
+void OrganModelNode::obstaclePosesCallback(const msgs::NamedPoseArray::ConstPtr& msg) {
+  guard("OBSTACLE_POSES", [&] {
+    std::vector<NamedIsometry> poses = fromMessage(*msg);
+    const std::string& frame = msg->header.frame_id;
+    if (!frame.empty() && frame != options_.patient_frame) {
+      geometry_msgs::TransformStamped t;
+      try {
+        t = tf_buffer_.lookupTransform(options_.patient_frame, frame, ::ros::Time(0));
+      } catch (const tf2::TransformException& e) {
+        throw core::NotFound("no transform from '" + frame + "' to '" + options_.patient_frame +
+                             "': " + e.what());
+      }
+      const core::Isometry3 to_patient = tf2::transformToEigen(t);
+      for (auto& p : poses) p.pose = to_patient * p.pose;
+    }
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    for (const auto& p : poses) world_->setObstaclePose(p.name, p.pose);
+  });
+}
+
+void OrganModelNode::boundaryMeshCallback(const msgs::NamedMesh::ConstPtr& msg) {
+  guard("BOUNDARY_MESH", [&] {
+    if (!msg->header.frame_id.empty() && msg->header.frame_id != options_.patient_frame) {
+      throw core::InvalidArgument("boundary mesh in frame '" + msg->header.frame_id +
+                                  "': must be in '" + options_.patient_frame + "'");
+    }
+    checkMeshSize(msg->mesh, options_);
+    ReconstructRequest r;
+    r.organ = msg->name;
+    r.has_mesh = true;
+    r.mesh = fromMessage(*msg).mesh;
+    const msgs::ReconstructionReport report = reconstruct(r);
+    ROS_INFO("POM_RECONSTRUCTED: %s from ~%s: %u particles in %.2f s", r.organ.c_str(),
+             kBoundaryMeshTopic, report.particles, report.seconds);
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Services.
+
+const core::OrganConfig& OrganModelNode::organConfig(const std::string& organ) const {
+  for (const auto& o : scene_.organs) {
+    if (o.name == organ) return o;
+  }
+  std::string names;
+  for (const auto& o : scene_.organs) names += (names.empty() ? "" : ", ") + o.name;
+  throw core::NotFound("unknown organ '" + organ + "' (organs: " + names + ")");
+}
+
+msgs::ReconstructionReport OrganModelNode::reconstruct(const ReconstructRequest& request) {
+  const core::OrganConfig& config = organConfig(request.organ);
+  BusyGuard busy(busy_mutex_, busy_organs_, request.organ);
+  ReconstructRequest r = request;
+  r.max_file_bytes = static_cast<std::uint64_t>(options_.max_file_bytes);
+  r.max_triangles = static_cast<std::size_t>(options_.max_request_triangles);
+  r.max_particles = static_cast<std::size_t>(options_.max_particles);
+  auto last_log = Clock::now() - std::chrono::seconds(10);
+  const std::string organ = request.organ;
+  // The long part, without the World lock: the simulation and publishing go on
+  // meanwhile.
+  core::OrganReconstruction rec =
+      runReconstruction(r, config, [&](const core::ReconstructionProgress& p) {
+        if (Clock::now() - last_log < std::chrono::seconds(1)) return;
+        last_log = Clock::now();
+        ROS_INFO("POM_PROGRESS: %s layer %s %s: %zu particles (%.0f%%)", organ.c_str(),
+                 p.layer_name.c_str(), p.phase.c_str(), p.particles, 100.0 * p.fraction);
+      });
+  {
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    const std::size_t others = world_->particles().size();
+    if (others + rec.particles.size() > static_cast<std::size_t>(options_.max_particles)) {
+      throw core::LimitExceeded(
+          "the model would hold " + std::to_string(others + rec.particles.size()) +
+          " particles, above max_particles " + std::to_string(options_.max_particles));
+    }
+    world_->replaceOrgan(request.organ, rec);  // unchanged on throw
+    markers_need_reset_ = true;
+  }
+  msgs::ReconstructionReport report = toMessage(rec.report, request.organ, rec.source);
+  report_pub_.publish(report);
+  return report;
+}
+
+bool OrganModelNode::reconstructService(msgs::Reconstruct::Request& req,
+                                        msgs::Reconstruct::Response& res) {
+  return answer("RECONSTRUCT", res, [&] {
+    const bool has_mesh = !req.mesh.vertices.empty() || !req.mesh.triangles.empty();
+    if (has_mesh && !req.mesh_uri.empty()) {
+      throw core::InvalidArgument("give either 'mesh' or 'mesh_uri', not both");
+    }
+    if (!std::isfinite(req.precision) || req.precision < 0.0) {
+      throw core::InvalidArgument("precision must be finite and >= 0 (0 = configured)");
+    }
+    ReconstructRequest r;
+    r.organ = req.organ;
+    organConfig(r.organ);  // NotFound before any work
+    r.units = req.units;
+    if (!r.units.empty()) unitScale(r.units);  // refuse unknown units early
+    r.precision = req.precision;
+    r.layers_yaml = req.layers_yaml;
+    r.roi = req.roi;
+    if (has_mesh) {
+      checkMeshSize(req.mesh, options_);
+      r.has_mesh = true;
+      r.mesh = fromMessage(req.mesh, unitScale(req.units, 1.0));
+    } else if (!req.mesh_uri.empty()) {
+      r.file = resolveAllowedPath(req.mesh_uri, options_.allowed_mesh_dirs, PathUse::kRead,
+                                  static_cast<std::uintmax_t>(options_.max_file_bytes));
+    }
+    res.report = reconstruct(r);
+    std::ostringstream os;
+    os << "reconstructed '" << r.organ << "': " << res.report.particles << " particles in "
+       << res.report.seconds << " s";
+    res.message = os.str();
+  });
+}
+
+bool OrganModelNode::setObstacleMotionService(msgs::SetObstacleMotion::Request& req,
+                                              msgs::SetObstacleMotion::Response& res) {
+  return answer("SET_OBSTACLE_MOTION", res, [&] {
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    world_->setObstacleMotion(req.obstacle, req.motion_yaml);
+    res.message = "motion of '" + req.obstacle + "' set";
+  });
+}
+
+bool OrganModelNode::setRespirationService(msgs::SetRespiration::Request& req,
+                                           msgs::SetRespiration::Response& res) {
+  return answer("SET_RESPIRATION", res, [&] {
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    world_->setRespiration(req.driver_yaml);
+    res.message = "respiration driver set";
+  });
+}
+
+bool OrganModelNode::addParticlesService(msgs::AddParticles::Request& req,
+                                         msgs::AddParticles::Response& res) {
+  return answer("ADD_PARTICLES", res, [&] {
+    const core::Vec3 where = toVec3(req.where, "where");
+    if (!(req.region_radius > 0.0) || !std::isfinite(req.region_radius)) {
+      throw core::InvalidArgument("region_radius must be finite and > 0");
+    }
+    if (req.count <= 0) throw core::InvalidArgument("count must be > 0");
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    if (static_cast<std::int64_t>(world_->particles().size()) + req.count >
+        options_.max_particles) {
+      throw core::LimitExceeded("adding " + std::to_string(req.count) +
+                                " particles would exceed max_particles " +
+                                std::to_string(options_.max_particles));
+    }
+    res.changed = world_->addParticles(req.organ, where, req.region_radius, req.count);
+    markers_need_reset_ = true;
+    res.message = "added " + std::to_string(res.changed) + " particles to '" + req.organ + "'";
+  });
+}
+
+bool OrganModelNode::removeParticlesService(msgs::RemoveParticles::Request& req,
+                                            msgs::RemoveParticles::Response& res) {
+  return answer("REMOVE_PARTICLES", res, [&] {
+    const core::Vec3 where = toVec3(req.where, "where");
+    if (!(req.region_radius > 0.0) || !std::isfinite(req.region_radius)) {
+      throw core::InvalidArgument("region_radius must be finite and > 0");
+    }
+    if (req.count <= 0) throw core::InvalidArgument("count must be > 0");
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    res.changed = world_->removeParticles(req.organ, where, req.region_radius, req.count);
+    markers_need_reset_ = true;
+    res.message = "removed " + std::to_string(res.changed) + " particles from '" + req.organ + "'";
+  });
+}
+
+bool OrganModelNode::resetService(msgs::Reset::Request&, msgs::Reset::Response& res) {
+  return answer("RESET", res, [&] {
+    {
+      std::lock_guard<std::mutex> lock(world_mutex_);
+      world_->reset();
+      markers_need_reset_ = true;
+    }
+    rebase_ = true;
+    res.message = "back to rest, time 0";
+  });
+}
+
+bool OrganModelNode::getModelInfoService(msgs::GetModelInfo::Request& req,
+                                         msgs::GetModelInfo::Response& res) {
+  return answer("GET_MODEL_INFO", res, [&] {
+    if (!req.organ.empty()) organConfig(req.organ);
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    res.sim_time = world_->time();
+    res.dt = world_->dt();
+    res.paused = paused_;
+    for (const auto& o : world_->obstacles()) res.obstacles.push_back(o.name);
+    for (const auto& m : world_->metrics()) {
+      if (!req.organ.empty() && m.name != req.organ) continue;
+      res.states.push_back(toMessage(m));
+      try {
+        const auto& rec = world_->organReconstruction(m.name);
+        res.reports.push_back(toMessage(rec.report, m.name, rec.source));
+      } catch (const core::Error&) {
+        msgs::ReconstructionReport empty;
+        empty.organ = m.name;
+        empty.boundary = "(no model)";
+        res.reports.push_back(empty);
+      }
+    }
+    res.message = std::to_string(res.states.size()) + " organs";
+  });
+}
+
+bool OrganModelNode::saveModelService(msgs::SaveModel::Request& req,
+                                      msgs::SaveModel::Response& res) {
+  return answer("SAVE_MODEL", res, [&] {
+    const std::string path =
+        resolveAllowedPath(req.path, options_.allowed_model_dirs, PathUse::kWrite, 0);
+    std::lock_guard<std::mutex> lock(world_mutex_);
+    world_->save(path);
+    res.message = "saved to " + path;
+  });
+}
+
+bool OrganModelNode::loadModelService(msgs::LoadModel::Request& req,
+                                      msgs::LoadModel::Response& res) {
+  return answer("LOAD_MODEL", res, [&] {
+    const std::string path =
+        resolveAllowedPath(req.path, options_.allowed_model_dirs, PathUse::kRead,
+                           static_cast<std::uintmax_t>(options_.max_file_bytes));
+    {
+      std::lock_guard<std::mutex> lock(world_mutex_);
+      world_->load(path);  // validated; unchanged on throw
+      markers_need_reset_ = true;
+    }
+    rebase_ = true;
+    res.message = "loaded " + path;
+  });
+}
+
+bool OrganModelNode::pauseService(msgs::Trigger::Request&, msgs::Trigger::Response& res) {
+  return answer("PAUSE", res, [&] {
+    paused_ = true;
+    res.message = "paused";
+  });
+}
+
+bool OrganModelNode::resumeService(msgs::Trigger::Request&, msgs::Trigger::Response& res) {
+  return answer("RESUME", res, [&] {
+    paused_ = false;
+    rebase_ = true;
+    sim_wait_.notify_all();
+    res.message = "running";
+  });
+}
+
+}  // namespace particle_organ_model_ros

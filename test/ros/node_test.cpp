@@ -1,0 +1,334 @@
+// rostest of organ_model_node (test/ros/node.test starts the node on test/ros/sphere_demo.yaml).
+// Waiting is always for a condition (a message with a later stamp, a value reached), bounded by a
+// timeout; the .test file has a time limit on top.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include <cmath>
+#include <functional>
+#include <mutex>
+
+#include "particle_organ_model/GetModelInfo.h"
+#include "particle_organ_model/OrganStateArray.h"
+#include "particle_organ_model/OrganSurfaceArray.h"
+#include "particle_organ_model/Reconstruct.h"
+#include "particle_organ_model/Reset.h"
+#include "particle_organ_model/RespirationSample.h"
+#include "particle_organ_model/StatusCode.h"
+#include "particle_organ_model/Trigger.h"
+
+namespace pom = particle_organ_model;
+
+namespace {
+
+const std::string kNode = "/organ_model/";
+const double kSphereRadius = 0.03;  // [m] the sphere sent to ~reconstruct
+const double kSphereZ = 0.25;       // [m] its centre, away from everything else
+
+// An icosphere of radius r centred at c (level 2 subdivision: 320 triangles), outward oriented.
+shape_msgs::Mesh icosphere(double r, const Eigen::Vector3d& c, int levels = 2) {
+  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+  for (auto& p : v) p.normalize();
+  for (int l = 0; l < levels; ++l) {
+    std::map<std::pair<int, int>, int> mid;
+    auto midpoint = [&](int a, int b) {
+      const auto key = std::minmax(a, b);
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      v.push_back((v[a] + v[b]).normalized());
+      return mid[key] = static_cast<int>(v.size()) - 1;
+    };
+    std::vector<std::array<int, 3>> g;
+    for (const auto& tri : f) {
+      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]),
+                c2 = midpoint(tri[2], tri[0]);
+      g.push_back({tri[0], a, c2});
+      g.push_back({tri[1], b, a});
+      g.push_back({tri[2], c2, b});
+      g.push_back({a, b, c2});
+    }
+    f = g;
+  }
+  shape_msgs::Mesh m;
+  for (const auto& p : v) {
+    geometry_msgs::Point q;
+    q.x = c.x() + r * p.x();
+    q.y = c.y() + r * p.y();
+    q.z = c.z() + r * p.z();
+    m.vertices.push_back(q);
+  }
+  for (const auto& tri : f) {
+    shape_msgs::MeshTriangle mt;
+    mt.vertex_indices = {static_cast<uint32_t>(tri[0]), static_cast<uint32_t>(tri[1]),
+                         static_cast<uint32_t>(tri[2])};
+    m.triangles.push_back(mt);
+  }
+  return m;
+}
+
+// The latest message of a topic, with the time it arrived.
+template <typename M>
+class Latest {
+ public:
+  Latest(ros::NodeHandle& nh, const std::string& topic) {
+    sub_ = nh.subscribe<M>(topic, 2, [this](const typename M::ConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      msg_ = m;
+      ++count_;
+    });
+  }
+  typename M::ConstPtr get() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return msg_;
+  }
+  /// Waits for a message stamped after `after` that satisfies `pred`; null on timeout.
+  typename M::ConstPtr waitFor(const ros::Time& after, double timeout_s,
+                               std::function<bool(const M&)> pred = {}) {
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s);
+    while (ros::ok() && ros::WallTime::now() < deadline) {
+      auto m = get();
+      if (m && m->header.stamp > after && (!pred || pred(*m))) return m;
+      ros::WallDuration(0.01).sleep();
+    }
+    return nullptr;
+  }
+
+ private:
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  typename M::ConstPtr msg_;
+  int count_ = 0;
+};
+
+template <typename S>
+S call(const std::string& name, S srv = S()) {
+  EXPECT_TRUE(ros::service::waitForService(kNode + name, ros::Duration(60.0))) << name;
+  EXPECT_TRUE(ros::service::call(kNode + name, srv)) << name;
+  return srv;
+}
+
+struct CloudStats {
+  std::size_t n = 0;
+  double max_dist = 0.0;  // from the sphere centre, points of `organ`
+  std::size_t organ_points = 0;
+};
+
+CloudStats cloudStats(const sensor_msgs::PointCloud2& cloud, int organ, const Eigen::Vector3d& c) {
+  CloudStats s;
+  s.n = cloud.width * cloud.height;
+  sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z");
+  sensor_msgs::PointCloud2ConstIterator<int32_t> o(cloud, "organ");
+  for (std::size_t i = 0; i < s.n; ++i, ++x, ++y, ++z, ++o) {
+    if (*o != organ) continue;
+    ++s.organ_points;
+    s.max_dist = std::max(s.max_dist, (Eigen::Vector3d(*x, *y, *z) - c).norm());
+  }
+  return s;
+}
+
+int organIndex(const std::string& name) {
+  auto info = call<pom::GetModelInfo>("get_model_info");
+  for (std::size_t i = 0; i < info.response.states.size(); ++i) {
+    if (info.response.states[i].name == name) return static_cast<int>(i);
+  }
+  ADD_FAILURE() << "no organ " << name;
+  return -1;
+}
+
+double surfaceMinZ(const pom::OrganSurfaceArray& a, const std::string& organ) {
+  for (const auto& s : a.surfaces) {
+    if (s.name != organ) continue;
+    double z = 1e9;
+    for (const auto& v : s.mesh.vertices) z = std::min(z, v.z);
+    return z;
+  }
+  return std::nan("");
+}
+
+class NodeTest : public ::testing::Test {
+ protected:
+  ros::NodeHandle nh_;
+};
+
+}  // namespace
+
+TEST_F(NodeTest, StartsWithTheConfigAndPublishes) {
+  Latest<pom::OrganStateArray> state(nh_, kNode + "state");
+  Latest<sensor_msgs::PointCloud2> cloud(nh_, kNode + "particles");
+  Latest<visualization_msgs::MarkerArray> markers(nh_, kNode + "markers");
+  auto s = state.waitFor(ros::Time(0), 60.0);
+  ASSERT_TRUE(s);
+  EXPECT_EQ("patient", s->header.frame_id);
+  ASSERT_EQ(2u, s->organs.size());
+  for (const auto& o : s->organs) {
+    EXPECT_GT(o.particles, 10u) << o.name;
+    EXPECT_GT(o.volume, 0.0) << o.name;
+  }
+  auto c = cloud.waitFor(ros::Time(0), 30.0);
+  ASSERT_TRUE(c);
+  std::vector<std::string> fields;
+  for (const auto& f : c->fields) fields.push_back(f.name);
+  EXPECT_EQ((std::vector<std::string>{"x", "y", "z", "radius", "organ", "layer", "zone"}), fields);
+  auto m = markers.waitFor(ros::Time(0), 30.0);
+  ASSERT_TRUE(m);
+  std::set<std::string> ns;
+  for (const auto& mk : m->markers) ns.insert(mk.ns);
+  EXPECT_TRUE(ns.count("organ/blob"));
+  EXPECT_TRUE(ns.count("organ/liver"));
+  EXPECT_TRUE(ns.count("obstacles"));
+}
+
+TEST_F(NodeTest, ReconstructASphereMeshAnswersCountsAndTheCloudLiesInside) {
+  Latest<sensor_msgs::PointCloud2> cloud(nh_, kNode + "particles");
+  const Eigen::Vector3d centre(0.0, 0.0, kSphereZ);
+  EXPECT_EQ(pom::StatusCode::OK, call<pom::Trigger>("pause").response.code);
+  pom::Reconstruct r;
+  r.request.organ = "blob";
+  r.request.mesh = icosphere(kSphereRadius, centre);
+  r.request.units = "m";
+  r.request.precision = 0.004;
+  r = call("reconstruct", r);
+  ASSERT_EQ(pom::StatusCode::OK, r.response.code) << r.response.message;
+  const auto& rep = r.response.report;
+  EXPECT_EQ("blob", rep.organ);
+  EXPECT_GT(rep.particles, 50u);
+  ASSERT_FALSE(rep.layers.empty());
+  std::size_t sum = 0;
+  for (const auto& l : rep.layers) sum += l.count;
+  EXPECT_EQ(rep.particles, sum);
+  EXPECT_EQ(0u, rep.outside);
+  EXPECT_GT(rep.filled_fraction, 0.2);
+  EXPECT_LE(rep.filled_fraction, 1.0);
+  const ros::Time after = ros::Time::now();
+  const int blob = organIndex("blob");
+  auto c = cloud.waitFor(after, 30.0);
+  ASSERT_TRUE(c);
+  const CloudStats st = cloudStats(*c, blob, centre);
+  EXPECT_EQ(rep.particles, st.organ_points);
+  // Every particle centre inside the sphere (float32 coordinates: 1e-6 m slack).
+  EXPECT_LE(st.max_dist, kSphereRadius + 1e-6);
+  EXPECT_EQ(pom::StatusCode::OK, call<pom::Trigger>("resume").response.code);
+}
+
+TEST_F(NodeTest, BadReconstructionsAnswerAnErrorAndKeepThePreviousModel) {
+  Latest<sensor_msgs::PointCloud2> cloud(nh_, kNode + "particles");
+  EXPECT_EQ(pom::StatusCode::OK, call<pom::Trigger>("pause").response.code);
+  const Eigen::Vector3d centre(0.0, 0.0, kSphereZ);
+  pom::Reconstruct good;
+  good.request.organ = "blob";
+  good.request.mesh = icosphere(kSphereRadius, centre);
+  good.request.precision = 0.004;
+  good = call("reconstruct", good);
+  ASSERT_EQ(pom::StatusCode::OK, good.response.code) << good.response.message;
+  const int blob = organIndex("blob");
+
+  // NaN vertex.
+  pom::Reconstruct nan_mesh;
+  nan_mesh.request.organ = "blob";
+  nan_mesh.request.mesh = icosphere(kSphereRadius, centre);
+  nan_mesh.request.mesh.vertices[7].y = std::nan("");
+  nan_mesh = call("reconstruct", nan_mesh);
+  EXPECT_EQ(pom::StatusCode::INVALID_ARGUMENT, nan_mesh.response.code);
+  EXPECT_NE(std::string::npos, nan_mesh.response.message.find("vertices[7]"))
+      << nan_mesh.response.message;
+  // A flat (zero volume) mesh.
+  pom::Reconstruct flat;
+  flat.request.organ = "blob";
+  flat.request.mesh = icosphere(kSphereRadius, centre);
+  for (auto& v : flat.request.mesh.vertices) v.z = kSphereZ;
+  flat = call("reconstruct", flat);
+  EXPECT_NE(pom::StatusCode::OK, flat.response.code);
+  EXPECT_FALSE(flat.response.message.empty());
+  // A triangle index out of range.
+  pom::Reconstruct bad_index;
+  bad_index.request.organ = "blob";
+  bad_index.request.mesh = icosphere(kSphereRadius, centre);
+  bad_index.request.mesh.triangles[3].vertex_indices[2] = 100000;
+  bad_index = call("reconstruct", bad_index);
+  EXPECT_EQ(pom::StatusCode::INVALID_ARGUMENT, bad_index.response.code);
+  // A file outside the allowed directories, one that does not exist, and an unknown organ.
+  pom::Reconstruct outside;
+  outside.request.organ = "blob";
+  outside.request.mesh_uri = "/etc/passwd";
+  outside = call("reconstruct", outside);
+  EXPECT_EQ(pom::StatusCode::ACCESS_DENIED, outside.response.code) << outside.response.message;
+  pom::Reconstruct not_a_mesh;
+  not_a_mesh.request.organ = "blob";
+  not_a_mesh.request.mesh_uri = "package://particle_organ_model/test/ros/not_a_mesh.stl";
+  not_a_mesh = call("reconstruct", not_a_mesh);
+  EXPECT_NE(pom::StatusCode::OK, not_a_mesh.response.code);
+  EXPECT_NE(std::string::npos, not_a_mesh.response.message.find("not_a_mesh"))
+      << not_a_mesh.response.message;
+  pom::Reconstruct unknown;
+  unknown.request.organ = "spleen";
+  unknown.request.mesh = icosphere(kSphereRadius, centre);
+  unknown = call("reconstruct", unknown);
+  EXPECT_EQ(pom::StatusCode::NOT_FOUND, unknown.response.code);
+  EXPECT_NE(std::string::npos, unknown.response.message.find("spleen"));
+
+  // The previous model is still the one published.
+  auto c = cloud.waitFor(ros::Time::now(), 30.0);
+  ASSERT_TRUE(c);
+  const CloudStats st = cloudStats(*c, blob, centre);
+  EXPECT_EQ(good.response.report.particles, st.organ_points);
+  EXPECT_LE(st.max_dist, kSphereRadius + 1e-6);
+  EXPECT_EQ(pom::StatusCode::OK, call<pom::Trigger>("resume").response.code);
+}
+
+TEST_F(NodeTest, RespirationMovesTheObstacleAndTheSurfaceFollows) {
+  Latest<pom::OrganSurfaceArray> surfaces(nh_, kNode + "surfaces");
+  Latest<pom::OrganStateArray> state(nh_, kNode + "state");
+  ros::Publisher pub = nh_.advertise<pom::RespirationSample>(kNode + "respiration_signal", 10);
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(10.0);
+  while (pub.getNumSubscribers() == 0 && ros::WallTime::now() < deadline) {
+    ros::WallDuration(0.01).sleep();
+  }
+  ASSERT_GT(pub.getNumSubscribers(), 0u);
+  auto send = [&](double a) {
+    pom::RespirationSample s;
+    s.header.stamp = ros::Time::now();
+    s.amplitude = a;
+    pub.publish(s);
+    return s.header.stamp;
+  };
+  // Exhale, settled: the state reflects the sample.
+  ros::Time stamp = send(0.0);
+  ASSERT_TRUE(state.waitFor(stamp, 30.0, [&](const pom::OrganStateArray& s) {
+    return s.respiration_stamp >= stamp && std::abs(s.respiration_amplitude) < 1e-9;
+  }));
+  auto before = surfaces.waitFor(ros::Time::now(), 30.0);
+  ASSERT_TRUE(before);
+  const double z0 = surfaceMinZ(*before, "liver");
+  ASSERT_TRUE(std::isfinite(z0));
+  // Inhale: the plate under the liver rises by `travel` (10 mm); the liver's lowest point follows.
+  stamp = send(1.0);
+  auto after = surfaces.waitFor(stamp, 40.0, [&](const pom::OrganSurfaceArray& a) {
+    return surfaceMinZ(a, "liver") > z0 + 0.005;
+  });
+  ASSERT_TRUE(after) << "the liver's surface did not rise by 5 mm (from z = " << z0 << ")";
+  // ... and the obstacle moved with it.
+  auto s = state.waitFor(
+      stamp, 10.0, [&](const pom::OrganStateArray& m) { return m.respiration_amplitude > 0.99; });
+  ASSERT_TRUE(s);
+  send(0.0);
+}
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "organ_model_node_test");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  const int r = RUN_ALL_TESTS();
+  ros::shutdown();
+  return r;
+}
