@@ -1,13 +1,15 @@
-// organ_model_node: the ROS node of the particle organ model (see
-// docs/node.md).
-#include "particle_organ_model/ros/organ_model_node.hpp"
-
+// organ_model_node: the ROS node of the particle organ model (see docs/node.md).
 #include <ros/ros.h>
+
+#include "particle_organ_model/ros/organ_model_node.hpp"
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "organ_model");
+  // Outlives the node object: the last NodeHandle going away shuts ROS (and its logging) down,
+  // and the refusal below must still be printed.
+  ros::NodeHandle nh;
   try {
-    particle_organ_model_ros::OrganModelNode node(ros::NodeHandle(), ros::NodeHandle("~"));
+    particle_organ_model_ros::OrganModelNode node(nh, ros::NodeHandle("~"));
     ros::AsyncSpinner spinner(4);  // a long ~reconstruct must not stop the other callbacks
     spinner.start();
     ros::waitForShutdown();

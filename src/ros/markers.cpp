@@ -47,9 +47,17 @@ visualization_msgs::Marker triangleList(const std_msgs::Header& header, const st
   visualization_msgs::Marker m =
       baseMarker(header, ns, id, visualization_msgs::Marker::TRIANGLE_LIST);
   m.color = color;
+  // rviz lights a triangle by the normal of its winding: an inside-out mesh (negative enclosed
+  // volume) is drawn with the winding reversed so that its outside is lit.
+  double six_volume = 0.0;
+  for (const core::Triangle& t : mesh.triangles) {
+    six_volume += mesh.vertices[t[0]].dot(mesh.vertices[t[1]].cross(mesh.vertices[t[2]]));
+  }
+  const int order[2][3] = {{0, 1, 2}, {0, 2, 1}};
+  const int* o = order[six_volume < 0.0 ? 1 : 0];
   m.points.reserve(3 * mesh.triangles.size());
   for (const core::Triangle& t : mesh.triangles) {
-    for (int k = 0; k < 3; ++k) m.points.push_back(point(mesh.vertices[t[k]], what));
+    for (int k = 0; k < 3; ++k) m.points.push_back(point(mesh.vertices[t[o[k]]], what));
   }
   return m;
 }
@@ -89,6 +97,13 @@ void MarkerOptions::validate() const {
   }
 }
 
+std_msgs::ColorRGBA layerColor(const std::string& name, int layer) {
+  if (name == "nucleus") return layerColor(0);
+  if (name == "derm") return layerColor(1);
+  if (name == "skin") return layerColor(2);
+  return layerColor(layer);
+}
+
 std_msgs::ColorRGBA layerColor(int layer) {
   // Saturated primaries for the three default layers so that they are easy to tell apart (and to
   // find in a screenshot); further layers from a fixed palette.
@@ -103,12 +118,14 @@ std_msgs::ColorRGBA layerColor(int layer) {
 }
 
 std_msgs::ColorRGBA organColor(int index) {
-  static const std::array<std::array<float, 3>, 6> kPalette = {{{0.95f, 0.60f, 0.45f},
-                                                                {0.60f, 0.75f, 0.95f},
-                                                                {0.70f, 0.45f, 0.30f},
-                                                                {0.95f, 0.90f, 0.60f},
-                                                                {0.75f, 0.60f, 0.90f},
-                                                                {0.55f, 0.90f, 0.70f}}};
+  // Pale, low-saturation tones: translucent over the particles, and never mistaken for a layer
+  // colour.
+  static const std::array<std::array<float, 3>, 6> kPalette = {{{0.95f, 0.78f, 0.60f},
+                                                                {0.85f, 0.85f, 0.55f},
+                                                                {0.82f, 0.65f, 0.82f},
+                                                                {0.62f, 0.85f, 0.80f},
+                                                                {0.92f, 0.65f, 0.65f},
+                                                                {0.78f, 0.78f, 0.78f}}};
   const auto& c = kPalette[static_cast<std::size_t>(std::abs(index)) % kPalette.size()];
   return rgba(c[0], c[1], c[2]);
 }
@@ -162,7 +179,11 @@ visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
         g.marker =
             baseMarker(header, kOrganMarkerNamespacePrefix + organName(key.first),
                        kLayerMarkerIdBase + key.second, visualization_msgs::Marker::SPHERE_LIST);
-        g.marker.color = layerColor(key.second);
+        const std::size_t organ = static_cast<std::size_t>(std::max(key.first, 0));
+        const std::size_t layer = static_cast<std::size_t>(std::max(key.second, 0));
+        const bool named =
+            organ < input.layer_names.size() && layer < input.layer_names[organ].size();
+        g.marker.color = layerColor(named ? input.layer_names[organ][layer] : "", key.second);
         it = groups.emplace(key, std::move(g)).first;
       }
       it->second.marker.points.push_back(point(p.position[i], "particle"));

@@ -306,6 +306,18 @@ OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
   if (want_particles) s.particles = world_->particles();
   if (want_surfaces) s.surfaces = world_->surfaces();
   if (want_obstacles) s.obstacles = world_->obstacles();
+  if (want_obstacles) {
+    for (const auto& name : s.organ_names) {
+      s.layer_names.emplace_back();
+      try {
+        for (const auto& l : world_->organReconstruction(name).layers) {
+          s.layer_names.back().push_back(l.name);
+        }
+      } catch (const core::Error&) {
+        // No model yet: colours by index.
+      }
+    }
+  }
   s.metrics = world_->metrics();
   return s;
 }
@@ -338,6 +350,7 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
       }
       MarkerInput in;
       in.organ_names = s.organ_names;
+      in.layer_names = s.layer_names;
       in.particles = &s.particles;
       in.surfaces = &s.surfaces;
       in.obstacles = &s.obstacles;

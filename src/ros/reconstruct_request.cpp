@@ -59,7 +59,11 @@ core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfi
   if (!config.mesh_file.empty()) {
     return meshFileBoundary(config.mesh_file, unitsOf(r.units, config.mesh_units), config.pose, r);
   }
-  if (!config.shape.empty()) return core::parseShape(config.shape)->withPose(config.pose);
+  if (!config.shape.empty()) {
+    // The organ's pose places the shape (whose spec may carry its own centre and axis).
+    const core::ImplicitShapePtr shape = core::parseShape(config.shape);
+    return shape->withPose(config.pose * shape->pose());
+  }
   throw core::InvalidArgument("organ '" + r.organ +
                               "' has no configured mesh or shape: give 'mesh' or 'mesh_uri'");
 }

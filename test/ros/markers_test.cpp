@@ -108,6 +108,41 @@ TEST(Markers, OneNamespacePerOrganWithSurfaceLayersAndLabel) {
   EXPECT_EQ(4u + 3u + 2u, a.markers.size());
 }
 
+TEST(Markers, LayersAreColouredByNameWhenKnown) {
+  Scene s = makeScene();
+  pom_ros::MarkerInput in = s.input();
+  // The liver has one layer only, named "skin" (index 0): it is drawn in the skin colour.
+  in.layer_names = {{"skin"}, {}};
+  for (auto& l : s.particles.layer) l = 0;
+  const auto a = pom_ros::buildMarkers(in, std_msgs::Header(), pom_ros::MarkerOptions(), false);
+  const Marker* liver = find(a, "organ/liver", pom_ros::kLayerMarkerIdBase + 0);
+  ASSERT_NE(nullptr, liver);
+  EXPECT_FLOAT_EQ(pom_ros::layerColor(2).b, liver->color.b);
+  EXPECT_FLOAT_EQ(pom_ros::layerColor(2).r, liver->color.r);
+  const Marker* lung = find(a, "organ/lung", pom_ros::kLayerMarkerIdBase + 0);
+  ASSERT_NE(nullptr, lung);
+  EXPECT_FLOAT_EQ(pom_ros::layerColor(0).r, lung->color.r);  // no names: by index
+  EXPECT_FLOAT_EQ(pom_ros::layerColor(1).g, pom_ros::layerColor("derm", 7).g);
+}
+
+TEST(Markers, InsideOutSurfacesAreDrawnOutsideOut) {
+  Scene s = makeScene();
+  for (auto& t : s.surfaces[0].mesh.triangles) std::swap(t[1], t[2]);  // inside out
+  const auto a =
+      pom_ros::buildMarkers(s.input(), std_msgs::Header(), pom_ros::MarkerOptions(), false);
+  const Marker* surf = find(a, "organ/liver", pom_ros::kSurfaceMarkerId);
+  ASSERT_NE(nullptr, surf);
+  // Signed volume of the drawn triangles is positive again.
+  double six_v = 0.0;
+  for (std::size_t i = 0; i + 2 < surf->points.size(); i += 3) {
+    const auto& p = surf->points;
+    const core::Vec3 a0(p[i].x, p[i].y, p[i].z), b0(p[i + 1].x, p[i + 1].y, p[i + 1].z),
+        c0(p[i + 2].x, p[i + 2].y, p[i + 2].z);
+    six_v += a0.dot(b0.cross(c0));
+  }
+  EXPECT_NEAR(0.1 * 0.1 * 0.1, six_v, 1e-12);  // tetra of edge 0.1: 6 V = s^3
+}
+
 TEST(Markers, LayerColoursAreDistinct) {
   for (int i = 0; i < 6; ++i) {
     for (int j = i + 1; j < 6; ++j) {

@@ -7,9 +7,14 @@
 #include <sensor_msgs/point_cloud2_iterator.h>
 #include <visualization_msgs/MarkerArray.h>
 
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
 #include <cmath>
 #include <functional>
+#include <map>
 #include <mutex>
+#include <set>
 
 #include "particle_organ_model/GetModelInfo.h"
 #include "particle_organ_model/OrganStateArray.h"
@@ -76,6 +81,14 @@ shape_msgs::Mesh icosphere(double r, const Eigen::Vector3d& c, int levels = 2) {
   return m;
 }
 
+ros::Time stampOf(const visualization_msgs::MarkerArray& m) {
+  return m.markers.empty() ? ros::Time(0) : m.markers.back().header.stamp;
+}
+template <typename M>
+ros::Time stampOf(const M& m) {
+  return m.header.stamp;
+}
+
 // The latest message of a topic, with the time it arrived.
 template <typename M>
 class Latest {
@@ -97,7 +110,7 @@ class Latest {
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s);
     while (ros::ok() && ros::WallTime::now() < deadline) {
       auto m = get();
-      if (m && m->header.stamp > after && (!pred || pred(*m))) return m;
+      if (m && stampOf(*m) > after && (!pred || pred(*m))) return m;
       ros::WallDuration(0.01).sleep();
     }
     return nullptr;

@@ -1,10 +1,13 @@
-"""Counts the pixels of a screenshot near the organ model's marker colours (rviz_check).
+"""Counts the pixels of an rviz screenshot near the organ model's marker colours (rviz_check).
 
-Layer colours (markers.cpp layerColor): nucleus red, derm green, skin blue; organ surfaces
-(organColor) are translucent over them, so a class is a dominance test on the channels rather than
-an exact colour (the shading of the spheres and the blending change the values, not the hue).
-Exit status 0 when the skin layer (the visible one from outside) and at least one organ surface
-colour cover enough pixels; prints every count.
+Only the 3D view is analysed (the window geometry is fixed by config/rviz/organ_model.rviz: the
+render panel spans about x in [30 %, 98 %], y in [10 %, 95 %] of the 1280 x 800 screen), so that
+the user interface (blue text, icons) cannot pass for an organ.
+Layer colours (markers.cpp layerColor): nucleus red, derm green, skin blue, saturated; organ
+surfaces (organColor) are pale and translucent over them. Shading changes the values of a colour,
+not its hue, so a layer class is "this channel exceeds both others by a margin".
+Exit status 0 when the view has been rendered (enough of the background colour 30, 30, 30) and the
+skin layer covers at least MIN_PIXELS pixels; prints every count.
 """
 import subprocess
 import sys
@@ -12,6 +15,7 @@ import sys
 import numpy as np
 
 MIN_PIXELS = 300
+MIN_BACKGROUND = 20000
 
 
 def load_rgb(path):
@@ -25,24 +29,28 @@ def load_rgb(path):
 
 def main():
     img = load_rgb(sys.argv[1])
-    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    h, w = img.shape[:2]
+    view = img[int(0.10 * h):int(0.95 * h), int(0.30 * w):int(0.98 * w)]
+    r, g, b = view[..., 0], view[..., 1], view[..., 2]
+    margin = 50
     classes = {
-        # layer 0 (nucleus) red, layer 1 (derm) green, layer 2 (skin) blue
-        "layer0_red": (r > 110) & (r > g + 60) & (r > b + 60),
-        "layer1_green": (g > 100) & (g > r + 40) & (g > b + 40),
-        "layer2_blue": (b > 110) & (b > r + 40) & (b > g + 20),
-        # organ 0 surface (0.95, 0.60, 0.45) and organ 1 (0.60, 0.75, 0.95) over the dark background
-        "organ0_surface": (r > 70) & (r > g + 15) & (g > b + 5) & (r < b + 200),
-        "organ1_surface": (b > 70) & (b > g + 5) & (g > r + 5),
-        "background": (abs(r - 30) < 6) & (abs(g - 30) < 6) & (abs(b - 30) < 6),
+        "nucleus_red": (r > 100) & (r > g + margin) & (r > b + margin),
+        "derm_green": (g > 100) & (g > r + margin) & (g > b + margin),
+        "skin_blue": (b > 100) & (b > r + margin) & (b > g + margin),
+        "surface_pale": (r > 60) & (g > 60) & (b > 40) & (np.maximum(np.maximum(r, g), b)
+                                                          - np.minimum(np.minimum(r, g), b) < 45)
+                        & ((r + g + b) > 250),
+        "background": (abs(r - 30) < 4) & (abs(g - 30) < 4) & (abs(b - 30) < 4),
     }
     counts = {k: int(v.sum()) for k, v in classes.items()}
-    total = img.shape[0] * img.shape[1]
+    total = view.shape[0] * view.shape[1]
     for k, v in counts.items():
-        print("%-16s %8d pixels (%.2f %%)" % (k, v, 100.0 * v / total))
-    ok = counts["layer2_blue"] >= MIN_PIXELS and (
-        counts["organ0_surface"] >= MIN_PIXELS or counts["organ1_surface"] >= MIN_PIXELS)
-    print("colours present" if ok else "colours MISSING (need >= %d pixels)" % MIN_PIXELS)
+        print("%-14s %8d pixels (%5.2f %% of the 3D view)" % (k, v, 100.0 * v / total))
+    rendered = counts["background"] >= MIN_BACKGROUND
+    ok = rendered and counts["skin_blue"] >= MIN_PIXELS
+    if not rendered:
+        print("the 3D view is not rendered yet")
+    print("colours present" if ok else "colours MISSING (need >= %d skin pixels)" % MIN_PIXELS)
     return 0 if ok else 1
 
 

@@ -30,3 +30,7 @@ if(TARGET organ_model_node)
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
   set_tests_properties(rviz_check PROPERTIES TIMEOUT 300)
 endif()
+
+# The publishing benchmark's client (test/ros/node_bench.py runs it): built apart from the tests.
+add_executable(node_bench_client EXCLUDE_FROM_ALL ${PROJECT_SOURCE_DIR}/test/ros/node_bench_client.cpp)
+target_link_libraries(node_bench_client particle_organ_model_ros)

@@ -42,12 +42,17 @@ struct MarkerOptions {
 
 /// Colour of layer `layer` (0 = nucleus: red, 1 = derm: green, 2 = skin: blue, then a palette).
 std_msgs::ColorRGBA layerColor(int layer);
+/// Colour of a layer by its name ("nucleus", "derm", "skin": as above, whatever their index);
+/// other names by index.
+std_msgs::ColorRGBA layerColor(const std::string& name, int layer);
 /// Colour of organ `index` (the surface colour), alpha 1.
 std_msgs::ColorRGBA organColor(int index);
 
 /// Everything the markers show, copied from the World under its lock.
 struct MarkerInput {
   std::vector<std::string> organ_names;  ///< index = particle organ tag
+  /// Per organ index, its layer names (index = particle layer tag); may be empty.
+  std::vector<std::vector<std::string>> layer_names;
   const core::ParticleSet* particles = nullptr;
   const std::vector<core::NamedMesh>* surfaces = nullptr;
   const std::vector<core::ObstacleView>* obstacles = nullptr;

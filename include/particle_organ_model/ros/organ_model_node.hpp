@@ -83,6 +83,7 @@ class OrganModelNode {
     ::ros::Time respiration_stamp;  ///< stamp of the latest respiration sample
                                     ///< the state reflects
     std::vector<std::string> organ_names;
+    std::vector<std::vector<std::string>> layer_names;  ///< per organ (for the marker colours)
     core::ParticleSet particles;
     std::vector<core::NamedMesh> surfaces;
     std::vector<core::ObstacleView> obstacles;
