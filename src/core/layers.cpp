@@ -66,6 +66,17 @@ void Layer::validate(const std::string& prefix) const {
   requireFinitePositive(lj_e, prefix + ".lj.e");
 }
 
+LjPairParams layerPairParams(const Layer& a, const Layer& b) {
+  LjPairParams p;
+  p.m = 0.5 * (a.lj_m + b.lj_m);
+  p.n = 0.5 * (a.lj_n + b.lj_n);
+  p.epsilon = std::sqrt(a.lj_e * b.lj_e);
+  p.r0 = 0.0;
+  p.r0_scale = 1.0;
+  p.cutoff_factor = 2.0;
+  return p;
+}
+
 void validateLayers(const std::vector<Layer>& layers) {
   if (layers.empty()) throw ConfigError("layers: at least one layer is needed");
   std::set<std::string> names;
@@ -171,6 +182,7 @@ std::vector<Layer> parseLayersYaml(const std::string& text, const std::string& s
   }
   std::vector<Layer> layers;
   std::vector<bool> has_max;
+  try {
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string prefix = source + ": layers[" + std::to_string(i) + "]";
     const YAML::Node node = list[i];
@@ -233,6 +245,9 @@ std::vector<Layer> parseLayersYaml(const std::string& text, const std::string& s
     }
     layers.push_back(l);
     has_max.push_back(max_given);
+  }
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(source + ": layers: bad value: " + e.what());
   }
   for (std::size_t i = 1; i < layers.size(); ++i) {
     if (!has_max[i]) layers[i].band_max = layers[i - 1].band_min;

@@ -2,6 +2,9 @@
 // See reconstruction.hpp for the algorithm, and docs/recon.md for the choices and figures.
 #include "particle_organ_model/core/reconstruction.hpp"
 
+#include "particle_organ_model/core/lennard_jones.hpp"
+#include "particle_organ_model/core/parallel.hpp"
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -64,84 +67,27 @@ class Rng {
   std::uint64_t s_;
 };
 
-// ------------------------------------------------------------------------------------------
-// A small persistent pool: run(count, f) calls f(begin, end, worker) on a static partition of
-// [0, count) (worker 0 is the calling thread).
-
-class WorkerPool {
- public:
-  explicit WorkerPool(int threads) : n_(std::max(1, threads)) {
-    for (int t = 1; t < n_; ++t) workers_.emplace_back([this, t] { loop(t); });
+/// Calls f(begin, end, t) on the pool's fixed chunks of [0, count) (serial for small counts).
+template <class F>
+void parallelFor(ThreadPool* pool, std::size_t count, F&& f) {
+  const int nt = pool ? pool->threads() : 1;
+  if (nt == 1 || count < 256) {
+    f(std::size_t(0), count, 0);
+    return;
   }
-  ~WorkerPool() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-      ++generation_;
-    }
-    cv_.notify_all();
-    for (auto& w : workers_) w.join();
-  }
-  int size() const { return n_; }
-
-  void run(std::size_t count, const std::function<void(std::size_t, std::size_t, int)>& f) {
-    if (n_ == 1 || count < 256) {
-      f(0, count, 0);
-      return;
-    }
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      job_ = &f;
-      count_ = count;
-      pending_ = n_ - 1;
-      ++generation_;
-    }
-    cv_.notify_all();
-    chunk(0);
-    std::unique_lock<std::mutex> lock(mutex_);
-    done_cv_.wait(lock, [this] { return pending_ == 0; });
-    job_ = nullptr;
-  }
-
- private:
-  void chunk(int t) {
-    const std::size_t b = count_ * t / n_, e = count_ * (t + 1) / n_;
-    (*job_)(b, e, t);
-  }
-  void loop(int t) {
-    std::uint64_t seen = 0;
-    for (;;) {
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        cv_.wait(lock, [&] { return generation_ != seen; });
-        seen = generation_;
-        if (stop_) return;
-      }
-      chunk(t);
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        if (--pending_ == 0) done_cv_.notify_one();
-      }
-    }
-  }
-
-  int n_;
-  std::vector<std::thread> workers_;
-  std::mutex mutex_;
-  std::condition_variable cv_, done_cv_;
-  const std::function<void(std::size_t, std::size_t, int)>* job_ = nullptr;
-  std::size_t count_ = 0;
-  int pending_ = 0;
-  std::uint64_t generation_ = 0;
-  bool stop_ = false;
-};
+  pool->run([&](int t) {
+    std::size_t b, e;
+    ThreadPool::chunk(count, nt, t, &b, &e);
+    f(b, e, t);
+  });
+}
 
 // ------------------------------------------------------------------------------------------
 // A dense uniform grid of linked cells over a box; points outside are clamped to the border
 // cells (queries are clamped the same way, so results stay exact). `next` is shared by all
 // grids of a particle set (a particle lives in exactly one grid: its layer's).
 
-class CellGrid {
+class LinkedCells {
  public:
   void init(const Aabb& box, double cell) {
     const Vec3 size = box.size();
@@ -218,12 +164,12 @@ class LayerIndex {
     if (static_cast<std::size_t>(i) >= next_.size()) next_.resize(i + 1, -1);
     grids_[layer].insert(i, p, &next_);
   }
-  const CellGrid& grid(int layer) const { return grids_[layer]; }
+  const LinkedCells& grid(int layer) const { return grids_[layer]; }
   const std::vector<std::int32_t>& next() const { return next_; }
   std::size_t layers() const { return grids_.size(); }
 
  private:
-  std::vector<CellGrid> grids_;
+  std::vector<LinkedCells> grids_;
   std::vector<std::int32_t> next_;
 };
 
@@ -233,7 +179,7 @@ class LayerIndex {
 
 class DepthGrid {
  public:
-  void build(const Boundary& b, int resolution, WorkerPool* pool) {
+  void build(const Boundary& b, int resolution, ThreadPool* pool) {
     const Aabb box = b.bounds();
     const Vec3 size = box.size();
     h_ = std::max(size.maxCoeff() / resolution, 1e-9);
@@ -245,11 +191,7 @@ class DepthGrid {
     auto work = [&](std::size_t begin, std::size_t end, int) {
       for (std::size_t k = begin; k < end; ++k) sd_[k] = b.signedDistance(node(k));
     };
-    if (pool) {
-      pool->run(sd_.size(), work);
-    } else {
-      work(0, sd_.size(), 0);
-    }
+    parallelFor(pool, sd_.size(), work);
   }
   Vec3 node(std::size_t k) const {
     const int x = static_cast<int>(k % nx_);
@@ -308,35 +250,24 @@ double refineDeepest(const Boundary& b, const DepthGrid& g, Vec3* where) {
   return d;
 }
 
-// Integer power for the common integer LJ exponents.
-inline double ipow(double x, int k) {
-  double r = 1.0;
-  while (k) {
-    if (k & 1) r *= x;
-    x *= x;
-    k >>= 1;
-  }
-  return r;
-}
-
-/// Parameters of the interaction between a particle of layer a and one of layer b. Mixing:
-/// r0 = R_a + R_b, e = sqrt(e_a e_b), m and n the means (Lorentz-Berthelot-like).
+/// The interaction between a particle of layer a and one of layer b: the engine's generalized
+/// LJ law (shift_force cutoff) with the mixing rule of layerPairParams(), plus a soft core
+/// during the fill (below rcap the force magnitude stays F(rcap)).
 struct PairParams {
-  double r0 = 0.0, e = 0.0, m = 12.0, n = 6.0;
-  int mi = -1, ni = -1;  // integer exponents when m, n are integers (fast path)
-  double coef = 0.0;     // e m n / (m - n)
-  double rc2 = 0.0;      // cutoff squared
-  double fc = 0.0;       // force at the cutoff (subtracted: continuous at rc)
-  double k = 0.0;        // stiffness e m n / r0^2
-  double rcap2 = 0.0;    // below rcap the force magnitude is capped at F(rcap) (soft core)
-  double fcap = 0.0;
-
-  /// Radial force magnitude F(r) (> 0 repulsive): (e m n)/((m - n) r) [(r0/r)^m - (r0/r)^n].
-  double radial(double r) const {
-    const double x = r0 / r;
-    const double xm = mi >= 0 ? ipow(x, mi) : std::pow(x, m);
-    const double xn = ni >= 0 ? ipow(x, ni) : std::pow(x, n);
-    return coef / r * (xm - xn);
+  LjPairKernel kernel;
+  double r0 = 0.0;
+  double rc2 = 0.0;    // cutoff squared
+  double k = 0.0;      // stiffness E''(r0) [N/m]
+  double rcap2 = 0.0;  // soft-core radius squared
+  double fcap = 0.0;   // F(rcap) [N]
+  /// F(r)/r [N/m] (f_i = f_over_r (p_i - p_j)); 0 beyond the cutoff.
+  double forceOverR(double r2) const {
+    if (r2 >= rc2 || r2 <= 0.0) return 0.0;
+    const double r = std::sqrt(r2);
+    if (r2 <= rcap2) return fcap / r;
+    double en, f;
+    kernel.evaluate(r, r0, &en, &f);
+    return f;
   }
 };
 
@@ -477,7 +408,7 @@ namespace {
 class Filler {
  public:
   Filler(const Boundary& b, const ReconstructionOptions& o, std::vector<Layer> layers,
-         const ReconstructionCallback& cb, WorkerPool* pool, const DepthGrid* depth_grid,
+         const ReconstructionCallback& cb, ThreadPool* pool, const DepthGrid* depth_grid,
          const Vec3& deepest, double max_depth)
       : b_(b),
         o_(o),
@@ -500,20 +431,16 @@ class Filler {
         const Layer& la = layers_[a];
         const Layer& lc = layers_[c];
         PairParams& p = pairs_[a * nl + c];
+        LjPairParams lj = layerPairParams(la, lc);
+        lj.cutoff_factor = std::max(o_.cutoff_ratio, 1.0 + 1e-9);
+        p.kernel = LjPairKernel(lj, LjCutoffMode::kShiftForce);
         p.r0 = la.radius + lc.radius;
-        p.e = std::sqrt(la.lj_e * lc.lj_e);
-        p.m = 0.5 * (la.lj_m + lc.lj_m);
-        p.n = 0.5 * (la.lj_n + lc.lj_n);
-        if (p.m == std::floor(p.m) && p.m <= 64) p.mi = static_cast<int>(p.m);
-        if (p.n == std::floor(p.n) && p.n <= 64) p.ni = static_cast<int>(p.n);
-        p.coef = p.e * p.m * p.n / (p.m - p.n);
-        const double rc = o_.cutoff_ratio * p.r0;
+        const double rc = lj.cutoff_factor * p.r0;
         p.rc2 = rc * rc;
-        p.fc = o_.cutoff_ratio > 1.0 ? p.radial(rc) : 0.0;
-        p.k = p.e * p.m * p.n / (p.r0 * p.r0);
+        p.k = p.kernel.stiffness(p.r0, p.r0);
         const double rcap = o_.force_cap_ratio * p.r0;
         p.rcap2 = rcap * rcap;
-        p.fcap = p.radial(rcap) - p.fc;
+        p.fcap = p.kernel.force(rcap, p.r0);
         const double mmin = std::min(la.particleMass(), lc.particleMass());
         dt = std::min(dt, o_.dt_safety * std::sqrt(mmin / p.k));
       }
@@ -653,7 +580,7 @@ class Filler {
         std::sort(nbr_[i].begin(), nbr_[i].end());
       }
     };
-    pool_->run(n, work);
+    parallelFor(pool_, n, work);
     for (std::size_t i = 0; i < n; ++i) ref_pos_[i] = ps_.position[i];
     ++rebuilds_;
   }
@@ -695,30 +622,26 @@ class Filler {
   /// Returns the largest speed [R/T].
   double step() {
     const std::size_t n = ps_.size();
-    const int nt = pool_->size();
+    const int nt = pool_->threads();
     std::vector<double> max_speed(nt, 0.0), max_disp(nt, 0.0);
     std::vector<char> bad(nt, 0);
     // Forces, each particle summing its own list (deterministic order, no shared writes).
-    pool_->run(n, [&](std::size_t begin, std::size_t end, int) {
+    parallelFor(pool_, n, [&](std::size_t begin, std::size_t end, int) {
       for (std::size_t i = begin; i < end; ++i) {
         const int a = ps_.layer[i];
         const Vec3 pi = ps_.position[i];
         Vec3 f = Vec3::Zero();
         const PairParams* row = &pairs_[a * nl_];
         for (std::int32_t j : nbr_[i]) {
-          const PairParams& pp = row[ps_.layer[j]];
           const Vec3 d = pi - ps_.position[j];
-          const double r2 = d.squaredNorm();
-          if (r2 >= pp.rc2 || r2 <= 0.0) continue;
-          const double r = std::sqrt(r2);
-          const double mag = r2 > pp.rcap2 ? pp.radial(r) - pp.fc : pp.fcap;
-          f += mag / r * d;
+          const double fr = row[ps_.layer[j]].forceOverR(d.squaredNorm());
+          if (fr != 0.0) f += fr * d;
         }
         ps_.force[i] = f;
       }
     });
     const double dt = dt_;
-    pool_->run(n, [&](std::size_t begin, std::size_t end, int t) {
+    parallelFor(pool_, n, [&](std::size_t begin, std::size_t end, int t) {
       double vmax = 0.0, dmax = 0.0;
       for (std::size_t i = begin; i < end; ++i) {
         const int a = ps_.layer[i];
@@ -979,9 +902,9 @@ class Filler {
       count = static_cast<std::size_t>(8.0 * b_.area() / (kPi * rs * rs));
       count = std::clamp<std::size_t>(count, 2000, 200000);
     }
-    // Twice the report's density, and a threshold below the tolerance, so that the points
+    // Four times the report's density, and a threshold below the tolerance, so that the points
     // between the samples are covered too (the gap is 1-Lipschitz along the surface).
-    samples_ = b_.sampleSurface(2 * count, o_.seed ^ 0x5eedc0feULL);
+    samples_ = b_.sampleSurface(4 * count, o_.seed ^ 0x5eedc0feULL);
     const double threshold = o_.refine_threshold * tolerance_;
     const Layer& l = layers_[skin];
     for (int pass = 0; pass < o_.refinement_passes && steps_ < o_.max_steps; ++pass) {
@@ -1023,7 +946,7 @@ class Filler {
   const ReconstructionOptions& o_;
   std::vector<Layer> layers_;
   const ReconstructionCallback& cb_;
-  WorkerPool* pool_;
+  ThreadPool* pool_;
   const DepthGrid& dg_;
   Vec3 deepest_;
   double max_depth_;
@@ -1194,7 +1117,7 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   if (box.empty() || !box.min.allFinite() || !box.max.allFinite()) {
     throw InvalidArgument("reconstruct: the boundary has an empty or non-finite bounding box");
   }
-  WorkerPool pool(options.threads);
+  ThreadPool pool(options.threads);
   DepthGrid dg;
   dg.build(b, 40, &pool);
   Vec3 deepest;

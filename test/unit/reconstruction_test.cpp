@@ -50,6 +50,122 @@ TEST(Reconstruction, SphereFillsInsideWithOrderedLayersAndCoverage) {
   EXPECT_GT(q.min_pair_ratio, 0.7);
 }
 
+
+TEST(Reconstruction, SphereCountsPerLayerFollowTheLayerVolumes) {
+  const double R = 0.05;
+  auto sphere = std::make_shared<TestSphere>(Vec3::Zero(), R);
+  const OrganReconstruction rec = reconstruct(sphere, coarse(0.004));
+  // The volume available to each layer's centres is the shell of its band; its particles
+  // occupy a packing fraction of it between random loose packing of spheres touching their
+  // seed (~0.3) and the densest packing (0.74), counted on the centre shell dilated by R.
+  for (std::size_t l = 0; l < rec.layers.size(); ++l) {
+    const Layer& L = rec.layers[l];
+    const double outer = R - L.band_min + L.radius;  // centre shell dilated by R
+    const double inner = std::max(0.0, R - std::min(L.band_max, R) - L.radius);
+    const double shell = 4.0 / 3.0 * M_PI * (std::pow(outer, 3) - std::pow(inner, 3));
+    const double per = L.particleVolume();
+    const double count = static_cast<double>(rec.report.layers[l].count);
+    EXPECT_LE(count * per, 0.74 * shell) << L.name;
+    if (l > 0) {
+      EXPECT_GE(count * per, 0.15 * shell) << L.name;  // the nucleus may be 1 sphere
+    }
+    EXPECT_GE(count, 1.0) << L.name;
+  }
+  // Skin: the boundary footprint alone needs about area / (2 sqrt(3) R^2) * 0.5 particles.
+  const double rs = rec.layers.back().radius;
+  const double offset_area = 4.0 * M_PI * std::pow(R - rs, 2);
+  EXPECT_GE(rec.report.layers.back().count, 0.5 * offset_area / (2.0 * std::sqrt(3.0) * rs * rs));
+  EXPECT_GT(rec.report.filled_fraction, 0.35);
+  EXPECT_LT(rec.report.filled_fraction, 0.74);
+}
+
+TEST(Reconstruction, TorusHoleStaysEmpty) {
+  const double big = 0.05, small = 0.02;
+  auto torus = std::make_shared<TestTorus>(big, small);
+  const OrganReconstruction rec = reconstruct(torus, coarse(0.004));
+  std::cout << rec.report.toText();
+  EXPECT_EQ(rec.report.outside, 0u);
+  EXPECT_LE(rec.report.coverage_max, 0.004 * 1.0001);
+  ASSERT_GT(rec.particles.size(), 100u);
+  double min_axis = 1e9;
+  for (std::size_t i = 0; i < rec.particles.size(); ++i) {
+    const Vec3& p = rec.particles.position[i];
+    const double rho = std::hypot(p.x(), p.y());
+    // The sphere of every particle lies inside the tube: the hole (rho < big - small) is empty.
+    EXPECT_GE(rho - rec.particles.radius[i], big - small - 1e-6);
+    EXPECT_LE(torus->signedDistance(p), -0.99 * rec.particles.radius[i]);
+    min_axis = std::min(min_axis, rho);
+  }
+  EXPECT_GT(min_axis, big - small);
+  // The tube is filled all around: every 30 degree sector has particles.
+  std::vector<int> sectors(12, 0);
+  for (const Vec3& p : rec.particles.position) {
+    const double a = std::atan2(p.y(), p.x()) + M_PI;
+    sectors[std::min(11, static_cast<int>(a / (2 * M_PI) * 12))]++;
+  }
+  for (int s = 0; s < 12; ++s) EXPECT_GT(sectors[s], 10) << "sector " << s;
+}
+
+TEST(Reconstruction, SameSeedSameModelAndThreadCountDoesNotMatter) {
+  auto sphere = std::make_shared<TestSphere>(Vec3::Zero(), 0.03);
+  ReconstructionOptions o = coarse(0.004);
+  const OrganReconstruction a = reconstruct(sphere, o);
+  const OrganReconstruction b = reconstruct(sphere, o);
+  o.threads = 2;
+  const OrganReconstruction c = reconstruct(sphere, o);
+  ASSERT_EQ(a.particles.size(), b.particles.size());
+  ASSERT_EQ(a.particles.size(), c.particles.size());
+  for (std::size_t i = 0; i < a.particles.size(); ++i) {
+    EXPECT_EQ(a.particles.position[i], b.particles.position[i]);
+    EXPECT_EQ(a.particles.position[i], c.particles.position[i]);
+    EXPECT_EQ(a.particles.layer[i], c.particles.layer[i]);
+  }
+  o.threads = 1;
+  o.seed = 8;
+  const OrganReconstruction d = reconstruct(sphere, o);
+  bool differs = d.particles.size() != a.particles.size();
+  for (std::size_t i = 0; !differs && i < a.particles.size(); ++i) {
+    differs = a.particles.position[i] != d.particles.position[i];
+  }
+  EXPECT_TRUE(differs);
+}
+
+TEST(Reconstruction, RefusesBadInput) {
+  auto sphere = std::make_shared<TestSphere>(Vec3::Zero(), 0.01);
+  ReconstructionOptions o = coarse(0.02);  // skin radius larger than the organ
+  try {
+    reconstruct(sphere, o);
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("precision"), std::string::npos) << e.what();
+  }
+  o = coarse(0.001);
+  o.max_particles = 50;
+  EXPECT_THROW(reconstruct(sphere, o), LimitExceeded);
+  o = coarse(-1.0);
+  EXPECT_THROW(reconstruct(sphere, o), ConfigError);
+  o = coarse(0.002);
+  o.dt_safety = std::nan("");
+  EXPECT_THROW(reconstruct(sphere, o), ConfigError);
+  EXPECT_THROW(reconstruct(nullptr, coarse(0.002)), InvalidArgument);
+}
+
+TEST(Reconstruction, ProgressIsReported) {
+  auto sphere = std::make_shared<TestSphere>(Vec3::Zero(), 0.03);
+  int calls = 0;
+  int last_layer = -1;
+  bool monotone = true;
+  const OrganReconstruction rec =
+      reconstruct(sphere, coarse(0.004), [&](const ReconstructionProgress& p) {
+        ++calls;
+        monotone = monotone && p.layer >= last_layer;
+        last_layer = p.layer;
+      });
+  EXPECT_GT(calls, 3);
+  EXPECT_TRUE(monotone);
+  EXPECT_EQ(last_layer, 2);
+}
+
 }  // namespace
 }  // namespace core
 }  // namespace particle_organ_model

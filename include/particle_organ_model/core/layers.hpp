@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/lennard_jones.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -51,6 +52,13 @@ struct Layer {
 /// ordered from the inside out (layers[k+1].band_max <= layers[k].band_min).
 /// @throw ConfigError naming the bad key ("layers[1].band_max").
 void validateLayers(const std::vector<Layer>& layers);
+
+/// The LJ law between a particle of layer a and one of layer b (the engine's LjPairParams):
+/// r0 = 0 (i.e. R_i + R_j), e = sqrt(e_a e_b), m = (m_a + m_b)/2, n = (n_a + n_b)/2
+/// (Lorentz-Berthelot-like mixing; equal to the layer's own law when a == b), cutoff 2 r0.
+/// The animation unit builds its zone table with this so that the model it animates is the one
+/// that was reconstructed.
+LjPairParams layerPairParams(const Layer& a, const Layer& b);
 
 /// How defaultLayers() derives the three default layers from one precision p [m].
 struct LayerDefaults {
