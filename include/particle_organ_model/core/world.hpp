@@ -111,6 +111,29 @@ class World {
   void save(const std::string& path) const;   ///< every organ's model (native format)
   void load(const std::string& path);         ///< replace the models (validated like any input)
 
+  // ---- Additions by the animation unit (anim) ----------------------------------------------
+  /// The scene this world was built from.
+  const SceneConfig& scene() const;
+  /// Potential energy [J] of the conservative forces (LJ, springs, gravity) at the last step.
+  double potentialEnergy() const;
+  /// Kinetic + potential energy [J].
+  double totalEnergy() const;
+  /// Metrics of one organ. @throw NotFound.
+  OrganMetrics organMetrics(const std::string& organ) const;
+  /// Implicit surfaces polygonised from the particles (sum of per-particle kernels, see
+  /// particle_surface.hpp) of the organs whose `surface.implicit` is set, or of every organ when
+  /// `all_organs`. Patient frame [m].
+  std::vector<NamedMesh> implicitSurfaces(bool all_organs = false) const;
+  /// Rest position of every particle (same order as particles()).
+  const std::vector<Vec3>& restPositions() const;
+  /// Integrator steps taken since construction / reset.
+  std::size_t stepCount() const;
+  /// Worker threads for the forces (>= 1).
+  void setThreads(int threads);
+  /// Particles of one organ still growing after addParticles() (they reach their radius after
+  /// `kFillGrowTime`).
+  static constexpr double kFillGrowTime = 0.02;  ///< [s]
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

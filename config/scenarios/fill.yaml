@@ -1,0 +1,20 @@
+# Filling (the paper's Fig. 6 right): particles added inside a closed LJ skin push it out and the
+# volume grows by about the volume they occupy in the packing (count x rest volume / particle
+# count); at t = 0.35 s the same number is removed again and the organ shrinks back
+# (test: FillGrowsVolume).
+name: fill
+duration: 0.6
+gravity: [0, 0, 0]
+integrator: {method: semi_implicit_euler, dt: 1.0e-4, max_substeps: 16}
+output: {interval: 0.01}
+organs:
+  - name: bladder
+    shape: "sphere:r=0.03"
+    fill: lattice
+    layers:
+      - {name: skin, radius: 0.003, density: 1060, lj: {m: 12, n: 6, e: 1.5e-5}}
+    relax_steps: 300
+    links: {mode: lj, drag: 5.0e-3, lj: {cutoff: 1.8}}
+events:
+  - {type: add_particles, time: 0.02, organ: bladder, where: [0, 0, 0], region_radius: 0.01, count: 120}
+  - {type: remove_particles, time: 0.35, organ: bladder, where: [0, 0, 0], region_radius: 0.03, count: 120}
