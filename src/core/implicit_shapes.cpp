@@ -1,0 +1,937 @@
+#include "particle_organ_model/core/implicit_shapes.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/marching_cubes.hpp"
+
+namespace particle_organ_model {
+namespace core {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+void requirePositive(const std::string& shape, const std::string& key, double v) {
+  if (!std::isfinite(v)) throw InvalidArgument(shape + ": parameter '" + key + "' is not finite");
+  if (!(v > 0.0)) {
+    throw InvalidArgument(shape + ": parameter '" + key + "' must be > 0, got " + num(v));
+  }
+}
+
+Vec3 unitOr(const Vec3& v, const Vec3& fallback) {
+  const double n = v.norm();
+  return n > 0.0 && std::isfinite(n) ? Vec3(v / n) : fallback;
+}
+
+double sgn(double v) { return v < 0.0 ? -1.0 : 1.0; }
+
+// ---- Eberly's robust foot point on an ellipse / ellipsoid (first quadrant / octant, e sorted
+// descending, y >= 0). The foot point x = (r_i y_i / (s + r_i)) solves a monotone equation in s,
+// bracketed and bisected to the last bit.
+
+double getRoot2(double r0, double z0, double z1, double g) {
+  const double n0 = r0 * z0;
+  double s0 = z1 - 1.0;
+  double s1 = g < 0.0 ? 0.0 : std::hypot(n0, z1) - 1.0;
+  double s = 0.0;
+  for (int i = 0; i < 2200; ++i) {
+    s = 0.5 * (s0 + s1);
+    if (s == s0 || s == s1) break;
+    const double ratio0 = n0 / (s + r0), ratio1 = z1 / (s + 1.0);
+    const double gs = ratio0 * ratio0 + ratio1 * ratio1 - 1.0;
+    if (gs > 0.0) {
+      s0 = s;
+    } else if (gs < 0.0) {
+      s1 = s;
+    } else {
+      break;
+    }
+  }
+  return s;
+}
+
+double getRoot3(double r0, double r1, double z0, double z1, double z2, double g) {
+  const double n0 = r0 * z0, n1 = r1 * z1;
+  double s0 = z2 - 1.0;
+  double s1 = g < 0.0 ? 0.0 : std::hypot(std::hypot(n0, n1), z2) - 1.0;
+  double s = 0.0;
+  for (int i = 0; i < 2200; ++i) {
+    s = 0.5 * (s0 + s1);
+    if (s == s0 || s == s1) break;
+    const double ratio0 = n0 / (s + r0), ratio1 = n1 / (s + r1), ratio2 = z2 / (s + 1.0);
+    const double gs = ratio0 * ratio0 + ratio1 * ratio1 + ratio2 * ratio2 - 1.0;
+    if (gs > 0.0) {
+      s0 = s;
+    } else if (gs < 0.0) {
+      s1 = s;
+    } else {
+      break;
+    }
+  }
+  return s;
+}
+
+double distancePointEllipse(double e0, double e1, double y0, double y1, double* x0, double* x1) {
+  if (y1 > 0.0) {
+    if (y0 > 0.0) {
+      const double z0 = y0 / e0, z1 = y1 / e1;
+      const double g = z0 * z0 + z1 * z1 - 1.0;
+      if (g != 0.0) {
+        const double r0 = (e0 / e1) * (e0 / e1);
+        const double s = getRoot2(r0, z0, z1, g);
+        *x0 = r0 * y0 / (s + r0);
+        *x1 = y1 / (s + 1.0);
+        return std::hypot(*x0 - y0, *x1 - y1);
+      }
+      *x0 = y0;
+      *x1 = y1;
+      return 0.0;
+    }
+    *x0 = 0.0;
+    *x1 = e1;
+    return std::abs(y1 - e1);
+  }
+  const double numer0 = e0 * y0, denom0 = e0 * e0 - e1 * e1;
+  if (numer0 < denom0) {
+    const double xde0 = numer0 / denom0;
+    *x0 = e0 * xde0;
+    *x1 = e1 * std::sqrt(std::max(0.0, 1.0 - xde0 * xde0));
+    return std::hypot(*x0 - y0, *x1);
+  }
+  *x0 = e0;
+  *x1 = 0.0;
+  return std::abs(y0 - e0);
+}
+
+double distancePointEllipsoid(const double e[3], const double y[3], double x[3]) {
+  if (y[2] > 0.0) {
+    if (y[1] > 0.0) {
+      if (y[0] > 0.0) {
+        const double z0 = y[0] / e[0], z1 = y[1] / e[1], z2 = y[2] / e[2];
+        const double g = z0 * z0 + z1 * z1 + z2 * z2 - 1.0;
+        if (g != 0.0) {
+          const double r0 = (e[0] / e[2]) * (e[0] / e[2]), r1 = (e[1] / e[2]) * (e[1] / e[2]);
+          const double s = getRoot3(r0, r1, z0, z1, z2, g);
+          x[0] = r0 * y[0] / (s + r0);
+          x[1] = r1 * y[1] / (s + r1);
+          x[2] = y[2] / (s + 1.0);
+          return std::hypot(std::hypot(x[0] - y[0], x[1] - y[1]), x[2] - y[2]);
+        }
+        x[0] = y[0];
+        x[1] = y[1];
+        x[2] = y[2];
+        return 0.0;
+      }
+      x[0] = 0.0;
+      return distancePointEllipse(e[1], e[2], y[1], y[2], &x[1], &x[2]);
+    }
+    if (y[0] > 0.0) {
+      x[1] = 0.0;
+      return distancePointEllipse(e[0], e[2], y[0], y[2], &x[0], &x[2]);
+    }
+    x[0] = 0.0;
+    x[1] = 0.0;
+    x[2] = e[2];
+    return std::abs(y[2] - e[2]);
+  }
+  const double denom0 = e[0] * e[0] - e[2] * e[2], denom1 = e[1] * e[1] - e[2] * e[2];
+  const double numer0 = e[0] * y[0], numer1 = e[1] * y[1];
+  if (numer0 < denom0 && numer1 < denom1) {
+    const double xde0 = numer0 / denom0, xde1 = numer1 / denom1;
+    const double discr = 1.0 - xde0 * xde0 - xde1 * xde1;
+    if (discr > 0.0) {
+      x[0] = e[0] * xde0;
+      x[1] = e[1] * xde1;
+      x[2] = e[2] * std::sqrt(discr);
+      return std::hypot(std::hypot(x[0] - y[0], x[1] - y[1]), x[2]);
+    }
+  }
+  x[2] = 0.0;
+  return distancePointEllipse(e[0], e[1], y[0], y[1], &x[0], &x[1]);
+}
+
+Aabb symmetricBox(const Vec3& half) {
+  Aabb b;
+  b.min = -half;
+  b.max = half;
+  return b;
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------------
+// ImplicitShape
+
+ImplicitShape::ImplicitShape(const Isometry3& pose) : pose_(pose) {
+  rotation_ = pose.linear();
+  translation_ = pose.translation();
+  if (!rotation_.allFinite() || !translation_.allFinite()) {
+    throw InvalidArgument("implicit shape: the pose is not finite");
+  }
+  if ((rotation_.transpose() * rotation_ - Mat3::Identity()).cwiseAbs().maxCoeff() > 1e-9 ||
+      rotation_.determinant() < 0.0) {
+    throw InvalidArgument("implicit shape: the pose's linear part is not a rotation");
+  }
+}
+
+double ImplicitShape::signedDistance(const Vec3& p) const {
+  return localSignedDistance(toLocal(p));
+}
+
+Vec3 ImplicitShape::gradient(const Vec3& p) const { return rotation_ * localGradient(toLocal(p)); }
+
+void ImplicitShape::closestPoint(const Vec3& p, Vec3* closest, Vec3* outward_normal) const {
+  Vec3 c, n;
+  localClosestPoint(toLocal(p), &c, &n);
+  if (closest) *closest = toWorld(c);
+  if (outward_normal) *outward_normal = rotation_ * n;
+}
+
+Aabb ImplicitShape::bounds() const {
+  const Aabb local = localBounds();
+  Aabb out;
+  for (int c = 0; c < 8; ++c) {
+    const Vec3 corner((c & 1) ? local.max.x() : local.min.x(),
+                      (c & 2) ? local.max.y() : local.min.y(),
+                      (c & 4) ? local.max.z() : local.min.z());
+    out.extend(toWorld(corner));
+  }
+  return out;
+}
+
+double ImplicitShape::volume() const { return localVolume(); }
+double ImplicitShape::area() const { return localArea(); }
+
+double ImplicitShape::scale() const {
+  const Vec3 s = localBounds().size();
+  return std::max(s.maxCoeff(), 1e-300);
+}
+
+TriangleMesh ImplicitShape::toMesh(double resolution) const {
+  if (!(std::isfinite(resolution) && resolution > 0.0)) {
+    throw InvalidArgument(typeName() + ": toMesh resolution must be finite and > 0, got " +
+                          num(resolution));
+  }
+  Aabb box = bounds();
+  // Pad by two cells and shift by an odd fraction of a cell so that grid planes do not coincide
+  // with flat faces (which would put crossings exactly on grid points).
+  const Vec3 shift = Vec3::Constant(0.1372 * resolution);
+  box.min += shift - Vec3::Constant(2.0 * resolution);
+  box.max += shift + Vec3::Constant(2.0 * resolution);
+  return polygonise([this](const Vec3& p) { return signedDistance(p); }, 0.0, box, resolution);
+}
+
+std::string ImplicitShape::parameterText() const {
+  std::string s;
+  for (const auto& kv : parameters()) {
+    if (!s.empty()) s += " ";
+    s += kv.first + "=" + num(kv.second);
+  }
+  return s;
+}
+
+std::string ImplicitShape::describe() const {
+  std::string s = typeName();
+  const std::string params = parameterText();
+  if (!params.empty()) s += " " + params;
+  if (!translation_.isZero(0.0)) {
+    s += " center=(" + num(translation_.x()) + ", " + num(translation_.y()) + ", " +
+         num(translation_.z()) + ")";
+  }
+  if (!rotation_.isIdentity(1e-12)) {
+    const Eigen::AngleAxisd aa(rotation_);
+    s += " axis=(" + num(aa.axis().x()) + ", " + num(aa.axis().y()) + ", " + num(aa.axis().z()) +
+         ") angle_deg=" + num(aa.angle() * 180.0 / kPi);
+  }
+  return s;
+}
+
+Vec3 ImplicitShape::localGradient(const Vec3& q) const {
+  const double h = 1e-7 * scale();
+  Vec3 g;
+  for (int a = 0; a < 3; ++a) {
+    Vec3 e = Vec3::Zero();
+    e[a] = h;
+    g[a] = (localSignedDistance(q + e) - localSignedDistance(q - e)) / (2.0 * h);
+  }
+  return g;
+}
+
+Vec3 ImplicitShape::footPointByProjection(const Vec3& q, const Vec3& start) const {
+  const double tol = 1e-12 * scale();
+  auto project = [&](Vec3 y) {
+    for (int it = 0; it < 60; ++it) {
+      const double f = localSignedDistance(y);
+      if (std::abs(f) <= tol) break;
+      const Vec3 g = localGradient(y);
+      const double g2 = g.squaredNorm();
+      if (!(g2 > 1e-24)) break;
+      y -= (f / g2) * g;
+    }
+    return y;
+  };
+  Vec3 y = project(start);
+  Vec3 best = y;
+  double best_d = (q - y).norm();
+  double best_f = std::abs(localSignedDistance(y));
+  for (int it = 0; it < 60; ++it) {
+    const Vec3 n = unitOr(localGradient(y), Vec3::UnitZ());
+    const Vec3 z = q - n * n.dot(q - y);  // q projected on the tangent plane at y
+    const Vec3 y2 = project(z);
+    const double d2 = (q - y2).norm();
+    const double f2 = std::abs(localSignedDistance(y2));
+    if (f2 <= std::max(best_f, tol) * 10.0 && d2 < best_d) {
+      best = y2;
+      best_d = d2;
+      best_f = f2;
+    }
+    if ((y2 - y).norm() <= tol) break;
+    y = y2;
+  }
+  return best;
+}
+
+void ImplicitShape::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const {
+  if (exactDistance()) {
+    const double d = localSignedDistance(q);
+    const Vec3 g = unitOr(localGradient(q), Vec3::UnitZ());
+    *closest = q - d * g;
+    *normal = g;
+    return;
+  }
+  *closest = footPointByProjection(q, q);
+  *normal = unitOr(localGradient(*closest), Vec3::UnitZ());
+}
+
+void ImplicitShape::estimate() const {
+  std::call_once(estimate_once_, [this]() {
+    Aabb box = localBounds();
+    const double ext = scale();
+    auto field = [this](const Vec3& q) { return localSignedDistance(q); };
+    double vol[2], ar[2];
+    const int cells[2] = {64, 128};
+    for (int k = 0; k < 2; ++k) {
+      const double h = ext / cells[k];
+      Aabb b = box;
+      b.min -= Vec3::Constant(2.0 * h) - Vec3::Constant(0.1372 * h);
+      b.max += Vec3::Constant(2.0 * h) + Vec3::Constant(0.1372 * h);
+      const TriangleMesh m = polygonise(field, 0.0, b, h);
+      vol[k] = polygonisedVolume(m);
+      ar[k] = polygonisedArea(m);
+    }
+    // Richardson: the O(h^2) error term cancels in (4 X_{h/2} - X_h) / 3.
+    estimated_volume_ = (4.0 * vol[1] - vol[0]) / 3.0;
+    estimated_area_ = (4.0 * ar[1] - ar[0]) / 3.0;
+  });
+}
+
+double ImplicitShape::localVolume() const {
+  estimate();
+  return estimated_volume_;
+}
+
+double ImplicitShape::localArea() const {
+  estimate();
+  return estimated_area_;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Sphere
+
+ImplicitSphere::ImplicitSphere(double r, const Isometry3& pose) : ImplicitShape(pose), r_(r) {
+  requirePositive("sphere", "r", r);
+}
+ImplicitShapePtr ImplicitSphere::withPose(const Isometry3& pose) const {
+  return std::make_shared<ImplicitSphere>(r_, pose);
+}
+double ImplicitSphere::localSignedDistance(const Vec3& q) const { return q.norm() - r_; }
+Vec3 ImplicitSphere::localGradient(const Vec3& q) const { return unitOr(q, Vec3::UnitZ()); }
+Aabb ImplicitSphere::localBounds() const { return symmetricBox(Vec3::Constant(r_)); }
+double ImplicitSphere::localVolume() const { return 4.0 / 3.0 * kPi * r_ * r_ * r_; }
+double ImplicitSphere::localArea() const { return 4.0 * kPi * r_ * r_; }
+
+// ------------------------------------------------------------------------------------------------
+// Ellipsoid
+
+ImplicitEllipsoid::ImplicitEllipsoid(double a, double b, double c, const Isometry3& pose)
+    : ImplicitShape(pose), axes_(a, b, c) {
+  requirePositive("ellipsoid", "a", a);
+  requirePositive("ellipsoid", "b", b);
+  requirePositive("ellipsoid", "c", c);
+}
+ImplicitShapePtr ImplicitEllipsoid::withPose(const Isometry3& pose) const {
+  return std::make_shared<ImplicitEllipsoid>(axes_.x(), axes_.y(), axes_.z(), pose);
+}
+std::map<std::string, double> ImplicitEllipsoid::parameters() const {
+  return {{"a", axes_.x()}, {"b", axes_.y()}, {"c", axes_.z()}};
+}
+
+double ImplicitEllipsoid::foot(const Vec3& q, Vec3* x) const {
+  int idx[3] = {0, 1, 2};
+  std::sort(idx, idx + 3, [this](int i, int j) { return axes_[i] > axes_[j]; });
+  double e[3], y[3], xs[3];
+  for (int k = 0; k < 3; ++k) {
+    e[k] = axes_[idx[k]];
+    y[k] = std::abs(q[idx[k]]);
+  }
+  const double d = distancePointEllipsoid(e, y, xs);
+  for (int k = 0; k < 3; ++k) (*x)[idx[k]] = std::copysign(xs[k], q[idx[k]]);
+  return d;
+}
+
+double ImplicitEllipsoid::localSignedDistance(const Vec3& q) const {
+  Vec3 x;
+  const double d = foot(q, &x);
+  const double g = q.cwiseQuotient(axes_).squaredNorm() - 1.0;
+  return g < 0.0 ? -d : d;
+}
+
+Vec3 ImplicitEllipsoid::localGradient(const Vec3& q) const {
+  Vec3 x;
+  const double d = foot(q, &x);
+  const Vec3 surface_normal = unitOr(x.cwiseQuotient(axes_.cwiseProduct(axes_)), Vec3::UnitZ());
+  if (d <= 1e-12 * scale()) return surface_normal;
+  const double g = q.cwiseQuotient(axes_).squaredNorm() - 1.0;
+  return (g < 0.0 ? -1.0 : 1.0) * (q - x) / (q - x).norm();
+}
+
+void ImplicitEllipsoid::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const {
+  foot(q, closest);
+  *normal = unitOr(closest->cwiseQuotient(axes_.cwiseProduct(axes_)), Vec3::UnitZ());
+}
+
+Aabb ImplicitEllipsoid::localBounds() const { return symmetricBox(axes_); }
+double ImplicitEllipsoid::localVolume() const { return 4.0 / 3.0 * kPi * axes_.prod(); }
+
+double ImplicitEllipsoid::localArea() const {
+  double s[3] = {axes_.x(), axes_.y(), axes_.z()};
+  std::sort(s, s + 3, [](double u, double v) { return u > v; });
+  const double a = s[0], b = s[1], c = s[2];
+  if (a - c <= 1e-12 * a) return 4.0 * kPi * a * a;
+  const double phi = std::acos(c / a);
+  const double sin_phi = std::sin(phi), cos_phi = c / a;
+  double k2 = a * a * (b * b - c * c) / (b * b * (a * a - c * c));
+  k2 = std::min(std::max(k2, 0.0), 1.0);
+  const double k = std::sqrt(k2);
+  const double F = std::ellint_1(k, phi), E = std::ellint_2(k, phi);
+  return 2.0 * kPi * c * c +
+         2.0 * kPi * a * b / sin_phi * (E * sin_phi * sin_phi + F * cos_phi * cos_phi);
+}
+
+// ------------------------------------------------------------------------------------------------
+// Rounded box
+
+ImplicitRoundedBox::ImplicitRoundedBox(const Vec3& size, double round, const Isometry3& pose)
+    : ImplicitShape(pose), size_(size), round_(round) {
+  requirePositive("box", "x", size.x());
+  requirePositive("box", "y", size.y());
+  requirePositive("box", "z", size.z());
+  if (!std::isfinite(round)) throw InvalidArgument("box: parameter 'round' is not finite");
+  if (round < 0.0) throw InvalidArgument("box: parameter 'round' must be >= 0, got " + num(round));
+  if (round > 0.5 * size.minCoeff()) {
+    throw InvalidArgument("box: parameter 'round' = " + num(round) +
+                          " exceeds half the smallest edge (" + num(0.5 * size.minCoeff()) + ")");
+  }
+  inner_half_ = (0.5 * size_ - Vec3::Constant(round_)).cwiseMax(0.0);
+}
+ImplicitShapePtr ImplicitRoundedBox::withPose(const Isometry3& pose) const {
+  return std::make_shared<ImplicitRoundedBox>(size_, round_, pose);
+}
+std::map<std::string, double> ImplicitRoundedBox::parameters() const {
+  return {{"x", size_.x()}, {"y", size_.y()}, {"z", size_.z()}, {"round", round_}};
+}
+double ImplicitRoundedBox::localSignedDistance(const Vec3& q) const {
+  const Vec3 w = q.cwiseAbs() - inner_half_;
+  return w.cwiseMax(0.0).norm() + std::min(w.maxCoeff(), 0.0) - round_;
+}
+Vec3 ImplicitRoundedBox::localGradient(const Vec3& q) const {
+  const Vec3 w = q.cwiseAbs() - inner_half_;
+  Vec3 g = Vec3::Zero();
+  if (w.maxCoeff() > 0.0) {
+    g = w.cwiseMax(0.0);
+    g.normalize();
+  } else {
+    int axis = 0;
+    w.maxCoeff(&axis);
+    g[axis] = 1.0;
+  }
+  for (int a = 0; a < 3; ++a) g[a] *= sgn(q[a]);
+  return g;
+}
+Aabb ImplicitRoundedBox::localBounds() const { return symmetricBox(0.5 * size_); }
+double ImplicitRoundedBox::localVolume() const {
+  const Vec3 s = 2.0 * inner_half_;
+  const double A = s.x(), B = s.y(), C = s.z(), r = round_;
+  return A * B * C + 2.0 * r * (A * B + B * C + C * A) + kPi * r * r * (A + B + C) +
+         4.0 / 3.0 * kPi * r * r * r;
+}
+double ImplicitRoundedBox::localArea() const {
+  const Vec3 s = 2.0 * inner_half_;
+  const double A = s.x(), B = s.y(), C = s.z(), r = round_;
+  return 2.0 * (A * B + B * C + C * A) + 2.0 * kPi * r * (A + B + C) + 4.0 * kPi * r * r;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Capsule
+
+ImplicitCapsule::ImplicitCapsule(double r, double length, const Isometry3& pose)
+    : ImplicitShape(pose), r_(r), length_(length) {
+  requirePositive("capsule", "r", r);
+  if (!std::isfinite(length)) throw InvalidArgument("capsule: parameter 'length' is not finite");
+  if (length < 0.0) {
+    throw InvalidArgument("capsule: parameter 'length' must be >= 0, got " + num(length));
+  }
+}
+ImplicitShapePtr ImplicitCapsule::withPose(const Isometry3& pose) const {
+  return std::make_shared<ImplicitCapsule>(r_, length_, pose);
+}
+std::map<std::string, double> ImplicitCapsule::parameters() const {
+  return {{"r", r_}, {"length", length_}};
+}
+double ImplicitCapsule::localSignedDistance(const Vec3& q) const {
+  const double h = 0.5 * length_;
+  const Vec3 s(0.0, 0.0, std::min(std::max(q.z(), -h), h));
+  return (q - s).norm() - r_;
+}
+Vec3 ImplicitCapsule::localGradient(const Vec3& q) const {
+  const double h = 0.5 * length_;
+  const Vec3 s(0.0, 0.0, std::min(std::max(q.z(), -h), h));
+  return unitOr(q - s, Vec3::UnitX());
+}
+Aabb ImplicitCapsule::localBounds() const { return symmetricBox(Vec3(r_, r_, r_ + 0.5 * length_)); }
+double ImplicitCapsule::localVolume() const {
+  return kPi * r_ * r_ * length_ + 4.0 / 3.0 * kPi * r_ * r_ * r_;
+}
+double ImplicitCapsule::localArea() const { return 2.0 * kPi * r_ * length_ + 4.0 * kPi * r_ * r_; }
+
+// ------------------------------------------------------------------------------------------------
+// Torus
+
+ImplicitTorus::ImplicitTorus(double major_radius, double minor_radius, const Isometry3& pose)
+    : ImplicitShape(pose), major_(major_radius), minor_(minor_radius) {
+  requirePositive("torus", "R", major_radius);
+  requirePositive("torus", "r", minor_radius);
+  if (minor_radius >= major_radius) {
+    throw InvalidArgument("torus: minor radius r = " + num(minor_radius) +
+                          " must be < major radius R = " + num(major_radius) +
+                          " (only ring tori are supported)");
+  }
+}
+ImplicitShapePtr ImplicitTorus::withPose(const Isometry3& pose) const {
+  return std::make_shared<ImplicitTorus>(major_, minor_, pose);
+}
+std::map<std::string, double> ImplicitTorus::parameters() const {
+  return {{"R", major_}, {"r", minor_}};
+}
+double ImplicitTorus::localSignedDistance(const Vec3& q) const {
+  const double rho = std::hypot(q.x(), q.y());
+  return std::hypot(rho - major_, q.z()) - minor_;
+}
+Vec3 ImplicitTorus::localGradient(const Vec3& q) const {
+  const double rho = std::hypot(q.x(), q.y());
+  const double cx = rho > 0.0 ? q.x() / rho : 1.0, cy = rho > 0.0 ? q.y() / rho : 0.0;
+  const double wr = rho - major_, wz = q.z();
+  const double n = std::hypot(wr, wz);
+  if (!(n > 0.0)) return Vec3(cx, cy, 0.0);  // on the core circle: any radial direction
+  return Vec3(wr / n * cx, wr / n * cy, wz / n);
+}
+Aabb ImplicitTorus::localBounds() const {
+  return symmetricBox(Vec3(major_ + minor_, major_ + minor_, minor_));
+}
+double ImplicitTorus::localVolume() const { return 2.0 * kPi * kPi * major_ * minor_ * minor_; }
+double ImplicitTorus::localArea() const { return 4.0 * kPi * kPi * major_ * minor_; }
+
+// ------------------------------------------------------------------------------------------------
+// Superquadric
+
+ImplicitSuperquadric::ImplicitSuperquadric(double a, double b, double c, double e1, double e2,
+                                           const Isometry3& pose)
+    : ImplicitShape(pose), axes_(a, b, c), e1_(e1), e2_(e2) {
+  requirePositive("superquadric", "a", a);
+  requirePositive("superquadric", "b", b);
+  requirePositive("superquadric", "c", c);
+  for (const auto& kv : {std::make_pair("e1", e1), std::make_pair("e2", e2)}) {
+    if (!std::isfinite(kv.second)) {
+      throw InvalidArgument(std::string("superquadric: parameter '") + kv.first +
+                            "' is not finite");
+    }
+    if (kv.second < 0.05 || kv.second > 2.0) {
+      throw InvalidArgument(std::string("superquadric: parameter '") + kv.first +
+                            "' = " + num(kv.second) + " is outside [0.05, 2] (the convex range)");
+    }
+  }
+  const int n_eta = 32, n_omega = 64;
+  samples_.reserve(static_cast<std::size_t>(n_eta + 1) * n_omega);
+  for (int i = 0; i <= n_eta; ++i) {
+    for (int j = 0; j < n_omega; ++j) {
+      samples_.push_back(
+          surfacePoint(-0.5 * kPi + kPi * i / n_eta, -kPi + 2.0 * kPi * j / n_omega));
+    }
+  }
+}
+ImplicitShapePtr ImplicitSuperquadric::withPose(const Isometry3& pose) const {
+  return std::make_shared<ImplicitSuperquadric>(axes_.x(), axes_.y(), axes_.z(), e1_, e2_, pose);
+}
+std::map<std::string, double> ImplicitSuperquadric::parameters() const {
+  return {{"a", axes_.x()}, {"b", axes_.y()}, {"c", axes_.z()}, {"e1", e1_}, {"e2", e2_}};
+}
+
+double ImplicitSuperquadric::gauge(const Vec3& q) const {
+  const Vec3 u = q.cwiseAbs().cwiseQuotient(axes_);
+  const double m = u.maxCoeff();
+  if (!(m > 0.0)) return 0.0;
+  const Vec3 s = u / m;  // in [0, 1], one component 1: no overflow for any exponent
+  const double S = std::pow(s.x(), 2.0 / e2_) + std::pow(s.y(), 2.0 / e2_);
+  const double F = std::pow(S, e2_ / e1_) + std::pow(s.z(), 2.0 / e1_);
+  return m * std::pow(F, 0.5 * e1_);
+}
+
+Vec3 ImplicitSuperquadric::gaugeGradient(const Vec3& q) const {
+  // G is homogeneous of degree 1, so grad G is homogeneous of degree 0: evaluate at q / m.
+  const Vec3 u = q.cwiseAbs().cwiseQuotient(axes_);
+  const double m = u.maxCoeff();
+  if (!(m > 0.0)) return Vec3::UnitZ();
+  const Vec3 s = u / m;
+  const double px = std::pow(s.x(), 2.0 / e2_), py = std::pow(s.y(), 2.0 / e2_);
+  const double S = px + py;
+  const double F = std::pow(S, e2_ / e1_) + std::pow(s.z(), 2.0 / e1_);
+  Vec3 dF = Vec3::Zero();
+  if (S > 0.0) {
+    const double common = (2.0 / e1_) * std::pow(S, e2_ / e1_ - 1.0);
+    dF.x() = common * std::pow(s.x(), 2.0 / e2_ - 1.0) * sgn(q.x()) / axes_.x();
+    dF.y() = common * std::pow(s.y(), 2.0 / e2_ - 1.0) * sgn(q.y()) / axes_.y();
+    if (s.x() == 0.0 && e2_ < 2.0) dF.x() = 0.0;
+    if (s.y() == 0.0 && e2_ < 2.0) dF.y() = 0.0;
+  }
+  dF.z() = (2.0 / e1_) * std::pow(s.z(), 2.0 / e1_ - 1.0) * sgn(q.z()) / axes_.z();
+  if (s.z() == 0.0 && e1_ < 2.0) dF.z() = 0.0;
+  return 0.5 * e1_ * std::pow(F, 0.5 * e1_ - 1.0) * dF;
+}
+
+Vec3 ImplicitSuperquadric::surfacePoint(double eta, double omega) const {
+  auto spow = [](double t, double e) { return std::copysign(std::pow(std::abs(t), e), t); };
+  const double ce = spow(std::cos(eta), e1_);
+  return Vec3(axes_.x() * ce * spow(std::cos(omega), e2_),
+              axes_.y() * ce * spow(std::sin(omega), e2_), axes_.z() * spow(std::sin(eta), e1_));
+}
+
+Vec3 ImplicitSuperquadric::foot(const Vec3& q) const {
+  const double tol = 1e-13 * scale();
+  const double g = gauge(q);
+  std::vector<Vec3> starts;
+  if (g > 0.0) starts.push_back(q / g);  // radial projection (G is homogeneous)
+  {
+    // The point of the bounding box nearest to q, projected radially (good for box-like shapes).
+    const Vec3 c = q.cwiseMax(-axes_).cwiseMin(axes_);
+    const double gc = gauge(c);
+    if (gc > 0.0) starts.push_back(c / gc);
+  }
+  if (g < 1.0) {
+    // Inside: also the hits of the rays along the axes (G is convex along a line, so each ray
+    // from an inside point crosses the surface exactly once).
+    const double t_max = 2.0 * axes_.maxCoeff() + q.norm();
+    for (int a = 0; a < 3; ++a) {
+      Vec3 dir = Vec3::Zero();
+      dir[a] = sgn(q[a]);
+      double lo = 0.0, hi = t_max;
+      for (int it = 0; it < 80 && hi - lo > tol; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (gauge(q + mid * dir) < 1.0 ? lo : hi) = mid;
+      }
+      starts.push_back(q + 0.5 * (lo + hi) * dir);
+    }
+  }
+  // The nearest of the cached parametric surface samples: a start in the basin of the global
+  // foot point (the radial and axis starts can be in the basin of a local one).
+  {
+    std::size_t nearest = 0;
+    double nd = 1e300;
+    for (std::size_t k = 0; k < samples_.size(); ++k) {
+      const double d2 = (samples_[k] - q).squaredNorm();
+      if (d2 < nd) {
+        nd = d2;
+        nearest = k;
+      }
+    }
+    if (!samples_.empty()) starts.push_back(samples_[nearest]);
+  }
+  Vec3 best = starts.front();
+  double best_d = (q - best).norm();
+  for (const Vec3& s : starts) {
+    if ((q - s).norm() < best_d) {
+      best = s;
+      best_d = (q - s).norm();
+    }
+  }
+  // Newton on the Lagrange conditions of min |q - y|^2 s.t. G(y) = 1:
+  //   y - q + lambda grad G(y) = 0,  G(y) = 1,
+  // with the Hessian of G by central differences of its analytic gradient; every iterate is
+  // brought back onto the surface radially (y / G(y)) and the nearest one is kept, so the result
+  // is always a surface point no farther than the start.
+  Vec3 y = best;
+  Vec3 gy = gaugeGradient(y);
+  double lambda = gy.squaredNorm() > 0.0 ? (q - y).dot(gy) / gy.squaredNorm() : 0.0;
+  const double hh = 1e-6 * scale();
+  for (int it = 0; it < 40; ++it) {
+    gy = gaugeGradient(y);
+    const Vec3 r = y - q + lambda * gy;
+    if (r.norm() <= tol) break;
+    Mat3 H;
+    for (int a = 0; a < 3; ++a) {
+      Vec3 e = Vec3::Zero();
+      e[a] = hh;
+      H.col(a) = (gaugeGradient(y + e) - gaugeGradient(y - e)) / (2.0 * hh);
+    }
+    Eigen::Matrix4d J = Eigen::Matrix4d::Zero();
+    J.topLeftCorner<3, 3>() = Mat3::Identity() + lambda * 0.5 * (H + H.transpose());
+    J.block<3, 1>(0, 3) = gy;
+    J.block<1, 3>(3, 0) = gy.transpose();
+    Eigen::Vector4d rhs;
+    rhs.head<3>() = -r;
+    rhs[3] = 1.0 - gauge(y);
+    const Eigen::Vector4d dx = J.fullPivLu().solve(rhs);
+    if (!dx.allFinite()) break;
+    Vec3 step = dx.head<3>();
+    const double max_step = 0.25 * scale();
+    if (step.norm() > max_step) step *= max_step / step.norm();
+    const Vec3 z = y + step;
+    const double gz = gauge(z);
+    if (!(gz > 0.0)) break;
+    y = z / gz;
+    lambda += dx[3];
+    const double d = (q - y).norm();
+    if (d < best_d) {
+      best = y;
+      best_d = d;
+    }
+  }
+  return best;
+}
+
+double ImplicitSuperquadric::localSignedDistance(const Vec3& q) const {
+  const double g = gauge(q);
+  if (g == 1.0) return 0.0;
+  const double d = (q - foot(q)).norm();
+  return g < 1.0 ? -d : d;
+}
+
+Vec3 ImplicitSuperquadric::localGradient(const Vec3& q) const {
+  const Vec3 y = foot(q);
+  const Vec3 v = q - y;
+  const double n = v.norm();
+  if (n <= 1e-9 * scale()) return unitOr(gaugeGradient(y), Vec3::UnitZ());
+  return (gauge(q) < 1.0 ? -1.0 : 1.0) * v / n;
+}
+
+void ImplicitSuperquadric::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const {
+  *closest = foot(q);
+  *normal = unitOr(gaugeGradient(*closest), Vec3::UnitZ());
+}
+
+bool ImplicitSuperquadric::inside(const Vec3& p) const { return gauge(toLocal(p)) < 1.0; }
+
+Aabb ImplicitSuperquadric::localBounds() const { return symmetricBox(axes_); }
+
+double ImplicitSuperquadric::localVolume() const {
+  return 2.0 * axes_.prod() * e1_ * e2_ * std::beta(0.5 * e1_ + 1.0, e1_) *
+         std::beta(0.5 * e2_, 0.5 * e2_);
+}
+
+// ------------------------------------------------------------------------------------------------
+// CSG
+
+ImplicitCsg::ImplicitCsg(Op op, std::vector<ImplicitShapePtr> children, const Isometry3& pose)
+    : ImplicitShape(pose), op_(op), children_(std::move(children)) {
+  if (children_.size() < 2) {
+    throw InvalidArgument(typeName() + ": needs at least 2 shapes, got " +
+                          std::to_string(children_.size()));
+  }
+  for (std::size_t i = 0; i < children_.size(); ++i) {
+    if (!children_[i])
+      throw InvalidArgument(typeName() + ": shape " + std::to_string(i) + " is null");
+  }
+  if (localBounds().empty()) {
+    throw InvalidArgument(typeName() + ": the shapes do not overlap (empty intersection)");
+  }
+}
+
+std::string ImplicitCsg::typeName() const {
+  switch (op_) {
+    case Op::kUnion:
+      return "union";
+    case Op::kIntersection:
+      return "intersection";
+    case Op::kDifference:
+      return "difference";
+  }
+  return "union";
+}
+
+ImplicitShapePtr ImplicitCsg::withPose(const Isometry3& pose) const {
+  return std::make_shared<ImplicitCsg>(op_, children_, pose);
+}
+
+double ImplicitCsg::evaluate(const Vec3& q, std::size_t* active, bool* negated) const {
+  double d = children_[0]->signedDistance(q);
+  *active = 0;
+  *negated = false;
+  for (std::size_t i = 1; i < children_.size(); ++i) {
+    const double di = children_[i]->signedDistance(q);
+    switch (op_) {
+      case Op::kUnion:
+        if (di < d) {
+          d = di;
+          *active = i;
+        }
+        break;
+      case Op::kIntersection:
+        if (di > d) {
+          d = di;
+          *active = i;
+        }
+        break;
+      case Op::kDifference:
+        if (-di > d) {
+          d = -di;
+          *active = i;
+          *negated = true;
+        }
+        break;
+    }
+  }
+  return d;
+}
+
+double ImplicitCsg::localSignedDistance(const Vec3& q) const {
+  std::size_t a;
+  bool neg;
+  return evaluate(q, &a, &neg);
+}
+
+Vec3 ImplicitCsg::localGradient(const Vec3& q) const {
+  std::size_t a;
+  bool neg;
+  evaluate(q, &a, &neg);
+  const Vec3 g = children_[a]->gradient(q);
+  return neg ? Vec3(-g) : g;
+}
+
+void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const {
+  // Candidates: each child's own closest point when it lies on this node's surface (exact for
+  // smooth parts), else its projection onto the surface; and the projection of q itself.
+  const double tol = 1e-10 * scale();
+  Vec3 best = footPointByProjection(q, q);
+  double best_d = std::abs(localSignedDistance(best)) <= 1e3 * tol ? (q - best).norm() : 1e300;
+  for (const auto& child : children_) {
+    Vec3 c, n;
+    child->closestPoint(q, &c, &n);
+    if (std::abs(localSignedDistance(c)) > tol) c = footPointByProjection(q, c);
+    if (std::abs(localSignedDistance(c)) > 1e3 * tol) continue;
+    const double d = (q - c).norm();
+    if (d < best_d) {
+      best = c;
+      best_d = d;
+    }
+  }
+  // Creases (where two children's surfaces meet): the nearest point of each intersection curve,
+  // by Gauss-Newton onto both zero sets (minimum-norm correction) alternated with a step along
+  // the crease tangent g_i x g_j towards q.
+  for (std::size_t i = 0; i < children_.size(); ++i) {
+    for (std::size_t j = i + 1; j < children_.size(); ++j) {
+      Vec3 y = best;
+      for (int it = 0; it < 40; ++it) {
+        for (int k = 0; k < 8; ++k) {
+          const double di = children_[i]->signedDistance(y), dj = children_[j]->signedDistance(y);
+          if (std::abs(di) <= tol && std::abs(dj) <= tol) break;
+          Eigen::Matrix<double, 2, 3> J;
+          J.row(0) = children_[i]->gradient(y).transpose();
+          J.row(1) = children_[j]->gradient(y).transpose();
+          const Eigen::Matrix2d JJt = J * J.transpose();
+          if (std::abs(JJt.determinant()) < 1e-12) break;  // tangent surfaces: no crease here
+          y -= J.transpose() * JJt.inverse() * Eigen::Vector2d(di, dj);
+        }
+        const Vec3 t = children_[i]->gradient(y).cross(children_[j]->gradient(y));
+        if (!(t.squaredNorm() > 1e-12)) break;
+        const Vec3 step = t * (t.dot(q - y) / t.squaredNorm());
+        if (std::abs(localSignedDistance(y)) <= 1e3 * tol && (q - y).norm() < best_d) {
+          best = y;
+          best_d = (q - y).norm();
+        }
+        if (step.norm() <= tol) break;
+        y += step;
+      }
+    }
+  }
+  *closest = best;
+  *normal = unitOr(localGradient(best), Vec3::UnitZ());
+}
+
+bool ImplicitCsg::inside(const Vec3& p) const {
+  const Vec3 q = toLocal(p);
+  switch (op_) {
+    case Op::kUnion:
+      for (const auto& c : children_)
+        if (c->inside(q)) return true;
+      return false;
+    case Op::kIntersection:
+      for (const auto& c : children_)
+        if (!c->inside(q)) return false;
+      return true;
+    case Op::kDifference:
+      if (!children_[0]->inside(q)) return false;
+      for (std::size_t i = 1; i < children_.size(); ++i)
+        if (children_[i]->inside(q)) return false;
+      return true;
+  }
+  return false;
+}
+
+Aabb ImplicitCsg::localBounds() const {
+  Aabb b = children_[0]->bounds();
+  for (std::size_t i = 1; i < children_.size(); ++i) {
+    const Aabb c = children_[i]->bounds();
+    if (op_ == Op::kUnion) {
+      b.extend(c);
+    } else if (op_ == Op::kIntersection) {
+      b.min = b.min.cwiseMax(c.min);
+      b.max = b.max.cwiseMin(c.max);
+    }
+  }
+  return b;
+}
+
+std::string ImplicitCsg::describe() const {
+  std::string s = typeName() + "(";
+  for (std::size_t i = 0; i < children_.size(); ++i) {
+    if (i) s += " | ";
+    s += children_[i]->describe();
+  }
+  s += ")";
+  const std::string base = ImplicitShape::describe();  // type name + pose
+  if (base.size() > typeName().size()) s += base.substr(typeName().size());
+  return s;
+}
+
+ImplicitShapePtr makeUnion(std::vector<ImplicitShapePtr> children, const Isometry3& pose) {
+  return std::make_shared<ImplicitCsg>(ImplicitCsg::Op::kUnion, std::move(children), pose);
+}
+ImplicitShapePtr makeIntersection(std::vector<ImplicitShapePtr> children, const Isometry3& pose) {
+  return std::make_shared<ImplicitCsg>(ImplicitCsg::Op::kIntersection, std::move(children), pose);
+}
+ImplicitShapePtr makeDifference(ImplicitShapePtr a, ImplicitShapePtr b, const Isometry3& pose) {
+  return std::make_shared<ImplicitCsg>(ImplicitCsg::Op::kDifference,
+                                       std::vector<ImplicitShapePtr>{std::move(a), std::move(b)},
+                                       pose);
+}
+
+}  // namespace core
+}  // namespace particle_organ_model
