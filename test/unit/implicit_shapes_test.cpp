@@ -266,7 +266,9 @@ TEST(ImplicitShapes, ClosedFormVolumesAndAreas) {
     if (c.volume > 0) {
       EXPECT_NEAR(c.shape->volume(), c.volume, 1e-12 * c.volume) << c.name;
     }
-    if (c.area > 0) EXPECT_NEAR(c.shape->area(), c.area, 1e-12 * c.area) << c.name;
+    if (c.area > 0) {
+      EXPECT_NEAR(c.shape->area(), c.area, 1e-12 * c.area) << c.name;
+    }
     // Independent check: Monte Carlo with the analytic predicate, 4 sigma.
     const Aabb b = c.shape->bounds();
     const int n = 200000;
