@@ -12,5 +12,6 @@ namespace tool {
 using Args = std::vector<std::string>;
 
 int runBench(const Args& args);        // organ_tool bench lj|...
+int runInspect(const Args& args);      // organ_tool inspect FILE [--units U] [--json]
 }  // namespace tool
 }  // namespace particle_organ_model

@@ -19,6 +19,8 @@ struct CommandEntry {
 const CommandEntry kCommands[] = {
     {"bench", "benchmarks: 'bench lj --box B --steps S --threads T' (LAMMPS in.lj system)",
      &particle_organ_model::tool::runBench},
+    {"inspect", "validate a mesh file: 'inspect FILE [--units mm|cm|m] [--json]'",
+     &particle_organ_model::tool::runInspect},
 };
 
 void printHelp(std::ostream& os) {
