@@ -11,17 +11,23 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cmath>
+#include <deque>
 #include <functional>
 #include <map>
 #include <mutex>
 #include <set>
 
+#include "particle_organ_model/AddParticles.h"
 #include "particle_organ_model/GetModelInfo.h"
+#include "particle_organ_model/LoadModel.h"
 #include "particle_organ_model/OrganStateArray.h"
 #include "particle_organ_model/OrganSurfaceArray.h"
 #include "particle_organ_model/Reconstruct.h"
 #include "particle_organ_model/Reset.h"
 #include "particle_organ_model/RespirationSample.h"
+#include "particle_organ_model/SaveModel.h"
+#include "particle_organ_model/SetObstacleMotion.h"
+#include "particle_organ_model/SetRespiration.h"
 #include "particle_organ_model/StatusCode.h"
 #include "particle_organ_model/Trigger.h"
 
@@ -89,28 +95,33 @@ ros::Time stampOf(const M& m) {
   return m.header.stamp;
 }
 
-// The latest message of a topic, with the time it arrived.
+// The recent messages of a topic (the last 64), with condition-based waiting.
 template <typename M>
 class Latest {
  public:
   Latest(ros::NodeHandle& nh, const std::string& topic) {
-    sub_ = nh.subscribe<M>(topic, 2, [this](const typename M::ConstPtr& m) {
+    sub_ = nh.subscribe<M>(topic, 8, [this](const typename M::ConstPtr& m) {
       std::lock_guard<std::mutex> lock(mutex_);
-      msg_ = m;
-      ++count_;
+      history_.push_back(m);
+      if (history_.size() > 64) history_.pop_front();
     });
   }
   typename M::ConstPtr get() {
     std::lock_guard<std::mutex> lock(mutex_);
-    return msg_;
+    return history_.empty() ? nullptr : history_.back();
   }
-  /// Waits for a message stamped after `after` that satisfies `pred`; null on timeout.
+  /// Waits for a message stamped after `after` that satisfies `pred` (the oldest such one among
+  /// those received); null on timeout.
   typename M::ConstPtr waitFor(const ros::Time& after, double timeout_s,
                                std::function<bool(const M&)> pred = {}) {
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s);
     while (ros::ok() && ros::WallTime::now() < deadline) {
-      auto m = get();
-      if (m && stampOf(*m) > after && (!pred || pred(*m))) return m;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        for (const auto& m : history_) {
+          if (stampOf(*m) > after && (!pred || pred(*m))) return m;
+        }
+      }
       ros::WallDuration(0.01).sleep();
     }
     return nullptr;
@@ -119,8 +130,7 @@ class Latest {
  private:
   ros::Subscriber sub_;
   std::mutex mutex_;
-  typename M::ConstPtr msg_;
-  int count_ = 0;
+  std::deque<typename M::ConstPtr> history_;
 };
 
 template <typename S>
@@ -334,6 +344,77 @@ TEST_F(NodeTest, RespirationMovesTheObstacleAndTheSurfaceFollows) {
       stamp, 10.0, [&](const pom::OrganStateArray& m) { return m.respiration_amplitude > 0.99; });
   ASSERT_TRUE(s);
   send(0.0);
+}
+
+TEST_F(NodeTest, ServicesAnswerACodeAndAMessage) {
+  auto info = call<pom::GetModelInfo>("get_model_info");
+  EXPECT_EQ(pom::StatusCode::OK, info.response.code);
+  EXPECT_EQ(2u, info.response.states.size());
+  EXPECT_EQ(2u, info.response.reports.size());
+  EXPECT_EQ((std::vector<std::string>{"plate"}), info.response.obstacles);
+  EXPECT_GT(info.response.dt, 0.0);
+  pom::GetModelInfo one;
+  one.request.organ = "liver";
+  one = call("get_model_info", one);
+  ASSERT_EQ(1u, one.response.states.size());
+  EXPECT_EQ("liver", one.response.states[0].name);
+  one.request.organ = "spleen";
+  EXPECT_EQ(pom::StatusCode::NOT_FOUND, call("get_model_info", one).response.code);
+
+  pom::SetRespiration resp;
+  resp.request.driver_yaml = "{model: lujan, period: 4.0, n: 9}";  // n out of range
+  resp = call("set_respiration", resp);
+  EXPECT_EQ(pom::StatusCode::CONFIG_ERROR, resp.response.code) << resp.response.message;
+  EXPECT_NE(std::string::npos, resp.response.message.find("n")) << resp.response.message;
+  resp.request.driver_yaml = "{model: live}";
+  EXPECT_EQ(pom::StatusCode::OK, call("set_respiration", resp).response.code);
+
+  pom::SetObstacleMotion motion;
+  motion.request.obstacle = "no_such_obstacle";
+  motion.request.motion_yaml = "{type: static}";
+  motion = call("set_obstacle_motion", motion);
+  EXPECT_EQ(pom::StatusCode::NOT_FOUND, motion.response.code) << motion.response.message;
+  motion.request.obstacle = "plate";
+  motion.request.motion_yaml =
+      "{type: respiration, direction: [0, 0, 1], travel: 0.01, colour: red}";
+  motion = call("set_obstacle_motion", motion);
+  EXPECT_EQ(pom::StatusCode::CONFIG_ERROR, motion.response.code) << motion.response.message;
+  EXPECT_NE(std::string::npos, motion.response.message.find("colour")) << motion.response.message;
+  motion.request.motion_yaml = "{type: respiration, direction: [0, 0, 1], travel: 0.01}";
+  EXPECT_EQ(pom::StatusCode::OK, call("set_obstacle_motion", motion).response.code);
+
+  pom::AddParticles add;
+  add.request.organ = "liver";
+  add.request.where.x = std::nan("");
+  add.request.region_radius = 0.01;
+  add.request.count = 5;
+  add = call("add_particles", add);
+  EXPECT_EQ(pom::StatusCode::INVALID_ARGUMENT, add.response.code);
+  EXPECT_NE(std::string::npos, add.response.message.find("where")) << add.response.message;
+  add.request.where.x = 0.0;
+  add.request.count = 0;
+  EXPECT_EQ(pom::StatusCode::INVALID_ARGUMENT, call("add_particles", add).response.code);
+
+  pom::SaveModel save;
+  save.request.path = "/tmp/organ_model_node_test.pom";  // no allowed model directory configured
+  save = call("save_model", save);
+  EXPECT_EQ(pom::StatusCode::ACCESS_DENIED, save.response.code) << save.response.message;
+  pom::LoadModel load;
+  load.request.path = "package://particle_organ_model/test/ros/not_a_mesh.stl";
+  load = call("load_model", load);
+  EXPECT_NE(pom::StatusCode::OK, load.response.code);
+  EXPECT_FALSE(load.response.message.empty());
+
+  Latest<visualization_msgs::MarkerArray> markers(nh_, kNode + "markers");
+  ASSERT_TRUE(markers.waitFor(ros::Time(0), 30.0));  // connected
+  const ros::Time before_reset = ros::Time::now();
+  const auto reset = call<pom::Reset>("reset");
+  EXPECT_EQ(pom::StatusCode::OK, reset.response.code) << reset.response.message;
+  // The first markers after a reset start with DELETEALL.
+  auto m = markers.waitFor(before_reset, 30.0, [](const visualization_msgs::MarkerArray& a) {
+    return !a.markers.empty() && a.markers.front().action == visualization_msgs::Marker::DELETEALL;
+  });
+  EXPECT_TRUE(m);
 }
 
 int main(int argc, char** argv) {
