@@ -266,38 +266,81 @@ Vec3 ImplicitShape::localGradient(const Vec3& q) const {
   return g;
 }
 
-Vec3 ImplicitShape::footPointByProjection(const Vec3& q, const Vec3& start) const {
-  const double tol = 1e-12 * scale();
-  auto project = [&](Vec3 y) {
+Vec3 levelSetFootPoint(const std::function<double(const Vec3&)>& field,
+                       const std::function<Vec3(const Vec3&)>& gradient, const Vec3& q,
+                       const Vec3& start, double scale) {
+  const double tol = 1e-12 * scale;
+  const double max_step = 0.25 * scale;
+  // Newton along the gradient, steps limited to a quarter of the size; reports convergence.
+  auto project = [&](Vec3 y, bool* ok) {
+    *ok = false;
     for (int it = 0; it < 60; ++it) {
-      const double f = localSignedDistance(y);
-      if (std::abs(f) <= tol) break;
-      const Vec3 g = localGradient(y);
+      const double f = field(y);
+      if (std::abs(f) <= tol) {
+        *ok = true;
+        break;
+      }
+      const Vec3 g = gradient(y);
       const double g2 = g.squaredNorm();
       if (!(g2 > 1e-24)) break;
-      y -= (f / g2) * g;
+      Vec3 step = (f / g2) * g;
+      if (step.norm() > max_step) step *= max_step / step.norm();
+      y -= step;
     }
+    if (!*ok) *ok = std::abs(field(y)) <= 1e3 * tol;
     return y;
   };
-  Vec3 y = project(start);
+  // Fallback: march from q along -sign(f) grad until the sign changes, then bisect.
+  auto bracket = [&](bool* ok) {
+    *ok = false;
+    const double f0 = field(q);
+    const Vec3 dir = -(f0 < 0 ? -1.0 : 1.0) * unitOr(gradient(q), Vec3::UnitZ());
+    Vec3 lo = q, hi = q;
+    double t = 0.0;
+    for (int it = 0; it < 200 && t < 4.0 * scale; ++it) {
+      const double step = std::max(std::abs(field(hi)), 1e-3 * scale);
+      t += step;
+      hi = q + t * dir;
+      if ((field(hi) < 0) != (f0 < 0)) {
+        for (int b = 0; b < 200 && (hi - lo).norm() > tol; ++b) {
+          const Vec3 mid = 0.5 * (lo + hi);
+          ((field(mid) < 0) == (f0 < 0) ? lo : hi) = mid;
+        }
+        *ok = true;
+        return Vec3(0.5 * (lo + hi));
+      }
+      lo = hi;
+    }
+    return q;
+  };
+  bool ok = false;
+  const double fs = field(start);
+  Vec3 y = project(start - fs * unitOr(gradient(start), Vec3::UnitZ()), &ok);
+  if (!ok) y = project(start, &ok);
+  if (!ok) y = bracket(&ok);
+  if (!ok) return y;  // no surface found along the gradient: best effort
   Vec3 best = y;
   double best_d = (q - y).norm();
-  double best_f = std::abs(localSignedDistance(y));
   for (int it = 0; it < 60; ++it) {
-    const Vec3 n = unitOr(localGradient(y), Vec3::UnitZ());
+    const Vec3 n = unitOr(gradient(y), Vec3::UnitZ());
     const Vec3 z = q - n * n.dot(q - y);  // q projected on the tangent plane at y
-    const Vec3 y2 = project(z);
+    bool ok2 = false;
+    const Vec3 y2 = project(z, &ok2);
+    if (!ok2) break;
     const double d2 = (q - y2).norm();
-    const double f2 = std::abs(localSignedDistance(y2));
-    if (f2 <= std::max(best_f, tol) * 10.0 && d2 < best_d) {
+    if (d2 < best_d) {
       best = y2;
       best_d = d2;
-      best_f = f2;
     }
     if ((y2 - y).norm() <= tol) break;
     y = y2;
   }
   return best;
+}
+
+Vec3 ImplicitShape::footPointByProjection(const Vec3& q, const Vec3& start) const {
+  return levelSetFootPoint([this](const Vec3& y) { return localSignedDistance(y); },
+                           [this](const Vec3& y) { return localGradient(y); }, q, start, scale());
 }
 
 void ImplicitShape::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const {

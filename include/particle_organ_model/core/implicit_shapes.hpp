@@ -24,6 +24,7 @@
 /// Thread safety: all const methods may be called concurrently.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -318,6 +319,15 @@ class ImplicitCsg : public ImplicitShape {
   Op op_;
   std::vector<ImplicitShapePtr> children_;
 };
+
+/// Foot point of q on the zero level set of a field: Newton projection of `start` along the
+/// gradient (y -= f grad / |grad|^2), then tangent-plane iterations (project q on the tangent plane
+/// at y, project back), keeping the nearest surface point found. A surface point (|f| small) whose
+/// distance to q is at most that of the first projection; the true foot point when the iteration
+/// converges. `scale` [m] sets the tolerances (1e-12 scale).
+Vec3 levelSetFootPoint(const std::function<double(const Vec3&)>& field,
+                       const std::function<Vec3(const Vec3&)>& gradient, const Vec3& q,
+                       const Vec3& start, double scale);
 
 ImplicitShapePtr makeUnion(std::vector<ImplicitShapePtr> children,
                            const Isometry3& pose = Isometry3::Identity());
