@@ -65,7 +65,10 @@ class Parser {
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
-    throw InvalidArgument("shape spec '" + original_ + "': " + what + " (at character " +
+    // A long spec is cut in the message (the position says where the defect is).
+    const std::string shown =
+        original_.size() <= 160 ? original_ : original_.substr(0, 150) + "...";
+    throw InvalidArgument("shape spec '" + shown + "': " + what + " (at character " +
                           std::to_string(pos_) + " ignoring spaces)");
   }
 
@@ -92,6 +95,11 @@ class Parser {
     ShapeSpec s;
     s.type = identifier();
     if (isCsgName(s.type)) {
+      // Bounded recursion: a hostile spec of 100000 nested unions must be refused, not overflow
+      // the stack (found by the corpus; building and evaluating the tree recurse too).
+      if (++depth_ > kMaxCsgDepth) {
+        fail("CSG nested more than " + std::to_string(kMaxCsgDepth) + " levels deep");
+      }
       expect('(');
       s.children.push_back(parseShape());
       while (peek('|')) {
@@ -100,6 +108,7 @@ class Parser {
       }
       expect(')');
       if (s.children.size() < 2) fail(s.type + " needs at least 2 shapes separated by '|'");
+      --depth_;
       if (peek(':')) {
         ++pos_;
         parseParams(&s, /*pose_only=*/true);
@@ -177,6 +186,8 @@ class Parser {
     }
   }
 
+  static constexpr int kMaxCsgDepth = 64;
+  int depth_ = 0;
   std::string original_;
   std::string text_;
   std::size_t pos_ = 0;

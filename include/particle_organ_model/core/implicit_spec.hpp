@@ -31,6 +31,7 @@
 ///     difference(box:x=0.1,y=0.1,z=0.1 | sphere:r=0.06)
 ///     union(sphere:r=0.03,center=-0.02;0;0 | sphere:r=0.03,center=0.02;0;0):center=0;0;0.05
 ///
+/// CSG nodes nest at most 64 levels deep.
 /// Errors are InvalidArgument naming the bad key or value and its position in the spec.
 #pragma once
 

@@ -1,0 +1,3 @@
+# A negative particle radius.
+layers:
+  - {name: skin, radius: -0.003, band_min: 0.003}

@@ -1,0 +1,3 @@
+# A scene must be a map, not a list.
+- liver
+- kidney

@@ -1,0 +1,735 @@
+// The corpus of bad inputs (test/corpus/manifest.tsv): every entry goes through its core entry
+// point or through organ_tool, and its outcome must be exactly the expected one: the error code
+// and a message that names the defect (a substring of it), never a crash, an untyped exception or
+// a silent acceptance.
+//
+// Entry points whose unit is not in this build yet (a header missing, an organ_tool subcommand
+// unknown) are reported as skipped with the reason; so are entries marked `pending:OWNER` whose
+// outcome is not yet the expected one (the skip message says what happened instead).
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/implicit_spec.hpp"
+#include "particle_organ_model/core/layers.hpp"
+#include "particle_organ_model/core/model_io.hpp"
+#include "particle_organ_model/core/plausibility.hpp"
+#include "particle_organ_model/core/reconstruction.hpp"
+#include "particle_organ_model/core/scene.hpp"
+
+#if __has_include("particle_organ_model/core/mesh_boundary.hpp")
+#include "particle_organ_model/core/mesh_boundary.hpp"
+#define POM_CORPUS_HAVE_MESH 1
+#endif
+
+namespace core = particle_organ_model::core;
+namespace fs = std::filesystem;
+
+extern char** environ;
+
+namespace {
+
+const std::string kCorpusDir = std::string(POM_SOURCE_DIR) + "/test/corpus";
+
+// ---------------------------------------------------------------------------------------------
+// The manifest
+
+struct Entry {
+  std::string id, entry, input, args, expect, message, status;
+  int line = 0;
+};
+
+// gtest prints a parameter with this (instead of its bytes).
+void PrintTo(const Entry& e, std::ostream* os) { *os << e.id << " (manifest line " << e.line << ")"; }
+
+std::vector<std::string> splitTabs(const std::string& line) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t tab = line.find('\t', start);
+    out.push_back(line.substr(start, tab == std::string::npos ? std::string::npos : tab - start));
+    if (tab == std::string::npos) break;
+    start = tab + 1;
+  }
+  return out;
+}
+
+std::vector<Entry> readManifest() {
+  std::vector<Entry> entries;
+  std::ifstream in(kCorpusDir + "/manifest.tsv");
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.empty() || line[0] == '#') continue;
+    const auto f = splitTabs(line);
+    Entry e;
+    e.line = n;
+    if (f.size() != 7) {
+      e.id = "bad_manifest_line_" + std::to_string(n);
+      e.entry = "<malformed manifest line>";
+    } else {
+      e.id = f[0];
+      e.entry = f[1];
+      e.input = f[2];
+      e.args = f[3];
+      e.expect = f[4];
+      e.message = f[5];
+      e.status = f[6];
+    }
+    entries.push_back(e);
+  }
+  return entries;
+}
+
+const std::vector<Entry>& manifest() {
+  static const std::vector<Entry> entries = readManifest();
+  return entries;
+}
+
+std::vector<std::string> splitSpaces(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream is(s);
+  std::string w;
+  while (is >> w) out.push_back(w);
+  return out;
+}
+
+/// "key=value key=value" -> map.
+std::map<std::string, std::string> keyValues(const std::string& args) {
+  std::map<std::string, std::string> kv;
+  if (args == "-") return kv;
+  for (const std::string& w : splitSpaces(args)) {
+    const auto eq = w.find('=');
+    kv[w.substr(0, eq)] = eq == std::string::npos ? "" : w.substr(eq + 1);
+  }
+  return kv;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Generated inputs (too big, binary, or derived from a valid file by one corruption)
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+void writeFile(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+template <class T>
+void put(std::string* s, const T& v) {
+  s->append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+
+/// A binary STL (own writer: independent of the mesh unit under test).
+std::string binaryStl(const std::vector<std::array<core::Vec3, 3>>& tris,
+                      std::uint32_t claimed = std::numeric_limits<std::uint32_t>::max()) {
+  std::string s(80, ' ');
+  s.replace(0, 20, "corpus binary stl   ");
+  put(&s, claimed == std::numeric_limits<std::uint32_t>::max()
+              ? static_cast<std::uint32_t>(tris.size())
+              : claimed);
+  for (const auto& t : tris) {
+    for (int k = 0; k < 3; ++k) put(&s, 0.0f);  // normal: ignored by readers
+    for (const auto& p : t)
+      for (int k = 0; k < 3; ++k) put(&s, static_cast<float>(p[k]));
+    put(&s, static_cast<std::uint16_t>(0));
+  }
+  return s;
+}
+
+/// The 12 triangles of a closed, outward box of the given full sizes centred at the origin [mm].
+std::vector<std::array<core::Vec3, 3>> boxTriangles(double sx, double sy, double sz) {
+  auto v = [&](int x, int y, int z) {
+    return core::Vec3((x ? 0.5 : -0.5) * sx, (y ? 0.5 : -0.5) * sy, (z ? 0.5 : -0.5) * sz);
+  };
+  const int quads[6][4][3] = {
+      {{0, 0, 0}, {0, 0, 1}, {0, 1, 1}, {0, 1, 0}}, {{1, 0, 0}, {1, 1, 0}, {1, 1, 1}, {1, 0, 1}},
+      {{0, 0, 0}, {1, 0, 0}, {1, 0, 1}, {0, 0, 1}}, {{0, 1, 0}, {0, 1, 1}, {1, 1, 1}, {1, 1, 0}},
+      {{0, 0, 0}, {0, 1, 0}, {1, 1, 0}, {1, 0, 0}}, {{0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}}};
+  std::vector<std::array<core::Vec3, 3>> tris;
+  for (const auto& q : quads) {
+    const core::Vec3 a = v(q[0][0], q[0][1], q[0][2]), b = v(q[1][0], q[1][1], q[1][2]),
+                     c = v(q[2][0], q[2][1], q[2][2]), d = v(q[3][0], q[3][1], q[3][2]);
+    tris.push_back({a, b, c});
+    tris.push_back({a, c, d});
+  }
+  return tris;
+}
+
+std::uint64_t fnv1a64(const char* data, std::size_t n) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= static_cast<unsigned char>(data[i]);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+constexpr std::size_t kModelHeader = 24;
+
+/// Recomputes the trailing payload hash of a native model (so that a corruption reaches the
+/// validation behind the checksum).
+void fixModelHash(std::string* bytes) {
+  std::uint64_t length = 0;
+  std::memcpy(&length, bytes->data() + 16, 8);
+  const std::uint64_t h = fnv1a64(bytes->data() + kModelHeader, length);
+  std::memcpy(&(*bytes)[kModelHeader + length], &h, 8);
+}
+
+/// Offset of the f64 that follows the first serialised string `key` in a model.
+std::size_t offsetAfterKey(const std::string& bytes, const std::string& key) {
+  std::string needle;
+  put(&needle, static_cast<std::uint32_t>(key.size()));
+  needle += key;
+  const std::size_t at = bytes.find(needle, kModelHeader);
+  if (at == std::string::npos) throw std::runtime_error("corpus: key '" + key + "' not in model");
+  return at + needle.size();
+}
+
+core::OrganReconstruction smallModel() {
+  core::OrganReconstruction m;
+  m.source = "corpus";
+  m.units = "m";
+  core::Layer skin;
+  skin.name = "skin";
+  skin.radius = 0.005;
+  skin.band_min = 0.005;
+  skin.lj_e = 1e-4;
+  m.layers = {skin};
+  m.options.precision = 0.005;
+  m.particles.add(core::Vec3(0.0, 0.0, 0.0), 0.005, skin.particleMass(), 0, 0);
+  m.particles.add(core::Vec3(0.01, 0.0, 0.0), 0.005, skin.particleMass(), 0, 0);
+  m.surface.vertices = {core::Vec3(-0.03, -0.03, -0.03), core::Vec3(0.05, -0.03, -0.03),
+                        core::Vec3(-0.03, 0.05, -0.03), core::Vec3(-0.03, -0.03, 0.05)};
+  m.surface.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  return m;
+}
+
+using Generator = std::function<std::string()>;
+
+const std::map<std::string, Generator>& generators() {
+  static const std::map<std::string, Generator> g = {
+      // YAML nested 100000 deep: a recursive parser must refuse it, not overflow its stack.
+      {"deep_nesting.yaml",
+       [] { return "organs: " + std::string(100000, '[') + std::string(100000, ']') + "\n"; }},
+      {"deep_union.txt",
+       [] {
+         std::string s;
+         for (int i = 0; i < 100000; ++i) s += "union(";
+         s += "sphere:r=0.05";
+         for (int i = 0; i < 100000; ++i) s += "|sphere:r=0.04)";
+         return s;
+       }},
+      // --- binary STL
+      {"binary_nan.stl",
+       [] {
+         auto t = boxTriangles(40, 30, 20);
+         t[4][1].y() = std::numeric_limits<double>::quiet_NaN();
+         return binaryStl(t);
+       }},
+      {"binary_empty.stl", [] { return binaryStl({}); }},
+      {"zero_bytes.stl", [] { return std::string(); }},
+      {"truncated_binary.stl",
+       [] {
+         const std::string full = binaryStl(boxTriangles(40, 30, 20));
+         return full.substr(0, 84 + 5 * 50 + 17);
+       }},
+      {"claims_4e9_triangles.stl", [] { return binaryStl(boxTriangles(40, 30, 20), 4000000000u); }},
+      {"many_triangles.stl",
+       [] {
+         // 2400 triangles: a 20 x 20 grid of little boxes (closed, disjoint).
+         std::vector<std::array<core::Vec3, 3>> tris;
+         for (int i = 0; i < 20; ++i) {
+           for (int j = 0; j < 10; ++j) {
+             for (auto t : boxTriangles(4, 4, 4)) {
+               for (auto& p : t) p += core::Vec3(10.0 * i, 10.0 * j, 0.0);
+               tris.push_back(t);
+             }
+           }
+         }
+         return binaryStl(tris);
+       }},
+      // --- native models: one valid, then one corruption each
+      {"model_valid.pom", [] { return core::encodeModel(smallModel()); }},
+      {"model_truncated_header.pom", [] { return core::encodeModel(smallModel()).substr(0, 10); }},
+      {"model_truncated_payload.pom",
+       [] {
+         const std::string b = core::encodeModel(smallModel());
+         return b.substr(0, b.size() / 2);
+       }},
+      {"model_bit_flip.pom",
+       [] {
+         std::string b = core::encodeModel(smallModel());
+         b[b.size() / 2] = static_cast<char>(b[b.size() / 2] ^ 0x10);
+         return b;
+       }},
+      {"model_future_version.pom",
+       [] {
+         std::string b = core::encodeModel(smallModel());
+         const std::uint32_t v = 99;
+         std::memcpy(&b[8], &v, 4);
+         return b;
+       }},
+      {"model_trailing_bytes.pom", [] { return core::encodeModel(smallModel()) + "extra"; }},
+      {"model_nan_position.pom",
+       [] {
+         auto m = smallModel();
+         m.particles.position[1].z() = std::numeric_limits<double>::quiet_NaN();
+         return core::encodeModel(m);
+       }},
+      {"model_bad_layer.pom",
+       [] {
+         auto m = smallModel();
+         m.particles.layer[1] = 7;
+         return core::encodeModel(m);
+       }},
+      {"model_negative_mass.pom",
+       [] {
+         auto m = smallModel();
+         m.particles.mass[0] = -1.0;
+         return core::encodeModel(m);
+       }},
+      {"model_bad_triangle.pom",
+       [] {
+         auto m = smallModel();
+         m.surface.triangles[2][1] = 40;
+         return core::encodeModel(m);
+       }},
+      {"model_huge_count.pom",
+       [] {
+         std::string b = core::encodeModel(smallModel());
+         const std::size_t at = offsetAfterKey(b, "refine_threshold") + 8;
+         const std::uint64_t n = 1ull << 60;
+         std::memcpy(&b[at], &n, 8);
+         fixModelHash(&b);
+         return b;
+       }},
+      {"model_option_overflow.pom",
+       [] {
+         std::string b = core::encodeModel(smallModel());
+         const double v = 1e300;  // into an int field
+         std::memcpy(&b[offsetAfterKey(b, "threads")], &v, 8);
+         fixModelHash(&b);
+         return b;
+       }},
+      {"model_option_nan.pom",
+       [] {
+         std::string b = core::encodeModel(smallModel());
+         const double v = std::numeric_limits<double>::quiet_NaN();
+         std::memcpy(&b[offsetAfterKey(b, "precision")], &v, 8);
+         fixModelHash(&b);
+         return b;
+       }},
+      // --- a scene that loads a corrupted model (written next to it)
+      {"scene_with_corrupt_model.yaml",
+       [] {
+         return "name: corpus\nduration: 0.001\norgans:\n  - {name: liver, model: "
+                "model_bit_flip.pom}\n";
+       }},
+  };
+  return g;
+}
+
+/// Directory of the generated inputs (created once per process, removed at exit).
+class GeneratedInputs : public ::testing::Environment {
+ public:
+  static std::string dir() { return dir_; }
+  void SetUp() override {
+    char tmpl[] = "/tmp/pom_corpus_XXXXXX";
+    const char* d = mkdtemp(tmpl);
+    ASSERT_NE(d, nullptr);
+    dir_ = d;
+    for (const auto& [name, make] : generators()) writeFile(dir_ + "/" + name, make());
+  }
+  void TearDown() override {
+    std::error_code ec;
+    if (!dir_.empty()) fs::remove_all(dir_, ec);
+  }
+
+ private:
+  static std::string dir_;
+};
+std::string GeneratedInputs::dir_;
+
+const auto* const kEnvironment = ::testing::AddGlobalTestEnvironment(new GeneratedInputs);
+
+/// The file path (or literal text) an entry's input stands for.
+std::string inputPath(const Entry& e) {
+  if (e.input.rfind("gen:", 0) == 0) return GeneratedInputs::dir() + "/" + e.input.substr(4);
+  return kCorpusDir + "/" + e.input;
+}
+
+std::string inputText(const Entry& e) {
+  if (e.input == "<empty>") return "";
+  if (e.input.rfind("gen:", 0) == 0) return readFile(inputPath(e));
+  return e.input;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Running an entry
+
+struct Outcome {
+  std::string code;     ///< error code name, "OK", or what went wrong ("CRASH", "STD_EXCEPTION")
+  std::string message;  ///< error message, or warnings / tool output for OK
+  std::string skip;     ///< non-empty: the entry point is not in this build
+};
+
+template <class F>
+Outcome catching(F&& f) {
+  Outcome o;
+  try {
+    o.message = f();
+    o.code = "OK";
+  } catch (const core::Error& e) {
+    o.code = core::errorCodeName(e.code());
+    o.message = e.what();
+  } catch (const std::exception& e) {
+    o.code = "STD_EXCEPTION";
+    o.message = std::string("untyped exception: ") + e.what();
+  } catch (...) {
+    o.code = "UNKNOWN_EXCEPTION";
+  }
+  return o;
+}
+
+#ifdef POM_CORPUS_HAVE_MESH
+core::MeshLoadOptions meshOptions(const Entry& e) {
+  core::MeshLoadOptions o;
+  for (const auto& [k, v] : keyValues(e.args)) {
+    if (k == "units") {
+      o.read.units = core::parseLengthUnit(v);
+    } else if (k == "max_triangles") {
+      o.read.max_triangles = std::stoull(v);
+    } else if (k == "max_bytes") {
+      o.read.max_file_bytes = std::stoull(v);
+    } else {
+      throw std::runtime_error("corpus: unknown mesh option '" + k + "'");
+    }
+  }
+  return o;
+}
+#endif
+
+
+Outcome runCore(const Entry& e) {
+  const std::string& x = e.entry;
+  if (x == "scene") return catching([&] {
+      core::loadScene(inputPath(e));
+      return std::string();
+    });
+  if (x == "layers") return catching([&] {
+      core::loadLayersYaml(inputPath(e));
+      return std::string();
+    });
+  if (x == "shape") return catching([&] {
+      return core::parseShape(inputText(e))->describe();
+    });
+  if (x == "model") return catching([&] {
+      const auto m = core::loadModel(inputPath(e));
+      return std::to_string(m.particles.size()) + " particles";
+    });
+  if (x == "plausible") return catching([&] {
+      core::requirePlausibleOrganSize(*core::parseShape(inputText(e)), e.id);
+      return std::string();
+    });
+  if (x == "recon") return catching([&] {
+      core::ReconstructionOptions o;
+      for (const auto& [k, v] : keyValues(e.args)) {
+        if (k == "precision") {
+          o.precision = std::stod(v);
+        } else if (k == "max_particles") {
+          o.max_particles = std::stoull(v);
+        } else {
+          throw std::runtime_error("corpus: unknown recon option '" + k + "'");
+        }
+      }
+      const auto r = core::reconstruct(core::parseShape(inputText(e)), o);
+      return std::to_string(r.particles.size()) + " particles";
+    });
+  if (x == "mesh" || x == "mesh_plausible") {
+#ifdef POM_CORPUS_HAVE_MESH
+    return catching([&] {
+      const auto b = core::MeshBoundary::load(inputPath(e), meshOptions(e));
+      if (x == "mesh_plausible") core::requirePlausibleOrganSize(*b, e.input);
+      return joined(b->report().warnings);
+    });
+#else
+    Outcome o;
+    o.skip = "the mesh loader (core/mesh_boundary.hpp) is not in this build yet";
+    return o;
+#endif
+  }
+  Outcome o;
+  o.code = "BAD_MANIFEST";
+  o.message = "unknown entry point '" + x + "' (manifest line " + std::to_string(e.line) + ")";
+  return o;
+}
+
+struct ProcessResult {
+  int exit_code = -1;  ///< -1 when killed by a signal or timed out
+  int signal = 0;
+  bool timed_out = false;
+  std::string out, err;
+};
+
+/// Runs a program with arguments (no shell), with a watchdog.
+ProcessResult runProcess(const std::vector<std::string>& argv, double timeout_s = 300.0) {
+  ProcessResult r;
+  const std::string out_path = GeneratedInputs::dir() + "/stdout.txt";
+  const std::string err_path = GeneratedInputs::dir() + "/stderr.txt";
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 1, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+  posix_spawn_file_actions_addopen(&fa, 2, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) {
+    r.err = std::string("posix_spawn failed: ") + std::strerror(rc);
+    return r;
+  }
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  int status = 0;
+  while (true) {
+    const pid_t w = waitpid(pid, &status, WNOHANG);
+    if (w == pid) break;
+    if (std::chrono::steady_clock::now() > deadline) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      r.timed_out = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));  // watchdog poll, not a wait
+  }
+  if (!r.timed_out) {
+    if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
+    if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
+  }
+  r.out = readFile(out_path);
+  r.err = readFile(err_path);
+  return r;
+}
+
+/// Whether organ_tool has a subcommand (it answers "unknown command" with status 2 otherwise).
+bool toolHas(const std::string& command) {
+  static std::map<std::string, bool> cache;
+  const auto it = cache.find(command);
+  if (it != cache.end()) return it->second;
+  const ProcessResult r = runProcess({POM_TOOL_PATH, command, "--help"}, 60.0);
+  const bool has = r.err.find("unknown command '" + command + "'") == std::string::npos;
+  cache[command] = has;
+  return has;
+}
+
+Outcome runTool(const Entry& e) {
+  Outcome o;
+  if (!toolHas(e.entry)) {
+    o.skip = "organ_tool has no '" + e.entry + "' command in this build yet";
+    return o;
+  }
+  std::vector<std::string> argv = {POM_TOOL_PATH, e.entry};
+  for (std::string a : splitSpaces(e.args)) {
+    if (a == "{}") a = inputPath(e);
+    argv.push_back(a);
+  }
+  const ProcessResult r = runProcess(argv);
+  const std::string all = r.out + r.err;
+  if (r.timed_out) {
+    o.code = "TIMEOUT";
+  } else if (r.signal != 0) {
+    o.code = "CRASH";
+    o.message = "killed by signal " + std::to_string(r.signal) + "\n" + r.err;
+  } else if (all.find("Sanitizer") != std::string::npos ||
+             all.find("runtime error:") != std::string::npos) {
+    o.code = "SANITIZER";
+    o.message = r.err;
+  } else if (r.exit_code == 0) {
+    o.code = "OK";
+    o.message = all;
+  } else if (r.exit_code == 1) {
+    // "organ_tool CMD: CODE_NAME: message" (organ_tool_main.cpp); mesh defects may be printed
+    // as the whole report, so the code is looked for anywhere in stderr.
+    const std::string prefix = "organ_tool " + e.entry + ": ";
+    o.code = "UNTYPED_ERROR";
+    o.message = r.err;
+    for (int c = 0; c <= 255; ++c) {
+      const std::string name = core::errorCodeName(static_cast<core::ErrorCode>(c));
+      if (name == "INTERNAL" && c != 255) continue;
+      if (r.err.find(prefix + name + ": ") != std::string::npos) {
+        o.code = name;
+        break;
+      }
+    }
+  } else {
+    o.code = "EXIT_" + std::to_string(r.exit_code);
+    o.message = all;
+  }
+  return o;
+}
+
+bool isToolEntry(const Entry& e) {
+  return e.entry == "inspect" || e.entry == "reconstruct" || e.entry == "simulate";
+}
+
+// ---------------------------------------------------------------------------------------------
+// The tests
+
+class Corpus : public ::testing::TestWithParam<Entry> {};
+
+TEST_P(Corpus, ExactOutcome) {
+  const Entry& e = GetParam();
+  ASSERT_NE(e.entry, "<malformed manifest line>") << "manifest line " << e.line
+                                                  << " does not have 7 TAB-separated columns";
+  const Outcome o = isToolEntry(e) ? runTool(e) : runCore(e);
+  if (!o.skip.empty()) GTEST_SKIP() << o.skip;
+  const bool code_ok = o.code == e.expect;
+  const bool message_ok = e.message == "-" || o.message.find(e.message) != std::string::npos;
+  if (e.status.rfind("pending", 0) == 0 && !(code_ok && message_ok)) {
+    GTEST_SKIP() << e.status << "\n  now: " << o.code << ": " << o.message;
+  }
+  EXPECT_EQ(o.code, e.expect) << e.id << " (" << e.entry << " " << e.input << "): " << o.message;
+  EXPECT_TRUE(message_ok) << e.id << ": the message does not contain '" << e.message
+                          << "':\n  " << o.message;
+}
+
+std::string entryName(const ::testing::TestParamInfo<Entry>& info) {
+  std::string s = info.param.id;
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return s;
+}
+
+INSTANTIATE_TEST_SUITE_P(Manifest, Corpus, ::testing::ValuesIn(manifest()), entryName);
+
+TEST(CorpusManifest, IdsUniqueAndInputsExist) {
+  std::set<std::string> ids;
+  ASSERT_GT(manifest().size(), 50u);
+  const std::set<std::string> codes = {"OK",
+                                       "INVALID_ARGUMENT",
+                                       "FILE_NOT_FOUND",
+                                       "ACCESS_DENIED",
+                                       "PARSE_ERROR",
+                                       "MESH_DEFECT",
+                                       "LIMIT_EXCEEDED",
+                                       "NUMERICAL_ERROR",
+                                       "BUSY",
+                                       "CONFIG_ERROR",
+                                       "NOT_FOUND"};
+  for (const Entry& e : manifest()) {
+    EXPECT_TRUE(ids.insert(e.id).second) << "duplicate id " << e.id;
+    EXPECT_TRUE(codes.count(e.expect)) << e.id << ": unknown expected code " << e.expect;
+    EXPECT_TRUE(e.status == "ok" || e.status.rfind("pending:", 0) == 0) << e.id;
+    if (e.input.rfind("gen:", 0) == 0) {
+      EXPECT_TRUE(generators().count(e.input.substr(4))) << e.id << ": no generator";
+    } else if (e.entry != "shape" && e.entry != "recon" && e.entry != "plausible" &&
+               e.input != "-" && e.input.rfind("nonexistent/", 0) != 0) {
+      EXPECT_TRUE(fs::exists(kCorpusDir + "/" + e.input)) << e.id << ": " << e.input;
+    }
+  }
+}
+
+TEST(CorpusManifest, EveryCorpusFileIsUsed) {
+  std::set<std::string> used;
+  for (const Entry& e : manifest()) {
+    used.insert(e.input);
+    for (const std::string& a : splitSpaces(e.args)) used.insert(a);
+  }
+  for (const auto& f : fs::recursive_directory_iterator(kCorpusDir)) {
+    if (!f.is_regular_file()) continue;
+    const std::string rel = fs::relative(f.path(), kCorpusDir).string();
+    if (rel == "manifest.tsv" || rel == "README.md" || rel == "scene/valid_base.yaml") continue;
+    EXPECT_TRUE(used.count(rel)) << rel << " is in test/corpus but not in the manifest";
+  }
+}
+
+// The valid base that the scene variants start from really loads, so each variant fails for its
+// own defect.
+TEST(CorpusManifest, ValidBaseSceneLoads) {
+  EXPECT_NO_THROW(core::loadScene(kCorpusDir + "/scene/valid_base.yaml"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// plausibility.hpp (owned here): closed-form checks of the bounds and the hints.
+
+TEST(Plausibility, BoundsAndHints) {
+  core::Aabb liver;
+  liver.extend(core::Vec3(0, 0, 0));
+  liver.extend(core::Vec3(0.15, 0.10, 0.08));  // diagonal 0.197 m
+  EXPECT_EQ(core::implausibleOrganSize(liver, 1.2e-3, "liver"), "");
+  core::Aabb big;
+  big.extend(liver.min * 1000.0);
+  big.extend(liver.max * 1000.0);
+  const std::string why = core::implausibleOrganSize(big, -1.0, "liver");
+  EXPECT_NE(why.find("bounding-box diagonal 197 m is above the maximum 1 m"), std::string::npos)
+      << why;
+  EXPECT_NE(why.find("a file in mm read as m?"), std::string::npos) << why;
+  core::Aabb small;
+  small.extend(liver.min / 1000.0);
+  small.extend(liver.max / 1000.0);
+  EXPECT_NE(core::implausibleOrganSize(small, -1.0, "liver").find("a file in m read as mm?"),
+            std::string::npos);
+  // 10 times too big: the cm/mm mix-up.
+  core::Aabb ten;
+  ten.extend(liver.min * 10.0);
+  ten.extend(liver.max * 10.0);
+  EXPECT_NE(core::implausibleOrganSize(ten, -1.0, "liver").find("a file in mm read as cm?"),
+            std::string::npos);
+  // Volume bounds, NaN and an empty box.
+  EXPECT_NE(core::implausibleOrganSize(liver, 5.0, "liver").find("volume 5 m^3 is above"),
+            std::string::npos);
+  EXPECT_NE(core::implausibleOrganSize(liver, std::nan(""), "liver").find("not finite"),
+            std::string::npos);
+  EXPECT_NE(core::implausibleOrganSize(core::Aabb(), 1e-3, "liver").find("empty"),
+            std::string::npos);
+  // Disabled bounds accept anything finite.
+  core::PlausibilityOptions off;
+  off.min_diagonal = 0.0;
+  off.max_diagonal = std::numeric_limits<double>::infinity();
+  off.min_volume = 0.0;
+  off.max_volume = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(core::implausibleOrganSize(big, 1e6, "liver", off), "");
+  // Bad options are a ConfigError naming the key.
+  core::PlausibilityOptions bad;
+  bad.min_diagonal = 2.0;
+  try {
+    core::implausibleOrganSize(liver, 1e-3, "liver", bad);
+    FAIL() << "no throw";
+  } catch (const core::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("min_diagonal"), std::string::npos);
+  }
+  EXPECT_THROW(core::requirePlausibleOrganSize(big, -1.0, "liver"), core::InvalidArgument);
+}
+
+}  // namespace
