@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iostream>
 #include <limits>
 #include <map>
 #include <set>
@@ -435,6 +436,12 @@ core::MeshLoadOptions meshOptions(const Entry& e) {
   }
   return o;
 }
+
+std::string joined(const std::vector<std::string>& lines) {
+  std::string s;
+  for (const auto& l : lines) s += l + "\n";
+  return s;
+}
 #endif
 
 
@@ -614,6 +621,8 @@ TEST_P(Corpus, ExactOutcome) {
                                                   << " does not have 7 TAB-separated columns";
   const Outcome o = isToolEntry(e) ? runTool(e) : runCore(e);
   if (!o.skip.empty()) GTEST_SKIP() << o.skip;
+  RecordProperty("outcome", o.code + ": " + o.message);
+  if (std::getenv("POM_CORPUS_VERBOSE")) std::cout << "  -> " << o.code << ": " << o.message << "\n";
   const bool code_ok = o.code == e.expect;
   const bool message_ok = e.message == "-" || o.message.find(e.message) != std::string::npos;
   if (e.status.rfind("pending", 0) == 0 && !(code_ok && message_ok)) {
