@@ -100,6 +100,15 @@ void MeshBoundary::init() {
       }
     }
   }
+  // Radius of the bounded closest-point search of inside(): a few mean edge lengths, where the
+  // exact search stays cheap.
+  double edge_sum = 0.0;
+  for (const Triangle& t : mesh_.triangles) {
+    edge_sum += (mesh_.vertices[t[1]] - mesh_.vertices[t[0]]).norm() +
+                (mesh_.vertices[t[2]] - mesh_.vertices[t[1]]).norm() +
+                (mesh_.vertices[t[0]] - mesh_.vertices[t[2]]).norm();
+  }
+  near_radius_ = 10.0 * edge_sum / (3.0 * static_cast<double>(std::max<std::size_t>(nf, 1)));
   switch (options_.sign) {
     case MeshBoundaryOptions::Sign::kAuto:
       use_winding_ = !(report_.closed && report_.manifold && report_.oriented);
@@ -144,6 +153,17 @@ double MeshBoundary::signedDistance(const Vec3& p) const {
   return sideOf(p, hit) * d;
 }
 
+double MeshBoundary::clampedSignedDistance(const Vec3& p, double band) const {
+  requireFinite(p, "MeshBoundary::clampedSignedDistance");
+  if (!(band > 0.0)) throw InvalidArgument("clampedSignedDistance: band must be > 0");
+  if (!std::isfinite(band)) return signedDistance(p);
+  const ClosestTriangleHit hit = bvh_.closestWithin(p, band * band);
+  if (hit.triangle < 0) return windingNumber(p) > 0.5 ? -band : band;
+  const double d = std::sqrt(hit.distance_sq);
+  if (d == 0.0) return 0.0;
+  return sideOf(p, hit) * d;
+}
+
 void MeshBoundary::closestPoint(const Vec3& p, Vec3* closest, Vec3* outward_normal) const {
   requireFinite(p, "MeshBoundary::closestPoint");
   const ClosestTriangleHit hit = bvh_.closest(p);
@@ -162,10 +182,15 @@ void MeshBoundary::closestPoint(const Vec3& p, Vec3* closest, Vec3* outward_norm
 
 bool MeshBoundary::inside(const Vec3& p) const {
   requireFinite(p, "MeshBoundary::inside");
-  // The hierarchical winding number also for closed meshes: its cost does not grow deep inside
-  // (where an exact closest-point search must look at every nearly equidistant triangle), and
-  // for a closed mesh it is 0 or 1 up to the far-field error (< 0.05 at beta = 2), so it agrees
-  // with the pseudo-normal sign of signedDistance.
+  // Closed mesh, point near the surface: the exact pseudo-normal sign of a closest-point search
+  // bounded by near_radius_ (cheap there). Otherwise, and for open meshes, the hierarchical
+  // winding number, whose cost does not grow deep inside (where an exact closest-point search
+  // must look at every nearly equidistant triangle). For a closed mesh the winding number is 0
+  // or 1 up to the far-field error (< 0.05 at beta = 2), so both agree.
+  if (!use_winding_) {
+    const ClosestTriangleHit hit = bvh_.closestWithin(p, near_radius_ * near_radius_);
+    if (hit.triangle >= 0) return hit.distance_sq > 0.0 && sideOf(p, hit) < 0.0;
+  }
   return windingNumber(p) > 0.5;
 }
 

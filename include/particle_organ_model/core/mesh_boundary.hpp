@@ -10,8 +10,9 @@
 /// - otherwise (open, non-manifold): the generalized winding number w(p) (Jacobson et al. 2013),
 ///   inside when w > 1/2, so that a mesh with small holes still has a sensible inside; the
 ///   load report then carries a warning.
-/// inside() always uses the hierarchical winding number (w > 1/2): for a closed mesh it agrees
-/// with the sign of signedDistance, and its cost does not grow for points deep inside.
+/// inside(): on a closed mesh, within 10 mean edge lengths of the surface, the exact pseudo-normal
+/// sign; elsewhere (and on open meshes) the hierarchical winding number w > 1/2, whose cost does
+/// not grow deep inside. Both agree on closed meshes.
 ///
 /// Cost: closest-point queries are fast near the surface; far from a finely tessellated curved
 /// surface (worst: the centre of a sphere, where every triangle is equidistant) the exact search
@@ -96,6 +97,10 @@ class MeshBoundary : public Boundary {
   std::vector<Vec3> sampleSurface(std::size_t count, std::uint64_t seed) const override;
   std::string describe() const override;
 
+  /// clamp(signedDistance(p), -band, band), fast deep inside: the closest-point search is bounded
+  /// by band (the sign there comes from the winding number). Exact where |value| < band.
+  double clampedSignedDistance(const Vec3& p, double band) const;
+
   /// Unsigned closest point query (exact, BVH).
   ClosestTriangleHit closest(const Vec3& p) const { return bvh_.closest(p); }
   /// Generalized winding number around p (hierarchical, see TriangleBvh::windingNumber).
@@ -119,6 +124,7 @@ class MeshBoundary : public Boundary {
   MeshBoundaryOptions options_;
   TriangleBvh bvh_;
   bool use_winding_ = false;
+  double near_radius_ = 0.0;  ///< [m] bounded search radius of inside() (10 mean edge lengths)
   std::vector<Vec3> face_normals_;    ///< unit
   std::vector<Vec3> vertex_normals_;  ///< angle-weighted sums
   std::vector<std::array<Vec3, 3>> edge_normals_;  ///< per triangle, edge i = (v_i, v_i+1)
