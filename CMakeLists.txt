@@ -98,6 +98,11 @@ if(CATKIN_ENABLE_TESTING)
       POM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" POM_TOOL_PATH="$<TARGET_FILE:organ_tool>")
     add_dependencies(${test_name} organ_tool)
   endforeach()
+  # The RTSTRUCT test builds its own DICOM files with DCMTK (shapes).
+  if(TARGET rtstruct_test)
+    target_include_directories(rtstruct_test PRIVATE ${DCMTK_INCLUDE_DIRS})
+    target_link_libraries(rtstruct_test ${DCMTK_LIBRARIES})
+  endif()
   include(${PROJECT_SOURCE_DIR}/test/ros/tests.cmake OPTIONAL)
 endif()
 
