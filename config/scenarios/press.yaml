@@ -13,7 +13,7 @@ organs:
     fill: lattice
     layers:
       - {name: skin, radius: 0.003, density: 1060, lj: {m: 12, n: 6, e: 1.5e-5}}
-    relax_steps: 300
+    relax_steps: 500
     links: {mode: lj, drag: 5.0e-3, lj: {cutoff: 1.8}}
     surface: {k: 4, implicit: false}
 obstacles:

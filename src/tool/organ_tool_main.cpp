@@ -19,6 +19,7 @@ struct CommandEntry {
 const CommandEntry kCommands[] = {
     {"bench", "benchmarks: 'bench lj --box B --steps S --threads T' (LAMMPS in.lj system)",
      &particle_organ_model::tool::runBench},
+    {"simulate", "run a scene: 'simulate SCENE.yaml [--duration S] [--threads T] [--out F.csv]'", &particle_organ_model::tool::runSimulate},
 };
 
 void printHelp(std::ostream& os) {

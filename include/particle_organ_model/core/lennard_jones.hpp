@@ -126,8 +126,8 @@ class LennardJones {
 
  private:
   LennardJonesOptions options_;
-  int zones_ = 0;                     // table covers zones [0, zones_)
-  std::vector<LjPairKernel> table_;   // zones_ x zones_
+  int zones_ = 0;                    // table covers zones [0, zones_)
+  std::vector<LjPairKernel> table_;  // zones_ x zones_
   LjPairKernel default_kernel_;
   mutable std::vector<std::vector<Vec3>> buffers_;
   mutable std::vector<double> energies_;

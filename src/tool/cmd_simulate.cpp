@@ -1,0 +1,204 @@
+// organ_tool simulate SCENE.yaml [--duration S] [--threads T] [--out FILE.csv] [--scale F]
+// Runs a scene and writes one CSV row per organ per output step.
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "commands.hpp"
+#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/scene.hpp"
+#include "particle_organ_model/core/world.hpp"
+
+namespace particle_organ_model {
+namespace tool {
+namespace {
+
+const char* kUsage =
+    "usage: organ_tool simulate SCENE.yaml [--duration S] [--threads T] [--out FILE.csv]\n"
+    "                           [--scale F] [--dt S] [--quiet]\n"
+    "  Runs the scene (docs/anim.md) and writes one CSV row per organ per output step:\n"
+    "  time, organ, particles, volume, volume_ratio, centroid_x, centroid_y, centroid_z,\n"
+    "  kinetic_energy, max_displacement, broken_springs, components, respiration_amplitude,\n"
+    "  respiration_phase, substeps, then <organ>.<point>_x/_y/_z for every tracked point.\n"
+    "  --duration S  simulated time [s] (default: the scene's duration)\n"
+    "  --threads T   worker threads for the forces (default: the scene's)\n"
+    "  --out FILE    CSV file (default: the scene's output.csv, else stdout)\n"
+    "  --scale F     multiply the particle count by about F (same material; benchmarks)\n"
+    "  --dt S        override the integrator step [s]\n"
+    "  --quiet       no progress bar\n"
+    "  A summary (particles, steps, wall time, steps/s, real-time factor) goes to stderr.\n";
+
+double parseNumber(const std::string& opt, const std::string& v) {
+  char* end = nullptr;
+  const double x = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || !std::isfinite(x))
+    throw core::InvalidArgument(opt + ": not a number: '" + v + "'");
+  return x;
+}
+
+void progressBar(double fraction, double t, double rtf) {
+  const int width = 40;
+  const int filled = static_cast<int>(std::round(fraction * width));
+  std::cerr << "\r[" << std::string(filled, '#') << std::string(width - filled, ' ') << "] "
+            << std::setw(5) << std::fixed << std::setprecision(1) << 100.0 * fraction
+            << "%  t = " << std::setprecision(3) << t << " s  (x" << std::setprecision(3) << rtf
+            << " real time)   " << std::flush;
+}
+
+}  // namespace
+
+int runSimulate(const Args& args) {
+  std::string scene_path, out_path;
+  double duration = -1.0, scale = 1.0, dt = 0.0;
+  int threads = 0;
+  bool quiet = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= args.size()) throw core::InvalidArgument(a + ": missing value");
+      return args[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--duration") {
+      duration = parseNumber(a, value());
+      if (duration < 0) throw core::InvalidArgument("--duration must be >= 0");
+    } else if (a == "--threads") {
+      threads = static_cast<int>(parseNumber(a, value()));
+      if (threads < 1 || threads > 256)
+        throw core::InvalidArgument("--threads must be in [1, 256]");
+    } else if (a == "--out") {
+      out_path = value();
+    } else if (a == "--scale") {
+      scale = parseNumber(a, value());
+      if (!(scale > 0)) throw core::InvalidArgument("--scale must be > 0");
+    } else if (a == "--dt") {
+      dt = parseNumber(a, value());
+      if (!(dt > 0)) throw core::InvalidArgument("--dt must be > 0");
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (!a.empty() && a[0] == '-') {
+      std::cerr << "organ_tool simulate: unknown option '" << a << "'\n" << kUsage;
+      return 2;
+    } else if (scene_path.empty()) {
+      scene_path = a;
+    } else {
+      std::cerr << "organ_tool simulate: one scene file only\n" << kUsage;
+      return 2;
+    }
+  }
+  if (scene_path.empty()) {
+    std::cerr << kUsage;
+    return 2;
+  }
+  core::SceneConfig scene = core::loadScene(scene_path);
+  if (scale != 1.0) core::scaleSceneResolution(&scene, scale);
+  if (dt > 0) scene.integrator.dt = dt;
+  if (threads > 0) scene.integrator.threads = threads;
+  if (duration >= 0) scene.duration = duration;
+  if (out_path.empty()) out_path = scene.output.csv;
+
+  const auto t_build = std::chrono::steady_clock::now();
+  core::World world(scene, true, [&](const std::string& organ, double f, const std::string& what) {
+    if (!quiet)
+      std::cerr << "\rbuilding " << organ << ": " << std::setw(3)
+                << static_cast<int>(std::round(100 * f)) << "% " << what << "          "
+                << std::flush;
+  });
+  const double build_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_build).count();
+  if (!quiet) std::cerr << "\n";
+
+  std::unique_ptr<std::ofstream> file;
+  std::ostream* out = &std::cout;
+  if (!out_path.empty() && out_path != "-") {
+    file = std::make_unique<std::ofstream>(out_path);
+    if (!*file) throw core::Error(core::ErrorCode::kFileNotFound, out_path + ": cannot write");
+    out = file.get();
+  }
+  // Tracked point columns of every organ.
+  std::vector<std::pair<std::string, std::string>> tracked;  // organ, point
+  for (const auto& o : scene.organs)
+    for (const auto& t : o.tracked_points) tracked.emplace_back(o.name, t.name);
+  *out << "time,organ,particles,volume,volume_ratio,centroid_x,centroid_y,centroid_z,"
+          "kinetic_energy,max_displacement,broken_springs,components,respiration_amplitude,"
+          "respiration_phase,substeps";
+  for (const auto& t : tracked)
+    for (const char* c : {"_x", "_y", "_z"}) *out << "," << t.first << "." << t.second << c;
+  *out << "\n" << std::setprecision(9);
+  int max_sub = 1;
+  auto writeRows = [&]() {
+    for (const auto& m : world.metrics()) {
+      *out << world.time() << "," << m.name << "," << m.particles << "," << m.volume << ","
+           << m.volume_ratio << "," << m.centroid.x() << "," << m.centroid.y() << ","
+           << m.centroid.z() << "," << m.kinetic_energy << "," << m.max_displacement << ","
+           << m.broken_springs << "," << m.components << "," << world.respirationAmplitude() << ","
+           << world.respirationPhase() << "," << max_sub;
+      for (const auto& t : tracked) {
+        if (t.first != m.name) {
+          *out << ",,,";
+          continue;
+        }
+        const auto it = m.tracked_points.find(t.second);
+        const core::Vec3 p = it == m.tracked_points.end() ? core::Vec3::Zero() : it->second;
+        *out << "," << p.x() << "," << p.y() << "," << p.z();
+      }
+      *out << "\n";
+    }
+  };
+
+  writeRows();
+  const double interval = scene.output.interval;
+  const auto t0 = std::chrono::steady_clock::now();
+  double next_out = interval;
+  std::size_t steps0 = world.stepCount();
+  int refused = 0;
+  auto last_bar = t0;
+  std::string failure;
+  while (world.time() < scene.duration - 1e-12) {
+    const core::StepReport r = world.step();
+    max_sub = std::max(max_sub, r.substeps);
+    if (!r.ok) {
+      ++refused;
+      failure = r.message;
+      break;
+    }
+    if (world.time() >= next_out - 1e-12) {
+      writeRows();
+      max_sub = 1;
+      while (next_out <= world.time() + 1e-12) next_out += interval;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (!quiet && std::chrono::duration<double>(now - last_bar).count() > 0.25) {
+      const double wall = std::chrono::duration<double>(now - t0).count();
+      progressBar(scene.duration > 0 ? world.time() / scene.duration : 1.0, world.time(),
+                  wall > 0 ? world.time() / wall : 0.0);
+      last_bar = now;
+    }
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::size_t steps = world.stepCount() - steps0;
+  if (!quiet) {
+    progressBar(scene.duration > 0 ? world.time() / scene.duration : 1.0, world.time(),
+                wall > 0 ? world.time() / wall : 0.0);
+    std::cerr << "\n";
+  }
+  std::cerr << std::setprecision(4) << "simulate: " << world.particles().size() << " particles, "
+            << steps << " steps in " << wall << " s (" << (wall > 0 ? steps / wall : 0.0)
+            << " steps/s, real-time factor " << (wall > 0 ? world.time() / wall : 0.0)
+            << "), build " << build_s << " s, threads " << scene.integrator.threads << "\n";
+  if (refused) {
+    std::cerr << "simulate: " << core::errorCodeName(core::ErrorCode::kNumericalError) << ": "
+              << failure << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace tool
+}  // namespace particle_organ_model
