@@ -12,6 +12,10 @@ namespace tool {
 using Args = std::vector<std::string>;
 
 int runBench(const Args& args);        // organ_tool bench lj|...
+<<<<<<< HEAD
 int runSimulate(const Args& args);     // organ_tool simulate SCENE.yaml ...
+=======
+int runInspect(const Args& args);      // organ_tool inspect FILE [--units U] [--json]
+>>>>>>> main
 }  // namespace tool
 }  // namespace particle_organ_model
