@@ -12,10 +12,7 @@ namespace tool {
 using Args = std::vector<std::string>;
 
 int runBench(const Args& args);        // organ_tool bench lj|...
-<<<<<<< HEAD
-int runSimulate(const Args& args);     // organ_tool simulate SCENE.yaml ...
-=======
 int runInspect(const Args& args);      // organ_tool inspect FILE [--units U] [--json]
->>>>>>> main
+int runSimulate(const Args& args);     // organ_tool simulate SCENE.yaml ...
 }  // namespace tool
 }  // namespace particle_organ_model
