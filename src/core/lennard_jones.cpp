@@ -13,17 +13,6 @@ namespace {
 
 bool isInteger(double v) { return v == std::floor(v) && std::fabs(v) < 64.0; }
 
-double ipow(double s, int e) {
-  double r = 1.0;
-  double b = s;
-  while (e > 0) {
-    if (e & 1) r *= b;
-    b *= b;
-    e >>= 1;
-  }
-  return r;
-}
-
 [[noreturn]] void bad(const std::string& where, const char* field, double v, const char* want) {
   std::ostringstream s;
   s << where << "." << field << " must be " << want << ", got " << v;
@@ -68,6 +57,10 @@ LjPairKernel::LjPairKernel(const LjPairParams& params, LjCutoffMode mode)
   params_.validate();
   m_int_ = isInteger(params_.m);
   n_int_ = isInteger(params_.n);
+  mi_ = m_int_ ? static_cast<int>(params_.m) : 0;
+  ni_ = n_int_ ? static_cast<int>(params_.n) : 0;
+  inv_mn_ = 1.0 / (params_.m - params_.n);
+  mn_mn_ = params_.m * params_.n * inv_mn_;
   const double m = params_.m, n = params_.n, x = params_.cutoff_factor;
   const double sm = powNeg(1.0 / x, m, m_int_), sn = powNeg(1.0 / x, n, n_int_);
   g_c_ = (n * sm - m * sn) / (m - n);
@@ -76,30 +69,6 @@ LjPairKernel::LjPairKernel(const LjPairParams& params, LjCutoffMode mode)
 
 double LjPairKernel::powNeg(double s, double e, bool integer) const {
   return integer ? ipow(s, static_cast<int>(e)) : std::pow(s, e);
-}
-
-void LjPairKernel::evaluate(double r, double r0, double* energy, double* f_over_r) const {
-  const double x = r / r0;
-  if (!(x < params_.cutoff_factor)) {
-    *energy = 0.0;
-    *f_over_r = 0.0;
-    return;
-  }
-  const double m = params_.m, n = params_.n, e = params_.epsilon;
-  const double s = r0 / r;
-  const double sm = powNeg(s, m, m_int_), sn = powNeg(s, n, n_int_);
-  double g = (n * sm - m * sn) / (m - n);
-  double h = m * n / (m - n) * (sm - sn) / x;  // h(x) = mn/(m-n) (x^-(m+1) - x^-(n+1))
-  switch (mode_) {
-    case LjCutoffMode::kTruncate: break;
-    case LjCutoffMode::kShiftEnergy: g -= g_c_; break;
-    case LjCutoffMode::kShiftForce:
-      g += -g_c_ + (x - params_.cutoff_factor) * h_c_;
-      h -= h_c_;
-      break;
-  }
-  *energy = e * g;
-  *f_over_r = e * h / (r0 * r);
 }
 
 double LjPairKernel::energy(double r, double r0) const {
@@ -146,13 +115,6 @@ LennardJones::LennardJones(const LennardJonesOptions& options)
     table_[static_cast<std::size_t>(zp.zone_a) * zones_ + zp.zone_b] = k;
     table_[static_cast<std::size_t>(zp.zone_b) * zones_ + zp.zone_a] = k;
   }
-}
-
-const LjPairKernel& LennardJones::kernel(std::int32_t a, std::int32_t b) const {
-  if (a < zones_ && b < zones_ && a >= 0 && b >= 0) {
-    return table_[static_cast<std::size_t>(a) * zones_ + b];
-  }
-  return default_kernel_;
 }
 
 double LennardJones::maxCutoff(const ParticleSet& ps) const {
@@ -213,7 +175,7 @@ double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPo
         if (r2 >= rc * rc) continue;
         if (filtered && !options_.filter(ps, static_cast<Index>(i), j)) continue;
         double en, f_over_r;
-        law.evaluate(std::sqrt(r2), r0, &en, &f_over_r);
+        law.evaluateSquared(r2, r0, &en, &f_over_r);
         const Vec3 fij = f_over_r * d;
         fi += fij;
         f[j] -= fij;

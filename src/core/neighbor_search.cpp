@@ -166,15 +166,10 @@ bool CellGrid::anyWithin(const Vec3& p, double radius) const {
 // ---------------------------------------------------------------------------------------------
 NeighborSearch::NeighborSearch(const NeighborSearchOptions& options) : options_(options) {
   options_.validate();
-  if (options_.periodic) length_ = options_.box.size();
-}
-
-Vec3 NeighborSearch::displacement(const Vec3& a, const Vec3& b) const {
-  Vec3 d = b - a;
   if (options_.periodic) {
-    for (int k = 0; k < 3; ++k) d[k] -= length_[k] * std::nearbyint(d[k] / length_[k]);
+    length_ = options_.box.size();
+    inv_length_ = length_.cwiseInverse();
   }
-  return d;
 }
 
 bool NeighborSearch::needsRebuild(const std::vector<Vec3>& positions) const {

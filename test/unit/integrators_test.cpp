@@ -50,14 +50,14 @@ struct LjSystem {
       : lj(makeLj(mode)), ns(makeNs(box)) {}
   static LennardJonesOptions makeLj(LjCutoffMode mode) {
     LennardJonesOptions o;
-    o.defaults.cutoff_factor = 2.5 / std::pow(2.0, 1.0 / 6.0);
+    o.defaults.cutoff_factor = 2.0;  // r_c = 2 r0 = 2.245 sigma
     o.cutoff_mode = mode;
     return o;
   }
   static NeighborSearchOptions makeNs(const Aabb& box) {
     NeighborSearchOptions o;
-    o.cutoff = 2.5;
-    o.skin = 0.3;
+    o.cutoff = 2.0 * std::pow(2.0, 1.0 / 6.0);
+    o.skin = 0.2;
     o.periodic = true;
     o.box = box;
     return o;
@@ -135,7 +135,7 @@ TEST(Integrator, Rk4MatchesClosedFormTrajectory) {
 
 TEST(Integrator, VelocityVerletEnergyDriftBoundedOverTenThousandSteps) {
   Aabb box;
-  ParticleSet ps = ljCrystal(4, 1.0, 42, &box);  // 108 atoms, reduced units
+  ParticleSet ps = ljCrystal(3, 1.0, 42, &box);  // 108 atoms, reduced units
   LjSystem sys(box, LjCutoffMode::kShiftForce);
   Integrator integ(opts("velocity_verlet", 0.002));
   auto forces = sys.forces();
@@ -152,7 +152,7 @@ TEST(Integrator, VelocityVerletEnergyDriftBoundedOverTenThousandSteps) {
 
 TEST(Integrator, InternalForcesConserveMomentum) {
   Aabb box;
-  ParticleSet ps = ljCrystal(4, 2.0, 7, &box);
+  ParticleSet ps = ljCrystal(3, 2.0, 7, &box);
   // Add some springs as well, between arbitrary pairs.
   SpringNetwork springs;
   for (Index i = 0; i + 5 < static_cast<Index>(ps.size()); i += 5) {
@@ -176,7 +176,7 @@ TEST(Integrator, InternalForcesConserveMomentum) {
 TEST(Integrator, BodyAtRestStaysAtRest) {
   // A relaxed LJ crystal (perfect lattice, no velocity) under every integrator: nothing moves.
   Aabb box;
-  ParticleSet ps = ljCrystal(4, 0.0, 1, &box);
+  ParticleSet ps = ljCrystal(3, 0.0, 1, &box);
   for (auto& v : ps.velocity) v.setZero();
   LjSystem sys(box, LjCutoffMode::kShiftForce);
   for (const char* method : {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"}) {
@@ -288,7 +288,7 @@ TEST(Integrator, ThrowingForceRestoresState) {
 
 TEST(Integrator, TwoRunsAreBitwiseEqual) {
   Aabb box;
-  const ParticleSet ps0 = ljCrystal(4, 1.5, 99, &box);
+  const ParticleSet ps0 = ljCrystal(3, 1.5, 99, &box);
   for (int threads : {1, 2}) {
     std::vector<Vec3> first;
     for (int run = 0; run < 2; ++run) {

@@ -19,6 +19,7 @@
 ///    energy at r_c; LAMMPS lj/sf-like). The default: MODEL.md asks for a force continuous at r_c.
 #pragma once
 
+#include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
@@ -68,7 +69,11 @@ class LjPairKernel {
   }
   /// Energy [J] and F(r)/r [N/m] (so that f_i = f_over_r (p_i - p_j)) at distance r for
   /// equilibrium distance r0, with the cutoff applied. Both 0 for r >= r_c.
-  void evaluate(double r, double r0, double* energy, double* f_over_r) const;
+  void evaluate(double r, double r0, double* energy, double* f_over_r) const {
+    evaluateSquared(r * r, r0, energy, f_over_r);
+  }
+  /// The same from the squared distance r2 [m^2] (the force loops' form).
+  inline void evaluateSquared(double r2, double r0, double* energy, double* f_over_r) const;
   double energy(double r, double r0) const;
   /// -dE/dr [N] with the cutoff applied.
   double force(double r, double r0) const;
@@ -79,9 +84,19 @@ class LjPairKernel {
 
  private:
   double powNeg(double s, double e, bool integer) const;  // s^e with s = r0 / r
+  static double ipow(double s, int e) {
+    double r = 1.0;
+    for (; e > 0; e >>= 1, s *= s) {
+      if (e & 1) r *= s;
+    }
+    return r;
+  }
   LjPairParams params_;
   LjCutoffMode mode_;
   bool m_int_ = true, n_int_ = true;
+  int mi_ = 12, ni_ = 6;
+  double inv_mn_ = 1.0 / 6.0;  // 1 / (m - n)
+  double mn_mn_ = 12.0;        // m n / (m - n)
   double g_c_ = 0.0;  // g(cutoff_factor)
   double h_c_ = 0.0;  // h(cutoff_factor)
 };
@@ -103,7 +118,12 @@ class LennardJones {
   explicit LennardJones(const LennardJonesOptions& options);
 
   /// Law for a pair of zones (negative zones are rejected by compute()).
-  const LjPairKernel& kernel(std::int32_t zone_a, std::int32_t zone_b) const;
+  const LjPairKernel& kernel(std::int32_t zone_a, std::int32_t zone_b) const {
+    if (zone_a < zones_ && zone_b < zones_ && zone_a >= 0 && zone_b >= 0) {
+      return table_[static_cast<std::size_t>(zone_a) * zones_ + zone_b];
+    }
+    return default_kernel_;
+  }
   /// The largest cutoff distance [m] of any pair of particles of `ps` (build the NeighborSearch
   /// with at least this cutoff).
   double maxCutoff(const ParticleSet& ps) const;
@@ -132,6 +152,34 @@ class LennardJones {
   mutable std::vector<std::vector<Vec3>> buffers_;
   mutable std::vector<double> energies_;
 };
+
+inline void LjPairKernel::evaluateSquared(double r2, double r0, double* energy,
+                                          double* f_over_r) const {
+  const double cf = params_.cutoff_factor;
+  if (!(r2 < cf * cf * r0 * r0)) {
+    *energy = 0.0;
+    *f_over_r = 0.0;
+    return;
+  }
+  const double inv_r0 = 1.0 / r0;  // independent of r: overlaps with the sqrt
+  const double r = std::sqrt(r2);
+  const double rinv = 1.0 / r;
+  const double s = r0 * rinv;  // 1 / x, x = r / r0
+  const double sm = m_int_ ? ipow(s, mi_) : std::pow(s, params_.m);
+  const double sn = n_int_ ? ipow(s, ni_) : std::pow(s, params_.n);
+  double g = (params_.n * sm - params_.m * sn) * inv_mn_;
+  double h = mn_mn_ * (sm - sn) * s;  // h(x) = mn/(m-n) (x^-(m+1) - x^-(n+1))
+  switch (mode_) {
+    case LjCutoffMode::kTruncate: break;
+    case LjCutoffMode::kShiftEnergy: g -= g_c_; break;
+    case LjCutoffMode::kShiftForce:
+      g += -g_c_ + (r * inv_r0 - cf) * h_c_;
+      h -= h_c_;
+      break;
+  }
+  *energy = params_.epsilon * g;
+  *f_over_r = (params_.epsilon * inv_r0) * (h * rinv);
+}
 
 }  // namespace core
 }  // namespace particle_organ_model

@@ -13,6 +13,7 @@
 /// cutoff_factor * 2 R_max) and let the force apply its own per-pair cutoff.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <functional>
 #include <vector>
@@ -88,7 +89,13 @@ class NeighborSearch {
   std::size_t pairCount() const { return neighbors_.size(); }
 
   /// Minimum-image displacement b - a [m] (plain difference in an open domain).
-  Vec3 displacement(const Vec3& a, const Vec3& b) const;
+  Vec3 displacement(const Vec3& a, const Vec3& b) const {
+    Vec3 d = b - a;
+    if (options_.periodic) {
+      for (int k = 0; k < 3; ++k) d[k] -= length_[k] * std::nearbyint(d[k] * inv_length_[k]);
+    }
+    return d;
+  }
   /// All pairs (i < j) of the current list whose distance at `positions` is < r (r <= cutoff is
   /// guaranteed complete while the list is valid). Sorted by (i, j).
   std::vector<std::pair<Index, Index>> pairsWithin(const std::vector<Vec3>& positions,
@@ -106,7 +113,8 @@ class NeighborSearch {
 
  private:
   NeighborSearchOptions options_;
-  Vec3 length_ = Vec3::Zero();  // periodic box edge lengths
+  Vec3 length_ = Vec3::Zero();      // periodic box edge lengths
+  Vec3 inv_length_ = Vec3::Zero();  // their inverses
   bool valid_ = false;
   std::size_t builds_ = 0;
   std::vector<Vec3> reference_;  // positions at the last build
