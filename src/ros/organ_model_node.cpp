@@ -450,7 +450,11 @@ void OrganModelNode::respirationCallback(const msgs::RespirationSample::ConstPtr
     std::lock_guard<std::mutex> lock(world_mutex_);
     // Samples are applied at the simulated time they arrive (the live driver
     // holds the latest).
-    world_->pushRespirationSample(world_->time(), in.amplitude, in.phase);
+    // The driver keeps samples with increasing times only: while no step has advanced the clock
+    // (paused, or several samples within one step) the newer sample goes a nanosecond later.
+    const double t = std::max(world_->time(), last_respiration_time_ + 1e-9);
+    world_->pushRespirationSample(t, in.amplitude, in.phase);
+    last_respiration_time_ = t;
     pending_respiration_stamp_ = msg->header.stamp;
   });
 }
@@ -631,6 +635,13 @@ bool OrganModelNode::resetService(msgs::Reset::Request&, msgs::Reset::Response& 
     {
       std::lock_guard<std::mutex> lock(world_mutex_);
       world_->reset();
+      // The clock is back to 0: a live respiration driver must forget the samples it was given
+      // at later times (it keeps samples in time order only).
+      const core::RespirationConfig& rc = world_->scene().respiration;
+      if (rc.model == core::RespirationConfig::Model::kLive) {
+        world_->setRespiration("{model: live, baseline: " + std::to_string(rc.baseline) + "}");
+      }
+      last_respiration_time_ = -1.0;
       markers_need_reset_ = true;
     }
     rebase_ = true;

@@ -333,8 +333,13 @@ TEST_F(NodeTest, RespirationMovesTheObstacleAndTheSurfaceFollows) {
   ASSERT_TRUE(before);
   const double z0 = surfaceMinZ(*before, "liver");
   ASSERT_TRUE(std::isfinite(z0));
-  // Inhale: the plate under the liver rises by `travel` (10 mm); the liver's lowest point follows.
-  stamp = send(1.0);
+  // Inhale, as a breathing surrogate does it: a smooth ramp from 0 to 1 in 2 s (20 samples/s).
+  // The plate under the liver rises by `travel` (10 mm); the liver's lowest point follows.
+  for (int k = 1; k <= 40; ++k) {
+    const double u = k / 40.0;
+    stamp = send(0.5 - 0.5 * std::cos(M_PI * u));
+    ros::WallDuration(0.05).sleep();  // the sample rate of the surrogate, not a wait for a result
+  }
   auto after = surfaces.waitFor(stamp, 40.0, [&](const pom::OrganSurfaceArray& a) {
     return surfaceMinZ(a, "liver") > z0 + 0.005;
   });
@@ -343,7 +348,6 @@ TEST_F(NodeTest, RespirationMovesTheObstacleAndTheSurfaceFollows) {
   auto s = state.waitFor(
       stamp, 10.0, [&](const pom::OrganStateArray& m) { return m.respiration_amplitude > 0.99; });
   ASSERT_TRUE(s);
-  send(0.0);
 }
 
 TEST_F(NodeTest, ServicesAnswerACodeAndAMessage) {

@@ -6,7 +6,7 @@
 name: sphere_demo
 duration: 1.0
 gravity: [0, 0, 0]
-integrator: {method: semi_implicit_euler, dt: 2.0e-4, max_substeps: 16}
+integrator: {method: semi_implicit_euler, dt: 5.0e-4, max_substeps: 16}
 respiration: {model: live}
 organs:
   - name: blob

@@ -138,6 +138,7 @@ class OrganModelNode {
   std::unique_ptr<core::World> world_;
   ::ros::Time pending_respiration_stamp_;  ///< (W) latest sample pushed
   ::ros::Time applied_respiration_stamp_;  ///< (W) latest sample a step has used
+  double last_respiration_time_ = -1.0;    ///< (W) [s] simulated time of the latest sample
   bool markers_need_reset_ = true;         ///< (W) send DELETEALL with the next markers
 
   std::mutex busy_mutex_;
