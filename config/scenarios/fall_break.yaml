@@ -12,10 +12,10 @@ organs:
     shape: "box:x=0.04,y=0.04,z=0.02,center=0;0;0.1"
     fill: lattice
     layers:
-      - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, e: 1.0e-7}}
+      - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, e: 5.0e-6}}
     relax_steps: 200
     velocity: [0, 0, -1.0]
-    links: {mode: lj, drag: 0.0, lj: {cutoff: 1.6}}
+    links: {mode: lj, drag: 1.0e-3, lj: {cutoff: 1.6}}
     surface: {implicit: true}
 obstacles:
   - {name: floor, type: plane, normal: [0, 0, 1], restitution: 0.3, friction: 0.1}

@@ -16,5 +16,5 @@ organs:
     relax_steps: 500
     links: {mode: lj, drag: 5.0e-3, lj: {cutoff: 1.8}}
 events:
-  - {type: add_particles, time: 0.02, organ: bladder, where: [0, 0, 0], region_radius: 0.01, count: 120}
-  - {type: remove_particles, time: 0.35, organ: bladder, where: [0, 0, 0], region_radius: 0.03, count: 120}
+  - {type: add_particles, time: 0.02, organ: bladder, where: [0, 0, 0], region_radius: 0.015, count: 60}
+  - {type: remove_particles, time: 0.35, organ: bladder, where: [0, 0, 0], region_radius: 0.03, count: 60}

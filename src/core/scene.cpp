@@ -388,6 +388,7 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
   o.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0, 1 << 30));
   o.initial_velocity = r.vec3("velocity", Vec3::Zero());
   o.relax_steps = r.integer("relax_steps", 0, 0, 1000000);
+  o.fill_grow_time = r.number("fill_grow_time", o.fill_grow_time, 0.0, 100.0, true);
   if (o.model_file.empty()) {
     o.precision = r.number("precision", 0.0, 0.0, 1.0, true);
     if (!r.has("layers") && !(o.precision > 0.0))

@@ -587,7 +587,8 @@ struct World::Impl {
       std::vector<Growing> still;
       for (const auto& g : growing) {
         double& r = ps.radius[g.particle];
-        r = std::min(g.target, r + g.target * h / World::kFillGrowTime);
+        const double tg = organs[ps.organ[g.particle]].config.fill_grow_time;
+        r = std::min(g.target, r + 0.7 * g.target * h / tg);
         if (r < g.target) still.push_back(g);
       }
       growing = still;

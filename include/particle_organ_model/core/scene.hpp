@@ -157,6 +157,7 @@ struct OrganConfig {
   double precision = 0.0;                  ///< [m] skin radius of the default layers (no layers)
   std::vector<LayerConfig> layers;         ///< innermost first; empty: defaults from precision
   int relax_steps = 0;                     ///< damped relaxation steps before t = 0 (LJ organs)
+  double fill_grow_time = 0.1;             ///< [s] growth time of particles added by filling
   std::uint64_t seed = 1;
   Vec3 initial_velocity = Vec3::Zero();  ///< [m/s]
   LinkConfig links;

@@ -130,9 +130,9 @@ class World {
   std::size_t stepCount() const;
   /// Worker threads for the forces (>= 1).
   void setThreads(int threads);
-  /// Particles of one organ still growing after addParticles() (they reach their radius after
-  /// `kFillGrowTime`).
-  static constexpr double kFillGrowTime = 0.02;  ///< [s]
+  /// Particles added by addParticles() start at 0.3 of their radius and grow to it linearly in
+  /// this time (default of the organ key `fill_grow_time`), so the skin is pushed out smoothly.
+  static constexpr double kFillGrowTime = 0.1;  ///< [s]
 
  private:
   struct Impl;
