@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
 #include <sstream>
 
@@ -281,6 +282,7 @@ void ContourStack::finish() {
     cap_lo_ = slices_[0].w;
     cap_hi_ = slices_[n - 1].w;
   }
+  buildIndex();
 }
 
 double ContourStack::sliceSpacing() const {
@@ -305,7 +307,7 @@ std::size_t ContourStack::totalPolygons() const {
   return n;
 }
 
-double ContourStack::sliceSignedDistance(std::size_t k, const Vec2& uv) const {
+double ContourStack::sliceSignedDistanceBruteForce(std::size_t k, const Vec2& uv) const {
   const ContourSlice& s = slices_.at(k);
   double d2 = 1e300;
   int crossings = 0, winding = 0;
@@ -326,6 +328,148 @@ double ContourStack::sliceSignedDistance(std::size_t k, const Vec2& uv) const {
   }
   const bool in = options_.hole_rule == HoleRule::kEvenOdd ? crossings != 0 : winding != 0;
   const double d = std::sqrt(d2);
+  return in ? -d : d;
+}
+
+void ContourStack::buildIndex() {
+  index_.clear();
+  index_.resize(slices_.size());
+  for (std::size_t k = 0; k < slices_.size(); ++k) {
+    const ContourSlice& s = slices_[k];
+    SliceIndex& ix = index_[k];
+    Aabb box;
+    for (std::size_t c = 0; c < s.polygons.size(); ++c) {
+      const Polygon2& p = s.polygons[c];
+      const int first = static_cast<int>(ix.a.size()), n = static_cast<int>(p.size());
+      for (int i = 0; i < n; ++i) {
+        ix.a.push_back(p[i]);
+        ix.b.push_back(p[(i + 1) % n]);
+        ix.prev.push_back(first + (i + n - 1) % n);
+        ix.next.push_back(first + (i + 1) % n);
+        ix.contour.push_back(static_cast<int>(c));
+        box.extend(Vec3(p[i].x(), p[i].y(), 0.0));
+      }
+      // Membership just left and right of the midpoint of the contour's longest edge.
+      int longest = 0;
+      for (int i = 1; i < n; ++i) {
+        if ((p[(i + 1) % n] - p[i]).squaredNorm() >
+            (p[(longest + 1) % n] - p[longest]).squaredNorm()) {
+          longest = i;
+        }
+      }
+      const Vec2 e = p[(longest + 1) % n] - p[longest];
+      const Vec2 mid = p[longest] + 0.5 * e;
+      const Vec2 left(-e.y(), e.x());
+      const double eps = 1e-6;
+      ix.left_in.push_back(sliceSignedDistanceBruteForce(k, mid + eps * left) < 0.0);
+      ix.right_in.push_back(sliceSignedDistanceBruteForce(k, mid - eps * left) < 0.0);
+    }
+    const std::size_t m = ix.a.size();
+    const double ext = std::max(box.size().x(), box.size().y());
+    // About 4 segments per bucket on average, at most 512 x 512 buckets.
+    const double target = std::sqrt(static_cast<double>(m) / 4.0);
+    const int cells = std::max(1, std::min(512, static_cast<int>(std::ceil(target))));
+    ix.cell = std::max(ext / cells, 1e-12);
+    ix.origin = Vec2(box.min.x(), box.min.y());
+    ix.nx = static_cast<int>(std::floor(box.size().x() / ix.cell)) + 1;
+    ix.ny = static_cast<int>(std::floor(box.size().y() / ix.cell)) + 1;
+    std::vector<int> count(static_cast<std::size_t>(ix.nx) * ix.ny + 1, 0);
+    auto range = [&](std::size_t sgi, int* i0, int* i1, int* j0, int* j1) {
+      const Vec2 lo = ix.a[sgi].cwiseMin(ix.b[sgi]) - ix.origin;
+      const Vec2 hi = ix.a[sgi].cwiseMax(ix.b[sgi]) - ix.origin;
+      *i0 = std::min(ix.nx - 1, std::max(0, static_cast<int>(std::floor(lo.x() / ix.cell))));
+      *i1 = std::min(ix.nx - 1, std::max(0, static_cast<int>(std::floor(hi.x() / ix.cell))));
+      *j0 = std::min(ix.ny - 1, std::max(0, static_cast<int>(std::floor(lo.y() / ix.cell))));
+      *j1 = std::min(ix.ny - 1, std::max(0, static_cast<int>(std::floor(hi.y() / ix.cell))));
+    };
+    for (std::size_t sgi = 0; sgi < m; ++sgi) {
+      int i0, i1, j0, j1;
+      range(sgi, &i0, &i1, &j0, &j1);
+      for (int j = j0; j <= j1; ++j) {
+        for (int i = i0; i <= i1; ++i) ++count[static_cast<std::size_t>(j) * ix.nx + i + 1];
+      }
+    }
+    for (std::size_t c = 1; c < count.size(); ++c) count[c] += count[c - 1];
+    ix.start = count;
+    ix.items.assign(static_cast<std::size_t>(count.back()), 0);
+    std::vector<int> fill(ix.start.begin(), ix.start.end() - 1);
+    for (std::size_t sgi = 0; sgi < m; ++sgi) {
+      int i0, i1, j0, j1;
+      range(sgi, &i0, &i1, &j0, &j1);
+      for (int j = j0; j <= j1; ++j) {
+        for (int i = i0; i <= i1; ++i) {
+          ix.items[fill[static_cast<std::size_t>(j) * ix.nx + i]++] = static_cast<int>(sgi);
+        }
+      }
+    }
+  }
+}
+
+double ContourStack::sliceSignedDistance(std::size_t k, const Vec2& uv) const {
+  const SliceIndex& ix = index_.at(k);
+  // Ring search around the query's bucket (clamped to the grid). After ring r every unvisited
+  // segment is farther than dist(query, visited square), a lower bound that grows by one cell
+  // per ring.
+  const Vec2 g = (uv - ix.origin) / ix.cell;
+  const int ci = std::min(ix.nx - 1, std::max(0, static_cast<int>(std::floor(g.x()))));
+  const int cj = std::min(ix.ny - 1, std::max(0, static_cast<int>(std::floor(g.y()))));
+  double best2 = 1e300;
+  int best = -1;
+  double best_t = 0.0;
+  const int max_ring = std::max(ix.nx, ix.ny);
+  for (int r = 0; r <= max_ring; ++r) {
+    for (int j = cj - r; j <= cj + r; ++j) {
+      if (j < 0 || j >= ix.ny) continue;
+      const bool edge_row = (j == cj - r || j == cj + r);
+      for (int i = ci - r; i <= ci + r; i += (edge_row ? 1 : 2 * r)) {
+        if (i >= 0 && i < ix.nx) {
+          const std::size_t c = static_cast<std::size_t>(j) * ix.nx + i;
+          for (int q = ix.start[c]; q < ix.start[c + 1]; ++q) {
+            const int sgi = ix.items[q];
+            const Vec2 ab = ix.b[sgi] - ix.a[sgi];
+            const double len2 = ab.squaredNorm();
+            double t = len2 > 0.0 ? (uv - ix.a[sgi]).dot(ab) / len2 : 0.0;
+            t = std::min(1.0, std::max(0.0, t));
+            const double d2 = (ix.a[sgi] + t * ab - uv).squaredNorm();
+            if (d2 < best2) {
+              best2 = d2;
+              best = sgi;
+              best_t = t;
+            }
+          }
+        }
+        if (r == 0) break;
+      }
+    }
+    // Lower bound on the distance to anything outside the visited square of buckets.
+    const double lo_x = (ci - r) * ix.cell, hi_x = (ci + r + 1) * ix.cell;
+    const double lo_y = (cj - r) * ix.cell, hi_y = (cj + r + 1) * ix.cell;
+    const Vec2 rel = uv - ix.origin;
+    const double margin = std::min(std::min(rel.x() - lo_x, hi_x - rel.x()),
+                                   std::min(rel.y() - lo_y, hi_y - rel.y()));
+    const bool covers_all =
+        ci - r <= 0 && cj - r <= 0 && ci + r >= ix.nx - 1 && cj + r >= ix.ny - 1;
+    if (best >= 0 && (covers_all || (margin > 0.0 && best2 <= margin * margin))) break;
+  }
+  const double d = std::sqrt(best2);
+  if (best < 0) return sliceSignedDistanceBruteForce(k, uv);
+  // Side of the nearest feature: the segment's left normal, or the bisector at a vertex.
+  auto leftNormal = [&](int sgi) -> Vec2 {
+    const Vec2 e = ix.b[sgi] - ix.a[sgi];
+    return Vec2(-e.y(), e.x()).normalized();
+  };
+  bool left;
+  if (best_t <= 0.0 || best_t >= 1.0) {
+    const int other = best_t <= 0.0 ? ix.prev[best] : ix.next[best];
+    const Vec2 v = best_t <= 0.0 ? ix.a[best] : ix.b[best];
+    const Vec2 n = leftNormal(best) + leftNormal(other);
+    const double side = (uv - v).dot(n);
+    left = side != 0.0 ? side > 0.0 : cross2(ix.b[best] - ix.a[best], uv - ix.a[best]) > 0.0;
+  } else {
+    left = cross2(ix.b[best] - ix.a[best], uv - ix.a[best]) > 0.0;
+  }
+  const int c = ix.contour[best];
+  const bool in = left ? ix.left_in[c] : ix.right_in[c];
   return in ? -d : d;
 }
 
@@ -586,6 +730,131 @@ std::string ContourBoundary::describe() const {
   os << " (" << stack_.slices().size() << " slices, " << stack_.totalPolygons() << " contours, "
      << stack_.totalPoints() << " points, spacing " << num(stack_.sliceSpacing()) << " m)";
   return os.str();
+}
+
+}  // namespace core
+}  // namespace particle_organ_model
+
+namespace particle_organ_model {
+namespace core {
+
+std::vector<std::vector<Vec3>> sliceBoundary(const Boundary& boundary,
+                                             const std::vector<double>& positions, double cell,
+                                             const Vec3& axis) {
+  if (!(std::isfinite(cell) && cell > 0.0)) {
+    throw InvalidArgument("sliceBoundary: cell must be finite and > 0, got " + num(cell));
+  }
+  if (!axis.allFinite() || !(axis.norm() > 0.0)) {
+    throw InvalidArgument("sliceBoundary: axis must be a finite non-zero vector");
+  }
+  const Mat3 frame = frameFromAxis(axis);
+  // In-plane extent: the boundary's box in stack coordinates (8 corners), padded by 2 cells.
+  const Aabb world = boundary.bounds();
+  Aabb local;
+  for (int c = 0; c < 8; ++c) {
+    local.extend(frame.transpose() * Vec3((c & 1) ? world.max.x() : world.min.x(),
+                                          (c & 2) ? world.max.y() : world.min.y(),
+                                          (c & 4) ? world.max.z() : world.min.z()));
+  }
+  const double pad = 2.0 * cell;
+  // A small odd shift keeps grid lines off flat faces aligned with the axes.
+  const Vec2 origin(local.min.x() - pad + 0.1372 * cell, local.min.y() - pad + 0.1372 * cell);
+  const int nx = static_cast<int>(std::ceil((local.size().x() + 2 * pad) / cell)) + 1;
+  const int ny = static_cast<int>(std::ceil((local.size().y() + 2 * pad) / cell)) + 1;
+  if (static_cast<double>(nx) * ny > double(1 << 24)) {
+    throw LimitExceeded("sliceBoundary: more than 2^24 grid points per plane; use a larger cell");
+  }
+  const double delta = 1e-3;
+  std::vector<std::vector<Vec3>> out;
+  std::vector<double> f(static_cast<std::size_t>(nx) * ny);
+  for (const double w : positions) {
+    if (!std::isfinite(w)) throw InvalidArgument("sliceBoundary: a plane position is not finite");
+    auto point = [&](int i, int j) -> Vec2 { return origin + cell * Vec2(i, j); };
+    auto at = [&](int i, int j) -> double& { return f[static_cast<std::size_t>(j) * nx + i]; };
+    bool any_inside = false;
+    for (int j = 0; j < ny; ++j) {
+      for (int i = 0; i < nx; ++i) {
+        const Vec2 uv = point(i, j);
+        double v = boundary.signedDistance(frame * Vec3(uv.x(), uv.y(), w));
+        if (!std::isfinite(v)) {
+          throw InvalidArgument("sliceBoundary: the signed distance is not finite at " +
+                                point3(frame * Vec3(uv.x(), uv.y(), w)));
+        }
+        if (i == 0 || j == 0 || i == nx - 1 || j == ny - 1) v = std::max(v, 0.0);
+        any_inside |= v < 0.0;
+        at(i, j) = v;
+      }
+    }
+    if (!any_inside) continue;
+    // Crossing vertices keyed by grid edge: (point index, direction 0 = +u, 1 = +v, 2 = diagonal).
+    std::map<std::pair<std::size_t, int>, int> vertex_of;
+    std::vector<Vec2> vertices;
+    std::vector<int> next;
+    auto crossing = [&](int i0, int j0, int i1, int j1) {
+      // Edge keyed by its lower-left end and direction.
+      int ia = i0, ja = j0, ib = i1, jb = j1;
+      if (ib < ia || (ib == ia && jb < ja)) {
+        std::swap(ia, ib);
+        std::swap(ja, jb);
+      }
+      const int dir = (ib > ia && jb > ja) ? 2 : (ib > ia ? 0 : 1);
+      const auto key = std::make_pair(static_cast<std::size_t>(ja) * nx + ia, dir);
+      const auto it = vertex_of.find(key);
+      if (it != vertex_of.end()) return it->second;
+      const double fa = at(ia, ja), fb = at(ib, jb);
+      double t = (0.0 - fa) / (fb - fa);
+      t = std::min(std::max(t, delta), 1.0 - delta);
+      vertices.push_back(point(ia, ja) + t * (point(ib, jb) - point(ia, ja)));
+      next.push_back(-1);
+      vertex_of.emplace(key, static_cast<int>(vertices.size()) - 1);
+      return static_cast<int>(vertices.size()) - 1;
+    };
+    for (int j = 0; j + 1 < ny; ++j) {
+      for (int i = 0; i + 1 < nx; ++i) {
+        // Two triangles per square, split along the (i, j) - (i+1, j+1) diagonal.
+        const int tris[2][3][2] = {{{i, j}, {i + 1, j}, {i + 1, j + 1}},
+                                   {{i, j}, {i + 1, j + 1}, {i, j + 1}}};
+        for (const auto& tri : tris) {
+          int in_count = 0;
+          bool in[3];
+          for (int k = 0; k < 3; ++k) {
+            in[k] = at(tri[k][0], tri[k][1]) < 0.0;
+            in_count += in[k];
+          }
+          if (in_count == 0 || in_count == 3) continue;
+          // The lone corner (inside or outside) and its two edges.
+          int lone = 0;
+          for (int k = 0; k < 3; ++k) {
+            if ((in_count == 1) == in[k]) lone = k;
+          }
+          const int o1 = (lone + 1) % 3, o2 = (lone + 2) % 3;
+          int a = crossing(tri[lone][0], tri[lone][1], tri[o1][0], tri[o1][1]);
+          int b = crossing(tri[lone][0], tri[lone][1], tri[o2][0], tri[o2][1]);
+          // Orient a -> b with the inside on the left.
+          Vec2 inside_point = Vec2::Zero();
+          for (int k = 0; k < 3; ++k) {
+            if (in[k]) inside_point += point(tri[k][0], tri[k][1]) / in_count;
+          }
+          if (cross2(vertices[b] - vertices[a], inside_point - vertices[a]) < 0.0) std::swap(a, b);
+          next[a] = b;
+        }
+      }
+    }
+    // Link into loops: every crossing vertex has exactly one successor.
+    std::vector<char> used(vertices.size(), 0);
+    for (std::size_t s = 0; s < vertices.size(); ++s) {
+      if (used[s] || next[s] < 0) continue;
+      std::vector<Vec3> loop;
+      int v = static_cast<int>(s);
+      while (v >= 0 && !used[v]) {
+        used[v] = 1;
+        loop.push_back(frame * Vec3(vertices[v].x(), vertices[v].y(), w));
+        v = next[v];
+      }
+      if (loop.size() >= 3) out.push_back(std::move(loop));
+    }
+  }
+  return out;
 }
 
 }  // namespace core

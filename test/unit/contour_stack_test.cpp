@@ -12,6 +12,7 @@
 
 #include "mesh_checks.hpp"
 #include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/implicit_shapes.hpp"
 #include "particle_organ_model/core/marching_cubes.hpp"
 
 namespace pom = particle_organ_model;
@@ -330,4 +331,76 @@ TEST(ContourStack, BadInputIsRefused) {
   bo.volume_cells = 2;
   EXPECT_THROW(ContourBoundary(one, bo), InvalidArgument);
   EXPECT_THROW(b.toMesh(-1.0), InvalidArgument);
+}
+
+TEST(ContourStack, SlicingABoundaryGivesClosedNonCrossingContours) {
+  const ImplicitSphere sphere(0.05, Isometry3(Eigen::Translation3d(0.01, 0.02, 0.1)));
+  std::vector<double> w;
+  for (int k = 0; k < 20; ++k) w.push_back(0.1 - 0.05 + (k + 0.5) * 0.005);
+  const double cell = 0.001;
+  const auto polys = sliceBoundary(sphere, w, cell);
+  ASSERT_EQ(polys.size(), 20u);
+  const ContourStack stack = ContourStack::fromPolygons(polys);  // would throw on crossings
+  ASSERT_EQ(stack.slices().size(), 20u);
+  for (std::size_t k = 0; k < 20; ++k) {
+    const double z = w[k] - 0.1, r2 = 0.05 * 0.05 - z * z;
+    // In the plane the field is sqrt(rho^2 + z^2) - R: f' = r / R, f'' <= 1 / R; linear
+    // interpolation on an edge of length <= sqrt(2) cell puts the crossing within
+    // f'' L^2 / (8 f') = cell^2 / (4 r) of the circle. The polygon's area is below the disk by
+    // O(cell^2): 2 % is generous at r >= 0.0156 m.
+    EXPECT_NEAR(stack.sliceArea(k), kPi * r2, 0.02 * kPi * r2) << k;
+    EXPECT_NEAR(stack.slices()[k].w, w[k], 1e-12);
+    for (const Vec2& p : stack.slices()[k].polygons[0]) {
+      EXPECT_NEAR((p - Vec2(0.01, 0.02)).norm(), std::sqrt(r2),
+                  cell * cell / (4 * std::sqrt(r2)) * 1.05);
+    }
+  }
+  // A torus section through its axis plane has a hole: outer CCW, inner CW.
+  const ImplicitTorus torus(0.06, 0.02);
+  const auto rings = sliceBoundary(torus, {0.0}, 0.001);
+  ASSERT_EQ(rings.size(), 2u);
+  ContourStackOptions thick;
+  thick.single_slice_thickness = 0.001;
+  const ContourStack s0 = ContourStack::fromPolygons(rings, thick);
+  const double ring = kPi * (0.08 * 0.08 - 0.04 * 0.04);
+  EXPECT_NEAR(s0.sliceArea(0), ring, 0.01 * ring);
+  thick.hole_rule = HoleRule::kNonzeroWinding;
+  EXPECT_NEAR(ContourStack::fromPolygons(rings, thick).sliceArea(0), ring, 0.01 * ring);
+  // Planes missing the object give nothing; bad cells are refused.
+  EXPECT_TRUE(sliceBoundary(torus, {0.5}, 0.001).empty());
+  EXPECT_THROW(sliceBoundary(torus, {0.0}, 0.0), InvalidArgument);
+  EXPECT_THROW(sliceBoundary(torus, {0.0}, 1e-7), LimitExceeded);
+}
+
+TEST(ContourStack, AcceleratedSliceDistanceEqualsBruteForce) {
+  // Branches, nested holes (an island inside a hole), both rules, concave outlines.
+  std::vector<std::vector<Vec3>> polys = {
+      circle(Vec3(0, 0, 0), 0.03, 200), circle(Vec3(0, 0, 0), 0.02, 150, false),
+      circle(Vec3(0, 0, 0), 0.008, 60), circle(Vec3(0.05, 0.01, 0), 0.01, 7)};
+  std::vector<Vec3> star;
+  for (int i = 0; i < 40; ++i) {
+    const double a = 2 * kPi * i / 40, r = (i % 2 ? 0.012 : 0.025);
+    star.push_back(Vec3(r * std::cos(a), r * std::sin(a), 0.004));
+  }
+  polys.push_back(star);
+  for (HoleRule rule : {HoleRule::kEvenOdd, HoleRule::kNonzeroWinding}) {
+    ContourStackOptions o;
+    o.hole_rule = rule;
+    const ContourStack stack = ContourStack::fromPolygons(polys, o);
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(-0.08, 0.08);
+    for (std::size_t k = 0; k < stack.slices().size(); ++k) {
+      for (int i = 0; i < 4000; ++i) {
+        // Half the points near the contours, where the side logic matters.
+        Vec2 p(u(rng), u(rng));
+        if (i % 2) {
+          const auto& poly = stack.slices()[k].polygons[i % stack.slices()[k].polygons.size()];
+          p = poly[i % poly.size()] + 1e-3 * Vec2(u(rng), u(rng));
+        }
+        EXPECT_NEAR(stack.sliceSignedDistance(k, p), stack.sliceSignedDistanceBruteForce(k, p),
+                    1e-15)
+            << "slice " << k << " at " << p.transpose();
+      }
+    }
+  }
 }

@@ -17,6 +17,7 @@
 #include <fstream>
 
 #include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/implicit_shapes.hpp"
 
 namespace pom = particle_organ_model;
 using namespace pom::core;
@@ -205,4 +206,29 @@ TEST(RtStruct, BadRoisAreRefusedOnWriting) {
   RtStructRoi empty;
   empty.name = "Empty";
   EXPECT_THROW(contourStackFromRoi(empty), InvalidArgument);
+}
+
+TEST(RtStruct, PhantomTorusThroughSlicesAndBack) {
+  // The phantom path: an analytic organ -> planar sections -> RTSTRUCT -> contour stack.
+  const ImplicitTorus torus(0.05, 0.02, Isometry3(Eigen::Translation3d(0, 0, 0.1)));
+  std::vector<double> w;
+  for (int k = 0; k < 16; ++k) w.push_back(0.1 - 0.02 + (k + 0.5) * 0.0025);
+  RtStructureSet set;
+  RtStructRoi roi;
+  roi.number = 1;
+  roi.name = "Torus";
+  roi.contours = sliceBoundary(torus, w, 0.0005);
+  set.rois = {roi};
+  TempDir dir;
+  const std::string path = dir.file("torus.dcm");
+  writeRtStruct(path, set);
+  const ContourStack stack = contourStackFromRoi(readRtStructRoi(path, "Torus"));
+  EXPECT_EQ(stack.slices().size(), 16u);
+  const double exact = torus.volume();
+  // Midpoint rule over 2.5 mm slabs of a tube of radius 2 cm: within 1 %.
+  EXPECT_NEAR(stack.planimetricVolume(), exact, 0.01 * exact);
+  const ContourBoundary b(stack);
+  EXPECT_FALSE(b.inside(Vec3(0, 0, 0.1)));  // the hole
+  EXPECT_TRUE(b.inside(Vec3(0.05, 0, 0.1)));
+  EXPECT_NEAR(b.volume(), exact, 0.03 * exact);
 }

@@ -99,7 +99,14 @@ class ContourStack {
   std::size_t totalPolygons() const;
 
   /// Exact 2D signed distance [m] from (u, v) to the contours of slice k; < 0 inside.
+  /// Accelerated: nearest segment by a ring search in a bucket grid of the slice's segments, the
+  /// side by the segment's (or, at a vertex, the bisector's) normal, and the membership of each
+  /// side of each contour precomputed by the hole rule (constant along a contour that crosses no
+  /// other).
   double sliceSignedDistance(std::size_t k, const Vec2& uv) const;
+  /// The same by brute force over all segments with a ray-crossing / winding-number inside test
+  /// (the reference for the tests; O(points of the slice)).
+  double sliceSignedDistanceBruteForce(std::size_t k, const Vec2& uv) const;
   /// Inside test of slice k by the hole rule.
   bool sliceInside(std::size_t k, const Vec2& uv) const;
   /// Cross-section area of slice k [m^2] (hole rule applied, contours assumed non-crossing).
@@ -115,6 +122,19 @@ class ContourStack {
 
  private:
   void finish();
+  void buildIndex();
+  /// Per slice: the segments, their neighbours, the membership of each contour side, buckets.
+  struct SliceIndex {
+    std::vector<Vec2> a, b;               // segment ends
+    std::vector<int> prev, next;          // neighbouring segments in the same contour
+    std::vector<int> contour;             // contour of each segment
+    std::vector<char> left_in, right_in;  // per contour: the set is on that side
+    Vec2 origin = Vec2::Zero();
+    double cell = 1.0;
+    int nx = 0, ny = 0;
+    std::vector<int> start, items;  // CSR buckets: items[start[c] .. start[c+1])
+  };
+  std::vector<SliceIndex> index_;
   std::vector<ContourSlice> slices_;
   ContourStackOptions options_;
   Mat3 frame_;
@@ -192,6 +212,20 @@ class ContourBoundary : public Boundary {
   mutable double volume_ = 0.0;
   mutable double area_ = 0.0;
 };
+
+/// Planar sections of a closed boundary (to build contour stacks and RTSTRUCTs of phantoms): on
+/// each plane w = positions[k] perpendicular to `axis`, the closed polygons of {signedDistance < 0}
+/// by marching triangles (each grid square split along its diagonal; vertices by linear
+/// interpolation on the grid edges, so they lie within O(cell^2 * curvature) of the surface) at
+/// grid spacing `cell` [m], over the boundary's bounds. Outer contours are counter-clockwise and
+/// holes clockwise seen from +axis (both hole rules apply). Planes that miss the object give no
+/// polygon. The polygons never cross (one segment per grid triangle).
+/// @return polygons in the patient frame [m], plane by plane
+/// @throw InvalidArgument cell <= 0, non-finite positions or axis; LimitExceeded more than
+///        2^24 grid points per plane
+std::vector<std::vector<Vec3>> sliceBoundary(const Boundary& boundary,
+                                             const std::vector<double>& positions, double cell,
+                                             const Vec3& axis = Vec3::UnitZ());
 
 }  // namespace core
 }  // namespace particle_organ_model
