@@ -13,5 +13,6 @@ using Args = std::vector<std::string>;
 
 int runBench(const Args& args);        // organ_tool bench lj|...
 int runInspect(const Args& args);      // organ_tool inspect FILE [--units U] [--json]
+int runPhantom(const Args& args);      // organ_tool phantom --out DIR | --print
 }  // namespace tool
 }  // namespace particle_organ_model

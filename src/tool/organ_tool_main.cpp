@@ -21,6 +21,8 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runBench},
     {"inspect", "validate a mesh file: 'inspect FILE [--units mm|cm|m] [--json]'",
      &particle_organ_model::tool::runInspect},
+    {"phantom", "the default thorax phantom: 'phantom --out DIR' writes its files, '--print'",
+     &particle_organ_model::tool::runPhantom},
 };
 
 void printHelp(std::ostream& os) {

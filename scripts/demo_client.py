@@ -1,0 +1,261 @@
+#!/usr/bin/python3
+"""ROS client of scripts/demo: watches the organ_model node reconstruct and breathe the phantom,
+and prints the summary. Every number it prints comes from the node's topics and services:
+~reconstruction_reports / ~get_model_info (particles, reconstruction quality), ~state (organ
+volumes, tracked points, simulated time), ~markers (the diaphragm obstacle's pose).
+
+    demo_client.py [--node /organ_model] [--cycles N] [--settle S] [--timeout S]
+                   [--csv motion.csv] [--json summary.json]
+
+The summary follows core/phantom.hpp's BreathingMonitor (the C++ path of organ_tool phantom
+--simulate and of test/unit/phantom_test.cpp): peak-to-peak amplitudes after `settle` seconds,
+lung volume change per breath as the mean per-cycle peak-to-peak of the summed lung volumes,
+largest |volume / rest volume - 1| of the other organs over the whole run.
+"""
+import argparse
+import json
+import math
+import sys
+import time
+
+import rospy
+from particle_organ_model.msg import OrganStateArray, ReconstructionReport
+from particle_organ_model.srv import GetModelInfo, Reset
+from rosgraph_msgs.msg import Log
+from visualization_msgs.msg import Marker, MarkerArray
+
+LUNGS = ("right_lung", "left_lung")
+TUMOUR = ("right_lung", "tumour")
+UPPER = ("right_lung", "upper_lobe")
+BODY = ("body", "anterior_surface")
+DIAPHRAGM = "diaphragm_right"
+DIAPHRAGM_REST_TOP_Z = 0.0  # PhantomDesign::right_diaphragm_top_z
+
+
+def log(msg):
+    print(msg, flush=True)
+
+
+class Recorder:
+    def __init__(self, node):
+        self.node = node
+        self.samples = []
+        self.diaphragm_z = None  # latest pose z of the diaphragm obstacle (from ~markers)
+        self.diaphragm_ref = None
+        self.recording = False
+        self.t_wall0 = None
+        self.t_sim0 = None
+        self.last_sim = None
+        self.last_wall = None
+        self.reports = {}
+
+    def on_markers(self, msg):
+        for m in msg.markers:
+            if m.ns == "obstacles" and m.type == Marker.TEXT_VIEW_FACING and m.text == DIAPHRAGM:
+                self.diaphragm_z = m.pose.position.z
+
+    def on_report(self, r):
+        if r.organ not in self.reports:
+            log("  reconstructed %-10s %5d particles  coverage max %5.1f mm p95 %5.1f mm  "
+                "outside %d  %.1f s" % (r.organ, r.particles, 1e3 * r.coverage_max,
+                                        1e3 * r.coverage_p95, r.outside, r.seconds))
+        self.reports[r.organ] = r
+
+    def on_rosout(self, m):
+        if m.name == self.node and m.level >= Log.INFO and (
+                "reconstruct" in m.msg.lower() or "fill" in m.msg.lower()):
+            log("  [node] " + m.msg)
+
+    def on_state(self, msg):
+        if not self.recording or self.diaphragm_z is None or msg.paused:
+            return
+        organs = {o.name: o for o in msg.organs}
+        try:
+            pts = {(o.name, p.name): p.position for o in msg.organs for p in o.tracked_points}
+            s = {
+                "time": msg.sim_time,
+                "amplitude": msg.respiration_amplitude,
+                "tumour": pts[TUMOUR], "upper": pts[UPPER], "body": pts[BODY],
+                "lung_volume": sum(organs[l].volume for l in LUNGS),
+                "ratio": {o.name: o.volume_ratio for o in msg.organs},
+                "particles": {o.name: o.particles for o in msg.organs},
+            }
+        except KeyError as e:
+            rospy.logerr_throttle(5.0, "demo_client: missing organ or tracked point %s" % (e,))
+            return
+        if self.samples and not s["time"] > self.samples[-1]["time"]:
+            return
+        if self.diaphragm_ref is None:
+            self.diaphragm_ref = self.diaphragm_z
+        s["diaphragm_z"] = DIAPHRAGM_REST_TOP_Z + (self.diaphragm_z - self.diaphragm_ref)
+        now = time.monotonic()
+        if self.t_wall0 is None:
+            self.t_wall0, self.t_sim0 = now, s["time"]
+        self.last_wall, self.last_sim = now, s["time"]
+        self.samples.append(s)
+
+
+def peak_to_peak(values):
+    return max(values) - min(values)
+
+
+def summarise(samples, period, settle):
+    w = [s for s in samples if s["time"] >= settle]
+    if not w:
+        raise RuntimeError("no sample after the settling time %.1f s" % settle)
+    out = {}
+    for key, name in (("tumour", "tumour_amplitude_mm"), ("upper", "upper_amplitude_mm")):
+        out[name] = [1e3 * peak_to_peak([getattr(s[key], a) for s in w]) for a in "xyz"]
+    out["diaphragm_amplitude_mm"] = 1e3 * peak_to_peak([s["diaphragm_z"] for s in w])
+    out["tumour_to_diaphragm"] = (out["tumour_amplitude_mm"][2] / out["diaphragm_amplitude_mm"]
+                                  if out["diaphragm_amplitude_mm"] > 0 else 0.0)
+    y0 = samples[0]["body"].y
+    out["body_anterior_rise_mm"] = 1e3 * max(0.0, max(y0 - s["body"].y for s in w))
+    t0 = w[0]["time"]
+    cycles = int(math.floor((w[-1]["time"] - t0) / period + 1e-9))
+    changes = []
+    for c in range(cycles):
+        v = [s["lung_volume"] for s in w
+             if t0 + c * period - 1e-9 <= s["time"] <= t0 + (c + 1) * period + 1e-9]
+        changes.append(peak_to_peak(v))
+    if not changes:
+        changes = [peak_to_peak([s["lung_volume"] for s in w])]
+    out["cycles"] = cycles
+    out["analysed_seconds"] = w[-1]["time"] - t0
+    out["lung_volume_change_l"] = 1e3 * sum(changes) / len(changes)
+    out["lung_volume_change_max_l"] = 1e3 * max(changes)
+    out["lung_rest_volume_l"] = 1e3 * samples[0]["lung_volume"]
+    drift, organ = 0.0, ""
+    for s in samples:
+        for name, ratio in s["ratio"].items():
+            if name in LUNGS:
+                continue
+            if abs(ratio - 1.0) > drift or not organ:
+                drift, organ = abs(ratio - 1.0), name
+    out["max_drift"], out["max_drift_organ"] = drift, organ
+    return out
+
+
+def write_csv(path, samples):
+    y0 = samples[0]["body"].y
+    v0 = samples[0]["lung_volume"]
+    with open(path, "w") as f:
+        f.write("time,amplitude,diaphragm_z,tumour_x,tumour_y,tumour_z,upper_z,"
+                "body_anterior_rise,lung_volume_change\n")
+        for s in samples:
+            f.write("%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n" % (
+                s["time"], s["amplitude"], s["diaphragm_z"], s["tumour"].x, s["tumour"].y,
+                s["tumour"].z, s["upper"].z, y0 - s["body"].y, s["lung_volume"] - v0))
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description="scripts/demo's ROS client")
+    ap.add_argument("--node", default="/organ_model")
+    ap.add_argument("--cycles", type=float, default=3.0, help="breathing cycles to record")
+    ap.add_argument("--period", type=float, default=4.0, help="[s] breathing period")
+    ap.add_argument("--settle", type=float, default=4.0, help="[s] not analysed (first cycle)")
+    ap.add_argument("--timeout", type=float, default=600.0, help="[s] wall-time limit")
+    ap.add_argument("--csv", default="")
+    ap.add_argument("--json", default="")
+    a = ap.parse_args(rospy.myargv(argv)[1:])
+    rospy.init_node("phantom_demo_client", anonymous=True, disable_signals=True)
+    rec = Recorder(a.node)
+    rospy.Subscriber(a.node + "/reconstruction_reports", ReconstructionReport, rec.on_report,
+                     queue_size=20)
+    rospy.Subscriber("/rosout_agg", Log, rec.on_rosout, queue_size=100)
+    rospy.Subscriber(a.node + "/markers", MarkerArray, rec.on_markers, queue_size=2)
+    rospy.Subscriber(a.node + "/state", OrganStateArray, rec.on_state, queue_size=50)
+    deadline = time.monotonic() + a.timeout
+    log("demo: waiting for %s to reconstruct every organ ..." % a.node)
+    info_srv = rospy.ServiceProxy(a.node + "/get_model_info", GetModelInfo)
+    t_start = time.monotonic()
+    while True:
+        if time.monotonic() > deadline:
+            log("demo: the node did not come up within %.0f s" % a.timeout)
+            return 1
+        try:
+            rospy.wait_for_service(a.node + "/get_model_info", timeout=2.0)
+            info = info_srv("")
+            if info.code == 0 and info.reports and all(r.particles > 0 for r in info.reports):
+                break
+        except (rospy.ROSException, rospy.ServiceException):
+            pass
+        log("  ... %.0f s" % (time.monotonic() - t_start))
+        time.sleep(3.0)
+    for r in info.reports:
+        rec.on_report(r)
+    # Back to rest (t = 0, end-exhale), then record.
+    rospy.wait_for_service(a.node + "/reset", timeout=10.0)
+    res = rospy.ServiceProxy(a.node + "/reset", Reset)()
+    if res.code != 0:
+        log("demo: ~reset failed: " + res.message)
+        return 1
+    rec.recording = True
+    duration = a.cycles * a.period
+    log("demo: breathing for %.1f s of simulated time (%.1f cycles of %.1f s) ..." %
+        (duration, a.cycles, a.period))
+    next_note = 0.0
+    while not rospy.is_shutdown():
+        if time.monotonic() > deadline:
+            log("demo: time limit reached")
+            break
+        if rec.samples:
+            t = rec.samples[-1]["time"]
+            if t >= next_note:
+                s = rec.samples[-1]
+                log("  t = %5.2f s  a = %.2f  diaphragm z = %6.1f mm  tumour z = %6.1f mm  "
+                    "lungs %.3f L" % (t, s["amplitude"], 1e3 * s["diaphragm_z"],
+                                      1e3 * s["tumour"].z, 1e3 * s["lung_volume"]))
+                next_note = t + 1.0
+            if t >= duration:
+                break
+        time.sleep(0.05)
+    if len(rec.samples) < 10:
+        log("demo: too few state samples (%d)" % len(rec.samples))
+        return 1
+    summary = summarise(rec.samples, a.period, a.settle)
+    wall = rec.last_wall - rec.t_wall0
+    summary["real_time_factor"] = (rec.last_sim - rec.t_sim0) / wall if wall > 0 else 0.0
+    summary["particles"] = dict(rec.samples[-1]["particles"])
+    summary["reconstruction"] = {
+        name: {"particles": r.particles, "coverage_max_mm": 1e3 * r.coverage_max,
+               "coverage_p95_mm": 1e3 * r.coverage_p95, "outside": r.outside,
+               "filled_fraction": r.filled_fraction, "seconds": r.seconds}
+        for name, r in rec.reports.items()}
+    print_summary(summary)
+    if a.csv:
+        write_csv(a.csv, rec.samples)
+        log("demo: motion samples in " + a.csv)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(summary, f, indent=1, sort_keys=True)
+    return 0
+
+
+def print_summary(s):
+    log("")
+    log("==================== phantom summary (computed by the model) ====================")
+    log("organ        particles  coverage max/p95 [mm]  outside  filled")
+    for name, r in sorted(s["reconstruction"].items()):
+        log("%-12s %9d  %8.1f / %-8.1f  %7d  %6.2f" % (
+            name, s["particles"].get(name, r["particles"]), r["coverage_max_mm"],
+            r["coverage_p95_mm"], r["outside"], r["filled_fraction"]))
+    log("total particles: %d" % sum(s["particles"].values()))
+    t = s["tumour_amplitude_mm"]
+    log("tumour motion amplitude [mm]: LR %.1f  AP %.1f  SI %.1f" % (t[0], t[1], t[2]))
+    log("diaphragm SI travel [mm]: %.1f  (tumour SI / diaphragm SI = %.2f)" % (
+        s["diaphragm_amplitude_mm"], s["tumour_to_diaphragm"]))
+    u = s["upper_amplitude_mm"]
+    log("upper-lobe point amplitude [mm]: LR %.1f  AP %.1f  SI %.1f" % (u[0], u[1], u[2]))
+    log("body surface anterior rise [mm]: %.1f" % s["body_anterior_rise_mm"])
+    log("lung volume change per breath [L]: %.3f (max %.3f; lungs at start %.3f L)" % (
+        s["lung_volume_change_l"], s["lung_volume_change_max_l"], s["lung_rest_volume_l"]))
+    log("largest volume drift of the other organs: %.2f %% (%s)" % (
+        100.0 * s["max_drift"], s["max_drift_organ"] or "-"))
+    log("real-time factor (simulated s per wall s): %.2f" % s["real_time_factor"])
+    log("cycles analysed: %d (%.1f s after the first %s)" % (
+        s["cycles"], s["analysed_seconds"], "cycle"))
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
