@@ -23,6 +23,8 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runInspect},
     {"simulate", "run a scene: 'simulate SCENE.yaml [--duration S] [--threads T] [--out F.csv]'",
      &particle_organ_model::tool::runSimulate},
+    {"phantom", "the default thorax phantom: 'phantom --out DIR' writes its files, '--print'",
+     &particle_organ_model::tool::runPhantom},
 };
 
 void printHelp(std::ostream& os) {
