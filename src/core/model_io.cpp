@@ -173,6 +173,7 @@ const std::vector<Field>& optionFields() {
       field("equilibrium_speed", &O::equilibrium_speed),
       field("equilibrium_steps", &O::equilibrium_steps),
       field("max_relax_steps", &O::max_relax_steps),
+      field("sleep_threshold", &O::sleep_threshold),
       field("coverage_samples", &O::coverage_samples),
       field("refinement_passes", &O::refinement_passes),
       field("refine_overlap_tolerance", &O::refine_overlap_tolerance),

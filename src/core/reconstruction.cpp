@@ -26,6 +26,8 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// Cells per longest box side of the coarse signed-distance grid (deepest point, cheap bounds).
+constexpr int kDepthGridResolution = 24;
 
 std::string num(double v) {
   std::ostringstream s;
@@ -314,6 +316,10 @@ void ReconstructionOptions::validate() const {
     throw ConfigError("steps_per_round: must be in [1, 1000]");
   }
   positive(equilibrium_speed, "equilibrium_speed");
+  range(sleep_threshold, 0.0, 0.1, "sleep_threshold");
+  if (sleep_threshold >= equilibrium_speed) {
+    throw ConfigError("sleep_threshold: must be below equilibrium_speed");
+  }
   if (equilibrium_steps < 1) throw ConfigError("equilibrium_steps: must be >= 1");
   if (max_relax_steps < 0) throw ConfigError("max_relax_steps: must be >= 0");
   if (coverage_samples > 10000000) throw ConfigError("coverage_samples: must be <= 10000000");
@@ -395,7 +401,7 @@ std::vector<Layer> layersForDepth(const ReconstructionOptions& options, double d
 std::vector<Layer> resolveLayers(const Boundary& boundary, const ReconstructionOptions& options) {
   options.validate();
   DepthGrid g;
-  g.build(boundary, 40, nullptr);
+  g.build(boundary, kDepthGridResolution, nullptr);
   Vec3 p;
   return layersForDepth(options, refineDeepest(boundary, g, &p));
 }
@@ -453,6 +459,7 @@ class Filler {
       mass_.push_back(m);
       drag_.push_back(o_.damping_ratio * 2.0 * std::sqrt(k * m));
       speed_scale_.push_back(std::sqrt(m / k) / l.radius);  // |v| * T / R
+      accel_scale_.push_back((m / k) / (m * l.radius));    // |f| / m * T^2 / R
       lo_.push_back(l.band_min);
       hi_.push_back(l.band_max);
     }
@@ -488,6 +495,11 @@ class Filler {
     report_.iterations = steps_;
     report_.candidates = candidates_;
     report_.accepted = accepted_;
+    if (std::getenv("POM_RECON_DEBUG")) {
+      std::fprintf(stderr, "steps %zu rebuilds %zu rounds %llu dt %g mean active %g\n", steps_,
+                   rebuilds_, static_cast<unsigned long long>(round_), dt_,
+                   steps_ ? double(active_sum_) / steps_ : 0.0);
+    }
   }
 
   ParticleSet& particles() { return ps_; }
@@ -510,6 +522,7 @@ class Filler {
     wc_n_.push_back(Vec3::Zero());
     ref_pos_.push_back(p);
     speed_.push_back(0.0);
+    awake_.push_back(1);
     waits_.push_back(0);
     index_.add(k, p, layer);
     // Verlet list of the new particle, and the new particle in its neighbours' lists. The
@@ -576,8 +589,6 @@ class Filler {
             return false;
           });
         }
-        // A fixed order whatever the cell traversal: ascending index.
-        std::sort(nbr_[i].begin(), nbr_[i].end());
       }
     };
     parallelFor(pool_, n, work);
@@ -625,9 +636,24 @@ class Filler {
     const int nt = pool_->threads();
     std::vector<double> max_speed(nt, 0.0), max_disp(nt, 0.0);
     std::vector<char> bad(nt, 0);
+    // Active set: the awake particles and their neighbours, ascending. A sleeping particle
+    // whose neighbours all sleep keeps its position (nothing around it changed).
+    mark_.assign(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!awake_[i]) continue;
+      mark_[i] = 1;
+      for (std::int32_t j : nbr_[i]) mark_[j] = 1;
+    }
+    act_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (mark_[i]) act_.push_back(static_cast<std::int32_t>(i));
+    }
+    const std::size_t na = act_.size();
+    active_sum_ += na;
     // Forces, each particle summing its own list (deterministic order, no shared writes).
-    parallelFor(pool_, n, [&](std::size_t begin, std::size_t end, int) {
-      for (std::size_t i = begin; i < end; ++i) {
+    parallelFor(pool_, na, [&](std::size_t begin, std::size_t end, int) {
+      for (std::size_t k = begin; k < end; ++k) {
+        const std::size_t i = act_[k];
         const int a = ps_.layer[i];
         const Vec3 pi = ps_.position[i];
         Vec3 f = Vec3::Zero();
@@ -641,9 +667,10 @@ class Filler {
       }
     });
     const double dt = dt_;
-    parallelFor(pool_, n, [&](std::size_t begin, std::size_t end, int t) {
+    parallelFor(pool_, na, [&](std::size_t begin, std::size_t end, int t) {
       double vmax = 0.0, dmax = 0.0;
-      for (std::size_t i = begin; i < end; ++i) {
+      for (std::size_t k = begin; k < end; ++k) {
+        const std::size_t i = act_[k];
         const int a = ps_.layer[i];
         Vec3& v = ps_.velocity[i];
         Vec3 f = ps_.force[i];
@@ -668,6 +695,16 @@ class Filler {
           const double vn = v.dot(nn);
           if (vn < 0.0) v = v - vn * nn - o_.restitution * vn * nn;  // v_t - r v_n
         }
+        const double s = v.norm() * speed_scale_[a];
+        // Asleep: slower than sleep_threshold R/T and accelerated by less than
+        // sleep_threshold R/T^2; then it stops exactly.
+        if (s < o_.sleep_threshold && f.norm() * accel_scale_[a] < o_.sleep_threshold) {
+          v.setZero();
+          awake_[i] = 0;
+          speed_[i] = 0.0;
+          continue;
+        }
+        awake_[i] = 1;
         Vec3& p = ps_.position[i];
         p += dt * v;
         // Penetration: project back onto the band along the normal.
@@ -680,7 +717,6 @@ class Filler {
           }
         }
         if (!std::isfinite(p.x() + p.y() + p.z() + v.x() + v.y() + v.z())) bad[t] = 1;
-        const double s = v.norm() * speed_scale_[a];
         speed_[i] = s;
         vmax = std::max(vmax, s);
         dmax = std::max(dmax, (p - ref_pos_[i]).squaredNorm());
@@ -850,19 +886,6 @@ class Filler {
 
   // ---- precision criterion
 
-  /// Gap from q to the nearest surface of a particle of `layer`, searched within `reach`
-  /// (returns reach when none is nearer).
-  double gapTo(const Vec3& q, int layer, double reach) const {
-    double best = reach;
-    const double rad = reach + layers_[layer].radius;
-    index_.grid(layer).visit(q, rad, index_.next(), [&](std::int32_t j) {
-      const double g = (ps_.position[j] - q).norm() - ps_.radius[j];
-      if (g < best) best = g;
-      return false;
-    });
-    return std::max(0.0, best);
-  }
-
   /// Moves a refinement candidate towards the centre of the hole it is in: a few iterations
   /// of q += 1/2 sum_j (r0_j - |q - p_j|) u_j over the overlapped neighbours, kept on the
   /// skin's wall. False when it leaves the band.
@@ -894,6 +917,15 @@ class Filler {
     return true;
   }
 
+  /// True when some particle of `layer` has its surface within `gap` of q.
+  bool covered(const Vec3& q, int layer, double gap) const {
+    const double reach = gap + layers_[layer].radius;
+    const double reach2 = reach * reach;
+    return index_.grid(layer).visit(q, reach, index_.next(), [&](std::int32_t j) {
+      return (ps_.position[j] - q).squaredNorm() <= reach2;
+    });
+  }
+
   void refine() {
     const int skin = nl_ - 1;
     std::size_t count = o_.coverage_samples;
@@ -902,23 +934,23 @@ class Filler {
       count = static_cast<std::size_t>(8.0 * b_.area() / (kPi * rs * rs));
       count = std::clamp<std::size_t>(count, 2000, 200000);
     }
-    // Four times the report's density, and a threshold below the tolerance, so that the points
+    // Twice the report's density, and a threshold below the tolerance, so that the points
     // between the samples are covered too (the gap is 1-Lipschitz along the surface).
-    samples_ = b_.sampleSurface(4 * count, o_.seed ^ 0x5eedc0feULL);
+    samples_ = b_.sampleSurface(2 * count, o_.seed ^ 0x5eedc0feULL);
     const double threshold = o_.refine_threshold * tolerance_;
     const Layer& l = layers_[skin];
     for (int pass = 0; pass < o_.refinement_passes && steps_ < o_.max_steps; ++pass) {
       index_.rebuild(ps_);
       std::vector<std::size_t> uncovered;
       for (std::size_t s = 0; s < samples_.size(); ++s) {
-        if (gapTo(samples_[s], skin, 2.0 * tolerance_) > threshold) uncovered.push_back(s);
+        if (!covered(samples_[s], skin, threshold)) uncovered.push_back(s);
       }
       report_.refinement_passes = pass;
       if (uncovered.empty()) return;
       std::size_t added = 0;
       for (std::size_t s : uncovered) {
         const Vec3& q = samples_[s];
-        if (gapTo(q, skin, 2.0 * tolerance_) <= threshold) continue;  // covered meanwhile
+        if (covered(q, skin, threshold)) continue;  // covered meanwhile
         Vec3 c, nout;
         b_.closestPoint(q, &c, &nout);
         Vec3 cand = c - nout * (l.band_min * (1.0 + 1e-6));
@@ -952,17 +984,20 @@ class Filler {
   double max_depth_;
   int nl_ = 0;
   std::vector<PairParams> pairs_;
-  std::vector<double> mass_, drag_, speed_scale_, lo_, hi_;
+  std::vector<double> mass_, drag_, speed_scale_, accel_scale_, lo_, hi_;
   double dt_ = 0.0, r_min_ = 0.0, r_max_ = 0.0, margin_ = 0.0, tolerance_ = 0.0;
   Aabb box_;
   ParticleSet ps_;
   std::vector<Vec3> wc_pos_, wc_n_, ref_pos_;
   std::vector<double> wc_depth_, speed_;
+  std::vector<std::uint8_t> awake_, mark_;  // sleeping particles are skipped by step()
+  std::vector<std::int32_t> act_;
   std::vector<std::vector<std::int32_t>> nbr_;
   LayerIndex index_;
   std::vector<std::int32_t> active_;
   std::vector<int> waits_;
   std::vector<Vec3> samples_;
+  std::size_t active_sum_ = 0;
   std::size_t steps_ = 0, candidates_ = 0, accepted_ = 0, rebuilds_ = 0;
   std::uint64_t round_ = 0;
   double residual_ = 0.0;
@@ -971,27 +1006,36 @@ class Filler {
   std::chrono::steady_clock::time_point start_;
 };
 
-/// Moves every particle whose sphere crosses the boundary inside along the normal; removes
-/// those that cannot be (a region thinner than the particle). Returns (projected, discarded).
-std::pair<std::size_t, std::size_t> projectInside(const Boundary& b, ParticleSet* ps) {
+/// Moves every particle whose centre is not in its layer's band [band_min, band_max) of exact
+/// depths into it along the boundary normal (for the outermost layer band_min = R: the sphere
+/// lies inside); removes those that cannot be (a region thinner than the band). The in-loop
+/// walls use a linearised depth, so the moves are tiny. Returns (moved > 1% R, discarded).
+std::pair<std::size_t, std::size_t> enforceBands(const Boundary& b,
+                                                 const std::vector<Layer>& layers,
+                                                 ParticleSet* ps) {
   std::size_t projected = 0, discarded = 0;
   std::vector<bool> keep(ps->size(), true);
   for (std::size_t i = 0; i < ps->size(); ++i) {
-    const double r = ps->radius[i];
+    const Layer& l = layers[ps->layer[i]];
+    const double lo = l.band_min * (1.0 + 1e-9);
+    const double hi = l.band_max;
     Vec3& p = ps->position[i];
-    double sd = b.signedDistance(p);
-    if (sd <= -r * (1.0 - 1e-6)) continue;
-    for (int it = 0; it < 4 && sd > -r * (1.0 - 1e-6); ++it) {
+    const Vec3 start = p;
+    double d = -b.signedDistance(p);
+    if (d >= lo && d < hi) continue;
+    for (int it = 0; it < 4 && !(d >= lo && d < hi); ++it) {
       Vec3 c, nout;
       b.closestPoint(p, &c, &nout);
-      p = c - nout * (r * (1.0 + 1e-4));
-      sd = b.signedDistance(p);
+      const double target = d < lo ? l.band_min * (1.0 + 1e-6)
+                                   : std::max(l.band_min, hi - 1e-6 * l.radius);
+      p += (d - target) * nout;  // depth d -> target along the inward normal -nout
+      d = -b.signedDistance(p);
     }
     ps->velocity[i].setZero();
-    if (sd > -r * (1.0 - 1e-3)) {
+    if (!(d >= l.band_min * (1.0 - 1e-6) && d < hi)) {
       keep[i] = false;
       ++discarded;
-    } else {
+    } else if ((p - start).norm() > 0.01 * l.radius) {
       ++projected;
     }
   }
@@ -1119,7 +1163,7 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   }
   ThreadPool pool(options.threads);
   DepthGrid dg;
-  dg.build(b, 40, &pool);
+  dg.build(b, kDepthGridResolution, &pool);
   Vec3 deepest;
   const double max_depth = refineDeepest(b, dg, &deepest);
 
@@ -1133,7 +1177,7 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   Filler filler(b, rec.options, rec.layers, progress, &pool, &dg, deepest, max_depth);
   filler.run();
   rec.particles = std::move(filler.particles());
-  const auto moved = projectInside(b, &rec.particles);
+  const auto moved = enforceBands(b, rec.layers, &rec.particles);
   const int skin = static_cast<int>(rec.layers.size()) - 1;
   for (std::size_t i = 0; i < rec.particles.size(); ++i) {
     rec.particles.velocity[i].setZero();

@@ -12,5 +12,6 @@ namespace tool {
 using Args = std::vector<std::string>;
 
 int runBench(const Args& args);        // organ_tool bench lj|...
+int runReconstruct(const Args& args);  // organ_tool reconstruct INPUT [...]
 }  // namespace tool
 }  // namespace particle_organ_model

@@ -19,6 +19,8 @@ struct CommandEntry {
 const CommandEntry kCommands[] = {
     {"bench", "benchmarks: 'bench lj --box B --steps S --threads T' (LAMMPS in.lj system)",
      &particle_organ_model::tool::runBench},
+    {"reconstruct", "fill a closed boundary (mesh, RTSTRUCT, implicit) with layered particles",
+     &particle_organ_model::tool::runReconstruct},
 };
 
 void printHelp(std::ostream& os) {

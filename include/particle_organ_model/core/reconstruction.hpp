@@ -62,7 +62,7 @@ struct ReconstructionOptions {
   // --- candidates (section 2.5 of the paper)
   int candidate_attempts = 16;        ///< random candidates per seed and round
   double candidate_shell = 0.05;      ///< relative width of the shell around r0
-  double overlap_tolerance = 0.02;    ///< accepted overlap (fraction of r0) at creation
+  double overlap_tolerance = 0.1;     ///< accepted overlap (fraction of r0) at creation
   double motionless_speed = 0.05;     ///< a seed creates only below this speed [R/T]
   double seed_grid_ratio = 1.0;       ///< empty-spot scan grid spacing, in new-particle radii
   /// Outermost-layer candidates less than one radius from their wall are moved onto it (depth
@@ -86,12 +86,16 @@ struct ReconstructionOptions {
   double equilibrium_speed = 0.02;    ///< [R/T]
   int equilibrium_steps = 5;          ///< consecutive steps below equilibrium_speed
   int max_relax_steps = 400;          ///< per relaxation phase, then move on anyway
+  /// A particle slower than this [R/T] and accelerated by less than this [R/T^2] stops and
+  /// sleeps (skipped by the integrator) until a neighbour moves: the settled bulk costs nothing.
+  /// 0 disables sleeping.
+  double sleep_threshold = 1e-3;
   std::size_t coverage_samples = 0;   ///< 0 = automatic (about 8 per skin particle footprint)
   int refinement_passes = 6;          ///< precision-criterion passes at most
   double refine_overlap_tolerance = 0.3;  ///< accepted overlap of a refinement particle
   /// A refinement sample is uncovered when its gap exceeds refine_threshold * tolerance
   /// (< 1 so that the points between samples meet the tolerance too).
-  double refine_threshold = 0.8;
+  double refine_threshold = 0.75;
 
   /// @throw ConfigError naming the bad key.
   void validate() const;

@@ -1,0 +1,285 @@
+// organ_tool reconstruct: fill a closed boundary with layered particles and report the quality.
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <string>
+
+#include "commands.hpp"
+#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/layers.hpp"
+#include "particle_organ_model/core/model_io.hpp"
+#include "particle_organ_model/core/reconstruction.hpp"
+
+namespace particle_organ_model {
+namespace tool {
+
+namespace {
+
+namespace core = particle_organ_model::core;
+
+const char* kUsage =
+    "usage: organ_tool reconstruct INPUT [--units mm|cm|m] [--roi NAME] [--layers FILE.yaml]\n"
+    "                              [--precision METRES] [--seed N] [--threads T] [--out FILE]\n"
+    "                              [--json] [--quiet]\n"
+    "\n"
+    "Fills the closed boundary INPUT with layered particles (nucleus, derm, skin; Jaillet et al.,\n"
+    "section 2) and prints the quality report.\n"
+    "\n"
+    "INPUT is one of:\n"
+    "  a mesh file (.stl .obj .ply .off ...), in --units (the mesh loader's default otherwise);\n"
+    "  a DICOM RTSTRUCT file with --roi NAME (contours in mm);\n"
+    "  an implicit shape spec in metres, e.g. 'sphere:r=0.05' or 'ellipsoid:a=0.1,b=0.07,c=0.05'\n"
+    "  (see the shapes documentation for every shape and its keys).\n"
+    "\n"
+    "options:\n"
+    "  --units U        units of a mesh file: mm, cm or m\n"
+    "  --roi NAME       ROI of an RTSTRUCT to reconstruct\n"
+    "  --layers FILE    layer file (YAML, metres; see docs/recon.md); default: three layers\n"
+    "                   derived from --precision (skin R = p, derm 2p, nucleus up to 4p)\n"
+    "  --precision P    skin radius and boundary tolerance [m] (default 0.003)\n"
+    "  --seed N         random seed (default 1); the same seed gives the same model\n"
+    "  --threads T      worker threads (default 1); the result does not depend on T\n"
+    "  --out FILE       write the model: .pom (native, reloadable), .ply or .csv (particles)\n"
+    "  --json           print the report as one JSON object on stdout\n"
+    "  --quiet          no progress on stderr\n";
+
+/// A minimal JSON writer (objects, arrays, strings, numbers, booleans).
+class Json {
+ public:
+  void beginObject() { sep(); out_ << '{'; first_ = true; }
+  void endObject() { out_ << '}'; first_ = false; }
+  void beginArray(const std::string& key) { keyed(key); out_ << '['; first_ = true; }
+  void endArray() { out_ << ']'; first_ = false; }
+  void value(const std::string& k, const std::string& v) { keyed(k); str(v); }
+  void value(const std::string& k, const char* v) { value(k, std::string(v)); }
+  void value(const std::string& k, double v) {
+    keyed(k);
+    if (std::isfinite(v)) {
+      out_ << std::setprecision(10) << v;
+    } else {
+      out_ << "null";
+    }
+  }
+  void value(const std::string& k, std::size_t v) { keyed(k); out_ << v; }
+  void value(const std::string& k, int v) { keyed(k); out_ << v; }
+  void value(const std::string& k, bool v) { keyed(k); out_ << (v ? "true" : "false"); }
+  void null(const std::string& k) { keyed(k); out_ << "null"; }
+  std::string str() const { return out_.str(); }
+
+ private:
+  void sep() {
+    if (!first_) out_ << ',';
+    first_ = false;
+  }
+  void keyed(const std::string& k) {
+    sep();
+    if (!k.empty()) {
+      str(k);
+      out_ << ':';
+    }
+  }
+  void str(const std::string& s) {
+    out_ << '"';
+    for (const char c : s) {
+      switch (c) {
+        case '"': out_ << "\\\""; break;
+        case '\\': out_ << "\\\\"; break;
+        case '\n': out_ << "\\n"; break;
+        case '\t': out_ << "\\t"; break;
+        default:
+          if (static_cast<unsigned char>(c) < 0x20) {
+            out_ << "\\u" << std::hex << std::setw(4) << std::setfill('0') << int(c) << std::dec;
+          } else {
+            out_ << c;
+          }
+      }
+    }
+    out_ << '"';
+  }
+  std::ostringstream out_;
+  bool first_ = true;
+};
+
+double parseNumber(const std::string& opt, const std::string& v) {
+  try {
+    std::size_t used = 0;
+    const double d = std::stod(v, &used);
+    if (used != v.size() || !std::isfinite(d)) throw std::invalid_argument(v);
+    return d;
+  } catch (const std::exception&) {
+    throw core::InvalidArgument(opt + ": not a number: '" + v + "'");
+  }
+}
+
+long long parseInteger(const std::string& opt, const std::string& v, long long lo, long long hi) {
+  try {
+    std::size_t used = 0;
+    const long long n = std::stoll(v, &used);
+    if (used != v.size() || n < lo || n > hi) throw std::out_of_range(v);
+    return n;
+  } catch (const std::exception&) {
+    throw core::InvalidArgument(opt + ": expected an integer in [" + std::to_string(lo) + ", " +
+                                std::to_string(hi) + "], got '" + v + "'");
+  }
+}
+
+}  // namespace
+
+/// Opens INPUT as a boundary: an implicit shape spec, an RTSTRUCT ROI or a mesh file.
+core::BoundaryPtr openBoundary(const std::string& input, const std::string& units,
+                               const std::string& roi, std::string* source_units) {
+  (void)units;
+  (void)roi;
+  *source_units = "m";
+  throw core::InvalidArgument("INPUT '" + input +
+                              "': no boundary loader is available in this build yet");
+}
+
+int runReconstruct(const Args& args) {
+  std::string input, units, roi, layers_file, out;
+  bool json = false, quiet = false;
+  core::ReconstructionOptions options;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto next = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) throw core::InvalidArgument(a + ": missing value");
+      return args[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--units") {
+      units = next();
+      if (units != "mm" && units != "cm" && units != "m") {
+        std::cerr << "organ_tool reconstruct: --units must be mm, cm or m (got '" << units
+                  << "')\n";
+        return 2;
+      }
+    } else if (a == "--roi") {
+      roi = next();
+    } else if (a == "--layers") {
+      layers_file = next();
+    } else if (a == "--precision") {
+      options.precision = parseNumber(a, next());
+    } else if (a == "--seed") {
+      options.seed = static_cast<std::uint64_t>(parseInteger(a, next(), 0, (1LL << 62)));
+    } else if (a == "--threads") {
+      options.threads = static_cast<int>(parseInteger(a, next(), 1, 256));
+    } else if (a == "--out") {
+      out = next();
+    } else if (a == "--json") {
+      json = true;
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (!a.empty() && a[0] == '-' && a.size() > 1) {
+      std::cerr << "organ_tool reconstruct: unknown option '" << a << "'\n" << kUsage;
+      return 2;
+    } else if (input.empty()) {
+      input = a;
+    } else {
+      std::cerr << "organ_tool reconstruct: more than one INPUT ('" << input << "', '" << a
+                << "')\n";
+      return 2;
+    }
+  }
+  if (input.empty()) {
+    std::cerr << kUsage;
+    return 2;
+  }
+  if (!layers_file.empty()) options.layers = core::loadLayersYaml(layers_file);
+  options.validate();
+
+  std::string source_units = "m";
+  const core::BoundaryPtr boundary = openBoundary(input, units, roi, &source_units);
+
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  auto last = std::chrono::steady_clock::now() - std::chrono::seconds(10);
+  std::string last_phase;
+  auto progress = [&](const core::ReconstructionProgress& p) {
+    if (quiet) return;
+    const auto now = std::chrono::steady_clock::now();
+    const bool phase_changed = p.layer_name + p.phase != last_phase;
+    const double since = std::chrono::duration<double>(now - last).count();
+    if (!(tty ? since > 0.1 || p.phase == "finish" : phase_changed || since > 2.0)) return;
+    last = now;
+    last_phase = p.layer_name + p.phase;
+    const int width = 24;
+    const int filled = static_cast<int>(std::lround(p.fraction * width));
+    std::ostringstream line;
+    line << "[" << std::string(filled, '#') << std::string(width - filled, '.') << "] "
+         << "layer " << p.layer_name << " (" << p.phase << "), " << p.particles
+         << " particles, residual " << std::setprecision(3) << p.residual << " R/T, step "
+         << p.iteration;
+    if (tty) {
+      std::cerr << "\r" << line.str() << "\033[K" << (p.phase == "finish" ? "\n" : "")
+                << std::flush;
+    } else {
+      std::cerr << line.str() << "\n";
+    }
+  };
+  core::OrganReconstruction rec = core::reconstruct(boundary, options, progress);
+  rec.source = input + " (" + boundary->describe() + ")";
+  rec.units = source_units;
+  if (!out.empty()) core::writeModelFile(rec, out);
+
+  const core::QualityReport& q = rec.report;
+  if (json) {
+    Json j;
+    j.beginObject();
+    j.value("input", input);
+    j.value("source", rec.source);
+    j.value("units", rec.units);
+    j.beginArray("layers");
+    for (std::size_t l = 0; l < q.layers.size(); ++l) {
+      j.beginObject();
+      j.value("name", q.layers[l].name);
+      j.value("count", q.layers[l].count);
+      j.value("radius_m", q.layers[l].radius);
+      j.value("band_min_m", rec.layers[l].band_min);
+      j.value("band_max_m", rec.layers[l].band_max);
+      j.value("mass_kg", rec.layers[l].particleMass());
+      j.endObject();
+    }
+    j.endArray();
+    j.value("particles", q.particles);
+    j.value("enclosed_volume_m3", q.enclosed_volume);
+    j.value("particle_volume_m3", q.particle_volume);
+    j.value("filled_fraction", q.filled_fraction);
+    j.value("coverage_samples", q.coverage_samples);
+    j.value("coverage_max_m", q.coverage_max);
+    j.value("coverage_p95_m", q.coverage_p95);
+    j.value("coverage_mean_m", q.coverage_mean);
+    j.value("coverage_tolerance_m", q.coverage_tolerance);
+    j.value("precision_met", q.precision_met);
+    j.value("outside", q.outside);
+    j.value("protruding", q.protruding);
+    j.value("projected", q.projected);
+    j.value("discarded", q.discarded);
+    j.value("min_pair_ratio", q.min_pair_ratio);
+    j.value("max_depth_m", q.max_depth);
+    j.value("iterations", q.iterations);
+    j.value("refinement_passes", q.refinement_passes);
+    j.value("seconds", q.seconds);
+    j.value("threads", q.threads);
+    j.value("seed", static_cast<std::size_t>(options.seed));
+    if (out.empty()) {
+      j.null("out");
+    } else {
+      j.value("out", out);
+    }
+    j.endObject();
+    std::cout << j.str() << "\n";
+  } else {
+    std::cout << "source: " << rec.source << "\n" << q.toText();
+    if (!out.empty()) std::cout << "written: " << out << "\n";
+  }
+  return 0;
+}
+
+}  // namespace tool
+}  // namespace particle_organ_model
