@@ -13,5 +13,6 @@ using Args = std::vector<std::string>;
 
 int runBench(const Args& args);        // organ_tool bench lj|...
 int runReconstruct(const Args& args);  // organ_tool reconstruct INPUT [...]
+int runInspect(const Args& args);      // organ_tool inspect FILE [--units U] [--json]
 }  // namespace tool
 }  // namespace particle_organ_model

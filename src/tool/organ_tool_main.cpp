@@ -21,6 +21,8 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runBench},
     {"reconstruct", "fill a closed boundary (mesh, RTSTRUCT, implicit) with layered particles",
      &particle_organ_model::tool::runReconstruct},
+    {"inspect", "validate a mesh file: 'inspect FILE [--units mm|cm|m] [--json]'",
+     &particle_organ_model::tool::runInspect},
 };
 
 void printHelp(std::ostream& os) {
