@@ -157,6 +157,7 @@ const std::vector<Field>& optionFields() {
       field("threads", &O::threads),
       field("max_particles", &O::max_particles),
       field("max_steps", &O::max_steps),
+      field("check_plausible_size", &O::check_plausible_size),
       field("candidate_attempts", &O::candidate_attempts),
       field("candidate_shell", &O::candidate_shell),
       field("overlap_tolerance", &O::overlap_tolerance),

@@ -4,6 +4,7 @@
 
 #include "particle_organ_model/core/lennard_jones.hpp"
 #include "particle_organ_model/core/parallel.hpp"
+#include "particle_organ_model/core/plausibility.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -1161,6 +1162,8 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   if (box.empty() || !box.min.allFinite() || !box.max.allFinite()) {
     throw InvalidArgument("reconstruct: the boundary has an empty or non-finite bounding box");
   }
+  // A file read in the wrong units (1000 x too big or too small) is refused before filling.
+  if (options.check_plausible_size) requirePlausibleOrganSize(b, b.describe());
   ThreadPool pool(options.threads);
   DepthGrid dg;
   dg.build(b, kDepthGridResolution, &pool);

@@ -1,4 +1,5 @@
 // organ_tool reconstruct: fill a closed boundary with layered particles and report the quality.
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -11,7 +12,11 @@
 
 #include "commands.hpp"
 #include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/implicit_spec.hpp"
+#include "particle_organ_model/core/json_writer.hpp"
 #include "particle_organ_model/core/layers.hpp"
+#include "particle_organ_model/core/mesh_boundary.hpp"
+#include "particle_organ_model/core/mesh_io.hpp"
 #include "particle_organ_model/core/model_io.hpp"
 #include "particle_organ_model/core/reconstruction.hpp"
 
@@ -48,63 +53,6 @@ const char* kUsage =
     "  --json           print the report as one JSON object on stdout\n"
     "  --quiet          no progress on stderr\n";
 
-/// A minimal JSON writer (objects, arrays, strings, numbers, booleans).
-class Json {
- public:
-  void beginObject() { sep(); out_ << '{'; first_ = true; }
-  void endObject() { out_ << '}'; first_ = false; }
-  void beginArray(const std::string& key) { keyed(key); out_ << '['; first_ = true; }
-  void endArray() { out_ << ']'; first_ = false; }
-  void value(const std::string& k, const std::string& v) { keyed(k); str(v); }
-  void value(const std::string& k, const char* v) { value(k, std::string(v)); }
-  void value(const std::string& k, double v) {
-    keyed(k);
-    if (std::isfinite(v)) {
-      out_ << std::setprecision(10) << v;
-    } else {
-      out_ << "null";
-    }
-  }
-  void value(const std::string& k, std::size_t v) { keyed(k); out_ << v; }
-  void value(const std::string& k, int v) { keyed(k); out_ << v; }
-  void value(const std::string& k, bool v) { keyed(k); out_ << (v ? "true" : "false"); }
-  void null(const std::string& k) { keyed(k); out_ << "null"; }
-  std::string str() const { return out_.str(); }
-
- private:
-  void sep() {
-    if (!first_) out_ << ',';
-    first_ = false;
-  }
-  void keyed(const std::string& k) {
-    sep();
-    if (!k.empty()) {
-      str(k);
-      out_ << ':';
-    }
-  }
-  void str(const std::string& s) {
-    out_ << '"';
-    for (const char c : s) {
-      switch (c) {
-        case '"': out_ << "\\\""; break;
-        case '\\': out_ << "\\\\"; break;
-        case '\n': out_ << "\\n"; break;
-        case '\t': out_ << "\\t"; break;
-        default:
-          if (static_cast<unsigned char>(c) < 0x20) {
-            out_ << "\\u" << std::hex << std::setw(4) << std::setfill('0') << int(c) << std::dec;
-          } else {
-            out_ << c;
-          }
-      }
-    }
-    out_ << '"';
-  }
-  std::ostringstream out_;
-  bool first_ = true;
-};
-
 double parseNumber(const std::string& opt, const std::string& v) {
   try {
     std::size_t used = 0;
@@ -130,14 +78,35 @@ long long parseInteger(const std::string& opt, const std::string& v, long long l
 
 }  // namespace
 
-/// Opens INPUT as a boundary: an implicit shape spec, an RTSTRUCT ROI or a mesh file.
+/// Opens INPUT as a boundary: an existing file is a mesh (or, with --roi, an RTSTRUCT); anything
+/// else that looks like a shape spec (has ':' or '(') is an implicit shape in metres.
 core::BoundaryPtr openBoundary(const std::string& input, const std::string& units,
                                const std::string& roi, std::string* source_units) {
-  (void)units;
-  (void)roi;
-  *source_units = "m";
-  throw core::InvalidArgument("INPUT '" + input +
-                              "': no boundary loader is available in this build yet");
+  struct stat st;
+  const bool is_file = ::stat(input.c_str(), &st) == 0;
+  if (is_file) {
+    if (!roi.empty()) {
+      throw core::InvalidArgument("--roi " + roi + ": DICOM RTSTRUCT input is not in this build");
+    }
+    if (!S_ISREG(st.st_mode)) {
+      throw core::Error(core::ErrorCode::kFileNotFound, "INPUT " + input + " is not a file");
+    }
+    core::MeshLoadOptions options;
+    if (!units.empty()) options.read.units = core::parseLengthUnit(units);
+    *source_units = core::lengthUnitName(options.read.units);
+    return core::MeshBoundary::load(input, options);
+  }
+  if (input.find(':') != std::string::npos || input.find('(') != std::string::npos) {
+    if (!units.empty() && units != "m") {
+      throw core::InvalidArgument("--units " + units +
+                                  ": implicit shape specs are in metres (--units is for files)");
+    }
+    *source_units = "m";
+    return core::parseShape(input);
+  }
+  throw core::Error(core::ErrorCode::kFileNotFound,
+                    "INPUT " + input + ": no such file (and not a shape spec such as "
+                    "'sphere:r=0.05')");
 }
 
 int runReconstruct(const Args& args) {
@@ -229,48 +198,51 @@ int runReconstruct(const Args& args) {
 
   const core::QualityReport& q = rec.report;
   if (json) {
-    Json j;
+    core::JsonWriter j;
     j.beginObject();
-    j.value("input", input);
-    j.value("source", rec.source);
-    j.value("units", rec.units);
-    j.beginArray("layers");
+    j.field("input", input);
+    j.field("source", rec.source);
+    j.field("units", rec.units);
+    j.key("layers").beginArray();
     for (std::size_t l = 0; l < q.layers.size(); ++l) {
       j.beginObject();
-      j.value("name", q.layers[l].name);
-      j.value("count", q.layers[l].count);
-      j.value("radius_m", q.layers[l].radius);
-      j.value("band_min_m", rec.layers[l].band_min);
-      j.value("band_max_m", rec.layers[l].band_max);
-      j.value("mass_kg", rec.layers[l].particleMass());
+      j.field("name", q.layers[l].name);
+      j.field("count", static_cast<unsigned long long>(q.layers[l].count));
+      j.field("radius_m", q.layers[l].radius);
+      j.field("band_min_m", rec.layers[l].band_min);
+      j.field("band_max_m", rec.layers[l].band_max);
+      j.field("mass_kg", rec.layers[l].particleMass());
       j.endObject();
     }
     j.endArray();
-    j.value("particles", q.particles);
-    j.value("enclosed_volume_m3", q.enclosed_volume);
-    j.value("particle_volume_m3", q.particle_volume);
-    j.value("filled_fraction", q.filled_fraction);
-    j.value("coverage_samples", q.coverage_samples);
-    j.value("coverage_max_m", q.coverage_max);
-    j.value("coverage_p95_m", q.coverage_p95);
-    j.value("coverage_mean_m", q.coverage_mean);
-    j.value("coverage_tolerance_m", q.coverage_tolerance);
-    j.value("precision_met", q.precision_met);
-    j.value("outside", q.outside);
-    j.value("protruding", q.protruding);
-    j.value("projected", q.projected);
-    j.value("discarded", q.discarded);
-    j.value("min_pair_ratio", q.min_pair_ratio);
-    j.value("max_depth_m", q.max_depth);
-    j.value("iterations", q.iterations);
-    j.value("refinement_passes", q.refinement_passes);
-    j.value("seconds", q.seconds);
-    j.value("threads", q.threads);
-    j.value("seed", static_cast<std::size_t>(options.seed));
+    auto count = [&](const char* k, std::size_t v) {
+      j.field(k, static_cast<unsigned long long>(v));
+    };
+    count("particles", q.particles);
+    j.field("enclosed_volume_m3", q.enclosed_volume);
+    j.field("particle_volume_m3", q.particle_volume);
+    j.field("filled_fraction", q.filled_fraction);
+    count("coverage_samples", q.coverage_samples);
+    j.field("coverage_max_m", q.coverage_max);
+    j.field("coverage_p95_m", q.coverage_p95);
+    j.field("coverage_mean_m", q.coverage_mean);
+    j.field("coverage_tolerance_m", q.coverage_tolerance);
+    j.field("precision_met", q.precision_met);
+    count("outside", q.outside);
+    count("protruding", q.protruding);
+    count("projected", q.projected);
+    count("discarded", q.discarded);
+    j.field("min_pair_ratio", q.min_pair_ratio);
+    j.field("max_depth_m", q.max_depth);
+    count("iterations", q.iterations);
+    j.field("refinement_passes", q.refinement_passes);
+    j.field("seconds", q.seconds);
+    j.field("threads", q.threads);
+    j.field("seed", static_cast<unsigned long long>(options.seed));
     if (out.empty()) {
-      j.null("out");
+      j.key("out").null();
     } else {
-      j.value("out", out);
+      j.field("out", out);
     }
     j.endObject();
     std::cout << j.str() << "\n";

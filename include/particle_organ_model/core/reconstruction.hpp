@@ -58,6 +58,9 @@ struct ReconstructionOptions {
   int threads = 1;                    ///< worker threads for the forces (>= 1)
   std::size_t max_particles = 2000000;  ///< LimitExceeded beyond this
   std::size_t max_steps = 200000;     ///< integrator steps in all; the fill stops there
+  /// Refuse boundaries of implausible organ size (core/plausibility.hpp defaults: bounding-box
+  /// diagonal in [5 mm, 1 m], volume in [10 mm^3, 200 l]), which catches mm/m mix-ups.
+  bool check_plausible_size = true;
 
   // --- candidates (section 2.5 of the paper)
   int candidate_attempts = 16;        ///< random candidates per seed and round
