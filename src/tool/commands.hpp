@@ -14,5 +14,6 @@ using Args = std::vector<std::string>;
 int runBench(const Args& args);        // organ_tool bench lj|...
 int runReconstruct(const Args& args);  // organ_tool reconstruct INPUT [...]
 int runInspect(const Args& args);      // organ_tool inspect FILE [--units U] [--json]
+int runSimulate(const Args& args);     // organ_tool simulate SCENE.yaml ...
 }  // namespace tool
 }  // namespace particle_organ_model
