@@ -232,3 +232,70 @@ TEST(RtStruct, PhantomTorusThroughSlicesAndBack) {
   EXPECT_TRUE(b.inside(Vec3(0.05, 0, 0.1)));
   EXPECT_NEAR(b.volume(), exact, 0.03 * exact);
 }
+
+namespace {
+
+// A minimal RTSTRUCT written attribute by attribute (not by writeRtStruct), as another planning
+// system might: one ROI with a closed contour, an open one and a point.
+void writeHandMade(const std::string& path, const char* declared_points) {
+  DcmFileFormat ff;
+  DcmDataset* ds = ff.getDataset();
+  ds->putAndInsertString(DCM_SOPClassUID, UID_RTStructureSetStorage);
+  ds->putAndInsertString(DCM_SOPInstanceUID, "1.2.826.0.1.3680043.2.1125.1");
+  ds->putAndInsertString(DCM_Modality, "RTSTRUCT");
+  ds->putAndInsertString(DCM_StructureSetLabel, "HAND");
+  DcmItem* roi = nullptr;
+  ds->findOrCreateSequenceItem(DCM_StructureSetROISequence, roi, -2);
+  roi->putAndInsertString(DCM_ROINumber, "5");
+  roi->putAndInsertString(DCM_ROIName, "Bladder");
+  roi->putAndInsertString(DCM_ReferencedFrameOfReferenceUID, "1.2.826.0.1.3680043.2.1125.2");
+  roi->putAndInsertString(DCM_ROIGenerationAlgorithm, "MANUAL");
+  DcmItem* rc = nullptr;
+  ds->findOrCreateSequenceItem(DCM_ROIContourSequence, rc, -2);
+  rc->putAndInsertString(DCM_ReferencedROINumber, "5");
+  rc->putAndInsertString(DCM_ROIDisplayColor, "0\\128\\255");
+  DcmItem* c = nullptr;
+  rc->findOrCreateSequenceItem(DCM_ContourSequence, c, -2);
+  c->putAndInsertString(DCM_ContourGeometricType, "CLOSED_PLANAR");
+  c->putAndInsertString(DCM_NumberOfContourPoints, declared_points);
+  c->putAndInsertString(DCM_ContourData,
+                        "-10\\-10\\25.5\\10\\-10\\25.5\\10\\10\\25.5\\-10\\10\\25.5");
+  rc->findOrCreateSequenceItem(DCM_ContourSequence, c, -2);
+  c->putAndInsertString(DCM_ContourGeometricType, "OPEN_PLANAR");
+  c->putAndInsertString(DCM_NumberOfContourPoints, "2");
+  c->putAndInsertString(DCM_ContourData, "0\\0\\28\\5\\5\\28");
+  rc->findOrCreateSequenceItem(DCM_ContourSequence, c, -2);
+  c->putAndInsertString(DCM_ContourGeometricType, "POINT");
+  c->putAndInsertString(DCM_NumberOfContourPoints, "1");
+  c->putAndInsertString(DCM_ContourData, "1\\2\\3");
+  ASSERT_TRUE(ff.saveFile(path.c_str(), EXS_LittleEndianExplicit).good());
+}
+
+}  // namespace
+
+TEST(RtStruct, ReadsAMinimalFileFromElsewhere) {
+  TempDir dir;
+  const std::string path = dir.file("hand.dcm");
+  writeHandMade(path, "4");
+  const auto list = listRtStructRois(path);
+  ASSERT_EQ(list.size(), 1u);
+  EXPECT_EQ(list[0].number, 5);
+  EXPECT_EQ(list[0].name, "Bladder");
+  EXPECT_EQ(list[0].contours, 1u);
+  const RtStructRoi roi = readRtStructRoi(path, "Bladder");
+  EXPECT_EQ(roi.skipped_contours, 2u);  // the open contour and the point
+  EXPECT_EQ(roi.color, (std::array<int, 3>{{0, 128, 255}}));
+  ASSERT_EQ(roi.contours.size(), 1u);
+  ASSERT_EQ(roi.contours[0].size(), 4u);
+  EXPECT_NEAR(roi.contours[0][2].x(), 0.010, 1e-12);  // mm -> m
+  EXPECT_NEAR(roi.contours[0][2].z(), 0.0255, 1e-12);
+  // A point count that contradicts the data is a ParseError naming the ROI and contour.
+  const std::string bad = dir.file("bad.dcm");
+  writeHandMade(bad, "5");
+  try {
+    readRtStruct(bad);
+    FAIL() << "no exception";
+  } catch (const ParseError& e) {
+    EXPECT_NE(std::string(e.what()).find("ROI 5 contour 0"), std::string::npos) << e.what();
+  }
+}
