@@ -19,6 +19,8 @@ struct CommandEntry {
 const CommandEntry kCommands[] = {
     {"bench", "benchmarks: 'bench lj --box B --steps S --threads T' (LAMMPS in.lj system)",
      &particle_organ_model::tool::runBench},
+    {"reconstruct", "fill a closed boundary (mesh, RTSTRUCT, implicit) with layered particles",
+     &particle_organ_model::tool::runReconstruct},
     {"inspect", "validate a mesh file: 'inspect FILE [--units mm|cm|m] [--json]'",
      &particle_organ_model::tool::runInspect},
     {"simulate", "run a scene: 'simulate SCENE.yaml [--duration S] [--threads T] [--out F.csv]'",
