@@ -109,17 +109,17 @@ def summarise(samples, period, settle):
     out["diaphragm_amplitude_mm"] = 1e3 * peak_to_peak([s["diaphragm_z"] for s in w])
     out["tumour_to_diaphragm"] = (out["tumour_amplitude_mm"][2] / out["diaphragm_amplitude_mm"]
                                   if out["diaphragm_amplitude_mm"] > 0 else 0.0)
-    y0 = samples[0]["body"].y
-    out["body_anterior_rise_mm"] = 1e3 * max(0.0, max(y0 - s["body"].y for s in w))
     t0 = w[0]["time"]
     cycles = int(math.floor((w[-1]["time"] - t0) / period + 1e-9))
-    changes = []
+    changes, rises = [], []
     for c in range(cycles):
-        v = [s["lung_volume"] for s in w
-             if t0 + c * period - 1e-9 <= s["time"] <= t0 + (c + 1) * period + 1e-9]
-        changes.append(peak_to_peak(v))
+        cyc = [s for s in w if t0 + c * period - 1e-9 <= s["time"] <= t0 + (c + 1) * period + 1e-9]
+        changes.append(peak_to_peak([s["lung_volume"] for s in cyc]))
+        rises.append(peak_to_peak([s["body"].y for s in cyc]))
     if not changes:
         changes = [peak_to_peak([s["lung_volume"] for s in w])]
+        rises = [peak_to_peak([s["body"].y for s in w])]
+    out["body_anterior_rise_mm"] = 1e3 * sum(rises) / len(rises)
     out["cycles"] = cycles
     out["analysed_seconds"] = w[-1]["time"] - t0
     out["lung_volume_change_l"] = 1e3 * sum(changes) / len(changes)

@@ -28,10 +28,10 @@ output: {interval: 0.02}
 organs:
   - name: right_lung
     # implicit shape: cavity above the right hemidiaphragm, right of the midline, minus the heart
-    shape: "difference(intersection(box:x=0.22,y=0.15,z=0.33,center=0;0.01;0.005 | box:x=1,y=1,z=1,center=-0.053;0.0968241;0.492404,axis=1;0;0,angle_deg=-10 | box:x=1,y=1,z=1,center=-0.5;0;0) | sphere:r=0.06,center=0.035;-0.01;0.05)"
+    shape: "difference(intersection(box:x=0.22,y=0.15,z=0.33,center=0;0.01;0.005 | box:x=1,y=1,z=1,center=-0.053;0.0968241;0.492404,axis=1;0;0,angle_deg=-10 | box:x=1,y=1,z=1,center=-0.5;0;0) | sphere:r=0.055,center=0.03;-0.02;0.02)"
     fill: reconstruct
     seed: 1
-    density: 300
+    density: 600
     layers:
       - {name: nucleus, radius: 0.011, band_min: 0.033, band_max: 10.0, lj: {m: 4, n: 2, e: 3.0e-4}}
       - {name: skin, radius: 0.011, band_max: 0.033, lj: {m: 4, n: 2, e: 3.0e-4}}
@@ -44,12 +44,14 @@ organs:
       - {name: tumour, position: [-0.075, 0.035, 0.035]}
       - {name: upper_lobe, position: [-0.06, -0.01, 0.14]}
   - name: left_lung
-    # TODO(phantom): contour stack from phantom/thorax_rtstruct.dcm (ROI left_lung) once the
-    # scene format reads RTSTRUCT; until then the same implicit shape the contours were traced from.
-    shape: "difference(intersection(box:x=0.22,y=0.15,z=0.33,center=0;0.01;0.005 | box:x=1,y=1,z=1,center=0.053;0.0968241;0.477404,axis=1;0;0,angle_deg=-10 | box:x=1,y=1,z=1,center=0.5;0;0) | sphere:r=0.06,center=0.035;-0.01;0.05 | box:x=0.126,y=0.160973,z=0.02,center=-0.053;0.00826352;-0.00984808,axis=1;0;0,angle_deg=-10)"
+    # contour stack: ROI left_lung of phantom/thorax_rtstruct.dcm (traced on 5 mm slices), closed by
+    # shape-based interpolation and polygonised by the generator (the scene format reads meshes
+    # and shapes; with an RTSTRUCT source it can point at the .dcm directly)
+    mesh: phantom/left_lung_contours.stl
+    units: mm
     fill: reconstruct
     seed: 2
-    density: 300
+    density: 600
     layers:
       - {name: nucleus, radius: 0.011, band_min: 0.033, band_max: 10.0, lj: {m: 4, n: 2, e: 3.0e-4}}
       - {name: skin, radius: 0.011, band_max: 0.033, lj: {m: 4, n: 2, e: 3.0e-4}}
@@ -76,7 +78,7 @@ organs:
     seed: 4
     density: 1000
     layers:
-      - {name: skin, radius: 0.018}
+      - {name: skin, radius: 0.016}
     links: {mode: springs, drag: 5.0e-2, springs: {ks: 20.0, kd: 0.0, range: 1.5}}
     tracked_points:
       - {name: anterior_surface, position: [0, -0.096, 0.05]}
@@ -127,8 +129,8 @@ obstacles:
     motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
   - name: heart
     type: sphere
-    radius: 0.06
-    pose: {position: [0.035, -0.01, 0.05]}
+    radius: 0.055
+    pose: {position: [0.03, -0.02, 0.02]}
   - name: couch
     type: plane
     normal: [0, -1, 0]

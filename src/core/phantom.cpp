@@ -2,6 +2,7 @@
 #include "particle_organ_model/core/phantom.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -396,16 +397,12 @@ BreathingSummary BreathingMonitor::summary() const {
   r.diaphragm_amplitude = dmax - dmin;
   r.tumour_to_diaphragm =
       r.diaphragm_amplitude > 0.0 ? r.tumour_amplitude.z() / r.diaphragm_amplitude : 0.0;
-  // Anterior rise of the body point: largest displacement towards -y from its first sample.
-  const double y0 = samples_.front().body_point.y();
-  for (const auto* s : w)
-    r.body_anterior_rise = std::max(r.body_anterior_rise, y0 - s->body_point.y());
   // Lung volume change per breath: peak-to-peak within each complete cycle of the window.
   r.lung_rest_volume = samples_.front().lung_volume;
   const double t0 = w.front()->time;
   const int cycles = static_cast<int>(std::floor((w.back()->time - t0) / o.period + 1e-9));
   r.cycles = cycles;
-  double sum = 0.0;
+  double sum = 0.0, body_sum = 0.0;
   for (int c = 0; c < cycles; ++c) {
     double vmin = kInf, vmax = -kInf;
     for (const auto* s : w) {
@@ -415,7 +412,16 @@ BreathingSummary BreathingMonitor::summary() const {
     }
     sum += vmax - vmin;
     r.lung_volume_change_max = std::max(r.lung_volume_change_max, vmax - vmin);
+    // Anterior rise of the body surface: the cycle's peak-to-peak of the point's y.
+    double ymin = kInf, ymax = -kInf;
+    for (const auto* s : w) {
+      if (s->time < t0 + c * o.period - 1e-9 || s->time > t0 + (c + 1) * o.period + 1e-9) continue;
+      ymin = std::min(ymin, s->body_point.y());
+      ymax = std::max(ymax, s->body_point.y());
+    }
+    body_sum += ymax - ymin;
   }
+  if (cycles > 0) r.body_anterior_rise = body_sum / cycles;
   if (cycles > 0) {
     r.lung_volume_change = sum / cycles;
   } else {  // shorter than a period: the window's peak-to-peak
@@ -425,6 +431,12 @@ BreathingSummary BreathingMonitor::summary() const {
       vmax = std::max(vmax, s->lung_volume);
     }
     r.lung_volume_change = r.lung_volume_change_max = vmax - vmin;
+    double ymin = kInf, ymax = -kInf;
+    for (const auto* s : w) {
+      ymin = std::min(ymin, s->body_point.y());
+      ymax = std::max(ymax, s->body_point.y());
+    }
+    r.body_anterior_rise = ymax - ymin;
   }
   // Largest volume drift of the other organs (over every sample, the settling included).
   for (const auto& s : samples_) {
@@ -502,6 +514,37 @@ void BreathingMonitor::writeCsv(const std::string& path) const {
       << "," << (s.lung_volume - v0) << "\n";
   }
   if (!f) throw Error(ErrorCode::kAccessDenied, "breathing monitor: write failed: " + path);
+}
+
+double breathe(World& world, double duration, double sample_interval, BreathingMonitor* monitor,
+               const std::function<void(double)>& progress) {
+  if (!(duration >= 0.0) || !std::isfinite(duration)) {
+    throw InvalidArgument("breathe: duration must be >= 0 and finite");
+  }
+  if (!(sample_interval > 0.0) || !std::isfinite(sample_interval)) {
+    throw InvalidArgument("breathe: sample_interval must be > 0");
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  auto record = [&]() {
+    if (monitor) {
+      monitor->add(world.time(), world.respirationAmplitude(), world.metrics(), world.obstacles());
+    }
+    if (progress) progress(world.time());
+  };
+  const double start = world.time();
+  const double end = start + duration;
+  double next = world.time();
+  const double eps = 1e-9 * std::max(1.0, std::abs(end));
+  while (true) {
+    if (world.time() >= next - eps) {
+      record();
+      next += sample_interval;
+    }
+    if (world.time() >= end - eps) break;
+    const StepReport r = world.step();
+    if (!r.ok) throw NumericalError("breathe: " + r.message);
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 }  // namespace core

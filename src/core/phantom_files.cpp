@@ -1,15 +1,18 @@
 // The phantom's boundary files: contour tracing (marching squares) and the generator that writes
 // the meshes and the RTSTRUCT (shapes' implicit shapes and RTSTRUCT writer, mesh's writers).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <map>
 
+#include "particle_organ_model/core/contour_stack.hpp"
 #include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/implicit_spec.hpp"
 #include "particle_organ_model/core/marching_cubes.hpp"
 #include "particle_organ_model/core/mesh_io.hpp"
 #include "particle_organ_model/core/phantom.hpp"
+#include "particle_organ_model/core/rtstruct.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -182,6 +185,57 @@ std::vector<PhantomFile> writePhantomFiles(const std::string& dir, const Phantom
   writeMesh("liver", s.liver, "liver.stl", d.mesh_resolution);
   writeMesh("body", s.body, "body.obj", d.body_mesh_resolution);
 
+  // The structure set, as a planning system would export it: every organ of the thorax traced on
+  // CT-like slices (the config reads the left lung from it; the other ROIs make it a realistic
+  // multi-ROI file from which a ROI is picked by name).
+  RtStructureSet rt;
+  rt.label = "POM PHANTOM";
+  rt.patient_name = "PHANTOM^THORAX";
+  rt.patient_id = "POM-PHANTOM-1";
+  rt.frame_of_reference_uid = "1.2.826.0.1.3680043.10.1085.1.1";  // fixed: a stable frame
+  const std::vector<std::pair<std::string, std::string>> rois = {{"left_lung", s.left_lung},
+                                                                 {"right_lung", s.right_lung},
+                                                                 {"liver", s.liver},
+                                                                 {"tumour_gtv", s.tumour}};
+  const std::array<std::array<int, 3>, 4> colours = {
+      {{{80, 160, 255}}, {{80, 200, 255}}, {{160, 60, 40}}, {{255, 0, 0}}}};
+  for (std::size_t k = 0; k < rois.size(); ++k) {
+    const PlanarContours pc = traceContours(rois[k].second, d.contour_spacing, d.contour_pixel);
+    RtStructRoi r;
+    r.number = static_cast<int>(k) + 1;
+    r.name = rois[k].first;
+    r.color = colours[k];
+    r.interpreted_type = rois[k].first == "tumour_gtv" ? "GTV" : "ORGAN";
+    for (const auto& slice : pc.polygons)
+      for (const auto& poly : slice) r.contours.push_back(poly);
+    rt.rois.push_back(std::move(r));
+  }
+  const std::string rt_path = dir + "/thorax_rtstruct.dcm";
+  writeRtStruct(rt_path, rt);
+  // The left lung's boundary for the scene: its contour stack read back from the file, closed
+  // by shape-based interpolation (ContourBoundary), polygonised and written as a mesh.
+  const RtStructRoi left = readRtStructRoi(rt_path, "left_lung");
+  const ContourStack stack = contourStackFromRoi(left);
+  PhantomFile rf;
+  rf.organ = "left_lung";
+  rf.path = rt_path;
+  rf.kind = "rtstruct";
+  rf.volume_m3 = stack.planimetricVolume();
+  rf.elements = stack.totalPolygons();
+  files.push_back(rf);
+  ContourBoundaryOptions co;
+  co.name = "left_lung";
+  const ContourBoundary left_boundary(stack, co);
+  const TriangleMesh left_mesh = left_boundary.toMesh(d.mesh_resolution);
+  const std::string left_path = dir + "/left_lung_contours.stl";
+  writeMeshFile(left_path, left_mesh, LengthUnit::kMillimetre);
+  PhantomFile lf;
+  lf.organ = "left_lung";
+  lf.path = left_path;
+  lf.kind = "stl-mm";
+  lf.volume_m3 = polygonisedVolume(left_mesh);
+  lf.elements = left_mesh.triangles.size();
+  files.push_back(lf);
   return files;
 }
 

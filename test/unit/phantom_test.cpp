@@ -14,6 +14,7 @@
 #include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/implicit_spec.hpp"
 #include "particle_organ_model/core/mesh_boundary.hpp"
+#include "particle_organ_model/core/rtstruct.hpp"
 
 namespace pom = particle_organ_model::core;
 using pom::Vec3;
@@ -120,12 +121,49 @@ TEST(PhantomFiles, ShippedFilesAreRegenerated) {
   ASSERT_GE(files.size(), 2u);
   for (const auto& f : files) {
     const std::string name = std::filesystem::path(f.path).filename().string();
-    const std::string shipped = readFile(kDataDir + "/" + name);
-    ASSERT_FALSE(shipped.empty()) << "missing " << kDataDir << "/" << name;
+    const std::string shipped_path = kDataDir + "/" + name;
+    const std::string shipped = readFile(shipped_path);
+    ASSERT_FALSE(shipped.empty()) << "missing " << shipped_path;
+    if (f.kind == "rtstruct") {
+      // DICOM instance UIDs are new on every write: compare the structures instead.
+      const pom::RtStructureSet a = pom::readRtStruct(shipped_path);
+      const pom::RtStructureSet b = pom::readRtStruct(f.path);
+      ASSERT_EQ(a.rois.size(), b.rois.size());
+      EXPECT_EQ(a.frame_of_reference_uid, b.frame_of_reference_uid);
+      for (std::size_t r = 0; r < a.rois.size(); ++r) {
+        EXPECT_EQ(a.rois[r].name, b.rois[r].name);
+        ASSERT_EQ(a.rois[r].contours.size(), b.rois[r].contours.size()) << a.rois[r].name;
+        for (std::size_t c = 0; c < a.rois[r].contours.size(); ++c) {
+          ASSERT_EQ(a.rois[r].contours[c].size(), b.rois[r].contours[c].size());
+          for (std::size_t q = 0; q < a.rois[r].contours[c].size(); ++q)
+            ASSERT_LT((a.rois[r].contours[c][q] - b.rois[r].contours[c][q]).norm(), 1e-9);
+        }
+      }
+      continue;
+    }
     EXPECT_TRUE(shipped == readFile(f.path))
         << name << " differs from the generator's output: run "
         << "`organ_tool phantom --out config/patients/phantom`";
   }
+}
+
+// The structure set holds the organs as a planning system exports them; the left lung's ROI,
+// read back, encloses the same volume as the shape it was traced from.
+TEST(PhantomFiles, RtStructHasTheThoraxRois) {
+  const std::string path = kDataDir + "/thorax_rtstruct.dcm";
+  const std::vector<pom::RtStructRoiInfo> rois = pom::listRtStructRois(path);
+  std::vector<std::string> names;
+  for (const auto& r : rois) names.push_back(r.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"left_lung", "right_lung", "liver", "tumour_gtv"}));
+  const pom::ContourStack stack = pom::contourStackFromRoi(pom::readRtStructRoi(path, "left_lung"));
+  const auto shape = pom::parseShape(pom::phantomSpecs().left_lung);
+  const Sampler mc(300000);
+  const double v = mc.volume(thoraxBox(), [&](const Vec3& p) { return shape->inside(p); });
+  EXPECT_NEAR(stack.planimetricVolume(), v, 0.04 * v);
+  EXPECT_NEAR(stack.sliceSpacing(), pom::PhantomDesign().contour_spacing, 1e-6);
+  // The mesh the config reads for the left lung is that stack's surface.
+  const auto mesh = pom::MeshBoundary::load(kDataDir + "/left_lung_contours.stl");
+  EXPECT_NEAR(mesh->volume(), v, 0.04 * v);
 }
 
 // Adult sizes: lungs 2-3 L each, liver about 1.5 L, tumour 2-3 cm in the right lower lobe.
@@ -329,4 +367,63 @@ TEST(BreathingMonitor, RefusesMissingNamesAndNaN) {
   pom::BreathingMonitorOptions o;
   o.period = 0.0;
   EXPECT_THROW(pom::BreathingMonitor{o}, pom::InvalidArgument);
+}
+
+// ------------------------------------------------------------------------------------------
+// The demo's path (organ_tool phantom --simulate, scripts/demo's fallback): the shipped config
+// loads and validates, every organ reconstructs, and three breathing cycles are plausible.
+
+#include "particle_organ_model/core/reconstruction.hpp"
+#include "particle_organ_model/core/scene.hpp"
+
+TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
+  const pom::SceneConfig scene = pom::loadScene(kConfig);  // strict loader: validates
+  ASSERT_EQ(scene.organs.size(), 4u);
+  EXPECT_EQ(scene.respiration.model, pom::RespirationConfig::Model::kLujan);
+  EXPECT_NEAR(scene.respiration.period, 4.0, 1e-12);
+  pom::World world(scene, true);
+  for (const auto& name : world.organNames()) {
+    const pom::OrganReconstruction& rec = world.organReconstruction(name);
+    const double skin = rec.layers.back().radius;
+    EXPECT_EQ(rec.report.outside, 0u) << name;
+    // Coverage within the organ's precision: 95 % of the boundary is within one skin particle
+    // diameter of a skin particle's surface (sharp edges and wedges of the CSG anatomy hold the
+    // few points farther away).
+    EXPECT_LE(rec.report.coverage_p95, 2.0 * skin) << name;
+    EXPECT_GT(rec.report.particles, 100u) << name;
+    EXPECT_LT(rec.report.particles, 1000u) << name;  // coarse: faster than real time
+  }
+  pom::BreathingMonitorOptions mo;
+  mo.period = scene.respiration.period;
+  mo.settle = mo.period;  // the first cycle settles the inflated lungs
+  pom::BreathingMonitor monitor(mo);
+  pom::breathe(world, 3.0 * mo.period, 0.02, &monitor);
+  const pom::BreathingSummary s = monitor.summary();
+  const pom::PhantomDesign d;
+  EXPECT_EQ(s.cycles, 2);
+  // The diaphragm obstacle moved by the configured travel.
+  EXPECT_NEAR(s.diaphragm_amplitude, d.diaphragm_travel, 1e-6);
+  // Tumour: mostly superior-inferior, less than the diaphragm but a clear fraction of it.
+  EXPECT_GT(s.tumour_amplitude.z(), 3.0 * s.tumour_amplitude.x()) << s.toText();
+  EXPECT_GT(s.tumour_amplitude.z(), 3.0 * s.tumour_amplitude.y()) << s.toText();
+  EXPECT_LT(s.tumour_amplitude.z(), s.diaphragm_amplitude) << s.toText();
+  EXPECT_GT(s.tumour_amplitude.z(), 0.4 * s.diaphragm_amplitude) << s.toText();
+  // The upper-lobe point moves much less (3D peak-to-peak).
+  EXPECT_LT(s.upper_amplitude.norm(), 0.5 * s.tumour_amplitude.z()) << s.toText();
+  // Tidal volume: of the order of 0.5 L.
+  EXPECT_GT(s.lung_volume_change, 0.2e-3) << s.toText();
+  EXPECT_LT(s.lung_volume_change, 1.0e-3) << s.toText();
+  // The other organs keep their volume within a few percent.
+  EXPECT_LT(s.max_drift, 0.03) << s.toText();
+  // The body surface rises anteriorly on inhale.
+  EXPECT_GT(s.body_anterior_rise, 0.3e-3) << s.toText();
+  // Periodic: the tumour's SI position at the two analysed end-exhales agree within 1 mm.
+  double z8 = 0.0, z12 = 0.0;
+  for (const auto& smp : monitor.samples()) {
+    if (std::abs(smp.time - 8.0) < 1e-6) z8 = smp.tumour.z();
+    if (std::abs(smp.time - 12.0) < 1e-6) z12 = smp.tumour.z();
+  }
+  EXPECT_NEAR(z8, z12, 1e-3);
+  // What the demo prints is this summary.
+  EXPECT_NE(s.toText().find("tumour motion amplitude"), std::string::npos);
 }

@@ -34,6 +34,7 @@
 /// (ICRP 89: lungs 2-3 L each at FRC, liver 1.4-1.8 L; quiet-breathing diaphragm travel 10-20 mm).
 #pragma once
 
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -66,8 +67,8 @@ struct PhantomDesign {
   double diaphragm_tilt_deg = -10.0;
   double diaphragm_midline_overlap = 0.010;  ///< each slab reaches this far past x = 0
   // Heart (static sphere).
-  Vec3 heart_center = Vec3(0.035, -0.010, 0.050);
-  double heart_radius = 0.060;
+  Vec3 heart_center = Vec3(0.030, -0.020, 0.020);
+  double heart_radius = 0.055;
   // Liver: rounded block under the right slab, down to liver_bottom_z, medial edge at
   // liver_medial_x, liver_wall_gap from the walls; the abdomen block is right below it.
   double liver_bottom_z = -0.155;
@@ -84,7 +85,7 @@ struct PhantomDesign {
   // Body: outer rounded box; the hole is the chest wall's outer box, open at the bottom.
   Vec3 body_center = Vec3(0.0, 0.010, 0.020);
   Vec3 body_size = Vec3(0.340, 0.250, 0.420);
-  double body_round = 0.070;
+  double body_round = 0.050;
   double body_wall_overlap = 0.0;  ///< the body's hole is this much inside the chest wall, so
                                    ///< the body is pressed onto the wall at rest
   // Breathing (the obstacles' respiration drivers; a(t) in [0, 1], 1 = full inhale).
@@ -200,7 +201,7 @@ struct BreathingSummary {
   Vec3 upper_amplitude = Vec3::Zero();   ///< [m]
   double diaphragm_amplitude = 0.0;      ///< [m] SI peak-to-peak
   double tumour_to_diaphragm = 0.0;      ///< tumour SI / diaphragm SI
-  double body_anterior_rise = 0.0;       ///< [m] largest anterior (-y) displacement
+  double body_anterior_rise = 0.0;       ///< [m] mean per-cycle peak-to-peak of the body point in y
   double lung_volume_change = 0.0;       ///< [m^3] mean per-cycle peak-to-peak (total lungs)
   double lung_volume_change_max = 0.0;   ///< [m^3] largest per-cycle peak-to-peak
   double lung_rest_volume = 0.0;         ///< [m^3] at the first sample
@@ -239,6 +240,15 @@ class BreathingMonitor {
   double diaphragm_ref_ = 0.0;
   bool have_ref_ = false;
 };
+
+/// Advance `world` by `duration` [s] of simulated time, recording into `monitor` after every
+/// `sample_interval` [s] of simulated time (and at the start). This is the breathing loop of
+/// `organ_tool phantom --simulate` and of the tests.
+/// @param progress optional, called after each sample with the simulated time.
+/// @return wall-clock seconds spent.
+/// @throw NumericalError when a step is refused (the World's report message).
+double breathe(World& world, double duration, double sample_interval, BreathingMonitor* monitor,
+               const std::function<void(double)>& progress = {});
 
 }  // namespace core
 }  // namespace particle_organ_model
