@@ -2,7 +2,7 @@
 """ROS client of scripts/demo: watches the organ_model node reconstruct and breathe the phantom,
 and prints the summary. Every number it prints comes from the node's topics and services:
 ~reconstruction_reports / ~get_model_info (particles, reconstruction quality), ~state (organ
-volumes, tracked points, simulated time), ~markers (the diaphragm obstacle's pose).
+volumes, tracked points, simulated time), the patient config (the diaphragm driver's travel, times the ~state respiration amplitude).
 
     demo_client.py [--node /organ_model] [--cycles N] [--settle S] [--timeout S]
                    [--csv motion.csv] [--json summary.json]
@@ -48,6 +48,20 @@ class Recorder:
         self.last_sim = None
         self.last_wall = None
         self.reports = {}
+        self.travel = 0.015  # replaced by the patient config's diaphragm travel
+
+    def read_travel(self):
+        try:
+            import yaml
+            path = rospy.get_param(self.node + "/patient_config")
+            with open(path) as f:
+                cfg = yaml.safe_load(f)
+            for o in cfg.get("obstacles", []):
+                if o.get("name") == DIAPHRAGM:
+                    self.travel = float(o["motion"]["travel"])
+        except Exception as e:  # noqa: BLE001 - keep the default, say so
+            log("demo: could not read the diaphragm travel from the config (%s); using %.3f m" %
+                (e, self.travel))
 
     def on_markers(self, msg):
         for m in msg.markers:
@@ -67,7 +81,7 @@ class Recorder:
             log("  [node] " + m.msg)
 
     def on_state(self, msg):
-        if not self.recording or self.diaphragm_z is None or msg.paused:
+        if not self.recording or msg.paused:
             return
         organs = {o.name: o for o in msg.organs}
         try:
@@ -85,9 +99,9 @@ class Recorder:
             return
         if self.samples and not s["time"] > self.samples[-1]["time"]:
             return
-        if self.diaphragm_ref is None:
-            self.diaphragm_ref = self.diaphragm_z
-        s["diaphragm_z"] = DIAPHRAGM_REST_TOP_Z + (self.diaphragm_z - self.diaphragm_ref)
+        # The diaphragm's displacement is its respiration driver's: -travel * a(t) along z (the
+        # obstacle label on ~markers is published less often than ~state and lags).
+        s["diaphragm_z"] = DIAPHRAGM_REST_TOP_Z - self.travel * msg.respiration_amplitude
         now = time.monotonic()
         if self.t_wall0 is None:
             self.t_wall0, self.t_sim0 = now, s["time"]
@@ -190,6 +204,7 @@ def main(argv):
     if res.code != 0:
         log("demo: ~reset failed: " + res.message)
         return 1
+    rec.read_travel()
     rec.recording = True
     duration = a.cycles * a.period
     log("demo: breathing for %.1f s of simulated time (%.1f cycles of %.1f s) ..." %
