@@ -5,6 +5,7 @@
 #include <numeric>
 
 #include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/neighbor_search.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -54,8 +55,40 @@ void SurfaceBinding::bind(const std::vector<Vec3>& points, const std::vector<Vec
   weights_.clear();
   std::vector<Index> idx;
   std::vector<double> w;
+  if (candidates.size() <= 256) {
+    for (const Vec3& q : points) {
+      nearest(q, rest, candidates, &idx, &w);
+      particles_.insert(particles_.end(), idx.begin(), idx.end());
+      weights_.insert(weights_.end(), w.begin(), w.end());
+      offsets_.push_back(static_cast<Index>(particles_.size()));
+    }
+    return;
+  }
+  // Many candidates: a cell grid; search balls of growing radius until k candidates are inside
+  // (the k nearest are then among them: exact).
+  std::vector<Vec3> cpos;
+  cpos.reserve(candidates.size());
+  Aabb box;
+  for (Index c : candidates) {
+    cpos.push_back(rest[c]);
+    box.extend(rest[c]);
+  }
+  const double vol = std::max(box.size().prod(), 1e-30);
+  const double cell = std::max(std::cbrt(vol / static_cast<double>(candidates.size())) * 2.0, 1e-9);
+  CellGrid grid;
+  grid.build(cpos, cell);
+  std::vector<Index> local;
   for (const Vec3& q : points) {
-    nearest(q, rest, candidates, &idx, &w);
+    double r = cell;
+    for (int iter = 0; iter < 64; ++iter, r *= 2.0) {
+      local = grid.within(q, r);
+      if (static_cast<int>(local.size()) >= std::min<int>(k, static_cast<int>(candidates.size())))
+        break;
+    }
+    std::vector<Index> sub;
+    sub.reserve(local.size());
+    for (Index l : local) sub.push_back(candidates[l]);
+    nearest(q, rest, sub, &idx, &w);
     particles_.insert(particles_.end(), idx.begin(), idx.end());
     weights_.insert(weights_.end(), w.begin(), w.end());
     offsets_.push_back(static_cast<Index>(particles_.size()));

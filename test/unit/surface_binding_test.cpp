@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 using namespace particle_organ_model::core;
@@ -89,4 +90,21 @@ TEST(SurfaceBinding, RefusesBadInput) {
   SurfaceBinding b;
   EXPECT_THROW(b.bind({Vec3::Zero()}, {Vec3::Zero()}, {}, 4, 1.0), InvalidArgument);
   EXPECT_THROW(b.bind({Vec3::Zero()}, {Vec3::Zero()}, {0}, 0, 1.0), InvalidArgument);
+}
+
+TEST(SurfaceBinding, GridSearchMatchesBruteForce) {
+  // > 256 candidates takes the cell-grid path: the k nearest must be exactly the brute-force ones.
+  const auto rest = randomPoints(3000, 0.05, 7);
+  const auto pts = randomPoints(200, 0.07, 8);
+  std::vector<Index> cand;
+  for (std::size_t i = 0; i < rest.size(); i += 2) cand.push_back(static_cast<Index>(i));
+  SurfaceBinding b;
+  b.bind(pts, rest, cand, 5, 1.0);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    std::vector<std::pair<double, Index>> all;
+    for (Index c : cand) all.emplace_back((rest[c] - pts[i]).squaredNorm(), c);
+    std::sort(all.begin(), all.end());
+    ASSERT_EQ(b.offsets()[i + 1] - b.offsets()[i], 5);
+    for (int e = 0; e < 5; ++e) EXPECT_EQ(b.particles()[b.offsets()[i] + e], all[e].second);
+  }
 }
