@@ -115,11 +115,11 @@ std::vector<Layer> organLayers(const OrganConfig& organ, const Boundary& boundar
   for (std::size_t i = 0; i < out.size(); ++i) {
     if (organ.layers[i].band_max_set) {
       out[i].band_max = organ.layers[i].band_max;
-    } else if (i + 1 < out.size()) {
-      out[i].band_max = out[i + 1].band_min;  // up to the next outer layer
+    } else if (i > 0) {
+      out[i].band_max = out[i - 1].band_min;  // down to the next inner layer
     }
   }
-  // Scene layers are innermost first: the innermost has no upper bound unless given.
+  // Scene layers are innermost first: the innermost (deepest) band is unbounded unless given.
   try {
     validateLayers(out);
   } catch (const ConfigError& e) {
