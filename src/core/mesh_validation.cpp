@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/json_writer.hpp"
 #include "particle_organ_model/core/triangle_mesh_ops.hpp"
 
 namespace particle_organ_model {
@@ -100,6 +101,13 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
   }
 
   const double diag = boundingBox(*mesh).size().norm();
+  if (!std::isfinite(diag) || diag > 1e9) {
+    r.errors.push_back(name + " has coordinates too large to be an organ (bounding-box diagonal " +
+                       fmt(diag / o.display_metres_per_unit) + " " + o.display_unit +
+                       "): wrong units?");
+    finishReport(&r, *mesh);
+    return r;
+  }
 
   // --- vertices
   if (o.merge_vertices) r.merged_vertices = weldVertices(mesh, o.merge_tolerance_rel * diag);
@@ -481,6 +489,50 @@ void requireUsable(const MeshReport& report) {
     m += " (and " + std::to_string(report.errors.size() - 1) + " more errors)";
   }
   throw MeshDefect(m);
+}
+
+std::string meshReportJson(const MeshReport& report, int indent) {
+  JsonWriter w(indent);
+  w.beginObject();
+  writeMeshReportFields(report, &w);
+  w.endObject();
+  return w.str();
+}
+
+void writeMeshReportFields(const MeshReport& r, JsonWriter* json) {
+  JsonWriter& w = *json;
+  w.field("name", r.name).field("usable", r.usable());
+  w.field("vertices", r.vertices).field("triangles", r.triangles).field("edges", r.edges);
+  w.field("input_vertices", r.input_vertices).field("input_triangles", r.input_triangles);
+  w.field("merged_vertices", r.merged_vertices);
+  w.field("unreferenced_vertices", r.unreferenced_vertices);
+  w.field("closed", r.closed).field("manifold", r.manifold).field("oriented", r.oriented);
+  w.field("boundary_edges", r.boundary_edges).field("boundary_loops", r.boundary_loops);
+  w.field("nonmanifold_edges", r.nonmanifold_edges);
+  w.field("degenerate_faces", r.degenerate_faces).field("duplicate_faces", r.duplicate_faces);
+  w.field("reoriented_faces", r.reoriented_faces);
+  w.field("orientation_conflicts", r.orientation_conflicts);
+  w.field("flipped", r.flipped).field("flipped_components", r.flipped_components);
+  w.field("components", r.components).field("closed_components", r.closed_components);
+  w.field("euler_characteristic", r.euler_characteristic).field("genus", r.genus);
+  w.field("volume_m3", r.volume_m3).field("area_m2", r.area_m2);
+  if (r.bbox_m.empty()) {
+    w.key("bbox_min_m").null().key("bbox_max_m").null();
+  } else {
+    w.field("bbox_min_m", r.bbox_m.min).field("bbox_max_m", r.bbox_m.max);
+  }
+  w.key("component_list").beginArray();
+  for (const MeshComponent& c : r.component_list) {
+    w.beginObject();
+    w.field("triangles", c.triangles).field("vertices", c.vertices).field("closed", c.closed);
+    w.field("boundary_edges", c.boundary_edges).field("boundary_loops", c.boundary_loops);
+    w.field("euler_characteristic", c.euler_characteristic).field("genus", c.genus);
+    w.field("volume_m3", c.volume_m3).field("area_m2", c.area_m2);
+    w.field("nesting_depth", c.nesting_depth).field("flipped", c.flipped);
+    w.endObject();
+  }
+  w.endArray();
+  w.field("warnings", r.warnings).field("errors", r.errors);
 }
 
 std::string MeshReport::text() const {

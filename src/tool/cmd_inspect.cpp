@@ -53,45 +53,6 @@ std::uint64_t parseCount(const std::string& flag, const std::string& text) {
   }
 }
 
-void writeJson(const core::MeshReport& r, const std::string& file, const char* units) {
-  core::JsonWriter w(2);
-  w.beginObject();
-  w.field("file", file).field("units", units).field("usable", r.usable());
-  w.field("vertices", r.vertices).field("triangles", r.triangles).field("edges", r.edges);
-  w.field("input_vertices", r.input_vertices).field("input_triangles", r.input_triangles);
-  w.field("merged_vertices", r.merged_vertices);
-  w.field("unreferenced_vertices", r.unreferenced_vertices);
-  w.field("closed", r.closed).field("manifold", r.manifold).field("oriented", r.oriented);
-  w.field("boundary_edges", r.boundary_edges).field("boundary_loops", r.boundary_loops);
-  w.field("nonmanifold_edges", r.nonmanifold_edges);
-  w.field("degenerate_faces", r.degenerate_faces).field("duplicate_faces", r.duplicate_faces);
-  w.field("reoriented_faces", r.reoriented_faces);
-  w.field("orientation_conflicts", r.orientation_conflicts);
-  w.field("flipped", r.flipped).field("flipped_components", r.flipped_components);
-  w.field("components", r.components).field("closed_components", r.closed_components);
-  w.field("euler_characteristic", r.euler_characteristic).field("genus", r.genus);
-  w.field("volume_m3", r.volume_m3).field("area_m2", r.area_m2);
-  if (r.bbox_m.empty()) {
-    w.key("bbox_min_m").null().key("bbox_max_m").null();
-  } else {
-    w.field("bbox_min_m", r.bbox_m.min).field("bbox_max_m", r.bbox_m.max);
-  }
-  w.key("component_list").beginArray();
-  for (const core::MeshComponent& c : r.component_list) {
-    w.beginObject();
-    w.field("triangles", c.triangles).field("vertices", c.vertices).field("closed", c.closed);
-    w.field("boundary_edges", c.boundary_edges).field("boundary_loops", c.boundary_loops);
-    w.field("euler_characteristic", c.euler_characteristic).field("genus", c.genus);
-    w.field("volume_m3", c.volume_m3).field("area_m2", c.area_m2);
-    w.field("nesting_depth", c.nesting_depth).field("flipped", c.flipped);
-    w.endObject();
-  }
-  w.endArray();
-  w.field("warnings", r.warnings).field("errors", r.errors);
-  w.endObject();
-  std::cout << w.str() << "\n";
-}
-
 }  // namespace
 
 int runInspect(const Args& args) {
@@ -148,7 +109,11 @@ int runInspect(const Args& args) {
   const core::LoadedMesh loaded = core::loadMesh(file, options);
   const core::MeshReport& r = loaded.report;
   if (json) {
-    writeJson(r, file, core::lengthUnitName(options.read.units));
+    core::JsonWriter w(2);
+    w.beginObject().field("file", file).field("units", core::lengthUnitName(options.read.units));
+    core::writeMeshReportFields(r, &w);
+    w.endObject();
+    std::cout << w.str() << "\n";
   } else {
     std::cout << "units of " << file << ": " << core::lengthUnitName(options.read.units) << "\n"
               << r.text();

@@ -253,6 +253,25 @@ TEST(MeshValidation, NestedInsideOutComponentIsFlippedButCavityKept) {
   EXPECT_LT(r.component_list[1].volume_m3, 0.0);
 }
 
+TEST(MeshValidation, HugeCoordinatesAreRefused) {
+  TriangleMesh m = makeIcosphere(1e12, 1);
+  const MeshReport r = validateAndRepairMesh(&m, "huge.stl");
+  EXPECT_FALSE(r.usable());
+  EXPECT_TRUE(contains(r.errors, "too large"));
+}
+
+TEST(MeshValidation, JsonHasTheDocumentedKeys) {
+  TriangleMesh m = makeTorus(0.1, 0.03, 16, 8);
+  const std::string j = meshReportJson(validateAndRepairMesh(&m, "t\"q"));
+  for (const char* k : {"\"name\":\"t\\\"q\"", "\"vertices\":128", "\"triangles\":256",
+                        "\"closed\":true", "\"boundary_edges\":0", "\"nonmanifold_edges\":0",
+                        "\"degenerate_faces\":0", "\"flipped\":false", "\"genus\":1",
+                        "\"volume_m3\":", "\"area_m2\":", "\"bbox_min_m\":[", "\"bbox_max_m\":[",
+                        "\"warnings\":[]", "\"errors\":[]"}) {
+    EXPECT_NE(j.find(k), std::string::npos) << k << " in " << j;
+  }
+}
+
 TEST(MeshValidation, BadOptionsAreRefused) {
   TriangleMesh m = makeIcosphere(1.0, 1);
   MeshValidationOptions o;

@@ -99,5 +99,12 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
 /// @throw MeshDefect with the report's first error (and how many more) when it is not usable.
 void requireUsable(const MeshReport& report);
 
+class JsonWriter;
+/// Writes the report's fields (every field above, SI units, `component_list`, `warnings`,
+/// `errors`) as key/value pairs into the object `json` has open.
+void writeMeshReportFields(const MeshReport& report, JsonWriter* json);
+/// The report as one JSON object (indent 0: one line).
+std::string meshReportJson(const MeshReport& report, int indent = 0);
+
 }  // namespace core
 }  // namespace particle_organ_model
