@@ -21,6 +21,8 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runBench},
     {"inspect", "validate a mesh file: 'inspect FILE [--units mm|cm|m] [--json]'",
      &particle_organ_model::tool::runInspect},
+    {"simulate", "run a scene: 'simulate SCENE.yaml [--duration S] [--threads T] [--out F.csv]'",
+     &particle_organ_model::tool::runSimulate},
 };
 
 void printHelp(std::ostream& os) {
