@@ -31,20 +31,28 @@ IntegratorKind integratorFromName(const std::string& name) {
 
 const char* integratorName(IntegratorKind kind) {
   switch (kind) {
-    case IntegratorKind::kExplicitEuler: return "explicit_euler";
-    case IntegratorKind::kSemiImplicitEuler: return "semi_implicit_euler";
-    case IntegratorKind::kVelocityVerlet: return "velocity_verlet";
-    case IntegratorKind::kRk4: return "rk4";
+    case IntegratorKind::kExplicitEuler:
+      return "explicit_euler";
+    case IntegratorKind::kSemiImplicitEuler:
+      return "semi_implicit_euler";
+    case IntegratorKind::kVelocityVerlet:
+      return "velocity_verlet";
+    case IntegratorKind::kRk4:
+      return "rk4";
   }
   return "?";
 }
 
 const char* stepStatusName(StepStatus s) {
   switch (s) {
-    case StepStatus::kOk: return "ok";
-    case StepStatus::kNonFinite: return "non_finite";
-    case StepStatus::kSpeedLimit: return "speed_limit";
-    case StepStatus::kEnergyBlowUp: return "energy_blow_up";
+    case StepStatus::kOk:
+      return "ok";
+    case StepStatus::kNonFinite:
+      return "non_finite";
+    case StepStatus::kSpeedLimit:
+      return "speed_limit";
+    case StepStatus::kEnergyBlowUp:
+      return "energy_blow_up";
   }
   return "?";
 }
@@ -130,8 +138,10 @@ void Integrator::stepRk4(ParticleSet& ps, const ForceFunction& forces, int* coun
       ps.velocity[i] = save_v_[i];
       continue;
     }
-    ps.position[i] = save_p_[i] + w * (k_p_[0][i] + 2.0 * k_p_[1][i] + 2.0 * k_p_[2][i] + k_p_[3][i]);
-    ps.velocity[i] = save_v_[i] + w * (k_v_[0][i] + 2.0 * k_v_[1][i] + 2.0 * k_v_[2][i] + k_v_[3][i]);
+    ps.position[i] =
+        save_p_[i] + w * (k_p_[0][i] + 2.0 * k_p_[1][i] + 2.0 * k_p_[2][i] + k_p_[3][i]);
+    ps.velocity[i] =
+        save_v_[i] + w * (k_v_[0][i] + 2.0 * k_v_[1][i] + 2.0 * k_v_[2][i] + k_v_[3][i]);
   }
 }
 
@@ -263,7 +273,8 @@ double stableTimeStep(const ParticleSet& ps, const std::vector<double>& diag,
 }
 
 void checkTimeStep(double dt, double dt_limit, const std::string& what, double safety) {
-  if (!(safety > 0.0 && safety <= 1.0)) throw InvalidArgument("checkTimeStep: safety must be in (0, 1]");
+  if (!(safety > 0.0 && safety <= 1.0))
+    throw InvalidArgument("checkTimeStep: safety must be in (0, 1]");
   if (!(dt < safety * dt_limit)) {
     std::ostringstream s;
     s << "dt = " << dt << " s exceeds the stability limit " << safety * dt_limit << " s (" << what

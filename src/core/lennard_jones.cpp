@@ -31,9 +31,12 @@ LjCutoffMode ljCutoffModeFromName(const std::string& name) {
 
 const char* ljCutoffModeName(LjCutoffMode mode) {
   switch (mode) {
-    case LjCutoffMode::kTruncate: return "truncate";
-    case LjCutoffMode::kShiftEnergy: return "shift_energy";
-    case LjCutoffMode::kShiftForce: return "shift_force";
+    case LjCutoffMode::kTruncate:
+      return "truncate";
+    case LjCutoffMode::kShiftEnergy:
+      return "shift_energy";
+    case LjCutoffMode::kShiftForce:
+      return "shift_force";
   }
   return "?";
 }
@@ -86,8 +89,9 @@ double LjPairKernel::force(double r, double r0) const {
 double LjPairKernel::stiffness(double r, double r0) const {
   const double m = params_.m, n = params_.n, x = r / r0;
   const double s = 1.0 / x;
-  const double g2 = m * n / (m - n) *
-                    ((m + 1.0) * powNeg(s, m + 2.0, m_int_) - (n + 1.0) * powNeg(s, n + 2.0, n_int_));
+  const double g2 =
+      m * n / (m - n) *
+      ((m + 1.0) * powNeg(s, m + 2.0, m_int_) - (n + 1.0) * powNeg(s, n + 2.0, n_int_));
   return params_.epsilon * g2 / (r0 * r0);
 }
 
@@ -108,7 +112,8 @@ void LennardJonesOptions::validate() const {
 LennardJones::LennardJones(const LennardJonesOptions& options)
     : options_(options), default_kernel_(options.defaults, options.cutoff_mode) {
   options_.validate();
-  for (const auto& zp : options_.zone_pairs) zones_ = std::max({zones_, zp.zone_a + 1, zp.zone_b + 1});
+  for (const auto& zp : options_.zone_pairs)
+    zones_ = std::max({zones_, zp.zone_a + 1, zp.zone_b + 1});
   table_.assign(static_cast<std::size_t>(zones_) * zones_, default_kernel_);
   for (const auto& zp : options_.zone_pairs) {
     const LjPairKernel k(zp.params, options_.cutoff_mode);

@@ -23,7 +23,8 @@ namespace {
 
 // Runtime-dispatched clones of the hot loops (GCC function multi-versioning). Each clone is
 // deterministic; clones differ only by FMA contraction, so results are reproducible per machine.
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && \
+    !defined(__SANITIZE_ADDRESS__)
 #define POM_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define POM_CLONES
@@ -35,15 +36,15 @@ typedef double V8 __attribute__((vector_size(kLanes * sizeof(double))));
 constexpr double kFar = 1.0e20;  // coordinate of the padding atom: r^2 ~ 1e40, masked out
 
 struct KernelArgs {
-  const double *x, *y, *z;      // owned atoms
-  const double *ex, *ey, *ez;   // extended atoms (+ dummy)
-  const double* exyz;           // the same packed (x, y, z, 0) per atom
-  const std::int32_t *off;      // row i starts at nb + off[i] and ends at nb + off[i + 1]
-  const std::int32_t *nb;       // padded full lists (this thread's buffer)
+  const double *x, *y, *z;     // owned atoms
+  const double *ex, *ey, *ez;  // extended atoms (+ dummy)
+  const double* exyz;          // the same packed (x, y, z, 0) per atom
+  const std::int32_t* off;     // row i starts at nb + off[i] and ends at nb + off[i + 1]
+  const std::int32_t* nb;      // padded full lists (this thread's buffer)
   double *fx, *fy, *fz;
-  double* energy;               // per atom (only when computing energy)
-  std::int32_t last_end;        // end of the chunk's last row
-  double rc2, s2, c48, c2;      // c48 = 48 eps, c2 = 2 eps (E per half pair = 2 eps sr6 (sr6 - 1))
+  double* energy;           // per atom (only when computing energy)
+  std::int32_t last_end;    // end of the chunk's last row
+  double rc2, s2, c48, c2;  // c48 = 48 eps, c2 = 2 eps (E per half pair = 2 eps sr6 (sr6 - 1))
 };
 
 template <bool kEnergy>
@@ -175,7 +176,7 @@ ljRowsAvx512Impl(const KernelArgs& a, std::size_t b, std::size_t e) {
 }
 
 __attribute__((target("avx512f,avx512vl"))) void ljRowsAvx512(const KernelArgs& a, std::size_t b,
-                                                             std::size_t e, bool energy) {
+                                                              std::size_t e, bool energy) {
   if (energy) {
     ljRowsAvx512Impl<true>(a, b, e);
   } else {
@@ -241,14 +242,15 @@ __attribute__((target("avx512f,avx512vl,popcnt"))) std::size_t listRowAvx512(
       const __m512d dx = _mm512_sub_pd(X, _mm512_maskz_loadu_pd(valid, ex + k));
       const __m512d dy = _mm512_sub_pd(Y, _mm512_maskz_loadu_pd(valid, ey + k));
       const __m512d dz = _mm512_sub_pd(Z, _mm512_maskz_loadu_pd(valid, ez + k));
-      const __m512d r2 = _mm512_add_pd(
-          _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+      const __m512d r2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                                       _mm512_mul_pd(dz, dz));
       const __m256i idx = _mm256_add_epi32(_mm256_set1_epi32(k), lane);
       __mmask8 m = _mm512_mask_cmp_pd_mask(valid, r2, R, _CMP_LT_OQ);
       m &= _mm256_cmpneq_epi32_mask(idx, self_v);
       // Compress in a register, then a plain store (compress-to-memory is microcoded on some
       // CPUs); out has room for 8 more entries.
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + count), _mm256_maskz_compress_epi32(m, idx));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + count),
+                          _mm256_maskz_compress_epi32(m, idx));
       count += static_cast<std::size_t>(__builtin_popcount(m));
     }
   }
@@ -256,9 +258,9 @@ __attribute__((target("avx512f,avx512vl,popcnt"))) std::size_t listRowAvx512(
 }
 #endif
 
-using ListRowFn = std::size_t (*)(const double*, const double*, const double*,
-                                  const std::int32_t*, const std::int32_t*, int, std::int32_t,
-                                  double, double, double, double, std::int32_t*);
+using ListRowFn = std::size_t (*)(const double*, const double*, const double*, const std::int32_t*,
+                                  const std::int32_t*, int, std::int32_t, double, double, double,
+                                  double, std::int32_t*);
 
 ListRowFn pickListRow() {
 #ifdef POM_HAVE_AVX512_LIST
@@ -284,12 +286,13 @@ void FastLjOptions::validate() const {
   positive(cutoff, "cutoff");
   positive(mass, "mass");
   positive(dt, "dt");
-  if (!std::isfinite(skin) || skin < 0.0) throw InvalidArgument("bench.skin must be finite and >= 0");
+  if (!std::isfinite(skin) || skin < 0.0)
+    throw InvalidArgument("bench.skin must be finite and >= 0");
   for (int k = 0; k < 3; ++k) {
     if (!std::isfinite(box[k]) || box[k] < 2.0 * (cutoff + skin)) {
       std::ostringstream s;
-      s << "bench.box: edge " << k << " (" << box[k] << ") must be >= 2 (cutoff + skin) = "
-        << 2.0 * (cutoff + skin);
+      s << "bench.box: edge " << k << " (" << box[k]
+        << ") must be >= 2 (cutoff + skin) = " << 2.0 * (cutoff + skin);
       throw InvalidArgument(s.str());
     }
   }
@@ -297,7 +300,8 @@ void FastLjOptions::validate() const {
 }
 
 const char* FastLjSystem::kernelName() {
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && \
+    !defined(__SANITIZE_ADDRESS__)
   __builtin_cpu_init();
   if (__builtin_cpu_supports("x86-64-v4")) return "x86-64-v4 (AVX-512)";
   if (__builtin_cpu_supports("x86-64-v3")) return "x86-64-v3 (AVX2+FMA)";
@@ -481,8 +485,8 @@ void FastLjSystem::rebuild() {
       const std::size_t need = at + candidates + 2 * kLanes;
       if (list.size() < need) list.resize(need + need / 2 + 1024);
       offsets_[i] = static_cast<std::int32_t>(at);
-      const std::size_t count = list_row(ex_.data(), ey_.data(), ez_.data(), k0, k1, 25,
-                                         w.self[i], x_[i], y_[i], z_[i], rl2, list.data() + at);
+      const std::size_t count = list_row(ex_.data(), ey_.data(), ez_.data(), k0, k1, 25, w.self[i],
+                                         x_[i], y_[i], z_[i], rl2, list.data() + at);
       raw[t] += count;
       const std::size_t padded = (count + kLanes - 1) / kLanes * kLanes;
       for (std::size_t q = count; q < padded; ++q) list[at + q] = dummy;
@@ -578,9 +582,12 @@ void FastLjSystem::run(int steps) {
     });
     if (needsRebuild()) {
       for (std::size_t i = 0; i < n_; ++i) {
-        if (!std::isfinite(x_[i] + y_[i] + z_[i])) {
+        // Non-finite, or so far away that the wrap into the box loses all precision.
+        const double far = 1e12 * (o_.box.x() + o_.box.y() + o_.box.z());
+        if (!(std::fabs(x_[i]) + std::fabs(y_[i]) + std::fabs(z_[i]) < far)) {
           throw NumericalError("FastLjSystem: atom " + std::to_string(id_[i]) +
-                               " has a non-finite position at step " + std::to_string(steps_ + 1));
+                               " has a non-finite or runaway position at step " +
+                               std::to_string(steps_ + 1));
         }
       }
       rebuild();

@@ -116,7 +116,8 @@ void CellGrid::build(const std::vector<Vec3>& points, double cell_size) {
   for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
   sorted_.assign(points_.size(), 0);
   std::vector<Index> fill(cell_start_.begin(), cell_start_.end() - 1);
-  for (std::size_t i = 0; i < points_.size(); ++i) sorted_[fill[cell_of[i]]++] = static_cast<Index>(i);
+  for (std::size_t i = 0; i < points_.size(); ++i)
+    sorted_[fill[cell_of[i]]++] = static_cast<Index>(i);
 }
 
 void CellGrid::forEachWithin(const Vec3& p, double radius,
@@ -282,8 +283,8 @@ void NeighborSearch::build(const std::vector<Vec3>& positions) {
   ++builds_;
 }
 
-std::vector<std::pair<Index, Index>> NeighborSearch::pairsWithin(
-    const std::vector<Vec3>& positions, double r) const {
+std::vector<std::pair<Index, Index>> NeighborSearch::pairsWithin(const std::vector<Vec3>& positions,
+                                                                 double r) const {
   std::vector<std::pair<Index, Index>> out;
   const double r2 = r * r;
   const std::size_t n = std::min(size(), positions.size());

@@ -56,8 +56,8 @@ bool allFinite(const ParticleSet& ps) { return firstNonFinite(ps) < 0; }
 void validateParticles(const ParticleSet& ps, const std::string& who) {
   const std::size_t n = ps.size();
   if (ps.mass.size() != n || ps.radius.size() != n || ps.velocity.size() != n ||
-      ps.force.size() != n || ps.organ.size() != n || ps.layer.size() != n ||
-      ps.zone.size() != n || ps.flags.size() != n) {
+      ps.force.size() != n || ps.organ.size() != n || ps.layer.size() != n || ps.zone.size() != n ||
+      ps.flags.size() != n) {
     throw InvalidArgument(who + ": the particle arrays have different sizes");
   }
   for (std::size_t i = 0; i < n; ++i) {

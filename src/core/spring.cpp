@@ -16,7 +16,8 @@ std::size_t SpringNetwork::add(const Spring& s) {
   };
   if (s.i < 0 || s.j < 0) fail("particle index must be >= 0");
   if (s.i == s.j) fail("the two particles must differ");
-  if (!std::isfinite(s.rest_length) || s.rest_length <= 0.0) fail("rest_length must be finite and > 0");
+  if (!std::isfinite(s.rest_length) || s.rest_length <= 0.0)
+    fail("rest_length must be finite and > 0");
   if (!std::isfinite(s.ks) || s.ks < 0.0) fail("ks must be finite and >= 0");
   if (!std::isfinite(s.kd) || s.kd < 0.0) fail("kd must be finite and >= 0");
   if (std::isnan(s.break_elongation) || s.break_elongation <= 0.0) {
@@ -46,7 +47,8 @@ double SpringNetwork::compute(ParticleSet& ps) const {
     const Spring& s = springs_[k];
     if (s.broken) continue;
     if (s.i >= n || s.j >= n) {
-      throw InvalidArgument("spring " + std::to_string(k) + " refers to a particle outside the set");
+      throw InvalidArgument("spring " + std::to_string(k) +
+                            " refers to a particle outside the set");
     }
     const Vec3 d = ps.position[s.j] - ps.position[s.i];
     const double r = d.norm();

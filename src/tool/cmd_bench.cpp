@@ -83,12 +83,13 @@ int benchLj(const BenchArgs& a) {
   const std::vector<double> masses(n, 1.0);
   const std::vector<Vec3> vel = core::thermalVelocities(masses, t0, a.seed);
   const double dn = static_cast<double>(n);
-  std::printf("bench lj: %zu atoms (fcc %d^3 cells, density %.4f, box %.6f), LJ 12-6 eps = sigma = 1,\n"
-              "  cutoff %.1f (plain truncation), skin %.1f, T0 %.2f, dt %.3f, velocity Verlet NVE,"
-              " periodic; engine %s, %d thread(s)%s%s\n",
-              n, a.box, density, edge, cutoff, skin, t0, dt, a.engine.c_str(), a.threads,
-              a.engine == "fast" ? ", kernel " : "",
-              a.engine == "fast" ? core::FastLjSystem::kernelName() : "");
+  std::printf(
+      "bench lj: %zu atoms (fcc %d^3 cells, density %.4f, box %.6f), LJ 12-6 eps = sigma = 1,\n"
+      "  cutoff %.1f (plain truncation), skin %.1f, T0 %.2f, dt %.3f, velocity Verlet NVE,"
+      " periodic; engine %s, %d thread(s)%s%s\n",
+      n, a.box, density, edge, cutoff, skin, t0, dt, a.engine.c_str(), a.threads,
+      a.engine == "fast" ? ", kernel " : "",
+      a.engine == "fast" ? core::FastLjSystem::kernelName() : "");
   double seconds = 0.0, e_first = 0.0, e_last = 0.0;
   std::size_t builds = 0;
   double neighbours = 0.0;

@@ -49,7 +49,8 @@ std::vector<double> thermo(const ToolRun& r, long step) {
 
 TEST(CmdBench, PrintsThermoAndThroughputLast) {
   for (const char* engine : {"fast", "general"}) {
-    const ToolRun r = runTool(std::string("bench lj --box 5 --steps 20 --threads 2 --engine ") + engine);
+    const ToolRun r =
+        runTool(std::string("bench lj --box 5 --steps 20 --threads 2 --engine ") + engine);
     ASSERT_EQ(r.status, 0) << engine;
     ASSERT_FALSE(r.lines.empty());
     EXPECT_TRUE(std::regex_match(r.lines.back(),

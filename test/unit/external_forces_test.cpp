@@ -1,10 +1,11 @@
 // Gravity and viscous drag.
+#include "particle_organ_model/core/external_forces.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/external_forces.hpp"
 #include "particle_organ_model/core/integrators.hpp"
 #include "particle_organ_model/core/particle_ops.hpp"
 

@@ -1,5 +1,7 @@
 // Integrators: closed forms (explicit Euler energy growth), energy drift of velocity Verlet,
 // momentum conservation, rest, fixed particles, refusal and rollback, determinism, dt bounds.
+#include "particle_organ_model/core/integrators.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,7 +10,6 @@
 
 #include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/external_forces.hpp"
-#include "particle_organ_model/core/integrators.hpp"
 #include "particle_organ_model/core/lattice.hpp"
 #include "particle_organ_model/core/lennard_jones.hpp"
 #include "particle_organ_model/core/particle_ops.hpp"
@@ -30,13 +31,17 @@ struct Oscillator {
   ForceFunction forces() {
     return [this](ParticleSet& p, double) { return springs.compute(p); };
   }
-  double energy() { return kineticEnergy(ps) + 0.5 * springs.springs()[0].ks * std::pow(ps.position[1].x() - 1.0, 2); }
+  double energy() {
+    return kineticEnergy(ps) +
+           0.5 * springs.springs()[0].ks * std::pow(ps.position[1].x() - 1.0, 2);
+  }
 };
 
 ParticleSet ljCrystal(int cells, double temperature, std::uint64_t seed, Aabb* box) {
   const double a = fccLatticeConstant(0.8442);
   ParticleSet ps;
-  for (const auto& p : fccLattice(cells, cells, cells, a)) ps.add(p, 0.5 * std::pow(2.0, 1.0 / 6.0), 1.0);
+  for (const auto& p : fccLattice(cells, cells, cells, a))
+    ps.add(p, 0.5 * std::pow(2.0, 1.0 / 6.0), 1.0);
   ps.velocity = thermalVelocities(ps.mass, temperature, seed);
   box->extend(Vec3::Zero());
   box->extend(Vec3::Constant(cells * a));
@@ -46,8 +51,7 @@ ParticleSet ljCrystal(int cells, double temperature, std::uint64_t seed, Aabb* b
 struct LjSystem {
   LennardJones lj;
   NeighborSearch ns;
-  LjSystem(const Aabb& box, LjCutoffMode mode)
-      : lj(makeLj(mode)), ns(makeNs(box)) {}
+  LjSystem(const Aabb& box, LjCutoffMode mode) : lj(makeLj(mode)), ns(makeNs(box)) {}
   static LennardJonesOptions makeLj(LjCutoffMode mode) {
     LennardJonesOptions o;
     o.defaults.cutoff_factor = 2.0;  // r_c = 2 r0 = 2.245 sigma
@@ -111,7 +115,8 @@ TEST(Integrator, SymplecticAndRk4KeepOscillatorEnergy) {
   // Semi-implicit Euler's energy oscillates by O(w dt) = 6e-2, velocity Verlet's by
   // O((w dt)^2) = 4e-3, RK4 dissipates O((w dt)^6) per step.
   for (auto [method, tol] : {std::pair<const char*, double>{"semi_implicit_euler", 0.05},
-                             {"velocity_verlet", 2e-3}, {"rk4", 1e-5}}) {
+                             {"velocity_verlet", 2e-3},
+                             {"rk4", 1e-5}}) {
     Oscillator osc(0.2, 50.0, 0.1);
     Integrator integ(opts(method, 0.004));
     const double e0 = osc.energy();
@@ -184,7 +189,8 @@ TEST(Integrator, BodyAtRestStaysAtRest) {
     Integrator integ(opts(method, 0.005));
     for (int k = 0; k < 100; ++k) ASSERT_TRUE(integ.step(p, sys.forces()).ok());
     double dmax = 0.0;
-    for (std::size_t i = 0; i < p.size(); ++i) dmax = std::max(dmax, (p.position[i] - ps.position[i]).norm());
+    for (std::size_t i = 0; i < p.size(); ++i)
+      dmax = std::max(dmax, (p.position[i] - ps.position[i]).norm());
     EXPECT_LT(dmax, 1e-12) << method;
     EXPECT_LT(maxSpeed(p), 1e-12) << method;
   }
@@ -336,7 +342,8 @@ TEST(StableTimeStep, SpringAndLjBounds) {
     IntegratorOptions o = opts("semi_implicit_euler", factor * limit);
     o.max_energy_growth = std::numeric_limits<double>::infinity();
     Integrator integ(o);
-    for (int k = 0; k < 2000; ++k) integ.step(p, [&](ParticleSet& q, double) { return s.compute(q); });
+    for (int k = 0; k < 2000; ++k)
+      integ.step(p, [&](ParticleSet& q, double) { return s.compute(q); });
     const double stretch = std::fabs((p.position[1] - p.position[0]).norm() - 1.0);
     if (factor < 1) {
       EXPECT_LT(stretch, 1.0);

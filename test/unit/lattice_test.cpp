@@ -1,10 +1,11 @@
 // fcc lattice and thermal velocities.
+#include "particle_organ_model/core/lattice.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/lattice.hpp"
 
 using namespace particle_organ_model::core;
 
@@ -36,7 +37,7 @@ TEST(Lattice, ThermalVelocitiesHaveExactTemperatureAndNoMomentum) {
   Vec3 p = Vec3::Zero();
   for (std::size_t i = 0; i < v.size(); ++i) p += m[i] * v[i];
   EXPECT_LT(p.norm(), 1e-12);
-  EXPECT_EQ(thermalVelocities(m, 1.44, 7), v);   // deterministic for a seed
+  EXPECT_EQ(thermalVelocities(m, 1.44, 7), v);  // deterministic for a seed
   EXPECT_NE(thermalVelocities(m, 1.44, 8), v);
   EXPECT_THROW(thermalVelocities(m, -1.0, 7), InvalidArgument);
 }

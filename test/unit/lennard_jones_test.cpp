@@ -1,4 +1,6 @@
 // Generalized Lennard-Jones: closed forms, f = -grad E, cutoff modes, Newton's third law.
+#include "particle_organ_model/core/lennard_jones.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -6,7 +8,6 @@
 
 #include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/lattice.hpp"
-#include "particle_organ_model/core/lennard_jones.hpp"
 #include "particle_organ_model/core/particle_ops.hpp"
 
 using namespace particle_organ_model::core;
@@ -63,7 +64,8 @@ TEST(LjPairKernel, ClassicTwelveSixIsFourEpsilonForm) {
 
 TEST(LjPairKernel, ForceIsMinusDerivativeOfEnergy) {
   for (auto mn : {std::pair<double, double>{12, 6}, {10, 5}, {7, 3}, {4.5, 1.5}}) {
-    for (auto mode : {LjCutoffMode::kTruncate, LjCutoffMode::kShiftEnergy, LjCutoffMode::kShiftForce}) {
+    for (auto mode :
+         {LjCutoffMode::kTruncate, LjCutoffMode::kShiftEnergy, LjCutoffMode::kShiftForce}) {
       const LjPairKernel k(params(mn.first, mn.second, 1.7, 2.2), mode);
       const double r0 = 0.01;
       for (double x = 0.85; x < 2.15; x += 0.05) {

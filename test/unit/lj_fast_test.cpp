@@ -1,5 +1,7 @@
 // The fast 12-6 LJ path (bench lj): energies against an independent O(N^2) sum and LAMMPS,
 // agreement with the general engine, determinism, conservation, bad input.
+#include "particle_organ_model/core/lj_fast.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,7 +11,6 @@
 #include "particle_organ_model/core/integrators.hpp"
 #include "particle_organ_model/core/lattice.hpp"
 #include "particle_organ_model/core/lennard_jones.hpp"
-#include "particle_organ_model/core/lj_fast.hpp"
 #include "particle_organ_model/core/neighbor_search.hpp"
 
 using namespace particle_organ_model::core;
@@ -84,7 +85,8 @@ TEST(FastLj, ForcesEqualBruteForceAfterMotion) {
     }
     EXPECT_LT((f[i] - ref).norm(), 1e-10 * (1.0 + ref.norm())) << i;
   }
-  EXPECT_NEAR(sys.potentialEnergy(), bruteForceEnergy(p, box), 1e-9 * std::fabs(sys.potentialEnergy()));
+  EXPECT_NEAR(sys.potentialEnergy(), bruteForceEnergy(p, box),
+              1e-9 * std::fabs(sys.potentialEnergy()));
 }
 
 TEST(FastLj, AgreesWithTheGeneralEngine) {
@@ -149,7 +151,8 @@ TEST(FastLj, PortableKernelsAgree) {
   b.o.portable_kernels = true;
   FastLjSystem portable(b.o, b.pos, b.vel);
   EXPECT_STREQ(portable.kernels(), "portable");
-  EXPECT_NEAR(best.potentialEnergy(), portable.potentialEnergy(), 1e-12 * std::fabs(best.potentialEnergy()));
+  EXPECT_NEAR(best.potentialEnergy(), portable.potentialEnergy(),
+              1e-12 * std::fabs(best.potentialEnergy()));
   best.run(20);
   portable.run(20);
   const auto p = best.positions(), q = portable.positions();

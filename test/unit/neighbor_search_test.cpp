@@ -1,10 +1,11 @@
 // Neighbour search: cell lists + Verlet skin vs brute force, open and periodic.
+#include "particle_organ_model/core/neighbor_search.hpp"
+
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/neighbor_search.hpp"
 
 using namespace particle_organ_model::core;
 

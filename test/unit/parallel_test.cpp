@@ -1,4 +1,6 @@
 // Thread pool: every chunk runs exactly once, exceptions propagate, chunks tile the range.
+#include "particle_organ_model/core/parallel.hpp"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -6,7 +8,6 @@
 #include <vector>
 
 #include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/parallel.hpp"
 
 using namespace particle_organ_model::core;
 

@@ -1,10 +1,11 @@
 // Whole-set helpers.
+#include "particle_organ_model/core/particle_ops.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/particle_ops.hpp"
 
 using namespace particle_organ_model::core;
 

@@ -1,4 +1,6 @@
 // Damped springs: f = -grad E, damping along the axis, fracture exactly past the threshold.
+#include "particle_organ_model/core/spring.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -6,7 +8,6 @@
 
 #include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/particle_ops.hpp"
-#include "particle_organ_model/core/spring.hpp"
 
 using namespace particle_organ_model::core;
 

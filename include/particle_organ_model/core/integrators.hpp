@@ -43,8 +43,8 @@ const char* integratorName(IntegratorKind kind);
 using ForceFunction = std::function<double(ParticleSet& ps, double t)>;
 
 struct IntegratorOptions {
-  std::string method = "velocity_verlet";  ///< see integratorFromName()
-  double dt = 1.0e-3;                      ///< time step [s], > 0
+  std::string method = "velocity_verlet";                      ///< see integratorFromName()
+  double dt = 1.0e-3;                                          ///< time step [s], > 0
   double max_speed = std::numeric_limits<double>::infinity();  ///< [m/s], > 0; inf = no limit
   /// [-] refuse a step whose total energy grows by more than this times (KE + |PE|) of the start
   /// state; inf disables. External work not reported as potential energy counts as growth.
@@ -95,7 +95,8 @@ class Integrator {
   void stepExplicitEuler(ParticleSet& ps);
   void stepSemiImplicitEuler(ParticleSet& ps);
   void stepRk4(ParticleSet& ps, const ForceFunction& forces, int* count);
-  StepResult check(const ParticleSet& ps, double pe_before, double ke_before, double pe_after) const;
+  StepResult check(const ParticleSet& ps, double pe_before, double ke_before,
+                   double pe_after) const;
 
   IntegratorOptions options_;
   IntegratorKind kind_;

@@ -97,8 +97,8 @@ class LjPairKernel {
   int mi_ = 12, ni_ = 6;
   double inv_mn_ = 1.0 / 6.0;  // 1 / (m - n)
   double mn_mn_ = 12.0;        // m n / (m - n)
-  double g_c_ = 0.0;  // g(cutoff_factor)
-  double h_c_ = 0.0;  // h(cutoff_factor)
+  double g_c_ = 0.0;           // g(cutoff_factor)
+  double h_c_ = 0.0;           // h(cutoff_factor)
 };
 
 struct LennardJonesOptions {
@@ -146,8 +146,8 @@ class LennardJones {
 
  private:
   LennardJonesOptions options_;
-  int zones_ = 0;                     // table covers zones [0, zones_)
-  std::vector<LjPairKernel> table_;   // zones_ x zones_
+  int zones_ = 0;                    // table covers zones [0, zones_)
+  std::vector<LjPairKernel> table_;  // zones_ x zones_
   LjPairKernel default_kernel_;
   mutable std::vector<std::vector<Vec3>> buffers_;
   mutable std::vector<double> energies_;
@@ -170,8 +170,11 @@ inline void LjPairKernel::evaluateSquared(double r2, double r0, double* energy,
   double g = (params_.n * sm - params_.m * sn) * inv_mn_;
   double h = mn_mn_ * (sm - sn) * s;  // h(x) = mn/(m-n) (x^-(m+1) - x^-(n+1))
   switch (mode_) {
-    case LjCutoffMode::kTruncate: break;
-    case LjCutoffMode::kShiftEnergy: g -= g_c_; break;
+    case LjCutoffMode::kTruncate:
+      break;
+    case LjCutoffMode::kShiftEnergy:
+      g -= g_c_;
+      break;
     case LjCutoffMode::kShiftForce:
       g += -g_c_ + (r * inv_r0 - cf) * h_c_;
       h -= h_c_;

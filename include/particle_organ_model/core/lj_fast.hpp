@@ -31,14 +31,14 @@ namespace particle_organ_model {
 namespace core {
 
 struct FastLjOptions {
-  double epsilon = 1.0;  ///< well depth [energy], > 0
-  double sigma = 1.0;    ///< [length], > 0
-  double cutoff = 2.5;   ///< r_c [length], > 0 (absolute, e.g. 2.5 sigma)
-  double skin = 0.3;     ///< Verlet skin [length], >= 0
-  double mass = 1.0;     ///< mass of every atom, > 0
-  double dt = 0.005;     ///< time step, > 0
+  double epsilon = 1.0;            ///< well depth [energy], > 0
+  double sigma = 1.0;              ///< [length], > 0
+  double cutoff = 2.5;             ///< r_c [length], > 0 (absolute, e.g. 2.5 sigma)
+  double skin = 0.3;               ///< Verlet skin [length], >= 0
+  double mass = 1.0;               ///< mass of every atom, > 0
+  double dt = 0.005;               ///< time step, > 0
   Vec3 box = Vec3::Constant(1.0);  ///< periodic box [0, box) edge lengths, each >= 2 (r_c + skin)
-  int threads = 1;       ///< >= 1
+  int threads = 1;                 ///< >= 1
   /// Use the portable kernels (compiler-vectorised, any x86-64/other CPU) even where the AVX-512
   /// ones are available (tests compare the two).
   bool portable_kernels = false;

@@ -25,12 +25,12 @@ namespace core {
 
 /// Options of a NeighborSearch.
 struct NeighborSearchOptions {
-  double cutoff = 0.0;   ///< [m] largest interaction distance, > 0
-  double skin = 0.0;     ///< [m] Verlet skin, >= 0 (0 = rebuild on any motion)
-  bool periodic = false; ///< periodic box in x, y and z (minimum image convention)
-  Aabb box;              ///< [m] the periodic box (used only when periodic)
-  /// Throws InvalidArgument naming the bad field (cutoff/skin not finite or out of range, box empty,
-  /// periodic box shorter than 2 (cutoff + skin) along an axis).
+  double cutoff = 0.0;    ///< [m] largest interaction distance, > 0
+  double skin = 0.0;      ///< [m] Verlet skin, >= 0 (0 = rebuild on any motion)
+  bool periodic = false;  ///< periodic box in x, y and z (minimum image convention)
+  Aabb box;               ///< [m] the periodic box (used only when periodic)
+  /// Throws InvalidArgument naming the bad field (cutoff/skin not finite or out of range, box
+  /// empty, periodic box shorter than 2 (cutoff + skin) along an axis).
   void validate() const;
 };
 

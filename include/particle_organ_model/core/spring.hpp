@@ -23,10 +23,10 @@ namespace particle_organ_model {
 namespace core {
 
 struct Spring {
-  Index i = 0, j = 0;         ///< particle indices, i != j
-  double rest_length = 0.0;   ///< l [m], > 0
-  double ks = 0.0;            ///< stiffness [N/m], >= 0
-  double kd = 0.0;            ///< damping [N s/m], >= 0
+  Index i = 0, j = 0;        ///< particle indices, i != j
+  double rest_length = 0.0;  ///< l [m], > 0
+  double ks = 0.0;           ///< stiffness [N/m], >= 0
+  double kd = 0.0;           ///< damping [N s/m], >= 0
   /// fracture when (r - l) / l > break_elongation [-]; +inf = never breaks
   double break_elongation = std::numeric_limits<double>::infinity();
   bool broken = false;
@@ -69,7 +69,11 @@ class SpringNetwork {
   /// Springs broken since construction (or resetBrokenCount()).
   std::size_t brokenCount() const { return broken_total_; }
   void resetBrokenCount() { broken_total_ = 0; }
-  void clear() { springs_.clear(); broken_ = 0; broken_total_ = 0; }
+  void clear() {
+    springs_.clear();
+    broken_ = 0;
+    broken_total_ = 0;
+  }
 
  private:
   std::vector<Spring> springs_;
