@@ -17,6 +17,7 @@
 #include "particle_organ_model/core/layers.hpp"
 #include "particle_organ_model/core/mesh_boundary.hpp"
 #include "particle_organ_model/core/mesh_io.hpp"
+#include "particle_organ_model/core/rtstruct.hpp"
 #include "particle_organ_model/core/model_io.hpp"
 #include "particle_organ_model/core/reconstruction.hpp"
 
@@ -30,7 +31,7 @@ namespace core = particle_organ_model::core;
 const char* kUsage =
     "usage: organ_tool reconstruct INPUT [--units mm|cm|m] [--roi NAME] [--layers FILE.yaml]\n"
     "                              [--precision METRES] [--seed N] [--threads T] [--out FILE]\n"
-    "                              [--json] [--quiet]\n"
+    "                              [--surface-out FILE] [--json] [--quiet]\n"
     "\n"
     "Fills the closed boundary INPUT with layered particles (nucleus, derm, skin; Jaillet et al.,\n"
     "section 2) and prints the quality report.\n"
@@ -50,6 +51,8 @@ const char* kUsage =
     "  --seed N         random seed (default 1); the same seed gives the same model\n"
     "  --threads T      worker threads (default 1); the result does not depend on T\n"
     "  --out FILE       write the model: .pom (native, reloadable), .ply or .csv (particles)\n"
+    "  --surface-out F  also write the boundary surface mesh (.stl .obj .ply .off) in --units\n"
+    "                   (default mm), e.g. to mesh the same surface with tetgen\n"
     "  --json           print the report as one JSON object on stdout\n"
     "  --quiet          no progress on stderr\n";
 
@@ -85,11 +88,23 @@ core::BoundaryPtr openBoundary(const std::string& input, const std::string& unit
   struct stat st;
   const bool is_file = ::stat(input.c_str(), &st) == 0;
   if (is_file) {
-    if (!roi.empty()) {
-      throw core::InvalidArgument("--roi " + roi + ": DICOM RTSTRUCT input is not in this build");
-    }
     if (!S_ISREG(st.st_mode)) {
       throw core::Error(core::ErrorCode::kFileNotFound, "INPUT " + input + " is not a file");
+    }
+    if (!roi.empty() || core::looksLikeDicom(input)) {
+      if (roi.empty()) {
+        std::string names;
+        for (const auto& info : core::listRtStructRois(input)) {
+          names += (names.empty() ? "" : ", ") + info.name;
+        }
+        throw core::InvalidArgument("INPUT " + input + " is DICOM: give --roi NAME (ROIs: " +
+                                    names + ")");
+      }
+      const core::RtStructRoi r = core::readRtStructRoi(input, roi);
+      core::ContourBoundaryOptions options;
+      options.name = roi;
+      *source_units = "mm";  // DICOM patient coordinates
+      return std::make_shared<core::ContourBoundary>(core::contourStackFromRoi(r), options);
     }
     core::MeshLoadOptions options;
     if (!units.empty()) options.read.units = core::parseLengthUnit(units);
@@ -110,7 +125,7 @@ core::BoundaryPtr openBoundary(const std::string& input, const std::string& unit
 }
 
 int runReconstruct(const Args& args) {
-  std::string input, units, roi, layers_file, out;
+  std::string input, units, roi, layers_file, out, surface_out;
   bool json = false, quiet = false;
   core::ReconstructionOptions options;
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -141,6 +156,8 @@ int runReconstruct(const Args& args) {
       options.threads = static_cast<int>(parseInteger(a, next(), 1, 256));
     } else if (a == "--out") {
       out = next();
+    } else if (a == "--surface-out") {
+      surface_out = next();
     } else if (a == "--json") {
       json = true;
     } else if (a == "--quiet") {
@@ -195,6 +212,10 @@ int runReconstruct(const Args& args) {
   rec.source = input + " (" + boundary->describe() + ")";
   rec.units = source_units;
   if (!out.empty()) core::writeModelFile(rec, out);
+  if (!surface_out.empty()) {
+    core::writeMeshFile(surface_out, rec.surface,
+                        units.empty() ? core::LengthUnit::kMillimetre : core::parseLengthUnit(units));
+  }
 
   const core::QualityReport& q = rec.report;
   if (json) {

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <memory>
 
+#include "particle_organ_model/core/contour_stack.hpp"
+#include "particle_organ_model/core/implicit_spec.hpp"
 #include "recon_test_shapes.hpp"
 
 namespace particle_organ_model {
@@ -164,6 +166,71 @@ TEST(Reconstruction, ProgressIsReported) {
   EXPECT_GT(calls, 3);
   EXPECT_TRUE(monotone);
   EXPECT_EQ(last_layer, 2);
+}
+
+
+TEST(Reconstruction, YShapedVesselFillsEveryBranch) {
+  // A trunk along z and two branches at +-35 degrees from its top (CSG union of capsules).
+  const std::string spec =
+      "union(capsule:r=0.012,length=0.06,center=0;0;-0.03"
+      " | capsule:r=0.009,length=0.05,axis=0;1;0,angle_deg=35,center=0.0143;0;0.0205"
+      " | capsule:r=0.009,length=0.05,axis=0;1;0,angle_deg=-35,center=-0.0143;0;0.0205)";
+  const BoundaryPtr vessel = parseShape(spec);
+  ReconstructionOptions o = coarse(0.003);
+  const OrganReconstruction rec = reconstruct(vessel, o);
+  std::cout << rec.report.toText();
+  EXPECT_EQ(rec.report.outside, 0u);
+  EXPECT_EQ(rec.report.protruding, 0u);
+  // The concave creases where the capsules meet leave gaps slightly above the tolerance between
+  // the refinement samples (a known weakness, see docs/recon.md); the bulk is covered.
+  EXPECT_LE(rec.report.coverage_max, 1.25 * o.precision);
+  EXPECT_LE(rec.report.coverage_p95, 0.75 * o.precision);
+  for (std::size_t i = 0; i < rec.particles.size(); ++i) {
+    EXPECT_LE(vessel->signedDistance(rec.particles.position[i]),
+              -0.99 * rec.particles.radius[i]);
+  }
+  // Particles near the tips of the trunk and of both branches.
+  const Vec3 tips[] = {Vec3(0, 0, -0.06), Vec3(0.0287, 0, 0.041), Vec3(-0.0287, 0, 0.041)};
+  for (const Vec3& tip : tips) {
+    int near = 0;
+    for (const Vec3& p : rec.particles.position) near += (p - tip).norm() < 0.02;
+    EXPECT_GT(near, 5) << tip.transpose();
+  }
+  EXPECT_GT(rec.report.filled_fraction, 0.35);
+}
+
+TEST(Reconstruction, ContourStackFillsLikeTheShape) {
+  // Circular contours of a sphere of radius 4 cm every 4 mm (CT-like slices).
+  const double R = 0.04;
+  std::vector<std::vector<Vec3>> polygons;
+  for (double z = -R + 0.002; z < R; z += 0.004) {
+    const double rho = std::sqrt(R * R - z * z);
+    std::vector<Vec3> poly;
+    for (int k = 0; k < 48; ++k) {
+      const double a = 2.0 * M_PI * k / 48;
+      poly.emplace_back(rho * std::cos(a), rho * std::sin(a), z);
+    }
+    polygons.push_back(poly);
+  }
+  auto stack = std::make_shared<ContourBoundary>(ContourStack::fromPolygons(polygons));
+  ReconstructionOptions o = coarse(0.004);
+  const OrganReconstruction rec = reconstruct(stack, o);
+  std::cout << rec.report.toText();
+  EXPECT_EQ(rec.report.outside, 0u);
+  EXPECT_LE(rec.report.coverage_max, o.precision * 1.0001);
+  std::vector<double> dmin(3, 1e9), dmax(3, -1e9);
+  for (std::size_t i = 0; i < rec.particles.size(); ++i) {
+    const double d = -stack->signedDistance(rec.particles.position[i]);
+    EXPECT_GE(d, 0.99 * rec.particles.radius[i]);
+    const int l = rec.particles.layer[i];
+    dmin[l] = std::min(dmin[l], d);
+    dmax[l] = std::max(dmax[l], d);
+  }
+  EXPECT_GT(dmin[1], dmax[2]);
+  if (rec.report.layers[0].count > 0) {
+    EXPECT_GT(dmin[0], dmax[1]);
+  }
+  EXPECT_GT(rec.report.filled_fraction, 0.35);
 }
 
 }  // namespace
