@@ -14,9 +14,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string text(reinterpret_cast<const char*>(data) + 1, size - 1);
   try {
     switch (data[0] % 3) {
-      case 0: core::parseScene(text, "fuzz.yaml", "/nonexistent"); break;
-      case 1: core::parseMotion(text, "/nonexistent"); break;
-      default: core::parseRespiration(text, "/nonexistent"); break;
+      case 0:
+        core::parseScene(text, "fuzz.yaml", "/nonexistent");
+        break;
+      case 1:
+        core::parseMotion(text, "/nonexistent");
+        break;
+      default:
+        core::parseRespiration(text, "/nonexistent");
+        break;
     }
   } catch (const core::Error&) {
   }

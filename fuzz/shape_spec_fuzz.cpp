@@ -6,6 +6,7 @@
 #include <string>
 
 #include "fuzz_common.hpp"
+#include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/implicit_spec.hpp"
 
 namespace core = particle_organ_model::core;

@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include "particle_organ_model/core/bounded_read.hpp"
+
 namespace particle_organ_model {
 namespace core {
 
@@ -261,11 +263,9 @@ std::vector<Layer> parseLayersYaml(const std::string& text, const std::string& s
 }
 
 std::vector<Layer> loadLayersYaml(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(ErrorCode::kFileNotFound, "layer file not found: " + path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parseLayersYaml(ss.str(), path);
+  const auto text = readRegularFile(path, kMaxTextFileBytes, "layer file");
+  if (!text) throw Error(ErrorCode::kFileNotFound, "layer file not found: " + path);
+  return parseLayersYaml(*text, path);
 }
 
 }  // namespace core

@@ -10,6 +10,8 @@
 #include <iomanip>
 #include <sstream>
 
+#include "particle_organ_model/core/bounded_read.hpp"
+
 namespace particle_organ_model {
 namespace core {
 
@@ -433,11 +435,10 @@ void saveModel(const OrganReconstruction& model, const std::string& path) {
 }
 
 OrganReconstruction loadModel(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(ErrorCode::kFileNotFound, "model file not found: " + path);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return decodeModel(ss.str(), path);
+  // Size bounded before reading (a device or a huge file must not exhaust memory).
+  const auto bytes = readRegularFile(path, kMaxModelFileBytes, "model file");
+  if (!bytes) throw Error(ErrorCode::kFileNotFound, "model file not found: " + path);
+  return decodeModel(*bytes, path);
 }
 
 void exportPly(const OrganReconstruction& m, std::ostream& out) {

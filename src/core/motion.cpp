@@ -5,6 +5,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "particle_organ_model/core/bounded_read.hpp"
+
 namespace particle_organ_model {
 namespace core {
 namespace {
@@ -33,8 +35,9 @@ double interpolate(const Seq& s, double t) {
 }
 
 std::vector<std::pair<double, double>> readTrace(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path + ": cannot open respiration trace");
+  const auto text = readRegularFile(path, kMaxTextFileBytes, "respiration trace");
+  if (!text) throw ConfigError(path + ": cannot open respiration trace");
+  std::istringstream in(*text);
   std::vector<std::pair<double, double>> out;
   std::string line;
   int lineno = 0;

@@ -10,6 +10,8 @@
 #include <set>
 #include <sstream>
 
+#include "particle_organ_model/core/bounded_read.hpp"
+
 namespace particle_organ_model {
 namespace core {
 namespace {
@@ -667,11 +669,9 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
 }
 
 SceneConfig loadScene(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path + ": cannot open scene file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parseScene(ss.str(), baseName(path), dirOf(path));
+  const auto text = readRegularFile(path, kMaxTextFileBytes, "scene file");
+  if (!text) throw ConfigError(path + ": cannot open scene file");
+  return parseScene(*text, baseName(path), dirOf(path));
 }
 
 MotionConfig parseMotion(const std::string& yaml_text, const std::string& base_dir) {

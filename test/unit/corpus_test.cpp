@@ -7,13 +7,12 @@
 // unknown) are reported as skipped with the reason; so are entries marked `pending:OWNER` whose
 // outcome is not yet the expected one (the skip message says what happened instead).
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
@@ -62,7 +61,9 @@ struct Entry {
 };
 
 // gtest prints a parameter with this (instead of its bytes).
-void PrintTo(const Entry& e, std::ostream* os) { *os << e.id << " (manifest line " << e.line << ")"; }
+void PrintTo(const Entry& e, std::ostream* os) {
+  *os << e.id << " (manifest line " << e.line << ")";
+}
 
 std::vector<std::string> splitTabs(const std::string& line) {
   std::vector<std::string> out;
@@ -384,6 +385,7 @@ const auto* const kEnvironment = ::testing::AddGlobalTestEnvironment(new Generat
 /// The file path (or literal text) an entry's input stands for.
 std::string inputPath(const Entry& e) {
   if (e.input.rfind("gen:", 0) == 0) return GeneratedInputs::dir() + "/" + e.input.substr(4);
+  if (!e.input.empty() && e.input[0] == '/') return e.input;  // a device (/dev/zero)
   return kCorpusDir + "/" + e.input;
 }
 
@@ -444,29 +446,31 @@ std::string joined(const std::vector<std::string>& lines) {
 }
 #endif
 
-
 Outcome runCore(const Entry& e) {
   const std::string& x = e.entry;
-  if (x == "scene") return catching([&] {
+  if (x == "scene")
+    return catching([&] {
       core::loadScene(inputPath(e));
       return std::string();
     });
-  if (x == "layers") return catching([&] {
+  if (x == "layers")
+    return catching([&] {
       core::loadLayersYaml(inputPath(e));
       return std::string();
     });
-  if (x == "shape") return catching([&] {
-      return core::parseShape(inputText(e))->describe();
-    });
-  if (x == "model") return catching([&] {
+  if (x == "shape") return catching([&] { return core::parseShape(inputText(e))->describe(); });
+  if (x == "model")
+    return catching([&] {
       const auto m = core::loadModel(inputPath(e));
       return std::to_string(m.particles.size()) + " particles";
     });
-  if (x == "plausible") return catching([&] {
+  if (x == "plausible")
+    return catching([&] {
       core::requirePlausibleOrganSize(*core::parseShape(inputText(e)), e.id);
       return std::string();
     });
-  if (x == "recon") return catching([&] {
+  if (x == "recon")
+    return catching([&] {
       core::ReconstructionOptions o;
       for (const auto& [k, v] : keyValues(e.args)) {
         if (k == "precision") {
@@ -526,8 +530,7 @@ ProcessResult runProcess(const std::vector<std::string>& argv, double timeout_s 
     r.err = std::string("posix_spawn failed: ") + std::strerror(rc);
     return r;
   }
-  const auto deadline =
-      std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   int status = 0;
   while (true) {
     const pid_t w = waitpid(pid, &status, WNOHANG);
@@ -617,20 +620,21 @@ class Corpus : public ::testing::TestWithParam<Entry> {};
 
 TEST_P(Corpus, ExactOutcome) {
   const Entry& e = GetParam();
-  ASSERT_NE(e.entry, "<malformed manifest line>") << "manifest line " << e.line
-                                                  << " does not have 7 TAB-separated columns";
+  ASSERT_NE(e.entry, "<malformed manifest line>")
+      << "manifest line " << e.line << " does not have 7 TAB-separated columns";
   const Outcome o = isToolEntry(e) ? runTool(e) : runCore(e);
   if (!o.skip.empty()) GTEST_SKIP() << o.skip;
   RecordProperty("outcome", o.code + ": " + o.message);
-  if (std::getenv("POM_CORPUS_VERBOSE")) std::cout << "  -> " << o.code << ": " << o.message << "\n";
+  if (std::getenv("POM_CORPUS_VERBOSE"))
+    std::cout << "  -> " << o.code << ": " << o.message << "\n";
   const bool code_ok = o.code == e.expect;
   const bool message_ok = e.message == "-" || o.message.find(e.message) != std::string::npos;
   if (e.status.rfind("pending", 0) == 0 && !(code_ok && message_ok)) {
     GTEST_SKIP() << e.status << "\n  now: " << o.code << ": " << o.message;
   }
   EXPECT_EQ(o.code, e.expect) << e.id << " (" << e.entry << " " << e.input << "): " << o.message;
-  EXPECT_TRUE(message_ok) << e.id << ": the message does not contain '" << e.message
-                          << "':\n  " << o.message;
+  EXPECT_TRUE(message_ok) << e.id << ": the message does not contain '" << e.message << "':\n  "
+                          << o.message;
 }
 
 std::string entryName(const ::testing::TestParamInfo<Entry>& info) {
@@ -645,17 +649,10 @@ INSTANTIATE_TEST_SUITE_P(Manifest, Corpus, ::testing::ValuesIn(manifest()), entr
 TEST(CorpusManifest, IdsUniqueAndInputsExist) {
   std::set<std::string> ids;
   ASSERT_GT(manifest().size(), 50u);
-  const std::set<std::string> codes = {"OK",
-                                       "INVALID_ARGUMENT",
-                                       "FILE_NOT_FOUND",
-                                       "ACCESS_DENIED",
-                                       "PARSE_ERROR",
-                                       "MESH_DEFECT",
-                                       "LIMIT_EXCEEDED",
-                                       "NUMERICAL_ERROR",
-                                       "BUSY",
-                                       "CONFIG_ERROR",
-                                       "NOT_FOUND"};
+  const std::set<std::string> codes = {
+      "OK",          "INVALID_ARGUMENT", "FILE_NOT_FOUND", "ACCESS_DENIED",
+      "PARSE_ERROR", "MESH_DEFECT",      "LIMIT_EXCEEDED", "NUMERICAL_ERROR",
+      "BUSY",        "CONFIG_ERROR",     "NOT_FOUND"};
   for (const Entry& e : manifest()) {
     EXPECT_TRUE(ids.insert(e.id).second) << "duplicate id " << e.id;
     EXPECT_TRUE(codes.count(e.expect)) << e.id << ": unknown expected code " << e.expect;
@@ -663,7 +660,7 @@ TEST(CorpusManifest, IdsUniqueAndInputsExist) {
     if (e.input.rfind("gen:", 0) == 0) {
       EXPECT_TRUE(generators().count(e.input.substr(4))) << e.id << ": no generator";
     } else if (e.entry != "shape" && e.entry != "recon" && e.entry != "plausible" &&
-               e.input != "-" && e.input.rfind("nonexistent/", 0) != 0) {
+               e.input != "-" && e.input.rfind("nonexistent/", 0) != 0 && e.input[0] != '/') {
       EXPECT_TRUE(fs::exists(kCorpusDir + "/" + e.input)) << e.id << ": " << e.input;
     }
   }
