@@ -38,6 +38,10 @@
 #include "particle_organ_model/core/reconstruction.hpp"
 #include "particle_organ_model/core/scene.hpp"
 
+#if __has_include("particle_organ_model/core/rtstruct.hpp")
+#include "particle_organ_model/core/rtstruct.hpp"
+#define POM_CORPUS_HAVE_RTSTRUCT 1
+#endif
 #if __has_include("particle_organ_model/core/mesh_boundary.hpp")
 #include "particle_organ_model/core/mesh_boundary.hpp"
 #define POM_CORPUS_HAVE_MESH 1
@@ -359,6 +363,60 @@ const std::map<std::string, Generator>& generators() {
   return g;
 }
 
+#ifdef POM_CORPUS_HAVE_RTSTRUCT
+/// A square contour of side `side` [m] in the plane z, optionally as a bow tie (self-crossing).
+std::vector<core::Vec3> squareContour(double side, double z, bool bow_tie = false) {
+  const double h = side / 2;
+  if (bow_tie) return {{-h, -h, z}, {h, h, z}, {h, -h, z}, {-h, 0.3 * h, z}};  // AB crosses CD
+  return {{-h, -h, z}, {h, -h, z}, {h, h, z}, {-h, h, z}};
+}
+
+/// RTSTRUCT files, written with shapes' writer (which the reader must read back).
+const std::map<std::string, std::function<void(const std::string&)>>& fileGenerators() {
+  static const std::map<std::string, std::function<void(const std::string&)>> g = {
+      {"rtstruct_two_rois.dcm",
+       [](const std::string& path) {
+         core::RtStructureSet set;
+         core::RtStructRoi liver, kidney;
+         liver.number = 1;
+         liver.name = "liver";
+         kidney.number = 2;
+         kidney.name = "kidney";
+         for (int k = 0; k < 5; ++k) {
+           liver.contours.push_back(squareContour(0.12, 0.005 * k));
+           kidney.contours.push_back(squareContour(0.05, 0.003 * k));
+         }
+         set.rois = {liver, kidney};
+         core::writeRtStruct(path, set);
+       }},
+      {"rtstruct_self_intersecting.dcm",
+       [](const std::string& path) {
+         core::RtStructureSet set;
+         core::RtStructRoi liver;
+         liver.number = 1;
+         liver.name = "liver";
+         for (int k = 0; k < 5; ++k)
+           liver.contours.push_back(squareContour(0.12, 0.005 * k, k == 2));
+         set.rois = {liver};
+         core::writeRtStruct(path, set);
+       }},
+      {"rtstruct_truncated.dcm",
+       [](const std::string& path) {
+         core::RtStructureSet set;
+         core::RtStructRoi liver;
+         liver.number = 1;
+         liver.name = "liver";
+         for (int k = 0; k < 5; ++k) liver.contours.push_back(squareContour(0.12, 0.005 * k));
+         set.rois = {liver};
+         core::writeRtStruct(path, set);
+         const std::string bytes = readFile(path);
+         writeFile(path, bytes.substr(0, bytes.size() * 2 / 3));
+       }},
+  };
+  return g;
+}
+#endif
+
 /// Directory of the generated inputs (created once per process, removed at exit).
 class GeneratedInputs : public ::testing::Environment {
  public:
@@ -369,10 +427,14 @@ class GeneratedInputs : public ::testing::Environment {
     ASSERT_NE(d, nullptr);
     dir_ = d;
     for (const auto& [name, make] : generators()) writeFile(dir_ + "/" + name, make());
+#ifdef POM_CORPUS_HAVE_RTSTRUCT
+    for (const auto& [name, make] : fileGenerators()) make(dir_ + "/" + name);
+#endif
+    if (std::getenv("POM_CORPUS_KEEP")) std::cout << "corpus: generated inputs in " << dir_ << "\n";
   }
   void TearDown() override {
     std::error_code ec;
-    if (!dir_.empty()) fs::remove_all(dir_, ec);
+    if (!dir_.empty() && !std::getenv("POM_CORPUS_KEEP")) fs::remove_all(dir_, ec);
   }
 
  private:
@@ -484,6 +546,20 @@ Outcome runCore(const Entry& e) {
       const auto r = core::reconstruct(core::parseShape(inputText(e)), o);
       return std::to_string(r.particles.size()) + " particles";
     });
+  if (x == "rtstruct") {
+#ifdef POM_CORPUS_HAVE_RTSTRUCT
+    return catching([&] {
+      const auto kv = keyValues(e.args);
+      const auto roi = core::readRtStructRoi(inputPath(e), kv.count("roi") ? kv.at("roi") : "");
+      const core::ContourStack stack = core::contourStackFromRoi(roi);
+      return std::to_string(stack.totalPolygons()) + " contours";
+    });
+#else
+    Outcome o;
+    o.skip = "the RTSTRUCT reader (core/rtstruct.hpp) is not in this build yet";
+    return o;
+#endif
+  }
   if (x == "mesh" || x == "mesh_plausible") {
 #ifdef POM_CORPUS_HAVE_MESH
     return catching([&] {
@@ -658,7 +734,12 @@ TEST(CorpusManifest, IdsUniqueAndInputsExist) {
     EXPECT_TRUE(codes.count(e.expect)) << e.id << ": unknown expected code " << e.expect;
     EXPECT_TRUE(e.status == "ok" || e.status.rfind("pending:", 0) == 0) << e.id;
     if (e.input.rfind("gen:", 0) == 0) {
-      EXPECT_TRUE(generators().count(e.input.substr(4))) << e.id << ": no generator";
+      const std::string name = e.input.substr(4);
+      bool known = generators().count(name) > 0;
+#ifdef POM_CORPUS_HAVE_RTSTRUCT
+      known = known || fileGenerators().count(name) > 0;
+#endif
+      EXPECT_TRUE(known || name.rfind("rtstruct_", 0) == 0) << e.id << ": no generator";
     } else if (e.entry != "shape" && e.entry != "recon" && e.entry != "plausible" &&
                e.input != "-" && e.input.rfind("nonexistent/", 0) != 0 && e.input[0] != '/') {
       EXPECT_TRUE(fs::exists(kCorpusDir + "/" + e.input)) << e.id << ": " << e.input;
