@@ -958,10 +958,7 @@ class Filler {
         ++candidates_;
         const bool centred = centreInHole(&cand, skin);
         if (!centred) continue;
-        // Later passes accept more overlap (up to 1.5 x): the holes left are the tight ones, and
-        // the soft core pushes the neighbours apart stably.
-        const double tol = std::min(0.45, o_.refine_overlap_tolerance * (1.0 + 0.1 * pass));
-        if (!isFree(cand, skin, tol)) continue;
+        if (!isFree(cand, skin, o_.refine_overlap_tolerance)) continue;
         const double depth = -b_.signedDistance(cand);
         if (!inBand(depth, skin)) continue;
         addParticle(cand, skin, depth);

@@ -94,7 +94,7 @@ struct ReconstructionOptions {
   /// 0 disables sleeping.
   double sleep_threshold = 1e-3;
   std::size_t coverage_samples = 0;   ///< 0 = automatic (about 8 per skin particle footprint)
-  int refinement_passes = 8;          ///< precision-criterion passes at most
+  int refinement_passes = 6;          ///< precision-criterion passes at most
   double refine_overlap_tolerance = 0.3;  ///< accepted overlap of a refinement particle
   /// A refinement sample is uncovered when its gap exceeds refine_threshold * tolerance
   /// (< 1 so that the points between samples meet the tolerance too).
