@@ -59,6 +59,20 @@ void guard(const char* what, Body&& body) {
   }
 }
 
+// The World lock as taken by callbacks: announced, so that the simulation thread lets it through.
+class CallbackLock {
+ public:
+  CallbackLock(std::mutex& m, std::atomic<int>& waiters) : waiters_(waiters) {
+    ++waiters_;
+    lock_ = std::unique_lock<std::mutex>(m);
+    --waiters_;
+  }
+
+ private:
+  std::atomic<int>& waiters_;
+  std::unique_lock<std::mutex> lock_;
+};
+
 // RAII: marks an organ busy for the time of a reconstruction.
 class BusyGuard {
  public:
@@ -174,7 +188,7 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
 
   // Reports of the organs reconstructed at start, latched.
   {
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     for (const auto& name : world_->organNames()) {
       try {
         report_pub_.publish(toMessage(world_->organReconstruction(name).report, name,
@@ -269,6 +283,9 @@ void OrganModelNode::simulationLoop() {
         report = world_->step();
         applied_respiration_stamp_ = pending;
       }
+      // A callback waiting for the World goes first (std::mutex is not fair: re-locking at once
+      // would starve the publisher and the services while the simulation runs behind).
+      while (lock_waiters_.load() > 0 && !stop_) std::this_thread::yield();
       ++steps_;
       substeps_ += static_cast<std::uint64_t>(std::max(report.substeps, 1));
       if (report.refused_steps > 0 || !report.ok) {
@@ -295,7 +312,7 @@ OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
   const bool want_surfaces = surfaces_pub_.getNumSubscribers() > 0 ||
                              (options_.publish_markers && markers_pub_.getNumSubscribers() > 0);
   const bool want_obstacles = options_.publish_markers && markers_pub_.getNumSubscribers() > 0;
-  std::lock_guard<std::mutex> lock(world_mutex_);
+  CallbackLock lock(world_mutex_, lock_waiters_);
   s.stamp = ::ros::Time::now();
   s.sim_time = world_->time();
   s.amplitude = world_->respirationAmplitude();
@@ -344,7 +361,7 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
     if (markers_out) {
       bool reset = false;
       {
-        std::lock_guard<std::mutex> lock(world_mutex_);
+        CallbackLock lock(world_mutex_, lock_waiters_);
         reset = markers_need_reset_;
         markers_need_reset_ = false;
       }
@@ -388,7 +405,7 @@ void OrganModelNode::followTfTimer(const ::ros::TimerEvent&) {
       pose.position.z = t.transform.translation.z;
       pose.orientation = t.transform.rotation;
       const core::Isometry3 iso = toIsometry(pose, "tf " + frame);
-      std::lock_guard<std::mutex> lock(world_mutex_);
+      CallbackLock lock(world_mutex_, lock_waiters_);
       world_->setObstaclePose(obstacle, iso);
     });
   }
@@ -401,7 +418,7 @@ void OrganModelNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& statu
   double sim_time = 0.0;
   std::size_t particles = 0;
   {
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     sim_time = world_->time();
     particles = world_->particles().size();
   }
@@ -447,7 +464,7 @@ void OrganModelNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& statu
 void OrganModelNode::respirationCallback(const msgs::RespirationSample::ConstPtr& msg) {
   guard("RESPIRATION", [&] {
     const RespirationInput in = fromMessage(*msg);
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     // Samples are applied at the simulated time they arrive (the live driver
     // holds the latest).
     // The driver keeps samples with increasing times only: while no step has advanced the clock
@@ -474,7 +491,7 @@ void OrganModelNode::obstaclePosesCallback(const msgs::NamedPoseArray::ConstPtr&
       const core::Isometry3 to_patient = tf2::transformToEigen(t);
       for (auto& p : poses) p.pose = to_patient * p.pose;
     }
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     for (const auto& p : poses) world_->setObstaclePose(p.name, p.pose);
   });
 }
@@ -527,7 +544,7 @@ msgs::ReconstructionReport OrganModelNode::reconstruct(const ReconstructRequest&
                  p.layer_name.c_str(), p.phase.c_str(), p.particles, 100.0 * p.fraction);
       });
   {
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     const std::size_t others = world_->particles().size();
     if (others + rec.particles.size() > static_cast<std::size_t>(options_.max_particles)) {
       throw core::LimitExceeded(
@@ -579,7 +596,7 @@ bool OrganModelNode::reconstructService(msgs::Reconstruct::Request& req,
 bool OrganModelNode::setObstacleMotionService(msgs::SetObstacleMotion::Request& req,
                                               msgs::SetObstacleMotion::Response& res) {
   return answer("SET_OBSTACLE_MOTION", res, [&] {
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     world_->setObstacleMotion(req.obstacle, req.motion_yaml);
     res.message = "motion of '" + req.obstacle + "' set";
   });
@@ -588,7 +605,7 @@ bool OrganModelNode::setObstacleMotionService(msgs::SetObstacleMotion::Request& 
 bool OrganModelNode::setRespirationService(msgs::SetRespiration::Request& req,
                                            msgs::SetRespiration::Response& res) {
   return answer("SET_RESPIRATION", res, [&] {
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     world_->setRespiration(req.driver_yaml);
     res.message = "respiration driver set";
   });
@@ -602,7 +619,7 @@ bool OrganModelNode::addParticlesService(msgs::AddParticles::Request& req,
       throw core::InvalidArgument("region_radius must be finite and > 0");
     }
     if (req.count <= 0) throw core::InvalidArgument("count must be > 0");
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     if (static_cast<std::int64_t>(world_->particles().size()) + req.count >
         options_.max_particles) {
       throw core::LimitExceeded("adding " + std::to_string(req.count) +
@@ -623,7 +640,7 @@ bool OrganModelNode::removeParticlesService(msgs::RemoveParticles::Request& req,
       throw core::InvalidArgument("region_radius must be finite and > 0");
     }
     if (req.count <= 0) throw core::InvalidArgument("count must be > 0");
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     res.changed = world_->removeParticles(req.organ, where, req.region_radius, req.count);
     markers_need_reset_ = true;
     res.message = "removed " + std::to_string(res.changed) + " particles from '" + req.organ + "'";
@@ -633,7 +650,7 @@ bool OrganModelNode::removeParticlesService(msgs::RemoveParticles::Request& req,
 bool OrganModelNode::resetService(msgs::Reset::Request&, msgs::Reset::Response& res) {
   return answer("RESET", res, [&] {
     {
-      std::lock_guard<std::mutex> lock(world_mutex_);
+      CallbackLock lock(world_mutex_, lock_waiters_);
       world_->reset();
       // The clock is back to 0: a live respiration driver must forget the samples it was given
       // at later times (it keeps samples in time order only).
@@ -653,7 +670,7 @@ bool OrganModelNode::getModelInfoService(msgs::GetModelInfo::Request& req,
                                          msgs::GetModelInfo::Response& res) {
   return answer("GET_MODEL_INFO", res, [&] {
     if (!req.organ.empty()) organConfig(req.organ);
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     res.sim_time = world_->time();
     res.dt = world_->dt();
     res.paused = paused_;
@@ -680,7 +697,7 @@ bool OrganModelNode::saveModelService(msgs::SaveModel::Request& req,
   return answer("SAVE_MODEL", res, [&] {
     const std::string path =
         resolveAllowedPath(req.path, options_.allowed_model_dirs, PathUse::kWrite, 0);
-    std::lock_guard<std::mutex> lock(world_mutex_);
+    CallbackLock lock(world_mutex_, lock_waiters_);
     world_->save(path);
     res.message = "saved to " + path;
   });
@@ -693,7 +710,7 @@ bool OrganModelNode::loadModelService(msgs::LoadModel::Request& req,
         resolveAllowedPath(req.path, options_.allowed_model_dirs, PathUse::kRead,
                            static_cast<std::uintmax_t>(options_.max_file_bytes));
     {
-      std::lock_guard<std::mutex> lock(world_mutex_);
+      CallbackLock lock(world_mutex_, lock_waiters_);
       world_->load(path);  // validated; unchanged on throw
       markers_need_reset_ = true;
     }

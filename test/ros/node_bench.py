@@ -43,6 +43,8 @@ def main():
     ap.add_argument("--warmup", type=float, default=5.0, help="[s] after the node is up")
     ap.add_argument("--sample-rate", type=float, default=25.0, help="respiration samples [Hz]")
     ap.add_argument("--real-time", type=int, default=1)
+    ap.add_argument("--surfaces", type=int, default=1,
+                    help="0: subscribe to ~particles and ~state only (no surfaces, no markers)")
     args = ap.parse_args()
     node_bin, client_bin = find("organ_model_node"), find("node_bench_client")
     if not node_bin or not client_bin:
@@ -72,7 +74,7 @@ def main():
         sys.stdout.flush()
         client = subprocess.run([client_bin, "--pid", str(node.pid), "--seconds", str(args.seconds),
                                  "--warmup", str(args.warmup), "--sample-rate",
-                                 str(args.sample_rate)], env=env)
+                                 str(args.sample_rate), "--surfaces", str(args.surfaces)], env=env)
         return client.returncode
     finally:
         for p in reversed(procs):

@@ -87,6 +87,7 @@ int main(int argc, char** argv) {
   int pid = 0;
   double seconds = 20.0, warmup = 5.0, sample_rate = 25.0;
   std::string ns = "/organ_model";
+  bool surfaces_too = true;  // --surfaces 0: subscribe to ~particles and ~state only
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--pid") pid = std::stoi(argv[i + 1]);
@@ -94,6 +95,7 @@ int main(int argc, char** argv) {
     if (a == "--warmup") warmup = std::stod(argv[i + 1]);
     if (a == "--sample-rate") sample_rate = std::stod(argv[i + 1]);
     if (a == "--ns") ns = argv[i + 1];
+    if (a == "--surfaces") surfaces_too = std::stoi(argv[i + 1]) != 0;
   }
   ros::NodeHandle nh;
   std::atomic<bool> measuring{false};
@@ -108,14 +110,17 @@ int main(int argc, char** argv) {
   auto s1 = nh.subscribe<sensor_msgs::PointCloud2>(
       ns + "/particles", 2, [&](const sensor_msgs::PointCloud2::ConstPtr& m) { particles.add(*m); },
       ros::VoidConstPtr(), hints);
-  auto s2 = nh.subscribe<visualization_msgs::MarkerArray>(
-      ns + "/markers", 2,
-      [&](const visualization_msgs::MarkerArray::ConstPtr& m) { markers.add(*m); },
-      ros::VoidConstPtr(), hints);
-  auto s3 = nh.subscribe<particle_organ_model::OrganSurfaceArray>(
-      ns + "/surfaces", 2,
-      [&](const particle_organ_model::OrganSurfaceArray::ConstPtr& m) { surfaces.add(*m); },
-      ros::VoidConstPtr(), hints);
+  ros::Subscriber s2, s3;
+  if (surfaces_too) {
+    s2 = nh.subscribe<visualization_msgs::MarkerArray>(
+        ns + "/markers", 2,
+        [&](const visualization_msgs::MarkerArray::ConstPtr& m) { markers.add(*m); },
+        ros::VoidConstPtr(), hints);
+    s3 = nh.subscribe<particle_organ_model::OrganSurfaceArray>(
+        ns + "/surfaces", 2,
+        [&](const particle_organ_model::OrganSurfaceArray::ConstPtr& m) { surfaces.add(*m); },
+        ros::VoidConstPtr(), hints);
+  }
   auto s4 = nh.subscribe<particle_organ_model::OrganStateArray>(
       ns + "/state", 20,
       [&](const particle_organ_model::OrganStateArray::ConstPtr& m) {

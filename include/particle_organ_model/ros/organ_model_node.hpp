@@ -134,7 +134,8 @@ class OrganModelNode {
   ::ros::NodeHandle nh_;
   ::ros::NodeHandle pnh_;
 
-  mutable std::mutex world_mutex_;  ///< guards world_ and the members marked (W)
+  mutable std::mutex world_mutex_;    ///< guards world_ and the members marked (W)
+  std::atomic<int> lock_waiters_{0};  ///< callbacks waiting for world_mutex_ (the sim yields)
   std::unique_ptr<core::World> world_;
   ::ros::Time pending_respiration_stamp_;  ///< (W) latest sample pushed
   ::ros::Time applied_respiration_stamp_;  ///< (W) latest sample a step has used
