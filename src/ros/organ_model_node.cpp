@@ -201,8 +201,17 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
   }
 
   sim_thread_ = std::thread(&OrganModelNode::simulationLoop, this);
-  publish_timer_ = nh_.createTimer(::ros::Duration(1.0 / options_.publish_rate),
-                                   &OrganModelNode::publishTimer, this);
+  // The publish timer has a queue and a thread of its own: a long publication (a big model) must
+  // not keep the spinner threads of the services busy-retrying it (roscpp requeues a timer that
+  // is still running), nor wait behind a long ~reconstruct.
+  ::ros::NodeHandle publish_nh(nh_);
+  publish_nh.setCallbackQueue(&publish_queue_);
+  publish_timer_ = publish_nh.createTimer(::ros::Duration(1.0 / options_.publish_rate),
+                                          &OrganModelNode::publishTimer, this);
+  publish_thread_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "pom_publish");
+    while (!stop_ && ::ros::ok()) publish_queue_.callAvailable(::ros::WallDuration(0.1));
+  });
   if (!options_.follow_tf.empty()) {
     follow_tf_timer_ = nh_.createTimer(::ros::Duration(1.0 / options_.publish_rate),
                                        &OrganModelNode::followTfTimer, this);
@@ -221,6 +230,7 @@ OrganModelNode::~OrganModelNode() {
   stop_ = true;
   sim_wait_.notify_all();
   if (sim_thread_.joinable()) sim_thread_.join();
+  if (publish_thread_.joinable()) publish_thread_.join();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -279,6 +289,7 @@ void OrganModelNode::simulationLoop() {
       core::StepReport report;
       {
         std::lock_guard<std::mutex> lock(world_mutex_);
+        applyPendingInputs();
         const ::ros::Time pending = pending_respiration_stamp_;
         report = world_->step();
         applied_respiration_stamp_ = pending;
@@ -464,16 +475,35 @@ void OrganModelNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& statu
 void OrganModelNode::respirationCallback(const msgs::RespirationSample::ConstPtr& msg) {
   guard("RESPIRATION", [&] {
     const RespirationInput in = fromMessage(*msg);
-    CallbackLock lock(world_mutex_, lock_waiters_);
-    // Samples are applied at the simulated time they arrive (the live driver
-    // holds the latest).
-    // The driver keeps samples with increasing times only: while no step has advanced the clock
-    // (paused, or several samples within one step) the newer sample goes a nanosecond later.
-    const double t = std::max(world_->time(), last_respiration_time_ + 1e-9);
-    world_->pushRespirationSample(t, in.amplitude, in.phase);
-    last_respiration_time_ = t;
-    pending_respiration_stamp_ = msg->header.stamp;
+    // Queued, not applied here: the simulation thread applies it before its next step. Waiting
+    // for the World lock in a subscription callback would keep the other spinner threads
+    // busy-retrying the next sample (roscpp serialises the callbacks of one subscription).
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    pending_samples_.push_back({in, msg->header.stamp});
+    if (pending_samples_.size() > 1024) pending_samples_.pop_front();
   });
+}
+
+void OrganModelNode::applyPendingInputs() {
+  std::deque<PendingSample> samples;
+  {
+    std::lock_guard<std::mutex> lock(input_mutex_);
+    samples.swap(pending_samples_);
+  }
+  for (const auto& p : samples) {
+    // Applied at the current simulated time (the live driver holds the latest). The driver keeps
+    // samples with increasing times only: several samples within one step go a nanosecond apart.
+    const double t = std::max(world_->time(), last_respiration_time_ + 1e-9);
+    try {
+      world_->pushRespirationSample(t, p.input.amplitude, p.input.phase);
+    } catch (const core::Error& e) {
+      ROS_WARN_THROTTLE(1.0, "POM_RESPIRATION_REFUSED: %s: %s", core::errorCodeName(e.code()),
+                        e.what());
+      continue;
+    }
+    last_respiration_time_ = t;
+    pending_respiration_stamp_ = p.stamp;
+  }
 }
 
 void OrganModelNode::obstaclePosesCallback(const msgs::NamedPoseArray::ConstPtr& msg) {

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/static_transform_broadcaster.h>
@@ -23,6 +24,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -46,6 +48,7 @@
 #include "particle_organ_model/Trigger.h"
 #include "particle_organ_model/core/scene.hpp"
 #include "particle_organ_model/core/world.hpp"
+#include "particle_organ_model/ros/msg_conversion.hpp"
 #include "particle_organ_model/ros/node_options.hpp"
 #include "particle_organ_model/ros/reconstruct_request.hpp"
 
@@ -99,6 +102,14 @@ class OrganModelNode {
   Snapshot takeSnapshot();  ///< under world_mutex_ (taken here)
   void publishSnapshot(const Snapshot& s);
 
+  /// Respiration samples received and not yet given to the World (applied by the simulation
+  /// thread, under the World lock, before its next step).
+  struct PendingSample {
+    RespirationInput input;
+    ::ros::Time stamp;
+  };
+  void applyPendingInputs();  ///< caller holds world_mutex_
+
   // Subscriptions.
   void respirationCallback(const msgs::RespirationSample::ConstPtr& msg);
   void obstaclePosesCallback(const msgs::NamedPoseArray::ConstPtr& msg);
@@ -142,10 +153,15 @@ class OrganModelNode {
   double last_respiration_time_ = -1.0;    ///< (W) [s] simulated time of the latest sample
   bool markers_need_reset_ = true;         ///< (W) send DELETEALL with the next markers
 
+  std::mutex input_mutex_;
+  std::deque<PendingSample> pending_samples_;  ///< (input_mutex_)
+
   std::mutex busy_mutex_;
   std::set<std::string> busy_organs_;  ///< organs being reconstructed
 
-  // Simulation thread.
+  // Publishing thread (its own callback queue) and simulation thread.
+  ::ros::CallbackQueue publish_queue_;
+  std::thread publish_thread_;
   std::thread sim_thread_;
   std::atomic<bool> stop_{false};
   std::atomic<bool> paused_{false};
