@@ -1,4 +1,5 @@
 #include "particle_organ_model/core/contour_stack.hpp"
+#include "particle_organ_model/core/format.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -14,15 +15,8 @@ namespace particle_organ_model {
 namespace core {
 namespace {
 
-std::string num(double v) {
-  std::ostringstream os;
-  os.precision(6);
-  os << v;
-  return os.str();
-}
-
 std::string point3(const Vec3& p) {
-  return "(" + num(p.x()) + ", " + num(p.y()) + ", " + num(p.z()) + ")";
+  return "(" + formatNumber(p.x()) + ", " + formatNumber(p.y()) + ", " + formatNumber(p.z()) + ")";
 }
 
 double cross2(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
@@ -102,7 +96,7 @@ void ContourStackOptions::validate() const {
   }
   if (!(std::isfinite(slice_tolerance) && slice_tolerance > 0.0)) {
     throw InvalidArgument("ContourStackOptions.slice_tolerance must be finite and > 0, got " +
-                          num(slice_tolerance));
+                          formatNumber(slice_tolerance));
   }
   if (!(std::isfinite(single_slice_thickness) && single_slice_thickness >= 0.0)) {
     throw InvalidArgument("ContourStackOptions.single_slice_thickness must be finite and >= 0");
@@ -145,8 +139,8 @@ ContourStack ContourStack::fromPolygons(const std::vector<std::vector<Vec3>>& po
     if (wmax - wmin > options.slice_tolerance) {
       throw InvalidArgument("contour stack: contour " + std::to_string(i) +
                             " is not planar perpendicular to the axis " +
-                            point3(options.axis.normalized()) + ": it spans " + num(wmax - wmin) +
-                            " m along it (tolerance " + num(options.slice_tolerance) + " m)");
+                            point3(options.axis.normalized()) + ": it spans " + formatNumber(wmax - wmin) +
+                            " m along it (tolerance " + formatNumber(options.slice_tolerance) + " m)");
     }
     flat.push_back({wsum / poly.size(), std::move(p2)});
   }
@@ -184,7 +178,7 @@ void ContourStack::finish() {
     for (auto& p : s.polygons) {
       for (const Vec2& q : p) {
         if (!q.allFinite()) {
-          throw InvalidArgument("contour stack: slice at w = " + num(s.w) +
+          throw InvalidArgument("contour stack: slice at w = " + formatNumber(s.w) +
                                 " has a non-finite point");
         }
       }
@@ -216,7 +210,7 @@ void ContourStack::finish() {
   for (std::size_t k = 0; k < slices_.size(); ++k) {
     const ContourSlice& s = slices_[k];
     const std::string where =
-        "contour stack: slice " + std::to_string(k) + " (w = " + num(s.w) + " m)";
+        "contour stack: slice " + std::to_string(k) + " (w = " + formatNumber(s.w) + " m)";
     std::vector<Segment> segs;
     for (std::size_t i = 0; i < s.polygons.size(); ++i) {
       const Polygon2& p = s.polygons[i];
@@ -696,7 +690,7 @@ Aabb ContourBoundary::bounds() const {
 TriangleMesh ContourBoundary::toMesh(double resolution) const {
   if (!(std::isfinite(resolution) && resolution > 0.0)) {
     throw InvalidArgument("contour stack: toMesh resolution must be finite and > 0, got " +
-                          num(resolution));
+                          formatNumber(resolution));
   }
   Aabb box = bounds();
   const Vec3 shift = Vec3::Constant(0.1372 * resolution);
@@ -728,7 +722,7 @@ std::string ContourBoundary::describe() const {
   os << "contour stack";
   if (!options_.name.empty()) os << " '" << options_.name << "'";
   os << " (" << stack_.slices().size() << " slices, " << stack_.totalPolygons() << " contours, "
-     << stack_.totalPoints() << " points, spacing " << num(stack_.sliceSpacing()) << " m)";
+     << stack_.totalPoints() << " points, spacing " << formatNumber(stack_.sliceSpacing()) << " m)";
   return os.str();
 }
 
@@ -742,7 +736,7 @@ std::vector<std::vector<Vec3>> sliceBoundary(const Boundary& boundary,
                                              const std::vector<double>& positions, double cell,
                                              const Vec3& axis) {
   if (!(std::isfinite(cell) && cell > 0.0)) {
-    throw InvalidArgument("sliceBoundary: cell must be finite and > 0, got " + num(cell));
+    throw InvalidArgument("sliceBoundary: cell must be finite and > 0, got " + formatNumber(cell));
   }
   if (!axis.allFinite() || !(axis.norm() > 0.0)) {
     throw InvalidArgument("sliceBoundary: axis must be a finite non-zero vector");

@@ -1,4 +1,5 @@
 #include "particle_organ_model/core/implicit_shapes.hpp"
+#include "particle_organ_model/core/format.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -13,17 +14,10 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::string num(double v) {
-  std::ostringstream os;
-  os.precision(6);
-  os << v;
-  return os.str();
-}
-
 void requirePositive(const std::string& shape, const std::string& key, double v) {
   if (!std::isfinite(v)) throw InvalidArgument(shape + ": parameter '" + key + "' is not finite");
   if (!(v > 0.0)) {
-    throw InvalidArgument(shape + ": parameter '" + key + "' must be > 0, got " + num(v));
+    throw InvalidArgument(shape + ": parameter '" + key + "' must be > 0, got " + formatNumber(v));
   }
 }
 
@@ -219,7 +213,7 @@ double ImplicitShape::scale() const {
 TriangleMesh ImplicitShape::toMesh(double resolution) const {
   if (!(std::isfinite(resolution) && resolution > 0.0)) {
     throw InvalidArgument(typeName() + ": toMesh resolution must be finite and > 0, got " +
-                          num(resolution));
+                          formatNumber(resolution));
   }
   Aabb box = bounds();
   // Pad by two cells and shift by an odd fraction of a cell so that grid planes do not coincide
@@ -234,7 +228,7 @@ std::string ImplicitShape::parameterText() const {
   std::string s;
   for (const auto& kv : parameters()) {
     if (!s.empty()) s += " ";
-    s += kv.first + "=" + num(kv.second);
+    s += kv.first + "=" + formatNumber(kv.second);
   }
   return s;
 }
@@ -244,13 +238,13 @@ std::string ImplicitShape::describe() const {
   const std::string params = parameterText();
   if (!params.empty()) s += " " + params;
   if (!translation_.isZero(0.0)) {
-    s += " center=(" + num(translation_.x()) + ", " + num(translation_.y()) + ", " +
-         num(translation_.z()) + ")";
+    s += " center=(" + formatNumber(translation_.x()) + ", " + formatNumber(translation_.y()) + ", " +
+         formatNumber(translation_.z()) + ")";
   }
   if (!rotation_.isIdentity(1e-12)) {
     const Eigen::AngleAxisd aa(rotation_);
-    s += " axis=(" + num(aa.axis().x()) + ", " + num(aa.axis().y()) + ", " + num(aa.axis().z()) +
-         ") angle_deg=" + num(aa.angle() * 180.0 / kPi);
+    s += " axis=(" + formatNumber(aa.axis().x()) + ", " + formatNumber(aa.axis().y()) + ", " + formatNumber(aa.axis().z()) +
+         ") angle_deg=" + formatNumber(aa.angle() * 180.0 / kPi);
   }
   return s;
 }
@@ -479,10 +473,10 @@ ImplicitRoundedBox::ImplicitRoundedBox(const Vec3& size, double round, const Iso
   requirePositive("box", "y", size.y());
   requirePositive("box", "z", size.z());
   if (!std::isfinite(round)) throw InvalidArgument("box: parameter 'round' is not finite");
-  if (round < 0.0) throw InvalidArgument("box: parameter 'round' must be >= 0, got " + num(round));
+  if (round < 0.0) throw InvalidArgument("box: parameter 'round' must be >= 0, got " + formatNumber(round));
   if (round > 0.5 * size.minCoeff()) {
-    throw InvalidArgument("box: parameter 'round' = " + num(round) +
-                          " exceeds half the smallest edge (" + num(0.5 * size.minCoeff()) + ")");
+    throw InvalidArgument("box: parameter 'round' = " + formatNumber(round) +
+                          " exceeds half the smallest edge (" + formatNumber(0.5 * size.minCoeff()) + ")");
   }
   inner_half_ = (0.5 * size_ - Vec3::Constant(round_)).cwiseMax(0.0);
 }
@@ -531,7 +525,7 @@ ImplicitCapsule::ImplicitCapsule(double r, double length, const Isometry3& pose)
   requirePositive("capsule", "r", r);
   if (!std::isfinite(length)) throw InvalidArgument("capsule: parameter 'length' is not finite");
   if (length < 0.0) {
-    throw InvalidArgument("capsule: parameter 'length' must be >= 0, got " + num(length));
+    throw InvalidArgument("capsule: parameter 'length' must be >= 0, got " + formatNumber(length));
   }
 }
 ImplicitShapePtr ImplicitCapsule::withPose(const Isometry3& pose) const {
@@ -564,8 +558,8 @@ ImplicitTorus::ImplicitTorus(double major_radius, double minor_radius, const Iso
   requirePositive("torus", "R", major_radius);
   requirePositive("torus", "r", minor_radius);
   if (minor_radius >= major_radius) {
-    throw InvalidArgument("torus: minor radius r = " + num(minor_radius) +
-                          " must be < major radius R = " + num(major_radius) +
+    throw InvalidArgument("torus: minor radius r = " + formatNumber(minor_radius) +
+                          " must be < major radius R = " + formatNumber(major_radius) +
                           " (only ring tori are supported)");
   }
 }
@@ -609,7 +603,7 @@ ImplicitSuperquadric::ImplicitSuperquadric(double a, double b, double c, double 
     }
     if (kv.second < 0.05 || kv.second > 2.0) {
       throw InvalidArgument(std::string("superquadric: parameter '") + kv.first +
-                            "' = " + num(kv.second) + " is outside [0.05, 2] (the convex range)");
+                            "' = " + formatNumber(kv.second) + " is outside [0.05, 2] (the convex range)");
     }
   }
   const int n_eta = 32, n_omega = 64;

@@ -1,4 +1,5 @@
 #include "particle_organ_model/core/layers.hpp"
+#include "particle_organ_model/core/format.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -17,16 +18,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
-
 void requireFinitePositive(double v, const std::string& key) {
   if (!std::isfinite(v) || v <= 0.0) {
-    throw ConfigError(key + ": must be finite and > 0 (got " + num(v) + ")");
+    throw ConfigError(key + ": must be finite and > 0 (got " + formatNumber(v) + ")");
   }
 }
 
@@ -47,23 +41,23 @@ void Layer::validate(const std::string& prefix) const {
   if (name.empty()) throw ConfigError(prefix + ".name: must not be empty");
   requireFinitePositive(radius, prefix + ".radius");
   if (!std::isfinite(mass) || mass < 0.0) {
-    throw ConfigError(prefix + ".mass: must be finite and >= 0 (got " + num(mass) + ")");
+    throw ConfigError(prefix + ".mass: must be finite and >= 0 (got " + formatNumber(mass) + ")");
   }
   if (mass == 0.0) requireFinitePositive(density, prefix + ".density");
   if (!std::isfinite(band_min) || band_min < radius * (1.0 - 1e-9)) {
-    throw ConfigError(prefix + ".band_min: must be >= the radius " + num(radius) +
-                      " m so that the particles lie inside the boundary (got " + num(band_min) +
+    throw ConfigError(prefix + ".band_min: must be >= the radius " + formatNumber(radius) +
+                      " m so that the particles lie inside the boundary (got " + formatNumber(band_min) +
                       ")");
   }
   if (std::isnan(band_max) || band_max <= band_min) {
-    throw ConfigError(prefix + ".band_max: must be > band_min " + num(band_min) + " (got " +
-                      num(band_max) + ")");
+    throw ConfigError(prefix + ".band_max: must be > band_min " + formatNumber(band_min) + " (got " +
+                      formatNumber(band_max) + ")");
   }
   requireFinitePositive(lj_n, prefix + ".lj.n");
   requireFinitePositive(lj_m, prefix + ".lj.m");
   if (lj_m <= lj_n) {
-    throw ConfigError(prefix + ".lj.m: must be greater than lj.n (m " + num(lj_m) + ", n " +
-                      num(lj_n) + ")");
+    throw ConfigError(prefix + ".lj.m: must be greater than lj.n (m " + formatNumber(lj_m) + ", n " +
+                      formatNumber(lj_n) + ")");
   }
   requireFinitePositive(lj_e, prefix + ".lj.e");
 }
@@ -90,8 +84,8 @@ void validateLayers(const std::vector<Layer>& layers) {
     }
     if (k > 0 && layers[k].band_max > layers[k - 1].band_min * (1.0 + 1e-12)) {
       throw ConfigError(prefix + ".band_max: bands must be disjoint and ordered from the inside "
-                        "out: " + num(layers[k].band_max) + " > layers[" + std::to_string(k - 1) +
-                        "].band_min " + num(layers[k - 1].band_min));
+                        "out: " + formatNumber(layers[k].band_max) + " > layers[" + std::to_string(k - 1) +
+                        "].band_min " + formatNumber(layers[k - 1].band_min));
     }
   }
   if (std::isfinite(layers[0].band_max)) {
@@ -118,7 +112,7 @@ void LayerDefaults::validate() const {
 std::vector<Layer> defaultLayers(double precision, double max_depth,
                                  const LayerDefaults& defaults) {
   if (!std::isfinite(precision) || precision <= 0.0) {
-    throw InvalidArgument("precision: must be finite and > 0 (got " + num(precision) + " m)");
+    throw InvalidArgument("precision: must be finite and > 0 (got " + formatNumber(precision) + " m)");
   }
   if (std::isnan(max_depth)) throw InvalidArgument("max_depth: NaN");
   defaults.validate();

@@ -1,6 +1,7 @@
 // Reconstruction of a volume object by layered particles (Jaillet, Shariat, Vandorpe, section 2).
 // See reconstruction.hpp for the algorithm, and docs/recon.md for the choices and figures.
 #include "particle_organ_model/core/reconstruction.hpp"
+#include "particle_organ_model/core/format.hpp"
 
 #include "particle_organ_model/core/lennard_jones.hpp"
 #include "particle_organ_model/core/parallel.hpp"
@@ -29,13 +30,6 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Cells per longest box side of the coarse signed-distance grid (deepest point, cheap bounds).
 constexpr int kDepthGridResolution = 24;
-
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
 
 // ------------------------------------------------------------------------------------------
 // Random numbers: a counter-based generator so that a candidate's numbers depend only on
@@ -282,19 +276,19 @@ struct PairParams {
 void ReconstructionOptions::validate() const {
   auto positive = [](double v, const char* key) {
     if (!std::isfinite(v) || v <= 0.0) {
-      throw ConfigError(std::string(key) + ": must be finite and > 0 (got " + num(v) + ")");
+      throw ConfigError(std::string(key) + ": must be finite and > 0 (got " + formatNumber(v) + ")");
     }
   };
   auto range = [](double v, double lo, double hi, const char* key) {
     if (!std::isfinite(v) || v < lo || v > hi) {
-      throw ConfigError(std::string(key) + ": must be in [" + num(lo) + ", " + num(hi) +
-                        "] (got " + num(v) + ")");
+      throw ConfigError(std::string(key) + ": must be in [" + formatNumber(lo) + ", " + formatNumber(hi) +
+                        "] (got " + formatNumber(v) + ")");
     }
   };
   positive(precision, "precision");
   if (!std::isfinite(coverage_tolerance) || coverage_tolerance < 0.0) {
     throw ConfigError("coverage_tolerance: must be finite and >= 0 (got " +
-                      num(coverage_tolerance) + ")");
+                      formatNumber(coverage_tolerance) + ")");
   }
   if (threads < 1 || threads > 256) throw ConfigError("threads: must be in [1, 256]");
   if (max_particles < 1) throw ConfigError("max_particles: must be >= 1");
@@ -376,23 +370,23 @@ namespace {
 
 std::vector<Layer> layersForDepth(const ReconstructionOptions& options, double depth) {
   if (!(depth > 0.0)) {
-    throw InvalidArgument("boundary: no inner point found (the deepest point is " + num(depth) +
+    throw InvalidArgument("boundary: no inner point found (the deepest point is " + formatNumber(depth) +
                           " m inside); is the surface closed and oriented outwards?");
   }
   std::vector<Layer> layers = options.layers;
   if (layers.empty()) {
     if (options.precision > depth) {
-      throw InvalidArgument("precision: " + num(options.precision) +
+      throw InvalidArgument("precision: " + formatNumber(options.precision) +
                             " m is larger than the organ (its deepest inner point is " +
-                            num(depth) + " m from the boundary)");
+                            formatNumber(depth) + " m from the boundary)");
     }
     layers = defaultLayers(options.precision, depth);
   }
   validateLayers(layers);
   if (layers.back().band_min > depth) {
     throw InvalidArgument("layers: the outermost layer's band_min " +
-                          num(layers.back().band_min) + " m is deeper than the organ (" +
-                          num(depth) + " m): no particle fits");
+                          formatNumber(layers.back().band_min) + " m is deeper than the organ (" +
+                          formatNumber(depth) + " m): no particle fits");
   }
   return layers;
 }
@@ -728,7 +722,7 @@ class Filler {
     for (int t = 0; t < nt; ++t) {
       if (bad[t]) {
         throw NumericalError("reconstruction: NaN/Inf after step " + std::to_string(steps_) +
-                             " (dt " + num(dt_) + " s); lower dt_safety");
+                             " (dt " + formatNumber(dt_) + " s); lower dt_safety");
       }
     }
     ++steps_;
