@@ -189,7 +189,8 @@ const std::vector<std::string>& knownParameterNames() {
                                                   "max_request_vertices",
                                                   "max_request_triangles",
                                                   "max_particles",
-                                                  "follow_tf"};
+                                                  "follow_tf",
+                                                  "test_hold_reconstructions"};
   return kNames;
 }
 
@@ -245,6 +246,7 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("max_request_triangles", &o.max_request_triangles);
   r.get("max_particles", &o.max_particles);
   r.get("follow_tf", &o.follow_tf);
+  r.get("test_hold_reconstructions", &o.test_hold_reconstructions);
   try {
     o.validate();
   } catch (const core::ConfigError& e) {

@@ -76,14 +76,18 @@ class CallbackLock {
 // RAII: marks an organ busy for the time of a reconstruction.
 class BusyGuard {
  public:
-  BusyGuard(std::mutex& m, std::set<std::string>& busy, const std::string& organ)
+  BusyGuard(std::mutex& m, std::set<std::string>& busy, const std::string& organ,
+            const std::uint64_t& generation)
       : m_(m), busy_(busy), organ_(organ) {
     std::lock_guard<std::mutex> lock(m_);
     if (!busy_.insert(organ_).second) {
       throw core::Error(core::ErrorCode::kBusy,
                         "organ '" + organ_ + "' is already being reconstructed");
     }
+    generation_ = generation;
   }
+  /// The release generation when the organ was marked busy (test hook).
+  std::uint64_t generation() const { return generation_; }
   ~BusyGuard() {
     std::lock_guard<std::mutex> lock(m_);
     busy_.erase(organ_);
@@ -95,6 +99,7 @@ class BusyGuard {
   std::mutex& m_;
   std::set<std::string>& busy_;
   std::string organ_;
+  std::uint64_t generation_ = 0;
 };
 
 void checkMeshSize(const shape_msgs::Mesh& mesh, const NodeOptions& o) {
@@ -181,6 +186,12 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
       p.advertiseService(kLoadModelService, &OrganModelNode::loadModelService, this));
   services_.push_back(p.advertiseService(kPauseService, &OrganModelNode::pauseService, this));
   services_.push_back(p.advertiseService(kResumeService, &OrganModelNode::resumeService, this));
+  if (options_.test_hold_reconstructions) {
+    ROS_WARN("POM_TEST_HOOK: ~test_hold_reconstructions is set: every reconstruction waits for "
+             "~test/release_reconstructions (tests only)");
+    services_.push_back(p.advertiseService("test/release_reconstructions",
+                                           &OrganModelNode::releaseReconstructionsService, this));
+  }
 
   updater_.setHardwareID("particle_organ_model");
   updater_.add("simulation", this, &OrganModelNode::diagnose);
@@ -229,6 +240,7 @@ OrganModelNode::~OrganModelNode() {
   diagnostics_timer_.stop();
   stop_ = true;
   sim_wait_.notify_all();
+  released_.notify_all();
   if (sim_thread_.joinable()) sim_thread_.join();
   if (publish_thread_.joinable()) publish_thread_.join();
 }
@@ -289,6 +301,7 @@ void OrganModelNode::simulationLoop() {
       core::StepReport report;
       {
         std::lock_guard<std::mutex> lock(world_mutex_);
+        if (paused_) break;  // checked under the lock: ~pause answers after the last step
         applyPendingInputs();
         const ::ros::Time pending = pending_respiration_stamp_;
         report = world_->step();
@@ -323,6 +336,10 @@ OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
   const bool want_surfaces = surfaces_pub_.getNumSubscribers() > 0 ||
                              (options_.publish_markers && markers_pub_.getNumSubscribers() > 0);
   const bool want_obstacles = options_.publish_markers && markers_pub_.getNumSubscribers() > 0;
+  {
+    std::lock_guard<std::mutex> busy(busy_mutex_);
+    s.reconstructing.assign(busy_organs_.begin(), busy_organs_.end());
+  }
   CallbackLock lock(world_mutex_, lock_waiters_);
   s.stamp = ::ros::Time::now();
   s.sim_time = world_->time();
@@ -361,6 +378,7 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
     msgs::OrganStateArray state =
         toMessage(s.metrics, header, s.sim_time, s.amplitude, s.phase, s.paused);
     state.respiration_stamp = s.respiration_stamp;
+    state.reconstructing = s.reconstructing;
     sensor_msgs::PointCloud2 cloud;
     const bool cloud_out = options_.publish_particles && particles_pub_.getNumSubscribers() > 0;
     if (cloud_out) cloud = toPointCloud(s.particles, header);
@@ -555,9 +573,33 @@ const core::OrganConfig& OrganModelNode::organConfig(const std::string& organ) c
   throw core::NotFound("unknown organ '" + organ + "' (organs: " + names + ")");
 }
 
-msgs::ReconstructionReport OrganModelNode::reconstruct(const ReconstructRequest& request) {
+void OrganModelNode::holdReconstruction(std::uint64_t held_at) {
+  std::unique_lock<std::mutex> lock(busy_mutex_);
+  ROS_INFO("POM_TEST_HOLD: reconstruction held until ~test/release_reconstructions");
+  // Bounded, so that a test that dies does not leave a spinner thread blocked for ever.
+  released_.wait_for(lock, std::chrono::seconds(120),
+                     [&] { return release_generation_ != held_at || stop_; });
+}
+
+bool OrganModelNode::releaseReconstructionsService(msgs::Trigger::Request&,
+                                                   msgs::Trigger::Response& res) {
+  return answer("TEST_RELEASE", res, [&] {
+    std::size_t held = 0;
+    {
+      std::lock_guard<std::mutex> lock(busy_mutex_);
+      ++release_generation_;
+      held = busy_organs_.size();
+    }
+    released_.notify_all();
+    res.message = "released " + std::to_string(held) + " reconstructions";
+  });
+}
+
+msgs::ReconstructionReport OrganModelNode::reconstruct(const ReconstructRequest& request,
+                                                       std::vector<std::string>* warnings) {
   const core::OrganConfig& config = organConfig(request.organ);
-  BusyGuard busy(busy_mutex_, busy_organs_, request.organ);
+  BusyGuard busy(busy_mutex_, busy_organs_, request.organ, release_generation_);
+  if (options_.test_hold_reconstructions) holdReconstruction(busy.generation());
   ReconstructRequest r = request;
   r.max_file_bytes = static_cast<std::uint64_t>(options_.max_file_bytes);
   r.max_triangles = static_cast<std::size_t>(options_.max_request_triangles);
@@ -572,7 +614,8 @@ msgs::ReconstructionReport OrganModelNode::reconstruct(const ReconstructRequest&
         last_log = Clock::now();
         ROS_INFO("POM_PROGRESS: %s layer %s %s: %zu particles (%.0f%%)", organ.c_str(),
                  p.layer_name.c_str(), p.phase.c_str(), p.particles, 100.0 * p.fraction);
-      });
+      },
+      warnings);
   {
     CallbackLock lock(world_mutex_, lock_waiters_);
     const std::size_t others = world_->particles().size();
@@ -615,11 +658,18 @@ bool OrganModelNode::reconstructService(msgs::Reconstruct::Request& req,
       r.file = resolveAllowedPath(req.mesh_uri, options_.allowed_mesh_dirs, PathUse::kRead,
                                   static_cast<std::uintmax_t>(options_.max_file_bytes));
     }
-    res.report = reconstruct(r);
+    std::vector<std::string> warnings;
+    res.report = reconstruct(r, &warnings);
     std::ostringstream os;
     os << "reconstructed '" << r.organ << "': " << res.report.particles << " particles in "
        << res.report.seconds << " s";
+    // The mesh was usable but repaired or imperfect (open, inside-out, duplicate or degenerate
+    // faces): the caller is told.
+    for (std::size_t i = 0; i < warnings.size(); ++i) {
+      os << (i == 0 ? "; warnings: " : "; ") << warnings[i];
+    }
     res.message = os.str();
+    if (!warnings.empty()) ROS_WARN_STREAM("POM_RECONSTRUCT_WARNING: " << res.message);
   });
 }
 
@@ -752,6 +802,9 @@ bool OrganModelNode::loadModelService(msgs::LoadModel::Request& req,
 bool OrganModelNode::pauseService(msgs::Trigger::Request&, msgs::Trigger::Response& res) {
   return answer("PAUSE", res, [&] {
     paused_ = true;
+    // A step in progress ends before the answer; none starts after it (the simulation thread
+    // checks paused_ under the World lock): the model is still from here on.
+    CallbackLock lock(world_mutex_, lock_waiters_);
     res.message = "paused";
   });
 }

@@ -15,8 +15,26 @@ namespace {
 using core::Error;
 using core::ErrorCode;
 
+/// The URI as it may appear in a message: control characters (a NUL would cut the message
+/// short, before the reason) escaped as \xHH.
+std::string printable(const std::string& uri) {
+  std::string out;
+  for (const char c : uri) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) {
+      static const char* kHex = "0123456789abcdef";
+      out += "\\x";
+      out += kHex[u >> 4];
+      out += kHex[u & 15];
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 [[noreturn]] void deny(const std::string& uri, const std::string& why) {
-  throw Error(ErrorCode::kAccessDenied, "access to '" + uri + "' denied: " + why);
+  throw Error(ErrorCode::kAccessDenied, "access to '" + printable(uri) + "' denied: " + why);
 }
 
 /// realpath(3); empty when the path does not exist.
@@ -49,7 +67,7 @@ std::string resolveAllowedPath(const std::string& uri, const std::vector<std::st
     const std::string pkg = rest.substr(0, slash);
     const std::string pkg_path = ::ros::package::getPath(pkg);
     if (pkg_path.empty())
-      throw Error(ErrorCode::kFileNotFound, "unknown package '" + pkg + "' in '" + uri + "'");
+      throw Error(ErrorCode::kFileNotFound, "unknown package '" + pkg + "' in '" + printable(uri) + "'");
     path = pkg_path + rest.substr(slash);
     roots.push_back(canonical(pkg_path));
   } else {
@@ -67,13 +85,13 @@ std::string resolveAllowedPath(const std::string& uri, const std::vector<std::st
   if (use == PathUse::kRead) {
     resolved = canonical(path);
     if (resolved.empty())
-      throw Error(ErrorCode::kFileNotFound, "file '" + uri + "' does not exist");
+      throw Error(ErrorCode::kFileNotFound, "file '" + printable(uri) + "' does not exist");
   } else {
     const std::size_t slash = path.find_last_of('/');
     const std::string dir = canonical(slash == 0 ? "/" : path.substr(0, slash));
     const std::string name = path.substr(slash + 1);
     if (dir.empty())
-      throw Error(ErrorCode::kFileNotFound, "directory of '" + uri + "' does not exist");
+      throw Error(ErrorCode::kFileNotFound, "directory of '" + printable(uri) + "' does not exist");
     if (name.empty() || name == "." || name == "..") deny(uri, "not a file name");
     resolved = (dir == "/" ? "" : dir) + "/" + name;
   }
@@ -85,12 +103,12 @@ std::string resolveAllowedPath(const std::string& uri, const std::vector<std::st
   if (::lstat(resolved.c_str(), &st) == 0) {
     if (!S_ISREG(st.st_mode)) deny(uri, "not a regular file");
     if (use == PathUse::kRead && static_cast<std::uintmax_t>(st.st_size) > max_bytes) {
-      throw Error(ErrorCode::kLimitExceeded, "file '" + uri + "' is " + std::to_string(st.st_size) +
+      throw Error(ErrorCode::kLimitExceeded, "file '" + printable(uri) + "' is " + std::to_string(st.st_size) +
                                                  " bytes, above the limit of " +
                                                  std::to_string(max_bytes));
     }
   } else if (use == PathUse::kRead) {
-    throw Error(ErrorCode::kFileNotFound, "file '" + uri + "' cannot be read");
+    throw Error(ErrorCode::kFileNotFound, "file '" + printable(uri) + "' cannot be read");
   }
   return resolved;
 }

@@ -9,6 +9,7 @@
 #include "particle_organ_model/core/mesh_boundary.hpp"
 #include "particle_organ_model/core/mesh_io.hpp"
 #include "particle_organ_model/core/organ_builder.hpp"
+#include "particle_organ_model/core/plausibility.hpp"
 #include "particle_organ_model/core/rtstruct.hpp"
 
 namespace particle_organ_model_ros {
@@ -21,14 +22,17 @@ bool endsWith(const std::string& s, const std::string& suffix) {
   return tail == suffix;
 }
 
-core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfig& config) {
+core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfig& config,
+                             std::vector<std::string>* warnings) {
   if (r.has_mesh) {
     if (r.mesh.triangles.size() > r.max_triangles) {
       throw core::LimitExceeded("mesh has " + std::to_string(r.mesh.triangles.size()) +
                                 " triangles, above the limit of " +
                                 std::to_string(r.max_triangles));
     }
-    return std::make_shared<core::MeshBoundary>(r.mesh, r.organ);
+    auto b = std::make_shared<core::MeshBoundary>(r.mesh, r.organ);
+    *warnings = b->report().warnings;
+    return b;
   }
   if (!r.file.empty()) {
     // A file given on the service is in the patient frame already: no configured pose.
@@ -44,7 +48,9 @@ core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfi
         r.units.empty() ? core::LengthUnit::kMillimetre : core::parseLengthUnit(r.units);
     lo.read.max_file_bytes = r.max_file_bytes;
     lo.read.max_triangles = r.max_triangles;
-    return core::MeshBoundary::load(r.file, lo);
+    auto b = core::MeshBoundary::load(r.file, lo);
+    *warnings = b->report().warnings;
+    return b;
   }
   // No boundary in the request: the organ's configured one (e.g. to change the precision).
   return core::makeOrganBoundary(config);
@@ -73,8 +79,17 @@ core::ReconstructionOptions reconstructionOptionsFor(const core::OrganConfig& co
 
 core::OrganReconstruction runReconstruction(const ReconstructRequest& request,
                                             const core::OrganConfig& config,
-                                            const core::ReconstructionCallback& progress) {
-  const core::BoundaryPtr boundary = boundaryOf(request, config);
+                                            const core::ReconstructionCallback& progress,
+                                            std::vector<std::string>* warnings) {
+  std::vector<std::string> mesh_warnings;
+  const core::BoundaryPtr boundary = boundaryOf(request, config, &mesh_warnings);
+  if (warnings) *warnings = mesh_warnings;
+  // A boundary given with the request may be in the wrong units (a liver in mm read as m is 197 m
+  // across): refused before filling. (The configured boundary is the patient config's own.)
+  if (request.has_mesh || !request.file.empty()) {
+    core::requirePlausibleOrganSize(
+        *boundary, request.has_mesh ? "mesh of organ '" + request.organ + "'" : request.file);
+  }
   const core::ReconstructionOptions options = reconstructionOptionsFor(config, request, *boundary);
   core::OrganReconstruction rec = core::reconstruct(boundary, options, progress);
   if (!request.units.empty()) rec.units = request.units;

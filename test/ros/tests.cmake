@@ -24,6 +24,20 @@ if(TARGET organ_model_node)
     POM_NODE_PATH="$<TARGET_FILE:organ_model_node>" POM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(bad_config_test organ_model_node)
 
+  # The corpus of bad inputs (test/corpus/manifest.tsv) and the node-only bad inputs through three
+  # nodes; every published message checked for NaN/Inf.
+  add_rostest_gtest(node_corpus_test ${PROJECT_SOURCE_DIR}/test/ros/node_corpus.test
+    ${PROJECT_SOURCE_DIR}/test/ros/node_corpus_test.cpp)
+  target_link_libraries(node_corpus_test particle_organ_model_ros ${GTEST_LIBRARIES})
+  target_compile_definitions(node_corpus_test PRIVATE POM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(node_corpus_test organ_model_node)
+
+  # BUSY and publishing during a reconstruction, made deterministic by ~test_hold_reconstructions.
+  add_rostest_gtest(node_busy_test ${PROJECT_SOURCE_DIR}/test/ros/node_busy.test
+    ${PROJECT_SOURCE_DIR}/test/ros/node_busy_test.cpp)
+  target_link_libraries(node_busy_test particle_organ_model_ros ${GTEST_LIBRARIES})
+  add_dependencies(node_busy_test organ_model_node)
+
   # Headless rviz screenshot check: runs only when POM_FULL_TESTS=1 (./scripts/test --full);
   # otherwise it prints that it was skipped and passes.
   add_test(NAME rviz_check COMMAND ${PROJECT_SOURCE_DIR}/test/ros/rviz_check

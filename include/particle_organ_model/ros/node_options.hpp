@@ -55,6 +55,11 @@ struct NodeOptions {
   /// at every publish period).
   std::map<std::string, std::string> follow_tf;
 
+  /// Tests only: every reconstruction, once marked busy (listed in ~state's `reconstructing`),
+  /// waits until the service ~test/release_reconstructions is called, so that a test can observe
+  /// a reconstruction in progress without relying on its duration.
+  bool test_hold_reconstructions = false;
+
   /// @throw core::ConfigError naming the parameter when a value is out of range.
   void validate() const;
 };

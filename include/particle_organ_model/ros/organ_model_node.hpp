@@ -85,6 +85,7 @@ class OrganModelNode {
     bool paused = false;
     ::ros::Time respiration_stamp;  ///< stamp of the latest respiration sample
                                     ///< the state reflects
+    std::vector<std::string> reconstructing;  ///< organs being reconstructed
     std::vector<std::string> organ_names;
     std::vector<std::vector<std::string>> layer_names;  ///< per organ (for the marker colours)
     core::ParticleSet particles;
@@ -133,7 +134,12 @@ class OrganModelNode {
 
   /// Validates the request, fills the organ off-lock, swaps it in. @throw
   /// core::Error.
-  msgs::ReconstructionReport reconstruct(const ReconstructRequest& request);
+  msgs::ReconstructionReport reconstruct(const ReconstructRequest& request,
+                                         std::vector<std::string>* warnings = nullptr);
+  /// Test hook (~test_hold_reconstructions): waits until ~test/release_reconstructions is called
+  /// after this reconstruction was marked busy (generation `held_at`).
+  void holdReconstruction(std::uint64_t held_at);
+  bool releaseReconstructionsService(msgs::Trigger::Request& req, msgs::Trigger::Response& res);
   /// Index of `organ` in the patient config. @throw core::NotFound naming it.
   const core::OrganConfig& organConfig(const std::string& organ) const;
 
@@ -157,7 +163,9 @@ class OrganModelNode {
   std::deque<PendingSample> pending_samples_;  ///< (input_mutex_)
 
   std::mutex busy_mutex_;
-  std::set<std::string> busy_organs_;  ///< organs being reconstructed
+  std::set<std::string> busy_organs_;  ///< (busy_mutex_) organs being reconstructed
+  std::uint64_t release_generation_ = 0;  ///< (busy_mutex_) ~test/release_reconstructions calls
+  std::condition_variable released_;      ///< (busy_mutex_) signalled by a release
 
   // Publishing thread (its own callback queue) and simulation thread.
   ::ros::CallbackQueue publish_queue_;

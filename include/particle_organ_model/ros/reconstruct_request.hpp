@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "particle_organ_model/core/reconstruction.hpp"
 #include "particle_organ_model/core/scene.hpp"
@@ -32,7 +33,10 @@ struct ReconstructRequest {
   std::size_t max_particles = 2000000;
 };
 
-/// Builds the boundary and fills it.
+/// Builds the boundary, checks that a requested one has a plausible organ size
+/// (core/plausibility.hpp: a file in the wrong units is refused), and fills it.
+/// @param warnings when not null, receives the mesh validation's warnings (open, inside-out,
+///        duplicate or degenerate faces repaired)
 /// @param config the organ's entry in the patient config (layers, seed, pose,
 /// default boundary)
 /// @throw core::Error (MeshDefect, ParseError, NotFound for a missing ROI,
@@ -41,7 +45,8 @@ struct ReconstructRequest {
 ///        defect.
 core::OrganReconstruction runReconstruction(const ReconstructRequest& request,
                                             const core::OrganConfig& config,
-                                            const core::ReconstructionCallback& progress = {});
+                                            const core::ReconstructionCallback& progress = {},
+                                            std::vector<std::string>* warnings = nullptr);
 
 /// The reconstruction options of an organ of the patient config (layers,
 /// precision, seed), with a request's overrides applied.

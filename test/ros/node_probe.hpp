@@ -1,0 +1,417 @@
+/// @file node_probe.hpp
+/// Helpers of the node's rostests (node_corpus_test.cpp, node_busy_test.cpp):
+///  - NonFiniteWatch: subscribes to every topic the nodes under test publish (found with the
+///    master's getSystemState), without knowing their types, and checks every float32/float64 of
+///    every message received (walking the serialised bytes with the message definition of the
+///    connection header; PointCloud2 data by its fields; diagnostic values that parse as numbers)
+///    is finite;
+///  - Latest<M>: the recent messages of a topic, with condition-based waiting;
+///  - call(): a service call that must reach the node.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace node_probe {
+
+/// A message of any type, kept as its serialised bytes (what topic_tools::ShapeShifter does,
+/// which Debian does not package as a development library).
+struct RawMessage {
+  std::string datatype;
+  std::string definition;
+  std::vector<std::uint8_t> bytes;
+};
+using RawMessageConstPtr = boost::shared_ptr<const RawMessage>;
+
+}  // namespace node_probe
+
+namespace ros {
+namespace message_traits {
+template <>
+struct IsMessage<node_probe::RawMessage> : TrueType {};
+template <>
+struct IsMessage<const node_probe::RawMessage> : TrueType {};
+template <>
+struct MD5Sum<node_probe::RawMessage> {
+  static const char* value() { return "*"; }
+  static const char* value(const node_probe::RawMessage&) { return "*"; }
+};
+template <>
+struct DataType<node_probe::RawMessage> {
+  static const char* value() { return "*"; }
+  static const char* value(const node_probe::RawMessage&) { return "*"; }
+};
+template <>
+struct Definition<node_probe::RawMessage> {
+  static const char* value() { return ""; }
+  static const char* value(const node_probe::RawMessage&) { return ""; }
+};
+}  // namespace message_traits
+namespace serialization {
+template <>
+struct Serializer<node_probe::RawMessage> {
+  template <typename Stream>
+  static void read(Stream& stream, node_probe::RawMessage& m) {
+    m.bytes.assign(stream.getData(), stream.getData() + stream.getLength());
+  }
+  template <typename Stream>
+  static void write(Stream& stream, const node_probe::RawMessage& m) {
+    std::memcpy(stream.advance(static_cast<std::uint32_t>(m.bytes.size())), m.bytes.data(),
+                m.bytes.size());
+  }
+  static std::uint32_t serializedLength(const node_probe::RawMessage& m) {
+    return static_cast<std::uint32_t>(m.bytes.size());
+  }
+};
+template <>
+struct PreDeserialize<node_probe::RawMessage> {
+  static void notify(const PreDeserializeParams<node_probe::RawMessage>& params) {
+    auto& h = *params.connection_header;
+    params.message->datatype = h["type"];
+    params.message->definition = h["message_definition"];
+  }
+};
+}  // namespace serialization
+}  // namespace ros
+
+namespace node_probe {
+
+/// Walks serialised ROS 1 messages with their definition text (gendeps --cat format: the type's
+/// fields, then "MSG: pkg/Type" sections of the nested types) and reports every non-finite float.
+class FloatChecker {
+ public:
+  /// @param datatype "pkg/Type"; @param definition the connection header's message_definition
+  FloatChecker(const std::string& datatype, const std::string& definition) : top_(datatype) {
+    std::string current = datatype;
+    std::istringstream in(definition);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.rfind("===", 0) == 0) continue;
+      if (line.rfind("MSG: ", 0) == 0) {
+        current = trim(line.substr(5));
+        continue;
+      }
+      const std::size_t hash = line.find('#');
+      if (hash != std::string::npos) line = line.substr(0, hash);
+      line = trim(line);
+      if (line.empty() || line.find('=') != std::string::npos) continue;  // constants
+      std::istringstream ls(line);
+      Field f;
+      ls >> f.type >> f.name;
+      const std::size_t br = f.type.find('[');
+      if (br != std::string::npos) {
+        const std::string n = f.type.substr(br + 1, f.type.size() - br - 2);
+        f.count = n.empty() ? -1 : std::atoi(n.c_str());
+        f.type = f.type.substr(0, br);
+      }
+      if (!isPrimitive(f.type) && f.type.find('/') == std::string::npos) {
+        f.type = f.type == "Header" ? "std_msgs/Header"
+                                    : current.substr(0, current.find('/')) + "/" + f.type;
+      }
+      types_[current].push_back(f);
+    }
+  }
+
+  /// Appends "path = value" for every non-finite float (and every number in a diagnostic value)
+  /// of the message to `bad`. @return false when the bytes do not match the definition.
+  bool check(const std::vector<std::uint8_t>& bytes, std::vector<std::string>* bad) const {
+    const std::uint8_t* p = bytes.data();
+    const std::uint8_t* end = p + bytes.size();
+    if (!walk(top_, &p, end, top_, bad)) return false;
+    if (top_ == "sensor_msgs/PointCloud2") checkCloud(bytes, bad);
+    return p == end;
+  }
+
+ private:
+  struct Field {
+    std::string type, name;
+    int count = 0;  ///< 0: scalar, -1: variable-length array, n: fixed array
+  };
+
+  static std::string trim(const std::string& s) {
+    const std::size_t a = s.find_first_not_of(" \t\r");
+    if (a == std::string::npos) return "";
+    return s.substr(a, s.find_last_not_of(" \t\r") - a + 1);
+  }
+  static int primitiveSize(const std::string& t) {
+    static const std::map<std::string, int> sizes = {
+        {"bool", 1},    {"int8", 1},    {"uint8", 1},   {"byte", 1},     {"char", 1},
+        {"int16", 2},   {"uint16", 2},  {"int32", 4},   {"uint32", 4},   {"float32", 4},
+        {"int64", 8},   {"uint64", 8},  {"float64", 8}, {"time", 8},     {"duration", 8},
+        {"string", 0}};
+    const auto it = sizes.find(t);
+    return it == sizes.end() ? -1 : it->second;
+  }
+  static bool isPrimitive(const std::string& t) { return primitiveSize(t) >= 0; }
+
+  bool walkOne(const std::string& type, const std::string& parent, const std::string& name,
+               const std::uint8_t** p, const std::uint8_t* end, const std::string& path,
+               std::vector<std::string>* bad) const {
+    const int size = primitiveSize(type);
+    if (size < 0) return walk(type, p, end, path, bad);
+    if (type == "string") {
+      if (end - *p < 4) return false;
+      std::uint32_t n = 0;
+      std::memcpy(&n, *p, 4);
+      *p += 4;
+      if (static_cast<std::size_t>(end - *p) < n) return false;
+      if (parent == "diagnostic_msgs/KeyValue" && name == "value") {
+        const std::string v(reinterpret_cast<const char*>(*p), n);
+        char* stop = nullptr;
+        const double d = std::strtod(v.c_str(), &stop);
+        if (!v.empty() && stop && *stop == '\0' && !std::isfinite(d)) {
+          bad->push_back(path + " = '" + v + "'");
+        }
+      }
+      *p += n;
+      return true;
+    }
+    if (end - *p < size) return false;
+    if (type == "float32") {
+      float f;
+      std::memcpy(&f, *p, 4);
+      if (!std::isfinite(f)) bad->push_back(path + " = " + std::to_string(f));
+    } else if (type == "float64") {
+      double d;
+      std::memcpy(&d, *p, 8);
+      if (!std::isfinite(d)) bad->push_back(path + " = " + std::to_string(d));
+    }
+    *p += size;
+    return true;
+  }
+
+  bool walk(const std::string& type, const std::uint8_t** p, const std::uint8_t* end,
+            const std::string& path, std::vector<std::string>* bad) const {
+    const auto it = types_.find(type);
+    if (it == types_.end()) {
+      bad->push_back(path + ": no definition of type " + type);
+      return false;
+    }
+    for (const Field& f : it->second) {
+      const std::string fp = path + "." + f.name;
+      if (f.count == 0) {
+        if (!walkOne(f.type, type, f.name, p, end, fp, bad)) return false;
+        continue;
+      }
+      std::uint32_t n = static_cast<std::uint32_t>(f.count);
+      if (f.count < 0) {
+        if (end - *p < 4) return false;
+        std::memcpy(&n, *p, 4);
+        *p += 4;
+      }
+      const int size = primitiveSize(f.type);
+      if (size > 0 && f.type != "float32" && f.type != "float64") {  // skip integer arrays
+        if (static_cast<std::uint64_t>(end - *p) < static_cast<std::uint64_t>(n) * size)
+          return false;
+        *p += static_cast<std::size_t>(n) * size;
+        continue;
+      }
+      for (std::uint32_t i = 0; i < n; ++i) {
+        if (!walkOne(f.type, type, f.name, p, end, fp + "[" + std::to_string(i) + "]", bad))
+          return false;
+      }
+    }
+    return true;
+  }
+
+  static void checkCloud(const std::vector<std::uint8_t>& bytes, std::vector<std::string>* bad) {
+    sensor_msgs::PointCloud2 cloud;
+    ros::serialization::IStream in(const_cast<std::uint8_t*>(bytes.data()),
+                                   static_cast<std::uint32_t>(bytes.size()));
+    ros::serialization::deserialize(in, cloud);
+    const std::size_t n = static_cast<std::size_t>(cloud.width) * cloud.height;
+    for (const auto& f : cloud.fields) {
+      if (f.datatype != sensor_msgs::PointField::FLOAT32 &&
+          f.datatype != sensor_msgs::PointField::FLOAT64)
+        continue;
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t at = i * cloud.point_step + f.offset;
+        const std::size_t need = f.datatype == sensor_msgs::PointField::FLOAT32 ? 4 : 8;
+        if (at + need > cloud.data.size()) {
+          bad->push_back("data shorter than width x point_step");
+          break;
+        }
+        double v = 0.0;
+        if (f.datatype == sensor_msgs::PointField::FLOAT32) {
+          float x;
+          std::memcpy(&x, &cloud.data[at], 4);
+          v = x;
+        } else {
+          std::memcpy(&v, &cloud.data[at], 8);
+        }
+        if (!std::isfinite(v)) {
+          bad->push_back("data point " + std::to_string(i) + " field " + f.name + " = " +
+                         std::to_string(v));
+        }
+      }
+    }
+  }
+
+  std::string top_;
+  std::map<std::string, std::vector<Field>> types_;
+};
+
+/// Checks every message the given nodes publish (every topic they advertise at construction).
+class NonFiniteWatch {
+ public:
+  NonFiniteWatch(ros::NodeHandle& nh, const std::vector<std::string>& node_names) {
+    XmlRpc::XmlRpcValue args, result, payload;
+    args[0] = ros::this_node::getName();
+    if (!ros::master::execute("getSystemState", args, result, payload, true)) {
+      ADD_FAILURE() << "getSystemState failed";
+      return;
+    }
+    std::set<std::string> topics;
+    for (int i = 0; i < payload[0].size(); ++i) {
+      const std::string topic = payload[0][i][0];
+      for (int j = 0; j < payload[0][i][1].size(); ++j) {
+        const std::string node = payload[0][i][1][j];
+        for (const auto& n : node_names)
+          if (node == n) topics.insert(topic);
+      }
+    }
+    for (const auto& t : topics) {
+      subs_.push_back(nh.subscribe<RawMessage>(
+          t, 100, [this, t](const RawMessageConstPtr& m) { onMessage(t, *m); }));
+    }
+    topics_ = topics;
+  }
+
+  const std::set<std::string>& topics() const { return topics_; }
+
+  /// Messages checked per topic.
+  std::map<std::string, std::size_t> counts() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return counts_;
+  }
+  /// Every non-finite value seen so far ("topic: path = value").
+  std::vector<std::string> violations() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return bad_;
+  }
+
+ private:
+  void onMessage(const std::string& topic, const RawMessage& m) {
+    std::vector<std::string> bad;
+    std::shared_ptr<FloatChecker> checker;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto& c = checkers_[topic + " " + m.datatype];
+      if (!c) c = std::make_shared<FloatChecker>(m.datatype, m.definition);
+      checker = c;
+    }
+    const bool ok = checker->check(m.bytes, &bad);
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++counts_[topic];
+    if (!ok) bad_.push_back(topic + ": message does not match its definition (" + m.datatype + ")");
+    for (const auto& b : bad) {
+      if (bad_.size() < 200) bad_.push_back(topic + ": " + b);
+    }
+  }
+
+  std::vector<ros::Subscriber> subs_;
+  std::set<std::string> topics_;
+  std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<FloatChecker>> checkers_;
+  std::map<std::string, std::size_t> counts_;
+  std::vector<std::string> bad_;
+};
+
+inline ros::Time stampOf(const visualization_msgs::MarkerArray& m) {
+  return m.markers.empty() ? ros::Time(0) : m.markers.back().header.stamp;
+}
+template <typename M>
+ros::Time stampOf(const M& m) {
+  return m.header.stamp;
+}
+
+/// The recent messages of a topic (the last 64), with condition-based waiting.
+template <typename M>
+class Latest {
+ public:
+  Latest(ros::NodeHandle& nh, const std::string& topic) {
+    sub_ = nh.subscribe<M>(topic, 8, [this](const typename M::ConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      history_.push_back(m);
+      ++received_;
+      if (history_.size() > 64) history_.pop_front();
+    });
+  }
+  typename M::ConstPtr get() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return history_.empty() ? nullptr : history_.back();
+  }
+  std::size_t received() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return received_;
+  }
+  /// Waits for a message stamped after `after` that satisfies `pred` (the oldest such one among
+  /// those received); null on timeout.
+  typename M::ConstPtr waitFor(const ros::Time& after, double timeout_s,
+                               std::function<bool(const M&)> pred = {}) {
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s);
+    while (ros::ok() && ros::WallTime::now() < deadline) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        for (const auto& m : history_) {
+          if (stampOf(*m) > after && (!pred || pred(*m))) return m;
+        }
+      }
+      ros::WallDuration(0.01).sleep();  // polling for a condition, bounded by the deadline
+    }
+    return nullptr;
+  }
+  /// Every message received after the `skip` first ones that are still in the history.
+  std::vector<typename M::ConstPtr> since(std::size_t skip) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    std::vector<typename M::ConstPtr> out;
+    const std::size_t first = received_ - history_.size();
+    for (std::size_t i = 0; i < history_.size(); ++i) {
+      if (first + i >= skip) out.push_back(history_[i]);
+    }
+    return out;
+  }
+
+ private:
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  std::deque<typename M::ConstPtr> history_;
+  std::size_t received_ = 0;
+};
+
+/// Calls a service of `node` ("/organ_model"); the call itself must succeed (the node is up).
+template <typename S>
+S call(const std::string& node, const std::string& name, S srv = S()) {
+  const std::string full = node + "/" + name;
+  EXPECT_TRUE(ros::service::waitForService(full, ros::Duration(60.0))) << full;
+  EXPECT_TRUE(ros::service::call(full, srv)) << full << ": the call did not reach the node";
+  return srv;
+}
+
+/// FNV-1a of bytes (a checksum of the published particle cloud).
+inline std::uint64_t fnv1a(const std::vector<std::uint8_t>& b) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (std::uint8_t c : b) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+}  // namespace node_probe
