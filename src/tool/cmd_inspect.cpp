@@ -1,15 +1,17 @@
 // organ_tool inspect: load a mesh file, validate and repair it, print the report.
+#include <algorithm>
 #include <cctype>
 #include <cstdint>
-#include <cstring>
-#include <fstream>
 #include <iostream>
 #include <string>
 
 #include "commands.hpp"
 #include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/json_writer.hpp"
+#include "particle_organ_model/core/format.hpp"
 #include "particle_organ_model/core/mesh_boundary.hpp"
+#include "particle_organ_model/core/mesh_validation.hpp"
+#include "particle_organ_model/core/rtstruct.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -23,23 +25,140 @@ const char* kInspectUsage =
     "vertices, checks and repairs it, and prints the validation report: closed, manifold,\n"
     "orientation (inside-out meshes are flipped), degenerate and duplicate faces, components,\n"
     "Euler characteristic, genus, area, volume, bounding box (SI units).\n"
-    "  --units U          unit of the file's coordinates (default mm)\n"
-    "  --roi NAME         for a DICOM RT Structure Set: the ROI to inspect\n"
+    "A DICOM RT Structure Set lists its ROIs (number, name, contours, points); with --roi NAME\n"
+    "the ROI's contour stack is checked (planar, non-crossing contours), its closed surface is\n"
+    "built (marching tetrahedra of the interpolated stack) and validated like a mesh.\n"
+    "  --units U          unit of the file's coordinates (default mm; DICOM is always mm)\n"
+    "  --roi NAME         for a DICOM RT Structure Set: the ROI to inspect (exact name)\n"
+    "  --resolution R     cell size of the ROI's surface [m] (default: the smaller of the\n"
+    "                     slice spacing and 1/64 of the ROI's largest extent)\n"
     "  --json             one JSON object on stdout instead of the text report\n"
     "  --max-triangles N  refuse larger meshes (default 5000000)\n"
     "  --max-bytes N      refuse larger files (default 1073741824)\n"
     "Exit status: 0 usable, 1 unusable or unreadable (the error on stderr), 2 bad usage.\n";
 
-bool looksLikeDicom(const std::string& path) {
+/// A DICOM file: the Part 10 preamble, or the .dcm extension (files without a preamble).
+bool isDicomInput(const std::string& path) {
   if (path.size() >= 4) {
     std::string ext = path.substr(path.size() - 4);
     for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     if (ext == ".dcm") return true;
   }
-  std::ifstream f(path, std::ios::binary);
-  char buf[132];
-  if (!f.read(buf, sizeof(buf))) return false;
-  return std::memcmp(buf + 128, "DICM", 4) == 0;
+  return core::looksLikeDicom(path);
+}
+
+double parsePositiveLength(const std::string& flag, const std::string& text) {
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(text, &used);
+    if (used != text.size() || !(v > 0.0) || !(v < 1.0)) throw std::invalid_argument(text);
+    return v;
+  } catch (const std::exception&) {
+    throw core::InvalidArgument(flag + " needs a length in metres in (0, 1), got '" + text + "'");
+  }
+}
+
+void writeRoiList(const std::vector<core::RtStructRoiInfo>& rois, core::JsonWriter* w) {
+  w->key("rois").beginArray();
+  for (const core::RtStructRoiInfo& r : rois) {
+    w->beginObject()
+        .field("number", r.number)
+        .field("name", r.name)
+        .field("contours", r.contours)
+        .field("points", r.points)
+        .endObject();
+  }
+  w->endArray();
+}
+
+std::string roiListText(const std::string& file, const std::vector<core::RtStructRoiInfo>& rois) {
+  std::string t = "RT Structure Set " + file + ": " + std::to_string(rois.size()) +
+                  (rois.size() == 1 ? " ROI" : " ROIs") + " (number, name, closed contours, points)\n";
+  for (const core::RtStructRoiInfo& r : rois) {
+    t += "  " + std::to_string(r.number) + "  '" + r.name + "'  " + std::to_string(r.contours) +
+         " contours  " + std::to_string(r.points) + " points\n";
+  }
+  return t;
+}
+
+/// inspect on an RTSTRUCT: the ROI list, and with a ROI its contour stack and surface report.
+int inspectRtStruct(const std::string& file, const std::string& roi_name, double resolution,
+                    bool json) {
+  const std::vector<core::RtStructRoiInfo> rois = core::listRtStructRois(file);
+  if (roi_name.empty()) {
+    if (json) {
+      core::JsonWriter w(2);
+      w.beginObject().field("file", file).field("format", "rtstruct").field("units", "mm");
+      writeRoiList(rois, &w);
+      w.endObject();
+      std::cout << w.str() << "\n";
+    } else {
+      std::cout << roiListText(file, rois)
+                << (rois.empty() ? "" : "inspect one with --roi NAME\n");
+    }
+    if (rois.empty()) {
+      std::cerr << "organ_tool inspect: " << core::errorCodeName(core::ErrorCode::kNotFound)
+                << ": " << file << " has no ROI\n";
+      return 1;
+    }
+    return 0;
+  }
+  const core::RtStructRoi roi = core::readRtStructRoi(file, roi_name);
+  const core::ContourStack stack = core::contourStackFromRoi(roi);
+  core::ContourBoundaryOptions boundary_options;
+  boundary_options.name = roi_name;
+  const core::ContourBoundary boundary(stack, boundary_options);
+  if (resolution <= 0.0) {
+    const double extent = boundary.bounds().size().maxCoeff();
+    resolution = std::max(std::min(stack.sliceSpacing(), extent / 64.0), extent / 400.0);
+  }
+  core::TriangleMesh mesh = boundary.toMesh(resolution);
+  core::MeshValidationOptions validation;
+  validation.display_unit = "mm";
+  validation.display_metres_per_unit = 1e-3;
+  const std::string name = file + " ROI '" + roi_name + "'";
+  const core::MeshReport r = core::validateAndRepairMesh(&mesh, name, validation);
+  const std::size_t polygons = stack.totalPolygons();
+  if (json) {
+    core::JsonWriter w(2);
+    w.beginObject().field("file", file).field("format", "rtstruct").field("units", "mm");
+    writeRoiList(rois, &w);
+    w.key("roi").beginObject()
+        .field("number", roi.number)
+        .field("name", roi.name)
+        .field("interpreted_type", roi.interpreted_type)
+        .field("contours", polygons)
+        .field("skipped_contours", roi.skipped_contours)
+        .field("points", stack.totalPoints())
+        .field("slices", stack.slices().size())
+        .field("slice_spacing_m", stack.sliceSpacing())
+        .field("planimetric_volume_m3", stack.planimetricVolume())
+        .field("surface_resolution_m", resolution)
+        .endObject();
+    core::writeMeshReportFields(r, &w);
+    w.endObject();
+    std::cout << w.str() << "\n";
+  } else {
+    std::cout << roiListText(file, rois) << "ROI '" << roi.name << "' (number " << roi.number
+              << ", " << roi.interpreted_type << "): " << polygons << " contours on "
+              << stack.slices().size() << " slices, " << stack.totalPoints()
+              << " points, slice spacing " << core::formatNumber(stack.sliceSpacing() * 1e3)
+              << " mm, planimetric volume " << core::formatNumber(stack.planimetricVolume() * 1e6)
+              << " cm^3";
+    if (roi.skipped_contours > 0) {
+      std::cout << "; " << roi.skipped_contours << " contours not CLOSED_PLANAR skipped";
+    }
+    std::cout << "\nsurface built at " << core::formatNumber(resolution * 1e3) << " mm:\n"
+              << r.text();
+  }
+  if (!r.usable()) {
+    for (const std::string& e : r.errors) {
+      std::cerr << "organ_tool inspect: " << core::errorCodeName(core::ErrorCode::kMeshDefect)
+                << ": " << e << "\n";
+    }
+    return 1;
+  }
+  return 0;
 }
 
 std::uint64_t parseCount(const std::string& flag, const std::string& text) {
@@ -58,6 +177,7 @@ std::uint64_t parseCount(const std::string& flag, const std::string& text) {
 int runInspect(const Args& args) {
   std::string file, roi;
   bool json = false;
+  double resolution = 0.0;
   core::MeshLoadOptions options;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -75,6 +195,8 @@ int runInspect(const Args& args) {
         options.read.units = core::parseLengthUnit(next());
       } else if (a == "--roi") {
         roi = next();
+      } else if (a == "--resolution") {
+        resolution = parsePositiveLength(a, next());
       } else if (a == "--max-triangles") {
         options.read.max_triangles = parseCount(a, next());
       } else if (a == "--max-bytes") {
@@ -97,13 +219,14 @@ int runInspect(const Args& args) {
     std::cerr << "organ_tool inspect: missing FILE\n" << kInspectUsage;
     return 2;
   }
-  if (looksLikeDicom(file)) {
-    std::cerr << "organ_tool inspect: " << file
-              << ": DICOM RT Structure Sets are not supported by this build yet\n";
-    return 1;
-  }
+  if (isDicomInput(file)) return inspectRtStruct(file, roi, resolution, json);
   if (!roi.empty()) {
-    std::cerr << "organ_tool inspect: --roi applies to DICOM RT Structure Sets only\n";
+    std::cerr << "organ_tool inspect: --roi applies to DICOM RT Structure Sets only (" << file
+              << " is not DICOM)\n";
+    return 2;
+  }
+  if (resolution > 0.0) {
+    std::cerr << "organ_tool inspect: --resolution applies to DICOM RT Structure Sets only\n";
     return 2;
   }
   const core::LoadedMesh loaded = core::loadMesh(file, options);
