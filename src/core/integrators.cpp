@@ -262,12 +262,15 @@ StepResult Integrator::stepOrThrow(ParticleSet& ps, const ForceFunction& forces)
 }
 
 double stableTimeStep(const ParticleSet& ps, const std::vector<double>& diag,
-                      const std::vector<double>& offdiag) {
+                      const std::vector<double>& offdiag, std::size_t* stiffest) {
   double w2 = 0.0;
   for (std::size_t i = 0; i < ps.size() && i < diag.size(); ++i) {
     if (ps.isFixed(i)) continue;
-    const double k = diag[i] + (i < offdiag.size() ? offdiag[i] : 0.0);
-    w2 = std::max(w2, k / ps.mass[i]);
+    const double k = (diag[i] + (i < offdiag.size() ? offdiag[i] : 0.0)) / ps.mass[i];
+    if (k > w2) {
+      w2 = k;
+      if (stiffest) *stiffest = i;
+    }
   }
   return w2 > 0.0 ? 2.0 / std::sqrt(w2) : std::numeric_limits<double>::infinity();
 }

@@ -567,6 +567,14 @@ void SceneConfig::validate() const {
     fail("integrator.dt", "must be in (0, 0.1] s");
   if (integrator.max_substeps < 1) fail("integrator.max_substeps", "must be >= 1");
   if (integrator.threads < 1) fail("integrator.threads", "must be >= 1");
+  if (max_particles < 1) fail("max_particles", "must be >= 1");
+  for (std::size_t i = 0; i < events.size(); ++i) {
+    if (events[i].type == EventConfig::Type::kAddParticles &&
+        static_cast<std::size_t>(std::max(events[i].count, 0)) > max_particles)
+      fail("events[" + std::to_string(i) + "].count",
+           std::to_string(events[i].count) + " particles is more than max_particles = " +
+               std::to_string(max_particles));
+  }
   if (!(output.interval > 0.0)) fail("output.interval", "must be > 0");
   if (!gravity.allFinite()) fail("gravity", "must be finite");
   std::set<std::string> names;
@@ -598,11 +606,13 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
   s.name = r.string("name", "");
   s.duration = r.number("duration", 1.0, 0.0, 1e6);
   s.gravity = r.vec3("gravity", Vec3::Zero());
+  s.max_particles = static_cast<std::size_t>(
+      r.integer("max_particles", static_cast<int>(s.max_particles), 1, 100000000));
   if (r.has("integrator")) {
     Reader i = r.child("integrator");
     i.expectMap();
     s.integrator.method = i.choice("method", s.integrator.method,
-                                   {"explicit_euler", "semi_implicit_euler", "velocity_verlet"});
+                                   {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"});
     s.integrator.dt = i.number("dt", s.integrator.dt, 0.0, 0.1, true);
     s.integrator.max_substeps = i.integer("max_substeps", s.integrator.max_substeps, 1, 1024);
     s.integrator.max_speed = i.number("max_speed", s.integrator.max_speed, 0.0, 1e4, true);
@@ -671,7 +681,7 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
 
 SceneConfig loadScene(const std::string& path) {
   const auto text = readRegularFile(path, kMaxTextFileBytes, "scene file");
-  if (!text) throw ConfigError(path + ": cannot open scene file");
+  if (!text) throw Error(ErrorCode::kFileNotFound, path + ": cannot open scene file");
   return parseScene(*text, baseName(path), dirOf(path));
 }
 

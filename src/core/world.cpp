@@ -14,7 +14,9 @@
 #include <set>
 #include <sstream>
 
+#include "particle_organ_model/core/bounded_read.hpp"
 #include "particle_organ_model/core/external_forces.hpp"
+#include "particle_organ_model/core/format.hpp"
 #include "particle_organ_model/core/implicit_spec.hpp"
 #include "particle_organ_model/core/integrators.hpp"
 #include "particle_organ_model/core/lennard_jones.hpp"
@@ -148,6 +150,10 @@ struct World::Impl {
   double h_current = 0.0;  // step of the running integrator step (friction cap)
   std::size_t steps = 0;
   std::size_t next_event = 0;
+  // Stability limit of the springs (stableTimeStep) and the organ of the stiffest particle;
+  // negative = to be recomputed (after the springs or the particles changed).
+  mutable double spring_dt_limit = -1.0;
+  mutable int stiffest_organ = -1;
 
   // ------------------------------------------------------------------ construction
   Impl(const SceneConfig& s, bool do_reconstruct, const Progress& progress)
@@ -178,6 +184,70 @@ struct World::Impl {
     }
     rebuildAll();
     relax();
+    requireParticleLimit(ps.size(), "the scene's organs");
+    std::string why;
+    if (firstSubsteps(&why) > scene.integrator.max_substeps) throw ConfigError(why);
+    refreshPotentialEnergy();
+  }
+
+  /// The potential energy of the current state (so that totalEnergy() is right before the first
+  /// step); the forces are left cleared.
+  void refreshPotentialEnergy() {
+    pe = 0.0;
+    if (ps.empty()) return;
+    ps.clearForces();
+    h_current = scene.integrator.dt;
+    pe = forces(ps, time);
+    ps.clearForces();
+  }
+
+  /// LimitExceeded when the world would hold more than scene.max_particles particles.
+  void requireParticleLimit(std::size_t total, const std::string& what) const {
+    if (total > scene.max_particles)
+      throw LimitExceeded(scene.source + ": " + what + " would make " + std::to_string(total) +
+                          " particles, more than max_particles = " +
+                          std::to_string(scene.max_particles));
+  }
+
+  /// Time step limit of the springs: 2 / w_max with Gershgorin's bound on M^-1 K,
+  /// w_max^2 <= max_i (sum of the stiffness of i's springs, doubled for free partners) / m_i
+  /// (stableTimeStep). An upper bound of the true w_max, so the limit is conservative. The LJ
+  /// links are not counted (their stiffness depends on the configuration); a blow-up of theirs is
+  /// caught by the speed limit and sub-stepped.
+  double springStepLimit() const {
+    if (spring_dt_limit < 0.0) {
+      stiffest_organ = -1;
+      spring_dt_limit = kInf;
+      if (springs.size()) {
+        std::vector<double> diag(ps.size(), 0.0), off(ps.size(), 0.0);
+        springs.addStiffness(ps, &diag, &off);
+        std::size_t i = ps.size();
+        spring_dt_limit = stableTimeStep(ps, diag, off, &i);
+        if (i < ps.size()) stiffest_organ = ps.organ[i];
+      }
+    }
+    return spring_dt_limit;
+  }
+
+  /// Sub-steps the springs need from the start of every step (a power of two, 1 when dt is below
+  /// their limit); when it exceeds max_substeps, `why` says so.
+  int firstSubsteps(std::string* why) const {
+    const double limit = springStepLimit();
+    const double h = scene.integrator.dt;
+    if (h < limit) return 1;
+    int n = 1;
+    while (!(h / n < limit) && n <= (1 << 20)) n *= 2;
+    if (n > scene.integrator.max_substeps) {
+      std::ostringstream os;
+      const std::string organ =
+          stiffest_organ >= 0 ? " of organ '" + organs[stiffest_organ].config.name + "'" : "";
+      os << scene.source << ": integrator.dt = " << h << " s exceeds the stability limit "
+         << limit << " s of the springs" << organ << " (2 sqrt(m / k), Gershgorin's bound) even "
+         << "with max_substeps = " << scene.integrator.max_substeps << " (needs " << n
+         << "): lower integrator.dt, raise integrator.max_substeps or soften links.ks";
+      *why = os.str();
+    }
+    return n;
   }
 
   int organIndex(const std::string& name) const {
@@ -330,6 +400,7 @@ struct World::Impl {
 
   /// Append the rest particles of organ k (its reconstruction), links and bindings.
   void appendOrgan(int k) {
+    spring_dt_limit = -1.0;
     OrganRuntime& o = organs[k];
     if (o.empty()) return;
     const ParticleSet& r = o.rec.particles;
@@ -469,6 +540,7 @@ struct World::Impl {
 
   /// Remove particles (keep[i] false), keeping springs, bindings and growth lists consistent.
   void compact(const std::vector<bool>& keep) {
+    spring_dt_limit = -1.0;
     std::vector<std::vector<Vec3>> cur_surface(organs.size()), cur_tracked(organs.size());
     for (std::size_t k = 0; k < organs.size(); ++k) {
       organs[k].surface.deform(ps.position, rest, &cur_surface[k]);
@@ -617,6 +689,7 @@ struct World::Impl {
     rest = s.rest;
     drag = s.drag;
     springs = s.springs;
+    spring_dt_limit = -1.0;
     for (std::size_t k = 0; k < organs.size(); ++k) organs[k].broken = s.broken[k];
     growing = s.growing;
     time = s.time;
@@ -643,10 +716,21 @@ struct World::Impl {
     StepReport rep;
     const double h = scene.integrator.dt;
     std::string why;
-    if (stepOnce(h, &why)) return rep;
-    // Rolled back by the integrator: retry with 2, 4, ... sub-steps.
+    // Springs stiffer than dt allows are sub-stepped from the start (a power of two).
+    const int first = firstSubsteps(&why);
+    rep.substeps = first;
+    if (first > scene.integrator.max_substeps) {
+      // Only reachable when the springs changed since construction (replaceOrgan refuses it).
+      rep.ok = false;
+      rep.refused_steps = 1;
+      rep.substeps = scene.integrator.max_substeps;
+      rep.message = "step at t = " + formatNumber(time) + " s refused: " + why;
+      return rep;
+    }
+    if (first == 1 && stepOnce(h, &why)) return rep;
+    // Rolled back by the integrator (or too stiff for one step): sub-steps first, 2 first, ...
     const Snapshot start = snapshot();
-    for (int sub = 2; sub <= scene.integrator.max_substeps; sub *= 2) {
+    for (int sub = first == 1 ? 2 : first; sub <= scene.integrator.max_substeps; sub *= 2) {
       bool ok = true;
       for (int k = 0; k < sub && ok; ++k) ok = stepOnce(h / sub, &why);
       if (ok) {
@@ -742,6 +826,9 @@ struct World::Impl {
     for (Index i : idx)
       if ((ps.position[i] - where).squaredNorm() < (ps.position[near] - where).squaredNorm())
         near = i;
+    requireParticleLimit(ps.size() + static_cast<std::size_t>(count),
+                         "adding " + std::to_string(count) + " particles to '" +
+                             organs[k].config.name + "'");
     const double radius = ps.radius[near];
     const double mass = ps.mass[near];
     std::mt19937_64 rng(0x9e3779b97f4a7c15ULL ^ static_cast<std::uint64_t>(ps.size()) ^ steps);
@@ -810,6 +897,11 @@ struct World::Impl {
     copy.organs[k].rest_surface = TriangleMesh();
     copy.organs[k].broken = 0;
     copy.appendOrgan(k);
+    copy.requireParticleLimit(copy.ps.size(),
+                              "the new model of '" + organs[k].config.name + "'");
+    std::string why;
+    if (copy.firstSubsteps(&why) > scene.integrator.max_substeps)
+      throw InvalidArgument("replaceOrgan(" + organs[k].config.name + "): " + why);
     copy.rebuildLennardJones();
     *this = std::move(copy);
   }
@@ -945,7 +1037,10 @@ int World::removeParticles(const std::string& organ, const Vec3& where, double r
   return impl_->removeParticles(impl_->organIndex(organ), where, region_radius, count);
 }
 
-void World::reset() { impl_->rebuildAll(); }
+void World::reset() {
+  impl_->rebuildAll();
+  impl_->refreshPotentialEnergy();
+}
 
 // World file: "POMWORLD" + u32 version 1 + u32 organ count, then per organ: u32 name length,
 // name bytes, u64 model length, the organ's model in recon's native format (model_io.hpp, which
@@ -990,11 +1085,9 @@ void World::save(const std::string& path) const {
 }
 
 void World::load(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw Error(ErrorCode::kFileNotFound, path + ": cannot open");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  const std::string in = ss.str();
+  const std::optional<std::string> file = readRegularFile(path, kMaxModelFileBytes, "world file");
+  if (!file) throw Error(ErrorCode::kFileNotFound, path + ": cannot open");
+  const std::string& in = *file;
   if (in.size() < 16 || in.compare(0, 8, std::string(kWorldMagic, 8)) != 0)
     throw ParseError(path + ": not a world file (bad magic)");
   std::size_t at = 8;

@@ -164,29 +164,34 @@ TEST(Robustness, DtBeyondStabilityLimit) {
   EXPECT_GE(lowestBottom(*w), -0.004) << "a particle went through the floor";
 }
 
-// ks = 1e7 N/m for 0.3 g particles at dt = 1e-4 s (period ~ 3 us): the same contract.
+// ks = 1e7 N/m for 0.3 g particles at dt = 1e-4 s (period ~ 3 us): the stability limit of the
+// springs (2 sqrt(m / k), Gershgorin's bound: ~2 us) needs 64 sub-steps. With max_substeps = 8
+// the scene is refused when it is built, naming dt and the limit; with 128 allowed, every step is
+// sub-stepped from the start and the motion stays bounded.
 TEST(Robustness, StiffnessFarTooHigh) {
   core::SceneConfig scene =
       core::parseScene(ballScene("{dt: 1.0e-4, max_substeps: 8}", "{ks: 1.0e7}"), "ks.yaml");
-  std::unique_ptr<core::World> w;
   try {
-    w = std::make_unique<core::World>(scene);
-  } catch (const core::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("dt"), std::string::npos) << e.what();
-    return;
+    core::World refused(scene);
+    ADD_FAILURE() << "ks = 1e7 N/m at dt = 1e-4 s with max_substeps = 8 was accepted";
+  } catch (const core::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("ks.yaml: integrator.dt = 0.0001 s exceeds the "
+                                         "stability limit"),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("of the springs of organ 'ball'"), std::string::npos)
+        << e.what();
   }
-  const double e0 = w->totalEnergy();
-  stepChecked(w.get(), 10);
-  EXPECT_GE(lowestBottom(*w), -0.004);
-  // KNOWN FAILURE, reported to anim and the lead: the World accepts this scene and the unstable
-  // integration is published (the energy grows from ~0 to ~0.1 J in 10 steps; World disables the
-  // integrator's energy criterion and the speed limit R/h = 40 m/s is not reached). Wanted:
-  // checkTimeStep(dt, stableTimeStep(...)) at construction, or an energy criterion that counts
-  // the obstacles' work. Reported as skipped until then so that main stays green.
-  if (w->totalEnergy() > std::abs(e0) + 1e-3) {
-    GTEST_SKIP() << "KNOWN FAILURE: energy grew from " << e0 << " J to " << w->totalEnergy()
-                 << " J in 10 accepted steps (ks = 1e7 N/m, dt = 1e-4 s): blow-up not detected";
-  }
+  scene.integrator.max_substeps = 128;
+  core::World w(scene);
+  const double e0 = w.totalEnergy();  // gravity's m g z: ~2.7 mJ
+  ASSERT_GT(e0, 1e-3);
+  int sub = 1;
+  EXPECT_EQ(stepChecked(&w, 40, &sub), 0);
+  EXPECT_EQ(sub, 64);
+  EXPECT_GE(lowestBottom(w), -0.004);
+  // Nothing drives the ball (the press is static, drag dissipates): the energy may not grow.
+  EXPECT_LE(w.totalEnergy(), e0 * (1.0 + 1e-3)) << "energy grew: the blow-up was published";
 }
 
 // The press jumps 4.5 cm down in one step (deep into the ball): either the world absorbs it

@@ -115,7 +115,27 @@ TEST(Scene, DuplicateNamesRefused) {
 
 TEST(Scene, NotYamlIsParseError) {
   EXPECT_THROW(parseScene("organs: [ {", "x.yaml"), ParseError);
-  EXPECT_THROW(loadScene("/nonexistent/scene.yaml"), ConfigError);
+  try {
+    loadScene("/nonexistent/scene.yaml");
+    ADD_FAILURE() << "a missing scene file was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kFileNotFound) << e.what();
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/scene.yaml"), std::string::npos);
+  }
+}
+
+TEST(Scene, ParticleLimitAndRk4) {
+  EXPECT_EQ(parseScene(kMinimal, "x.yaml").max_particles, 2000000u);
+  EXPECT_EQ(parseScene(std::string("max_particles: 500\n") + kMinimal, "x.yaml").max_particles,
+            500u);
+  EXPECT_NE(errorOf(std::string("max_particles: 0\n") + kMinimal).find("max_particles: out of range"),
+            std::string::npos)
+      << errorOf(std::string("max_particles: 0\n") + kMinimal);
+  EXPECT_EQ(parseScene(std::string("integrator: {method: rk4}\n") + kMinimal, "x.yaml")
+                .integrator.method,
+            "rk4");
+  EXPECT_NE(errorOf(std::string("integrator: {method: rk5}\n") + kMinimal).find("rk5"),
+            std::string::npos);
 }
 
 TEST(Scene, MotionAndRespiration) {

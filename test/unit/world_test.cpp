@@ -226,39 +226,114 @@ TEST(World, SpringsBreakPastTheCohesionThreshold) {
   EXPECT_GE(weak.metrics()[0].broken_springs, b);
 }
 
-TEST(World, TooLargeAStepIsSubSteppedOrRefusedWithoutChangingTheState) {
-  // dt far beyond the stability limit of stiff springs.
+TEST(World, SpringsTooStiffForDtAreSubSteppedFromTheStartOrRefused) {
+  // dt far beyond the stability limit of stiff springs: 2 sqrt(m / k) by Gershgorin's bound is
+  // 3.9e-5 s here (ks = 5000 N/m, 0.07 g particles, about 12 springs each), so dt = 2 ms needs
+  // 64 sub-steps (2e-3 / 32 = 6.3e-5 is not below it, 2e-3 / 64 = 3.1e-5 is).
   SceneConfig sc = parseScene(
       ballScene("{mode: springs, springs: {ks: 5000, range: 1.5}}", "    velocity: [0, 0, -2]"),
       "t.yaml");
   sc.integrator.dt = 2e-3;
-  sc.integrator.max_substeps = 2;
-  World w(sc);
-  bool refused = false;
-  for (int s = 0; s < 50 && !refused; ++s) {
-    const std::vector<Vec3> before = w.particles().position;
-    const double t = w.time();
-    const StepReport r = w.step();
-    if (!r.ok) {
-      refused = true;
-      EXPECT_EQ(r.refused_steps, 1);
-      EXPECT_FALSE(r.message.empty());
-      EXPECT_EQ(w.time(), t);
-      EXPECT_EQ(w.particles().position, before);  // rolled back bitwise
-    }
-    for (const auto& p : w.particles().position) ASSERT_TRUE(p.allFinite());
+  sc.integrator.max_substeps = 32;
+  try {
+    World w(sc);
+    ADD_FAILURE() << "a scene needing 64 sub-steps was accepted with max_substeps = 32";
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("t.yaml: integrator.dt = 0.002 s exceeds the stability limit"),
+              std::string::npos) << m;
+    EXPECT_NE(m.find("of the springs of organ 'ball'"), std::string::npos) << m;
+    EXPECT_NE(m.find("max_substeps = 32 (needs 64)"), std::string::npos) << m;
   }
-  EXPECT_TRUE(refused);
-  // The same with enough sub-steps succeeds and reports them.
+  // With enough sub-steps every step takes exactly 64, and the motion stays bounded: the energy
+  // never exceeds the initial one by more than the work of gravity (none here) and the floor.
   sc.integrator.max_substeps = 64;
-  World w2(sc);
-  StepReport worst;
+  World w(sc);
+  const double e0 = w.totalEnergy();
   for (int s = 0; s < 20; ++s) {
-    const StepReport r = w2.step();
+    const StepReport r = w.step();
     ASSERT_TRUE(r.ok) << r.message;
-    worst.substeps = std::max(worst.substeps, r.substeps);
+    EXPECT_EQ(r.substeps, 64);
+    for (const auto& p : w.particles().position) ASSERT_TRUE(p.allFinite());
+    EXPECT_LE(w.totalEnergy(), e0 * 1.05 + 1e-9) << "step " << s;
   }
-  EXPECT_GT(worst.substeps, 1);
+}
+
+TEST(World, TooLargeAStepIsRefusedWithoutChangingTheState) {
+  // LJ links (no spring limit) at dt = 2 ms: the particles (R = 2.5 mm) falling at 2 m/s move
+  // more than their radius in a step (the speed limit R / h = 1.25 m/s), so every step is
+  // sub-stepped up to max_substeps = 1 and refused, and rolled back bitwise.
+  SceneConfig sc =
+      parseScene(ballScene("{mode: lj, drag: 0.0}", "    velocity: [0, 0, -2]"), "t.yaml");
+  sc.integrator.dt = 2e-3;
+  sc.integrator.max_substeps = 1;
+  World w(sc);
+  const std::vector<Vec3> before = w.particles().position;
+  const std::vector<Vec3> before_v = w.particles().velocity;
+  const StepReport r = w.step();
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.refused_steps, 1);
+  EXPECT_NE(r.message.find("refused after 1 sub-steps"), std::string::npos) << r.message;
+  EXPECT_EQ(w.time(), 0.0);
+  EXPECT_EQ(w.stepCount(), 0u);
+  EXPECT_EQ(w.particles().position, before);  // rolled back bitwise
+  EXPECT_EQ(w.particles().velocity, before_v);
+  // With sub-steps: at h = 1 ms the limit R / h = 2.5 m/s is above 2 m/s, so 2 are enough.
+  sc.integrator.max_substeps = 8;
+  World w2(sc);
+  const StepReport r2 = w2.step();
+  ASSERT_TRUE(r2.ok) << r2.message;
+  EXPECT_EQ(r2.substeps, 2);
+}
+
+TEST(World, TotalParticleLimit) {
+  const std::string scene = ballScene("{mode: lj, drag: 0.005}");
+  const std::size_t n0 = World(parseScene(scene, "t.yaml")).particles().size();
+  ASSERT_GT(n0, 100u);
+  // Built above the limit: refused, naming both numbers.
+  try {
+    World w(parseScene("max_particles: 100\n" + scene, "t.yaml"));
+    ADD_FAILURE() << "a world of " << n0 << " particles was built with max_particles = 100";
+  } catch (const LimitExceeded& e) {
+    EXPECT_NE(std::string(e.what()).find(std::to_string(n0) +
+                                         " particles, more than max_particles = 100"),
+              std::string::npos)
+        << e.what();
+  }
+  // Filling beyond it: refused and nothing added.
+  World w(parseScene("max_particles: " + std::to_string(n0 + 5) + "\n" + scene, "t.yaml"));
+  EXPECT_THROW(w.addParticles("ball", Vec3(0, 0, 0.021), 0.005, 6), LimitExceeded);
+  EXPECT_EQ(w.particles().size(), n0);
+  EXPECT_EQ(w.addParticles("ball", Vec3(0, 0, 0.021), 0.005, 5), 5);
+  EXPECT_EQ(w.particles().size(), n0 + 5);
+  // A scene event adding more than the limit is refused when the scene is read.
+  EXPECT_THROW(parseScene("max_particles: 50\n" + scene +
+                              "events:\n  - {type: add_particles, time: 0.1, organ: ball, count: 51}\n",
+                          "t.yaml"),
+               ConfigError);
+}
+
+TEST(World, Rk4IsSelectableAndConservesMomentum) {
+  // No gravity, no contact (the ball floats 1 mm above the floor), no drag: internal forces only,
+  // so the centroid moves at the initial velocity: x_c(t) = x_c(0) + v t.
+  SceneConfig sc = parseScene(ballScene("{mode: springs, drag: 0.0}", "    velocity: [0.1, 0, 0]"),
+                              "t.yaml");
+  sc.integrator.method = "rk4";
+  World w(sc);
+  ASSERT_TRUE(w.advance(0.01).ok);
+  Vec3 c = Vec3::Zero(), c0 = Vec3::Zero(), p = Vec3::Zero();
+  const ParticleSet& ps = w.particles();
+  double m = 0.0;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    c += ps.mass[i] * ps.position[i];
+    c0 += ps.mass[i] * w.restPositions()[i];
+    p += ps.mass[i] * ps.velocity[i];
+    m += ps.mass[i];
+  }
+  EXPECT_NEAR(p.x() / m, 0.1, 1e-9);
+  EXPECT_NEAR(p.y() / m, 0.0, 1e-9);
+  EXPECT_NEAR((c - c0).x() / m, 0.1 * w.time(), 1e-9);
+  EXPECT_NEAR(w.time(), 0.01, 1e-12);
 }
 
 TEST(World, FillingAndEmptyingApi) {

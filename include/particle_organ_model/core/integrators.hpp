@@ -116,9 +116,10 @@ class Integrator {
 /// the stability limit of velocity Verlet / symplectic Euler for a linear system (for one mass
 /// on a spring to a fixed anchor: 2 sqrt(m / ks); for two free equal masses 2 sqrt(m / (2 ks))).
 /// diag/offdiag come from SpringNetwork::addStiffness and LennardJones::addStiffness.
+/// @param stiffest if not null, set to the particle attaining the bound (unchanged when none)
 /// @return +inf when nothing is stiff.
 double stableTimeStep(const ParticleSet& ps, const std::vector<double>& diag,
-                      const std::vector<double>& offdiag);
+                      const std::vector<double>& offdiag, std::size_t* stiffest = nullptr);
 
 /// @throw InvalidArgument "dt = ... exceeds the stability limit ... (what)" when
 /// dt >= safety * dt_limit (safety in (0, 1]).

@@ -168,9 +168,12 @@ struct OrganConfig {
 
 struct IntegratorConfig {
   std::string method = "semi_implicit_euler";  ///< explicit_euler | semi_implicit_euler |
-                                               ///< velocity_verlet
+                                               ///< velocity_verlet | rk4
   double dt = 1e-4;                            ///< [s]
-  int max_substeps = 16;    ///< a refused step is retried with 2, 4, ... up to this
+  /// A refused step is retried with 2, 4, ... sub-steps up to this. Springs stiffer than dt
+  /// allows (dt >= 2 sqrt(m / k) by Gershgorin's bound, see stableTimeStep()) are sub-stepped from
+  /// the start; a scene needing more sub-steps than this is refused.
+  int max_substeps = 16;
   double max_speed = 50.0;  ///< [m/s] a faster particle is a blow-up
   int threads = 1;
 };
@@ -211,14 +214,17 @@ struct SceneConfig {
   std::vector<OrganConfig> organs;
   std::vector<ObstacleConfig> obstacles;
   std::vector<EventConfig> events;  ///< sorted by time
+  /// Total particles of the world (every organ, after reconstruction and after every
+  /// add_particles event or call): LimitExceeded beyond it.
+  std::size_t max_particles = 2000000;
 
   /// Ranges and consistency (unique names, ...). @throw ConfigError naming the key.
   void validate() const;
 };
 
 /// Load and validate a scene file; relative paths inside are resolved against its directory.
-/// @throw ConfigError (bad key, with file and key path), ParseError (not YAML), FileNotFound-like
-///        ConfigError when the file does not exist.
+/// @throw ConfigError (bad key, with file and key path), ParseError (not YAML),
+///        Error(kFileNotFound) when the file does not exist or cannot be opened.
 SceneConfig loadScene(const std::string& path);
 
 /// Parse scene YAML text. `source` names it in messages; `base_dir` resolves relative paths.
