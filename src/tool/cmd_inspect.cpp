@@ -58,6 +58,15 @@ double parsePositiveLength(const std::string& flag, const std::string& text) {
   }
 }
 
+/// 0 for a usable mesh; else 1, each error on stderr as "organ_tool inspect: MESH_DEFECT: ...".
+int exitStatus(const core::MeshReport& r) {
+  for (const std::string& e : r.errors) {
+    std::cerr << "organ_tool inspect: " << core::errorCodeName(core::ErrorCode::kMeshDefect) << ": "
+              << e << "\n";
+  }
+  return r.usable() ? 0 : 1;
+}
+
 void writeRoiList(const std::vector<core::RtStructRoiInfo>& rois, core::JsonWriter* w) {
   w->key("rois").beginArray();
   for (const core::RtStructRoiInfo& r : rois) {
@@ -151,14 +160,7 @@ int inspectRtStruct(const std::string& file, const std::string& roi_name, double
     std::cout << "\nsurface built at " << core::formatNumber(resolution * 1e3) << " mm:\n"
               << r.text();
   }
-  if (!r.usable()) {
-    for (const std::string& e : r.errors) {
-      std::cerr << "organ_tool inspect: " << core::errorCodeName(core::ErrorCode::kMeshDefect)
-                << ": " << e << "\n";
-    }
-    return 1;
-  }
-  return 0;
+  return exitStatus(r);
 }
 
 std::uint64_t parseCount(const std::string& flag, const std::string& text) {
@@ -241,14 +243,7 @@ int runInspect(const Args& args) {
     std::cout << "units of " << file << ": " << core::lengthUnitName(options.read.units) << "\n"
               << r.text();
   }
-  if (!r.usable()) {
-    for (const std::string& e : r.errors) {
-      std::cerr << "organ_tool inspect: " << core::errorCodeName(core::ErrorCode::kMeshDefect)
-                << ": " << e << "\n";
-    }
-    return 1;
-  }
-  return 0;
+  return exitStatus(r);
 }
 
 }  // namespace tool

@@ -108,14 +108,7 @@ TEST(CmdInspect, UnusableAndUnreadableFilesExitNonZero) {
 
 // --- DICOM RT Structure Sets -------------------------------------------------------------------
 
-std::vector<Vec3> circle(const Vec3& c, double r, int n) {
-  std::vector<Vec3> p;
-  for (int i = 0; i < n; ++i) {
-    const double a = 2 * M_PI * i / n;
-    p.push_back(c + Vec3(r * std::cos(a), r * std::sin(a), 0));
-  }
-  return p;
-}
+std::vector<Vec3> circle(const Vec3& c, double r, int n) { return pom_test::circlePolygon(c, r, n); }
 
 constexpr double kR = 0.04;         // the "Liver" ROI: a sphere of radius 4 cm
 constexpr double kSpacing = 0.002;  // contours every 2 mm

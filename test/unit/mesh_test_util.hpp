@@ -3,9 +3,11 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <random>
 #include <string>
+#include <vector>
 
 #include <unistd.h>
 
@@ -39,6 +41,17 @@ inline particle_organ_model::core::Vec3 randomPoint(std::mt19937_64& rng,
                                                     const particle_organ_model::core::Vec3& hi) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   return lo + (hi - lo).cwiseProduct(particle_organ_model::core::Vec3(u(rng), u(rng), u(rng)));
+}
+
+/// A regular n-gon of radius r around c in the plane z = c.z (counter-clockwise seen from +z).
+inline std::vector<particle_organ_model::core::Vec3> circlePolygon(
+    const particle_organ_model::core::Vec3& c, double r, int n) {
+  std::vector<particle_organ_model::core::Vec3> p;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2.0 * 3.14159265358979323846 * i / n;
+    p.push_back(c + particle_organ_model::core::Vec3(r * std::cos(a), r * std::sin(a), 0.0));
+  }
+  return p;
 }
 
 }  // namespace pom_test

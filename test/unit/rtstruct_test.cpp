@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "mesh_test_util.hpp"
 #include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/implicit_shapes.hpp"
 
@@ -26,28 +27,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-class TempDir {
- public:
-  TempDir() {
-    path_ = std::filesystem::temp_directory_path() /
-            ("pom_rtstruct_test_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() { std::filesystem::remove_all(path_); }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
+using pom_test::TempDir;
 
- private:
-  std::filesystem::path path_;
-};
-
-std::vector<Vec3> circle(const Vec3& c, double r, int n) {
-  std::vector<Vec3> p;
-  for (int i = 0; i < n; ++i) {
-    const double a = 2 * kPi * i / n;
-    p.push_back(c + Vec3(r * std::cos(a), r * std::sin(a), 0));
-  }
-  return p;
-}
+std::vector<Vec3> circle(const Vec3& c, double r, int n) { return pom_test::circlePolygon(c, r, n); }
 
 RtStructureSet twoRois() {
   RtStructureSet set;
