@@ -10,6 +10,7 @@
 #include "particle_organ_model/core/json_writer.hpp"
 #include "particle_organ_model/core/format.hpp"
 #include "particle_organ_model/core/mesh_boundary.hpp"
+#include "particle_organ_model/core/mesh_io.hpp"
 #include "particle_organ_model/core/mesh_validation.hpp"
 #include "particle_organ_model/core/rtstruct.hpp"
 
@@ -20,7 +21,8 @@ namespace {
 
 const char* kInspectUsage =
     "usage: organ_tool inspect FILE [--units mm|cm|m] [--roi NAME] [--json]\n"
-    "                          [--max-triangles N] [--max-bytes N]\n"
+    "                          [--resolution R] [--surface-out FILE] [--max-triangles N]\n"
+    "                          [--max-bytes N]\n"
     "Reads a mesh (STL, OBJ, PLY, OFF and every other format assimp reads), merges duplicate\n"
     "vertices, checks and repairs it, and prints the validation report: closed, manifold,\n"
     "orientation (inside-out meshes are flipped), degenerate and duplicate faces, components,\n"
@@ -32,6 +34,8 @@ const char* kInspectUsage =
     "  --roi NAME         for a DICOM RT Structure Set: the ROI to inspect (exact name)\n"
     "  --resolution R     cell size of the ROI's surface [m] (default: the smaller of the\n"
     "                     slice spacing and 1/64 of the ROI's largest extent)\n"
+    "  --surface-out FILE with --roi: write the ROI's repaired surface (.stl .obj .ply .off, in\n"
+    "                     mm), e.g. to convert an RTSTRUCT ROI into a mesh file\n"
     "  --json             one JSON object on stdout instead of the text report\n"
     "  --max-triangles N  refuse larger meshes (default 5000000)\n"
     "  --max-bytes N      refuse larger files (default 1073741824)\n"
@@ -92,9 +96,13 @@ std::string roiListText(const std::string& file, const std::vector<core::RtStruc
 
 /// inspect on an RTSTRUCT: the ROI list, and with a ROI its contour stack and surface report.
 int inspectRtStruct(const std::string& file, const std::string& roi_name, double resolution,
-                    bool json) {
+                    const std::string& surface_out, bool json) {
   const std::vector<core::RtStructRoiInfo> rois = core::listRtStructRois(file);
   if (roi_name.empty()) {
+    if (!surface_out.empty()) {
+      std::cerr << "organ_tool inspect: --surface-out needs --roi NAME (which ROI to write)\n";
+      return 2;
+    }
     if (json) {
       core::JsonWriter w(2);
       w.beginObject().field("file", file).field("format", "rtstruct").field("units", "mm");
@@ -128,6 +136,7 @@ int inspectRtStruct(const std::string& file, const std::string& roi_name, double
   const std::string name = file + " ROI '" + roi_name + "'";
   const core::MeshReport r = core::validateAndRepairMesh(&mesh, name, validation);
   const std::size_t polygons = stack.totalPolygons();
+  if (!surface_out.empty() && r.usable()) core::writeMeshFile(surface_out, mesh);
   if (json) {
     core::JsonWriter w(2);
     w.beginObject().field("file", file).field("format", "rtstruct").field("units", "mm");
@@ -180,6 +189,7 @@ int runInspect(const Args& args) {
   std::string file, roi;
   bool json = false;
   double resolution = 0.0;
+  std::string surface_out;
   core::MeshLoadOptions options;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -199,6 +209,9 @@ int runInspect(const Args& args) {
         roi = next();
       } else if (a == "--resolution") {
         resolution = parsePositiveLength(a, next());
+      } else if (a == "--surface-out") {
+        surface_out = next();
+        core::meshFileFormatFromPath(surface_out);  // InvalidArgument for an unknown extension
       } else if (a == "--max-triangles") {
         options.read.max_triangles = parseCount(a, next());
       } else if (a == "--max-bytes") {
@@ -221,14 +234,15 @@ int runInspect(const Args& args) {
     std::cerr << "organ_tool inspect: missing FILE\n" << kInspectUsage;
     return 2;
   }
-  if (isDicomInput(file)) return inspectRtStruct(file, roi, resolution, json);
+  if (isDicomInput(file)) return inspectRtStruct(file, roi, resolution, surface_out, json);
   if (!roi.empty()) {
     std::cerr << "organ_tool inspect: --roi applies to DICOM RT Structure Sets only (" << file
               << " is not DICOM)\n";
     return 2;
   }
-  if (resolution > 0.0) {
-    std::cerr << "organ_tool inspect: --resolution applies to DICOM RT Structure Sets only\n";
+  if (resolution > 0.0 || !surface_out.empty()) {
+    std::cerr << "organ_tool inspect: --resolution and --surface-out apply to DICOM RT Structure "
+                 "Sets only\n";
     return 2;
   }
   const core::LoadedMesh loaded = core::loadMesh(file, options);

@@ -184,6 +184,14 @@ TEST(CmdInspect, RtStructRoiSurfaceIsAClosedSphere) {
   // Default resolution: the smaller of the spacing and 1/64 of the largest extent (2 R + caps).
   EXPECT_LE(jsonNumber(r.out, "surface_resolution_m"), 2 * kR / 64 + 1e-12);
   EXPECT_GE(jsonNumber(r.out, "surface_resolution_m"), 2 * kR / 400);
+  // --surface-out writes that surface (in mm): reading it back gives the same volume.
+  const ToolRun w = runTool("inspect " + dir.file("rs.dcm") + " --roi Liver --surface-out " +
+                                dir.file("liver.stl"),
+                            dir);
+  ASSERT_EQ(w.status, 0) << w.err;
+  const TriangleMesh back = readMeshFile(dir.file("liver.stl"));
+  EXPECT_NEAR(signedVolume(back), jsonNumber(r.out, "volume_m3"),
+              1e-4 * jsonNumber(r.out, "volume_m3"));
   // Bounding box: x in [0.01 - R, 0.01 + R] and the caps at +-R along z (to the resolution).
   const auto at = r.out.find("\"bbox_min_m\": [");
   ASSERT_NE(at, std::string::npos);
@@ -209,6 +217,11 @@ TEST(CmdInspect, RtStructBadRoiRequests) {
   r = runTool("inspect " + dir.file("rs.dcm") + " --roi Liver --resolution -1", dir);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--resolution needs a length in metres"), std::string::npos) << r.err;
+  r = runTool("inspect " + dir.file("rs.dcm") + " --surface-out " + dir.file("x.stl"), dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--surface-out needs --roi NAME"), std::string::npos) << r.err;
+  r = runTool("inspect " + dir.file("rs.dcm") + " --roi Liver --surface-out x.vtk", dir);
+  EXPECT_EQ(r.status, 2);
   // --roi on a mesh is a usage error.
   writeMeshFile(dir.file("s.stl"), makeIcosphere(0.04, 1));
   r = runTool("inspect " + dir.file("s.stl") + " --roi Liver", dir);
