@@ -187,8 +187,9 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
   services_.push_back(p.advertiseService(kPauseService, &OrganModelNode::pauseService, this));
   services_.push_back(p.advertiseService(kResumeService, &OrganModelNode::resumeService, this));
   if (options_.test_hold_reconstructions) {
-    ROS_WARN("POM_TEST_HOOK: ~test_hold_reconstructions is set: every reconstruction waits for "
-             "~test/release_reconstructions (tests only)");
+    ROS_WARN(
+        "POM_TEST_HOOK: ~test_hold_reconstructions is set: every reconstruction waits for "
+        "~test/release_reconstructions (tests only)");
     services_.push_back(p.advertiseService("test/release_reconstructions",
                                            &OrganModelNode::releaseReconstructionsService, this));
   }
@@ -608,8 +609,9 @@ msgs::ReconstructionReport OrganModelNode::reconstruct(const ReconstructRequest&
   const std::string organ = request.organ;
   // The long part, without the World lock: the simulation and publishing go on
   // meanwhile.
-  core::OrganReconstruction rec =
-      runReconstruction(r, config, [&](const core::ReconstructionProgress& p) {
+  core::OrganReconstruction rec = runReconstruction(
+      r, config,
+      [&](const core::ReconstructionProgress& p) {
         if (Clock::now() - last_log < std::chrono::seconds(1)) return;
         last_log = Clock::now();
         ROS_INFO("POM_PROGRESS: %s layer %s %s: %zu particles (%.0f%%)", organ.c_str(),

@@ -67,7 +67,8 @@ std::string resolveAllowedPath(const std::string& uri, const std::vector<std::st
     const std::string pkg = rest.substr(0, slash);
     const std::string pkg_path = ::ros::package::getPath(pkg);
     if (pkg_path.empty())
-      throw Error(ErrorCode::kFileNotFound, "unknown package '" + pkg + "' in '" + printable(uri) + "'");
+      throw Error(ErrorCode::kFileNotFound,
+                  "unknown package '" + pkg + "' in '" + printable(uri) + "'");
     path = pkg_path + rest.substr(slash);
     roots.push_back(canonical(pkg_path));
   } else {
@@ -103,9 +104,9 @@ std::string resolveAllowedPath(const std::string& uri, const std::vector<std::st
   if (::lstat(resolved.c_str(), &st) == 0) {
     if (!S_ISREG(st.st_mode)) deny(uri, "not a regular file");
     if (use == PathUse::kRead && static_cast<std::uintmax_t>(st.st_size) > max_bytes) {
-      throw Error(ErrorCode::kLimitExceeded, "file '" + printable(uri) + "' is " + std::to_string(st.st_size) +
-                                                 " bytes, above the limit of " +
-                                                 std::to_string(max_bytes));
+      throw Error(ErrorCode::kLimitExceeded,
+                  "file '" + printable(uri) + "' is " + std::to_string(st.st_size) +
+                      " bytes, above the limit of " + std::to_string(max_bytes));
     }
   } else if (use == PathUse::kRead) {
     throw Error(ErrorCode::kFileNotFound, "file '" + printable(uri) + "' cannot be read");

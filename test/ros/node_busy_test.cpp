@@ -88,9 +88,8 @@ TEST(NodeBusy, SecondReconstructIsBusyAndTheOthersArePublished) {
   ros::Time after = busy->header.stamp;
   double sim_time = busy->sim_time;
   for (int k = 0; k < 3; ++k) {
-    auto s = state.waitFor(after, 30.0, [&](const pom::OrganStateArray& m) {
-      return m.sim_time > sim_time;
-    });
+    auto s = state.waitFor(after, 30.0,
+                           [&](const pom::OrganStateArray& m) { return m.sim_time > sim_time; });
     ASSERT_TRUE(s) << "no new state with a later simulated time while blob was held";
     EXPECT_TRUE(reconstructing(*s, "blob")) << "blob is no longer being reconstructed";
     ASSERT_EQ(2u, s->organs.size());
@@ -109,9 +108,8 @@ TEST(NodeBusy, SecondReconstructIsBusyAndTheOthersArePublished) {
   const auto done = first.get();
   EXPECT_EQ(pom::StatusCode::OK, done.code) << done.message;
   EXPECT_GT(done.report.particles, 0u);
-  auto idle = state.waitFor(after, 30.0, [](const pom::OrganStateArray& s) {
-    return s.reconstructing.empty();
-  });
+  auto idle = state.waitFor(after, 30.0,
+                            [](const pom::OrganStateArray& s) { return s.reconstructing.empty(); });
   ASSERT_TRUE(idle);
   EXPECT_EQ(done.report.particles, idle->organs[0].particles);
 

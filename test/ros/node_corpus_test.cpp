@@ -401,7 +401,8 @@ std::vector<Route> routesFor(const pc::Entry& e, std::string* why) {
   const bool shape_entry = e.entry == "recon" || e.entry == "plausible";
   if (!file_entry && !shape_entry && e.entry != "layers") {
     static const std::map<std::string, std::string> reasons = {
-        {"scene", "a patient config is read once at start (bad_config.test covers the node's start)"},
+        {"scene",
+         "a patient config is read once at start (bad_config.test covers the node's start)"},
         {"shape", "the node parses shape specs only in its patient config, never from a request"},
         {"inspect", "organ_tool only; its inputs are the mesh entries'"},
         {"reconstruct", "organ_tool only; its inputs are the mesh and recon entries'"},
@@ -566,7 +567,8 @@ void runAndCheck(const std::string& what, NodeUnderTest& n, const std::function<
                  const std::string& pending_why = "") {
   const Answer a = run();
   ::testing::Test::RecordProperty(what, a.code + ": " + a.message);
-  const bool ok = a.code == expect && (message == "-" || a.message.find(message) != std::string::npos);
+  const bool ok =
+      a.code == expect && (message == "-" || a.message.find(message) != std::string::npos);
   if (pending && !ok) {
     std::cout << "[ PENDING  ] " << what << ": " << pending_why << "; now " << a.code << ": "
               << a.message << "\n";
@@ -628,7 +630,8 @@ struct NodeCase {
 
 void PrintTo(const NodeCase& c, std::ostream* os) { *os << c.id; }
 
-Answer reconstructUri(const std::string& node, const std::string& uri, const std::string& roi = "") {
+Answer reconstructUri(const std::string& node, const std::string& uri,
+                      const std::string& roi = "") {
   pom::Reconstruct s;
   s.request.organ = kOrgan;
   s.request.mesh_uri = uri;
@@ -689,10 +692,12 @@ std::vector<NodeCase> nodeCases() {
                [work](const std::string& n) {
                  return reconstructUri(n, work() + "/../../../../../../etc/passwd");
                }});
-  c.push_back({"uri_symlink_out", "ACCESS_DENIED", "outside the allowed directories",
-               [work](const std::string& n) { return reconstructUri(n, work() + "/link_out.stl"); }});
-  c.push_back({"uri_symlinked_dir_out", "ACCESS_DENIED", "outside the allowed directories",
-               [work](const std::string& n) { return reconstructUri(n, work() + "/etc_link/passwd"); }});
+  c.push_back(
+      {"uri_symlink_out", "ACCESS_DENIED", "outside the allowed directories",
+       [work](const std::string& n) { return reconstructUri(n, work() + "/link_out.stl"); }});
+  c.push_back(
+      {"uri_symlinked_dir_out", "ACCESS_DENIED", "outside the allowed directories",
+       [work](const std::string& n) { return reconstructUri(n, work() + "/etc_link/passwd"); }});
   c.push_back({"uri_relative", "ACCESS_DENIED", "only package:// URIs and absolute paths",
                [](const std::string& n) { return reconstructUri(n, "mesh/valid_box_mm.stl"); }});
   c.push_back({"uri_package_escape", "ACCESS_DENIED", "outside the allowed directories",
@@ -719,8 +724,9 @@ std::vector<NodeCase> nodeCases() {
                [](const std::string& n) {
                  return loadModel(n, pc::kCorpusDir + "/mesh/valid_box_mm.stl");
                }});
-  c.push_back({"save_outside", "ACCESS_DENIED", "outside the allowed directories",
-               [](const std::string& n) { return saveModel(n, "/tmp/pom_node_corpus_escape.pom"); }});
+  c.push_back(
+      {"save_outside", "ACCESS_DENIED", "outside the allowed directories",
+       [](const std::string& n) { return saveModel(n, "/tmp/pom_node_corpus_escape.pom"); }});
   c.push_back({"save_through_symlink", "ACCESS_DENIED", "not a regular file",
                [](const std::string& n) { return saveModel(n, modelDir() + "/victim_link.pom"); }});
   c.push_back({"save_package_uri", "ACCESS_DENIED", "read-only", [](const std::string& n) {
@@ -733,10 +739,10 @@ std::vector<NodeCase> nodeCases() {
                  s.request.mesh_uri = pc::kCorpusDir + "/mesh/valid_box_mm.stl";
                  return answerOf(call(n, "reconstruct", s).response);
                }});
-  c.push_back({"rtstruct_without_roi", "INVALID_ARGUMENT", "give the ROI name",
-               [](const std::string& n) {
-                 return reconstructUri(n, genDir() + "/rtstruct_two_rois.dcm");
-               }});
+  c.push_back(
+      {"rtstruct_without_roi", "INVALID_ARGUMENT", "give the ROI name", [](const std::string& n) {
+         return reconstructUri(n, genDir() + "/rtstruct_two_rois.dcm");
+       }});
   // --- unknown names
   c.push_back({"unknown_organ_reconstruct", "NOT_FOUND", "unknown organ 'spleen'",
                [](const std::string& n) {
@@ -746,12 +752,12 @@ std::vector<NodeCase> nodeCases() {
                  return answerOf(call(n, "reconstruct", s).response);
                }});
   c.push_back({"unknown_organ_add", "NOT_FOUND", "spleen", [](const std::string& n) {
-                 return particles<pom::AddParticles>(n, "add_particles", "spleen", 0, 0, 0.25,
-                                                     0.01, 1);
+                 return particles<pom::AddParticles>(n, "add_particles", "spleen", 0, 0, 0.25, 0.01,
+                                                     1);
                }});
   c.push_back({"unknown_organ_remove", "NOT_FOUND", "spleen", [](const std::string& n) {
-                 return particles<pom::RemoveParticles>(n, "remove_particles", "spleen", 0, 0,
-                                                        0.25, 0.01, 1);
+                 return particles<pom::RemoveParticles>(n, "remove_particles", "spleen", 0, 0, 0.25,
+                                                        0.01, 1);
                }});
   c.push_back({"unknown_organ_info", "NOT_FOUND", "spleen", [](const std::string& n) {
                  pom::GetModelInfo s;
@@ -815,7 +821,8 @@ std::vector<NodeCase> nodeCases() {
   c.push_back({"motion_yaml_inf_direction", "CONFIG_ERROR", "direction", [](const std::string& n) {
                  pom::SetObstacleMotion s;
                  s.request.obstacle = "plate";
-                 s.request.motion_yaml = "{type: respiration, direction: [0, .inf, 1], travel: 0.01}";
+                 s.request.motion_yaml =
+                     "{type: respiration, direction: [0, .inf, 1], travel: 0.01}";
                  return answerOf(call(n, "set_obstacle_motion", s).response);
                }});
   c.push_back({"layers_yaml_nan_radius", "CONFIG_ERROR", "radius", [](const std::string& n) {
@@ -853,13 +860,12 @@ std::vector<NodeCase> nodeCases() {
                  return reconstructMesh(n, m, "m");
                }});
   for (const std::string svc : {"add_particles", "remove_particles"}) {
-    c.push_back({svc + "_count_zero", "INVALID_ARGUMENT", "count must be > 0",
-                 [svc](const std::string& n) {
-                   return svc == "add_particles"
-                              ? particles<pom::AddParticles>(n, svc, kOrgan, 0, 0, 0.25, 0.01, 0)
-                              : particles<pom::RemoveParticles>(n, svc, kOrgan, 0, 0, 0.25, 0.01,
-                                                                0);
-                 }});
+    c.push_back(
+        {svc + "_count_zero", "INVALID_ARGUMENT", "count must be > 0", [svc](const std::string& n) {
+           return svc == "add_particles"
+                      ? particles<pom::AddParticles>(n, svc, kOrgan, 0, 0, 0.25, 0.01, 0)
+                      : particles<pom::RemoveParticles>(n, svc, kOrgan, 0, 0, 0.25, 0.01, 0);
+         }});
     c.push_back({svc + "_count_negative", "INVALID_ARGUMENT", "count must be > 0",
                  [svc](const std::string& n) {
                    return svc == "add_particles"
@@ -893,7 +899,8 @@ class NodeOnly : public ::testing::TestWithParam<NodeCase> {};
 TEST_P(NodeOnly, ExactOutcomeAndModelUnchanged) {
   const NodeCase& c = GetParam();
   NodeUnderTest& n = mainNode();
-  runAndCheck(c.id + " on " + n.name, n, [&] { return c.run(n.name); }, c.expect, c.message);
+  runAndCheck(
+      c.id + " on " + n.name, n, [&] { return c.run(n.name); }, c.expect, c.message);
 }
 
 std::string caseName(const ::testing::TestParamInfo<NodeCase>& info) { return info.param.id; }
@@ -994,7 +1001,7 @@ TEST(NodeTopics, ObstaclePosesWithNaNOrUnknownNameAreRefused) {
     }
   }
   send("diaphragm", {0, 0, -0.25, 0, 0, 0, 1});
-  send("plate", {0, 0, -0.25, 0, 0, 0, 0});  // a zero quaternion
+  send("plate", {0, 0, -0.25, 0, 0, 0, 0});        // a zero quaternion
   send("plate", {0.01, 0.02, -0.31, 0, 0, 0, 1});  // the good one
   auto m = n.markers->waitFor(ros::Time::now(), 60.0, [](const visualization_msgs::MarkerArray& a) {
     Eigen::Vector3d c;
@@ -1037,7 +1044,7 @@ TEST(NodeTopics, RespirationSamplesWithNaNAreRefused) {
   send(-kInf, false, 0.0, true);
   send(0.5, true, kNaN, true);
   send(0.5, true, kInf, true);
-  send(0.5, true, 1.5, true);   // phase outside [0, 1)
+  send(0.5, true, 1.5, true);  // phase outside [0, 1)
   send(0.5, true, -0.1, true);
   send(0.25, false, 0.0, false);  // the good one
   const ros::Time good = stamp;
@@ -1096,8 +1103,7 @@ int main(int argc, char** argv) {
   Suite suite;
   g_suite = &suite;
   std::vector<std::string> names;
-  if (!pnh.getParam("work_dir", suite.work_dir) || !pnh.getParam("nodes", names) ||
-      names.empty()) {
+  if (!pnh.getParam("work_dir", suite.work_dir) || !pnh.getParam("nodes", names) || names.empty()) {
     std::cerr << "node_corpus_test: needs the private parameters work_dir and nodes\n";
     return 2;
   }
@@ -1116,14 +1122,16 @@ int main(int argc, char** argv) {
     NodeUnderTest n;
     n.name = "/" + name;
     int v = 0;
-    n.max_request_triangles = nh.getParam(n.name + "/max_request_triangles", v) ? v : d.max_request_triangles;
+    n.max_request_triangles =
+        nh.getParam(n.name + "/max_request_triangles", v) ? v : d.max_request_triangles;
     n.max_file_bytes = nh.getParam(n.name + "/max_file_bytes", v) ? v : d.max_file_bytes;
     n.max_particles = nh.getParam(n.name + "/max_particles", v) ? v : d.max_particles;
     nh.getParam(n.name + "/allowed_mesh_dirs", n.mesh_dirs);
     nh.getParam(n.name + "/allowed_model_dirs", n.model_dirs);
     n.cloud = std::make_unique<Latest<sensor_msgs::PointCloud2>>(nh, n.name + "/particles");
     n.markers = std::make_unique<Latest<visualization_msgs::MarkerArray>>(nh, n.name + "/markers");
-    n.reports = std::make_unique<Latest<pom::ReconstructionReport>>(nh, n.name + "/reconstruction_reports");
+    n.reports =
+        std::make_unique<Latest<pom::ReconstructionReport>>(nh, n.name + "/reconstruction_reports");
     suite.nodes.push_back(std::move(n));
   }
   // Every node up, paused, its model recorded; the world file magic from a saved model.

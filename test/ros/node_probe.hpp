@@ -151,10 +151,9 @@ class FloatChecker {
   }
   static int primitiveSize(const std::string& t) {
     static const std::map<std::string, int> sizes = {
-        {"bool", 1},    {"int8", 1},    {"uint8", 1},   {"byte", 1},     {"char", 1},
-        {"int16", 2},   {"uint16", 2},  {"int32", 4},   {"uint32", 4},   {"float32", 4},
-        {"int64", 8},   {"uint64", 8},  {"float64", 8}, {"time", 8},     {"duration", 8},
-        {"string", 0}};
+        {"bool", 1},    {"int8", 1},  {"uint8", 1},    {"byte", 1},    {"char", 1},  {"int16", 2},
+        {"uint16", 2},  {"int32", 4}, {"uint32", 4},   {"float32", 4}, {"int64", 8}, {"uint64", 8},
+        {"float64", 8}, {"time", 8},  {"duration", 8}, {"string", 0}};
     const auto it = sizes.find(t);
     return it == sizes.end() ? -1 : it->second;
   }

@@ -134,7 +134,7 @@ inline void put(std::string* s, const T& v) {
 
 /// A binary STL (own writer: independent of the mesh unit under test).
 inline std::string binaryStl(const std::vector<std::array<core::Vec3, 3>>& tris,
-                      std::uint32_t claimed = std::numeric_limits<std::uint32_t>::max()) {
+                             std::uint32_t claimed = std::numeric_limits<std::uint32_t>::max()) {
   std::string s(80, ' ');
   s.replace(0, 20, "corpus binary stl   ");
   put(&s, claimed == std::numeric_limits<std::uint32_t>::max()

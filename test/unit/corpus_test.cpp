@@ -30,6 +30,7 @@
 #include <thread>
 #include <vector>
 
+#include "corpus_inputs.hpp"
 #include "particle_organ_model/core/errors.hpp"
 #include "particle_organ_model/core/implicit_spec.hpp"
 #include "particle_organ_model/core/layers.hpp"
@@ -37,7 +38,6 @@
 #include "particle_organ_model/core/plausibility.hpp"
 #include "particle_organ_model/core/reconstruction.hpp"
 #include "particle_organ_model/core/scene.hpp"
-#include "corpus_inputs.hpp"
 
 #if __has_include("particle_organ_model/core/mesh_boundary.hpp")
 #include "particle_organ_model/core/mesh_boundary.hpp"

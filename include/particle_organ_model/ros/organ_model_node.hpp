@@ -83,8 +83,7 @@ class OrganModelNode {
     double amplitude = 0.0;
     double phase = 0.0;
     bool paused = false;
-    ::ros::Time respiration_stamp;  ///< stamp of the latest respiration sample
-                                    ///< the state reflects
+    ::ros::Time respiration_stamp;            ///< latest respiration sample the state reflects
     std::vector<std::string> reconstructing;  ///< organs being reconstructed
     std::vector<std::string> organ_names;
     std::vector<std::vector<std::string>> layer_names;  ///< per organ (for the marker colours)
@@ -163,7 +162,7 @@ class OrganModelNode {
   std::deque<PendingSample> pending_samples_;  ///< (input_mutex_)
 
   std::mutex busy_mutex_;
-  std::set<std::string> busy_organs_;  ///< (busy_mutex_) organs being reconstructed
+  std::set<std::string> busy_organs_;     ///< (busy_mutex_) organs being reconstructed
   std::uint64_t release_generation_ = 0;  ///< (busy_mutex_) ~test/release_reconstructions calls
   std::condition_variable released_;      ///< (busy_mutex_) signalled by a release
 
