@@ -483,6 +483,13 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
     o.surface.resolution = s.number("resolution", 0.0, 0.0, 1.0);
     o.surface.implicit = s.boolean("implicit", false);
     o.surface.implicit_cell = s.number("implicit_cell", 0.0, 0.0, 1.0);
+    if (s.has("color")) {
+      const Vec3 c = s.child("color").asVec3();
+      if (!(c.minCoeff() >= 0.0 && c.maxCoeff() <= 1.0))
+        s.child("color").fail("RGB components must be in [0, 1]");
+      o.surface.color = c;
+    }
+    o.surface.alpha = s.number("alpha", -1.0, 0.0, 1.0);
     s.finish();
   }
   r.finish();

@@ -158,6 +158,16 @@ visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
       }
       std_msgs::ColorRGBA c = organColor(index);
       c.a = static_cast<float>(options.surface_alpha);
+      const auto k = static_cast<std::size_t>(index);
+      if (k < input.surface_colors.size() && input.surface_colors[k]) {
+        const core::Vec3& rgb = *input.surface_colors[k];
+        c.r = static_cast<float>(rgb.x());
+        c.g = static_cast<float>(rgb.y());
+        c.b = static_cast<float>(rgb.z());
+      }
+      if (k < input.surface_alphas.size() && input.surface_alphas[k] >= 0.0) {
+        c.a = static_cast<float>(input.surface_alphas[k]);
+      }
       array.markers.push_back(triangleList(header, kOrganMarkerNamespacePrefix + s.name,
                                            kSurfaceMarkerId, s.mesh, c, "surface vertex"));
     }

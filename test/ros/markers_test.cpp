@@ -125,6 +125,28 @@ TEST(Markers, LayersAreColouredByNameWhenKnown) {
   EXPECT_FLOAT_EQ(pom_ros::layerColor(1).g, pom_ros::layerColor("derm", 7).g);
 }
 
+TEST(Markers, SurfaceColourAndAlphaFromTheScene) {
+  const Scene s = makeScene();
+  pom_ros::MarkerInput in = s.input();
+  // The liver's colour and opacity are configured; the lung keeps the palette and the default.
+  in.surface_colors = {core::Vec3(0.25, 0.5, 1.0)};
+  in.surface_alphas = {0.125, -1.0};
+  pom_ros::MarkerOptions o;
+  o.surface_alpha = 0.5;
+  const auto a = pom_ros::buildMarkers(in, std_msgs::Header(), o, false);
+  const Marker* liver = find(a, "organ/liver", pom_ros::kSurfaceMarkerId);
+  ASSERT_NE(nullptr, liver);
+  EXPECT_FLOAT_EQ(0.25f, liver->color.r);
+  EXPECT_FLOAT_EQ(0.5f, liver->color.g);
+  EXPECT_FLOAT_EQ(1.0f, liver->color.b);
+  EXPECT_FLOAT_EQ(0.125f, liver->color.a);
+  const Marker* lung = find(a, "organ/lung", pom_ros::kSurfaceMarkerId);
+  ASSERT_NE(nullptr, lung);
+  EXPECT_FLOAT_EQ(pom_ros::organColor(1).r, lung->color.r);
+  EXPECT_FLOAT_EQ(pom_ros::organColor(1).g, lung->color.g);
+  EXPECT_FLOAT_EQ(0.5f, lung->color.a);
+}
+
 TEST(Markers, InsideOutSurfacesAreDrawnOutsideOut) {
   Scene s = makeScene();
   for (auto& t : s.surfaces[0].mesh.triangles) std::swap(t[1], t[2]);  // inside out

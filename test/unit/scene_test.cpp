@@ -124,6 +124,29 @@ TEST(Scene, NotYamlIsParseError) {
   }
 }
 
+TEST(Scene, SurfaceDisplayColourAndAlpha) {
+  const std::string base(kMinimal);
+  const auto with = [&](const std::string& surface) {
+    std::string t = base;
+    t.insert(t.find("    layers:"), "    surface: " + surface + "\n");
+    return t;
+  };
+  const SceneConfig d = parseScene(kMinimal, "x.yaml");
+  EXPECT_FALSE(d.organs[0].surface.color.has_value());
+  EXPECT_LT(d.organs[0].surface.alpha, 0.0);
+  const SceneConfig s = parseScene(with("{color: [0.2, 0.4, 1.0], alpha: 0.15}"), "x.yaml");
+  ASSERT_TRUE(s.organs[0].surface.color.has_value());
+  EXPECT_EQ(*s.organs[0].surface.color, Vec3(0.2, 0.4, 1.0));
+  EXPECT_EQ(s.organs[0].surface.alpha, 0.15);
+  EXPECT_NE(errorOf(with("{color: [0.2, 0.4, 255]}")).find("organs[0].surface.color: RGB "
+                                                             "components must be in [0, 1]"),
+            std::string::npos)
+      << errorOf(with("{color: [0.2, 0.4, 255]}"));
+  EXPECT_NE(errorOf(with("{alpha: 1.5}")).find("organs[0].surface.alpha: out of range"),
+            std::string::npos)
+      << errorOf(with("{alpha: 1.5}"));
+}
+
 TEST(Scene, ParticleLimitAndRk4) {
   EXPECT_EQ(parseScene(kMinimal, "x.yaml").max_particles, 2000000u);
   EXPECT_EQ(parseScene(std::string("max_particles: 500\n") + kMinimal, "x.yaml").max_particles,

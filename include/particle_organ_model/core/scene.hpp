@@ -141,6 +141,11 @@ struct SurfaceConfig {
   double resolution = 0.0;     ///< [m] display mesh edge for implicit boundaries (0: auto)
   bool implicit = false;       ///< also polygonise an implicit surface from the particles
   double implicit_cell = 0.0;  ///< [m] marching-cubes cell (0: min particle radius)
+  /// Display of the surface (rviz markers): RGB in [0, 1] (empty: the node's palette) and
+  /// opacity in [0, 1] (negative: the node's marker_surface_alpha). A translucent outer organ
+  /// (the body) lets the inner ones be seen.
+  std::optional<Vec3> color;
+  double alpha = -1.0;
 };
 
 /// One organ.

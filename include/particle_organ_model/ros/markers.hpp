@@ -9,6 +9,7 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -57,6 +58,11 @@ struct MarkerInput {
   const std::vector<core::NamedMesh>* surfaces = nullptr;
   const std::vector<core::ObstacleView>* obstacles = nullptr;
   const std::vector<core::OrganMetrics>* metrics = nullptr;  ///< for label positions (optional)
+  /// Per organ index (may be shorter or empty), the surface's display colour, RGB in [0, 1]
+  /// (empty optional: organColor(index)), and opacity in [0, 1] (negative: options.surface_alpha),
+  /// from the scene's organs[].surface.color / alpha.
+  std::vector<std::optional<core::Vec3>> surface_colors;
+  std::vector<double> surface_alphas;
 };
 
 /// All markers of the current state. Every marker carries `header`; namespaces as in the file
