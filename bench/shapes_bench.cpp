@@ -25,7 +25,12 @@ const char* kSpecs[] = {
     "torus:R=0.06,r=0.02",
     "superquadric:a=0.08,b=0.06,c=0.05,e1=0.5,e2=1.5",
     "difference(box:x=0.1,y=0.1,z=0.1 | sphere:r=0.06)",
+    "union(sphere:r=0.05 | box:x=0.08,y=0.06,z=0.06,round=0.005,center=0.03;0.01;0)",
+    "intersection(sphere:r=0.05 | sphere:r=0.04,center=0.03;0;0)",
+    "superquadric:a=0.08,b=0.06,c=0.05,e1=0.1,e2=0.1",
+    "superquadric:a=0.08,b=0.06,c=0.05,e1=2,e2=2",
 };
+constexpr int kNumSpecs = sizeof(kSpecs) / sizeof(kSpecs[0]);
 
 std::vector<Vec3> queryPoints(const Aabb& box, int n) {
   std::mt19937_64 rng(1);
@@ -46,9 +51,37 @@ void BM_ImplicitSignedDistance(benchmark::State& state) {
   }
   benchmark::DoNotOptimize(sink);
   state.SetItemsProcessed(state.iterations());
-  state.SetLabel(shape->typeName());
+  state.SetLabel(shape->describe());
 }
-BENCHMARK(BM_ImplicitSignedDistance)->DenseRange(0, 5);
+BENCHMARK(BM_ImplicitSignedDistance)->DenseRange(0, kNumSpecs - 1);
+
+void BM_ImplicitClosestPoint(benchmark::State& state) {
+  const auto shape = parseShape(kSpecs[state.range(0)]);
+  const auto pts = queryPoints(shape->bounds(), 4096);
+  std::size_t i = 0;
+  Vec3 sink = Vec3::Zero();
+  for (auto _ : state) {
+    Vec3 c, n;
+    shape->closestPoint(pts[i++ & 4095], &c, &n);
+    sink += c + n;
+  }
+  benchmark::DoNotOptimize(sink);
+  state.SetItemsProcessed(state.iterations());
+  state.SetLabel(shape->describe());
+}
+BENCHMARK(BM_ImplicitClosestPoint)->DenseRange(0, kNumSpecs - 1);
+
+void BM_ImplicitGradient(benchmark::State& state) {
+  const auto shape = parseShape(kSpecs[state.range(0)]);
+  const auto pts = queryPoints(shape->bounds(), 4096);
+  std::size_t i = 0;
+  Vec3 sink = Vec3::Zero();
+  for (auto _ : state) sink += shape->gradient(pts[i++ & 4095]);
+  benchmark::DoNotOptimize(sink);
+  state.SetItemsProcessed(state.iterations());
+  state.SetLabel(shape->describe());
+}
+BENCHMARK(BM_ImplicitGradient)->DenseRange(0, kNumSpecs - 1);
 
 const ContourBoundary& liverStack() {
   static std::shared_ptr<ContourBoundary> b;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "particle_organ_model/core/errors.hpp"
@@ -606,6 +607,30 @@ ImplicitSuperquadric::ImplicitSuperquadric(double a, double b, double c, double 
                             "' = " + formatNumber(kv.second) + " is outside [0.05, 2] (the convex range)");
     }
   }
+  p1_ = 2.0 / e1_;
+  p2_ = 2.0 / e2_;
+  r_ = e2_ / e1_;
+  // First-octant starts for inside points: the parametric grid (dense near the tips of pointed
+  // shapes) and the radial projections of grids on the three faces of the bounding box (dense on
+  // the flat faces of box-like shapes).
+  const int n_par = 12, n_face = 8;
+  for (int i = 0; i <= n_par; ++i) {
+    for (int j = 0; j <= n_par; ++j) {
+      octant_samples_.push_back(surfacePoint(0.5 * kPi * i / n_par, 0.5 * kPi * j / n_par));
+    }
+  }
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int i = 0; i < n_face; ++i) {
+      for (int j = 0; j < n_face; ++j) {
+        Vec3 u;
+        u[axis] = 1.0;
+        u[(axis + 1) % 3] = (i + 0.5) / n_face;
+        u[(axis + 2) % 3] = (j + 0.5) / n_face;
+        u = u.cwiseProduct(axes_);
+        octant_samples_.push_back(u / gauge(u));
+      }
+    }
+  }
   const int n_eta = 32, n_omega = 64;
   samples_.reserve(static_cast<std::size_t>(n_eta + 1) * n_omega);
   for (int i = 0; i <= n_eta; ++i) {
@@ -661,7 +686,7 @@ Vec3 ImplicitSuperquadric::surfacePoint(double eta, double omega) const {
               axes_.y() * ce * spow(std::sin(omega), e2_), axes_.z() * spow(std::sin(eta), e1_));
 }
 
-Vec3 ImplicitSuperquadric::foot(const Vec3& q) const {
+Vec3 ImplicitSuperquadric::footBySearch(const Vec3& q) const {
   const double tol = 1e-13 * scale();
   const double g = gauge(q);
   std::vector<Vec3> starts;
@@ -752,6 +777,253 @@ Vec3 ImplicitSuperquadric::foot(const Vec3& q) const {
     }
   }
   return best;
+}
+
+void ImplicitSuperquadric::gaugeJet(const Vec3& y, double* G, Vec3* grad, Mat3* hess) const {
+  // y in the closed first octant. Normalised s = (y / axes) / m, m = max component, so that the
+  // powers stay in [0, 1] for any exponent; G is homogeneous of degree 1 (G(y) = m G(s)), its
+  // gradient of degree 0, its Hessian of degree -1.
+  //   S = s_x^p2 + s_y^p2,  T = S^r (r = e2 / e1),  F = T + s_z^p1,  G = F^(1/p1),
+  //   grad G = G / (p1 F) grad F,  H_G = G / (p1 F) (H_F + (1/p1 - 1) grad F grad F^T / F),
+  // p1 = 2 / e1, p2 = 2 / e2; one-sided derivatives on the octant's faces.
+  const Vec3 u = y.cwiseQuotient(axes_);
+  const double m = u.maxCoeff();
+  if (!(m > 0.0)) {
+    *G = 0.0;
+    *grad = Vec3(0.0, 0.0, 1.0 / axes_.z());
+    if (hess) hess->setZero();
+    return;
+  }
+  const Vec3 s = u / m;
+  // P = s^p, first and second derivatives (the second floored at s = 1e-150: it is infinite at
+  // s = 0 for 1 < p < 2, where the surface has a crease in curvature).
+  auto powJet = [](double sv, double p, double* P, double* d1, double* d2) {
+    if (p == 2.0) {
+      *P = sv * sv;
+      *d1 = 2.0 * sv;
+      if (d2) *d2 = 2.0;
+      return;
+    }
+    if (sv > 0.0) {
+      *P = std::exp(p * std::log(sv));
+      *d1 = p * *P / sv;
+    } else {
+      *P = 0.0;
+      *d1 = p == 1.0 ? 1.0 : 0.0;
+    }
+    if (d2) {
+      if (p == 1.0 || p == 2.0) {
+        *d2 = p == 2.0 ? 2.0 : 0.0;
+      } else {
+        const double se = std::max(sv, 1e-150);
+        *d2 = p * (p - 1.0) * std::exp((p - 2.0) * std::log(se));
+      }
+    }
+  };
+  const bool want_h = hess != nullptr;
+  double Px, dPx, ddPx = 0.0, Py, dPy, ddPy = 0.0, Pz, dPz, ddPz = 0.0;
+  powJet(s.x(), p2_, &Px, &dPx, want_h ? &ddPx : nullptr);
+  powJet(s.y(), p2_, &Py, &dPy, want_h ? &ddPy : nullptr);
+  powJet(s.z(), p1_, &Pz, &dPz, want_h ? &ddPz : nullptr);
+  const double S = Px + Py;
+  double T = 0.0, dT = 0.0, ddT = 0.0;  // T(S) and its derivatives in S
+  if (r_ == 1.0) {
+    T = S;
+    dT = 1.0;
+  } else if (S > 0.0) {
+    T = std::exp(r_ * std::log(S));
+    dT = r_ * T / S;
+    ddT = r_ * (r_ - 1.0) * T / (S * S);
+  }
+  const double F = T + Pz;  // >= 1: one component of s is 1
+  const double Gs = p1_ == 2.0 ? std::sqrt(F) : std::exp(std::log(F) / p1_);
+  const Vec3 dF(dT * dPx, dT * dPy, dPz);
+  const double k = Gs / (p1_ * F);
+  *G = m * Gs;
+  *grad = (k * dF).cwiseQuotient(axes_);
+  if (hess) {
+    Mat3 HF = Mat3::Zero();
+    HF(0, 0) = ddT * dPx * dPx + dT * ddPx;
+    HF(1, 1) = ddT * dPy * dPy + dT * ddPy;
+    HF(0, 1) = HF(1, 0) = ddT * dPx * dPy;
+    HF(2, 2) = ddPz;
+    const Mat3 Hs = k * (HF + (1.0 / p1_ - 1.0) / F * dF * dF.transpose());
+    const Vec3 inv = axes_.cwiseInverse();
+    *hess = inv.asDiagonal() * Hs * inv.asDiagonal() / m;
+  }
+}
+
+bool ImplicitSuperquadric::newtonFoot(const Vec3& q, const Vec3& start, bool outside, Vec3* foot,
+                                      double* lambda_out) const {
+  // Projected Newton on the Lagrange conditions of min 1/2 |y - q|^2 s.t. G(y) = 1, y >= 0 (q and
+  // y in the first octant): r = y - q + lambda grad G = 0 on the free coordinates, r_k >= 0 on
+  // those held at y_k = 0 (active set). lambda is the least-squares multiplier of the current
+  // iterate; every iterate is brought back onto the surface radially (y / G(y); grad G is
+  // homogeneous of degree 0 and H_G of degree -1, so one evaluation serves both points), and a
+  // step that moves away from q is halved (backtracking on |q - y|).
+  // Coordinates whose exponent is in (1, 2) have a crease of unbounded curvature on their
+  // coordinate plane, near which the foot point can lie extremely close to (never on) the plane:
+  // there the variable is log(y_k), Newton in the mixed variables w with y = Y(w):
+  //   [D (I + lambda H) D + diag(Y''(w) r), D g; g^T D, 0] [dw; dlambda] = [-D r; 0], D = Y'(w).
+  // Accepted when the tangential residual is below 1e-12 of the size, or (outside) when the
+  // distance is certified: for the convex body, n . (q - y) with the unit normal n at the surface
+  // point y is a lower bound on the distance (the tangent plane separates q from the body), and
+  // |q - y| an upper bound; they agree to 1e-10 of the size.
+  const double tol = 1e-12 * scale();
+  const double dist_tol = 1e-10 * scale();
+  const double max_step = 0.25 * scale();
+  bool logvar[3];
+  for (int a = 0; a < 3; ++a) {
+    const double pa = a < 2 ? p2_ : p1_;
+    logvar[a] = pa > 1.0 && pa < 2.0 && q[a] > 0.0 && start[a] > 0.0;
+  }
+  Vec3 y = start.cwiseMax(0.0);
+  double G;
+  Vec3 g;
+  Mat3 H;
+  gaugeJet(y, &G, &g, &H);
+  if (!(G > 0.0)) return false;
+  y /= G;
+  H *= G;
+  double d_cur = (q - y).norm();
+  for (int it = 0; it < 50; ++it) {
+    const double g2 = g.squaredNorm();
+    if (!(g2 > 0.0)) return false;
+    const Vec3 v = q - y;
+    // Active set (y_k = 0 with the residual pushing outwards), then the multiplier fitted on the
+    // free coordinates; repeated until the set is stable.
+    bool frozen[3] = {false, false, false};
+    double lambda = v.dot(g) / g2;
+    for (int pass = 0; pass < 3; ++pass) {
+      Vec3 gf = g;
+      bool changed = false;
+      for (int a = 0; a < 3; ++a) {
+        const bool f = y[a] <= 0.0 && -v[a] + lambda * g[a] >= 0.0;
+        changed = changed || f != frozen[a];
+        frozen[a] = f;
+        if (f) gf[a] = 0.0;
+      }
+      if (gf.squaredNorm() > 0.0) lambda = v.dot(gf) / gf.squaredNorm();
+      if (!changed && pass > 0) break;
+    }
+    const Vec3 r = -v + lambda * g;
+    double free_res = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      if (frozen[a] && r[a] < 0.0) frozen[a] = false;
+      if (!frozen[a]) free_res = std::max(free_res, std::abs(r[a]));
+    }
+    *foot = y;
+    *lambda_out = lambda;
+    if (free_res <= tol) return true;
+    if (outside && lambda >= 0.0 && d_cur - v.dot(g) / std::sqrt(g2) <= dist_tol) return true;
+    Vec3 D = Vec3::Ones(), D2 = Vec3::Zero();
+    for (int a = 0; a < 3; ++a) {
+      if (logvar[a] && y[a] > 0.0) D[a] = D2[a] = y[a];
+    }
+    Eigen::Matrix4d J = Eigen::Matrix4d::Zero();
+    J.topLeftCorner<3, 3>() = D.asDiagonal() * (Mat3::Identity() + lambda * H) * D.asDiagonal();
+    J.topLeftCorner<3, 3>().diagonal() += D2.cwiseProduct(r);
+    const Vec3 Dg = D.cwiseProduct(g);
+    J.block<3, 1>(0, 3) = Dg;
+    J.block<1, 3>(3, 0) = Dg.transpose();
+    Eigen::Vector4d rhs;
+    rhs.head<3>() = -D.cwiseProduct(r);
+    rhs[3] = 0.0;  // y is on the surface
+    for (int a = 0; a < 3; ++a) {
+      if (!frozen[a]) continue;
+      J.row(a).setZero();
+      J.col(a).setZero();
+      J(a, a) = 1.0;
+      rhs[a] = 0.0;
+    }
+    const Eigen::Vector4d dx = J.partialPivLu().solve(rhs);
+    if (!dx.allFinite()) return false;
+    // Backtracking: the new surface point must not be farther from q (8 halvings at most).
+    bool moved = false;
+    double t = 1.0;
+    for (int ls = 0; ls < 8 && !moved; ++ls, t *= 0.5) {
+      Vec3 z;
+      double step2 = 0.0;
+      for (int a = 0; a < 3; ++a) {
+        if (D2[a] > 0.0) {
+          z[a] = y[a] * std::exp(std::max(-40.0, std::min(40.0, t * dx[a])));
+        } else {
+          double dz = t * dx[a];
+          if (std::abs(dz) > max_step) dz = std::copysign(max_step, dz);
+          z[a] = std::max(0.0, y[a] + dz);
+        }
+        step2 += (z[a] - y[a]) * (z[a] - y[a]);
+      }
+      if (!(step2 > 1e-12 * tol * tol)) return false;  // stalled short of the conditions
+      double Gz;
+      Vec3 gz;
+      Mat3 Hz;
+      gaugeJet(z, &Gz, &gz, &Hz);
+      if (!(Gz > 0.0)) continue;
+      const Vec3 yz = z / Gz;
+      const double dz = (q - yz).norm();
+      if (dz <= d_cur * (1.0 + 1e-14) || ls == 7) {
+        y = yz;
+        g = gz;
+        H = Hz * Gz;
+        d_cur = dz;
+        moved = true;
+      }
+    }
+    if (!moved) return false;
+  }
+  return false;
+}
+
+Vec3 ImplicitSuperquadric::foot(const Vec3& q_world_local) const {
+  // Mirror symmetry in the three coordinate planes: the foot point of q lies in q's closed octant
+  // (reflecting a foot point across a plane separating it from q would bring it closer), so the
+  // search runs in the first octant on |q| and the signs are restored at the end.
+  const Vec3 sign(sgn(q_world_local.x()), sgn(q_world_local.y()), sgn(q_world_local.z()));
+  const Vec3 q = q_world_local.cwiseAbs();
+  double G;
+  Vec3 g;
+  gaugeJet(q, &G, &g, nullptr);
+  Vec3 y = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  double lambda = 0.0;
+  if (G > 1.0) {
+    // Outside a convex body the foot point is unique and the KKT conditions (stationarity with
+    // lambda >= 0) are sufficient: a converged Newton iterate from the radial projection is the
+    // exact foot point.
+    if (newtonFoot(q, q / G, true, &y, &lambda) && lambda >= 0.0) return y.cwiseProduct(sign);
+  } else {
+    // Inside: the distance has local minima (e.g. towards each end of a long axis). Starts: the
+    // radial projection, the hits of the rays along the axes (closed form), and the nearest of
+    // the cached octant samples; Newton from the nearest start.
+    Vec3 best = Vec3::Zero();
+    double best_d = 1e300;
+    auto consider = [&](const Vec3& s) {
+      const double d = (q - s).squaredNorm();
+      if (d < best_d) {
+        best_d = d;
+        best = s;
+      }
+    };
+    if (G > 0.0) consider(q / G);
+    const Vec3 u = q.cwiseQuotient(axes_);
+    const double px = std::pow(u.x(), p2_), py = std::pow(u.y(), p2_), pz = std::pow(u.z(), p1_);
+    const double w_left = std::max(0.0, 1.0 - pz);  // S on the surface at this height
+    const double s_surf = std::pow(w_left, 1.0 / r_);
+    consider(Vec3(axes_.x() * std::pow(std::max(0.0, s_surf - py), 1.0 / p2_), q.y(), q.z()));
+    consider(Vec3(q.x(), axes_.y() * std::pow(std::max(0.0, s_surf - px), 1.0 / p2_), q.z()));
+    consider(Vec3(q.x(), q.y(),
+                  axes_.z() * std::pow(std::max(0.0, 1.0 - std::pow(px + py, r_)), 1.0 / p1_)));
+    for (const Vec3& s : octant_samples_) consider(s);
+    const bool ok = newtonFoot(q, best, false, &y, &lambda);
+    if (ok && lambda <= 0.0) return y.cwiseProduct(sign);
+  }
+  // Not converged (sharp creases, e near 2, or near-singular Lagrange systems): the robust search,
+  // keeping the nearer of the two surface points.
+  const Vec3 robust = footBySearch(q);
+  if (!(y.allFinite()) || (q - robust).norm() < (q - y).norm() || std::abs(gauge(y) - 1.0) > 1e-9) {
+    return robust.cwiseProduct(sign);
+  }
+  return y.cwiseProduct(sign);
 }
 
 double ImplicitSuperquadric::localSignedDistance(const Vec3& q) const {

@@ -280,11 +280,23 @@ class ImplicitSuperquadric : public ImplicitShape {
 
  private:
   Vec3 gaugeGradient(const Vec3& q) const;
+  /// G, grad G and (if hess) the Hessian of G at y in the closed first octant, analytic.
+  void gaugeJet(const Vec3& y, double* G, Vec3* grad, Mat3* hess) const;
+  /// Projected Newton for the foot point of q (first octant) from `start`; true when the
+  /// first-order conditions hold to 1e-12 of the size or (outside) the distance is certified to
+  /// 1e-10 of the size by the tangent-plane lower bound (foot, multiplier lambda returned).
+  bool newtonFoot(const Vec3& q, const Vec3& start, bool outside, Vec3* foot,
+                  double* lambda) const;
+  /// The foot point (closest surface point) of q: octant reduction + Newton, else footBySearch.
   Vec3 foot(const Vec3& q) const;
+  /// The slower robust search (many starts, Newton with a difference Hessian, keep the nearest).
+  Vec3 footBySearch(const Vec3& q) const;
   Vec3 axes_;
   double e1_;
   double e2_;
-  std::vector<Vec3> samples_;  ///< parametric surface samples (starts for the foot search)
+  double p1_ = 1.0, p2_ = 1.0, r_ = 1.0;  ///< 2 / e1, 2 / e2, e2 / e1
+  std::vector<Vec3> samples_;  ///< parametric surface samples (starts for footBySearch)
+  std::vector<Vec3> octant_samples_;  ///< first-octant surface samples (starts for inside points)
 };
 
 /// CSG combination of shapes placed in this node's local frame (each child keeps its own pose
