@@ -5,6 +5,8 @@
 <launch>
   <arg name="patient_config" doc="patient config YAML (scene format, docs/anim.md)"/>
   <arg name="rviz" default="false" doc="also start rviz on config/rviz/organ_model.rviz"/>
+  <arg name="rviz_config" default="$(find particle_organ_model)/config/rviz/organ_model.rviz"
+       doc="the rviz configuration opened with rviz:=true"/>
   <arg name="node_name" default="organ_model" doc="node name (= namespace of its topics)"/>
   <arg name="world_frame" default="world" doc="parent of the patient frame"/>
   <arg name="patient_frame" default="patient" doc="frame of every published datum"/>
@@ -37,5 +39,5 @@
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="$(anon rviz)"
-        args="-d $(find particle_organ_model)/config/rviz/organ_model.rviz"/>
+        args="-d $(arg rviz_config)"/>
 </launch>

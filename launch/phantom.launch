@@ -12,6 +12,7 @@
   <include file="$(find particle_organ_model)/launch/organ_model.launch">
     <arg name="patient_config" value="$(find particle_organ_model)/config/patients/phantom.yaml"/>
     <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="rviz_config" value="$(find particle_organ_model)/config/rviz/phantom.rviz"/>
     <arg name="publish_rate" value="$(arg publish_rate)"/>
     <arg name="real_time" value="$(arg real_time)"/>
     <arg name="time_scale" value="$(arg time_scale)"/>

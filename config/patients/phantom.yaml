@@ -69,6 +69,7 @@ organs:
       - {name: nucleus, radius: 0.018, band_min: 0.03, band_max: 10.0}
       - {name: skin, radius: 0.01, band_max: 0.03}
     links: {mode: springs, drag: 5.0e-2, springs: {ks: 20.0, kd: 0.0, range: 1.5}}
+    surface: {color: [0.55, 0.22, 0.18], alpha: 0.85}
     tracked_points:
       - {name: liver_centre, position: [-0.06, 0.01, -0.07]}
   - name: body
@@ -80,6 +81,8 @@ organs:
     layers:
       - {name: skin, radius: 0.016}
     links: {mode: springs, drag: 5.0e-2, springs: {ks: 20.0, kd: 0.0, range: 1.5}}
+    # rviz: a faint skin without its particles, so that the organs inside can be seen
+    surface: {color: [0.93, 0.80, 0.70], alpha: 0.12, particle_markers: false}
     tracked_points:
       - {name: anterior_surface, position: [0, -0.096, 0.05]}
 # Obstacles (copied verbatim from `organ_tool phantom --print`): the chest wall's five 12 mm

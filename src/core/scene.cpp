@@ -490,6 +490,7 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
       o.surface.color = c;
     }
     o.surface.alpha = s.number("alpha", -1.0, 0.0, 1.0);
+    o.surface.particle_markers = s.boolean("particle_markers", true);
     s.finish();
   }
   r.finish();

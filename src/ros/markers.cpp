@@ -182,6 +182,9 @@ visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
     std::map<std::pair<int, int>, Group> groups;
     const core::ParticleSet& p = *input.particles;
     for (std::size_t i = 0; i < p.size(); ++i) {
+      const auto organ_index = static_cast<std::size_t>(std::max(p.organ[i], 0));
+      if (organ_index < input.particle_markers.size() && !input.particle_markers[organ_index])
+        continue;
       const std::pair<int, int> key(p.organ[i], p.layer[i]);
       auto it = groups.find(key);
       if (it == groups.end()) {

@@ -398,6 +398,11 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
       MarkerInput in;
       in.organ_names = s.organ_names;
       in.layer_names = s.layer_names;
+      for (const auto& organ : scene_.organs) {  // the scene's display settings (fixed)
+        in.surface_colors.push_back(organ.surface.color);
+        in.surface_alphas.push_back(organ.surface.alpha);
+        in.particle_markers.push_back(organ.surface.particle_markers);
+      }
       in.particles = &s.particles;
       in.surfaces = &s.surfaces;
       in.obstacles = &s.obstacles;

@@ -145,6 +145,14 @@ TEST(Markers, SurfaceColourAndAlphaFromTheScene) {
   EXPECT_FLOAT_EQ(pom_ros::organColor(1).r, lung->color.r);
   EXPECT_FLOAT_EQ(pom_ros::organColor(1).g, lung->color.g);
   EXPECT_FLOAT_EQ(0.5f, lung->color.a);
+  // Particles hidden for the liver only: its layer markers are gone, the lung's remain.
+  in.particle_markers = {false};
+  const auto b = pom_ros::buildMarkers(in, std_msgs::Header(), o, false);
+  EXPECT_EQ(nullptr, find(b, "organ/liver", pom_ros::kLayerMarkerIdBase + 0));
+  EXPECT_EQ(nullptr, find(b, "organ/liver", pom_ros::kLayerMarkerIdBase + 2));
+  ASSERT_NE(nullptr, find(b, "organ/lung", pom_ros::kLayerMarkerIdBase + 1));
+  EXPECT_NE(nullptr, find(b, "organ/liver", pom_ros::kSurfaceMarkerId));
+  EXPECT_EQ(a.markers.size() - 2, b.markers.size());
 }
 
 TEST(Markers, InsideOutSurfacesAreDrawnOutsideOut) {

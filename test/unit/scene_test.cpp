@@ -134,7 +134,10 @@ TEST(Scene, SurfaceDisplayColourAndAlpha) {
   const SceneConfig d = parseScene(kMinimal, "x.yaml");
   EXPECT_FALSE(d.organs[0].surface.color.has_value());
   EXPECT_LT(d.organs[0].surface.alpha, 0.0);
-  const SceneConfig s = parseScene(with("{color: [0.2, 0.4, 1.0], alpha: 0.15}"), "x.yaml");
+  EXPECT_TRUE(d.organs[0].surface.particle_markers);
+  const SceneConfig s = parseScene(
+      with("{color: [0.2, 0.4, 1.0], alpha: 0.15, particle_markers: false}"), "x.yaml");
+  EXPECT_FALSE(s.organs[0].surface.particle_markers);
   ASSERT_TRUE(s.organs[0].surface.color.has_value());
   EXPECT_EQ(*s.organs[0].surface.color, Vec3(0.2, 0.4, 1.0));
   EXPECT_EQ(s.organs[0].surface.alpha, 0.15);

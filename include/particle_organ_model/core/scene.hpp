@@ -146,6 +146,7 @@ struct SurfaceConfig {
   /// (the body) lets the inner ones be seen.
   std::optional<Vec3> color;
   double alpha = -1.0;
+  bool particle_markers = true;  ///< draw the organ's particles in rviz (markers) too
 };
 
 /// One organ.

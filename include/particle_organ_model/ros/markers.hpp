@@ -63,6 +63,8 @@ struct MarkerInput {
   /// from the scene's organs[].surface.color / alpha.
   std::vector<std::optional<core::Vec3>> surface_colors;
   std::vector<double> surface_alphas;
+  /// Per organ index (may be shorter): false hides its particles (organs[].surface.particle_markers).
+  std::vector<bool> particle_markers;
 };
 
 /// All markers of the current state. Every marker carries `header`; namespaces as in the file
