@@ -14,6 +14,8 @@ namespace core {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+/// Cells along the largest extent of the polygonisation whose vertices start CSG closest points.
+constexpr double kSampleCells = 16.0;
 
 void requirePositive(const std::string& shape, const std::string& key, double v) {
   if (!std::isfinite(v)) throw InvalidArgument(shape + ": parameter '" + key + "' is not finite");
@@ -1135,53 +1137,234 @@ Vec3 ImplicitCsg::localGradient(const Vec3& q) const {
 }
 
 void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const {
-  // Candidates: each child's own closest point when it lies on this node's surface (exact for
-  // smooth parts), else its projection onto the surface; and the projection of q itself.
+  // View every node as an intersection of terms: intersection: the children; difference: the
+  // first child and the complements of the others; union: the complement of the intersection of
+  // the children's complements (the same surface, the roles of inside and outside swapped).
+  // With c_i the nearest point of term i's surface (the child's closestPoint) and "q outside term
+  // i" from the child's exact sign:
+  //  (a) q inside every term: the nearest surface is that of the term with the smallest
+  //      |q - c_i| (every point closer than that is inside all terms), so c_i is the foot point;
+  //  (b) q outside term i and c_i on this node's surface: the node lies inside term i, so no
+  //      point of it is closer than |q - c_i|; c_i is the foot point.
+  // Both are exact when the children's closest points are. Otherwise (the foot point lies on
+  // another part of a surface or on a crease): the nearest of the candidates below.
+  const std::size_t n = children_.size();
   const double tol = 1e-10 * scale();
-  Vec3 best = footPointByProjection(q, q);
-  double best_d = std::abs(localSignedDistance(best)) <= 1e3 * tol ? (q - best).norm() : 1e300;
-  for (const auto& child : children_) {
-    Vec3 c, n;
-    child->closestPoint(q, &c, &n);
-    if (std::abs(localSignedDistance(c)) > tol) c = footPointByProjection(q, c);
-    if (std::abs(localSignedDistance(c)) > 1e3 * tol) continue;
-    const double d = (q - c).norm();
-    if (d < best_d) {
-      best = c;
-      best_d = d;
+  std::vector<Vec3> c(n), nrm(n);
+  std::vector<double> dist(n);
+  std::vector<bool> out(n);
+  auto complemented = [this](std::size_t i) {
+    return op_ == Op::kUnion || (op_ == Op::kDifference && i > 0);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    children_[i]->closestPoint(q, &c[i], &nrm[i]);
+    if (op_ == Op::kDifference && i > 0) nrm[i] = -nrm[i];
+    dist[i] = (q - c[i]).norm();
+    out[i] = children_[i]->inside(q) == complemented(i);
+  }
+  // c_i is on this surface when it is in the closure of every other term.
+  auto onSurface = [&](std::size_t i) {
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      const double d = children_[j]->signedDistance(c[i]);
+      if ((complemented(j) ? -d : d) > tol) return false;
+    }
+    return true;
+  };
+  bool any_out = false;
+  std::size_t pick = n;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!out[i]) continue;
+    any_out = true;
+    if ((pick == n || dist[i] > dist[pick]) && onSurface(i)) pick = i;
+  }
+  if (!any_out) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (pick == n || dist[i] < dist[pick]) pick = i;
     }
   }
-  // Creases (where two children's surfaces meet): the nearest point of each intersection curve,
-  // by Gauss-Newton onto both zero sets (minimum-norm correction) alternated with a step along
-  // the crease tangent g_i x g_j towards q.
-  for (std::size_t i = 0; i < children_.size(); ++i) {
-    for (std::size_t j = i + 1; j < children_.size(); ++j) {
-      Vec3 y = best;
-      for (int it = 0; it < 40; ++it) {
-        for (int k = 0; k < 8; ++k) {
-          const double di = children_[i]->signedDistance(y), dj = children_[j]->signedDistance(y);
-          if (std::abs(di) <= tol && std::abs(dj) <= tol) break;
-          Eigen::Matrix<double, 2, 3> J;
-          J.row(0) = children_[i]->gradient(y).transpose();
-          J.row(1) = children_[j]->gradient(y).transpose();
-          const Eigen::Matrix2d JJt = J * J.transpose();
-          if (std::abs(JJt.determinant()) < 1e-12) break;  // tangent surfaces: no crease here
-          y -= J.transpose() * JJt.inverse() * Eigen::Vector2d(di, dj);
+  if (pick < n) {
+    *closest = c[pick];
+    *normal = nrm[pick];
+    return;
+  }
+  // Otherwise the foot point lies on another part of a child's surface or on a crease (where two
+  // children's surfaces meet), and local searches have several basins. Starts: the children's
+  // closest points, each moved onto the other children's surfaces, and the 2 nearest of the
+  // node's cached surface samples (vertices of a polygonisation at kSampleCells = 16 cells along
+  // the largest extent). From them: crease searches (Gauss-Newton onto both zero sets, minimum-norm correction
+  // with halving, alternated with a step along the crease tangent g_i x g_j towards q) for the
+  // pairs of children whose surfaces pass near the start, and (from the nearest sample) the
+  // level-set foot point; the nearest surface point found.
+  Vec3 best = Vec3::Zero();
+  double best_d = 1e300;
+  auto consider = [&](const Vec3& y) {
+    if (std::abs(localSignedDistance(y)) > 1e3 * tol) return;
+    const double d = (q - y).norm();
+    if (d < best_d) {
+      best = y;
+      best_d = d;
+    }
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    if (onSurface(i)) consider(c[i]);
+  }
+  auto crease = [&](std::size_t i, std::size_t j, Vec3 y) {
+    for (int it = 0; it < 40; ++it) {
+      double di = children_[i]->signedDistance(y), dj = children_[j]->signedDistance(y);
+      for (int k = 0; k < 12; ++k) {
+        const double res = std::max(std::abs(di), std::abs(dj));
+        if (res <= tol) break;
+        Eigen::Matrix<double, 2, 3> J;
+        J.row(0) = children_[i]->gradient(y).transpose();
+        J.row(1) = children_[j]->gradient(y).transpose();
+        const Eigen::Matrix2d JJt = J * J.transpose();
+        if (std::abs(JJt.determinant()) < 1e-12) return;  // tangent surfaces: no crease here
+        // Damped: a full step can jump to another face of a child, and so to a farther crease.
+        const Vec3 step = J.transpose() * JJt.inverse() * Eigen::Vector2d(di, dj);
+        double t = 1.0;
+        for (int ls = 0; ls < 10; ++ls, t *= 0.5) {
+          const Vec3 z = y - t * step;
+          const double zi = children_[i]->signedDistance(z), zj = children_[j]->signedDistance(z);
+          if (std::max(std::abs(zi), std::abs(zj)) < res || ls == 9) {
+            y = z;
+            di = zi;
+            dj = zj;
+            break;
+          }
         }
-        const Vec3 t = children_[i]->gradient(y).cross(children_[j]->gradient(y));
-        if (!(t.squaredNorm() > 1e-12)) break;
-        const Vec3 step = t * (t.dot(q - y) / t.squaredNorm());
-        if (std::abs(localSignedDistance(y)) <= 1e3 * tol && (q - y).norm() < best_d) {
-          best = y;
-          best_d = (q - y).norm();
-        }
-        if (step.norm() <= tol) break;
-        y += step;
+      }
+      const Vec3 t = children_[i]->gradient(y).cross(children_[j]->gradient(y));
+      if (!(t.squaredNorm() > 1e-12)) return;
+      const Vec3 step = t * (t.dot(q - y) / t.squaredNorm());
+      consider(y);
+      if (step.norm() <= tol) return;
+      y += step;
+    }
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      if (j > i) crease(i, j, c[i]);
+      Vec3 moved, unused;
+      children_[j]->closestPoint(c[i], &moved, &unused);
+      crease(std::min(i, j), std::max(i, j), moved);
+    }
+  }
+  const std::vector<Vec3>& samples = surfaceSamples();
+  const double near = 4.0 * scale() / kSampleCells;
+  std::size_t k1 = samples.size(), k2 = samples.size();  // the two nearest samples
+  nearestSamples(q, &k1, &k2);
+  for (std::size_t k : {k1, k2}) {
+    if (k >= samples.size()) continue;
+    const Vec3& s = samples[k];
+    if (k == k1) consider(footPointByProjection(q, s));
+    for (std::size_t i = 0; i < n; ++i) {
+      if (std::abs(children_[i]->signedDistance(s)) > near) continue;
+      for (std::size_t j = i + 1; j < n; ++j) {
+        if (std::abs(children_[j]->signedDistance(s)) <= near) crease(i, j, s);
       }
     }
   }
+  if (best_d == 1e300) best = footPointByProjection(q, q);
   *closest = best;
   *normal = unitOr(localGradient(best), Vec3::UnitZ());
+}
+
+const std::vector<Vec3>& ImplicitCsg::surfaceSamples() const {
+  std::call_once(samples_once_, [this]() {
+    const double h = scale() / kSampleCells;
+    Aabb b = localBounds();
+    b.min -= Vec3::Constant(2.0 * h) - Vec3::Constant(0.1372 * h);
+    b.max += Vec3::Constant(2.0 * h) + Vec3::Constant(0.1372 * h);
+    std::vector<Vec3> v =
+        polygonise([this](const Vec3& y) { return localSignedDistance(y); }, 0.0, b, h).vertices;
+    // Bucketed by a uniform grid of cell 2 h (counting sort by cell index).
+    grid_cell_ = 2.0 * h;
+    grid_lo_ = b.min;
+    for (int a = 0; a < 3; ++a) {
+      grid_n_[a] = std::max(1, static_cast<int>(std::ceil((b.max[a] - b.min[a]) / grid_cell_)));
+    }
+    const std::size_t cells = static_cast<std::size_t>(grid_n_[0]) * grid_n_[1] * grid_n_[2];
+    grid_start_.assign(cells + 1, 0);
+    std::vector<std::size_t> cell_of(v.size());
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      cell_of[k] = gridIndex(gridCell(v[k]));
+      ++grid_start_[cell_of[k] + 1];
+    }
+    for (std::size_t c = 0; c < cells; ++c) grid_start_[c + 1] += grid_start_[c];
+    surface_samples_.resize(v.size());
+    std::vector<std::size_t> fill(grid_start_.begin(), grid_start_.end() - 1);
+    for (std::size_t k = 0; k < v.size(); ++k) surface_samples_[fill[cell_of[k]]++] = v[k];
+  });
+  return surface_samples_;
+}
+
+Eigen::Vector3i ImplicitCsg::gridCell(const Vec3& q) const {
+  Eigen::Vector3i c;
+  for (int a = 0; a < 3; ++a) {
+    const double t = std::floor((q[a] - grid_lo_[a]) / grid_cell_);
+    c[a] = static_cast<int>(std::min(std::max(t, 0.0), grid_n_[a] - 1.0));
+  }
+  return c;
+}
+
+std::size_t ImplicitCsg::gridIndex(const Eigen::Vector3i& c) const {
+  return (static_cast<std::size_t>(c[2]) * grid_n_[1] + c[1]) * grid_n_[0] + c[0];
+}
+
+void ImplicitCsg::nearestSamples(const Vec3& q, std::size_t* k1, std::size_t* k2) const {
+  // Rings of cells around the cell of q (clamped into the grid), until no unvisited cell can hold
+  // a sample nearer than the second nearest found: an unvisited sample lies beyond a face of the
+  // visited block that is not the grid's boundary, and q is on the inner side of such a face.
+  const std::vector<Vec3>& samples = surfaceSamples();
+  double d1 = 1e300, d2 = 1e300;
+  const Eigen::Vector3i c0 = gridCell(q);
+  const int max_ring = std::max(grid_n_[0], std::max(grid_n_[1], grid_n_[2]));
+  for (int r = 0; r <= max_ring; ++r) {
+    Eigen::Vector3i lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::max(0, c0[a] - r);
+      hi[a] = std::min(grid_n_[a] - 1, c0[a] + r);
+    }
+    for (int z = lo[2]; z <= hi[2]; ++z) {
+      for (int y = lo[1]; y <= hi[1]; ++y) {
+        for (int x = lo[0]; x <= hi[0]; ++x) {
+          const bool shell = std::abs(x - c0[0]) == r || std::abs(y - c0[1]) == r ||
+                             std::abs(z - c0[2]) == r;
+          if (!shell) continue;  // visited in an earlier ring
+          const std::size_t cell = gridIndex(Eigen::Vector3i(x, y, z));
+          for (std::size_t k = grid_start_[cell]; k < grid_start_[cell + 1]; ++k) {
+            const double dk = (samples[k] - q).squaredNorm();
+            if (dk < d2) {
+              if (dk < d1) {
+                *k2 = *k1;
+                d2 = d1;
+                *k1 = k;
+                d1 = dk;
+              } else {
+                *k2 = k;
+                d2 = dk;
+              }
+            }
+          }
+        }
+      }
+    }
+    double bound = 1e300;
+    bool all = true;
+    for (int a = 0; a < 3; ++a) {
+      if (lo[a] > 0) {
+        all = false;
+        bound = std::min(bound, q[a] - (grid_lo_[a] + lo[a] * grid_cell_));
+      }
+      if (hi[a] < grid_n_[a] - 1) {
+        all = false;
+        bound = std::min(bound, grid_lo_[a] + (hi[a] + 1) * grid_cell_ - q[a]);
+      }
+    }
+    if (all || (d2 < 1e300 && bound >= 0.0 && bound * bound >= d2)) return;
+  }
 }
 
 bool ImplicitCsg::inside(const Vec3& p) const {

@@ -513,3 +513,195 @@ TEST(ImplicitShapes, BadParametersAreRefused) {
     EXPECT_NE(std::string(e.what()).find("'r'"), std::string::npos) << e.what();
   }
 }
+
+namespace {
+
+// Dense surface samples of a primitive in its parent's frame (its pose applied), independent of
+// the code under test: the parametric samplers above. `gap`: the largest distance of a surface
+// point to its nearest sample (bounded by half the largest sample spacing).
+struct SampledChild {
+  std::shared_ptr<const ImplicitShape> shape;
+  std::vector<Vec3> samples;  // parent frame
+  double gap;
+};
+
+SampledChild sampled(std::shared_ptr<const ImplicitShape> s, std::vector<Vec3> local, double gap) {
+  for (Vec3& p : local) p = s->toWorld(p);
+  return {std::move(s), std::move(local), gap};
+}
+
+// The surface of a CSG node of sampled children (node frame), by the boolean rule only: a sample
+// of child i is on the node's surface iff it is in the closure of every other term (union: not
+// strictly inside another child; intersection: not strictly outside another; difference: a sample
+// of the first not inside a subtracted one, a sample of a subtracted one inside the first and not
+// inside another subtracted one). Closure tested with the children's inside() at both ends of a
+// 1e-9 m step along the child's normal would need normals: a sample exactly on another child's
+// surface is rare enough on random poses to be kept or dropped either way.
+std::vector<Vec3> csgSurface(ImplicitCsg::Op op, const std::vector<SampledChild>& children) {
+  std::vector<Vec3> out;
+  for (std::size_t i = 0; i < children.size(); ++i) {
+    for (const Vec3& p : children[i].samples) {
+      bool keep = true;
+      for (std::size_t j = 0; j < children.size() && keep; ++j) {
+        if (j == i) continue;
+        const bool in = children[j].shape->inside(p);
+        switch (op) {
+          case ImplicitCsg::Op::kUnion:
+            keep = !in;
+            break;
+          case ImplicitCsg::Op::kIntersection:
+            keep = in;
+            break;
+          case ImplicitCsg::Op::kDifference:
+            keep = j == 0 ? in : !in;
+            break;
+        }
+      }
+      if (keep) out.push_back(p);
+    }
+  }
+  return out;
+}
+
+Isometry3 placed(const Vec3& t, double angle = 0.0, const Vec3& axis = Vec3::UnitZ()) {
+  Isometry3 pose = Isometry3::Identity();
+  pose.linear() = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+  pose.translation() = t;
+  return pose;
+}
+
+struct CsgCase {
+  std::string name;
+  ImplicitCsg::Op op;
+  std::vector<SampledChild> children;
+  Isometry3 pose;
+};
+
+std::vector<CsgCase> csgCases() {
+  auto sphere = [](double r, const Isometry3& pose) {
+    return sampled(std::make_shared<ImplicitSphere>(r, pose), ellipsoidSamples(r, r, r, 300),
+                   r * kPi / 300);
+  };
+  auto box = [](const Vec3& size, double round, const Isometry3& pose) {
+    return sampled(std::make_shared<ImplicitRoundedBox>(size, round, pose),
+                   roundedBoxSamples(size, round, 150), size.maxCoeff() / 150);
+  };
+  std::vector<CsgCase> c;
+  c.push_back({"union(sphere, rounded box)",
+               ImplicitCsg::Op::kUnion,
+               {sphere(0.05, placed(Vec3(-0.02, 0, 0))),
+                box(Vec3(0.08, 0.06, 0.06), 0.005, placed(Vec3(0.03, 0.01, 0), 0.4))},
+               Isometry3::Identity()});
+  c.push_back({"union(sphere, box, torus) posed",
+               ImplicitCsg::Op::kUnion,
+               {sphere(0.04, placed(Vec3(-0.03, 0, 0))),
+                box(Vec3(0.06, 0.05, 0.05), 0.0, placed(Vec3(0.03, 0.01, 0), 0.3, Vec3(1, 1, 0))),
+                sampled(std::make_shared<ImplicitTorus>(0.05, 0.012), torusSamples(0.05, 0.012, 200),
+                        0.05 * 2 * kPi / 800)},
+               somePose()});
+  c.push_back({"intersection(sphere, ellipsoid)",
+               ImplicitCsg::Op::kIntersection,
+               {sphere(0.05, Isometry3::Identity()),
+                sampled(std::make_shared<ImplicitEllipsoid>(0.08, 0.04, 0.06,
+                                                            placed(Vec3(0.03, 0, 0), 0.5)),
+                        ellipsoidSamples(0.08, 0.04, 0.06, 400), 0.08 * kPi / 400)},
+               Isometry3::Identity()});
+  c.push_back({"difference(box, sphere)",
+               ImplicitCsg::Op::kDifference,
+               {box(Vec3(0.1, 0.1, 0.1), 0.0, Isometry3::Identity()),
+                sphere(0.06, Isometry3::Identity())},
+               Isometry3::Identity()});
+  c.push_back({"difference(torus, capsule) posed",
+               ImplicitCsg::Op::kDifference,
+               {sampled(std::make_shared<ImplicitTorus>(0.05, 0.02), torusSamples(0.05, 0.02, 200),
+                        0.07 * 2 * kPi / 800),
+                sampled(std::make_shared<ImplicitCapsule>(0.015, 0.1,
+                                                          placed(Vec3(0, 0, 0), 0.5 * kPi,
+                                                                 Vec3::UnitY())),
+                        capsuleSamples(0.015, 0.1, 200), 0.0005)},
+               somePose()});
+  return c;
+}
+
+}  // namespace
+
+// closestPoint and signedDistance of CSG nodes against the brute-force distance to a dense
+// sampling of the node's surface (children's samples kept by the boolean rule), on random points
+// inside and outside. bf >= the true distance (the samples are on the surface) and bf - gap <= it.
+TEST(ImplicitShapes, CsgClosestPointMatchesBruteForceSampling) {
+  for (const CsgCase& c : csgCases()) {
+    std::vector<ImplicitShapePtr> kids;
+    double gap = 0.0;
+    for (const auto& k : c.children) {
+      kids.push_back(k.shape);
+      gap = std::max(gap, k.gap);
+    }
+    const auto node = std::make_shared<ImplicitCsg>(c.op, kids, c.pose);
+    std::vector<Vec3> surface = csgSurface(c.op, c.children);
+    for (Vec3& s : surface) s = c.pose * s;
+    ASSERT_GT(surface.size(), 10000u) << c.name;
+    // Random points in the padded bounds, plus as many inside the node (rejection sampling).
+    std::vector<Vec3> points = randomPoints(node->bounds(), 400, 47, 0.02);
+    for (const Vec3& p : randomPoints(node->bounds(), 20000, 53, 0.0)) {
+      if (points.size() >= 700) break;
+      if (node->inside(p)) points.push_back(p);
+    }
+    int n_in = 0, n_out = 0, n_sd_exact = 0, n_exact_case = 0;
+    double worst_excess = 0.0;
+    for (const Vec3& p : points) {
+      const double sd = node->signedDistance(p);
+      const bool in = node->inside(p);
+      (in ? n_in : n_out)++;
+      const double bf = bruteDistance(p, surface);
+      Vec3 q, n;
+      node->closestPoint(p, &q, &n);
+      // On the surface, a unit normal, and no farther than any surface sample (so within the
+      // sampling gap of the true distance); never closer than the true distance.
+      EXPECT_NEAR(node->signedDistance(q), 0.0, 1e-9) << c.name << " at " << p.transpose();
+      EXPECT_NEAR(n.norm(), 1.0, 1e-9) << c.name;
+      const double d = (p - q).norm();
+      // The configurations where the closest point is one child's own (see localClosestPoint),
+      // decided here from the children alone (exact by construction), counted; elsewhere the
+      // search (crease points, sample starts) must find it too.
+      const Vec3 pl = c.pose.inverse() * p;
+      const bool uni = c.op == ImplicitCsg::Op::kUnion;
+      bool inside_all_terms = true, exact_case = false;
+      for (std::size_t i = 0; i < kids.size(); ++i) {
+        const bool complemented = uni || (c.op == ImplicitCsg::Op::kDifference && i > 0);
+        const bool outside_term = kids[i]->inside(pl) == complemented;
+        if (!outside_term) continue;
+        inside_all_terms = false;
+        Vec3 ci, ni;
+        kids[i]->closestPoint(pl, &ci, &ni);
+        bool on = true;
+        for (std::size_t j = 0; j < kids.size(); ++j) {
+          if (j == i) continue;
+          const bool cj = uni || (c.op == ImplicitCsg::Op::kDifference && j > 0);
+          const double dj = kids[j]->signedDistance(ci);
+          if ((cj ? -dj : dj) > 1e-12) on = false;
+        }
+        exact_case = exact_case || on;
+      }
+      exact_case = exact_case || inside_all_terms;
+      n_exact_case += exact_case;
+      EXPECT_LE(d, bf + 1e-9)
+          << c.name << " at " << p.transpose() << (in ? " inside" : " outside");
+      EXPECT_GE(d, bf - gap - 1e-9) << c.name << " at " << p.transpose();
+      worst_excess = std::max(worst_excess, d - bf);
+      // Where p - q is along the normal (not at a crease), it points outwards from outside.
+      if (d > 1e-6 && std::abs(n.dot(p - q)) >= (1 - 1e-9) * d) {
+        EXPECT_GT(n.dot(p - q) * (in ? -1.0 : 1.0), 0.0) << c.name;
+      }
+      // The signed distance: exact sign, a lower bound, and exact wherever the closest point is
+      // the active child's own (then |sd| = d).
+      EXPECT_LE(std::abs(sd), bf + 1e-12) << c.name;
+      EXPECT_EQ(sd < 0, in) << c.name;
+      if (std::abs(std::abs(sd) - d) <= 1e-9) ++n_sd_exact;
+    }
+    std::printf("%s: %d inside, %d outside, closest point exact by construction at %d, |sd| exact "
+                "at %d, worst |p - closest| - brute force %.3g m (sampling gap %.3g m)\n",
+                c.name.c_str(), n_in, n_out, n_exact_case, n_sd_exact, worst_excess, gap);
+    EXPECT_GT(n_in, 250) << c.name;
+    EXPECT_GT(n_out, 250) << c.name;
+  }
+}

@@ -319,8 +319,11 @@ class ImplicitCsg : public ImplicitShape {
   bool inside(const Vec3& p) const override;
   double localSignedDistance(const Vec3& q) const override;
   Vec3 localGradient(const Vec3& q) const override;
-  /// The nearest of: each child's closest point if it lies on this surface (else projected onto
-  /// it), and the projection of q; exact on smooth parts, approximate near creases.
+  /// Exact (when the children's closest points are) if q is inside every term of the node seen
+  /// as an intersection (union: q outside all children; intersection: inside all; difference:
+  /// inside the first, outside the others) or if the closest point of a term that q is outside
+  /// of lies on this surface; otherwise the nearest of the children's closest points projected
+  /// onto this surface and of crease points (foot-point iterations). See the .cpp.
   void localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const override;
   Aabb localBounds() const override;
   std::string describe() const override;
@@ -328,8 +331,21 @@ class ImplicitCsg : public ImplicitShape {
  private:
   /// Distance and index of the child that decides it (sign-flipped for subtracted children).
   double evaluate(const Vec3& q, std::size_t* active, bool* negated) const;
+  /// Vertices of the polygonisation at 16 cells along the largest extent (local frame), built
+  /// once on first use: starts for the closest-point search where no child's point is exact.
+  const std::vector<Vec3>& surfaceSamples() const;
+  /// Indices of the two samples nearest to q (bucket grid, exact).
+  void nearestSamples(const Vec3& q, std::size_t* k1, std::size_t* k2) const;
+  Eigen::Vector3i gridCell(const Vec3& q) const;
+  std::size_t gridIndex(const Eigen::Vector3i& cell) const;
   Op op_;
   std::vector<ImplicitShapePtr> children_;
+  mutable std::once_flag samples_once_;
+  mutable std::vector<Vec3> surface_samples_;  ///< sorted by grid cell
+  mutable std::vector<std::size_t> grid_start_;
+  mutable Vec3 grid_lo_ = Vec3::Zero();
+  mutable double grid_cell_ = 1.0;
+  mutable int grid_n_[3] = {1, 1, 1};
 };
 
 /// Foot point of q on the zero level set of a field: Newton projection of `start` along the
