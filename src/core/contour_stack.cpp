@@ -688,34 +688,17 @@ Aabb ContourBoundary::bounds() const {
 }
 
 TriangleMesh ContourBoundary::toMesh(double resolution) const {
-  if (!(std::isfinite(resolution) && resolution > 0.0)) {
-    throw InvalidArgument("contour stack: toMesh resolution must be finite and > 0, got " +
-                          formatNumber(resolution));
-  }
-  Aabb box = bounds();
-  const Vec3 shift = Vec3::Constant(0.1372 * resolution);
-  box.min += shift - Vec3::Constant(2.0 * resolution);
-  box.max += shift + Vec3::Constant(2.0 * resolution);
-  return polygonise([this](const Vec3& p) { return signedDistance(p); }, 0.0, box, resolution);
+  return polygoniseBoundary([this](const Vec3& p) { return signedDistance(p); }, bounds(),
+                            resolution, "contour stack");
 }
 
-void ContourBoundary::estimate() const {
-  std::call_once(estimate_once_, [this]() {
-    const TriangleMesh m = toMesh(scale_ / options_.volume_cells);
-    volume_ = polygonisedVolume(m);
-    area_ = polygonisedArea(m);
-  });
+const VolumeArea& ContourBoundary::volumeArea() const {
+  return estimate_.get(
+      [this]() { return polygonisedVolumeArea(toMesh(scale_ / options_.volume_cells)); });
 }
 
-double ContourBoundary::volume() const {
-  estimate();
-  return volume_;
-}
-
-double ContourBoundary::area() const {
-  estimate();
-  return area_;
-}
+double ContourBoundary::volume() const { return volumeArea().volume; }
+double ContourBoundary::area() const { return volumeArea().area; }
 
 std::string ContourBoundary::describe() const {
   std::ostringstream os;

@@ -214,17 +214,8 @@ double ImplicitShape::scale() const {
 }
 
 TriangleMesh ImplicitShape::toMesh(double resolution) const {
-  if (!(std::isfinite(resolution) && resolution > 0.0)) {
-    throw InvalidArgument(typeName() + ": toMesh resolution must be finite and > 0, got " +
-                          formatNumber(resolution));
-  }
-  Aabb box = bounds();
-  // Pad by two cells and shift by an odd fraction of a cell so that grid planes do not coincide
-  // with flat faces (which would put crossings exactly on grid points).
-  const Vec3 shift = Vec3::Constant(0.1372 * resolution);
-  box.min += shift - Vec3::Constant(2.0 * resolution);
-  box.max += shift + Vec3::Constant(2.0 * resolution);
-  return polygonise([this](const Vec3& p) { return signedDistance(p); }, 0.0, box, resolution);
+  return polygoniseBoundary([this](const Vec3& p) { return signedDistance(p); }, bounds(),
+                            resolution, typeName());
 }
 
 std::string ImplicitShape::parameterText() const {
@@ -352,37 +343,26 @@ void ImplicitShape::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal
   *normal = unitOr(localGradient(*closest), Vec3::UnitZ());
 }
 
-void ImplicitShape::estimate() const {
-  std::call_once(estimate_once_, [this]() {
-    Aabb box = localBounds();
-    const double ext = scale();
-    auto field = [this](const Vec3& q) { return localSignedDistance(q); };
-    double vol[2], ar[2];
-    const int cells[2] = {64, 128};
-    for (int k = 0; k < 2; ++k) {
-      const double h = ext / cells[k];
-      Aabb b = box;
-      b.min -= Vec3::Constant(2.0 * h) - Vec3::Constant(0.1372 * h);
-      b.max += Vec3::Constant(2.0 * h) + Vec3::Constant(0.1372 * h);
-      const TriangleMesh m = polygonise(field, 0.0, b, h);
-      vol[k] = polygonisedVolume(m);
-      ar[k] = polygonisedArea(m);
-    }
-    // Richardson: the O(h^2) error term cancels in (4 X_{h/2} - X_h) / 3.
-    estimated_volume_ = (4.0 * vol[1] - vol[0]) / 3.0;
-    estimated_area_ = (4.0 * ar[1] - ar[0]) / 3.0;
-  });
+VolumeArea ImplicitShape::estimateVolumeArea() const {
+  // Polygonisations at 64 and 128 cells along the largest extent; Richardson extrapolation: the
+  // O(h^2) error term cancels in (4 X_{h/2} - X_h) / 3.
+  auto field = [this](const Vec3& q) { return localSignedDistance(q); };
+  const VolumeArea coarse =
+      polygonisedVolumeArea(polygoniseBoundary(field, localBounds(), scale() / 64, typeName()));
+  const VolumeArea fine =
+      polygonisedVolumeArea(polygoniseBoundary(field, localBounds(), scale() / 128, typeName()));
+  VolumeArea va;
+  va.volume = (4.0 * fine.volume - coarse.volume) / 3.0;
+  va.area = (4.0 * fine.area - coarse.area) / 3.0;
+  return va;
 }
 
-double ImplicitShape::localVolume() const {
-  estimate();
-  return estimated_volume_;
+const VolumeArea& ImplicitShape::estimatedVolumeArea() const {
+  return estimate_.get([this]() { return estimateVolumeArea(); });
 }
 
-double ImplicitShape::localArea() const {
-  estimate();
-  return estimated_area_;
-}
+double ImplicitShape::localVolume() const { return estimatedVolumeArea().volume; }
+double ImplicitShape::localArea() const { return estimatedVolumeArea().area; }
 
 // ------------------------------------------------------------------------------------------------
 // Sphere
@@ -1274,11 +1254,13 @@ void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) 
 const std::vector<Vec3>& ImplicitCsg::surfaceSamples() const {
   std::call_once(samples_once_, [this]() {
     const double h = scale() / kSampleCells;
-    Aabb b = localBounds();
-    b.min -= Vec3::Constant(2.0 * h) - Vec3::Constant(0.1372 * h);
-    b.max += Vec3::Constant(2.0 * h) + Vec3::Constant(0.1372 * h);
     std::vector<Vec3> v =
-        polygonise([this](const Vec3& y) { return localSignedDistance(y); }, 0.0, b, h).vertices;
+        polygoniseBoundary([this](const Vec3& y) { return localSignedDistance(y); },
+                           localBounds(), h, typeName())
+            .vertices;
+    Aabb b;
+    for (const Vec3& p : v) b.extend(p);
+    if (v.empty()) b.extend(Vec3::Zero());
     // Bucketed by a uniform grid of cell 2 h (counting sort by cell index).
     grid_cell_ = 2.0 * h;
     grid_lo_ = b.min;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/format.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -241,6 +242,26 @@ double polygonisedArea(const TriangleMesh& mesh) {
     a += (mesh.vertices[t[1]] - p).cross(mesh.vertices[t[2]] - p).norm();
   }
   return 0.5 * a;
+}
+
+TriangleMesh polygoniseBoundary(const std::function<double(const Vec3&)>& field,
+                                const Aabb& bounds, double resolution, const std::string& what) {
+  if (!(std::isfinite(resolution) && resolution > 0.0)) {
+    throw InvalidArgument(what + ": toMesh resolution must be finite and > 0, got " +
+                          formatNumber(resolution));
+  }
+  Aabb box = bounds;
+  const Vec3 shift = Vec3::Constant(0.1372 * resolution);
+  box.min += shift - Vec3::Constant(2.0 * resolution);
+  box.max += shift + Vec3::Constant(2.0 * resolution);
+  return polygonise(field, 0.0, box, resolution);
+}
+
+VolumeArea polygonisedVolumeArea(const TriangleMesh& mesh) {
+  VolumeArea va;
+  va.volume = polygonisedVolume(mesh);
+  va.area = polygonisedArea(mesh);
+  return va;
 }
 
 }  // namespace core

@@ -248,6 +248,15 @@ TEST(ImplicitShapes, GradientMatchesFiniteDifferences) {
   std::vector<std::shared_ptr<const ImplicitShape>> shapes;
   for (const ExactCase& c : exactCases()) shapes.push_back(c.shape);
   shapes.push_back(std::make_shared<ImplicitSuperquadric>(0.08, 0.06, 0.05, 0.6, 1.3, somePose()));
+  shapes.push_back(std::make_shared<ImplicitSuperquadric>(0.08, 0.06, 0.05, 0.1, 0.1, somePose()));
+  shapes.push_back(std::make_shared<ImplicitSuperquadric>(0.08, 0.06, 0.05, 1.5, 0.3));
+  // CSG: the active child's gradient (finite differences of min / max away from the switches).
+  auto s1 = std::make_shared<ImplicitSphere>(0.05, Isometry3(Eigen::Translation3d(-0.02, 0, 0)));
+  auto b1 = std::make_shared<ImplicitRoundedBox>(Vec3(0.08, 0.06, 0.06), 0.005,
+                                                 Isometry3(Eigen::Translation3d(0.03, 0.01, 0)));
+  shapes.push_back(makeUnion({s1, b1}, somePose()));
+  shapes.push_back(makeIntersection({s1, b1}));
+  shapes.push_back(makeDifference(b1, s1));
   for (const auto& s : shapes) {
     int checked = 0;
     for (const Vec3& p : randomPoints(s->bounds(), 400, 17, 0.02)) {
@@ -307,8 +316,12 @@ TEST(ImplicitShapes, SuperquadricWithUnitExponentsIsTheEllipsoid) {
 }
 
 TEST(ImplicitShapes, SuperquadricSignSurfaceAndDistance) {
-  for (const auto& ex : {std::make_pair(0.3, 0.5), std::make_pair(1.5, 0.8),
-                         std::make_pair(2.0, 2.0), std::make_pair(0.1, 0.1)}) {
+  // Round, box-like, pointed (octahedron e = 2, near-octahedron 1.9: creases of unbounded
+  // curvature) and mixed exponents.
+  for (const auto& ex : {std::make_pair(0.3, 0.5), std::make_pair(1.5, 0.8), std::make_pair(2.0, 2.0),
+                         std::make_pair(0.1, 0.1), std::make_pair(0.5, 1.5), std::make_pair(1.9, 1.9),
+                         std::make_pair(2.0, 0.05), std::make_pair(0.05, 0.05),
+                         std::make_pair(1.2, 1.7)}) {
     const double a = 0.08, b = 0.06, c = 0.05;
     const ImplicitSuperquadric sq(a, b, c, ex.first, ex.second);
     const double e1 = ex.first, e2 = ex.second;
@@ -345,24 +358,46 @@ TEST(ImplicitShapes, SuperquadricSignSurfaceAndDistance) {
         }
       }
     }
-    // Sign exact, distance an upper bound that equals the brute-force distance.
-    int within = 0, total = 0;
+    // Sign exact; the distance is |p - y| for a surface point y (so >= the true distance, which
+    // is <= bf), and the search must find the global foot point: |sd| <= bf on every point, inside
+    // and outside; |sd| >= bf - the sampling gap on nearly all. 300 points in the padded box and
+    // 200 more inside.
+    std::vector<Vec3> points = randomPoints(sq.bounds(), 300, 29, 0.03);
+    for (const Vec3& p : randomPoints(sq.bounds(), 20000, 37, 0.0)) {
+      if (points.size() >= 500) break;
+      if (F(p) < 1) points.push_back(p);
+    }
+    // Pointed shapes with creases of unbounded curvature (an exponent in (1.5, 2)) or an
+    // octahedral exponent with a box-like one: the Newton search can fail and the robust search
+    // keeps a surface point within 0.2 % of the size of the foot point; elsewhere it is found.
+    const bool creased = (e1 > 1.5 && e1 < 2.0) || (e2 > 1.5 && e2 < 2.0) ||
+                         (std::max(e1, e2) == 2.0 && std::min(e1, e2) < 0.2);
+    const double excess_tol = creased ? 2e-3 * a : 1e-9;
+    int within = 0, total = 0, inside = 0;
     double worst_excess = 0.0;
-    for (const Vec3& p : randomPoints(sq.bounds(), 300, 29, 0.03)) {
+    for (const Vec3& p : points) {
       const double sd = sq.signedDistance(p);
       EXPECT_EQ(sd < 0, F(p) < 1) << p.transpose();
+      inside += F(p) < 1;
       const double bf = bruteDistance(p, samples);
-      // The samples are on the surface: the true distance is <= bf. sd is |p - y| for a surface
-      // point y, hence >= the true distance; it must come within the sample spacing of bf.
       ++total;
       if (std::abs(std::abs(sd) - bf) < 2e-3 * a) ++within;
       worst_excess = std::max(worst_excess, std::abs(sd) - bf);
+      EXPECT_LE(std::abs(sd), bf + excess_tol) << "e1=" << e1 << " e2=" << e2 << " at "
+                                               << p.transpose()
+                                               << (F(p) < 1 ? " inside" : " outside");
+      // The closest point is that foot point: on the surface at |sd|, unit outward normal.
+      Vec3 q, nrm;
+      sq.closestPoint(p, &q, &nrm);
+      EXPECT_NEAR(F(q), 1.0, 1e-9) << "e1=" << e1 << " e2=" << e2;
+      EXPECT_NEAR((p - q).norm(), std::abs(sd), 1e-12) << "e1=" << e1 << " e2=" << e2;
+      EXPECT_NEAR(nrm.norm(), 1.0, 1e-9);
     }
-    std::printf("superquadric e1=%g e2=%g: worst |sd| - brute force = %.3g m (a = %g)\n", e1, e2,
-                worst_excess, a);
+    std::printf("superquadric e1=%g e2=%g: %d points (%d inside), worst |sd| - brute force = %.3g m "
+                "(a = %g)\n",
+                e1, e2, total, inside, worst_excess, a);
     EXPECT_GE(within, total * 97 / 100) << "e1=" << e1 << " e2=" << e2;
-    // Upper bound, and at most 0.2 % of the size above the distance (sharp creases, e = 2).
-    EXPECT_LE(worst_excess, 2e-3 * a) << "e1=" << e1 << " e2=" << e2;
+    EXPECT_GE(inside, 200) << "e1=" << e1 << " e2=" << e2;
     // Volume (beta functions) against Monte Carlo.
     const int mcn = 200000;
     int hits = 0;

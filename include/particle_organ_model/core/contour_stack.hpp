@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "particle_organ_model/core/boundary.hpp"
+#include "particle_organ_model/core/marching_cubes.hpp"
 #include "particle_organ_model/core/types.hpp"
 
 namespace particle_organ_model {
@@ -198,7 +199,8 @@ class ContourBoundary : public Boundary {
   double sliceDistance(std::size_t k, const Vec2& uv) const;
   /// Interpolated in-plane distance d, its axial slope for the normalisation, and w.
   void evaluate(const Vec3& p, double* d, double* slope, double* w) const;
-  void estimate() const;
+  /// Volume and area of the polygonisation at options.volume_cells, computed once.
+  const VolumeArea& volumeArea() const;
 
   ContourStack stack_;
   ContourBoundaryOptions options_;
@@ -208,9 +210,7 @@ class ContourBoundary : public Boundary {
   int grid_ny_ = 0;
   std::vector<SliceCache> cache_;
   double scale_ = 1.0;
-  mutable std::once_flag estimate_once_;
-  mutable double volume_ = 0.0;
-  mutable double area_ = 0.0;
+  LazyVolumeArea estimate_;  ///< volume and area of the polygonisation
 };
 
 /// Planar sections of a closed boundary (to build contour stacks and RTSTRUCTs of phantoms): on

@@ -10,11 +10,15 @@
 ///  - sphere, rounded box, capsule, torus, ellipsoid: EXACT Euclidean signed distance everywhere
 ///    (ellipsoid: by the robust bisection of D. Eberly, "Distance from a point to an ellipse, an
 ///    ellipsoid, or a hyperellipsoid", Geometric Tools 2013, to double precision);
-///  - superquadric: |p - y| for the foot point y found by projection iterations (an UPPER bound on
-///    the distance, zero exactly on the surface; equal to the distance when the iteration reaches
-///    the global foot point, which the tests check against brute force);
+///  - superquadric: |p - y| for the foot point y (never below the distance, zero exactly on the
+///    surface). Outside: EXACT (the body is convex, so the foot point is unique; the Newton result
+///    is certified by the tangent-plane lower bound, to 1e-10 of the size). Inside: the nearest
+///    local foot point from several starts, the distance in all brute-force tests except pointed
+///    shapes (an exponent in (1.5, 2): creases of unbounded curvature; or 2 with the other below
+///    0.2), where the robust fallback search stays within 0.2 % of the size above it;
 ///  - CSG (min / max of the children): a LOWER bound |sd| <= distance, exact on the surface, and
-///    exact outside a union / inside an intersection or difference of exact children.
+///    exact outside a union / inside an intersection or difference of exact children (wherever
+///    the closest point is a child's own, see ImplicitCsg::localClosestPoint).
 /// The sign is always exact: sd < 0 iff inside.
 ///
 /// Volume and area: closed forms where they exist (listed per class); otherwise estimated from the
@@ -32,6 +36,7 @@
 #include <vector>
 
 #include "particle_organ_model/core/boundary.hpp"
+#include "particle_organ_model/core/marching_cubes.hpp"
 #include "particle_organ_model/core/types.hpp"
 
 namespace particle_organ_model {
@@ -97,13 +102,13 @@ class ImplicitShape : public Boundary {
   virtual std::string parameterText() const;
 
  private:
-  void estimate() const;
+  VolumeArea estimateVolumeArea() const;
+  /// estimateVolumeArea(), computed once (LazyVolumeArea).
+  const VolumeArea& estimatedVolumeArea() const;
   Isometry3 pose_;
   Mat3 rotation_;
   Vec3 translation_;
-  mutable std::once_flag estimate_once_;
-  mutable double estimated_volume_ = 0.0;
-  mutable double estimated_area_ = 0.0;
+  LazyVolumeArea estimate_;
 };
 
 /// Sphere of radius r. Exact distance |q| - r. V = 4/3 pi r^3, A = 4 pi r^2.
@@ -250,10 +255,17 @@ class ImplicitTorus : public ImplicitShape {
 /// semi-axes a, b, c, shape exponents e1 (north-south), e2 (east-west) in [0.05, 2] (the convex
 /// range; 1, 1 is the ellipsoid, small values are box-like, 2 is the octahedron).
 /// Distance: |q - y| for the foot point y (see the file comment), signed by F; the inside test
-/// uses F alone. Foot search: the nearest of 33 x 64 cached parametric samples, the radial and
-/// axis projections as starts, then Newton on the Lagrange conditions (Hessian by differences). V =
-/// 2 a b c e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) with the beta function B (Jaklic, Leonardis &
-/// Solina, "Segmentation and recovery of superquadrics", 2000). Area: numerical.
+/// uses F alone. Foot search: by the mirror symmetries the foot point lies in q's octant, so the
+/// search runs on |q| in the first octant: projected Newton on the Lagrange conditions
+/// y - q + lambda grad G(y) = 0, G(y) = 1 with the analytic Hessian of the gauge G (log
+/// variables for coordinates whose exponent is in (1, 2), an active set on the coordinate
+/// planes, radial re-projection and backtracking). Starts: outside the radial projection q / G(q)
+/// (the foot point is unique, the result certified by n . (q - y) <= distance <= |q - y|);
+/// inside the nearest of the radial projection, the three axis-ray hits (closed form) and 361
+/// cached octant samples. Not converged: the older robust search (all starts, Newton with a
+/// difference Hessian, keep the nearest). V = 2 a b c e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) with
+/// the beta function B (Jaklic, Leonardis & Solina, "Segmentation and recovery of
+/// superquadrics", 2000). Area: numerical.
 class ImplicitSuperquadric : public ImplicitShape {
  public:
   /// @throw InvalidArgument a, b, c not finite or <= 0; e1, e2 outside [0.05, 2].

@@ -20,6 +20,9 @@
 
 #include <cstddef>
 #include <functional>
+#include <mutex>
+
+#include <string>
 
 #include "particle_organ_model/core/types.hpp"
 
@@ -58,6 +61,40 @@ double polygonisedVolume(const TriangleMesh& mesh);
 
 /// Total triangle area of a mesh [m^2].
 double polygonisedArea(const TriangleMesh& mesh);
+
+/// polygonise() of a boundary's field {f < 0} at cell size `resolution` [m] on `bounds` padded by
+/// two cells and shifted by 0.1372 of a cell, so that grid planes do not coincide with flat faces
+/// (which would put crossings exactly on grid points). What toMesh() of the analytic boundaries
+/// (implicit shapes, contour stacks) returns.
+/// @throw InvalidArgument resolution not finite or <= 0 (the message starts with `what`).
+/// @throw LimitExceeded too fine for the grid cap.
+TriangleMesh polygoniseBoundary(const std::function<double(const Vec3&)>& field,
+                                const Aabb& bounds, double resolution, const std::string& what);
+
+/// Enclosed volume [m^3] and area [m^2] of a closed surface.
+struct VolumeArea {
+  double volume = 0.0;
+  double area = 0.0;
+};
+
+/// polygonisedVolume and polygonisedArea of one mesh.
+VolumeArea polygonisedVolumeArea(const TriangleMesh& mesh);
+
+/// A volume / area pair computed once, on first use, thread-safely (std::call_once): the lazy
+/// numerical estimate of the boundaries whose volume and area have no closed form (implicit shapes,
+/// CSG, contour stacks). Not copyable.
+class LazyVolumeArea {
+ public:
+  /// The cached value; `compute` runs on the first call only (concurrent callers wait for it).
+  const VolumeArea& get(const std::function<VolumeArea()>& compute) const {
+    std::call_once(once_, [&]() { value_ = compute(); });
+    return value_;
+  }
+
+ private:
+  mutable std::once_flag once_;
+  mutable VolumeArea value_;
+};
 
 }  // namespace core
 }  // namespace particle_organ_model
