@@ -194,6 +194,7 @@ void Obstacle::reset(double a0) {
   external_ = false;
   driver_ = MotionDriver(config_.motion, config_.pose);
   now_ = before_ = driver_.evaluate(0.0, a0);
+  placed();
   dt_last_ = 0.0;
   t_last_ = 0.0;
 }
@@ -207,6 +208,7 @@ void Obstacle::update(double t, double a) {
   }
   before_ = now_;
   now_ = driver_.evaluate(t, a);
+  placed();
   dt_last_ = t - t_last_;
   t_last_ = t;
 }
@@ -218,6 +220,15 @@ void Obstacle::setExternalPose(const Isometry3& pose) {
   now_.pose = pose;
   now_.scale = 1.0;
   now_.center = pose.translation();
+  placed();
+}
+
+void Obstacle::placed() { now_inverse_ = now_.pose.inverse(); }
+
+Vec3 Obstacle::toLocal(const Vec3& x) const {
+  // = now_.inverse(x), with the pose inverted once per placement instead of once per query
+  // (the contact loop asks for every particle at every force evaluation).
+  return now_inverse_ * ((x - now_.center) / now_.scale + now_.center);
 }
 
 void Obstacle::setMotion(const MotionConfig& motion) {
@@ -228,14 +239,14 @@ void Obstacle::setMotion(const MotionConfig& motion) {
 
 double Obstacle::distance(const Vec3& x, Vec3* normal) const {
   Vec3 nl;
-  const double d = shape_->distance(now_.inverse(x), &nl);
+  const double d = shape_->distance(toLocal(x), &nl);
   *normal = now_.pose.linear() * nl;
   return d * now_.scale;
 }
 
 Vec3 Obstacle::velocityAt(const Vec3& x) const {
   if (!(dt_last_ > 0.0)) return Vec3::Zero();
-  const Vec3 material = now_.inverse(x);
+  const Vec3 material = toLocal(x);
   return (x - before_.apply(material)) / dt_last_;
 }
 

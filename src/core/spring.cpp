@@ -56,8 +56,9 @@ double SpringNetwork::compute(ParticleSet& ps) const {
     energy += 0.5 * s.ks * stretch * stretch;
     if (!(r > 0.0)) continue;  // coincident particles: no direction, no force
     const Vec3 u = d / r;
-    const Vec3 w = ps.velocity[s.j] - ps.velocity[s.i];
-    const Vec3 f1 = (s.ks * stretch + s.kd * w.dot(u)) * u;
+    // Undamped springs (kd = 0, the common case) skip the two velocity reads.
+    const double damping = s.kd != 0.0 ? s.kd * (ps.velocity[s.j] - ps.velocity[s.i]).dot(u) : 0.0;
+    const Vec3 f1 = (s.ks * stretch + damping) * u;
     ps.force[s.i] += f1;
     ps.force[s.j] -= f1;
   }

@@ -305,7 +305,15 @@ void OrganModelNode::simulationLoop() {
         if (paused_) break;  // checked under the lock: ~pause answers after the last step
         applyPendingInputs();
         const ::ros::Time pending = pending_respiration_stamp_;
-        report = world_->step();
+        try {
+          report = world_->step();
+        } catch (const std::exception& e) {
+          // The World refuses bad steps itself; anything thrown is a refusal too, never the end
+          // of the simulation thread (an uncaught exception would terminate the node).
+          report.ok = false;
+          report.refused_steps = 1;
+          report.message = std::string("step failed: ") + e.what();
+        }
         applied_respiration_stamp_ = pending;
       }
       // A callback waiting for the World goes first (std::mutex is not fair: re-locking at once
@@ -320,6 +328,15 @@ void OrganModelNode::simulationLoop() {
           last_step_message_ = report.message;
         }
         ROS_WARN_THROTTLE(1.0, "POM_STEP_REFUSED: %s", report.message.c_str());
+        if (!report.ok) {
+          // The same step would be retried at once (a refusal costs several sub-steps under the
+          // World lock): give the publisher and the services the World first, and let new inputs
+          // (a smoother respiration sample) arrive.
+          std::unique_lock<std::mutex> lock(sim_wait_mutex_);
+          sim_wait_.wait_for(lock, std::chrono::milliseconds(20));
+          rebase_ = true;
+          break;
+        }
       }
     }
   }

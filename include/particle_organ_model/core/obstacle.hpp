@@ -139,7 +139,13 @@ class Obstacle {
   ObstacleConfig config_;
   std::shared_ptr<const ObstacleShape> shape_;
   MotionDriver driver_;
+  /// Caches now_'s inverse pose (called whenever now_ changes).
+  void placed();
+  /// now_.inverse(x) with the cached inverse pose.
+  Vec3 toLocal(const Vec3& x) const;
+
   ObstaclePlacement now_, before_;
+  Isometry3 now_inverse_ = Isometry3::Identity();  ///< now_.pose.inverse()
   double dt_last_ = 0.0, t_last_ = 0.0;
   bool external_ = false;
 };
