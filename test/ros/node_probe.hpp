@@ -82,9 +82,13 @@ struct Serializer<node_probe::RawMessage> {
 template <>
 struct PreDeserialize<node_probe::RawMessage> {
   static void notify(const PreDeserializeParams<node_probe::RawMessage>& params) {
-    auto& h = *params.connection_header;
-    params.message->datatype = h["type"];
-    params.message->definition = h["message_definition"];
+    // find(), not operator[]: the header map is shared with the other subscribers of the
+    // connection, which may read it concurrently.
+    const auto& h = *params.connection_header;
+    const auto type = h.find("type");
+    const auto definition = h.find("message_definition");
+    if (type != h.end()) params.message->datatype = type->second;
+    if (definition != h.end()) params.message->definition = definition->second;
   }
 };
 }  // namespace serialization
@@ -291,6 +295,12 @@ class NonFiniteWatch {
     }
     topics_ = topics;
   }
+  /// Unsubscribes first: a callback must not run on members already destroyed.
+  ~NonFiniteWatch() {
+    for (auto& s : subs_) s.shutdown();
+  }
+  NonFiniteWatch(const NonFiniteWatch&) = delete;
+  NonFiniteWatch& operator=(const NonFiniteWatch&) = delete;
 
   const std::set<std::string>& topics() const { return topics_; }
 
@@ -352,6 +362,11 @@ class Latest {
       if (history_.size() > 64) history_.pop_front();
     });
   }
+  /// Unsubscribes first (the callback uses the members below).
+  ~Latest() { sub_.shutdown(); }
+  Latest(const Latest&) = delete;
+  Latest& operator=(const Latest&) = delete;
+
   typename M::ConstPtr get() {
     std::lock_guard<std::mutex> lock(mutex_);
     return history_.empty() ? nullptr : history_.back();
