@@ -1146,6 +1146,11 @@ int main(int argc, char** argv) {
   for (const auto& n : suite.nodes) full_names.push_back(n.name);
   suite.watch = std::make_unique<node_probe::NonFiniteWatch>(nh, full_names);
   for (auto& n : suite.nodes) {
+    // The latched report of the start's reconstruction first, so that the report counts of the
+    // ~boundary_mesh test see only what that test causes.
+    const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(30.0);
+    while (n.reports->received() == 0 && ros::WallTime::now() < until)
+      ros::WallDuration(0.01).sleep();
     takeBaseline(n);
     if (n.info.empty()) {
       std::cerr << "node_corpus_test: no model from " << n.name << "\n";
