@@ -642,7 +642,15 @@ struct World::Impl {
     integ->setTime(time);
     integ->invalidateForces();  // obstacles moved, radii grew: forces of the last step are stale
     h_current = h;
-    StepResult r = integ->step(ps, [this](ParticleSet& p, double t) { return forces(p, t); });
+    StepResult r;
+    try {
+      r = integ->step(ps, [this](ParticleSet& p, double t) { return forces(p, t); });
+    } catch (const Error& e) {
+      // A force evaluation refused the state (e.g. the neighbour search a non-finite position of
+      // a blow-up): the integrator restored the state and rethrew; a refused step like any other.
+      *why = std::string("force evaluation failed: ") + e.what();
+      return false;
+    }
     if (!r.ok()) {
       *why = std::string(stepStatusName(r.status)) + ": " + r.message;
       return false;
