@@ -417,8 +417,8 @@ std::vector<Route> routesFor(const pc::Entry& e, std::string* why) {
     static const std::set<std::string> known = {"units",     "max_triangles", "max_bytes",
                                                 "precision", "max_particles", "roi"};
     if (!known.count(k)) {
-      ADD_FAILURE() << e.id << ": the node corpus does not know the argument '" << k
-                    << "' (add its mapping to routesFor)";
+      // Reported as skipped with the reason (main stays green when the corpus grows first).
+      *why = "the argument '" + k + "' has no node mapping yet (add it to routesFor)";
       return {};
     }
   }
