@@ -8,7 +8,7 @@
 ///
 /// Distance quality, per shape (`exactDistance()` tells at run time):
 ///  - sphere, rounded box, capsule, torus, ellipsoid: EXACT Euclidean signed distance everywhere
-///    (ellipsoid: by the robust bisection of D. Eberly, "Distance from a point to an ellipse, an
+///    (ellipsoid: Eberly's reduction and bracket, "Distance from a point to an ellipse, an
 ///    ellipsoid, or a hyperellipsoid", Geometric Tools 2013, to double precision);
 ///  - superquadric: |p - y| for the foot point y (never below the distance, zero exactly on the
 ///    surface). Outside: EXACT (the body is convex, so the foot point is unique; the Newton result
@@ -135,7 +135,7 @@ class ImplicitSphere : public ImplicitShape {
 };
 
 /// Ellipsoid with semi-axes a, b, c along local x, y, z: (x/a)^2 + (y/b)^2 + (z/c)^2 = 1.
-/// Exact distance (Eberly's bisection on the foot-point equation). V = 4/3 pi a b c;
+/// Exact distance (Eberly's monotone foot-point equation, safeguarded Newton). V = 4/3 pi a b c;
 /// A by Legendre's closed form with incomplete elliptic integrals F, E (a >= b >= c sorted):
 /// A = 2 pi c^2 + 2 pi a b / sin(phi) (E(phi,k) sin^2(phi) + F(phi,k) cos^2(phi)),
 /// cos(phi) = c/a, k^2 = a^2 (b^2 - c^2) / (b^2 (a^2 - c^2)).
