@@ -1,5 +1,7 @@
 #include "particle_organ_model/core/integrators.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -267,6 +269,24 @@ double stableTimeStep(const ParticleSet& ps, const std::vector<double>& diag,
   for (std::size_t i = 0; i < ps.size() && i < diag.size(); ++i) {
     if (ps.isFixed(i)) continue;
     const double k = (diag[i] + (i < offdiag.size() ? offdiag[i] : 0.0)) / ps.mass[i];
+    if (k > w2) {
+      w2 = k;
+      if (stiffest) *stiffest = i;
+    }
+  }
+  return w2 > 0.0 ? 2.0 / std::sqrt(w2) : std::numeric_limits<double>::infinity();
+}
+
+double stableTimeStepBlocks(const ParticleSet& ps, const std::vector<Mat3>& diag,
+                            const std::vector<double>& offdiag, std::size_t* stiffest) {
+  double w2 = 0.0;
+  for (std::size_t i = 0; i < ps.size() && i < diag.size(); ++i) {
+    if (ps.isFixed(i)) continue;
+    const double off = i < offdiag.size() ? offdiag[i] : 0.0;
+    if (diag[i].isZero(0.0) && off == 0.0) continue;
+    Eigen::SelfAdjointEigenSolver<Mat3> eig;
+    eig.computeDirect(diag[i], Eigen::EigenvaluesOnly);
+    const double k = (eig.eigenvalues().maxCoeff() + off) / ps.mass[i];
     if (k > w2) {
       w2 = k;
       if (stiffest) *stiffest = i;

@@ -116,5 +116,25 @@ void SpringNetwork::addStiffness(const ParticleSet& ps, std::vector<double>* dia
   }
 }
 
+void SpringNetwork::addBlockStiffness(const ParticleSet& ps, std::vector<Mat3>* diag,
+                                      std::vector<double>* offdiag) const {
+  diag->resize(ps.size(), Mat3::Zero());
+  offdiag->resize(ps.size(), 0.0);
+  for (const Spring& s : springs_) {
+    if (s.broken || s.i >= static_cast<Index>(ps.size()) || s.j >= static_cast<Index>(ps.size())) {
+      continue;
+    }
+    const Vec3 d = ps.position[s.j] - ps.position[s.i];
+    const double len = d.norm();
+    if (!(len > 0.0)) continue;
+    const Vec3 e = d / len;
+    const Mat3 k = s.ks * e * e.transpose();
+    (*diag)[s.i] += k;
+    (*diag)[s.j] += k;
+    if (!ps.isFixed(s.j)) (*offdiag)[s.i] += s.ks;
+    if (!ps.isFixed(s.i)) (*offdiag)[s.j] += s.ks;
+  }
+}
+
 }  // namespace core
 }  // namespace particle_organ_model

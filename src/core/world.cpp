@@ -209,20 +209,23 @@ struct World::Impl {
                           std::to_string(scene.max_particles));
   }
 
-  /// Time step limit of the springs: 2 / w_max with Gershgorin's bound on M^-1 K,
-  /// w_max^2 <= max_i (sum of the stiffness of i's springs, doubled for free partners) / m_i
-  /// (stableTimeStep). An upper bound of the true w_max, so the limit is conservative. The LJ
-  /// links are not counted (their stiffness depends on the configuration); a blow-up of theirs is
-  /// caught by the speed limit and sub-stepped.
+  /// Time step limit of the springs: 2 / w_max with the block Gershgorin bound on M^-1 K at the
+  /// positions where it is computed (the rest state after a build, a replace or a removal),
+  /// w_max^2 <= max_i (lambda_max(sum ks e e^T) + sum ks to free partners) / m_i
+  /// (stableTimeStepBlocks). An upper bound of the true w_max there, so the limit is
+  /// conservative. The LJ links are not counted (their stiffness depends on the configuration); a
+  /// blow-up of theirs, or of springs stretched far from rest, is caught by the speed limit and
+  /// sub-stepped.
   double springStepLimit() const {
     if (spring_dt_limit < 0.0) {
       stiffest_organ = -1;
       spring_dt_limit = kInf;
       if (springs.size()) {
-        std::vector<double> diag(ps.size(), 0.0), off(ps.size(), 0.0);
-        springs.addStiffness(ps, &diag, &off);
+        std::vector<Mat3> diag(ps.size(), Mat3::Zero());
+        std::vector<double> off(ps.size(), 0.0);
+        springs.addBlockStiffness(ps, &diag, &off);
         std::size_t i = ps.size();
-        spring_dt_limit = stableTimeStep(ps, diag, off, &i);
+        spring_dt_limit = stableTimeStepBlocks(ps, diag, off, &i);
         if (i < ps.size()) stiffest_organ = ps.organ[i];
       }
     }
@@ -242,7 +245,7 @@ struct World::Impl {
       const std::string organ =
           stiffest_organ >= 0 ? " of organ '" + organs[stiffest_organ].config.name + "'" : "";
       os << scene.source << ": integrator.dt = " << h << " s exceeds the stability limit "
-         << limit << " s of the springs" << organ << " (2 sqrt(m / k), Gershgorin's bound) even "
+         << limit << " s of the springs" << organ << " (2 / w_max, Gershgorin's bound) even "
          << "with max_substeps = " << scene.integrator.max_substeps << " (needs " << n
          << "): lower integrator.dt, raise integrator.max_substeps or soften links.ks";
       *why = os.str();
@@ -1127,6 +1130,7 @@ double World::potentialEnergy() const { return impl_->pe; }
 double World::totalEnergy() const { return kineticEnergy(impl_->ps) + impl_->pe; }
 const std::vector<Vec3>& World::restPositions() const { return impl_->rest; }
 std::size_t World::stepCount() const { return impl_->steps; }
+double World::springStepLimit() const { return impl_->springStepLimit(); }
 void World::setThreads(int threads) {
   if (threads < 1 || threads > 256)
     throw InvalidArgument("setThreads: threads must be in [1, 256]");

@@ -351,6 +351,33 @@ TEST(StableTimeStep, SpringAndLjBounds) {
       EXPECT_GT(stretch, 1.0);
     }
   }
+  // Blocks: a free particle held by springs along +-x, +-y, +-z to six fixed anchors. The true
+  // w^2 is 2 ks / m (K = 2 ks I); the scalar bound says 6 ks / m, the block bound is exact.
+  {
+    ParticleSet star;
+    star.add(Vec3::Zero(), 0.01, 0.3);
+    SpringNetwork net;
+    for (int a = 0; a < 3; ++a) {
+      for (double sgn : {-1.0, 1.0}) {
+        Vec3 q = Vec3::Zero();
+        q[a] = sgn;
+        const Index k = star.add(q, 0.01, 1.0, 0, 0, 0, kFlagFixed);
+        net.add(0, k, 1.0, 12.0, 0.0);
+      }
+    }
+    std::vector<double> d1, o1;
+    net.addStiffness(star, &d1, &o1);
+    EXPECT_NEAR(stableTimeStep(star, d1, o1), 2.0 * std::sqrt(0.3 / (6 * 12.0)), 1e-15);
+    std::vector<Mat3> d3;
+    std::vector<double> o3;
+    net.addBlockStiffness(star, &d3, &o3);
+    EXPECT_NEAR(stableTimeStepBlocks(star, d3, o3), 2.0 * std::sqrt(0.3 / (2 * 12.0)), 1e-14);
+    // Two free masses on one spring: the same as the scalar bound (offdiag counts ||K_ij|| = ks).
+    std::vector<Mat3> t3;
+    std::vector<double> to3;
+    s.addBlockStiffness(two, &t3, &to3);
+    EXPECT_NEAR(stableTimeStepBlocks(two, t3, to3), limit, 1e-15);
+  }
   // LJ pair at r0: k = e m n / r0^2.
   ParticleSet lj2;
   lj2.add(Vec3(0, 0, 0), 0.5, 1.0);

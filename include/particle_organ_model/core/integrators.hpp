@@ -121,6 +121,15 @@ class Integrator {
 double stableTimeStep(const ParticleSet& ps, const std::vector<double>& diag,
                       const std::vector<double>& offdiag, std::size_t* stiffest = nullptr);
 
+/// The same bound with 3x3 blocks (block Gershgorin on M^-1 K, K_ij = -ks e e^T):
+/// w_max^2 <= max over free i of (lambda_max(K_ii) + sum_j ||K_ij||) / m_i. Never larger than the
+/// scalar bound (lambda_max(K_ii) <= trace = sum ks), and up to 1.5 times smaller in w^2 for an
+/// isotropic lattice (fcc: K_ii = 4 ks I against 12 ks). Exact for a particle held by springs
+/// along the three axes to fixed anchors: 2 sqrt(m / (2 ks)).
+/// diag/offdiag from SpringNetwork::addBlockStiffness.
+double stableTimeStepBlocks(const ParticleSet& ps, const std::vector<Mat3>& diag,
+                            const std::vector<double>& offdiag, std::size_t* stiffest = nullptr);
+
 /// @throw InvalidArgument "dt = ... exceeds the stability limit ... (what)" when
 /// dt >= safety * dt_limit (safety in (0, 1]).
 void checkTimeStep(double dt, double dt_limit, const std::string& what, double safety = 1.0);

@@ -59,6 +59,12 @@ class SpringNetwork {
   /// (offdiag), for the time step bound (see stableTimeStep()).
   void addStiffness(const ParticleSet& ps, std::vector<double>* diag,
                     std::vector<double>* offdiag) const;
+  /// The same with directions (for stableTimeStepBlocks()): per particle the 3x3 block
+  /// K_ii = sum ks e e^T of its intact springs (e the unit spring direction at the current
+  /// positions: the Hessian at the rest length), and the sum of ||K_ij|| = ks over the springs to
+  /// non-fixed partners (offdiag). Springs of zero length add to neither.
+  void addBlockStiffness(const ParticleSet& ps, std::vector<Mat3>* diag,
+                         std::vector<double>* offdiag) const;
 
   /// Elongation (r - l) / l of spring k at the current positions.
   double elongation(const ParticleSet& ps, std::size_t k) const;

@@ -128,6 +128,10 @@ class World {
   const std::vector<Vec3>& restPositions() const;
   /// Integrator steps taken since construction / reset.
   std::size_t stepCount() const;
+  /// Time step limit of the spring links [s] (+inf without springs): a bound from below of the
+  /// explicit schemes' stability limit 2 / w_max; dt at or above it is sub-stepped from the start
+  /// (see docs/anim.md).
+  double springStepLimit() const;
   /// Worker threads for the forces (>= 1).
   void setThreads(int threads);
   /// Particles added by addParticles() start at 0.3 of their radius and grow to it linearly in
