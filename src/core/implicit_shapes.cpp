@@ -1,5 +1,4 @@
 #include "particle_organ_model/core/implicit_shapes.hpp"
-#include "particle_organ_model/core/format.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,6 +6,7 @@
 #include <sstream>
 
 #include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/format.hpp"
 #include "particle_organ_model/core/marching_cubes.hpp"
 
 namespace particle_organ_model {
@@ -1170,9 +1170,9 @@ void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) 
   // children's surfaces meet), and local searches have several basins. Starts: the children's
   // closest points, each moved onto the other children's surfaces, and the 2 nearest of the
   // node's cached surface samples (vertices of a polygonisation at kSampleCells = 16 cells along
-  // the largest extent). From them: crease searches (Gauss-Newton onto both zero sets, minimum-norm correction
-  // with halving, alternated with a step along the crease tangent g_i x g_j towards q) for the
-  // pairs of children whose surfaces pass near the start, and (from the nearest sample) the
+  // the largest extent). From them: crease searches (Gauss-Newton onto both zero sets, minimum-norm
+  // correction with halving, alternated with a step along the crease tangent g_i x g_j towards q)
+  // for the pairs of children whose surfaces pass near the start, and (from the nearest sample) the
   // level-set foot point; the nearest surface point found.
   Vec3 best = Vec3::Zero();
   double best_d = 1e300;
@@ -1253,8 +1253,8 @@ const std::vector<Vec3>& ImplicitCsg::surfaceSamples() const {
   std::call_once(samples_once_, [this]() {
     const double h = scale() / kSampleCells;
     std::vector<Vec3> v =
-        polygoniseBoundary([this](const Vec3& y) { return localSignedDistance(y); },
-                           localBounds(), h, typeName())
+        polygoniseBoundary([this](const Vec3& y) { return localSignedDistance(y); }, localBounds(),
+                           h, typeName())
             .vertices;
     Aabb b;
     for (const Vec3& p : v) b.extend(p);
@@ -1310,8 +1310,8 @@ void ImplicitCsg::nearestSamples(const Vec3& q, std::size_t* k1, std::size_t* k2
     for (int z = lo[2]; z <= hi[2]; ++z) {
       for (int y = lo[1]; y <= hi[1]; ++y) {
         for (int x = lo[0]; x <= hi[0]; ++x) {
-          const bool shell = std::abs(x - c0[0]) == r || std::abs(y - c0[1]) == r ||
-                             std::abs(z - c0[2]) == r;
+          const bool shell =
+              std::abs(x - c0[0]) == r || std::abs(y - c0[1]) == r || std::abs(z - c0[2]) == r;
           if (!shell) continue;  // visited in an earlier ring
           const std::size_t cell = gridIndex(Eigen::Vector3i(x, y, z));
           for (std::size_t k = grid_start_[cell]; k < grid_start_[cell + 1]; ++k) {

@@ -244,8 +244,8 @@ double polygonisedArea(const TriangleMesh& mesh) {
   return 0.5 * a;
 }
 
-TriangleMesh polygoniseBoundary(const std::function<double(const Vec3&)>& field,
-                                const Aabb& bounds, double resolution, const std::string& what) {
+TriangleMesh polygoniseBoundary(const std::function<double(const Vec3&)>& field, const Aabb& bounds,
+                                double resolution, const std::string& what) {
   if (!(std::isfinite(resolution) && resolution > 0.0)) {
     throw InvalidArgument(what + ": toMesh resolution must be finite and > 0, got " +
                           formatNumber(resolution));

@@ -318,10 +318,10 @@ TEST(ImplicitShapes, SuperquadricWithUnitExponentsIsTheEllipsoid) {
 TEST(ImplicitShapes, SuperquadricSignSurfaceAndDistance) {
   // Round, box-like, pointed (octahedron e = 2, near-octahedron 1.9: creases of unbounded
   // curvature) and mixed exponents.
-  for (const auto& ex : {std::make_pair(0.3, 0.5), std::make_pair(1.5, 0.8), std::make_pair(2.0, 2.0),
-                         std::make_pair(0.1, 0.1), std::make_pair(0.5, 1.5), std::make_pair(1.9, 1.9),
-                         std::make_pair(2.0, 0.05), std::make_pair(0.05, 0.05),
-                         std::make_pair(1.2, 1.7)}) {
+  for (const auto& ex :
+       {std::make_pair(0.3, 0.5), std::make_pair(1.5, 0.8), std::make_pair(2.0, 2.0),
+        std::make_pair(0.1, 0.1), std::make_pair(0.5, 1.5), std::make_pair(1.9, 1.9),
+        std::make_pair(2.0, 0.05), std::make_pair(0.05, 0.05), std::make_pair(1.2, 1.7)}) {
     const double a = 0.08, b = 0.06, c = 0.05;
     const ImplicitSuperquadric sq(a, b, c, ex.first, ex.second);
     const double e1 = ex.first, e2 = ex.second;
@@ -383,9 +383,9 @@ TEST(ImplicitShapes, SuperquadricSignSurfaceAndDistance) {
       ++total;
       if (std::abs(std::abs(sd) - bf) < 2e-3 * a) ++within;
       worst_excess = std::max(worst_excess, std::abs(sd) - bf);
-      EXPECT_LE(std::abs(sd), bf + excess_tol) << "e1=" << e1 << " e2=" << e2 << " at "
-                                               << p.transpose()
-                                               << (F(p) < 1 ? " inside" : " outside");
+      EXPECT_LE(std::abs(sd), bf + excess_tol)
+          << "e1=" << e1 << " e2=" << e2 << " at " << p.transpose()
+          << (F(p) < 1 ? " inside" : " outside");
       // The closest point is that foot point: on the surface at |sd|, unit outward normal.
       Vec3 q, nrm;
       sq.closestPoint(p, &q, &nrm);
@@ -393,9 +393,10 @@ TEST(ImplicitShapes, SuperquadricSignSurfaceAndDistance) {
       EXPECT_NEAR((p - q).norm(), std::abs(sd), 1e-12) << "e1=" << e1 << " e2=" << e2;
       EXPECT_NEAR(nrm.norm(), 1.0, 1e-9);
     }
-    std::printf("superquadric e1=%g e2=%g: %d points (%d inside), worst |sd| - brute force = %.3g m "
-                "(a = %g)\n",
-                e1, e2, total, inside, worst_excess, a);
+    std::printf(
+        "superquadric e1=%g e2=%g: %d points (%d inside), worst |sd| - brute force = %.3g m "
+        "(a = %g)\n",
+        e1, e2, total, inside, worst_excess, a);
     EXPECT_GE(within, total * 97 / 100) << "e1=" << e1 << " e2=" << e2;
     EXPECT_GE(inside, 200) << "e1=" << e1 << " e2=" << e2;
     // Volume (beta functions) against Monte Carlo.
@@ -631,8 +632,8 @@ std::vector<CsgCase> csgCases() {
                ImplicitCsg::Op::kUnion,
                {sphere(0.04, placed(Vec3(-0.03, 0, 0))),
                 box(Vec3(0.06, 0.05, 0.05), 0.0, placed(Vec3(0.03, 0.01, 0), 0.3, Vec3(1, 1, 0))),
-                sampled(std::make_shared<ImplicitTorus>(0.05, 0.012), torusSamples(0.05, 0.012, 200),
-                        0.05 * 2 * kPi / 800)},
+                sampled(std::make_shared<ImplicitTorus>(0.05, 0.012),
+                        torusSamples(0.05, 0.012, 200), 0.05 * 2 * kPi / 800)},
                somePose()});
   c.push_back({"intersection(sphere, ellipsoid)",
                ImplicitCsg::Op::kIntersection,
@@ -641,18 +642,17 @@ std::vector<CsgCase> csgCases() {
                                                             placed(Vec3(0.03, 0, 0), 0.5)),
                         ellipsoidSamples(0.08, 0.04, 0.06, 400), 0.08 * kPi / 400)},
                Isometry3::Identity()});
-  c.push_back({"difference(box, sphere)",
-               ImplicitCsg::Op::kDifference,
-               {box(Vec3(0.1, 0.1, 0.1), 0.0, Isometry3::Identity()),
-                sphere(0.06, Isometry3::Identity())},
-               Isometry3::Identity()});
+  c.push_back(
+      {"difference(box, sphere)",
+       ImplicitCsg::Op::kDifference,
+       {box(Vec3(0.1, 0.1, 0.1), 0.0, Isometry3::Identity()), sphere(0.06, Isometry3::Identity())},
+       Isometry3::Identity()});
   c.push_back({"difference(torus, capsule) posed",
                ImplicitCsg::Op::kDifference,
                {sampled(std::make_shared<ImplicitTorus>(0.05, 0.02), torusSamples(0.05, 0.02, 200),
                         0.07 * 2 * kPi / 800),
-                sampled(std::make_shared<ImplicitCapsule>(0.015, 0.1,
-                                                          placed(Vec3(0, 0, 0), 0.5 * kPi,
-                                                                 Vec3::UnitY())),
+                sampled(std::make_shared<ImplicitCapsule>(
+                            0.015, 0.1, placed(Vec3(0, 0, 0), 0.5 * kPi, Vec3::UnitY())),
                         capsuleSamples(0.015, 0.1, 200), 0.0005)},
                somePose()});
   return c;
@@ -719,8 +719,7 @@ TEST(ImplicitShapes, CsgClosestPointMatchesBruteForceSampling) {
       }
       exact_case = exact_case || inside_all_terms;
       n_exact_case += exact_case;
-      EXPECT_LE(d, bf + 1e-9)
-          << c.name << " at " << p.transpose() << (in ? " inside" : " outside");
+      EXPECT_LE(d, bf + 1e-9) << c.name << " at " << p.transpose() << (in ? " inside" : " outside");
       EXPECT_GE(d, bf - gap - 1e-9) << c.name << " at " << p.transpose();
       worst_excess = std::max(worst_excess, d - bf);
       // Where p - q is along the normal (not at a crease), it points outwards from outside.
@@ -733,9 +732,10 @@ TEST(ImplicitShapes, CsgClosestPointMatchesBruteForceSampling) {
       EXPECT_EQ(sd < 0, in) << c.name;
       if (std::abs(std::abs(sd) - d) <= 1e-9) ++n_sd_exact;
     }
-    std::printf("%s: %d inside, %d outside, closest point exact by construction at %d, |sd| exact "
-                "at %d, worst |p - closest| - brute force %.3g m (sampling gap %.3g m)\n",
-                c.name.c_str(), n_in, n_out, n_exact_case, n_sd_exact, worst_excess, gap);
+    std::printf(
+        "%s: %d inside, %d outside, closest point exact by construction at %d, |sd| exact "
+        "at %d, worst |p - closest| - brute force %.3g m (sampling gap %.3g m)\n",
+        c.name.c_str(), n_in, n_out, n_exact_case, n_sd_exact, worst_excess, gap);
     EXPECT_GT(n_in, 250) << c.name;
     EXPECT_GT(n_out, 250) << c.name;
   }

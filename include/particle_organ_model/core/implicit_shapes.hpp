@@ -297,8 +297,7 @@ class ImplicitSuperquadric : public ImplicitShape {
   /// Projected Newton for the foot point of q (first octant) from `start`; true when the
   /// first-order conditions hold to 1e-12 of the size or (outside) the distance is certified to
   /// 1e-10 of the size by the tangent-plane lower bound (foot, multiplier lambda returned).
-  bool newtonFoot(const Vec3& q, const Vec3& start, bool outside, Vec3* foot,
-                  double* lambda) const;
+  bool newtonFoot(const Vec3& q, const Vec3& start, bool outside, Vec3* foot, double* lambda) const;
   /// The foot point (closest surface point) of q: octant reduction + Newton, else footBySearch.
   Vec3 foot(const Vec3& q) const;
   /// The slower robust search (many starts, Newton with a difference Hessian, keep the nearest).
@@ -307,7 +306,7 @@ class ImplicitSuperquadric : public ImplicitShape {
   double e1_;
   double e2_;
   double p1_ = 1.0, p2_ = 1.0, r_ = 1.0;  ///< 2 / e1, 2 / e2, e2 / e1
-  std::vector<Vec3> samples_;  ///< parametric surface samples (starts for footBySearch)
+  std::vector<Vec3> samples_;             ///< parametric surface samples (starts for footBySearch)
   std::vector<Vec3> octant_samples_;  ///< first-octant surface samples (starts for inside points)
 };
 

@@ -21,7 +21,6 @@
 #include <cstddef>
 #include <functional>
 #include <mutex>
-
 #include <string>
 
 #include "particle_organ_model/core/types.hpp"
@@ -68,8 +67,8 @@ double polygonisedArea(const TriangleMesh& mesh);
 /// (implicit shapes, contour stacks) returns.
 /// @throw InvalidArgument resolution not finite or <= 0 (the message starts with `what`).
 /// @throw LimitExceeded too fine for the grid cap.
-TriangleMesh polygoniseBoundary(const std::function<double(const Vec3&)>& field,
-                                const Aabb& bounds, double resolution, const std::string& what);
+TriangleMesh polygoniseBoundary(const std::function<double(const Vec3&)>& field, const Aabb& bounds,
+                                double resolution, const std::string& what);
 
 /// Enclosed volume [m^3] and area [m^2] of a closed surface.
 struct VolumeArea {
