@@ -141,6 +141,7 @@ void NodeOptions::validate() const {
   requireRange(static_cast<double>(max_request_vertices), 3.0, 1e8, "max_request_vertices", "");
   requireRange(static_cast<double>(max_request_triangles), 1.0, 2e8, "max_request_triangles", "");
   requireRange(static_cast<double>(max_particles), 1.0, 1e8, "max_particles", "");
+  requireRange(max_respiration_rate, 0.0, 1e6, "max_respiration_rate", "1/s (0 = no limit)");
   for (const auto& d : allowed_mesh_dirs) {
     if (d.empty() || d[0] != '/') {
       throw core::ConfigError("parameter 'allowed_mesh_dirs': '" + d + "' is not an absolute path");
@@ -190,7 +191,8 @@ const std::vector<std::string>& knownParameterNames() {
                                                   "max_request_triangles",
                                                   "max_particles",
                                                   "follow_tf",
-                                                  "test_hold_reconstructions"};
+                                                  "test_hold_reconstructions",
+                                                  "max_respiration_rate"};
   return kNames;
 }
 
@@ -247,6 +249,7 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("max_particles", &o.max_particles);
   r.get("follow_tf", &o.follow_tf);
   r.get("test_hold_reconstructions", &o.test_hold_reconstructions);
+  r.get("max_respiration_rate", &o.max_respiration_rate);
   try {
     o.validate();
   } catch (const core::ConfigError& e) {

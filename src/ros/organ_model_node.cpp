@@ -526,19 +526,54 @@ void OrganModelNode::applyPendingInputs() {
     std::lock_guard<std::mutex> lock(input_mutex_);
     samples.swap(pending_samples_);
   }
-  for (const auto& p : samples) {
-    // Applied at the current simulated time (the live driver holds the latest). The driver keeps
-    // samples with increasing times only: several samples within one step go a nanosecond apart.
+  // Applied at the current simulated time (the live driver holds the latest). The driver keeps
+  // samples with increasing times only: several samples within one step go a nanosecond apart.
+  auto push = [&](double amplitude, std::optional<double> phase) {
     const double t = std::max(world_->time(), last_respiration_time_ + 1e-9);
+    world_->pushRespirationSample(t, amplitude, phase);
+    last_respiration_time_ = t;
+  };
+  const double rate = options_.max_respiration_rate;
+  for (const auto& p : samples) {
     try {
-      world_->pushRespirationSample(t, p.input.amplitude, p.input.phase);
+      if (rate > 0.0) {
+        // Validated now, applied below at a bounded rate.
+        if (p.input.phase) push(respiration_applied_, p.input.phase);
+        respiration_target_ = p.input.amplitude;
+        respiration_target_stamp_ = p.stamp;
+        has_respiration_target_ = true;
+        continue;
+      }
+      push(p.input.amplitude, p.input.phase);
     } catch (const core::Error& e) {
       ROS_WARN_THROTTLE(1.0, "POM_RESPIRATION_REFUSED: %s: %s", core::errorCodeName(e.code()),
                         e.what());
       continue;
     }
-    last_respiration_time_ = t;
     pending_respiration_stamp_ = p.stamp;
+  }
+  if (rate > 0.0 && has_respiration_target_) {
+    // The amplitude approaches the newest sample by at most rate x dt per step: a signal that
+    // jumps (or a simulation slower than real time, which sees many samples' change at once)
+    // moves the obstacles at a bounded speed instead of within one step, which the World would
+    // refuse as a blow-up again and again.
+    const double max_change = rate * world_->dt();
+    const double diff = respiration_target_ - respiration_applied_;
+    const double a = std::abs(diff) <= max_change
+                         ? respiration_target_
+                         : respiration_applied_ + std::copysign(max_change, diff);
+    try {
+      push(a, std::nullopt);
+      respiration_applied_ = a;
+    } catch (const core::Error& e) {
+      ROS_WARN_THROTTLE(1.0, "POM_RESPIRATION_REFUSED: %s: %s", core::errorCodeName(e.code()),
+                        e.what());
+      has_respiration_target_ = false;
+    }
+    if (a == respiration_target_) {
+      pending_respiration_stamp_ = respiration_target_stamp_;  // reflected from the next step
+      has_respiration_target_ = false;
+    }
   }
 }
 
@@ -706,6 +741,10 @@ bool OrganModelNode::setRespirationService(msgs::SetRespiration::Request& req,
   return answer("SET_RESPIRATION", res, [&] {
     CallbackLock lock(world_mutex_, lock_waiters_);
     world_->setRespiration(req.driver_yaml);
+    // A new driver has no samples: a live one starts from its baseline (amplitude 0 above it).
+    respiration_applied_ = 0.0;
+    has_respiration_target_ = false;
+    last_respiration_time_ = -1.0;
     res.message = "respiration driver set";
   });
 }
@@ -758,6 +797,8 @@ bool OrganModelNode::resetService(msgs::Reset::Request&, msgs::Reset::Response& 
         world_->setRespiration("{model: live, baseline: " + std::to_string(rc.baseline) + "}");
       }
       last_respiration_time_ = -1.0;
+      respiration_applied_ = 0.0;
+      has_respiration_target_ = false;
       markers_need_reset_ = true;
     }
     rebase_ = true;

@@ -1046,16 +1046,28 @@ TEST(NodeTopics, RespirationSamplesWithNaNAreRefused) {
   send(0.5, true, kInf, true);
   send(0.5, true, 1.5, true);  // phase outside [0, 1)
   send(0.5, true, -0.1, true);
-  send(0.25, false, 0.0, false);  // the good one
+  send(1.0, false, 0.0, false);  // the good one: a jump from 0 to 1
   const ros::Time good = stamp;
   auto s = state.waitFor(ros::Time(0), 60.0, [&](const pom::OrganStateArray& m) {
     return m.respiration_stamp == good;
   });
   ASSERT_TRUE(s) << "the good sample was never reflected in ~state";
-  EXPECT_DOUBLE_EQ(0.25, s->respiration_amplitude);
-  for (const auto& m : state.since(0)) {
+  EXPECT_DOUBLE_EQ(1.0, s->respiration_amplitude);
+  const auto states = state.since(0);
+  for (const auto& m : states) {
     EXPECT_FALSE(bad_stamps.count(m->respiration_stamp))
         << "a refused sample was reflected in ~state";
+  }
+  // The good sample is a jump from 0 to 1: the amplitude approached it at most at
+  // ~max_respiration_rate (default 4 per simulated second) between any two states.
+  double rate = 4.0;
+  ros::param::get(n.name + "/max_respiration_rate", rate);
+  for (std::size_t i = 1; i < states.size(); ++i) {
+    const double da =
+        std::abs(states[i]->respiration_amplitude - states[i - 1]->respiration_amplitude);
+    const double dt = states[i]->sim_time - states[i - 1]->sim_time;
+    EXPECT_LE(da, rate * std::max(dt, 0.0) + 1e-9)
+        << "the amplitude jumped by " << da << " in " << dt << " s of simulated time";
   }
   std::size_t particles = 0;
   for (const auto& o : s->organs) particles += o.particles;

@@ -50,6 +50,12 @@ struct NodeOptions {
   std::int64_t max_request_vertices = 2000000;  ///< largest mesh accepted on a service or topic
   std::int64_t max_request_triangles = 4000000;
   std::int64_t max_particles = 2000000;  ///< largest total particle count after a change
+  /// [1/s] largest change of the live respiration amplitude per simulated second: the amplitude
+  /// given to the World approaches the newest ~respiration_signal sample at this rate (4: a full
+  /// breath 0 -> 1 in 0.25 s at the least, faster than any breathing). A jump in the signal, or a
+  /// simulation slower than real time, then moves the obstacles at a bounded speed instead of
+  /// within one step (a blow-up the World refuses, again and again). 0 = no limit.
+  double max_respiration_rate = 4.0;
 
   /// Obstacles that follow a tf frame: obstacle name -> frame id (looked up in the patient frame
   /// at every publish period).
