@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -58,6 +60,53 @@ void MeshReadOptions::validate() const {
   if (max_triangles == 0) throw InvalidArgument("max_triangles must be > 0");
 }
 
+namespace {
+
+bool meshExtensionIsStl(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".stl";
+}
+
+/// Refuses an STL file that assimp would only report as "Failed to determine STL storage
+/// representation": a binary STL (80-byte header, uint32 triangle count n, then 50 bytes per
+/// triangle) must have exactly 84 + 50 n bytes. A file is taken as ASCII STL when it starts with
+/// "solid" and its first kilobyte is text or contains "facet" (binary headers may also start with
+/// "solid", but the count and the floats that follow are not text).
+void checkStlSize(const std::string& path, std::uintmax_t bytes) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ParseError("cannot open mesh file '" + path + "'");
+  std::string head(static_cast<std::size_t>(std::min<std::uintmax_t>(bytes, 1024)), '\0');
+  in.read(&head[0], static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const bool text = std::all_of(head.begin(), head.end(), [](char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return (u >= 0x20 && u < 0x7f) || u == '\n' || u == '\r' || u == '\t' || u == '\f' || u == '\v';
+  });
+  const std::size_t first = head.find_first_not_of(" \t\r\n");
+  const bool solid = first != std::string::npos && head.compare(first, 5, "solid") == 0;
+  if (solid && (text || head.find("facet") != std::string::npos)) return;  // ASCII: assimp
+  if (text) {
+    throw ParseError("mesh file '" + path + "' is not an STL file: it is text but does not start "
+                     "with \"solid\"");
+  }
+  if (bytes < 84) {
+    throw ParseError("truncated binary STL '" + path + "': " + std::to_string(bytes) +
+                     " bytes, less than the 84-byte header");
+  }
+  std::uint32_t n = 0;
+  std::memcpy(&n, head.data() + 80, 4);  // little-endian, as STL stores it
+  const std::uint64_t expected = 84 + 50 * static_cast<std::uint64_t>(n);
+  if (bytes != expected) {
+    throw ParseError(std::string(bytes < expected ? "truncated binary STL" : "binary STL") + " '" +
+                     path + "': header says " + std::to_string(n) + " triangles (" +
+                     std::to_string(expected) + " bytes) but the file has " +
+                     std::to_string(bytes) + " bytes");
+  }
+}
+
+}  // namespace
+
 TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& options) {
   options.validate();
   namespace fs = std::filesystem;
@@ -77,6 +126,7 @@ TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& option
                         std::to_string(options.max_file_bytes));
   }
   if (bytes == 0) throw ParseError("mesh file '" + path + "' is empty (0 bytes)");
+  if (meshExtensionIsStl(path)) checkStlSize(path, bytes);
 
   Assimp::Importer importer;
   // Points and lines are dropped; polygons are split into triangles. Nothing else: no vertex
@@ -106,7 +156,12 @@ TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& option
     const Index base = static_cast<Index>(out.vertices.size());
     out.vertices.reserve(out.vertices.size() + m->mNumVertices);
     for (unsigned v = 0; v < m->mNumVertices; ++v) {
-      const aiVector3D q = tf * m->mVertices[v];
+      // A vertex with a non-finite coordinate is kept untransformed, so that validation can name
+      // the bad coordinate: through the node transform (even the identity) 0 * NaN and 0 * Inf
+      // would make all three NaN.
+      const aiVector3D& raw = m->mVertices[v];
+      const bool finite = std::isfinite(raw.x) && std::isfinite(raw.y) && std::isfinite(raw.z);
+      const aiVector3D q = finite ? tf * raw : raw;
       out.vertices.emplace_back(scale * static_cast<double>(q.x), scale * static_cast<double>(q.y),
                                 scale * static_cast<double>(q.z));
     }

@@ -32,6 +32,7 @@ void MeshValidationOptions::validate() const {
 namespace {
 
 std::string fmt(double v) {
+  if (std::isnan(v)) return "nan";  // never "-nan"
   char buf[32];
   std::snprintf(buf, sizeof(buf), "%.6g", v);
   return buf;
@@ -93,9 +94,14 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
   std::size_t bad = 0;
   if (!allFinite(*mesh, &bad)) {
     const Vec3& p = mesh->vertices[bad];
-    r.errors.push_back(name + " has a non-finite (NaN or Inf) coordinate at vertex " +
-                       std::to_string(bad) + " (" + fmt(p.x()) + ", " + fmt(p.y()) + ", " +
-                       fmt(p.z()) + "): refused");
+    std::string which;
+    for (int k = 0; k < 3; ++k) {
+      if (std::isfinite(p[k])) continue;
+      which += std::string(which.empty() ? "" : ", ") + "xyz"[k] + " is " +
+               (std::isnan(p[k]) ? "NaN" : p[k] > 0 ? "+Inf" : "-Inf");
+    }
+    r.errors.push_back(name + " has a non-finite coordinate at " +
+                       where(*mesh, static_cast<Index>(bad), o) + ": " + which + "; refused");
     finishReport(&r, *mesh);
     return r;
   }

@@ -2,13 +2,16 @@
 
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <functional>
 #include <iomanip>
+#include <limits>
 #include <sstream>
+#include <type_traits>
 
 #include "particle_organ_model/core/bounded_read.hpp"
 
@@ -141,14 +144,43 @@ class Reader {
 struct Field {
   const char* name;
   std::function<double(const void*)> get;
-  std::function<void(void*, double)> set;
+  /// Stores the value; returns an empty string, or why the value does not fit the field's type
+  /// (then nothing is stored).
+  std::function<std::string(void*, double)> set;
 };
+
+/// Why `v` (a double read from the file) cannot be stored in a T, or "" if it can. The check comes
+/// before the cast: converting a double outside T's range (1e300 into an int) is undefined
+/// behaviour, and a crafted file with a valid checksum can hold any double.
+template <class T>
+std::string unrepresentable(double v) {
+  if constexpr (std::is_same_v<T, bool>) {
+    return (v == 0.0 || v == 1.0) ? "" : "is not a boolean (0 or 1)";
+  } else if constexpr (std::is_integral_v<T>) {
+    // [lowest, 2^digits) are exact doubles for every integer type.
+    const double lo = static_cast<double>(std::numeric_limits<T>::lowest());
+    const double hi = std::ldexp(1.0, std::numeric_limits<T>::digits);
+    if (!std::isfinite(v)) return "is not finite";
+    if (v != std::trunc(v)) return "is not an integer";
+    if (v < lo || v >= hi) {
+      return "is out of range [" + std::to_string(std::numeric_limits<T>::lowest()) + ", " +
+             std::to_string(std::numeric_limits<T>::max()) + "]";
+    }
+    return "";
+  } else {
+    return "";  // any double; ReconstructionOptions::validate() refuses non-finite options
+  }
+}
 
 template <class S, class T>
 Field field(const char* name, T S::*member) {
   return {name,
           [member](const void* s) { return static_cast<double>(static_cast<const S*>(s)->*member); },
-          [member](void* s, double v) { static_cast<S*>(s)->*member = static_cast<T>(v); }};
+          [member](void* s, double v) {
+            std::string why = unrepresentable<T>(v);
+            if (why.empty()) static_cast<S*>(s)->*member = static_cast<T>(v);
+            return why;
+          }};
 }
 
 const std::vector<Field>& optionFields() {
@@ -231,7 +263,12 @@ void readFields(Reader* r, const std::vector<Field>& fields, void* obj, const ch
     const auto it = std::find_if(fields.begin(), fields.end(),
                                  [&](const Field& f) { return key == f.name; });
     if (it == fields.end()) r->fail(std::string(what) + ": unknown field '" + key + "'");
-    it->set(obj, v);
+    const std::string why = it->set(obj, v);
+    if (!why.empty()) {
+      char value[32];  // shortest round-trip form: "1e+300", "2.5", "nan"
+      const auto end = std::to_chars(value, value + sizeof value, v).ptr;
+      r->fail(std::string(what) + "." + key + " = " + std::string(value, end) + " " + why);
+    }
   }
 }
 

@@ -345,6 +345,22 @@ const std::map<std::string, Generator>& generators() {
          fixModelHash(&b);
          return b;
        }},
+      {"model_option_negative_count.pom",
+       [] {
+         std::string b = core::encodeModel(smallModel());
+         const double v = -1.0;  // into a std::size_t field
+         std::memcpy(&b[offsetAfterKey(b, "max_particles")], &v, 8);
+         fixModelHash(&b);
+         return b;
+       }},
+      {"model_option_not_bool.pom",
+       [] {
+         std::string b = core::encodeModel(smallModel());
+         const double v = 2.0;  // into a bool field
+         std::memcpy(&b[offsetAfterKey(b, "snap_skin")], &v, 8);
+         fixModelHash(&b);
+         return b;
+       }},
       {"model_option_nan.pom",
        [] {
          std::string b = core::encodeModel(smallModel());

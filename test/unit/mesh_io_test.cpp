@@ -147,7 +147,70 @@ TEST(MeshIo, TruncatedBinaryStlIsRefused) {
     std::ofstream f(dir.file("cut.stl"), std::ios::binary);
     f.write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 2));
   }
-  EXPECT_THROW(readMeshFile(dir.file("cut.stl")), Error);
+  // Regression: assimp said only "Failed to determine STL storage representation".
+  try {
+    readMeshFile(dir.file("cut.stl"));
+    FAIL() << "accepted";
+  } catch (const ParseError& e) {
+    EXPECT_NE(std::string(e.what()).find("truncated binary STL '" + dir.file("cut.stl") +
+                                         "': header says 320 triangles (16084 bytes) but the "
+                                         "file has 8042 bytes"),
+              std::string::npos)
+        << e.what();
+  }
+  const auto expectMessage = [&](const std::string& name, const std::string& content,
+                                 const std::string& message) {
+    {
+      std::ofstream f(dir.file(name), std::ios::binary);
+      f.write(content.data(), static_cast<std::streamsize>(content.size()));
+    }
+    try {
+      readMeshFile(dir.file(name));
+      FAIL() << name << " accepted";
+    } catch (const ParseError& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  };
+  expectMessage("long.stl", bytes + "xy",
+                "binary STL '" + dir.file("long.stl") +
+                    "': header says 320 triangles (16084 bytes) but the file has 16086 bytes");
+  expectMessage("header.stl", bytes.substr(0, 60), "60 bytes, less than the 84-byte header");
+  // A binary header may start with "solid": the count and the floats are not text.
+  std::string solid = bytes;
+  solid.replace(0, 10, "solid head");
+  expectMessage("solid_cut.stl", solid.substr(0, 1000),
+                "header says 320 triangles (16084 bytes) but the file has 1000 bytes");
+  expectMessage("words.stl", "this is not a mesh, just some words\n",
+                "is not an STL file: it is text but does not start with \"solid\"");
+  // Intact files still load, binary with a "solid" header included.
+  {
+    std::ofstream f(dir.file("solid.stl"), std::ios::binary);
+    f.write(solid.data(), static_cast<std::streamsize>(solid.size()));
+  }
+  EXPECT_EQ(readMeshFile(dir.file("solid.stl")).triangles.size(), 320u);
+}
+
+// Regression: one NaN coordinate was printed as (nan, nan, nan) and an infinite one as -nan (the
+// node transform multiplied them into the other coordinates). The actual coordinates are printed,
+// in the file's units, and the bad ones named.
+TEST(MeshIo, NonFiniteCoordinateIsNamed) {
+  pom_test::TempDir dir;
+  const auto report = [&](const std::string& name, const std::string& vertex) {
+    {
+      std::ofstream f(dir.file(name));
+      f << "solid t\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex " << vertex
+        << "\n   vertex 0 10 0\n  endloop\n endfacet\nendsolid t\n";
+    }
+    const LoadedMesh lm = loadMesh(dir.file(name));
+    EXPECT_FALSE(lm.report.usable());
+    return lm.report.errors.empty() ? std::string() : lm.report.errors[0];
+  };
+  EXPECT_EQ(report("nan.stl", "-20 nan 10"),
+            "nan.stl has a non-finite coordinate at vertex 1 (-20, nan, 10 in mm): y is NaN; "
+            "refused");
+  EXPECT_EQ(report("inf.stl", "inf -inf 12.5"),
+            "inf.stl has a non-finite coordinate at vertex 1 (inf, -inf, 12.5 in mm): x is +Inf, "
+            "y is -Inf; refused");
 }
 
 TEST(MeshIo, LimitsAreEnforced) {

@@ -4,10 +4,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <memory>
 #include <sstream>
+#include <vector>
 
 #include "recon_test_shapes.hpp"
 
@@ -118,6 +120,70 @@ TEST(ModelIo, NanIsRefusedEvenWithAValidChecksum) {
   rec = smallModel();
   rec.surface.triangles[0][1] = -1;
   EXPECT_THROW(decodeModel(encodeModel(rec)), ParseError);
+}
+
+/// Overwrites the f64 stored after the first field name `key` and recomputes the checksum, so
+/// that the value reaches the validation behind it.
+std::string withField(const OrganReconstruction& rec, const std::string& key, double v) {
+  std::string b = encodeModel(rec);
+  std::string needle(4, '\0');
+  const auto len = static_cast<std::uint32_t>(key.size());
+  std::memcpy(&needle[0], &len, 4);
+  needle += key;
+  const std::size_t at = b.find(needle, 24);
+  EXPECT_NE(at, std::string::npos) << key;
+  std::memcpy(&b[at + needle.size()], &v, 8);
+  std::uint64_t n = 0;
+  std::memcpy(&n, b.data() + 16, 8);
+  std::uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a 64 over the payload, as model_io writes it
+  for (std::uint64_t i = 0; i < n; ++i) {
+    h ^= static_cast<unsigned char>(b[24 + i]);
+    h *= 0x100000001b3ULL;
+  }
+  std::memcpy(&b[24 + n], &h, 8);
+  return b;
+}
+
+std::string decodeError(const std::string& bytes) {
+  try {
+    decodeModel(bytes, "m.pom");
+  } catch (const ParseError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+// Regression (UBSan, session 1): a double from the file was cast to an int / size_t / bool field
+// before any check (static_cast<int>(1e300) is undefined behaviour).
+TEST(ModelIo, IntegerFieldsOutOfRangeAreRefusedBeforeTheCast) {
+  const OrganReconstruction rec = smallModel();
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  struct Case {
+    const char* key;
+    double v;
+    const char* message;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"threads", 1e300, "options.threads = 1e+300 is out of range [-2147483648, 2147483647]"},
+           {"threads", 2147483648.0, "options.threads = 2147483648 is out of range"},
+           {"threads", -inf, "options.threads = -inf is not finite"},
+           {"threads", nan, "options.threads = nan is not finite"},
+           {"threads", 2.5, "options.threads = 2.5 is not an integer"},
+           {"max_steps", -1.0, "options.max_steps = -1 is out of range [0, 18446744073709551615]"},
+           {"max_steps", 18446744073709551616.0, "options.max_steps = 1.8446744073709552e+19 is out"},
+           {"check_plausible_size", 0.5, "options.check_plausible_size = 0.5 is not a boolean"},
+           {"particles", -3.0, "report.particles = -3 is out of range"},
+           {"precision_met", inf, "report.precision_met = inf is not a boolean"},
+       }) {
+    const std::string what = decodeError(withField(rec, c.key, c.v));
+    EXPECT_NE(what.find(c.message), std::string::npos) << c.key << ": " << what;
+  }
+  // The largest values that fit are stored exactly.
+  const OrganReconstruction back = decodeModel(withField(rec, "max_relax_steps", 2147483647.0));
+  EXPECT_EQ(back.options.max_relax_steps, 2147483647);
+  EXPECT_EQ(decodeModel(withField(rec, "max_steps", 9007199254740992.0)).options.max_steps,
+            9007199254740992u);
 }
 
 TEST(ModelIo, UnknownVersionIsRefused) {
