@@ -167,14 +167,14 @@ TEST(ModelIo, IntegerFieldsOutOfRangeAreRefusedBeforeTheCast) {
   for (const Case& c : std::vector<Case>{
            {"threads", 1e300, "options.threads = 1e+300 is out of range [-2147483648, 2147483647]"},
            {"threads", 2147483648.0, "options.threads = 2147483648 is out of range"},
-           {"threads", -inf, "options.threads = -inf is not finite"},
-           {"threads", nan, "options.threads = nan is not finite"},
+           {"threads", -inf, "options.threads is infinite"},  // Reader::f64 refuses these first
+           {"threads", nan, "options.threads is NaN"},
            {"threads", 2.5, "options.threads = 2.5 is not an integer"},
            {"max_steps", -1.0, "options.max_steps = -1 is out of range [0, 18446744073709551615]"},
-           {"max_steps", 18446744073709551616.0, "options.max_steps = 1.8446744073709552e+19 is out"},
+           {"max_steps", 18446744073709551616.0, "options.max_steps = 18446744073709551616 is out"},
            {"check_plausible_size", 0.5, "options.check_plausible_size = 0.5 is not a boolean"},
            {"particles", -3.0, "report.particles = -3 is out of range"},
-           {"precision_met", inf, "report.precision_met = inf is not a boolean"},
+           {"precision_met", 0.5, "report.precision_met = 0.5 is not a boolean (0 or 1)"},
        }) {
     const std::string what = decodeError(withField(rec, c.key, c.v));
     EXPECT_NE(what.find(c.message), std::string::npos) << c.key << ": " << what;
