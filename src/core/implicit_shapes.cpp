@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "particle_organ_model/core/errors.hpp"
@@ -13,6 +14,8 @@ namespace core {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+/// Cells along the largest extent of the polygonisation whose vertices start CSG closest points.
+constexpr double kSampleCells = 16.0;
 
 void requirePositive(const std::string& shape, const std::string& key, double v) {
   if (!std::isfinite(v)) throw InvalidArgument(shape + ": parameter '" + key + "' is not finite");
@@ -211,17 +214,8 @@ double ImplicitShape::scale() const {
 }
 
 TriangleMesh ImplicitShape::toMesh(double resolution) const {
-  if (!(std::isfinite(resolution) && resolution > 0.0)) {
-    throw InvalidArgument(typeName() + ": toMesh resolution must be finite and > 0, got " +
-                          formatNumber(resolution));
-  }
-  Aabb box = bounds();
-  // Pad by two cells and shift by an odd fraction of a cell so that grid planes do not coincide
-  // with flat faces (which would put crossings exactly on grid points).
-  const Vec3 shift = Vec3::Constant(0.1372 * resolution);
-  box.min += shift - Vec3::Constant(2.0 * resolution);
-  box.max += shift + Vec3::Constant(2.0 * resolution);
-  return polygonise([this](const Vec3& p) { return signedDistance(p); }, 0.0, box, resolution);
+  return polygoniseBoundary([this](const Vec3& p) { return signedDistance(p); }, bounds(),
+                            resolution, typeName());
 }
 
 std::string ImplicitShape::parameterText() const {
@@ -349,37 +343,26 @@ void ImplicitShape::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal
   *normal = unitOr(localGradient(*closest), Vec3::UnitZ());
 }
 
-void ImplicitShape::estimate() const {
-  std::call_once(estimate_once_, [this]() {
-    Aabb box = localBounds();
-    const double ext = scale();
-    auto field = [this](const Vec3& q) { return localSignedDistance(q); };
-    double vol[2], ar[2];
-    const int cells[2] = {64, 128};
-    for (int k = 0; k < 2; ++k) {
-      const double h = ext / cells[k];
-      Aabb b = box;
-      b.min -= Vec3::Constant(2.0 * h) - Vec3::Constant(0.1372 * h);
-      b.max += Vec3::Constant(2.0 * h) + Vec3::Constant(0.1372 * h);
-      const TriangleMesh m = polygonise(field, 0.0, b, h);
-      vol[k] = polygonisedVolume(m);
-      ar[k] = polygonisedArea(m);
-    }
-    // Richardson: the O(h^2) error term cancels in (4 X_{h/2} - X_h) / 3.
-    estimated_volume_ = (4.0 * vol[1] - vol[0]) / 3.0;
-    estimated_area_ = (4.0 * ar[1] - ar[0]) / 3.0;
-  });
+VolumeArea ImplicitShape::estimateVolumeArea() const {
+  // Polygonisations at 64 and 128 cells along the largest extent; Richardson extrapolation: the
+  // O(h^2) error term cancels in (4 X_{h/2} - X_h) / 3.
+  auto field = [this](const Vec3& q) { return localSignedDistance(q); };
+  const VolumeArea coarse =
+      polygonisedVolumeArea(polygoniseBoundary(field, localBounds(), scale() / 64, typeName()));
+  const VolumeArea fine =
+      polygonisedVolumeArea(polygoniseBoundary(field, localBounds(), scale() / 128, typeName()));
+  VolumeArea va;
+  va.volume = (4.0 * fine.volume - coarse.volume) / 3.0;
+  va.area = (4.0 * fine.area - coarse.area) / 3.0;
+  return va;
 }
 
-double ImplicitShape::localVolume() const {
-  estimate();
-  return estimated_volume_;
+const VolumeArea& ImplicitShape::estimatedVolumeArea() const {
+  return estimate_.get([this]() { return estimateVolumeArea(); });
 }
 
-double ImplicitShape::localArea() const {
-  estimate();
-  return estimated_area_;
-}
+double ImplicitShape::localVolume() const { return estimatedVolumeArea().volume; }
+double ImplicitShape::localArea() const { return estimatedVolumeArea().area; }
 
 // ------------------------------------------------------------------------------------------------
 // Sphere
@@ -606,6 +589,30 @@ ImplicitSuperquadric::ImplicitSuperquadric(double a, double b, double c, double 
                             "' = " + formatNumber(kv.second) + " is outside [0.05, 2] (the convex range)");
     }
   }
+  p1_ = 2.0 / e1_;
+  p2_ = 2.0 / e2_;
+  r_ = e2_ / e1_;
+  // First-octant starts for inside points: the parametric grid (dense near the tips of pointed
+  // shapes) and the radial projections of grids on the three faces of the bounding box (dense on
+  // the flat faces of box-like shapes).
+  const int n_par = 12, n_face = 8;
+  for (int i = 0; i <= n_par; ++i) {
+    for (int j = 0; j <= n_par; ++j) {
+      octant_samples_.push_back(surfacePoint(0.5 * kPi * i / n_par, 0.5 * kPi * j / n_par));
+    }
+  }
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int i = 0; i < n_face; ++i) {
+      for (int j = 0; j < n_face; ++j) {
+        Vec3 u;
+        u[axis] = 1.0;
+        u[(axis + 1) % 3] = (i + 0.5) / n_face;
+        u[(axis + 2) % 3] = (j + 0.5) / n_face;
+        u = u.cwiseProduct(axes_);
+        octant_samples_.push_back(u / gauge(u));
+      }
+    }
+  }
   const int n_eta = 32, n_omega = 64;
   samples_.reserve(static_cast<std::size_t>(n_eta + 1) * n_omega);
   for (int i = 0; i <= n_eta; ++i) {
@@ -661,7 +668,7 @@ Vec3 ImplicitSuperquadric::surfacePoint(double eta, double omega) const {
               axes_.y() * ce * spow(std::sin(omega), e2_), axes_.z() * spow(std::sin(eta), e1_));
 }
 
-Vec3 ImplicitSuperquadric::foot(const Vec3& q) const {
+Vec3 ImplicitSuperquadric::footBySearch(const Vec3& q) const {
   const double tol = 1e-13 * scale();
   const double g = gauge(q);
   std::vector<Vec3> starts;
@@ -752,6 +759,253 @@ Vec3 ImplicitSuperquadric::foot(const Vec3& q) const {
     }
   }
   return best;
+}
+
+void ImplicitSuperquadric::gaugeJet(const Vec3& y, double* G, Vec3* grad, Mat3* hess) const {
+  // y in the closed first octant. Normalised s = (y / axes) / m, m = max component, so that the
+  // powers stay in [0, 1] for any exponent; G is homogeneous of degree 1 (G(y) = m G(s)), its
+  // gradient of degree 0, its Hessian of degree -1.
+  //   S = s_x^p2 + s_y^p2,  T = S^r (r = e2 / e1),  F = T + s_z^p1,  G = F^(1/p1),
+  //   grad G = G / (p1 F) grad F,  H_G = G / (p1 F) (H_F + (1/p1 - 1) grad F grad F^T / F),
+  // p1 = 2 / e1, p2 = 2 / e2; one-sided derivatives on the octant's faces.
+  const Vec3 u = y.cwiseQuotient(axes_);
+  const double m = u.maxCoeff();
+  if (!(m > 0.0)) {
+    *G = 0.0;
+    *grad = Vec3(0.0, 0.0, 1.0 / axes_.z());
+    if (hess) hess->setZero();
+    return;
+  }
+  const Vec3 s = u / m;
+  // P = s^p, first and second derivatives (the second floored at s = 1e-150: it is infinite at
+  // s = 0 for 1 < p < 2, where the surface has a crease in curvature).
+  auto powJet = [](double sv, double p, double* P, double* d1, double* d2) {
+    if (p == 2.0) {
+      *P = sv * sv;
+      *d1 = 2.0 * sv;
+      if (d2) *d2 = 2.0;
+      return;
+    }
+    if (sv > 0.0) {
+      *P = std::exp(p * std::log(sv));
+      *d1 = p * *P / sv;
+    } else {
+      *P = 0.0;
+      *d1 = p == 1.0 ? 1.0 : 0.0;
+    }
+    if (d2) {
+      if (p == 1.0 || p == 2.0) {
+        *d2 = p == 2.0 ? 2.0 : 0.0;
+      } else {
+        const double se = std::max(sv, 1e-150);
+        *d2 = p * (p - 1.0) * std::exp((p - 2.0) * std::log(se));
+      }
+    }
+  };
+  const bool want_h = hess != nullptr;
+  double Px, dPx, ddPx = 0.0, Py, dPy, ddPy = 0.0, Pz, dPz, ddPz = 0.0;
+  powJet(s.x(), p2_, &Px, &dPx, want_h ? &ddPx : nullptr);
+  powJet(s.y(), p2_, &Py, &dPy, want_h ? &ddPy : nullptr);
+  powJet(s.z(), p1_, &Pz, &dPz, want_h ? &ddPz : nullptr);
+  const double S = Px + Py;
+  double T = 0.0, dT = 0.0, ddT = 0.0;  // T(S) and its derivatives in S
+  if (r_ == 1.0) {
+    T = S;
+    dT = 1.0;
+  } else if (S > 0.0) {
+    T = std::exp(r_ * std::log(S));
+    dT = r_ * T / S;
+    ddT = r_ * (r_ - 1.0) * T / (S * S);
+  }
+  const double F = T + Pz;  // >= 1: one component of s is 1
+  const double Gs = p1_ == 2.0 ? std::sqrt(F) : std::exp(std::log(F) / p1_);
+  const Vec3 dF(dT * dPx, dT * dPy, dPz);
+  const double k = Gs / (p1_ * F);
+  *G = m * Gs;
+  *grad = (k * dF).cwiseQuotient(axes_);
+  if (hess) {
+    Mat3 HF = Mat3::Zero();
+    HF(0, 0) = ddT * dPx * dPx + dT * ddPx;
+    HF(1, 1) = ddT * dPy * dPy + dT * ddPy;
+    HF(0, 1) = HF(1, 0) = ddT * dPx * dPy;
+    HF(2, 2) = ddPz;
+    const Mat3 Hs = k * (HF + (1.0 / p1_ - 1.0) / F * dF * dF.transpose());
+    const Vec3 inv = axes_.cwiseInverse();
+    *hess = inv.asDiagonal() * Hs * inv.asDiagonal() / m;
+  }
+}
+
+bool ImplicitSuperquadric::newtonFoot(const Vec3& q, const Vec3& start, bool outside, Vec3* foot,
+                                      double* lambda_out) const {
+  // Projected Newton on the Lagrange conditions of min 1/2 |y - q|^2 s.t. G(y) = 1, y >= 0 (q and
+  // y in the first octant): r = y - q + lambda grad G = 0 on the free coordinates, r_k >= 0 on
+  // those held at y_k = 0 (active set). lambda is the least-squares multiplier of the current
+  // iterate; every iterate is brought back onto the surface radially (y / G(y); grad G is
+  // homogeneous of degree 0 and H_G of degree -1, so one evaluation serves both points), and a
+  // step that moves away from q is halved (backtracking on |q - y|).
+  // Coordinates whose exponent is in (1, 2) have a crease of unbounded curvature on their
+  // coordinate plane, near which the foot point can lie extremely close to (never on) the plane:
+  // there the variable is log(y_k), Newton in the mixed variables w with y = Y(w):
+  //   [D (I + lambda H) D + diag(Y''(w) r), D g; g^T D, 0] [dw; dlambda] = [-D r; 0], D = Y'(w).
+  // Accepted when the tangential residual is below 1e-12 of the size, or (outside) when the
+  // distance is certified: for the convex body, n . (q - y) with the unit normal n at the surface
+  // point y is a lower bound on the distance (the tangent plane separates q from the body), and
+  // |q - y| an upper bound; they agree to 1e-10 of the size.
+  const double tol = 1e-12 * scale();
+  const double dist_tol = 1e-10 * scale();
+  const double max_step = 0.25 * scale();
+  bool logvar[3];
+  for (int a = 0; a < 3; ++a) {
+    const double pa = a < 2 ? p2_ : p1_;
+    logvar[a] = pa > 1.0 && pa < 2.0 && q[a] > 0.0 && start[a] > 0.0;
+  }
+  Vec3 y = start.cwiseMax(0.0);
+  double G;
+  Vec3 g;
+  Mat3 H;
+  gaugeJet(y, &G, &g, &H);
+  if (!(G > 0.0)) return false;
+  y /= G;
+  H *= G;
+  double d_cur = (q - y).norm();
+  for (int it = 0; it < 50; ++it) {
+    const double g2 = g.squaredNorm();
+    if (!(g2 > 0.0)) return false;
+    const Vec3 v = q - y;
+    // Active set (y_k = 0 with the residual pushing outwards), then the multiplier fitted on the
+    // free coordinates; repeated until the set is stable.
+    bool frozen[3] = {false, false, false};
+    double lambda = v.dot(g) / g2;
+    for (int pass = 0; pass < 3; ++pass) {
+      Vec3 gf = g;
+      bool changed = false;
+      for (int a = 0; a < 3; ++a) {
+        const bool f = y[a] <= 0.0 && -v[a] + lambda * g[a] >= 0.0;
+        changed = changed || f != frozen[a];
+        frozen[a] = f;
+        if (f) gf[a] = 0.0;
+      }
+      if (gf.squaredNorm() > 0.0) lambda = v.dot(gf) / gf.squaredNorm();
+      if (!changed && pass > 0) break;
+    }
+    const Vec3 r = -v + lambda * g;
+    double free_res = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      if (frozen[a] && r[a] < 0.0) frozen[a] = false;
+      if (!frozen[a]) free_res = std::max(free_res, std::abs(r[a]));
+    }
+    *foot = y;
+    *lambda_out = lambda;
+    if (free_res <= tol) return true;
+    if (outside && lambda >= 0.0 && d_cur - v.dot(g) / std::sqrt(g2) <= dist_tol) return true;
+    Vec3 D = Vec3::Ones(), D2 = Vec3::Zero();
+    for (int a = 0; a < 3; ++a) {
+      if (logvar[a] && y[a] > 0.0) D[a] = D2[a] = y[a];
+    }
+    Eigen::Matrix4d J = Eigen::Matrix4d::Zero();
+    J.topLeftCorner<3, 3>() = D.asDiagonal() * (Mat3::Identity() + lambda * H) * D.asDiagonal();
+    J.topLeftCorner<3, 3>().diagonal() += D2.cwiseProduct(r);
+    const Vec3 Dg = D.cwiseProduct(g);
+    J.block<3, 1>(0, 3) = Dg;
+    J.block<1, 3>(3, 0) = Dg.transpose();
+    Eigen::Vector4d rhs;
+    rhs.head<3>() = -D.cwiseProduct(r);
+    rhs[3] = 0.0;  // y is on the surface
+    for (int a = 0; a < 3; ++a) {
+      if (!frozen[a]) continue;
+      J.row(a).setZero();
+      J.col(a).setZero();
+      J(a, a) = 1.0;
+      rhs[a] = 0.0;
+    }
+    const Eigen::Vector4d dx = J.partialPivLu().solve(rhs);
+    if (!dx.allFinite()) return false;
+    // Backtracking: the new surface point must not be farther from q (8 halvings at most).
+    bool moved = false;
+    double t = 1.0;
+    for (int ls = 0; ls < 8 && !moved; ++ls, t *= 0.5) {
+      Vec3 z;
+      double step2 = 0.0;
+      for (int a = 0; a < 3; ++a) {
+        if (D2[a] > 0.0) {
+          z[a] = y[a] * std::exp(std::max(-40.0, std::min(40.0, t * dx[a])));
+        } else {
+          double dz = t * dx[a];
+          if (std::abs(dz) > max_step) dz = std::copysign(max_step, dz);
+          z[a] = std::max(0.0, y[a] + dz);
+        }
+        step2 += (z[a] - y[a]) * (z[a] - y[a]);
+      }
+      if (!(step2 > 1e-12 * tol * tol)) return false;  // stalled short of the conditions
+      double Gz;
+      Vec3 gz;
+      Mat3 Hz;
+      gaugeJet(z, &Gz, &gz, &Hz);
+      if (!(Gz > 0.0)) continue;
+      const Vec3 yz = z / Gz;
+      const double dz = (q - yz).norm();
+      if (dz <= d_cur * (1.0 + 1e-14) || ls == 7) {
+        y = yz;
+        g = gz;
+        H = Hz * Gz;
+        d_cur = dz;
+        moved = true;
+      }
+    }
+    if (!moved) return false;
+  }
+  return false;
+}
+
+Vec3 ImplicitSuperquadric::foot(const Vec3& q_world_local) const {
+  // Mirror symmetry in the three coordinate planes: the foot point of q lies in q's closed octant
+  // (reflecting a foot point across a plane separating it from q would bring it closer), so the
+  // search runs in the first octant on |q| and the signs are restored at the end.
+  const Vec3 sign(sgn(q_world_local.x()), sgn(q_world_local.y()), sgn(q_world_local.z()));
+  const Vec3 q = q_world_local.cwiseAbs();
+  double G;
+  Vec3 g;
+  gaugeJet(q, &G, &g, nullptr);
+  Vec3 y = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+  double lambda = 0.0;
+  if (G > 1.0) {
+    // Outside a convex body the foot point is unique and the KKT conditions (stationarity with
+    // lambda >= 0) are sufficient: a converged Newton iterate from the radial projection is the
+    // exact foot point.
+    if (newtonFoot(q, q / G, true, &y, &lambda) && lambda >= 0.0) return y.cwiseProduct(sign);
+  } else {
+    // Inside: the distance has local minima (e.g. towards each end of a long axis). Starts: the
+    // radial projection, the hits of the rays along the axes (closed form), and the nearest of
+    // the cached octant samples; Newton from the nearest start.
+    Vec3 best = Vec3::Zero();
+    double best_d = 1e300;
+    auto consider = [&](const Vec3& s) {
+      const double d = (q - s).squaredNorm();
+      if (d < best_d) {
+        best_d = d;
+        best = s;
+      }
+    };
+    if (G > 0.0) consider(q / G);
+    const Vec3 u = q.cwiseQuotient(axes_);
+    const double px = std::pow(u.x(), p2_), py = std::pow(u.y(), p2_), pz = std::pow(u.z(), p1_);
+    const double w_left = std::max(0.0, 1.0 - pz);  // S on the surface at this height
+    const double s_surf = std::pow(w_left, 1.0 / r_);
+    consider(Vec3(axes_.x() * std::pow(std::max(0.0, s_surf - py), 1.0 / p2_), q.y(), q.z()));
+    consider(Vec3(q.x(), axes_.y() * std::pow(std::max(0.0, s_surf - px), 1.0 / p2_), q.z()));
+    consider(Vec3(q.x(), q.y(),
+                  axes_.z() * std::pow(std::max(0.0, 1.0 - std::pow(px + py, r_)), 1.0 / p1_)));
+    for (const Vec3& s : octant_samples_) consider(s);
+    const bool ok = newtonFoot(q, best, false, &y, &lambda);
+    if (ok && lambda <= 0.0) return y.cwiseProduct(sign);
+  }
+  // Not converged (sharp creases, e near 2, or near-singular Lagrange systems): the robust search,
+  // keeping the nearer of the two surface points.
+  const Vec3 robust = footBySearch(q);
+  if (!(y.allFinite()) || (q - robust).norm() < (q - y).norm() || std::abs(gauge(y) - 1.0) > 1e-9) {
+    return robust.cwiseProduct(sign);
+  }
+  return y.cwiseProduct(sign);
 }
 
 double ImplicitSuperquadric::localSignedDistance(const Vec3& q) const {
@@ -863,53 +1117,236 @@ Vec3 ImplicitCsg::localGradient(const Vec3& q) const {
 }
 
 void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const {
-  // Candidates: each child's own closest point when it lies on this node's surface (exact for
-  // smooth parts), else its projection onto the surface; and the projection of q itself.
+  // View every node as an intersection of terms: intersection: the children; difference: the
+  // first child and the complements of the others; union: the complement of the intersection of
+  // the children's complements (the same surface, the roles of inside and outside swapped).
+  // With c_i the nearest point of term i's surface (the child's closestPoint) and "q outside term
+  // i" from the child's exact sign:
+  //  (a) q inside every term: the nearest surface is that of the term with the smallest
+  //      |q - c_i| (every point closer than that is inside all terms), so c_i is the foot point;
+  //  (b) q outside term i and c_i on this node's surface: the node lies inside term i, so no
+  //      point of it is closer than |q - c_i|; c_i is the foot point.
+  // Both are exact when the children's closest points are. Otherwise (the foot point lies on
+  // another part of a surface or on a crease): the nearest of the candidates below.
+  const std::size_t n = children_.size();
   const double tol = 1e-10 * scale();
-  Vec3 best = footPointByProjection(q, q);
-  double best_d = std::abs(localSignedDistance(best)) <= 1e3 * tol ? (q - best).norm() : 1e300;
-  for (const auto& child : children_) {
-    Vec3 c, n;
-    child->closestPoint(q, &c, &n);
-    if (std::abs(localSignedDistance(c)) > tol) c = footPointByProjection(q, c);
-    if (std::abs(localSignedDistance(c)) > 1e3 * tol) continue;
-    const double d = (q - c).norm();
-    if (d < best_d) {
-      best = c;
-      best_d = d;
+  std::vector<Vec3> c(n), nrm(n);
+  std::vector<double> dist(n);
+  std::vector<bool> out(n);
+  auto complemented = [this](std::size_t i) {
+    return op_ == Op::kUnion || (op_ == Op::kDifference && i > 0);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    children_[i]->closestPoint(q, &c[i], &nrm[i]);
+    if (op_ == Op::kDifference && i > 0) nrm[i] = -nrm[i];
+    dist[i] = (q - c[i]).norm();
+    out[i] = children_[i]->inside(q) == complemented(i);
+  }
+  // c_i is on this surface when it is in the closure of every other term.
+  auto onSurface = [&](std::size_t i) {
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      const double d = children_[j]->signedDistance(c[i]);
+      if ((complemented(j) ? -d : d) > tol) return false;
+    }
+    return true;
+  };
+  bool any_out = false;
+  std::size_t pick = n;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!out[i]) continue;
+    any_out = true;
+    if ((pick == n || dist[i] > dist[pick]) && onSurface(i)) pick = i;
+  }
+  if (!any_out) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (pick == n || dist[i] < dist[pick]) pick = i;
     }
   }
-  // Creases (where two children's surfaces meet): the nearest point of each intersection curve,
-  // by Gauss-Newton onto both zero sets (minimum-norm correction) alternated with a step along
-  // the crease tangent g_i x g_j towards q.
-  for (std::size_t i = 0; i < children_.size(); ++i) {
-    for (std::size_t j = i + 1; j < children_.size(); ++j) {
-      Vec3 y = best;
-      for (int it = 0; it < 40; ++it) {
-        for (int k = 0; k < 8; ++k) {
-          const double di = children_[i]->signedDistance(y), dj = children_[j]->signedDistance(y);
-          if (std::abs(di) <= tol && std::abs(dj) <= tol) break;
-          Eigen::Matrix<double, 2, 3> J;
-          J.row(0) = children_[i]->gradient(y).transpose();
-          J.row(1) = children_[j]->gradient(y).transpose();
-          const Eigen::Matrix2d JJt = J * J.transpose();
-          if (std::abs(JJt.determinant()) < 1e-12) break;  // tangent surfaces: no crease here
-          y -= J.transpose() * JJt.inverse() * Eigen::Vector2d(di, dj);
+  if (pick < n) {
+    *closest = c[pick];
+    *normal = nrm[pick];
+    return;
+  }
+  // Otherwise the foot point lies on another part of a child's surface or on a crease (where two
+  // children's surfaces meet), and local searches have several basins. Starts: the children's
+  // closest points, each moved onto the other children's surfaces, and the 2 nearest of the
+  // node's cached surface samples (vertices of a polygonisation at kSampleCells = 16 cells along
+  // the largest extent). From them: crease searches (Gauss-Newton onto both zero sets, minimum-norm correction
+  // with halving, alternated with a step along the crease tangent g_i x g_j towards q) for the
+  // pairs of children whose surfaces pass near the start, and (from the nearest sample) the
+  // level-set foot point; the nearest surface point found.
+  Vec3 best = Vec3::Zero();
+  double best_d = 1e300;
+  auto consider = [&](const Vec3& y) {
+    if (std::abs(localSignedDistance(y)) > 1e3 * tol) return;
+    const double d = (q - y).norm();
+    if (d < best_d) {
+      best = y;
+      best_d = d;
+    }
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    if (onSurface(i)) consider(c[i]);
+  }
+  auto crease = [&](std::size_t i, std::size_t j, Vec3 y) {
+    for (int it = 0; it < 40; ++it) {
+      double di = children_[i]->signedDistance(y), dj = children_[j]->signedDistance(y);
+      for (int k = 0; k < 12; ++k) {
+        const double res = std::max(std::abs(di), std::abs(dj));
+        if (res <= tol) break;
+        Eigen::Matrix<double, 2, 3> J;
+        J.row(0) = children_[i]->gradient(y).transpose();
+        J.row(1) = children_[j]->gradient(y).transpose();
+        const Eigen::Matrix2d JJt = J * J.transpose();
+        if (std::abs(JJt.determinant()) < 1e-12) return;  // tangent surfaces: no crease here
+        // Damped: a full step can jump to another face of a child, and so to a farther crease.
+        const Vec3 step = J.transpose() * JJt.inverse() * Eigen::Vector2d(di, dj);
+        double t = 1.0;
+        for (int ls = 0; ls < 10; ++ls, t *= 0.5) {
+          const Vec3 z = y - t * step;
+          const double zi = children_[i]->signedDistance(z), zj = children_[j]->signedDistance(z);
+          if (std::max(std::abs(zi), std::abs(zj)) < res || ls == 9) {
+            y = z;
+            di = zi;
+            dj = zj;
+            break;
+          }
         }
-        const Vec3 t = children_[i]->gradient(y).cross(children_[j]->gradient(y));
-        if (!(t.squaredNorm() > 1e-12)) break;
-        const Vec3 step = t * (t.dot(q - y) / t.squaredNorm());
-        if (std::abs(localSignedDistance(y)) <= 1e3 * tol && (q - y).norm() < best_d) {
-          best = y;
-          best_d = (q - y).norm();
-        }
-        if (step.norm() <= tol) break;
-        y += step;
+      }
+      const Vec3 t = children_[i]->gradient(y).cross(children_[j]->gradient(y));
+      if (!(t.squaredNorm() > 1e-12)) return;
+      const Vec3 step = t * (t.dot(q - y) / t.squaredNorm());
+      consider(y);
+      if (step.norm() <= tol) return;
+      y += step;
+    }
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      if (j > i) crease(i, j, c[i]);
+      Vec3 moved, unused;
+      children_[j]->closestPoint(c[i], &moved, &unused);
+      crease(std::min(i, j), std::max(i, j), moved);
+    }
+  }
+  const std::vector<Vec3>& samples = surfaceSamples();
+  const double near = 4.0 * scale() / kSampleCells;
+  std::size_t k1 = samples.size(), k2 = samples.size();  // the two nearest samples
+  nearestSamples(q, &k1, &k2);
+  for (std::size_t k : {k1, k2}) {
+    if (k >= samples.size()) continue;
+    const Vec3& s = samples[k];
+    if (k == k1) consider(footPointByProjection(q, s));
+    for (std::size_t i = 0; i < n; ++i) {
+      if (std::abs(children_[i]->signedDistance(s)) > near) continue;
+      for (std::size_t j = i + 1; j < n; ++j) {
+        if (std::abs(children_[j]->signedDistance(s)) <= near) crease(i, j, s);
       }
     }
   }
+  if (best_d == 1e300) best = footPointByProjection(q, q);
   *closest = best;
   *normal = unitOr(localGradient(best), Vec3::UnitZ());
+}
+
+const std::vector<Vec3>& ImplicitCsg::surfaceSamples() const {
+  std::call_once(samples_once_, [this]() {
+    const double h = scale() / kSampleCells;
+    std::vector<Vec3> v =
+        polygoniseBoundary([this](const Vec3& y) { return localSignedDistance(y); },
+                           localBounds(), h, typeName())
+            .vertices;
+    Aabb b;
+    for (const Vec3& p : v) b.extend(p);
+    if (v.empty()) b.extend(Vec3::Zero());
+    // Bucketed by a uniform grid of cell 2 h (counting sort by cell index).
+    grid_cell_ = 2.0 * h;
+    grid_lo_ = b.min;
+    for (int a = 0; a < 3; ++a) {
+      grid_n_[a] = std::max(1, static_cast<int>(std::ceil((b.max[a] - b.min[a]) / grid_cell_)));
+    }
+    const std::size_t cells = static_cast<std::size_t>(grid_n_[0]) * grid_n_[1] * grid_n_[2];
+    grid_start_.assign(cells + 1, 0);
+    std::vector<std::size_t> cell_of(v.size());
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      cell_of[k] = gridIndex(gridCell(v[k]));
+      ++grid_start_[cell_of[k] + 1];
+    }
+    for (std::size_t c = 0; c < cells; ++c) grid_start_[c + 1] += grid_start_[c];
+    surface_samples_.resize(v.size());
+    std::vector<std::size_t> fill(grid_start_.begin(), grid_start_.end() - 1);
+    for (std::size_t k = 0; k < v.size(); ++k) surface_samples_[fill[cell_of[k]]++] = v[k];
+  });
+  return surface_samples_;
+}
+
+Eigen::Vector3i ImplicitCsg::gridCell(const Vec3& q) const {
+  Eigen::Vector3i c;
+  for (int a = 0; a < 3; ++a) {
+    const double t = std::floor((q[a] - grid_lo_[a]) / grid_cell_);
+    c[a] = static_cast<int>(std::min(std::max(t, 0.0), grid_n_[a] - 1.0));
+  }
+  return c;
+}
+
+std::size_t ImplicitCsg::gridIndex(const Eigen::Vector3i& c) const {
+  return (static_cast<std::size_t>(c[2]) * grid_n_[1] + c[1]) * grid_n_[0] + c[0];
+}
+
+void ImplicitCsg::nearestSamples(const Vec3& q, std::size_t* k1, std::size_t* k2) const {
+  // Rings of cells around the cell of q (clamped into the grid), until no unvisited cell can hold
+  // a sample nearer than the second nearest found: an unvisited sample lies beyond a face of the
+  // visited block that is not the grid's boundary, and q is on the inner side of such a face.
+  const std::vector<Vec3>& samples = surfaceSamples();
+  double d1 = 1e300, d2 = 1e300;
+  const Eigen::Vector3i c0 = gridCell(q);
+  const int max_ring = std::max(grid_n_[0], std::max(grid_n_[1], grid_n_[2]));
+  for (int r = 0; r <= max_ring; ++r) {
+    Eigen::Vector3i lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::max(0, c0[a] - r);
+      hi[a] = std::min(grid_n_[a] - 1, c0[a] + r);
+    }
+    for (int z = lo[2]; z <= hi[2]; ++z) {
+      for (int y = lo[1]; y <= hi[1]; ++y) {
+        for (int x = lo[0]; x <= hi[0]; ++x) {
+          const bool shell = std::abs(x - c0[0]) == r || std::abs(y - c0[1]) == r ||
+                             std::abs(z - c0[2]) == r;
+          if (!shell) continue;  // visited in an earlier ring
+          const std::size_t cell = gridIndex(Eigen::Vector3i(x, y, z));
+          for (std::size_t k = grid_start_[cell]; k < grid_start_[cell + 1]; ++k) {
+            const double dk = (samples[k] - q).squaredNorm();
+            if (dk < d2) {
+              if (dk < d1) {
+                *k2 = *k1;
+                d2 = d1;
+                *k1 = k;
+                d1 = dk;
+              } else {
+                *k2 = k;
+                d2 = dk;
+              }
+            }
+          }
+        }
+      }
+    }
+    double bound = 1e300;
+    bool all = true;
+    for (int a = 0; a < 3; ++a) {
+      if (lo[a] > 0) {
+        all = false;
+        bound = std::min(bound, q[a] - (grid_lo_[a] + lo[a] * grid_cell_));
+      }
+      if (hi[a] < grid_n_[a] - 1) {
+        all = false;
+        bound = std::min(bound, grid_lo_[a] + (hi[a] + 1) * grid_cell_ - q[a]);
+      }
+    }
+    if (all || (d2 < 1e300 && bound >= 0.0 && bound * bound >= d2)) return;
+  }
 }
 
 bool ImplicitCsg::inside(const Vec3& p) const {

@@ -248,6 +248,15 @@ TEST(ImplicitShapes, GradientMatchesFiniteDifferences) {
   std::vector<std::shared_ptr<const ImplicitShape>> shapes;
   for (const ExactCase& c : exactCases()) shapes.push_back(c.shape);
   shapes.push_back(std::make_shared<ImplicitSuperquadric>(0.08, 0.06, 0.05, 0.6, 1.3, somePose()));
+  shapes.push_back(std::make_shared<ImplicitSuperquadric>(0.08, 0.06, 0.05, 0.1, 0.1, somePose()));
+  shapes.push_back(std::make_shared<ImplicitSuperquadric>(0.08, 0.06, 0.05, 1.5, 0.3));
+  // CSG: the active child's gradient (finite differences of min / max away from the switches).
+  auto s1 = std::make_shared<ImplicitSphere>(0.05, Isometry3(Eigen::Translation3d(-0.02, 0, 0)));
+  auto b1 = std::make_shared<ImplicitRoundedBox>(Vec3(0.08, 0.06, 0.06), 0.005,
+                                                 Isometry3(Eigen::Translation3d(0.03, 0.01, 0)));
+  shapes.push_back(makeUnion({s1, b1}, somePose()));
+  shapes.push_back(makeIntersection({s1, b1}));
+  shapes.push_back(makeDifference(b1, s1));
   for (const auto& s : shapes) {
     int checked = 0;
     for (const Vec3& p : randomPoints(s->bounds(), 400, 17, 0.02)) {
@@ -307,8 +316,12 @@ TEST(ImplicitShapes, SuperquadricWithUnitExponentsIsTheEllipsoid) {
 }
 
 TEST(ImplicitShapes, SuperquadricSignSurfaceAndDistance) {
-  for (const auto& ex : {std::make_pair(0.3, 0.5), std::make_pair(1.5, 0.8),
-                         std::make_pair(2.0, 2.0), std::make_pair(0.1, 0.1)}) {
+  // Round, box-like, pointed (octahedron e = 2, near-octahedron 1.9: creases of unbounded
+  // curvature) and mixed exponents.
+  for (const auto& ex : {std::make_pair(0.3, 0.5), std::make_pair(1.5, 0.8), std::make_pair(2.0, 2.0),
+                         std::make_pair(0.1, 0.1), std::make_pair(0.5, 1.5), std::make_pair(1.9, 1.9),
+                         std::make_pair(2.0, 0.05), std::make_pair(0.05, 0.05),
+                         std::make_pair(1.2, 1.7)}) {
     const double a = 0.08, b = 0.06, c = 0.05;
     const ImplicitSuperquadric sq(a, b, c, ex.first, ex.second);
     const double e1 = ex.first, e2 = ex.second;
@@ -345,24 +358,46 @@ TEST(ImplicitShapes, SuperquadricSignSurfaceAndDistance) {
         }
       }
     }
-    // Sign exact, distance an upper bound that equals the brute-force distance.
-    int within = 0, total = 0;
+    // Sign exact; the distance is |p - y| for a surface point y (so >= the true distance, which
+    // is <= bf), and the search must find the global foot point: |sd| <= bf on every point, inside
+    // and outside; |sd| >= bf - the sampling gap on nearly all. 300 points in the padded box and
+    // 200 more inside.
+    std::vector<Vec3> points = randomPoints(sq.bounds(), 300, 29, 0.03);
+    for (const Vec3& p : randomPoints(sq.bounds(), 20000, 37, 0.0)) {
+      if (points.size() >= 500) break;
+      if (F(p) < 1) points.push_back(p);
+    }
+    // Pointed shapes with creases of unbounded curvature (an exponent in (1.5, 2)) or an
+    // octahedral exponent with a box-like one: the Newton search can fail and the robust search
+    // keeps a surface point within 0.2 % of the size of the foot point; elsewhere it is found.
+    const bool creased = (e1 > 1.5 && e1 < 2.0) || (e2 > 1.5 && e2 < 2.0) ||
+                         (std::max(e1, e2) == 2.0 && std::min(e1, e2) < 0.2);
+    const double excess_tol = creased ? 2e-3 * a : 1e-9;
+    int within = 0, total = 0, inside = 0;
     double worst_excess = 0.0;
-    for (const Vec3& p : randomPoints(sq.bounds(), 300, 29, 0.03)) {
+    for (const Vec3& p : points) {
       const double sd = sq.signedDistance(p);
       EXPECT_EQ(sd < 0, F(p) < 1) << p.transpose();
+      inside += F(p) < 1;
       const double bf = bruteDistance(p, samples);
-      // The samples are on the surface: the true distance is <= bf. sd is |p - y| for a surface
-      // point y, hence >= the true distance; it must come within the sample spacing of bf.
       ++total;
       if (std::abs(std::abs(sd) - bf) < 2e-3 * a) ++within;
       worst_excess = std::max(worst_excess, std::abs(sd) - bf);
+      EXPECT_LE(std::abs(sd), bf + excess_tol) << "e1=" << e1 << " e2=" << e2 << " at "
+                                               << p.transpose()
+                                               << (F(p) < 1 ? " inside" : " outside");
+      // The closest point is that foot point: on the surface at |sd|, unit outward normal.
+      Vec3 q, nrm;
+      sq.closestPoint(p, &q, &nrm);
+      EXPECT_NEAR(F(q), 1.0, 1e-9) << "e1=" << e1 << " e2=" << e2;
+      EXPECT_NEAR((p - q).norm(), std::abs(sd), 1e-12) << "e1=" << e1 << " e2=" << e2;
+      EXPECT_NEAR(nrm.norm(), 1.0, 1e-9);
     }
-    std::printf("superquadric e1=%g e2=%g: worst |sd| - brute force = %.3g m (a = %g)\n", e1, e2,
-                worst_excess, a);
+    std::printf("superquadric e1=%g e2=%g: %d points (%d inside), worst |sd| - brute force = %.3g m "
+                "(a = %g)\n",
+                e1, e2, total, inside, worst_excess, a);
     EXPECT_GE(within, total * 97 / 100) << "e1=" << e1 << " e2=" << e2;
-    // Upper bound, and at most 0.2 % of the size above the distance (sharp creases, e = 2).
-    EXPECT_LE(worst_excess, 2e-3 * a) << "e1=" << e1 << " e2=" << e2;
+    EXPECT_GE(inside, 200) << "e1=" << e1 << " e2=" << e2;
     // Volume (beta functions) against Monte Carlo.
     const int mcn = 200000;
     int hits = 0;
@@ -511,5 +546,197 @@ TEST(ImplicitShapes, BadParametersAreRefused) {
     FAIL();
   } catch (const InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("'r'"), std::string::npos) << e.what();
+  }
+}
+
+namespace {
+
+// Dense surface samples of a primitive in its parent's frame (its pose applied), independent of
+// the code under test: the parametric samplers above. `gap`: the largest distance of a surface
+// point to its nearest sample (bounded by half the largest sample spacing).
+struct SampledChild {
+  std::shared_ptr<const ImplicitShape> shape;
+  std::vector<Vec3> samples;  // parent frame
+  double gap;
+};
+
+SampledChild sampled(std::shared_ptr<const ImplicitShape> s, std::vector<Vec3> local, double gap) {
+  for (Vec3& p : local) p = s->toWorld(p);
+  return {std::move(s), std::move(local), gap};
+}
+
+// The surface of a CSG node of sampled children (node frame), by the boolean rule only: a sample
+// of child i is on the node's surface iff it is in the closure of every other term (union: not
+// strictly inside another child; intersection: not strictly outside another; difference: a sample
+// of the first not inside a subtracted one, a sample of a subtracted one inside the first and not
+// inside another subtracted one). Closure tested with the children's inside() at both ends of a
+// 1e-9 m step along the child's normal would need normals: a sample exactly on another child's
+// surface is rare enough on random poses to be kept or dropped either way.
+std::vector<Vec3> csgSurface(ImplicitCsg::Op op, const std::vector<SampledChild>& children) {
+  std::vector<Vec3> out;
+  for (std::size_t i = 0; i < children.size(); ++i) {
+    for (const Vec3& p : children[i].samples) {
+      bool keep = true;
+      for (std::size_t j = 0; j < children.size() && keep; ++j) {
+        if (j == i) continue;
+        const bool in = children[j].shape->inside(p);
+        switch (op) {
+          case ImplicitCsg::Op::kUnion:
+            keep = !in;
+            break;
+          case ImplicitCsg::Op::kIntersection:
+            keep = in;
+            break;
+          case ImplicitCsg::Op::kDifference:
+            keep = j == 0 ? in : !in;
+            break;
+        }
+      }
+      if (keep) out.push_back(p);
+    }
+  }
+  return out;
+}
+
+Isometry3 placed(const Vec3& t, double angle = 0.0, const Vec3& axis = Vec3::UnitZ()) {
+  Isometry3 pose = Isometry3::Identity();
+  pose.linear() = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+  pose.translation() = t;
+  return pose;
+}
+
+struct CsgCase {
+  std::string name;
+  ImplicitCsg::Op op;
+  std::vector<SampledChild> children;
+  Isometry3 pose;
+};
+
+std::vector<CsgCase> csgCases() {
+  auto sphere = [](double r, const Isometry3& pose) {
+    return sampled(std::make_shared<ImplicitSphere>(r, pose), ellipsoidSamples(r, r, r, 300),
+                   r * kPi / 300);
+  };
+  auto box = [](const Vec3& size, double round, const Isometry3& pose) {
+    return sampled(std::make_shared<ImplicitRoundedBox>(size, round, pose),
+                   roundedBoxSamples(size, round, 150), size.maxCoeff() / 150);
+  };
+  std::vector<CsgCase> c;
+  c.push_back({"union(sphere, rounded box)",
+               ImplicitCsg::Op::kUnion,
+               {sphere(0.05, placed(Vec3(-0.02, 0, 0))),
+                box(Vec3(0.08, 0.06, 0.06), 0.005, placed(Vec3(0.03, 0.01, 0), 0.4))},
+               Isometry3::Identity()});
+  c.push_back({"union(sphere, box, torus) posed",
+               ImplicitCsg::Op::kUnion,
+               {sphere(0.04, placed(Vec3(-0.03, 0, 0))),
+                box(Vec3(0.06, 0.05, 0.05), 0.0, placed(Vec3(0.03, 0.01, 0), 0.3, Vec3(1, 1, 0))),
+                sampled(std::make_shared<ImplicitTorus>(0.05, 0.012), torusSamples(0.05, 0.012, 200),
+                        0.05 * 2 * kPi / 800)},
+               somePose()});
+  c.push_back({"intersection(sphere, ellipsoid)",
+               ImplicitCsg::Op::kIntersection,
+               {sphere(0.05, Isometry3::Identity()),
+                sampled(std::make_shared<ImplicitEllipsoid>(0.08, 0.04, 0.06,
+                                                            placed(Vec3(0.03, 0, 0), 0.5)),
+                        ellipsoidSamples(0.08, 0.04, 0.06, 400), 0.08 * kPi / 400)},
+               Isometry3::Identity()});
+  c.push_back({"difference(box, sphere)",
+               ImplicitCsg::Op::kDifference,
+               {box(Vec3(0.1, 0.1, 0.1), 0.0, Isometry3::Identity()),
+                sphere(0.06, Isometry3::Identity())},
+               Isometry3::Identity()});
+  c.push_back({"difference(torus, capsule) posed",
+               ImplicitCsg::Op::kDifference,
+               {sampled(std::make_shared<ImplicitTorus>(0.05, 0.02), torusSamples(0.05, 0.02, 200),
+                        0.07 * 2 * kPi / 800),
+                sampled(std::make_shared<ImplicitCapsule>(0.015, 0.1,
+                                                          placed(Vec3(0, 0, 0), 0.5 * kPi,
+                                                                 Vec3::UnitY())),
+                        capsuleSamples(0.015, 0.1, 200), 0.0005)},
+               somePose()});
+  return c;
+}
+
+}  // namespace
+
+// closestPoint and signedDistance of CSG nodes against the brute-force distance to a dense
+// sampling of the node's surface (children's samples kept by the boolean rule), on random points
+// inside and outside. bf >= the true distance (the samples are on the surface) and bf - gap <= it.
+TEST(ImplicitShapes, CsgClosestPointMatchesBruteForceSampling) {
+  for (const CsgCase& c : csgCases()) {
+    std::vector<ImplicitShapePtr> kids;
+    double gap = 0.0;
+    for (const auto& k : c.children) {
+      kids.push_back(k.shape);
+      gap = std::max(gap, k.gap);
+    }
+    const auto node = std::make_shared<ImplicitCsg>(c.op, kids, c.pose);
+    std::vector<Vec3> surface = csgSurface(c.op, c.children);
+    for (Vec3& s : surface) s = c.pose * s;
+    ASSERT_GT(surface.size(), 10000u) << c.name;
+    // Random points in the padded bounds, plus as many inside the node (rejection sampling).
+    std::vector<Vec3> points = randomPoints(node->bounds(), 400, 47, 0.02);
+    for (const Vec3& p : randomPoints(node->bounds(), 20000, 53, 0.0)) {
+      if (points.size() >= 700) break;
+      if (node->inside(p)) points.push_back(p);
+    }
+    int n_in = 0, n_out = 0, n_sd_exact = 0, n_exact_case = 0;
+    double worst_excess = 0.0;
+    for (const Vec3& p : points) {
+      const double sd = node->signedDistance(p);
+      const bool in = node->inside(p);
+      (in ? n_in : n_out)++;
+      const double bf = bruteDistance(p, surface);
+      Vec3 q, n;
+      node->closestPoint(p, &q, &n);
+      // On the surface, a unit normal, and no farther than any surface sample (so within the
+      // sampling gap of the true distance); never closer than the true distance.
+      EXPECT_NEAR(node->signedDistance(q), 0.0, 1e-9) << c.name << " at " << p.transpose();
+      EXPECT_NEAR(n.norm(), 1.0, 1e-9) << c.name;
+      const double d = (p - q).norm();
+      // The configurations where the closest point is one child's own (see localClosestPoint),
+      // decided here from the children alone (exact by construction), counted; elsewhere the
+      // search (crease points, sample starts) must find it too.
+      const Vec3 pl = c.pose.inverse() * p;
+      const bool uni = c.op == ImplicitCsg::Op::kUnion;
+      bool inside_all_terms = true, exact_case = false;
+      for (std::size_t i = 0; i < kids.size(); ++i) {
+        const bool complemented = uni || (c.op == ImplicitCsg::Op::kDifference && i > 0);
+        const bool outside_term = kids[i]->inside(pl) == complemented;
+        if (!outside_term) continue;
+        inside_all_terms = false;
+        Vec3 ci, ni;
+        kids[i]->closestPoint(pl, &ci, &ni);
+        bool on = true;
+        for (std::size_t j = 0; j < kids.size(); ++j) {
+          if (j == i) continue;
+          const bool cj = uni || (c.op == ImplicitCsg::Op::kDifference && j > 0);
+          const double dj = kids[j]->signedDistance(ci);
+          if ((cj ? -dj : dj) > 1e-12) on = false;
+        }
+        exact_case = exact_case || on;
+      }
+      exact_case = exact_case || inside_all_terms;
+      n_exact_case += exact_case;
+      EXPECT_LE(d, bf + 1e-9)
+          << c.name << " at " << p.transpose() << (in ? " inside" : " outside");
+      EXPECT_GE(d, bf - gap - 1e-9) << c.name << " at " << p.transpose();
+      worst_excess = std::max(worst_excess, d - bf);
+      // Where p - q is along the normal (not at a crease), it points outwards from outside.
+      if (d > 1e-6 && std::abs(n.dot(p - q)) >= (1 - 1e-9) * d) {
+        EXPECT_GT(n.dot(p - q) * (in ? -1.0 : 1.0), 0.0) << c.name;
+      }
+      // The signed distance: exact sign, a lower bound, and exact wherever the closest point is
+      // the active child's own (then |sd| = d).
+      EXPECT_LE(std::abs(sd), bf + 1e-12) << c.name;
+      EXPECT_EQ(sd < 0, in) << c.name;
+      if (std::abs(std::abs(sd) - d) <= 1e-9) ++n_sd_exact;
+    }
+    std::printf("%s: %d inside, %d outside, closest point exact by construction at %d, |sd| exact "
+                "at %d, worst |p - closest| - brute force %.3g m (sampling gap %.3g m)\n",
+                c.name.c_str(), n_in, n_out, n_exact_case, n_sd_exact, worst_excess, gap);
+    EXPECT_GT(n_in, 250) << c.name;
+    EXPECT_GT(n_out, 250) << c.name;
   }
 }

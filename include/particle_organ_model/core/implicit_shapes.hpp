@@ -10,11 +10,15 @@
 ///  - sphere, rounded box, capsule, torus, ellipsoid: EXACT Euclidean signed distance everywhere
 ///    (ellipsoid: by the robust bisection of D. Eberly, "Distance from a point to an ellipse, an
 ///    ellipsoid, or a hyperellipsoid", Geometric Tools 2013, to double precision);
-///  - superquadric: |p - y| for the foot point y found by projection iterations (an UPPER bound on
-///    the distance, zero exactly on the surface; equal to the distance when the iteration reaches
-///    the global foot point, which the tests check against brute force);
+///  - superquadric: |p - y| for the foot point y (never below the distance, zero exactly on the
+///    surface). Outside: EXACT (the body is convex, so the foot point is unique; the Newton result
+///    is certified by the tangent-plane lower bound, to 1e-10 of the size). Inside: the nearest
+///    local foot point from several starts, the distance in all brute-force tests except pointed
+///    shapes (an exponent in (1.5, 2): creases of unbounded curvature; or 2 with the other below
+///    0.2), where the robust fallback search stays within 0.2 % of the size above it;
 ///  - CSG (min / max of the children): a LOWER bound |sd| <= distance, exact on the surface, and
-///    exact outside a union / inside an intersection or difference of exact children.
+///    exact outside a union / inside an intersection or difference of exact children (wherever
+///    the closest point is a child's own, see ImplicitCsg::localClosestPoint).
 /// The sign is always exact: sd < 0 iff inside.
 ///
 /// Volume and area: closed forms where they exist (listed per class); otherwise estimated from the
@@ -32,6 +36,7 @@
 #include <vector>
 
 #include "particle_organ_model/core/boundary.hpp"
+#include "particle_organ_model/core/marching_cubes.hpp"
 #include "particle_organ_model/core/types.hpp"
 
 namespace particle_organ_model {
@@ -97,13 +102,13 @@ class ImplicitShape : public Boundary {
   virtual std::string parameterText() const;
 
  private:
-  void estimate() const;
+  VolumeArea estimateVolumeArea() const;
+  /// estimateVolumeArea(), computed once (LazyVolumeArea).
+  const VolumeArea& estimatedVolumeArea() const;
   Isometry3 pose_;
   Mat3 rotation_;
   Vec3 translation_;
-  mutable std::once_flag estimate_once_;
-  mutable double estimated_volume_ = 0.0;
-  mutable double estimated_area_ = 0.0;
+  LazyVolumeArea estimate_;
 };
 
 /// Sphere of radius r. Exact distance |q| - r. V = 4/3 pi r^3, A = 4 pi r^2.
@@ -250,10 +255,17 @@ class ImplicitTorus : public ImplicitShape {
 /// semi-axes a, b, c, shape exponents e1 (north-south), e2 (east-west) in [0.05, 2] (the convex
 /// range; 1, 1 is the ellipsoid, small values are box-like, 2 is the octahedron).
 /// Distance: |q - y| for the foot point y (see the file comment), signed by F; the inside test
-/// uses F alone. Foot search: the nearest of 33 x 64 cached parametric samples, the radial and
-/// axis projections as starts, then Newton on the Lagrange conditions (Hessian by differences). V =
-/// 2 a b c e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) with the beta function B (Jaklic, Leonardis &
-/// Solina, "Segmentation and recovery of superquadrics", 2000). Area: numerical.
+/// uses F alone. Foot search: by the mirror symmetries the foot point lies in q's octant, so the
+/// search runs on |q| in the first octant: projected Newton on the Lagrange conditions
+/// y - q + lambda grad G(y) = 0, G(y) = 1 with the analytic Hessian of the gauge G (log
+/// variables for coordinates whose exponent is in (1, 2), an active set on the coordinate
+/// planes, radial re-projection and backtracking). Starts: outside the radial projection q / G(q)
+/// (the foot point is unique, the result certified by n . (q - y) <= distance <= |q - y|);
+/// inside the nearest of the radial projection, the three axis-ray hits (closed form) and 361
+/// cached octant samples. Not converged: the older robust search (all starts, Newton with a
+/// difference Hessian, keep the nearest). V = 2 a b c e1 e2 B(e1/2 + 1, e1) B(e2/2, e2/2) with
+/// the beta function B (Jaklic, Leonardis & Solina, "Segmentation and recovery of
+/// superquadrics", 2000). Area: numerical.
 class ImplicitSuperquadric : public ImplicitShape {
  public:
   /// @throw InvalidArgument a, b, c not finite or <= 0; e1, e2 outside [0.05, 2].
@@ -280,11 +292,23 @@ class ImplicitSuperquadric : public ImplicitShape {
 
  private:
   Vec3 gaugeGradient(const Vec3& q) const;
+  /// G, grad G and (if hess) the Hessian of G at y in the closed first octant, analytic.
+  void gaugeJet(const Vec3& y, double* G, Vec3* grad, Mat3* hess) const;
+  /// Projected Newton for the foot point of q (first octant) from `start`; true when the
+  /// first-order conditions hold to 1e-12 of the size or (outside) the distance is certified to
+  /// 1e-10 of the size by the tangent-plane lower bound (foot, multiplier lambda returned).
+  bool newtonFoot(const Vec3& q, const Vec3& start, bool outside, Vec3* foot,
+                  double* lambda) const;
+  /// The foot point (closest surface point) of q: octant reduction + Newton, else footBySearch.
   Vec3 foot(const Vec3& q) const;
+  /// The slower robust search (many starts, Newton with a difference Hessian, keep the nearest).
+  Vec3 footBySearch(const Vec3& q) const;
   Vec3 axes_;
   double e1_;
   double e2_;
-  std::vector<Vec3> samples_;  ///< parametric surface samples (starts for the foot search)
+  double p1_ = 1.0, p2_ = 1.0, r_ = 1.0;  ///< 2 / e1, 2 / e2, e2 / e1
+  std::vector<Vec3> samples_;  ///< parametric surface samples (starts for footBySearch)
+  std::vector<Vec3> octant_samples_;  ///< first-octant surface samples (starts for inside points)
 };
 
 /// CSG combination of shapes placed in this node's local frame (each child keeps its own pose
@@ -307,8 +331,11 @@ class ImplicitCsg : public ImplicitShape {
   bool inside(const Vec3& p) const override;
   double localSignedDistance(const Vec3& q) const override;
   Vec3 localGradient(const Vec3& q) const override;
-  /// The nearest of: each child's closest point if it lies on this surface (else projected onto
-  /// it), and the projection of q; exact on smooth parts, approximate near creases.
+  /// Exact (when the children's closest points are) if q is inside every term of the node seen
+  /// as an intersection (union: q outside all children; intersection: inside all; difference:
+  /// inside the first, outside the others) or if the closest point of a term that q is outside
+  /// of lies on this surface; otherwise the nearest of the children's closest points projected
+  /// onto this surface and of crease points (foot-point iterations). See the .cpp.
   void localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const override;
   Aabb localBounds() const override;
   std::string describe() const override;
@@ -316,8 +343,21 @@ class ImplicitCsg : public ImplicitShape {
  private:
   /// Distance and index of the child that decides it (sign-flipped for subtracted children).
   double evaluate(const Vec3& q, std::size_t* active, bool* negated) const;
+  /// Vertices of the polygonisation at 16 cells along the largest extent (local frame), built
+  /// once on first use: starts for the closest-point search where no child's point is exact.
+  const std::vector<Vec3>& surfaceSamples() const;
+  /// Indices of the two samples nearest to q (bucket grid, exact).
+  void nearestSamples(const Vec3& q, std::size_t* k1, std::size_t* k2) const;
+  Eigen::Vector3i gridCell(const Vec3& q) const;
+  std::size_t gridIndex(const Eigen::Vector3i& cell) const;
   Op op_;
   std::vector<ImplicitShapePtr> children_;
+  mutable std::once_flag samples_once_;
+  mutable std::vector<Vec3> surface_samples_;  ///< sorted by grid cell
+  mutable std::vector<std::size_t> grid_start_;
+  mutable Vec3 grid_lo_ = Vec3::Zero();
+  mutable double grid_cell_ = 1.0;
+  mutable int grid_n_[3] = {1, 1, 1};
 };
 
 /// Foot point of q on the zero level set of a field: Newton projection of `start` along the
