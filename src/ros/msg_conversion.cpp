@@ -338,6 +338,9 @@ sensor_msgs::PointCloud2 toPointCloud(const core::ParticleSet& particles,
   cloud.height = 1;
   cloud.width = static_cast<std::uint32_t>(n);
   cloud.is_dense = true;
+  // No iterator over an empty cloud: its constructor takes data.front() of the empty vector
+  // (undefined behaviour, found by UBSan; MsgConversion.EmptyPointCloud).
+  if (n == 0) return cloud;
   sensor_msgs::PointCloud2Iterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z");
   sensor_msgs::PointCloud2Iterator<float> radius(cloud, kFieldRadius);
   sensor_msgs::PointCloud2Iterator<std::int32_t> organ(cloud, kFieldOrgan);

@@ -295,6 +295,8 @@ TEST(MsgConversion, PointCloudHasEveryFieldAndEveryParticle) {
   EXPECT_NE(std::string::npos, messageOf([&] { pom_ros::toPointCloud(p, h); }).find("particle 42"));
 }
 
+// Regression (UBSan): the iterators were built over the empty data (data.front() of an empty
+// vector); the ASan/UBSan build fails this test without the early return.
 TEST(MsgConversion, EmptyPointCloud) {
   const sensor_msgs::PointCloud2 cloud =
       pom_ros::toPointCloud(core::ParticleSet(), std_msgs::Header());
