@@ -9,6 +9,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <assimp/Importer.hpp>
 #include <assimp/config.h>
@@ -62,11 +65,13 @@ void MeshReadOptions::validate() const {
 
 namespace {
 
-bool meshExtensionIsStl(const std::string& path) {
+std::string lowerExtension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext == ".stl";
+  return ext;
 }
+
+bool meshExtensionIsStl(const std::string& path) { return lowerExtension(path) == ".stl"; }
 
 /// Refuses an STL file that assimp would only report as "Failed to determine STL storage
 /// representation": a binary STL (80-byte header, uint32 triangle count n, then 50 bytes per
@@ -105,6 +110,125 @@ void checkStlSize(const std::string& path, std::uintmax_t bytes) {
   }
 }
 
+/// The element counts an OFF or PLY header declares, checked before assimp sees the file: a
+/// header of a few bytes claiming 10^9 faces would otherwise make the importer allocate and fill
+/// gigabytes (a 50-byte OFF file held a loader for minutes). Refused: more faces than
+/// max_triangles (LimitExceeded), and counts the file is too small to hold, at the smallest
+/// encoding of each element (ParseError "truncated ..."). Headers this parser does not understand
+/// are left to assimp.
+void checkDeclaredCounts(const std::string& path, std::uintmax_t bytes,
+                         std::uint64_t max_triangles) {
+  const std::string ext = lowerExtension(path);
+  if (ext != ".off" && ext != ".ply") return;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ParseError("cannot open mesh file '" + path + "'");
+  std::string head(static_cast<std::size_t>(std::min<std::uintmax_t>(bytes, 65536)), '\0');
+  in.read(&head[0], static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  auto refuse = [&](const std::string& kind, double vertices, double faces, double min_bytes) {
+    std::ostringstream os;
+    os << "truncated " << kind << " file '" << path << "': its header declares "
+       << static_cast<std::uint64_t>(vertices) << " vertices and "
+       << static_cast<std::uint64_t>(faces) << " faces (at least "
+       << static_cast<std::uint64_t>(min_bytes) << " bytes) but the file has " << bytes
+       << " bytes";
+    throw ParseError(os.str());
+  };
+  auto tooMany = [&](const std::string& kind, double faces) {
+    std::ostringstream os;
+    os << kind << " file '" << path << "' declares " << static_cast<std::uint64_t>(faces)
+       << " faces, more than max_triangles = " << max_triangles;
+    throw LimitExceeded(os.str());
+  };
+  if (ext == ".off") {
+    // Tokens, '#' comments skipped: [ST][C][N][4][n]OFF, then nv nf ne (ASCII only).
+    std::istringstream is(head);
+    std::vector<std::string> tok;
+    std::string line;
+    while (tok.size() < 5 && std::getline(is, line)) {
+      const auto hash = line.find('#');
+      if (hash != std::string::npos) line.resize(hash);
+      std::istringstream ls(line);
+      std::string t;
+      while (tok.size() < 5 && ls >> t) tok.push_back(t);
+    }
+    if (tok.size() < 3 || tok[0].size() < 3 || tok[0].compare(tok[0].size() - 3, 3, "OFF") != 0)
+      return;
+    if (tok.size() > 1 && tok[1] == "BINARY") return;
+    double nv = 0.0, nf = 0.0;
+    try {
+      std::size_t used = 0;
+      nv = std::stod(tok[1], &used);
+      if (used != tok[1].size()) return;
+      nf = std::stod(tok[2], &used);
+      if (used != tok[2].size()) return;
+    } catch (const std::exception&) {
+      return;
+    }
+    if (nv < 0 || nf < 0) {
+      throw ParseError("OFF file '" + path + "' declares a negative vertex or face count (" +
+                       tok[1] + ", " + tok[2] + ")");
+    }
+    if (nf > static_cast<double>(max_triangles)) tooMany("OFF", nf);
+    const double min_bytes = 6.0 * nv + 8.0 * nf;  // "0 0 0\n" and "3 0 1 2\n"
+    if (min_bytes > static_cast<double>(bytes)) refuse("OFF", nv, nf, min_bytes);
+    return;
+  }
+  // PLY: "format ascii|binary_* 1.0", "element NAME N", "property TYPE NAME" or
+  // "property list TYPE TYPE NAME", up to "end_header".
+  if (head.compare(0, 3, "ply") != 0) return;
+  const std::size_t end = head.find("end_header");
+  if (end == std::string::npos) return;
+  std::istringstream is(head.substr(0, end));
+  auto typeSize = [](const std::string& t) -> double {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" ||
+        t == "float32")
+      return 4;
+    if (t == "double" || t == "float64") return 8;
+    return 1;
+  };
+  bool ascii = true;
+  std::string line, element;
+  double nv = 0.0, nf = 0.0, min_bytes = 0.0, element_count = 0.0, element_bytes = 0.0;
+  auto closeElement = [&]() { min_bytes += element_count * element_bytes; };
+  while (std::getline(is, line)) {
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    if (key == "format") {
+      std::string f;
+      ls >> f;
+      ascii = f == "ascii";
+    } else if (key == "element") {
+      closeElement();
+      double n = -1.0;
+      ls >> element >> n;
+      if (!ls || n < 0) return;  // assimp's to refuse
+      element_count = n;
+      element_bytes = 0.0;
+      if (element == "vertex") nv = n;
+      if (element == "face") nf = n;
+    } else if (key == "property") {
+      std::string type;
+      ls >> type;
+      if (type == "list") {
+        std::string count_type, item_type;
+        ls >> count_type >> item_type;
+        // A face has at least 3 indices; other lists may be empty.
+        const double items = element == "face" ? 3.0 : 0.0;
+        element_bytes += ascii ? 2.0 * (1.0 + items) : typeSize(count_type) + items * typeSize(item_type);
+      } else {
+        element_bytes += ascii ? 2.0 : typeSize(type);
+      }
+    }
+  }
+  closeElement();
+  if (nf > static_cast<double>(max_triangles)) tooMany("PLY", nf);
+  if (min_bytes > static_cast<double>(bytes)) refuse("PLY", nv, nf, min_bytes);
+}
+
 }  // namespace
 
 TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& options) {
@@ -127,6 +251,7 @@ TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& option
   }
   if (bytes == 0) throw ParseError("mesh file '" + path + "' is empty (0 bytes)");
   if (meshExtensionIsStl(path)) checkStlSize(path, bytes);
+  checkDeclaredCounts(path, bytes, options.max_triangles);
 
   Assimp::Importer importer;
   // Points and lines are dropped; polygons are split into triangles. Nothing else: no vertex

@@ -227,6 +227,53 @@ TEST(MeshIo, LimitsAreEnforced) {
   EXPECT_THROW(readMeshFile(dir.file("s.stl"), o), InvalidArgument);
 }
 
+// OFF and PLY headers declare their counts: a tiny file declaring 10^9 faces is refused before the
+// importer allocates for them, and so is a file too small for what its header declares.
+TEST(MeshIo, DeclaredCountsAreCheckedBeforeLoading) {
+  pom_test::TempDir dir;
+  const TriangleMesh ico = makeIcosphere(0.03, 2);  // 162 vertices, 320 triangles
+  for (const char* ext : {"off", "ply"}) {
+    const std::string f = dir.file(std::string("s.") + ext);
+    writeMeshFile(f, ico);
+    MeshReadOptions o;
+    o.max_triangles = 320;
+    EXPECT_EQ(readMeshFile(f, o).triangles.size(), 320u) << ext;
+    o.max_triangles = 319;
+    try {
+      readMeshFile(f, o);
+      ADD_FAILURE() << ext << ": 320 declared faces accepted with max_triangles = 319";
+    } catch (const LimitExceeded& e) {
+      EXPECT_NE(std::string(e.what()).find("declares 320 faces, more than max_triangles = 319"),
+                std::string::npos)
+          << e.what();
+    }
+    // Cut after the header and a few elements: truncated, naming the declared counts.
+    std::string bytes;
+    {
+      std::ifstream in(f, std::ios::binary);
+      bytes.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    const std::string cut = dir.file(std::string("cut.") + ext);
+    {
+      std::ofstream out(cut, std::ios::binary);
+      out.write(bytes.data(), static_cast<std::streamsize>(bytes.size() / 4));
+    }
+    try {
+      readMeshFile(cut);
+      ADD_FAILURE() << ext << ": a quarter of the file accepted";
+    } catch (const ParseError& e) {
+      EXPECT_NE(std::string(e.what()).find("declares 162 vertices and 320 faces"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  {
+    std::ofstream out(dir.file("neg.off"));
+    out << "OFF\n-3 1 0\n0 0 0\n";
+  }
+  EXPECT_THROW(readMeshFile(dir.file("neg.off")), ParseError);
+}
+
 TEST(MeshIo, NanInBinaryStlIsRefusedNamingTheVertex) {
   pom_test::TempDir dir;
   TriangleMesh s = makeIcosphere(0.03, 1);
