@@ -13,7 +13,6 @@ namespace particle_organ_model {
 namespace core {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 /// Cells along the largest extent of the polygonisation whose vertices start CSG closest points.
 constexpr double kSampleCells = 16.0;
 

@@ -16,7 +16,6 @@ namespace core {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 void requireFinitePositive(double v, const std::string& key) {
   if (!std::isfinite(v) || v <= 0.0) {

@@ -11,7 +11,6 @@ namespace particle_organ_model {
 namespace core {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 double frac(double x) {
   double f = x - std::floor(x);

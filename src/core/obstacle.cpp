@@ -7,7 +7,6 @@ namespace particle_organ_model {
 namespace core {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 /// UV sphere-like surface of revolution around z: rings of (z, rho) profile points.

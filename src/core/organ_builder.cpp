@@ -14,7 +14,6 @@ namespace particle_organ_model {
 namespace core {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 LengthUnit unitOf(double metres_per_unit) {

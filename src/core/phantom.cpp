@@ -67,7 +67,6 @@ void requirePositive(const Vec3& v, const char* name) {
   }
 }
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 }  // namespace

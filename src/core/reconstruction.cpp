@@ -26,7 +26,6 @@ namespace core {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Cells per longest box side of the coarse signed-distance grid (deepest point, cheap bounds).
 constexpr int kDepthGridResolution = 24;

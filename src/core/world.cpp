@@ -40,7 +40,6 @@ namespace core {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kPi = 3.14159265358979323846;
 /// Cutoff of a repulsive-only LJ law (contact between organs, anti-overlap in spring organs):
 /// just beyond r0, where the generalized LJ force is zero, so only the repulsive branch acts.
 constexpr double kRepulsiveCutoff = 1.0 + 1e-9;

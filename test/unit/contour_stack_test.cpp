@@ -20,7 +20,6 @@ using namespace pom::core;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 std::vector<Vec3> circle(const Vec3& c, double r, int n, bool ccw = true) {
   std::vector<Vec3> p;

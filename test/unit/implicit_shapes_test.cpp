@@ -20,7 +20,6 @@ using namespace pom::core;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 std::vector<Vec3> randomPoints(const Aabb& box, int n, std::uint64_t seed, double pad) {
   std::mt19937_64 rng(seed);

@@ -11,6 +11,7 @@
 
 namespace pom = particle_organ_model;
 using pom::core::Aabb;
+using pom::core::kPi;
 using pom::core::polygonise;
 using pom::core::polygonisedArea;
 using pom::core::polygonisedVolume;
@@ -18,8 +19,6 @@ using pom::core::TriangleMesh;
 using pom::core::Vec3;
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 Aabb cube(double half) {
   Aabb b;

@@ -10,7 +10,6 @@
 using namespace particle_organ_model::core;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 }
 
 TEST(Respiration, LujanClosedForm) {

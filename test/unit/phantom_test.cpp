@@ -319,10 +319,9 @@ TEST(BreathingMonitor, SummaryOfKnownMotion) {
   pom::BreathingMonitorOptions o;
   o.settle = 4.0;
   pom::BreathingMonitor mon(o);
-  const double kPi = std::acos(-1.0);
   for (int i = 0; i <= 1200; ++i) {  // 12 s at 100 Hz
     const double t = 0.01 * i;
-    const double c = std::cos(kPi * t / 4.0 - kPi / 2.0);
+    const double c = std::cos(pom::kPi * t / 4.0 - pom::kPi / 2.0);
     const double a = c * c * c * c;  // Lujan n = 2, a(0) = 0, inhale at t = 2 s
     mon.add(t, a, syntheticMetrics(t, a), syntheticObstacles(a));
   }

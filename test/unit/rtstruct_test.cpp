@@ -25,7 +25,6 @@ using namespace pom::core;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 using pom_test::TempDir;
 

@@ -24,6 +24,9 @@ using Isometry3 = Eigen::Isometry3d;
 using Index = std::int32_t;
 using Triangle = std::array<Index, 3>;
 
+/// pi, for the whole package (one definition).
+constexpr double kPi = 3.14159265358979323846;
+
 /// Axis-aligned bounding box [m].
 struct Aabb {
   Vec3 min = Vec3::Constant(std::numeric_limits<double>::infinity());
