@@ -17,6 +17,7 @@
 #include <mutex>
 #include <set>
 
+#include "node_probe.hpp"
 #include "particle_organ_model/AddParticles.h"
 #include "particle_organ_model/GetModelInfo.h"
 #include "particle_organ_model/LoadModel.h"
@@ -87,51 +88,9 @@ shape_msgs::Mesh icosphere(double r, const Eigen::Vector3d& c, int levels = 2) {
   return m;
 }
 
-ros::Time stampOf(const visualization_msgs::MarkerArray& m) {
-  return m.markers.empty() ? ros::Time(0) : m.markers.back().header.stamp;
-}
-template <typename M>
-ros::Time stampOf(const M& m) {
-  return m.header.stamp;
-}
-
-// The recent messages of a topic (the last 64), with condition-based waiting.
-template <typename M>
-class Latest {
- public:
-  Latest(ros::NodeHandle& nh, const std::string& topic) {
-    sub_ = nh.subscribe<M>(topic, 8, [this](const typename M::ConstPtr& m) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      history_.push_back(m);
-      if (history_.size() > 64) history_.pop_front();
-    });
-  }
-  typename M::ConstPtr get() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return history_.empty() ? nullptr : history_.back();
-  }
-  /// Waits for a message stamped after `after` that satisfies `pred` (the oldest such one among
-  /// those received); null on timeout.
-  typename M::ConstPtr waitFor(const ros::Time& after, double timeout_s,
-                               std::function<bool(const M&)> pred = {}) {
-    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s);
-    while (ros::ok() && ros::WallTime::now() < deadline) {
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        for (const auto& m : history_) {
-          if (stampOf(*m) > after && (!pred || pred(*m))) return m;
-        }
-      }
-      ros::WallDuration(0.01).sleep();
-    }
-    return nullptr;
-  }
-
- private:
-  ros::Subscriber sub_;
-  std::mutex mutex_;
-  std::deque<typename M::ConstPtr> history_;
-};
+// The recent messages of a topic, with condition-based waiting (node_probe.hpp: it unsubscribes
+// before its members go, so that no callback outlives them).
+using node_probe::Latest;
 
 template <typename S>
 S call(const std::string& name, S srv = S()) {
