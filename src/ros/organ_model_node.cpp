@@ -347,13 +347,12 @@ void OrganModelNode::simulationLoop() {
 
 OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
   Snapshot s;
-  const bool want_particles =
-      (options_.publish_particles && particles_pub_.getNumSubscribers() > 0) ||
-      (options_.publish_markers && options_.markers.particles &&
-       markers_pub_.getNumSubscribers() > 0);
-  const bool want_surfaces = surfaces_pub_.getNumSubscribers() > 0 ||
-                             (options_.publish_markers && markers_pub_.getNumSubscribers() > 0);
-  const bool want_obstacles = options_.publish_markers && markers_pub_.getNumSubscribers() > 0;
+  s.cloud_out = options_.publish_particles && particles_pub_.getNumSubscribers() > 0;
+  s.surfaces_out = surfaces_pub_.getNumSubscribers() > 0;
+  s.markers_out = options_.publish_markers && markers_pub_.getNumSubscribers() > 0;
+  const bool want_particles = s.cloud_out || (s.markers_out && options_.markers.particles);
+  const bool want_surfaces = s.surfaces_out || s.markers_out;
+  const bool want_obstacles = s.markers_out;
   {
     std::lock_guard<std::mutex> busy(busy_mutex_);
     s.reconstructing.assign(busy_organs_.begin(), busy_organs_.end());
@@ -398,13 +397,13 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
     state.respiration_stamp = s.respiration_stamp;
     state.reconstructing = s.reconstructing;
     sensor_msgs::PointCloud2 cloud;
-    const bool cloud_out = options_.publish_particles && particles_pub_.getNumSubscribers() > 0;
+    const bool cloud_out = s.cloud_out;
     if (cloud_out) cloud = toPointCloud(s.particles, header);
     msgs::OrganSurfaceArray surfaces;
-    const bool surfaces_out = surfaces_pub_.getNumSubscribers() > 0;
+    const bool surfaces_out = s.surfaces_out;
     if (surfaces_out) surfaces = toMessage(s.surfaces, s.metrics, header, s.sim_time);
     visualization_msgs::MarkerArray markers;
-    const bool markers_out = options_.publish_markers && markers_pub_.getNumSubscribers() > 0;
+    const bool markers_out = s.markers_out;
     if (markers_out) {
       bool reset = false;
       {

@@ -83,6 +83,9 @@ class OrganModelNode {
     double amplitude = 0.0;
     double phase = 0.0;
     bool paused = false;
+    /// What is published from this snapshot, decided once (subscribers counted when it was
+    /// taken: one arriving in between must not get a message built from data not copied).
+    bool cloud_out = false, surfaces_out = false, markers_out = false;
     ::ros::Time respiration_stamp;            ///< latest respiration sample the state reflects
     std::vector<std::string> reconstructing;  ///< organs being reconstructed
     std::vector<std::string> organ_names;
