@@ -23,8 +23,11 @@ namespace {
 
 // Runtime-dispatched clones of the hot loops (GCC function multi-versioning). Each clone is
 // deterministic; clones differ only by FMA contraction, so results are reproducible per machine.
+// Not under the sanitizers: the clones' ifunc resolvers run while the dynamic loader relocates the
+// library, before the sanitizer runtime is initialised; an instrumented resolver then crashes
+// every TSan binary before main (SIGSEGV in libtsan from _dl_relocate_object).
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && \
-    !defined(__SANITIZE_ADDRESS__)
+    !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
 #define POM_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #else
 #define POM_CLONES

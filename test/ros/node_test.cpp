@@ -106,6 +106,10 @@ class Latest {
       if (history_.size() > 64) history_.pop_front();
     });
   }
+  // The subscription first: its callback may be running on a spinner thread, and members are
+  // destroyed after the body in reverse order (sub_ last), so history_ and mutex_ would go while
+  // it runs (found by TSan). shutdown() waits for a callback in progress.
+  ~Latest() { sub_.shutdown(); }
   typename M::ConstPtr get() {
     std::lock_guard<std::mutex> lock(mutex_);
     return history_.empty() ? nullptr : history_.back();
