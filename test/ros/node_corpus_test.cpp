@@ -146,53 +146,7 @@ void expectNothingNonFinite(const std::string& when) {
 // ---------------------------------------------------------------------------------------------
 // Inputs
 
-/// An icosphere (level 2, 320 triangles, outward) [m].
-shape_msgs::Mesh icosphere(double r, const Eigen::Vector3d& c) {
-  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
-                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
-                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
-                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
-                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (auto& p : v) p.normalize();
-  for (int l = 0; l < 2; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      v.push_back((v[a] + v[b]).normalized());
-      return mid[key] = static_cast<int>(v.size()) - 1;
-    };
-    std::vector<std::array<int, 3>> g;
-    for (const auto& tri : f) {
-      const int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]),
-                c2 = midpoint(tri[2], tri[0]);
-      g.push_back({tri[0], a, c2});
-      g.push_back({tri[1], b, a});
-      g.push_back({tri[2], c2, b});
-      g.push_back({a, b, c2});
-    }
-    f = g;
-  }
-  shape_msgs::Mesh m;
-  for (const auto& p : v) {
-    geometry_msgs::Point q;
-    q.x = c.x() + r * p.x();
-    q.y = c.y() + r * p.y();
-    q.z = c.z() + r * p.z();
-    m.vertices.push_back(q);
-  }
-  for (const auto& tri : f) {
-    shape_msgs::MeshTriangle mt;
-    mt.vertex_indices = {static_cast<uint32_t>(tri[0]), static_cast<uint32_t>(tri[1]),
-                         static_cast<uint32_t>(tri[2])};
-    m.triangles.push_back(mt);
-  }
-  return m;
-}
+using node_probe::icosphere;
 
 shape_msgs::Mesh blobSphere() { return icosphere(0.02, Eigen::Vector3d(0, 0, 0.25)); }
 
