@@ -42,7 +42,8 @@ catkin_package(
 
 # ---------------------------------------------------------------------------------------------
 # The ROS-free core: standard library, Eigen, and (in .cpp files) assimp, DCMTK, yaml-cpp.
-file(GLOB POM_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp)
+# src/core/<part>/ and include/particle_organ_model/core/<part>/ (docs/architecture.md).
+file(GLOB_RECURSE POM_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp)
 add_library(particle_organ_model_core ${POM_CORE_SOURCES})
 target_include_directories(particle_organ_model_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> ${EIGEN3_INCLUDE_DIR})
@@ -51,11 +52,24 @@ target_link_libraries(particle_organ_model_core PRIVATE assimp::assimp ${DCMTK_L
   PUBLIC Threads::Threads)
 target_compile_options(particle_organ_model_core PRIVATE -O3 -march=x86-64-v2)
 
+# The default thorax phantom's generator (organ_tool phantom, its test); the node does not link it.
+file(GLOB POM_PHANTOM_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/phantom/*.cpp)
+add_library(particle_organ_model_phantom ${POM_PHANTOM_SOURCES})
+target_link_libraries(particle_organ_model_phantom PUBLIC particle_organ_model_core)
+target_compile_options(particle_organ_model_phantom PRIVATE -O3 -march=x86-64-v2)
+
+# The LJ benchmark's specialised 12-6 kernel and fcc lattices (organ_tool bench lj, tests).
+file(GLOB POM_LJ_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/lj_bench/*.cpp)
+add_library(particle_organ_model_lj_bench ${POM_LJ_BENCH_SOURCES})
+target_link_libraries(particle_organ_model_lj_bench PUBLIC particle_organ_model_core)
+target_compile_options(particle_organ_model_lj_bench PRIVATE -O3 -march=x86-64-v2)
+
 # ---------------------------------------------------------------------------------------------
 # organ_tool: the command line (bench, inspect, reconstruct, simulate).
 file(GLOB POM_TOOL_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/tool/*.cpp)
 add_executable(organ_tool ${POM_TOOL_SOURCES})
-target_link_libraries(organ_tool particle_organ_model_core)
+target_link_libraries(organ_tool particle_organ_model_core particle_organ_model_phantom
+  particle_organ_model_lj_bench)
 
 # ---------------------------------------------------------------------------------------------
 # The ROS layer: conversions, markers, the node class; and the node executable.
@@ -73,7 +87,8 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/src/organ_model_node.cpp)
   target_link_libraries(organ_model_node particle_organ_model_ros)
 endif()
 
-install(TARGETS particle_organ_model_core organ_tool
+install(TARGETS particle_organ_model_core particle_organ_model_phantom particle_organ_model_lj_bench
+  organ_tool
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -87,13 +102,16 @@ install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 # ---------------------------------------------------------------------------------------------
-# Tests: one gtest per core unit (test/unit/<unit>_test.cpp), node tests in test/ros/.
+# Tests: one gtest per unit (test/unit/<part>/<unit>_test.cpp, mirroring src/core/<part>/), the
+# tests across parts at the top of test/unit/, node tests in test/ros/.
 if(CATKIN_ENABLE_TESTING)
-  file(GLOB POM_UNIT_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/unit/*_test.cpp)
+  file(GLOB_RECURSE POM_UNIT_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/unit/*_test.cpp)
   foreach(test_src ${POM_UNIT_TESTS})
     get_filename_component(test_name ${test_src} NAME_WE)
     catkin_add_gtest(${test_name} ${test_src} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} TIMEOUT 600)
-    target_link_libraries(${test_name} particle_organ_model_core gtest_main)
+    target_link_libraries(${test_name} particle_organ_model_core particle_organ_model_phantom
+      particle_organ_model_lj_bench gtest_main)
+    target_include_directories(${test_name} PRIVATE ${PROJECT_SOURCE_DIR}/test/unit)
     target_compile_definitions(${test_name} PRIVATE
       POM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" POM_TOOL_PATH="$<TARGET_FILE:organ_tool>")
     add_dependencies(${test_name} organ_tool)

@@ -11,10 +11,10 @@
 
 #include <benchmark/benchmark.h>
 
-#include "particle_organ_model/core/distance_grid.hpp"
-#include "particle_organ_model/core/mesh_boundary.hpp"
-#include "particle_organ_model/core/mesh_generators.hpp"
-#include "particle_organ_model/core/mesh_validation.hpp"
+#include "particle_organ_model/core/geometry/distance_grid.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/geometry/mesh_generators.hpp"
+#include "particle_organ_model/core/mesh/mesh_validation.hpp"
 
 using namespace particle_organ_model::core;
 

@@ -24,7 +24,7 @@ find_package(Threads REQUIRED)
 set(POM_SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
 
 # The whole core, instrumented (coverage for libFuzzer, ASan, UBSan).
-file(GLOB POM_CORE_SOURCES CONFIGURE_DEPENDS ${POM_ROOT}/src/core/*.cpp)
+file(GLOB_RECURSE POM_CORE_SOURCES CONFIGURE_DEPENDS ${POM_ROOT}/src/core/*.cpp)
 add_library(pom_core_fuzz STATIC ${POM_CORE_SOURCES})
 target_include_directories(pom_core_fuzz PUBLIC ${POM_ROOT}/include ${EIGEN3_INCLUDE_DIR})
 target_include_directories(pom_core_fuzz PRIVATE ${DCMTK_INCLUDE_DIRS})

@@ -1,9 +1,9 @@
-// Fuzz target: the layer file parser (core/layers.hpp). Only typed errors are allowed; accepted
+// Fuzz target: the layer file parser (core/recon/layers.hpp). Only typed errors are allowed; accepted
 // layers validate.
 #include <cstdint>
 #include <string>
 
-#include "particle_organ_model/core/layers.hpp"
+#include "particle_organ_model/core/recon/layers.hpp"
 
 namespace core = particle_organ_model::core;
 

@@ -1,4 +1,4 @@
-// Fuzz target: mesh loading and validation (core/mesh_io.hpp, mesh_validation.hpp,
+// Fuzz target: mesh loading and validation (core/mesh/mesh_io.hpp, mesh_validation.hpp,
 // mesh_boundary.hpp). The bytes go to a temporary file whose extension is chosen by the first
 // byte (.stl, .obj, .ply, .off: the loader is file based, as in the node and the tool), then
 // loadMesh + MeshBoundary + a few queries. Only typed errors are allowed; an accepted boundary
@@ -12,8 +12,8 @@
 #include <string>
 
 #include "fuzz_common.hpp"
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/mesh_boundary.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 
 namespace core = particle_organ_model::core;
 

@@ -1,4 +1,4 @@
-// Fuzz target: loading a saved model (core/model_io.hpp). Two modes, by the first byte:
+// Fuzz target: loading a saved model (core/recon/model_io.hpp). Two modes, by the first byte:
 //  - the bytes as a whole file (header, checksum and all);
 //  - the bytes as the payload, wrapped in a valid header and checksum, so that the fuzzer reaches
 //    the validation behind the checksum (counts, indices, NaN, options).
@@ -8,7 +8,7 @@
 #include <string>
 
 #include "fuzz_common.hpp"
-#include "particle_organ_model/core/model_io.hpp"
+#include "particle_organ_model/core/recon/model_io.hpp"
 
 namespace core = particle_organ_model::core;
 

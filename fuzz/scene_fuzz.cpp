@@ -1,11 +1,11 @@
-// Fuzz target: the strict scene YAML loader (core/scene.hpp), from a string: the whole scene,
+// Fuzz target: the strict scene YAML loader (core/config/scene.hpp), from a string: the whole scene,
 // an obstacle's motion alone, or the respiration alone (World::setObstacleMotion /
 // setRespiration take those from service calls). Only typed errors are allowed.
 #include <cstdint>
 #include <string>
 
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/scene.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 
 namespace core = particle_organ_model::core;
 

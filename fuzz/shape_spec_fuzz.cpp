@@ -1,4 +1,4 @@
-// Fuzz target: the implicit shape spec parser (core/implicit_spec.hpp) and the shape it builds.
+// Fuzz target: the implicit shape spec parser (core/shapes/implicit_spec.hpp) and the shape it builds.
 // A spec is either refused with InvalidArgument or gives a shape whose distance is finite.
 #include <cmath>
 #include <cstdint>
@@ -6,8 +6,8 @@
 #include <string>
 
 #include "fuzz_common.hpp"
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/implicit_spec.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 
 namespace core = particle_organ_model::core;
 

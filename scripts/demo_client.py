@@ -7,8 +7,8 @@ volumes, tracked points, simulated time), the patient config (the diaphragm driv
     demo_client.py [--node /organ_model] [--cycles N] [--settle S] [--timeout S]
                    [--csv motion.csv] [--json summary.json]
 
-The summary follows core/phantom.hpp's BreathingMonitor (the C++ path of organ_tool phantom
---simulate and of test/unit/phantom_test.cpp): peak-to-peak amplitudes after `settle` seconds,
+The summary follows phantom/phantom.hpp's BreathingMonitor (the C++ path of organ_tool phantom
+--simulate and of test/unit/phantom/phantom_test.cpp): peak-to-peak amplitudes after `settle` seconds,
 lung volume change per breath as the mean per-cycle peak-to-peak of the summed lung volumes,
 largest |volume / rest volume - 1| of the other organs over the whole run.
 """

@@ -2,9 +2,9 @@
 # (DICOM patient coordinates, metres: +x the patient's left, +y posterior, +z superior).
 # Rest state = end-exhale; z = 0 is the top of the right hemidiaphragm.
 #
-# Geometry: the design numbers of core/phantom.hpp (PhantomDesign). The boundary files under
+# Geometry: the design numbers of phantom/phantom.hpp (PhantomDesign). The boundary files under
 # phantom/ were written by `organ_tool phantom --out config/patients/phantom`; the shape specs and
-# the obstacle boxes below are copies of `organ_tool phantom --print` (test/unit/phantom_test.cpp
+# the obstacle boxes below are copies of `organ_tool phantom --print` (test/unit/phantom/phantom_test.cpp
 # checks that they match the generator). Input paths exercised: implicit shape (right lung and
 # the tumour zone), mesh files (liver STL in mm, body OBJ in mm), DICOM RTSTRUCT contour stack
 # (left lung).

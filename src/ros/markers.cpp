@@ -3,7 +3,7 @@
 #include <cmath>
 #include <map>
 
-#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/ros/constants.hpp"
 
 namespace particle_organ_model_ros {

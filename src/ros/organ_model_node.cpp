@@ -608,7 +608,7 @@ void OrganModelNode::boundaryMeshCallback(const msgs::NamedMesh::ConstPtr& msg) 
                                   "': must be in '" + options_.patient_frame + "'");
     }
     checkMeshSize(msg->mesh, options_);
-    ReconstructRequest r;
+    core::ReconstructRequest r;
     r.organ = msg->name;
     r.has_mesh = true;
     r.mesh = fromMessage(*msg).mesh;
@@ -652,12 +652,12 @@ bool OrganModelNode::releaseReconstructionsService(msgs::Trigger::Request&,
   });
 }
 
-msgs::ReconstructionReport OrganModelNode::reconstruct(const ReconstructRequest& request,
+msgs::ReconstructionReport OrganModelNode::reconstruct(const core::ReconstructRequest& request,
                                                        std::vector<std::string>* warnings) {
   const core::OrganConfig& config = organConfig(request.organ);
   BusyGuard busy(busy_mutex_, busy_organs_, request.organ, release_generation_);
   if (options_.test_hold_reconstructions) holdReconstruction(busy.generation());
-  ReconstructRequest r = request;
+  core::ReconstructRequest r = request;
   r.max_file_bytes = static_cast<std::uint64_t>(options_.max_file_bytes);
   r.max_triangles = static_cast<std::size_t>(options_.max_request_triangles);
   r.max_particles = static_cast<std::size_t>(options_.max_particles);
@@ -665,7 +665,7 @@ msgs::ReconstructionReport OrganModelNode::reconstruct(const ReconstructRequest&
   const std::string organ = request.organ;
   // The long part, without the World lock: the simulation and publishing go on
   // meanwhile.
-  core::OrganReconstruction rec = runReconstruction(
+  core::OrganReconstruction rec = core::runReconstruction(
       r, config,
       [&](const core::ReconstructionProgress& p) {
         if (Clock::now() - last_log < std::chrono::seconds(1)) return;
@@ -700,7 +700,7 @@ bool OrganModelNode::reconstructService(msgs::Reconstruct::Request& req,
     if (!std::isfinite(req.precision) || req.precision < 0.0) {
       throw core::InvalidArgument("precision must be finite and >= 0 (0 = configured)");
     }
-    ReconstructRequest r;
+    core::ReconstructRequest r;
     r.organ = req.organ;
     organConfig(r.organ);  // NotFound before any work
     r.units = req.units;

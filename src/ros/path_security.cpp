@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <memory>
 
-#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
 
 namespace particle_organ_model_ros {
 namespace {

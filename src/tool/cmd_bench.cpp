@@ -12,15 +12,15 @@
 #include <string>
 
 #include "commands.hpp"
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/integrators.hpp"
-#include "particle_organ_model/core/lattice.hpp"
-#include "particle_organ_model/core/lennard_jones.hpp"
-#include "particle_organ_model/core/lj_fast.hpp"
-#include "particle_organ_model/core/neighbor_search.hpp"
-#include "particle_organ_model/core/parallel.hpp"
-#include "particle_organ_model/core/particle_ops.hpp"
-#include "particle_organ_model/core/types.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/engine/integrators.hpp"
+#include "particle_organ_model/lj_bench/lattice.hpp"
+#include "particle_organ_model/core/engine/lennard_jones.hpp"
+#include "particle_organ_model/lj_bench/lj_fast.hpp"
+#include "particle_organ_model/core/engine/neighbor_search.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
+#include "particle_organ_model/core/engine/particle_ops.hpp"
+#include "particle_organ_model/core/common/types.hpp"
 
 namespace particle_organ_model {
 namespace tool {

@@ -6,13 +6,13 @@
 #include <string>
 
 #include "commands.hpp"
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/json_writer.hpp"
-#include "particle_organ_model/core/format.hpp"
-#include "particle_organ_model/core/mesh_boundary.hpp"
-#include "particle_organ_model/core/mesh_io.hpp"
-#include "particle_organ_model/core/mesh_validation.hpp"
-#include "particle_organ_model/core/rtstruct.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/json_writer.hpp"
+#include "particle_organ_model/core/common/format.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/mesh/mesh_io.hpp"
+#include "particle_organ_model/core/mesh/mesh_validation.hpp"
+#include "particle_organ_model/core/shapes/rtstruct.hpp"
 
 namespace particle_organ_model {
 namespace tool {

@@ -1,4 +1,4 @@
-// organ_tool phantom: the default thorax phantom (core/phantom.hpp).
+// organ_tool phantom: the default thorax phantom (phantom/phantom.hpp).
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -7,11 +7,11 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/phantom.hpp"
-#include "particle_organ_model/core/reconstruction.hpp"
-#include "particle_organ_model/core/scene.hpp"
-#include "particle_organ_model/core/world.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/phantom/phantom.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
 
 namespace particle_organ_model {
 namespace tool {

@@ -11,15 +11,15 @@
 #include <string>
 
 #include "commands.hpp"
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/implicit_spec.hpp"
-#include "particle_organ_model/core/json_writer.hpp"
-#include "particle_organ_model/core/layers.hpp"
-#include "particle_organ_model/core/mesh_boundary.hpp"
-#include "particle_organ_model/core/mesh_io.hpp"
-#include "particle_organ_model/core/rtstruct.hpp"
-#include "particle_organ_model/core/model_io.hpp"
-#include "particle_organ_model/core/reconstruction.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
+#include "particle_organ_model/core/common/json_writer.hpp"
+#include "particle_organ_model/core/recon/layers.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/mesh/mesh_io.hpp"
+#include "particle_organ_model/core/shapes/rtstruct.hpp"
+#include "particle_organ_model/core/recon/model_io.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
 
 namespace particle_organ_model {
 namespace tool {

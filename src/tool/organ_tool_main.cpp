@@ -5,7 +5,7 @@
 #include <string>
 
 #include "commands.hpp"
-#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
 
 namespace {
 

@@ -6,7 +6,7 @@
 #include <limits>
 #include <set>
 
-#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
 
 namespace pom = particle_organ_model;
 namespace pom_ros = particle_organ_model_ros;

@@ -51,8 +51,8 @@
 #include "particle_organ_model/SetRespiration.h"
 #include "particle_organ_model/StatusCode.h"
 #include "particle_organ_model/Trigger.h"
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/implicit_spec.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "particle_organ_model/ros/node_options.hpp"
 
 namespace pom = particle_organ_model;
@@ -269,7 +269,7 @@ std::string inputText(const pc::Entry& e) {
   return e.input;
 }
 
-/// A saved model (the format of core/model_io.hpp) as a world file of one organ (the format of
+/// A saved model (the format of core/recon/model_io.hpp) as a world file of one organ (the format of
 /// World::save: magic, version 1, organ count, then name and model bytes per organ).
 std::string worldFileOf(const std::string& model_bytes, const std::string& organ) {
   std::string w = g_suite->world_magic;

@@ -6,7 +6,7 @@
 
 #include <limits>
 
-#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
 
 namespace core = particle_organ_model::core;
 using particle_organ_model_ros::NodeOptions;

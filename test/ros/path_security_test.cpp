@@ -9,7 +9,7 @@
 #include <fstream>
 #include <string>
 
-#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
 
 namespace core = particle_organ_model::core;
 using particle_organ_model_ros::PathUse;

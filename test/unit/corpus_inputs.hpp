@@ -20,12 +20,12 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/model_io.hpp"
-#include "particle_organ_model/core/reconstruction.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/recon/model_io.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
 
-#if __has_include("particle_organ_model/core/rtstruct.hpp")
-#include "particle_organ_model/core/rtstruct.hpp"
+#if __has_include("particle_organ_model/core/shapes/rtstruct.hpp")
+#include "particle_organ_model/core/shapes/rtstruct.hpp"
 #define POM_CORPUS_HAVE_RTSTRUCT 1
 #endif
 

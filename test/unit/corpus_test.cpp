@@ -31,16 +31,16 @@
 #include <vector>
 
 #include "corpus_inputs.hpp"
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/implicit_spec.hpp"
-#include "particle_organ_model/core/layers.hpp"
-#include "particle_organ_model/core/model_io.hpp"
-#include "particle_organ_model/core/plausibility.hpp"
-#include "particle_organ_model/core/reconstruction.hpp"
-#include "particle_organ_model/core/scene.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
+#include "particle_organ_model/core/recon/layers.hpp"
+#include "particle_organ_model/core/recon/model_io.hpp"
+#include "particle_organ_model/core/recon/plausibility.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 
-#if __has_include("particle_organ_model/core/mesh_boundary.hpp")
-#include "particle_organ_model/core/mesh_boundary.hpp"
+#if __has_include("particle_organ_model/core/mesh/mesh_boundary.hpp")
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #define POM_CORPUS_HAVE_MESH 1
 #endif
 
@@ -190,7 +190,7 @@ Outcome runCore(const Entry& e) {
     });
 #else
     Outcome o;
-    o.skip = "the RTSTRUCT reader (core/rtstruct.hpp) is not in this build yet";
+    o.skip = "the RTSTRUCT reader (core/shapes/rtstruct.hpp) is not in this build yet";
     return o;
 #endif
   }
@@ -203,7 +203,7 @@ Outcome runCore(const Entry& e) {
     });
 #else
     Outcome o;
-    o.skip = "the mesh loader (core/mesh_boundary.hpp) is not in this build yet";
+    o.skip = "the mesh loader (core/mesh/mesh_boundary.hpp) is not in this build yet";
     return o;
 #endif
   }

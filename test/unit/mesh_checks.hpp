@@ -6,7 +6,7 @@
 #include <string>
 #include <utility>
 
-#include "particle_organ_model/core/types.hpp"
+#include "particle_organ_model/core/common/types.hpp"
 
 namespace particle_organ_model {
 namespace test {

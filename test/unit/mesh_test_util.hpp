@@ -11,7 +11,7 @@
 
 #include <unistd.h>
 
-#include "particle_organ_model/core/types.hpp"
+#include "particle_organ_model/core/common/types.hpp"
 
 namespace pom_test {
 

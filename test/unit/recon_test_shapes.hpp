@@ -1,11 +1,11 @@
 // Test-only closed boundaries with closed-form distances (a sphere and a torus), so that the
-// reconstruction tests do not depend on the shapes unit.
+// reconstruction tests do not depend on core/shapes.
 #pragma once
 
 #include <cmath>
 #include <string>
 
-#include "particle_organ_model/core/boundary.hpp"
+#include "particle_organ_model/core/geometry/boundary.hpp"
 
 namespace particle_organ_model {
 namespace test {

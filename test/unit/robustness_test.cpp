@@ -1,4 +1,4 @@
-// Numerical robustness and state safety through the World API (core/world.hpp), across units:
+// Numerical robustness and state safety through the World API (core/anim/world.hpp), across units:
 // a dt far beyond the stability limit, a stiffness far too high, an obstacle that jumps, NaN in
 // every input, unknown names, corrupted files. In every case either the step succeeds with a
 // finite state (possibly sub-stepped), or it is refused and the state after it equals the state
@@ -17,11 +17,11 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/errors.hpp"
-#include "particle_organ_model/core/model_io.hpp"
-#include "particle_organ_model/core/reconstruction.hpp"
-#include "particle_organ_model/core/scene.hpp"
-#include "particle_organ_model/core/world.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/recon/model_io.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
 
 namespace core = particle_organ_model::core;
 

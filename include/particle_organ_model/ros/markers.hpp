@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/particle_set.hpp"
-#include "particle_organ_model/core/types.hpp"
-#include "particle_organ_model/core/world.hpp"
+#include "particle_organ_model/core/engine/particle_set.hpp"
+#include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
 
 namespace particle_organ_model_ros {
 

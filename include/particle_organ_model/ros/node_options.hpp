@@ -2,7 +2,7 @@
 /// The node's options, read in one place from its private parameters (strict: a missing required
 /// parameter, a wrong type, a value out of range or an unknown parameter is an error that names the
 /// parameter). The organs, obstacles, respiration and integrator come from the patient config YAML
-/// (the scene format, core/scene.hpp), whose loader is strict in the same way.
+/// (the scene format, core/config/scene.hpp), whose loader is strict in the same way.
 #pragma once
 
 #include <ros/node_handle.h>
@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/types.hpp"
+#include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/ros/markers.hpp"
 
 namespace particle_organ_model_ros {

@@ -46,11 +46,11 @@
 #include "particle_organ_model/SetObstacleMotion.h"
 #include "particle_organ_model/SetRespiration.h"
 #include "particle_organ_model/Trigger.h"
-#include "particle_organ_model/core/scene.hpp"
-#include "particle_organ_model/core/world.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/ros/msg_conversion.hpp"
 #include "particle_organ_model/ros/node_options.hpp"
-#include "particle_organ_model/ros/reconstruct_request.hpp"
+#include "particle_organ_model/core/recon/reconstruct_request.hpp"
 
 namespace particle_organ_model_ros {
 
@@ -136,7 +136,7 @@ class OrganModelNode {
 
   /// Validates the request, fills the organ off-lock, swaps it in. @throw
   /// core::Error.
-  msgs::ReconstructionReport reconstruct(const ReconstructRequest& request,
+  msgs::ReconstructionReport reconstruct(const core::ReconstructRequest& request,
                                          std::vector<std::string>* warnings = nullptr);
   /// Test hook (~test_hold_reconstructions): waits until ~test/release_reconstructions is called
   /// after this reconstruction was marked busy (generation `held_at`).

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/errors.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
 
 namespace particle_organ_model_ros {
 

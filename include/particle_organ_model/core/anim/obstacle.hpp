@@ -1,0 +1,165 @@
+/// @file obstacle.hpp
+/// Rigid obstacles (plane, sphere, capsule, box, closed triangle mesh or implicit shape) with a
+/// placement over time, and the particle contact of MODEL.md ("Collision with the boundary and with
+/// obstacles"; the paper's Fig. 4 and 5):
+///   n: outward unit normal at the closest surface point; contact when distance <= R;
+///   velocity response (restitution r): v_n = (v.n) n, v_t = v - v_n; if v.n < 0: v <- v_t - r v_n
+///   contact force: if f.n < 0: f_c = -(f.n) n  (f + f_c is tangent: the particle slides)
+///   friction (k): f_f = -k (-f.n) v_t, only in contact
+///   penetration: the particle is projected back to distance R along n.
+/// For a moving obstacle the velocities above are relative to the obstacle surface velocity.
+#pragma once
+
+#include <limits>
+#include <memory>
+#include <string>
+
+#include "particle_organ_model/core/geometry/boundary.hpp"
+#include "particle_organ_model/core/anim/motion.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
+
+namespace particle_organ_model {
+namespace core {
+
+/// The geometry of an obstacle in its local frame.
+class ObstacleShape {
+ public:
+  virtual ~ObstacleShape() = default;
+  /// Signed distance [m] from x (local) to the surface, > 0 on the free side, and the outward unit
+  /// normal (pointing to the free side) at the closest surface point.
+  virtual double distance(const Vec3& x, Vec3* normal) const = 0;
+  /// Local bounding box of the solid (infinite for a plane).
+  virtual Aabb bounds() const = 0;
+  /// Display mesh in the local frame.
+  virtual TriangleMesh mesh() const = 0;
+  virtual std::string type() const = 0;
+};
+
+/// Half-space below the plane n.x = 0 (local); the free side is n.x > 0. Display: a square of
+/// half-size `size`.
+class PlaneShape : public ObstacleShape {
+ public:
+  PlaneShape(const Vec3& normal, double display_half_size);
+  double distance(const Vec3& x, Vec3* normal) const override;
+  Aabb bounds() const override;
+  TriangleMesh mesh() const override;
+  std::string type() const override { return "plane"; }
+
+ private:
+  Vec3 n_;
+  double size_;
+};
+
+class SphereShape : public ObstacleShape {
+ public:
+  explicit SphereShape(double radius);
+  double distance(const Vec3& x, Vec3* normal) const override;
+  Aabb bounds() const override;
+  TriangleMesh mesh() const override;
+  std::string type() const override { return "sphere"; }
+
+ private:
+  double r_;
+};
+
+/// Capsule: the points within `radius` of the segment from (0,0,-length/2) to (0,0,length/2).
+class CapsuleShape : public ObstacleShape {
+ public:
+  CapsuleShape(double radius, double length);
+  double distance(const Vec3& x, Vec3* normal) const override;
+  Aabb bounds() const override;
+  TriangleMesh mesh() const override;
+  std::string type() const override { return "capsule"; }
+
+ private:
+  double r_, half_;
+};
+
+/// Box centred at the origin with half extents h (exact signed distance).
+class BoxShape : public ObstacleShape {
+ public:
+  explicit BoxShape(const Vec3& half_extents);
+  double distance(const Vec3& x, Vec3* normal) const override;
+  Aabb bounds() const override;
+  TriangleMesh mesh() const override;
+  std::string type() const override { return "box"; }
+
+ private:
+  Vec3 h_;
+};
+
+/// Any closed Boundary (a triangle mesh through MeshBoundary, an implicit shape) as a solid.
+class BoundaryShape : public ObstacleShape {
+ public:
+  BoundaryShape(BoundaryPtr boundary, std::string type_name, double display_resolution);
+  double distance(const Vec3& x, Vec3* normal) const override;
+  Aabb bounds() const override;
+  TriangleMesh mesh() const override { return mesh_; }
+  std::string type() const override { return type_; }
+
+ private:
+  BoundaryPtr b_;
+  std::string type_;
+  TriangleMesh mesh_;
+};
+
+/// An obstacle in the scene: shape, material, driver, and its placement now and one step ago.
+class Obstacle {
+ public:
+  Obstacle(const ObstacleConfig& config, std::shared_ptr<const ObstacleShape> shape);
+
+  const std::string& name() const { return config_.name; }
+  const ObstacleConfig& config() const { return config_; }
+  double restitution() const { return config_.restitution; }
+  double friction() const { return config_.friction; }
+
+  /// Move to time t [s] with respiration amplitude a; the old placement is kept for velocities.
+  /// Ignored while an external pose is set.
+  void update(double t, double a);
+  /// Fix the pose from outside (a topic, tf); the driver is suspended until setMotion().
+  void setExternalPose(const Isometry3& pose);
+  /// Replace the driver (base pose: the configured pose).
+  void setMotion(const MotionConfig& motion);
+  /// Back to the placement at time 0 (reset).
+  void reset(double a0);
+
+  /// Signed distance [m] from a world point to the surface (> 0 free side) and outward normal.
+  double distance(const Vec3& x, Vec3* normal) const;
+  /// Velocity of the obstacle's material point at x [m/s] (finite difference over the last
+  /// update interval; zero when static).
+  Vec3 velocityAt(const Vec3& x) const;
+  /// World bounding box of the solid inflated by `margin` (infinite for planes).
+  Aabb worldBounds(double margin) const;
+  const ObstaclePlacement& placement() const { return now_; }
+  ObstacleView view() const;
+
+ private:
+  ObstacleConfig config_;
+  std::shared_ptr<const ObstacleShape> shape_;
+  MotionDriver driver_;
+  /// Caches now_'s inverse pose (called whenever now_ changes).
+  void placed();
+  /// now_.inverse(x) with the cached inverse pose.
+  Vec3 toLocal(const Vec3& x) const;
+
+  ObstaclePlacement now_, before_;
+  Isometry3 now_inverse_ = Isometry3::Identity();  ///< now_.pose.inverse()
+  double dt_last_ = 0.0, t_last_ = 0.0;
+  bool external_ = false;
+};
+
+/// MODEL.md contact force: given the total force f on a particle touching an obstacle with
+/// outward normal n and relative velocity v_rel, adds the contact force f_c = -(f.n) n when f.n < 0
+/// and the friction f_f = -k (-f.n) v_t, its magnitude capped at `max_friction` [N] (the World
+/// passes m |v_t| / dt so that friction never reverses the sliding within one step).
+/// @return the normal load -(f.n) (>= 0, 0 when pulling away).
+double applyContactForce(const Vec3& n, const Vec3& v_rel, double friction, Vec3* f,
+                         double max_friction = std::numeric_limits<double>::infinity());
+
+/// MODEL.md velocity response: if v_rel.n < 0, v_rel <- v_t - r v_n. v = v_rel + v_obstacle.
+void applyRestitution(const Vec3& n, const Vec3& v_obstacle, double restitution, Vec3* v);
+
+}  // namespace core
+}  // namespace particle_organ_model

@@ -1,0 +1,254 @@
+/// @file phantom.hpp
+/// The default patient: a breathing thorax phantom in the patient frame (metres; +x patient's left,
+/// +y posterior, +z superior; DICOM patient coordinates). Everything is built from implicit shapes
+/// (implicit_spec.hpp), so the anatomy below is a set of one-line shape specs derived from a few
+/// design numbers; the generator then writes the boundary files that exercise every input path of
+/// the package (docs/phantom.md):
+///
+///   organ        source in config/patients/phantom.yaml          written by writePhantomFiles()
+///   right_lung   implicit shape spec (+ the tumour as a zone)    -
+///   left_lung    DICOM RTSTRUCT contour stack, ROI "left_lung"   phantom/thorax_rtstruct.dcm
+///   liver        STL mesh in millimetres                         phantom/liver.stl
+///   body         OBJ mesh in millimetres (external surface)      phantom/body.obj
+///   obstacles    diaphragm, chest wall, mediastinum: shape specs (and STL copies for display)
+///
+/// Anatomy (end-exhale, the rest state; z = 0 is the top of the right hemidiaphragm):
+///  - thoracic cavity: the inside of the chest wall, 24 x 16.5 x 36 cm (LR x AP x SI);
+///  - chest wall: five 12 mm box walls around the cavity (right, left, anterior, posterior, top),
+///    overlapping at the corners; they expand on inhale, scaled about a point behind the spine
+///    (so the anterior wall moves most and the posterior wall least);
+///  - diaphragm: two 2 cm slabs (right and left hemidiaphragm, the right 15 mm higher, both lower
+///    posteriorly: the posterior costophrenic recess) that reach into the walls so the lungs stay
+///    sealed, moving inferiorly on inhale;
+///  - abdomen: a block under the liver that moves with the diaphragm, so that the liver is pushed
+///    down on inhale and back up on exhale;
+///  - heart: a static sphere between the lungs, anterior and left;
+///  - lungs: the cavity above the slabs, on each side of the midline (they touch there), minus the
+///    heart (about 2.5 L each; the left one smaller);
+///  - liver: between the right slab and the abdomen, rounded edges, 1 cm from the walls (~1.5 L);
+///  - tumour: a 25 mm sphere in the posterior right lower lobe, 4 cm above the diaphragm;
+///  - body: the external surface, a rounded box 35 x 26 x 44 cm, as a 2.5 to 4.5 cm shell around
+///    the chest wall, open at the bottom (the abdomen continues).
+/// Every obstacle is a plain box or sphere (the particle contact queries them for every particle
+/// at every step; CSG would cost microseconds per query). Sizes follow adult reference values
+/// (ICRP 89: lungs 2-3 L each at FRC, liver 1.4-1.8 L; quiet-breathing diaphragm travel 10-20 mm).
+#pragma once
+
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
+
+namespace particle_organ_model {
+namespace core {
+
+/// A box obstacle of the phantom: centre, full size, rotation about the x axis.
+struct PhantomBox {
+  std::string name;
+  Vec3 center = Vec3::Zero();  ///< [m]
+  Vec3 size = Vec3::Ones();    ///< [m] full edge lengths
+  double tilt_deg = 0.0;       ///< rotation about +x [deg] (negative: the posterior side lower)
+};
+
+/// Design numbers of the phantom [m]. Defaults are the shipped phantom.
+struct PhantomDesign {
+  // Thoracic cavity (inner surface of the chest wall): an axis-aligned box.
+  Vec3 cavity_center = Vec3(0.0, 0.010, 0.005);
+  Vec3 cavity_size = Vec3(0.220, 0.150, 0.330);
+  double chest_wall_thickness = 0.012;
+  // Hemidiaphragms: slabs across each half of the cavity, reaching `seal` into the walls and
+  // past the midline, tilted about x; z of the top face at the slab's centre.
+  double right_diaphragm_top_z = 0.0;
+  double left_diaphragm_top_z = -0.015;
+  double diaphragm_thickness = 0.020;
+  double diaphragm_tilt_deg = -10.0;
+  double diaphragm_midline_overlap = 0.010;  ///< each slab reaches this far past x = 0
+  // Heart (static sphere).
+  Vec3 heart_center = Vec3(0.030, -0.020, 0.020);
+  double heart_radius = 0.055;
+  // Liver: rounded block under the right slab, down to liver_bottom_z, medial edge at
+  // liver_medial_x, liver_wall_gap from the walls; the abdomen block is right below it.
+  double liver_bottom_z = -0.155;
+  double liver_medial_x = -0.012;
+  double liver_wall_gap = 0.006;
+  double liver_round = 0.020;
+  double abdomen_height = 0.010;
+  // Tumour (a zone of the right lung) and tracked points.
+  Vec3 tumour_center = Vec3(-0.075, 0.035, 0.035);
+  double tumour_radius = 0.0125;
+  Vec3 upper_lobe_point = Vec3(-0.060, -0.010, 0.140);
+  Vec3 liver_point = Vec3(-0.060, 0.010, -0.070);
+  Vec3 body_anterior_point = Vec3(0.0, -0.096, 0.050);
+  // Body: outer rounded box; the hole is the chest wall's outer box, open at the bottom.
+  Vec3 body_center = Vec3(0.0, 0.010, 0.020);
+  Vec3 body_size = Vec3(0.340, 0.250, 0.420);
+  double body_round = 0.050;
+  double body_wall_overlap = 0.0;  ///< the body's hole is this much inside the chest wall, so
+                                   ///< the body is pressed onto the wall at rest
+  // Breathing (the obstacles' respiration drivers; a(t) in [0, 1], 1 = full inhale).
+  double diaphragm_travel = 0.015;      ///< [m] inferior motion of diaphragm and abdomen at a = 1
+  double chest_wall_expansion = 0.015;  ///< relative scaling of the chest wall at a = 1
+  /// Scaling centre of the chest wall: in front of the spine, at the level of the apex (so the
+  /// top wall does not move and the anterior wall moves most).
+  Vec3 chest_wall_center = Vec3(0.0, 0.050, 0.170);
+  // Files.
+  double contour_spacing = 0.005;       ///< [m] slice spacing of the RTSTRUCT (CT-like)
+  double contour_pixel = 0.002;         ///< [m] in-plane grid of the contour tracing
+  double mesh_resolution = 0.005;       ///< [m] marching-cubes cell of the liver mesh
+  double body_mesh_resolution = 0.010;  ///< [m] the same for the body (coarse organ)
+
+  /// @throw InvalidArgument naming the field when a value is out of range or not finite.
+  void validate() const;
+};
+
+/// The obstacles of the design, in the order of config/patients/phantom.yaml: the five chest
+/// wall boxes (chest_wall_right, _left, _anterior, _posterior, _top), diaphragm_right,
+/// diaphragm_left, abdomen. (The heart is a sphere: heart_center, heart_radius; the couch is a
+/// plane under the patient's back, at the body's posterior surface.)
+std::vector<PhantomBox> phantomBoxes(const PhantomDesign& design = PhantomDesign());
+
+/// The `obstacles:` list of config/patients/phantom.yaml for this design (boxes with their
+/// respiration drivers, and the heart), exactly as the shipped config holds it.
+std::string phantomObstaclesYaml(const PhantomDesign& design = PhantomDesign());
+
+/// The anatomy as implicit shape specs (implicit_spec.hpp grammar), patient frame [m].
+struct PhantomSpecs {
+  std::string cavity;  ///< inside of the chest wall (not an organ; used to build others)
+  std::string right_lung;
+  std::string left_lung;
+  std::string liver;
+  std::string tumour;  ///< zone of the right lung
+  std::string body;
+  std::string obstacles;  ///< union of every obstacle (for display and overlap checks)
+};
+
+/// Build the specs from the design. Numbers are printed with 6 significant digits, so the specs
+/// are stable text (config/patients/phantom.yaml holds copies; a test checks they match).
+/// @throw InvalidArgument when the design is invalid.
+PhantomSpecs phantomSpecs(const PhantomDesign& design = PhantomDesign());
+
+/// One planar contour stack: closed polygons per slice, all points of a slice share its z [m].
+struct PlanarContours {
+  std::vector<double> slice_z;                           ///< [m], increasing
+  std::vector<std::vector<std::vector<Vec3>>> polygons;  ///< per slice: closed polygons (CCW)
+};
+
+/// Trace the cross-sections of an implicit shape (given by its spec) on planes z = z0 + k spacing
+/// with marching squares on a grid of `pixel` [m], as a treatment planning system samples a
+/// structure on CT slices. Polygons are closed (the last point is not repeated), counter-clockwise
+/// seen from +z for outer contours; slices without inside area are skipped.
+/// @throw InvalidArgument on a bad spec or non-positive spacing/pixel.
+PlanarContours traceContours(const std::string& spec, double spacing, double pixel);
+
+/// What writePhantomFiles() wrote.
+struct PhantomFile {
+  std::string organ;         ///< organ or obstacle name
+  std::string path;          ///< written file
+  std::string kind;          ///< "stl-mm", "obj-mm", "rtstruct"
+  double volume_m3 = 0.0;    ///< enclosed volume of what was written (mesh or contour stack)
+  std::size_t elements = 0;  ///< triangles, or contour polygons
+};
+
+/// Write the phantom's boundary files into `dir` (created if missing): liver.stl (mm),
+/// body.obj (mm) and, once the RTSTRUCT writer is available, thorax_rtstruct.dcm.
+/// Deterministic: the same design writes the same bytes.
+/// @throw InvalidArgument on a bad design; Error(kAccessDenied) when a file cannot be written.
+std::vector<PhantomFile> writePhantomFiles(const std::string& dir,
+                                           const PhantomDesign& design = PhantomDesign());
+
+// ---------------------------------------------------------------------------------------------
+// Breathing analysis: what scripts/demo prints, computed from the model's metrics.
+
+/// Which organs, tracked points and obstacle the analysis looks at (the phantom's by default).
+struct BreathingMonitorOptions {
+  std::string tumour_organ = "right_lung";
+  std::string tumour_point = "tumour";
+  std::string upper_point = "upper_lobe";  ///< in tumour_organ
+  std::string body_organ = "body";
+  std::string body_point = "anterior_surface";
+  std::vector<std::string> lung_organs = {"right_lung", "left_lung"};
+  std::string diaphragm_obstacle = "diaphragm_right";
+  /// z [m] of the diaphragm's top at rest (the SI position plotted is this plus the obstacle's
+  /// displacement since the first sample).
+  double diaphragm_rest_top_z = 0.0;
+  double period = 4.0;  ///< [s] breathing period (cycles for the per-breath figures)
+  double settle = 4.0;  ///< [s] samples before this time are recorded but not analysed
+
+  /// @throw InvalidArgument naming the field.
+  void validate() const;
+};
+
+/// One recorded instant.
+struct BreathingSample {
+  double time = 0.0;                           ///< [s]
+  double amplitude = 0.0;                      ///< respiration signal a(t)
+  Vec3 tumour = Vec3::Zero();                  ///< [m]
+  Vec3 upper = Vec3::Zero();                   ///< [m]
+  Vec3 body_point = Vec3::Zero();              ///< [m]
+  double diaphragm_z = 0.0;                    ///< [m]
+  double lung_volume = 0.0;                    ///< [m^3] sum over lung_organs
+  std::map<std::string, double> volume_ratio;  ///< per organ: volume / rest volume
+};
+
+/// The summary (peak-to-peak over the analysed window [settle, last sample]).
+struct BreathingSummary {
+  int cycles = 0;                        ///< complete breathing cycles analysed
+  double analysed_seconds = 0.0;         ///< [s]
+  Vec3 tumour_amplitude = Vec3::Zero();  ///< [m] peak-to-peak in x (LR), y (AP), z (SI)
+  Vec3 upper_amplitude = Vec3::Zero();   ///< [m]
+  double diaphragm_amplitude = 0.0;      ///< [m] SI peak-to-peak
+  double tumour_to_diaphragm = 0.0;      ///< tumour SI / diaphragm SI
+  double body_anterior_rise = 0.0;       ///< [m] mean per-cycle peak-to-peak of the body point in y
+  double lung_volume_change = 0.0;       ///< [m^3] mean per-cycle peak-to-peak (total lungs)
+  double lung_volume_change_max = 0.0;   ///< [m^3] largest per-cycle peak-to-peak
+  double lung_rest_volume = 0.0;         ///< [m^3] at the first sample
+  std::string max_drift_organ;           ///< the non-lung organ with the largest drift
+  double max_drift = 0.0;                ///< max |volume_ratio - 1| over time, non-lung organs
+  /// Multi-line text, as scripts/demo prints it.
+  std::string toText() const;
+  /// One JSON object (keys: cycles, tumour_amplitude_mm [LR, AP, SI], ...).
+  std::string toJson() const;
+};
+
+/// Records the model's metrics over time and summarises the breathing.
+class BreathingMonitor {
+ public:
+  /// @throw InvalidArgument for bad options.
+  explicit BreathingMonitor(BreathingMonitorOptions options = BreathingMonitorOptions());
+
+  /// Record one instant from the World's outputs.
+  /// @throw NotFound when an organ, tracked point or obstacle named in the options is missing.
+  void add(double time, double amplitude, const std::vector<OrganMetrics>& metrics,
+           const std::vector<ObstacleView>& obstacles);
+  /// Record an already extracted sample (the ROS client path builds these from ~state).
+  void add(const BreathingSample& sample);
+
+  const std::vector<BreathingSample>& samples() const { return samples_; }
+  /// @throw InvalidArgument when there is no sample in the analysed window.
+  BreathingSummary summary() const;
+  /// CSV with a header row: time, amplitude, diaphragm_z, tumour_x, tumour_y, tumour_z, upper_z,
+  /// body_anterior_rise, lung_volume_change (SI units) — the input of scripts/plot_motion.py.
+  /// @throw Error(kAccessDenied) when the file cannot be written.
+  void writeCsv(const std::string& path) const;
+
+ private:
+  BreathingMonitorOptions options_;
+  std::vector<BreathingSample> samples_;
+  double diaphragm_ref_ = 0.0;
+  bool have_ref_ = false;
+};
+
+/// Advance `world` by `duration` [s] of simulated time, recording into `monitor` after every
+/// `sample_interval` [s] of simulated time (and at the start). This is the breathing loop of
+/// `organ_tool phantom --simulate` and of the tests.
+/// @param progress optional, called after each sample with the simulated time.
+/// @return wall-clock seconds spent.
+/// @throw NumericalError when a step is refused (the World's report message).
+double breathe(World& world, double duration, double sample_interval, BreathingMonitor* monitor,
+               const std::function<void(double)>& progress = {});
+
+}  // namespace core
+}  // namespace particle_organ_model

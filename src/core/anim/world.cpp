@@ -1,0 +1,1141 @@
+// The World: every organ's particles in one ParticleSet, their links (springs or generalized LJ,
+// per-zone parameters), contact between organs (repulsive-only LJ), obstacles with drivers and
+// the MODEL.md contact law, the respiration signal, filling/emptying, fracture, deformed and
+// implicit surfaces, metrics, and step refusal with sub-stepping.
+#include "particle_organ_model/core/anim/world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <numeric>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include "particle_organ_model/core/common/bounded_read.hpp"
+#include "particle_organ_model/core/engine/external_forces.hpp"
+#include "particle_organ_model/core/common/format.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
+#include "particle_organ_model/core/engine/integrators.hpp"
+#include "particle_organ_model/core/engine/lennard_jones.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/recon/model_io.hpp"
+#include "particle_organ_model/core/anim/motion.hpp"
+#include "particle_organ_model/core/engine/neighbor_search.hpp"
+#include "particle_organ_model/core/anim/obstacle.hpp"
+#include "particle_organ_model/core/recon/organ_builder.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
+#include "particle_organ_model/core/engine/particle_ops.hpp"
+#include "particle_organ_model/core/anim/particle_surface.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/engine/spring.hpp"
+#include "particle_organ_model/core/anim/surface_binding.hpp"
+#include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
+
+namespace particle_organ_model {
+namespace core {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+/// Cutoff of a repulsive-only LJ law (contact between organs, anti-overlap in spring organs):
+/// just beyond r0, where the generalized LJ force is zero, so only the repulsive branch acts.
+constexpr double kRepulsiveCutoff = 1.0 + 1e-9;
+/// Spring organs: the anti-overlap repulsion starts at this fraction of R_i + R_j, below every
+/// rest length of a fresh reconstruction, so it does not disturb the rest state.
+constexpr double kSpringRepulsionScale = 0.85;
+/// LJ organs: two particles closer than this times r0 are linked for the component count.
+constexpr double kContactLinkFactor = 1.25;
+
+/// Material of one (organ, layer, zone) combination.
+struct Material {
+  int organ = 0;
+  int layer = 0;
+  int zone = -1;  // configured zone, -1 = layer only
+  double lj_m = 12, lj_n = 6, lj_e = 1e-4;
+  double radius = 0;  // of the layer, for the default spring stiffness
+  double ks = 0, kd = 0, cohesion = kInf, drag = 0;
+  std::optional<double> radius_override, mass_override;
+};
+
+struct Growing {
+  Index particle;
+  double target;
+};
+
+struct OrganRuntime {
+  OrganConfig config;
+  OrganReconstruction rec;
+  std::vector<BoundaryPtr> zone_boundaries;  // per configured zone (null for layer zones)
+  TriangleMesh rest_surface;
+  double rest_volume = 0.0;
+  SurfaceBinding surface;
+  SurfaceBinding tracked;
+  std::vector<std::string> tracked_names;
+  int broken = 0;
+  bool empty() const { return rec.particles.empty(); }
+};
+
+/// Holds a thread pool; copies get their own (empty, made on demand).
+struct PoolHolder {
+  int threads = 1;
+  mutable std::unique_ptr<ThreadPool> pool;
+  PoolHolder() = default;
+  PoolHolder(const PoolHolder& o) : threads(o.threads) {}
+  PoolHolder& operator=(const PoolHolder& o) {
+    threads = o.threads;
+    pool.reset();
+    return *this;
+  }
+  ThreadPool* get() const {
+    if (threads <= 1) return nullptr;
+    if (!pool || pool->threads() != threads) pool = std::make_unique<ThreadPool>(threads);
+    return pool.get();
+  }
+  template <class F>
+  void forEach(std::size_t n, F&& f) const {
+    ThreadPool* p = get();
+    if (!p || n < 2048) {
+      for (std::size_t i = 0; i < n; ++i) f(i);
+      return;
+    }
+    p->run([&](int t) {
+      std::size_t b, e;
+      ThreadPool::chunk(n, p->threads(), t, &b, &e);
+      for (std::size_t i = b; i < e; ++i) f(i);
+    });
+  }
+};
+
+std::shared_ptr<const ObstacleShape> makeObstacleShape(const ObstacleConfig& c) {
+  if (c.type == "plane") return std::make_shared<PlaneShape>(c.normal, c.size);
+  if (c.type == "sphere") return std::make_shared<SphereShape>(c.radius);
+  if (c.type == "capsule") return std::make_shared<CapsuleShape>(c.radius, c.length);
+  if (c.type == "box") return std::make_shared<BoxShape>(c.half_extents);
+  if (c.type == "shape") return std::make_shared<BoundaryShape>(parseShape(c.shape), "shape", 0.0);
+  if (c.type == "mesh") {
+    MeshLoadOptions lo;
+    lo.read.units = c.mesh_units == 1.0    ? LengthUnit::kMetre
+                    : c.mesh_units == 0.01 ? LengthUnit::kCentimetre
+                                           : LengthUnit::kMillimetre;
+    return std::make_shared<BoundaryShape>(MeshBoundary::load(c.mesh_file, lo), "mesh", 0.0);
+  }
+  throw ConfigError("obstacle '" + c.name + "': unknown type '" + c.type + "'");
+}
+
+}  // namespace
+
+// =============================================================================================
+struct World::Impl {
+  SceneConfig scene;
+  ParticleSet ps;
+  std::vector<Vec3> rest;
+  std::vector<double> drag;
+  std::vector<OrganRuntime> organs;
+  std::vector<Obstacle> obstacles;
+  RespirationSignal respiration;
+  SpringNetwork springs;
+  std::vector<Material> materials;
+  std::optional<LennardJones> lj;
+  mutable std::optional<NeighborSearch> ns;
+  std::vector<Growing> growing;
+  std::optional<Integrator> integ;
+  PoolHolder pool;
+  double time = 0.0;
+  double obstacle_time = -1.0;
+  double pe = 0.0;
+  double h_current = 0.0;  // step of the running integrator step (friction cap)
+  std::size_t steps = 0;
+  std::size_t next_event = 0;
+  // Stability limit of the springs (stableTimeStep) and the organ of the stiffest particle;
+  // negative = to be recomputed (after the springs or the particles changed).
+  mutable double spring_dt_limit = -1.0;
+  mutable int stiffest_organ = -1;
+
+  // ------------------------------------------------------------------ construction
+  Impl(const SceneConfig& s, bool do_reconstruct, const Progress& progress)
+      : scene(s), respiration(s.respiration) {
+    scene.validate();
+    pool.threads = scene.integrator.threads;
+    for (const auto& oc : scene.obstacles) obstacles.emplace_back(oc, makeObstacleShape(oc));
+    for (std::size_t k = 0; k < scene.organs.size(); ++k) {
+      OrganRuntime o;
+      o.config = scene.organs[k];
+      for (const auto& z : o.config.zones)
+        o.zone_boundaries.push_back(z.kind == ZoneConfig::Kind::kLayer ? nullptr
+                                                                       : makeZoneBoundary(z));
+      if (do_reconstruct) {
+        const std::string name = o.config.name;
+        ReconstructionCallback cb;
+        if (progress)
+          cb = [&](const ReconstructionProgress& p) {
+            progress(
+                name, p.fraction,
+                p.layer_name + " " + p.phase + " (" + std::to_string(p.particles) + " particles)");
+          };
+        if (progress) progress(name, 0.0, "building");
+        o.rec = buildOrganModel(o.config, scene.integrator.threads, cb);
+        if (progress) progress(name, 1.0, std::to_string(o.rec.particles.size()) + " particles");
+      }
+      organs.push_back(std::move(o));
+    }
+    rebuildAll();
+    relax();
+    requireParticleLimit(ps.size(), "the scene's organs");
+    std::string why;
+    if (firstSubsteps(&why) > scene.integrator.max_substeps) throw ConfigError(why);
+    refreshPotentialEnergy();
+  }
+
+  /// The potential energy of the current state (so that totalEnergy() is right before the first
+  /// step); the forces are left cleared.
+  void refreshPotentialEnergy() {
+    pe = 0.0;
+    if (ps.empty()) return;
+    ps.clearForces();
+    h_current = scene.integrator.dt;
+    pe = forces(ps, time);
+    ps.clearForces();
+  }
+
+  /// LimitExceeded when the world would hold more than scene.max_particles particles.
+  void requireParticleLimit(std::size_t total, const std::string& what) const {
+    if (total > scene.max_particles)
+      throw LimitExceeded(scene.source + ": " + what + " would make " + std::to_string(total) +
+                          " particles, more than max_particles = " +
+                          std::to_string(scene.max_particles));
+  }
+
+  /// Time step limit of the springs: 2 / w_max with the block Gershgorin bound on M^-1 K at the
+  /// positions where it is computed (the rest state after a build, a replace or a removal),
+  /// w_max^2 <= max_i (lambda_max(sum ks e e^T) + sum ks to free partners) / m_i
+  /// (stableTimeStepBlocks). An upper bound of the true w_max there, so the limit is
+  /// conservative. The LJ links are not counted (their stiffness depends on the configuration); a
+  /// blow-up of theirs, or of springs stretched far from rest, is caught by the speed limit and
+  /// sub-stepped.
+  double springStepLimit() const {
+    if (spring_dt_limit < 0.0) {
+      stiffest_organ = -1;
+      spring_dt_limit = kInf;
+      if (springs.size()) {
+        std::vector<Mat3> diag(ps.size(), Mat3::Zero());
+        std::vector<double> off(ps.size(), 0.0);
+        springs.addBlockStiffness(ps, &diag, &off);
+        std::size_t i = ps.size();
+        spring_dt_limit = stableTimeStepBlocks(ps, diag, off, &i);
+        if (i < ps.size()) stiffest_organ = ps.organ[i];
+      }
+    }
+    return spring_dt_limit;
+  }
+
+  /// Sub-steps the springs need from the start of every step (a power of two, 1 when dt is below
+  /// their limit); when it exceeds max_substeps, `why` says so.
+  int firstSubsteps(std::string* why) const {
+    const double limit = springStepLimit();
+    const double h = scene.integrator.dt;
+    if (h < limit) return 1;
+    int n = 1;
+    while (!(h / n < limit) && n <= (1 << 20)) n *= 2;
+    if (n > scene.integrator.max_substeps) {
+      std::ostringstream os;
+      const std::string organ =
+          stiffest_organ >= 0 ? " of organ '" + organs[stiffest_organ].config.name + "'" : "";
+      os << scene.source << ": integrator.dt = " << h << " s exceeds the stability limit "
+         << limit << " s of the springs" << organ << " (2 / w_max, Gershgorin's bound) even "
+         << "with max_substeps = " << scene.integrator.max_substeps << " (needs " << n
+         << "): lower integrator.dt, raise integrator.max_substeps or soften links.ks";
+      *why = os.str();
+    }
+    return n;
+  }
+
+  int organIndex(const std::string& name) const {
+    for (std::size_t k = 0; k < organs.size(); ++k)
+      if (organs[k].config.name == name) return static_cast<int>(k);
+    throw NotFound("unknown organ '" + name + "'");
+  }
+  int obstacleIndex(const std::string& name) const {
+    for (std::size_t k = 0; k < obstacles.size(); ++k)
+      if (obstacles[k].name() == name) return static_cast<int>(k);
+    throw NotFound("unknown obstacle '" + name + "'");
+  }
+
+  // ------------------------------------------------------------------ materials
+  Material resolveMaterial(int organ, int layer, int zone) const {
+    const OrganRuntime& o = organs[organ];
+    const LinkConfig& L = o.config.links;
+    Material m;
+    m.organ = organ;
+    m.layer = layer;
+    m.zone = zone;
+    const Layer* lay = layer >= 0 && layer < static_cast<int>(o.rec.layers.size())
+                           ? &o.rec.layers[layer]
+                           : nullptr;
+    m.lj_m = L.lj_m.value_or(lay ? lay->lj_m : 12.0);
+    m.lj_n = L.lj_n.value_or(lay ? lay->lj_n : 6.0);
+    m.lj_e = L.lj_e.value_or(lay && lay->lj_e > 0 ? lay->lj_e : 1e-4);
+    m.radius = lay ? lay->radius : 0.0;
+    m.kd = L.kd;
+    m.cohesion = L.cohesion;
+    m.drag = L.drag;
+    std::optional<double> ks = L.ks;
+    if (zone >= 0) {
+      const ZoneParams& z = o.config.zones[zone].params;
+      if (z.lj_m) m.lj_m = *z.lj_m;
+      if (z.lj_n) m.lj_n = *z.lj_n;
+      if (z.lj_e) m.lj_e = *z.lj_e;
+      if (z.ks) ks = *z.ks;
+      if (z.kd) m.kd = *z.kd;
+      if (z.cohesion) m.cohesion = *z.cohesion;
+      if (z.drag) m.drag = *z.drag;
+      m.radius_override = z.radius;
+      m.mass_override = z.mass;
+      if (z.radius) m.radius = *z.radius;
+    }
+    if (!(m.lj_m > m.lj_n))
+      throw ConfigError(scene.source + ": organs[" + std::to_string(organ) +
+                        "]: LJ m must be greater than n");
+    // Default spring stiffness: the LJ stiffness at r0 = 2R, E''(r0) = e m n / r0^2.
+    const double r0 = 2.0 * std::max(m.radius, 1e-12);
+    m.ks = ks ? *ks : m.lj_e * m.lj_m * m.lj_n / (r0 * r0);
+    return m;
+  }
+
+  int materialIndex(int organ, int layer, int zone) {
+    for (std::size_t i = 0; i < materials.size(); ++i)
+      if (materials[i].organ == organ && materials[i].layer == layer && materials[i].zone == zone)
+        return static_cast<int>(i);
+    materials.push_back(resolveMaterial(organ, layer, zone));
+    return static_cast<int>(materials.size() - 1);
+  }
+
+  /// The configured zone of a particle at rest position p in layer `layer` (-1: none).
+  int zoneOf(int organ, int layer, const Vec3& p) const {
+    const OrganRuntime& o = organs[organ];
+    int zone = -1;
+    for (std::size_t z = 0; z < o.config.zones.size(); ++z) {
+      const ZoneConfig& zc = o.config.zones[z];
+      bool in = false;
+      if (zc.kind == ZoneConfig::Kind::kLayer) {
+        const std::string& want = zc.layer;
+        const std::string& lname =
+            layer < static_cast<int>(o.rec.layers.size()) ? o.rec.layers[layer].name : "";
+        in = want == lname || want == std::to_string(layer);
+      } else {
+        in = o.zone_boundaries[z]->inside(p);
+      }
+      if (in) zone = static_cast<int>(z);
+    }
+    return zone;
+  }
+
+  void rebuildLennardJones() {
+    LennardJonesOptions opt;
+    opt.cutoff_mode = LjCutoffMode::kShiftForce;
+    opt.defaults.m = scene.contact.m;
+    opt.defaults.n = scene.contact.n;
+    opt.defaults.epsilon = std::max(scene.contact.e, 1e-300);
+    opt.defaults.cutoff_factor = kRepulsiveCutoff;
+    for (std::size_t a = 0; a < materials.size(); ++a)
+      for (std::size_t b = a; b < materials.size(); ++b) {
+        const Material& A = materials[a];
+        const Material& B = materials[b];
+        LjZonePair zp;
+        zp.zone_a = static_cast<std::int32_t>(a);
+        zp.zone_b = static_cast<std::int32_t>(b);
+        if (A.organ != B.organ) {
+          zp.params = opt.defaults;  // contact between organs: repulsion only
+        } else {
+          const OrganConfig& oc = organs[A.organ].config;
+          zp.params.m = 0.5 * (A.lj_m + B.lj_m);
+          zp.params.n = 0.5 * (A.lj_n + B.lj_n);
+          zp.params.epsilon = std::max(std::sqrt(A.lj_e * B.lj_e), 1e-300);
+          if (oc.links.mode == LinkMode::kLennardJones) {
+            zp.params.cutoff_factor = oc.links.cutoff;
+          } else {
+            zp.params.cutoff_factor = kRepulsiveCutoff;
+            zp.params.r0_scale = kSpringRepulsionScale;
+          }
+        }
+        opt.zone_pairs.push_back(zp);
+      }
+    lj.emplace(opt);
+    rebuildNeighbors();
+  }
+
+  void rebuildNeighbors() {
+    if (ps.empty()) {
+      ns.reset();
+      return;
+    }
+    double rmin = kInf;
+    for (double r : ps.radius) rmin = std::min(rmin, r);
+    // Components use pairs within kContactLinkFactor r0: keep the list at least that long.
+    double rmax = 0.0;
+    for (double r : ps.radius) rmax = std::max(rmax, r);
+    NeighborSearchOptions o;
+    o.cutoff = std::max(lj->maxCutoff(ps), kContactLinkFactor * 2.0 * rmax);
+    o.skin = 0.3 * rmin;
+    ns.emplace(o);
+  }
+
+  // ------------------------------------------------------------------ organ particles
+  std::vector<Index> organParticles(int organ) const {
+    std::vector<Index> out;
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      if (ps.organ[i] == organ) out.push_back(static_cast<Index>(i));
+    return out;
+  }
+  std::vector<Index> skinParticles(int organ) const {
+    const OrganRuntime& o = organs[organ];
+    const int outer = static_cast<int>(o.rec.layers.size()) - 1;
+    std::vector<Index> out;
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      if (ps.organ[i] == organ && (ps.layer[i] == outer || (ps.flags[i] & kFlagBoundary)))
+        out.push_back(static_cast<Index>(i));
+    if (out.empty()) out = organParticles(organ);
+    return out;
+  }
+
+  /// Append the rest particles of organ k (its reconstruction), links and bindings.
+  void appendOrgan(int k) {
+    spring_dt_limit = -1.0;
+    OrganRuntime& o = organs[k];
+    if (o.empty()) return;
+    const ParticleSet& r = o.rec.particles;
+    const Index first = static_cast<Index>(ps.size());
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      const int layer = r.layer[i];
+      const int zone = zoneOf(k, layer, r.position[i]);
+      const int mat = materialIndex(k, layer, zone);
+      const Material& m = materials[mat];
+      const double radius = m.radius_override.value_or(r.radius[i]);
+      const double mass = m.mass_override.value_or(r.mass[i]);
+      const Index idx = ps.add(r.position[i], radius, mass, k, layer, mat, r.flags[i]);
+      ps.velocity[idx] = o.config.initial_velocity;
+      rest.push_back(r.position[i]);
+      drag.push_back(m.drag);
+    }
+    const Index last = static_cast<Index>(ps.size());
+    if (o.config.links.mode == LinkMode::kSprings) {
+      // Springs to the neighbours present at the end of the reconstruction.
+      std::vector<Vec3> pts(ps.position.begin() + first, ps.position.begin() + last);
+      double rmax = 0.0;
+      for (Index i = first; i < last; ++i) rmax = std::max(rmax, ps.radius[i]);
+      const double range = o.config.links.link_range;
+      CellGrid grid;
+      grid.build(pts, range * 2.0 * rmax);
+      for (Index i = first; i < last; ++i) {
+        grid.forEachWithin(ps.position[i], range * (ps.radius[i] + rmax), [&](Index jl) {
+          const Index j = first + jl;
+          if (j <= i) return;
+          const double l = (ps.position[j] - ps.position[i]).norm();
+          if (!(l < range * (ps.radius[i] + ps.radius[j])) || !(l > 0.0)) return;
+          const Material& a = materials[ps.zone[i]];
+          const Material& b = materials[ps.zone[j]];
+          const double ks = a.ks + b.ks > 0 ? 2.0 * a.ks * b.ks / (a.ks + b.ks) : 0.0;
+          springs.add(i, j, l, ks, 0.5 * (a.kd + b.kd), std::min(a.cohesion, b.cohesion));
+        });
+      }
+    }
+    bindOrgan(k);
+  }
+
+  void bindOrgan(int k) {
+    OrganRuntime& o = organs[k];
+    if (o.empty()) return;
+    const SurfaceConfig& sc = o.config.surface;
+    if (o.rest_surface.vertices.empty()) {
+      o.rest_surface = o.rec.surface;
+      if (o.rest_surface.vertices.empty() && o.rec.boundary) {
+        const double res = sc.resolution > 0 ? sc.resolution : o.rec.layers.back().radius;
+        o.rest_surface = o.rec.boundary->toMesh(res);
+      }
+      o.rest_volume = signedVolume(o.rest_surface, o.rest_surface.vertices.empty()
+                                                       ? Vec3::Zero()
+                                                       : o.rest_surface.vertices.front());
+    }
+    o.surface.bind(o.rest_surface.vertices, rest, skinParticles(k), sc.k, sc.power);
+    std::vector<Vec3> tp;
+    o.tracked_names.clear();
+    for (const auto& t : o.config.tracked_points) {
+      tp.push_back(t.position);
+      o.tracked_names.push_back(t.name);
+    }
+    o.tracked.bind(tp, rest, organParticles(k), sc.k, sc.power);
+  }
+
+  /// Rebuild the whole particle system from every organ's rest model.
+  void rebuildAll() {
+    ps.clear();
+    rest.clear();
+    drag.clear();
+    springs.clear();
+    materials.clear();
+    growing.clear();
+    for (auto& o : organs) {
+      o.broken = 0;
+      o.rest_surface = TriangleMesh();
+    }
+    for (std::size_t k = 0; k < organs.size(); ++k) appendOrgan(static_cast<int>(k));
+    rebuildLennardJones();
+    time = 0.0;
+    steps = 0;
+    next_event = 0;
+    pe = 0.0;
+    const double a0 = respiration.amplitude(0.0);
+    for (auto& ob : obstacles) ob.reset(a0);
+    obstacle_time = 0.0;
+  }
+
+  /// Damped relaxation of the organs alone (no obstacles, no gravity) before t = 0; the result
+  /// becomes the rest state (positions, bindings).
+  void relax() {
+    int steps_needed = 0;
+    for (const auto& o : organs) steps_needed = std::max(steps_needed, o.config.relax_steps);
+    if (steps_needed == 0 || ps.empty()) return;
+    std::vector<bool> active(organs.size());
+    for (std::size_t k = 0; k < organs.size(); ++k) active[k] = organs[k].config.relax_steps > 0;
+    const double h = scene.integrator.dt;
+    std::vector<Vec3> v0 = ps.velocity;
+    for (auto& v : ps.velocity) v.setZero();
+    // Quenched dynamics (a global FIRE-like quench, Bitzek et al. 2006 without the mixing):
+    // semi-implicit Euler steps with light damping; every velocity is zeroed whenever the power
+    // sum f . v turns negative (the system passed a minimum along its path).
+    for (int s = 0; s < steps_needed; ++s) {
+      ps.clearForces();
+      ns->update(ps.position);
+      lj->compute(ps, *ns, pool.get());
+      springs.compute(ps);
+      double power = 0.0;
+      for (std::size_t i = 0; i < ps.size(); ++i) power += ps.force[i].dot(ps.velocity[i]);
+      if (power < 0.0)
+        for (auto& v : ps.velocity) v.setZero();
+      for (std::size_t i = 0; i < ps.size(); ++i) {
+        if (!active[ps.organ[i]] || organs[ps.organ[i]].config.relax_steps <= s || ps.isFixed(i))
+          continue;
+        ps.velocity[i] = 0.99 * (ps.velocity[i] + h * ps.force[i] / ps.mass[i]);
+        ps.position[i] += h * ps.velocity[i];
+      }
+      if (!allFinite(ps)) throw NumericalError("relaxation diverged: reduce integrator.dt");
+    }
+    ps.clearForces();
+    ps.velocity = v0;
+    // New rest state: particle positions, springs' rest lengths stay (spring organs do not move).
+    for (std::size_t k = 0; k < organs.size(); ++k) {
+      if (!active[k]) continue;
+      for (std::size_t i = 0; i < ps.size(); ++i)
+        if (ps.organ[i] == static_cast<int>(k)) rest[i] = ps.position[i];
+      // Keep the reconstruction in step with the relaxed rest state (reset() starts from it).
+      OrganRuntime& o = organs[k];
+      std::size_t j = 0;
+      for (std::size_t i = 0; i < ps.size(); ++i)
+        if (ps.organ[i] == static_cast<int>(k)) o.rec.particles.position[j++] = ps.position[i];
+      o.config.relax_steps = 0;
+      bindOrgan(static_cast<int>(k));
+    }
+    ns->invalidate();
+  }
+
+  /// Remove particles (keep[i] false), keeping springs, bindings and growth lists consistent.
+  void compact(const std::vector<bool>& keep) {
+    spring_dt_limit = -1.0;
+    std::vector<std::vector<Vec3>> cur_surface(organs.size()), cur_tracked(organs.size());
+    for (std::size_t k = 0; k < organs.size(); ++k) {
+      organs[k].surface.deform(ps.position, rest, &cur_surface[k]);
+      organs[k].tracked.deform(ps.position, rest, &cur_tracked[k]);
+    }
+    std::vector<Index> map = ps.compact(keep);
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < map.size(); ++i)
+      if (map[i] >= 0) {
+        rest[j] = rest[i];
+        drag[j] = drag[i];
+        ++j;
+      }
+    rest.resize(j);
+    drag.resize(j);
+    springs.remap(map);
+    std::vector<Growing> g;
+    for (const auto& x : growing)
+      if (map[x.particle] >= 0) g.push_back({map[x.particle], x.target});
+    growing = g;
+    for (std::size_t k = 0; k < organs.size(); ++k) {
+      if (organs[k].surface.size())
+        organs[k].surface.remap(map, cur_surface[k], ps.position, rest,
+                                skinParticles(static_cast<int>(k)));
+      if (organs[k].tracked.size())
+        organs[k].tracked.remap(map, cur_tracked[k], ps.position, rest,
+                                organParticles(static_cast<int>(k)));
+    }
+    if (ns) ns->invalidate();
+  }
+
+  // ------------------------------------------------------------------ dynamics
+  void updateObstacles(double t) {
+    if (t == obstacle_time) return;
+    const double a = respiration.amplitude(t);
+    for (auto& o : obstacles) o.update(t, a);
+    obstacle_time = t;
+  }
+
+  double forces(ParticleSet& p, double t) {
+    updateObstacles(t);
+    double energy = 0.0;
+    if (ns && !p.empty()) {
+      ns->update(p.position);
+      energy += lj->compute(p, *ns, pool.get());
+    }
+    if (springs.size()) energy += springs.compute(p);
+    if (scene.gravity.squaredNorm() > 0.0) energy += applyGravity(p, scene.gravity);
+    const double h = h_current;
+    pool.forEach(p.size(), [&](std::size_t i) {
+      Vec3& f = p.force[i];
+      if (drag[i] > 0.0) f -= drag[i] * p.velocity[i];
+      for (const Obstacle& ob : obstacles) {
+        Vec3 n;
+        const double d = ob.distance(p.position[i], &n);
+        if (d > p.radius[i] * (1.0 + 1e-9)) continue;
+        const Vec3 vrel = p.velocity[i] - ob.velocityAt(p.position[i]);
+        const double vt = (vrel - vrel.dot(n) * n).norm();
+        applyContactForce(n, vrel, ob.friction(), &f, h > 0 ? p.mass[i] * vt / h : kInf);
+      }
+    });
+    return energy;
+  }
+
+  /// Projection out of every obstacle and the velocity response (after an accepted step).
+  void resolveContacts() {
+    pool.forEach(ps.size(), [&](std::size_t i) {
+      if (ps.isFixed(i)) return;
+      for (int pass = 0; pass < 2; ++pass) {
+        bool moved = false;
+        for (const Obstacle& ob : obstacles) {
+          Vec3 n;
+          const double d = ob.distance(ps.position[i], &n);
+          const double R = ps.radius[i];
+          if (d >= R) continue;
+          ps.position[i] += (R - d) * n;
+          applyRestitution(n, ob.velocityAt(ps.position[i]), ob.restitution(), &ps.velocity[i]);
+          moved = true;
+        }
+        if (!moved) break;
+      }
+    });
+  }
+
+  /// One integrator step of h; false (state restored by the integrator) when refused.
+  bool stepOnce(double h, std::string* why) {
+    IntegratorOptions io;
+    io.method = scene.integrator.method;
+    io.dt = h;
+    double rmin = kInf;
+    for (double r : ps.radius) rmin = std::min(rmin, r);
+    // A particle may not move more than its radius in one step (no tunnelling through an
+    // obstacle or another particle): a faster step is a blow-up and is sub-stepped.
+    io.max_speed = std::min(scene.integrator.max_speed, ps.empty() ? kInf : rmin / h);
+    io.max_energy_growth = kInf;  // driven obstacles do work: no energy criterion
+    if (!integ || integ->dt() != h || integ->options().max_speed != io.max_speed ||
+        integ->options().method != io.method)
+      integ.emplace(io);
+    integ->setTime(time);
+    integ->invalidateForces();  // obstacles moved, radii grew: forces of the last step are stale
+    h_current = h;
+    StepResult r;
+    try {
+      r = integ->step(ps, [this](ParticleSet& p, double t) { return forces(p, t); });
+    } catch (const Error& e) {
+      // A force evaluation refused the state (e.g. the neighbour search a non-finite position of
+      // a blow-up): the integrator restored the state and rethrew; a refused step like any other.
+      *why = std::string("force evaluation failed: ") + e.what();
+      return false;
+    }
+    if (!r.ok()) {
+      *why = std::string(stepStatusName(r.status)) + ": " + r.message;
+      return false;
+    }
+    time += h;
+    pe = r.potential_energy;
+    updateObstacles(time);
+    resolveContacts();
+    if (springs.size()) {
+      for (std::size_t s : springs.applyFracture(ps))
+        organs[ps.organ[springs.springs()[s].i]].broken++;
+    }
+    if (!growing.empty()) {
+      std::vector<Growing> still;
+      for (const auto& g : growing) {
+        double& r = ps.radius[g.particle];
+        const double tg = organs[ps.organ[g.particle]].config.fill_grow_time;
+        r = std::min(g.target, r + 0.7 * g.target * h / tg);
+        if (r < g.target) still.push_back(g);
+      }
+      growing = still;
+    }
+    ++steps;
+    return true;
+  }
+
+  struct Snapshot {
+    ParticleSet ps;
+    std::vector<Vec3> rest;
+    std::vector<double> drag;
+    SpringNetwork springs;
+    std::vector<int> broken;
+    std::vector<Growing> growing;
+    double time, pe;
+    std::size_t steps;
+  };
+  Snapshot snapshot() const {
+    Snapshot s{ps, rest, drag, springs, {}, growing, time, pe, steps};
+    for (const auto& o : organs) s.broken.push_back(o.broken);
+    return s;
+  }
+  void restore(const Snapshot& s) {
+    ps = s.ps;
+    rest = s.rest;
+    drag = s.drag;
+    springs = s.springs;
+    spring_dt_limit = -1.0;
+    for (std::size_t k = 0; k < organs.size(); ++k) organs[k].broken = s.broken[k];
+    growing = s.growing;
+    time = s.time;
+    pe = s.pe;
+    steps = s.steps;
+    obstacle_time = -1.0;
+    updateObstacles(time);
+    if (ns) ns->invalidate();
+  }
+
+  void applyEvents() {
+    while (next_event < scene.events.size() && scene.events[next_event].time <= time + 1e-12) {
+      const EventConfig& e = scene.events[next_event++];
+      const int k = organIndex(e.organ);
+      if (e.type == EventConfig::Type::kAddParticles)
+        addParticles(k, e.where, e.region_radius, e.count);
+      else
+        removeParticles(k, e.where, e.region_radius, e.count);
+    }
+  }
+
+  StepReport step() {
+    applyEvents();
+    StepReport rep;
+    const double h = scene.integrator.dt;
+    std::string why;
+    // Springs stiffer than dt allows are sub-stepped from the start (a power of two).
+    const int first = firstSubsteps(&why);
+    rep.substeps = first;
+    if (first > scene.integrator.max_substeps) {
+      // Only reachable when the springs changed since construction (replaceOrgan refuses it).
+      rep.ok = false;
+      rep.refused_steps = 1;
+      rep.substeps = scene.integrator.max_substeps;
+      rep.message = "step at t = " + formatNumber(time) + " s refused: " + why;
+      return rep;
+    }
+    if (first == 1 && stepOnce(h, &why)) return rep;
+    // Rolled back by the integrator (or too stiff for one step): sub-steps first, 2 first, ...
+    const Snapshot start = snapshot();
+    for (int sub = first == 1 ? 2 : first; sub <= scene.integrator.max_substeps; sub *= 2) {
+      bool ok = true;
+      for (int k = 0; k < sub && ok; ++k) ok = stepOnce(h / sub, &why);
+      if (ok) {
+        rep.substeps = sub;
+        return rep;
+      }
+      restore(start);
+    }
+    rep.ok = false;
+    rep.refused_steps = 1;
+    rep.substeps = scene.integrator.max_substeps;
+    std::ostringstream os;
+    os << "step at t = " << time << " s refused after " << scene.integrator.max_substeps
+       << " sub-steps: " << why;
+    rep.message = os.str();
+    return rep;
+  }
+
+  // ------------------------------------------------------------------ outputs
+  TriangleMesh deformedSurface(int k) const {
+    const OrganRuntime& o = organs[k];
+    TriangleMesh m = o.rest_surface;
+    o.surface.deform(ps.position, rest, &m.vertices);
+    return m;
+  }
+
+  int components(int k) const {
+    const std::vector<Index> idx = organParticles(k);
+    if (idx.empty()) return 0;
+    std::vector<Index> local(ps.size(), -1);
+    for (std::size_t j = 0; j < idx.size(); ++j) local[idx[j]] = static_cast<Index>(j);
+    std::vector<std::pair<Index, Index>> edges;
+    if (organs[k].config.links.mode == LinkMode::kSprings) {
+      for (const Spring& s : springs.springs())
+        if (!s.broken && local[s.i] >= 0 && local[s.j] >= 0)
+          edges.emplace_back(local[s.i], local[s.j]);
+    } else if (ns) {
+      ns->update(ps.position);
+      const auto& off = ns->offsets();
+      const auto& nb = ns->neighbors();
+      for (Index i : idx)
+        for (Index e = off[i]; e < off[i + 1]; ++e) {
+          const Index j = nb[e];
+          if (local[j] < 0) continue;
+          const double lim = kContactLinkFactor * (ps.radius[i] + ps.radius[j]);
+          if ((ps.position[j] - ps.position[i]).squaredNorm() < lim * lim)
+            edges.emplace_back(local[i], local[j]);
+        }
+    }
+    return countComponents(idx.size(), edges);
+  }
+
+  OrganMetrics metrics(int k) const {
+    const OrganRuntime& o = organs[k];
+    OrganMetrics m;
+    m.name = o.config.name;
+    double ke = 0.0, maxd = 0.0;
+    Vec3 c = Vec3::Zero();
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      if (ps.organ[i] != k) continue;
+      ++n;
+      c += ps.position[i];
+      ke += 0.5 * ps.mass[i] * ps.velocity[i].squaredNorm();
+      maxd = std::max(maxd, (ps.position[i] - rest[i]).norm());
+    }
+    m.particles = n;
+    m.centroid = n ? Vec3(c / static_cast<double>(n)) : Vec3::Zero();
+    m.kinetic_energy = ke;
+    m.max_displacement = maxd;
+    m.broken_springs = o.broken;
+    m.components = components(k);
+    m.rest_volume = o.rest_volume;
+    if (!o.rest_surface.vertices.empty()) {
+      const TriangleMesh d = deformedSurface(k);
+      m.volume = signedVolume(d, o.rest_surface.vertices.front());
+    }
+    m.volume_ratio = m.rest_volume > 0 ? m.volume / m.rest_volume : 1.0;
+    for (std::size_t t = 0; t < o.tracked_names.size(); ++t)
+      m.tracked_points[o.tracked_names[t]] = o.tracked.deformed(t, ps.position, rest);
+    return m;
+  }
+
+  // ------------------------------------------------------------------ filling / emptying
+  int addParticles(int k, const Vec3& where, double region, int count) {
+    if (!where.allFinite() || !(region > 0.0) || !std::isfinite(region) || count < 0)
+      throw InvalidArgument("addParticles: need a finite point, region_radius > 0, count >= 0");
+    const std::vector<Index> idx = organParticles(k);
+    if (idx.empty())
+      throw InvalidArgument("addParticles: organ '" + organs[k].config.name + "' has no particles");
+    // Material of the new particles: that of the organ particle nearest `where`.
+    Index near = idx.front();
+    for (Index i : idx)
+      if ((ps.position[i] - where).squaredNorm() < (ps.position[near] - where).squaredNorm())
+        near = i;
+    requireParticleLimit(ps.size() + static_cast<std::size_t>(count),
+                         "adding " + std::to_string(count) + " particles to '" +
+                             organs[k].config.name + "'");
+    const double radius = ps.radius[near];
+    const double mass = ps.mass[near];
+    std::mt19937_64 rng(0x9e3779b97f4a7c15ULL ^ static_cast<std::uint64_t>(ps.size()) ^ steps);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    int added = 0;
+    for (int c = 0; c < count; ++c) {
+      // Best of a few candidates in the ball: the one farthest from every particle.
+      Vec3 best = where;
+      double best_gap = -kInf;
+      for (int a = 0; a < 32; ++a) {
+        Vec3 q;
+        do q = Vec3(u(rng), u(rng), u(rng));
+        while (q.squaredNorm() > 1.0);
+        q = where + region * q;
+        double gap = kInf;
+        for (std::size_t i = 0; i < ps.size(); ++i)
+          gap = std::min(gap, (ps.position[i] - q).norm() - ps.radius[i]);
+        if (gap > best_gap) {
+          best_gap = gap;
+          best = q;
+        }
+      }
+      const Index i = ps.add(best, 0.3 * radius, mass, k, ps.layer[near], ps.zone[near], kFlagNone);
+      ps.velocity[i] = ps.velocity[near];
+      rest.push_back(best);
+      drag.push_back(drag[near]);
+      growing.push_back({i, radius});
+      ++added;
+    }
+    if (ns) ns->invalidate();
+    return added;
+  }
+
+  int removeParticles(int k, const Vec3& where, double region, int count) {
+    if (!where.allFinite() || !(region > 0.0) || !std::isfinite(region) || count < 0)
+      throw InvalidArgument("removeParticles: need a finite point, region_radius > 0, count >= 0");
+    // Particles not bound to the surface only (the skin stays closed), nearest first.
+    std::vector<bool> bound(ps.size(), false);
+    for (Index p : organs[k].surface.particles()) bound[p] = true;
+    std::vector<std::pair<double, Index>> cand;
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      if (ps.organ[i] != k || bound[i]) continue;
+      const double d = (ps.position[i] - where).norm();
+      if (d <= region) cand.emplace_back(d, static_cast<Index>(i));
+    }
+    std::sort(cand.begin(), cand.end());
+    const int n = std::min<int>(count, static_cast<int>(cand.size()));
+    if (n == 0) return 0;
+    std::vector<bool> keep(ps.size(), true);
+    for (int c = 0; c < n; ++c) keep[cand[c].second] = false;
+    compact(keep);
+    return n;
+  }
+
+  void replaceOrgan(int k, const OrganReconstruction& r) {
+    if (r.particles.empty()) throw InvalidArgument("replaceOrgan: empty reconstruction");
+    validateParticles(r.particles, "replaceOrgan(" + organs[k].config.name + ")");
+    // Build the new world state on a copy so that a throw leaves this one unchanged.
+    Impl copy(*this);
+    std::vector<bool> keep(copy.ps.size(), true);
+    for (std::size_t i = 0; i < copy.ps.size(); ++i) keep[i] = copy.ps.organ[i] != k;
+    copy.organs[k].surface = SurfaceBinding();
+    copy.organs[k].tracked = SurfaceBinding();
+    copy.compact(keep);
+    copy.organs[k].rec = r;
+    copy.organs[k].rest_surface = TriangleMesh();
+    copy.organs[k].broken = 0;
+    copy.appendOrgan(k);
+    copy.requireParticleLimit(copy.ps.size(),
+                              "the new model of '" + organs[k].config.name + "'");
+    std::string why;
+    if (copy.firstSubsteps(&why) > scene.integrator.max_substeps)
+      throw InvalidArgument("replaceOrgan(" + organs[k].config.name + "): " + why);
+    copy.rebuildLennardJones();
+    *this = std::move(copy);
+  }
+
+  Impl(const Impl&) = default;
+  Impl& operator=(const Impl&) = default;
+  Impl& operator=(Impl&&) = default;
+};
+
+// =============================================================================================
+World::World(const SceneConfig& scene, bool reconstruct, Progress progress)
+    : impl_(std::make_unique<Impl>(scene, reconstruct, progress)) {}
+World::~World() = default;
+World::World(const World& o) : impl_(std::make_unique<Impl>(*o.impl_)) {}
+World& World::operator=(const World& o) {
+  if (this != &o) impl_ = std::make_unique<Impl>(*o.impl_);
+  return *this;
+}
+
+double World::time() const { return impl_->time; }
+double World::dt() const { return impl_->scene.integrator.dt; }
+
+StepReport World::step() { return impl_->step(); }
+
+StepReport World::advance(double duration) {
+  if (!(duration >= 0.0) || !std::isfinite(duration))
+    throw InvalidArgument("advance: duration must be >= 0 and finite");
+  StepReport total;
+  total.substeps = 1;
+  const double end = impl_->time + duration - 1e-12 * std::max(1.0, duration);
+  while (impl_->time < end) {
+    const StepReport r = impl_->step();
+    total.substeps = std::max(total.substeps, r.substeps);
+    total.refused_steps += r.refused_steps;
+    if (!r.ok) {
+      total.ok = false;
+      total.message = r.message;
+      return total;
+    }
+  }
+  return total;
+}
+
+const ParticleSet& World::particles() const { return impl_->ps; }
+
+std::vector<std::string> World::organNames() const {
+  std::vector<std::string> n;
+  for (const auto& o : impl_->organs) n.push_back(o.config.name);
+  return n;
+}
+
+std::vector<OrganMetrics> World::metrics() const {
+  std::vector<OrganMetrics> m;
+  for (std::size_t k = 0; k < impl_->organs.size(); ++k)
+    m.push_back(impl_->metrics(static_cast<int>(k)));
+  return m;
+}
+
+OrganMetrics World::organMetrics(const std::string& organ) const {
+  return impl_->metrics(impl_->organIndex(organ));
+}
+
+std::vector<NamedMesh> World::surfaces() const {
+  std::vector<NamedMesh> out;
+  for (std::size_t k = 0; k < impl_->organs.size(); ++k) {
+    if (impl_->organs[k].rest_surface.vertices.empty()) continue;
+    out.push_back({impl_->organs[k].config.name, impl_->deformedSurface(static_cast<int>(k))});
+  }
+  return out;
+}
+
+std::vector<NamedMesh> World::implicitSurfaces(bool all_organs) const {
+  std::vector<NamedMesh> out;
+  for (std::size_t k = 0; k < impl_->organs.size(); ++k) {
+    const OrganRuntime& o = impl_->organs[k];
+    if (!all_organs && !o.config.surface.implicit) continue;
+    const std::vector<Index> idx = impl_->organParticles(static_cast<int>(k));
+    if (idx.empty()) continue;
+    ParticleSurfaceOptions opt;
+    opt.cell = o.config.surface.implicit_cell;
+    out.push_back({o.config.name, particleSurface(impl_->ps.position, impl_->ps.radius, idx, opt)});
+  }
+  return out;
+}
+
+std::vector<ObstacleView> World::obstacles() const {
+  std::vector<ObstacleView> v;
+  for (const auto& o : impl_->obstacles) v.push_back(o.view());
+  return v;
+}
+
+void World::replaceOrgan(const std::string& organ, const OrganReconstruction& rec) {
+  impl_->replaceOrgan(impl_->organIndex(organ), rec);
+}
+
+const OrganReconstruction& World::organReconstruction(const std::string& organ) const {
+  return impl_->organs[impl_->organIndex(organ)].rec;
+}
+
+void World::pushRespirationSample(double time_s, double amplitude, std::optional<double> phase) {
+  impl_->respiration.pushSample(time_s, amplitude, phase);
+}
+
+void World::setRespiration(const std::string& yaml_driver) {
+  RespirationConfig c = parseRespiration(yaml_driver);
+  RespirationSignal s(c);
+  impl_->respiration = s;
+  impl_->scene.respiration = c;
+  impl_->obstacle_time = -1.0;
+}
+
+double World::respirationAmplitude() const { return impl_->respiration.amplitude(impl_->time); }
+double World::respirationPhase() const { return impl_->respiration.phase(impl_->time); }
+
+void World::setObstacleMotion(const std::string& obstacle, const std::string& yaml_motion) {
+  const int k = impl_->obstacleIndex(obstacle);
+  impl_->obstacles[k].setMotion(parseMotion(yaml_motion));
+  impl_->obstacle_time = -1.0;
+}
+
+void World::setObstaclePose(const std::string& obstacle, const Isometry3& pose) {
+  const int k = impl_->obstacleIndex(obstacle);
+  impl_->obstacles[k].setExternalPose(pose);
+}
+
+int World::addParticles(const std::string& organ, const Vec3& where, double region_radius,
+                        int count) {
+  return impl_->addParticles(impl_->organIndex(organ), where, region_radius, count);
+}
+
+int World::removeParticles(const std::string& organ, const Vec3& where, double region_radius,
+                           int count) {
+  return impl_->removeParticles(impl_->organIndex(organ), where, region_radius, count);
+}
+
+void World::reset() {
+  impl_->rebuildAll();
+  impl_->refreshPotentialEnergy();
+}
+
+// World file: "POMWORLD" + u32 version 1 + u32 organ count, then per organ: u32 name length,
+// name bytes, u64 model length, the organ's model in recon's native format (model_io.hpp, which
+// carries its own checksum).
+namespace {
+constexpr char kWorldMagic[8] = {'P', 'O', 'M', 'W', 'O', 'R', 'L', 'D'};
+template <class T>
+void putRaw(std::string* out, T v) {
+  out->append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <class T>
+T getRaw(const std::string& in, std::size_t* at, const std::string& path) {
+  if (*at + sizeof(T) > in.size())
+    throw ParseError(path + ": truncated world file at byte " + std::to_string(*at));
+  T v;
+  std::memcpy(&v, in.data() + *at, sizeof(T));
+  *at += sizeof(T);
+  return v;
+}
+}  // namespace
+
+void World::save(const std::string& path) const {
+  std::string out(kWorldMagic, 8);
+  putRaw<std::uint32_t>(&out, 1);
+  putRaw<std::uint32_t>(&out, static_cast<std::uint32_t>(impl_->organs.size()));
+  for (const auto& o : impl_->organs) {
+    putRaw<std::uint32_t>(&out, static_cast<std::uint32_t>(o.config.name.size()));
+    out += o.config.name;
+    const std::string m = encodeModel(o.rec);
+    putRaw<std::uint64_t>(&out, m.size());
+    out += m;
+  }
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw Error(ErrorCode::kFileNotFound, path + ": cannot write");
+    f.write(out.data(), static_cast<std::streamsize>(out.size()));
+    if (!f) throw Error(ErrorCode::kFileNotFound, path + ": write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw Error(ErrorCode::kFileNotFound, path + ": cannot rename into place");
+}
+
+void World::load(const std::string& path) {
+  const std::optional<std::string> file = readRegularFile(path, kMaxModelFileBytes, "world file");
+  if (!file) throw Error(ErrorCode::kFileNotFound, path + ": cannot open");
+  const std::string& in = *file;
+  if (in.size() < 16 || in.compare(0, 8, std::string(kWorldMagic, 8)) != 0)
+    throw ParseError(path + ": not a world file (bad magic)");
+  std::size_t at = 8;
+  const auto version = getRaw<std::uint32_t>(in, &at, path);
+  if (version != 1)
+    throw ParseError(path + ": unknown world file version " + std::to_string(version));
+  const auto count = getRaw<std::uint32_t>(in, &at, path);
+  if (count > 10000) throw ParseError(path + ": implausible organ count");
+  std::vector<std::pair<std::string, OrganReconstruction>> models;
+  for (std::uint32_t k = 0; k < count; ++k) {
+    const auto n = getRaw<std::uint32_t>(in, &at, path);
+    if (at + n > in.size()) throw ParseError(path + ": truncated organ name");
+    std::string name = in.substr(at, n);
+    at += n;
+    const auto len = getRaw<std::uint64_t>(in, &at, path);
+    if (at + len > in.size()) throw ParseError(path + ": truncated model of '" + name + "'");
+    models.emplace_back(name, decodeModel(in.substr(at, len), path + ":" + name));
+    at += len;
+    impl_->organIndex(models.back().first);  // NotFound for an organ this scene does not have
+  }
+  if (at != in.size()) throw ParseError(path + ": trailing bytes");
+  Impl copy(*impl_);
+  for (auto& m : models) copy.replaceOrgan(copy.organIndex(m.first), m.second);
+  *impl_ = std::move(copy);
+}
+
+const SceneConfig& World::scene() const { return impl_->scene; }
+double World::potentialEnergy() const { return impl_->pe; }
+double World::totalEnergy() const { return kineticEnergy(impl_->ps) + impl_->pe; }
+const std::vector<Vec3>& World::restPositions() const { return impl_->rest; }
+std::size_t World::stepCount() const { return impl_->steps; }
+double World::springStepLimit() const { return impl_->springStepLimit(); }
+void World::setThreads(int threads) {
+  if (threads < 1 || threads > 256)
+    throw InvalidArgument("setThreads: threads must be in [1, 256]");
+  impl_->pool.threads = threads;
+  impl_->scene.integrator.threads = threads;
+}
+
+}  // namespace core
+}  // namespace particle_organ_model

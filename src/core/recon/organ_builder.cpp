@@ -1,0 +1,224 @@
+#include "particle_organ_model/core/recon/organ_builder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/recon/model_io.hpp"
+#include "particle_organ_model/core/engine/neighbor_search.hpp"
+#include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
+
+namespace particle_organ_model {
+namespace core {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+LengthUnit unitOf(double metres_per_unit) {
+  if (metres_per_unit == 1.0) return LengthUnit::kMetre;
+  if (metres_per_unit == 0.01) return LengthUnit::kCentimetre;
+  return LengthUnit::kMillimetre;
+}
+
+bool isIdentity(const Isometry3& t) {
+  return t.matrix().isApprox(Eigen::Matrix4d::Identity(), 0.0);
+}
+
+BoundaryPtr boundaryFrom(const std::string& shape, const std::string& mesh_file, double units,
+                         const Isometry3& pose) {
+  if (!shape.empty()) {
+    BoundaryPtr b = parseShape(shape);
+    if (isIdentity(pose)) return b;
+    return std::make_shared<PosedBoundary>(b, pose);
+  }
+  MeshLoadOptions lo;
+  lo.read.units = unitOf(units);
+  lo.transform = pose;
+  return MeshBoundary::load(mesh_file, lo);
+}
+
+}  // namespace
+
+PosedBoundary::PosedBoundary(BoundaryPtr inner, const Isometry3& pose)
+    : inner_(std::move(inner)), pose_(pose), inv_(pose.inverse()) {
+  if (!inner_) throw InvalidArgument("posed boundary: null boundary");
+}
+
+double PosedBoundary::signedDistance(const Vec3& p) const {
+  return inner_->signedDistance(inv_ * p);
+}
+
+void PosedBoundary::closestPoint(const Vec3& p, Vec3* closest, Vec3* outward_normal) const {
+  Vec3 c, n;
+  inner_->closestPoint(inv_ * p, &c, &n);
+  *closest = pose_ * c;
+  *outward_normal = pose_.linear() * n;
+}
+
+bool PosedBoundary::inside(const Vec3& p) const { return inner_->inside(inv_ * p); }
+
+Aabb PosedBoundary::bounds() const {
+  const Aabb b = inner_->bounds();
+  Aabb out;
+  for (int i = 0; i < 8; ++i)
+    out.extend(pose_ * Vec3((i & 1) ? b.max.x() : b.min.x(), (i & 2) ? b.max.y() : b.min.y(),
+                            (i & 4) ? b.max.z() : b.min.z()));
+  return out;
+}
+
+TriangleMesh PosedBoundary::toMesh(double resolution) const {
+  TriangleMesh m = inner_->toMesh(resolution);
+  for (auto& v : m.vertices) v = pose_ * v;
+  return m;
+}
+
+std::string PosedBoundary::describe() const { return inner_->describe() + " (posed)"; }
+
+BoundaryPtr makeOrganBoundary(const OrganConfig& organ) {
+  if (organ.shape.empty() && organ.mesh_file.empty())
+    throw ConfigError("organ '" + organ.name + "': no shape or mesh boundary");
+  return boundaryFrom(organ.shape, organ.mesh_file, organ.mesh_units, organ.pose);
+}
+
+BoundaryPtr makeZoneBoundary(const ZoneConfig& zone) {
+  return boundaryFrom(zone.shape, zone.surface_file, zone.surface_units, zone.pose);
+}
+
+std::vector<Layer> organLayers(const OrganConfig& organ, const Boundary& boundary) {
+  if (organ.layers.empty()) {
+    Vec3 where;
+    const double depth = deepestPoint(boundary, &where);
+    LayerDefaults d;
+    d.density = organ.density;
+    return defaultLayers(organ.precision, depth, d);
+  }
+  const LayerDefaults defaults;
+  std::vector<Layer> out;
+  for (std::size_t i = 0; i < organ.layers.size(); ++i) {
+    const LayerConfig& c = organ.layers[i];
+    Layer l;
+    l.name = c.name;
+    l.radius = c.radius;
+    l.density = c.density > 0.0 ? c.density : organ.density;
+    l.mass = c.mass;
+    l.band_min = c.band_min >= 0.0 ? c.band_min : c.radius;
+    l.band_max = kInf;
+    l.lj_m = c.lj_m.value_or(defaults.lj_m);
+    l.lj_n = c.lj_n.value_or(defaults.lj_n);
+    const double r0 = 2.0 * c.radius;
+    l.lj_e = c.lj_e.value_or(defaults.young_modulus * r0 * r0 * r0 / (l.lj_m * l.lj_n));
+    out.push_back(l);
+  }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (organ.layers[i].band_max_set) {
+      out[i].band_max = organ.layers[i].band_max;
+    } else if (i > 0) {
+      out[i].band_max = out[i - 1].band_min;  // down to the next inner layer
+    }
+  }
+  // Scene layers are innermost first: the innermost (deepest) band is unbounded unless given.
+  try {
+    validateLayers(out);
+  } catch (const ConfigError& e) {
+    throw ConfigError("organ '" + organ.name + "': " + e.what());
+  }
+  return out;
+}
+
+OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<Layer>& layers,
+                                std::uint64_t seed, std::size_t max_particles) {
+  if (!boundary) throw InvalidArgument("lattice fill: null boundary");
+  validateLayers(layers);
+  OrganReconstruction rec;
+  rec.boundary = boundary;
+  rec.layers = layers;
+  rec.options.layers = layers;
+  rec.options.seed = seed;
+  rec.source = boundary->describe();
+  const Aabb box = boundary->bounds();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  ParticleSet& ps = rec.particles;
+  const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0.5, 0.5, 0), Vec3(0.5, 0, 0.5), Vec3(0, 0.5, 0.5)};
+  for (std::size_t li = 0; li < layers.size(); ++li) {
+    const Layer& l = layers[li];
+    const double a = 2.0 * std::sqrt(2.0) * l.radius;  // fcc cube edge; nn distance 2R
+    // Inner particles already placed, for the overlap test.
+    double inner_r = 0.0;
+    for (std::size_t k = 0; k < ps.size(); ++k) inner_r = std::max(inner_r, ps.radius[k]);
+    CellGrid grid;
+    if (!ps.empty()) grid.build(ps.position, std::max(l.radius + inner_r, 1e-9));
+    const Vec3 origin = box.min + a * Vec3(u(rng), u(rng), u(rng)) - Vec3::Constant(a);
+    const Vec3 span = box.max - origin;
+    const int nx = static_cast<int>(std::ceil(span.x() / a)) + 1;
+    const int ny = static_cast<int>(std::ceil(span.y() / a)) + 1;
+    const int nz = static_cast<int>(std::ceil(span.z() / a)) + 1;
+    if (static_cast<double>(nx) * ny * nz * 4 > 4.0 * static_cast<double>(max_particles) + 1e6)
+      throw LimitExceeded("lattice fill: layer '" + l.name + "' would need more than " +
+                          std::to_string(max_particles) + " particles");
+    const double mass = l.particleMass();
+    for (int ix = 0; ix < nx; ++ix)
+      for (int iy = 0; iy < ny; ++iy)
+        for (int iz = 0; iz < nz; ++iz)
+          for (const Vec3& b : basis) {
+            const Vec3 p = origin + a * (Vec3(ix, iy, iz) + b);
+            if ((p.array() < box.min.array() - l.radius).any() ||
+                (p.array() > box.max.array() + l.radius).any())
+              continue;
+            const double depth = -boundary->signedDistance(p);
+            if (depth < l.band_min || depth >= l.band_max) continue;
+            if (!ps.empty() && grid.size() > 0 && grid.anyWithin(p, 0.9 * (l.radius + inner_r)))
+              continue;
+            if (ps.size() >= max_particles)
+              throw LimitExceeded("lattice fill: more than " + std::to_string(max_particles) +
+                                  " particles");
+            ps.add(p, l.radius, mass, 0, static_cast<std::int32_t>(li),
+                   static_cast<std::int32_t>(li),
+                   li + 1 == layers.size() ? kFlagBoundary : kFlagNone);
+          }
+  }
+  if (ps.empty()) throw InvalidArgument("lattice fill: no particle fits in " + rec.source);
+  rec.surface = boundary->toMesh(std::max(layers.back().radius, 1e-4));
+  // Quality summary (coverage is not measured for a lattice).
+  QualityReport& q = rec.report;
+  q.particles = ps.size();
+  q.enclosed_volume = boundary->volume();
+  for (std::size_t li = 0; li < layers.size(); ++li) {
+    LayerReport lr;
+    lr.name = layers[li].name;
+    lr.radius = layers[li].radius;
+    for (std::size_t k = 0; k < ps.size(); ++k)
+      if (ps.layer[k] == static_cast<std::int32_t>(li)) ++lr.count;
+    lr.particle_volume = lr.count * 4.0 / 3.0 * kPi * std::pow(lr.radius, 3);
+    q.particle_volume += lr.particle_volume;
+    q.layers.push_back(lr);
+  }
+  q.filled_fraction = q.enclosed_volume > 0 ? q.particle_volume / q.enclosed_volume : 0.0;
+  q.precision_met = true;
+  return rec;
+}
+
+OrganReconstruction buildOrganModel(const OrganConfig& organ, int threads,
+                                    const ReconstructionCallback& progress) {
+  if (!organ.model_file.empty()) return loadModel(organ.model_file);
+  BoundaryPtr boundary = makeOrganBoundary(organ);
+  std::vector<Layer> layers = organLayers(organ, *boundary);
+  OrganReconstruction rec;
+  if (organ.fill == "lattice") {
+    rec = latticeFill(boundary, layers, organ.seed);
+  } else {
+    ReconstructionOptions o;
+    o.layers = layers;
+    o.seed = organ.seed;
+    o.threads = threads;
+    if (organ.precision > 0.0) o.precision = organ.precision;
+    rec = reconstruct(boundary, o, progress);
+  }
+  rec.units = organ.mesh_file.empty() ? "m" : lengthUnitName(unitOf(organ.mesh_units));
+  return rec;
+}
+
+}  // namespace core
+}  // namespace particle_organ_model

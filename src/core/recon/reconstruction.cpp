@@ -1,0 +1,1214 @@
+// Reconstruction of a volume object by layered particles (Jaillet, Shariat, Vandorpe, section 2).
+// See reconstruction.hpp for the algorithm, and docs/recon.md for the choices and figures.
+#include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/core/common/format.hpp"
+
+#include "particle_organ_model/core/engine/lennard_jones.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
+#include "particle_organ_model/core/recon/plausibility.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <functional>
+#include <iomanip>
+#include <limits>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+namespace particle_organ_model {
+namespace core {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Cells per longest box side of the coarse signed-distance grid (deepest point, cheap bounds).
+constexpr int kDepthGridResolution = 24;
+
+// ------------------------------------------------------------------------------------------
+// Random numbers: a counter-based generator so that a candidate's numbers depend only on
+// (seed, layer, round, particle), not on the order of evaluation.
+
+inline std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+class Rng {
+ public:
+  Rng(std::uint64_t a, std::uint64_t b, std::uint64_t c, std::uint64_t d)
+      : s_(splitmix64(splitmix64(splitmix64(splitmix64(a) ^ b) ^ c) ^ d)) {}
+  std::uint64_t next() {
+    s_ += 0x9e3779b97f4a7c15ULL;
+    return splitmix64(s_);
+  }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  /// Uniform direction on the unit sphere (rejection from the cube).
+  Vec3 direction() {
+    for (;;) {
+      const Vec3 v(2.0 * uniform() - 1.0, 2.0 * uniform() - 1.0, 2.0 * uniform() - 1.0);
+      const double n2 = v.squaredNorm();
+      if (n2 > 1e-6 && n2 <= 1.0) return v / std::sqrt(n2);
+    }
+  }
+
+ private:
+  std::uint64_t s_;
+};
+
+/// Calls f(begin, end, t) on the pool's fixed chunks of [0, count) (serial for small counts).
+template <class F>
+void parallelFor(ThreadPool* pool, std::size_t count, F&& f) {
+  const int nt = pool ? pool->threads() : 1;
+  if (nt == 1 || count < 256) {
+    f(std::size_t(0), count, 0);
+    return;
+  }
+  pool->run([&](int t) {
+    std::size_t b, e;
+    ThreadPool::chunk(count, nt, t, &b, &e);
+    f(b, e, t);
+  });
+}
+
+// ------------------------------------------------------------------------------------------
+// A dense uniform grid of linked cells over a box; points outside are clamped to the border
+// cells (queries are clamped the same way, so results stay exact). `next` is shared by all
+// grids of a particle set (a particle lives in exactly one grid: its layer's).
+
+class LinkedCells {
+ public:
+  void init(const Aabb& box, double cell) {
+    const Vec3 size = box.size();
+    cell_ = cell;
+    for (;;) {
+      nx_ = std::max(1, static_cast<int>(std::ceil(size.x() / cell_)));
+      ny_ = std::max(1, static_cast<int>(std::ceil(size.y() / cell_)));
+      nz_ = std::max(1, static_cast<int>(std::ceil(size.z() / cell_)));
+      if (static_cast<double>(nx_) * ny_ * nz_ <= (1 << 25)) break;
+      cell_ *= 1.26;
+    }
+    inv_ = 1.0 / cell_;
+    origin_ = box.min;
+    head_.assign(static_cast<std::size_t>(nx_) * ny_ * nz_, -1);
+  }
+  void clear() { std::fill(head_.begin(), head_.end(), -1); }
+  void insert(std::int32_t i, const Vec3& p, std::vector<std::int32_t>* next) {
+    const std::size_t c = index(coord(p.x(), 0), coord(p.y(), 1), coord(p.z(), 2));
+    (*next)[i] = head_[c];
+    head_[c] = i;
+  }
+  /// Calls f(j) for every particle j in the cells within `radius` of q; stops and returns true
+  /// as soon as f returns true.
+  template <class F>
+  bool visit(const Vec3& q, double radius, const std::vector<std::int32_t>& next, F&& f) const {
+    const int x0 = coord(q.x() - radius, 0), x1 = coord(q.x() + radius, 0);
+    const int y0 = coord(q.y() - radius, 1), y1 = coord(q.y() + radius, 1);
+    const int z0 = coord(q.z() - radius, 2), z1 = coord(q.z() + radius, 2);
+    for (int z = z0; z <= z1; ++z) {
+      for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) {
+          for (std::int32_t j = head_[index(x, y, z)]; j >= 0; j = next[j]) {
+            if (f(j)) return true;
+          }
+        }
+      }
+    }
+    return false;
+  }
+  double cell() const { return cell_; }
+
+ private:
+  int coord(double v, int axis) const {
+    const int n = axis == 0 ? nx_ : (axis == 1 ? ny_ : nz_);
+    const double t = (v - origin_[axis]) * inv_;
+    if (!(t >= 0.0)) return 0;  // also NaN
+    const int c = static_cast<int>(t);
+    return c >= n ? n - 1 : c;
+  }
+  std::size_t index(int x, int y, int z) const {
+    return (static_cast<std::size_t>(z) * ny_ + y) * nx_ + x;
+  }
+  Vec3 origin_ = Vec3::Zero();
+  double cell_ = 1.0, inv_ = 1.0;
+  int nx_ = 1, ny_ = 1, nz_ = 1;
+  std::vector<std::int32_t> head_;
+};
+
+/// One grid per layer over the same box.
+class LayerIndex {
+ public:
+  void init(const Aabb& box, const std::vector<double>& cell_per_layer) {
+    grids_.resize(cell_per_layer.size());
+    for (std::size_t l = 0; l < grids_.size(); ++l) grids_[l].init(box, cell_per_layer[l]);
+  }
+  void rebuild(const ParticleSet& ps) {
+    for (auto& g : grids_) g.clear();
+    next_.assign(ps.size(), -1);
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      grids_[ps.layer[i]].insert(static_cast<std::int32_t>(i), ps.position[i], &next_);
+    }
+  }
+  void add(std::int32_t i, const Vec3& p, int layer) {
+    if (static_cast<std::size_t>(i) >= next_.size()) next_.resize(i + 1, -1);
+    grids_[layer].insert(i, p, &next_);
+  }
+  const LinkedCells& grid(int layer) const { return grids_[layer]; }
+  const std::vector<std::int32_t>& next() const { return next_; }
+  std::size_t layers() const { return grids_.size(); }
+
+ private:
+  std::vector<LinkedCells> grids_;
+  std::vector<std::int32_t> next_;
+};
+
+// ------------------------------------------------------------------------------------------
+// Coarse signed-distance samples over the box, for the deepest point and for cheap Lipschitz
+// bounds: |sd(x) - sd(node)| <= |x - node| (signed distances are 1-Lipschitz).
+
+class DepthGrid {
+ public:
+  void build(const Boundary& b, int resolution, ThreadPool* pool) {
+    const Aabb box = b.bounds();
+    const Vec3 size = box.size();
+    h_ = std::max(size.maxCoeff() / resolution, 1e-9);
+    origin_ = box.min - Vec3::Constant(h_);
+    nx_ = static_cast<int>(std::ceil(size.x() / h_)) + 3;
+    ny_ = static_cast<int>(std::ceil(size.y() / h_)) + 3;
+    nz_ = static_cast<int>(std::ceil(size.z() / h_)) + 3;
+    sd_.assign(static_cast<std::size_t>(nx_) * ny_ * nz_, 0.0);
+    auto work = [&](std::size_t begin, std::size_t end, int) {
+      for (std::size_t k = begin; k < end; ++k) sd_[k] = b.signedDistance(node(k));
+    };
+    parallelFor(pool, sd_.size(), work);
+  }
+  Vec3 node(std::size_t k) const {
+    const int x = static_cast<int>(k % nx_);
+    const int y = static_cast<int>((k / nx_) % ny_);
+    const int z = static_cast<int>(k / (static_cast<std::size_t>(nx_) * ny_));
+    return origin_ + h_ * Vec3(x, y, z);
+  }
+  std::size_t size() const { return sd_.size(); }
+  double value(std::size_t k) const { return sd_[k]; }
+  /// Bounds on the depth -sd(x): [lower, upper].
+  void depthBounds(const Vec3& x, double* lower, double* upper) const {
+    const Vec3 t = (x - origin_) / h_;
+    const int ix = std::clamp(static_cast<int>(std::lround(t.x())), 0, nx_ - 1);
+    const int iy = std::clamp(static_cast<int>(std::lround(t.y())), 0, ny_ - 1);
+    const int iz = std::clamp(static_cast<int>(std::lround(t.z())), 0, nz_ - 1);
+    const double d = -sd_[(static_cast<std::size_t>(iz) * ny_ + iy) * nx_ + ix];
+    const double delta = (x - (origin_ + h_ * Vec3(ix, iy, iz))).norm() * 1.01 + 1e-12;
+    *lower = d - delta;
+    *upper = d + delta;
+  }
+  double spacing() const { return h_; }
+
+ private:
+  Vec3 origin_ = Vec3::Zero();
+  double h_ = 1.0;
+  int nx_ = 1, ny_ = 1, nz_ = 1;
+  std::vector<double> sd_;
+};
+
+/// Deepest point from a depth grid, refined by a pattern search on the exact distance.
+double refineDeepest(const Boundary& b, const DepthGrid& g, Vec3* where) {
+  std::size_t best = 0;
+  for (std::size_t k = 1; k < g.size(); ++k) {
+    if (g.value(k) < g.value(best)) best = k;
+  }
+  Vec3 p = g.node(best);
+  double d = -g.value(best);
+  double step = 0.5 * g.spacing();
+  while (step > 1e-4 * g.spacing()) {
+    bool moved = false;
+    for (int axis = 0; axis < 3; ++axis) {
+      for (double s : {-1.0, 1.0}) {
+        Vec3 q = p;
+        q[axis] += s * step;
+        const double dq = -b.signedDistance(q);
+        if (dq > d) {
+          d = dq;
+          p = q;
+          moved = true;
+        }
+      }
+    }
+    if (!moved) step *= 0.5;
+  }
+  *where = p;
+  return d;
+}
+
+/// The interaction between a particle of layer a and one of layer b: the engine's generalized
+/// LJ law (shift_force cutoff) with the mixing rule of layerPairParams(), plus a soft core
+/// during the fill (below rcap the force magnitude stays F(rcap)).
+struct PairParams {
+  LjPairKernel kernel;
+  double r0 = 0.0;
+  double rc2 = 0.0;    // cutoff squared
+  double k = 0.0;      // stiffness E''(r0) [N/m]
+  double rcap2 = 0.0;  // soft-core radius squared
+  double fcap = 0.0;   // F(rcap) [N]
+  /// F(r)/r [N/m] (f_i = f_over_r (p_i - p_j)); 0 beyond the cutoff.
+  double forceOverR(double r2) const {
+    if (r2 >= rc2 || r2 <= 0.0) return 0.0;
+    const double r = std::sqrt(r2);
+    if (r2 <= rcap2) return fcap / r;
+    double en, f;
+    kernel.evaluate(r, r0, &en, &f);
+    return f;
+  }
+};
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------
+// Options
+
+void ReconstructionOptions::validate() const {
+  auto positive = [](double v, const char* key) {
+    if (!std::isfinite(v) || v <= 0.0) {
+      throw ConfigError(std::string(key) + ": must be finite and > 0 (got " + formatNumber(v) + ")");
+    }
+  };
+  auto range = [](double v, double lo, double hi, const char* key) {
+    if (!std::isfinite(v) || v < lo || v > hi) {
+      throw ConfigError(std::string(key) + ": must be in [" + formatNumber(lo) + ", " + formatNumber(hi) +
+                        "] (got " + formatNumber(v) + ")");
+    }
+  };
+  positive(precision, "precision");
+  if (!std::isfinite(coverage_tolerance) || coverage_tolerance < 0.0) {
+    throw ConfigError("coverage_tolerance: must be finite and >= 0 (got " +
+                      formatNumber(coverage_tolerance) + ")");
+  }
+  if (threads < 1 || threads > 256) throw ConfigError("threads: must be in [1, 256]");
+  if (max_particles < 1) throw ConfigError("max_particles: must be >= 1");
+  if (max_particles > 50000000) throw ConfigError("max_particles: must be <= 50000000");
+  if (max_steps < 1) throw ConfigError("max_steps: must be >= 1");
+  if (candidate_attempts < 1 || candidate_attempts > 1000) {
+    throw ConfigError("candidate_attempts: must be in [1, 1000]");
+  }
+  range(candidate_shell, 0.0, 1.0, "candidate_shell");
+  range(overlap_tolerance, 0.0, 0.5, "overlap_tolerance");
+  positive(motionless_speed, "motionless_speed");
+  range(seed_grid_ratio, 0.25, 4.0, "seed_grid_ratio");
+  range(dt_safety, 1e-4, 0.5, "dt_safety");
+  range(damping_ratio, 0.0, 100.0, "damping_ratio");
+  range(cutoff_ratio, 1.0, 3.0, "cutoff_ratio");
+  range(force_cap_ratio, 0.5, 0.99, "force_cap_ratio");
+  range(restitution, 0.0, 1.0, "restitution");
+  range(friction, 0.0, 100.0, "friction");
+  if (steps_per_round < 1 || steps_per_round > 1000) {
+    throw ConfigError("steps_per_round: must be in [1, 1000]");
+  }
+  positive(equilibrium_speed, "equilibrium_speed");
+  range(sleep_threshold, 0.0, 0.1, "sleep_threshold");
+  if (sleep_threshold >= equilibrium_speed) {
+    throw ConfigError("sleep_threshold: must be below equilibrium_speed");
+  }
+  if (equilibrium_steps < 1) throw ConfigError("equilibrium_steps: must be >= 1");
+  if (max_relax_steps < 0) throw ConfigError("max_relax_steps: must be >= 0");
+  if (coverage_samples > 10000000) throw ConfigError("coverage_samples: must be <= 10000000");
+  if (refinement_passes < 0 || refinement_passes > 100) {
+    throw ConfigError("refinement_passes: must be in [0, 100]");
+  }
+  range(refine_overlap_tolerance, 0.0, 0.5, "refine_overlap_tolerance");
+  range(refine_threshold, 0.1, 1.0, "refine_threshold");
+  if (!layers.empty()) validateLayers(layers);
+}
+
+// ------------------------------------------------------------------------------------------
+// Report
+
+std::string QualityReport::toText() const {
+  std::ostringstream s;
+  s << std::setprecision(4);
+  s << "particles: " << particles << "\n";
+  for (const auto& l : layers) {
+    s << "  layer " << l.name << ": " << l.count << " particles, radius " << l.radius * 1e3
+      << " mm\n";
+  }
+  s << "enclosed volume: " << enclosed_volume * 1e6 << " cm^3, particle volume "
+    << particle_volume * 1e6 << " cm^3, filled fraction " << filled_fraction << "\n";
+  s << "boundary coverage (" << coverage_samples << " samples): max " << coverage_max * 1e3
+    << " mm, p95 " << coverage_p95 * 1e3 << " mm, mean " << coverage_mean * 1e3
+    << " mm, tolerance " << coverage_tolerance * 1e3 << " mm"
+    << (precision_met ? " (met)" : " (NOT met)") << "\n";
+  s << "smallest pair distance / r0: " << min_pair_ratio << "\n";
+  s << "outside: " << outside << ", protruding: " << protruding << " (projected " << projected
+    << ", discarded " << discarded << ")\n";
+  s << "deepest inner point: " << max_depth * 1e3 << " mm\n";
+  s << "iterations: " << iterations << ", candidates: " << candidates << " (accepted "
+    << accepted << "), refinement passes: " << refinement_passes << "\n";
+  s << "seconds: " << seconds << " (" << threads << " thread" << (threads > 1 ? "s" : "")
+    << ")\n";
+  return s.str();
+}
+
+// ------------------------------------------------------------------------------------------
+
+double deepestPoint(const Boundary& boundary, Vec3* where, int resolution) {
+  if (resolution < 2) throw InvalidArgument("deepestPoint: resolution must be >= 2");
+  DepthGrid g;
+  g.build(boundary, resolution, nullptr);
+  Vec3 p;
+  const double d = refineDeepest(boundary, g, &p);
+  if (where) *where = p;
+  return d;
+}
+
+namespace {
+
+std::vector<Layer> layersForDepth(const ReconstructionOptions& options, double depth) {
+  if (!(depth > 0.0)) {
+    throw InvalidArgument("boundary: no inner point found (the deepest point is " + formatNumber(depth) +
+                          " m inside); is the surface closed and oriented outwards?");
+  }
+  std::vector<Layer> layers = options.layers;
+  if (layers.empty()) {
+    if (options.precision > depth) {
+      throw InvalidArgument("precision: " + formatNumber(options.precision) +
+                            " m is larger than the organ (its deepest inner point is " +
+                            formatNumber(depth) + " m from the boundary)");
+    }
+    layers = defaultLayers(options.precision, depth);
+  }
+  validateLayers(layers);
+  if (layers.back().band_min > depth) {
+    throw InvalidArgument("layers: the outermost layer's band_min " +
+                          formatNumber(layers.back().band_min) + " m is deeper than the organ (" +
+                          formatNumber(depth) + " m): no particle fits");
+  }
+  return layers;
+}
+
+}  // namespace
+
+std::vector<Layer> resolveLayers(const Boundary& boundary, const ReconstructionOptions& options) {
+  options.validate();
+  DepthGrid g;
+  g.build(boundary, kDepthGridResolution, nullptr);
+  Vec3 p;
+  return layersForDepth(options, refineDeepest(boundary, g, &p));
+}
+
+// ------------------------------------------------------------------------------------------
+// The filler
+
+namespace {
+
+class Filler {
+ public:
+  Filler(const Boundary& b, const ReconstructionOptions& o, std::vector<Layer> layers,
+         const ReconstructionCallback& cb, ThreadPool* pool, const DepthGrid* depth_grid,
+         const Vec3& deepest, double max_depth)
+      : b_(b),
+        o_(o),
+        layers_(std::move(layers)),
+        cb_(cb),
+        pool_(pool),
+        dg_(*depth_grid),
+        deepest_(deepest),
+        max_depth_(max_depth) {
+    const int nl = static_cast<int>(layers_.size());
+    nl_ = nl;
+    pairs_.resize(nl * nl);
+    double dt = kInf;
+    r_min_ = kInf;
+    r_max_ = 0.0;
+    for (int a = 0; a < nl; ++a) {
+      r_min_ = std::min(r_min_, layers_[a].radius);
+      r_max_ = std::max(r_max_, layers_[a].radius);
+      for (int c = 0; c < nl; ++c) {
+        const Layer& la = layers_[a];
+        const Layer& lc = layers_[c];
+        PairParams& p = pairs_[a * nl + c];
+        LjPairParams lj = layerPairParams(la, lc);
+        lj.cutoff_factor = std::max(o_.cutoff_ratio, 1.0 + 1e-9);
+        p.kernel = LjPairKernel(lj, LjCutoffMode::kShiftForce);
+        p.r0 = la.radius + lc.radius;
+        const double rc = lj.cutoff_factor * p.r0;
+        p.rc2 = rc * rc;
+        p.k = p.kernel.stiffness(p.r0, p.r0);
+        const double rcap = o_.force_cap_ratio * p.r0;
+        p.rcap2 = rcap * rcap;
+        p.fcap = p.kernel.force(rcap, p.r0);
+        const double mmin = std::min(la.particleMass(), lc.particleMass());
+        dt = std::min(dt, o_.dt_safety * std::sqrt(mmin / p.k));
+      }
+    }
+    dt_ = dt;
+    for (int a = 0; a < nl; ++a) {
+      const Layer& l = layers_[a];
+      const double m = l.particleMass();
+      const double k = pairs_[a * nl + a].k;
+      mass_.push_back(m);
+      drag_.push_back(o_.damping_ratio * 2.0 * std::sqrt(k * m));
+      speed_scale_.push_back(std::sqrt(m / k) / l.radius);  // |v| * T / R
+      accel_scale_.push_back((m / k) / (m * l.radius));    // |f| / m * T^2 / R
+      lo_.push_back(l.band_min);
+      hi_.push_back(l.band_max);
+    }
+    margin_ = 0.3 * r_min_;
+    Aabb box = b_.bounds();
+    const Vec3 pad = Vec3::Constant(2.0 * r_max_);
+    box.min -= pad;
+    box.max += pad;
+    std::vector<double> cells;
+    for (int a = 0; a < nl; ++a) {
+      cells.push_back(2.0 * layers_[a].radius * o_.cutoff_ratio + margin_);
+    }
+    index_.init(box, cells);
+    box_ = box;
+    tolerance_ = o_.coverage_tolerance > 0.0 ? o_.coverage_tolerance : layers_.back().radius;
+    start_ = std::chrono::steady_clock::now();
+  }
+
+  void run() {
+    for (int l = 0; l + 1 < nl_; ++l) fillLayer(l);
+    // The outermost layer: first the particles on the boundary (the skin proper), then the
+    // precision criterion on them, then the rest of its band.
+    if (o_.snap_skin) {
+      surface_only_ = true;
+      fillLayer(nl_ - 1);
+      surface_only_ = false;
+      refine();
+      fillLayer(nl_ - 1);
+    } else {
+      fillLayer(nl_ - 1);
+      refine();
+    }
+    report_.iterations = steps_;
+    report_.candidates = candidates_;
+    report_.accepted = accepted_;
+    if (std::getenv("POM_RECON_DEBUG")) {
+      std::fprintf(stderr, "steps %zu rebuilds %zu rounds %llu dt %g mean active %g\n", steps_,
+                   rebuilds_, static_cast<unsigned long long>(round_), dt_,
+                   steps_ ? double(active_sum_) / steps_ : 0.0);
+    }
+  }
+
+  ParticleSet& particles() { return ps_; }
+  QualityReport& report() { return report_; }
+  double tolerance() const { return tolerance_; }
+  bool stopped() const { return steps_ >= o_.max_steps; }
+
+ private:
+  // ---- particles
+
+  std::int32_t addParticle(const Vec3& p, int layer, double depth) {
+    if (ps_.size() >= o_.max_particles) {
+      throw LimitExceeded("reconstruction: more than max_particles = " +
+                          std::to_string(o_.max_particles) + " particles (layer '" +
+                          layers_[layer].name + "'); raise the precision or max_particles");
+    }
+    const std::int32_t k = ps_.add(p, layers_[layer].radius, mass_[layer], 0, layer, 0, 0);
+    wc_pos_.push_back(p);
+    wc_depth_.push_back(depth);
+    wc_n_.push_back(Vec3::Zero());
+    ref_pos_.push_back(p);
+    speed_.push_back(0.0);
+    awake_.push_back(1);
+    waits_.push_back(0);
+    index_.add(k, p, layer);
+    // Verlet list of the new particle, and the new particle in its neighbours' lists. The
+    // margin 1.5 x is what keeps the lists exact until the next rebuild (see rebuildLists).
+    nbr_.emplace_back();
+    const double extra = 1.5 * margin_;
+    for (int c = 0; c < nl_; ++c) {
+      const double reach = std::sqrt(pairs_[layer * nl_ + c].rc2) + extra;
+      const double reach2 = reach * reach;
+      index_.grid(c).visit(p, reach, index_.next(), [&](std::int32_t j) {
+        if (j != k && (ps_.position[j] - p).squaredNorm() < reach2) {
+          nbr_[k].push_back(j);
+          nbr_[j].push_back(k);
+        }
+        return false;
+      });
+    }
+    ++accepted_;
+    return k;
+  }
+
+  /// True when a particle of `layer` at q overlaps no particle by more than `tol` r0.
+  bool isFree(const Vec3& q, int layer, double tol) const {
+    for (int c = 0; c < nl_; ++c) {
+      const double rad = (1.0 - tol) * pairs_[layer * nl_ + c].r0;
+      const double rad2 = rad * rad;
+      const bool hit = index_.grid(c).visit(q, rad, index_.next(), [&](std::int32_t j) {
+        return (ps_.position[j] - q).squaredNorm() < rad2;
+      });
+      if (hit) return false;
+    }
+    return true;
+  }
+
+  /// Moves q onto the layer's outer wall (depth band_min) along the boundary normal; writes
+  /// the exact depth there. False when the projection does not land in the band.
+  bool snapToWall(Vec3* q, int layer, double* depth) const {
+    Vec3 c, nout;
+    b_.closestPoint(*q, &c, &nout);
+    *q = c - nout * (lo_[layer] * (1.0 + 1e-6));
+    *depth = -b_.signedDistance(*q);
+    return inBand(*depth, layer);
+  }
+
+  bool inBand(double depth, int layer) const { return depth >= lo_[layer] && depth < hi_[layer]; }
+
+  // ---- neighbour lists
+
+  void rebuildLists() {
+    index_.rebuild(ps_);
+    const std::size_t n = ps_.size();
+    nbr_.assign(n, {});
+    auto work = [&](std::size_t begin, std::size_t end, int) {
+      for (std::size_t i = begin; i < end; ++i) {
+        const int a = ps_.layer[i];
+        const Vec3& p = ps_.position[i];
+        for (int c = 0; c < nl_; ++c) {
+          const double reach = std::sqrt(pairs_[a * nl_ + c].rc2) + margin_;
+          const double reach2 = reach * reach;
+          index_.grid(c).visit(p, reach, index_.next(), [&](std::int32_t j) {
+            if (static_cast<std::size_t>(j) != i && (ps_.position[j] - p).squaredNorm() < reach2) {
+              nbr_[i].push_back(j);
+            }
+            return false;
+          });
+        }
+      }
+    };
+    parallelFor(pool_, n, work);
+    for (std::size_t i = 0; i < n; ++i) ref_pos_[i] = ps_.position[i];
+    ++rebuilds_;
+  }
+
+  // ---- walls: the layer's band [lo, hi) of depths, the outer one being the boundary itself
+  // for the outermost layer (lo = R). Depth is -signedDistance, cached per particle and
+  // extrapolated linearly along the inward normal while the particle moves less than 0.2 R.
+
+  /// Returns true when particle i is within its band's walls' reach; writes the depth
+  /// estimate and the inward normal.
+  bool wallDepth(std::size_t i, double* depth, Vec3* n_in) {
+    const int a = ps_.layer[i];
+    const double r = layers_[a].radius;
+    const Vec3& p = ps_.position[i];
+    const double delta = (p - wc_pos_[i]).norm();
+    if (delta <= 0.2 * r) {
+      const double lower = wc_depth_[i] - delta, upper = wc_depth_[i] + delta;
+      if (lower > lo_[a] && upper < hi_[a]) return false;
+      if (wc_n_[i].squaredNorm() > 0.5) {
+        *depth = wc_depth_[i] + wc_n_[i].dot(p - wc_pos_[i]);
+        *n_in = wc_n_[i];
+        return true;
+      }
+    }
+    Vec3 c, nout;
+    b_.closestPoint(p, &c, &nout);
+    const double d = -b_.signedDistance(p);
+    wc_pos_[i] = p;
+    wc_depth_[i] = d;
+    wc_n_[i] = -nout;
+    *depth = d;
+    *n_in = -nout;
+    return true;
+  }
+
+  // ---- dynamics
+
+  /// One semi-implicit Euler step with implicit drag and boundary contact (MODEL.md).
+  /// Returns the largest speed [R/T].
+  double step() {
+    const std::size_t n = ps_.size();
+    const int nt = pool_->threads();
+    std::vector<double> max_speed(nt, 0.0), max_disp(nt, 0.0);
+    std::vector<char> bad(nt, 0);
+    // Active set: the awake particles and their neighbours, ascending. A sleeping particle
+    // whose neighbours all sleep keeps its position (nothing around it changed).
+    mark_.assign(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!awake_[i]) continue;
+      mark_[i] = 1;
+      for (std::int32_t j : nbr_[i]) mark_[j] = 1;
+    }
+    act_.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (mark_[i]) act_.push_back(static_cast<std::int32_t>(i));
+    }
+    const std::size_t na = act_.size();
+    active_sum_ += na;
+    // Forces, each particle summing its own list (deterministic order, no shared writes).
+    parallelFor(pool_, na, [&](std::size_t begin, std::size_t end, int) {
+      for (std::size_t k = begin; k < end; ++k) {
+        const std::size_t i = act_[k];
+        const int a = ps_.layer[i];
+        const Vec3 pi = ps_.position[i];
+        Vec3 f = Vec3::Zero();
+        const PairParams* row = &pairs_[a * nl_];
+        for (std::int32_t j : nbr_[i]) {
+          const Vec3 d = pi - ps_.position[j];
+          const double fr = row[ps_.layer[j]].forceOverR(d.squaredNorm());
+          if (fr != 0.0) f += fr * d;
+        }
+        ps_.force[i] = f;
+      }
+    });
+    const double dt = dt_;
+    parallelFor(pool_, na, [&](std::size_t begin, std::size_t end, int t) {
+      double vmax = 0.0, dmax = 0.0;
+      for (std::size_t k = begin; k < end; ++k) {
+        const std::size_t i = act_[k];
+        const int a = ps_.layer[i];
+        Vec3& v = ps_.velocity[i];
+        Vec3 f = ps_.force[i];
+        const double m = mass_[a];
+        double depth = 0.0;
+        Vec3 n;
+        const bool near = wallDepth(i, &depth, &n);
+        const bool out_contact = near && depth <= lo_[a];
+        const bool in_contact = near && depth >= hi_[a];
+        if (out_contact || in_contact) {
+          const Vec3 nn = out_contact ? n : Vec3(-n);  // towards the allowed side
+          const double fn = f.dot(nn);
+          if (fn < 0.0) {
+            const Vec3 vt = v - v.dot(nn) * nn;
+            f -= fn * nn;                               // contact force: slide along the wall
+            f += -o_.friction * (-fn) * vt;             // Coulomb-like friction
+          }
+        }
+        v = (v + dt / m * f) / (1.0 + dt * drag_[a] / m);
+        if (out_contact || in_contact) {
+          const Vec3 nn = out_contact ? n : Vec3(-n);
+          const double vn = v.dot(nn);
+          if (vn < 0.0) v = v - vn * nn - o_.restitution * vn * nn;  // v_t - r v_n
+        }
+        const double s = v.norm() * speed_scale_[a];
+        // Asleep: slower than sleep_threshold R/T and accelerated by less than
+        // sleep_threshold R/T^2; then it stops exactly.
+        if (s < o_.sleep_threshold && f.norm() * accel_scale_[a] < o_.sleep_threshold) {
+          v.setZero();
+          awake_[i] = 0;
+          speed_[i] = 0.0;
+          continue;
+        }
+        awake_[i] = 1;
+        Vec3& p = ps_.position[i];
+        p += dt * v;
+        // Penetration: project back onto the band along the normal.
+        if (near) {
+          const double dnew = depth + n.dot(dt * v);
+          if (dnew < lo_[a]) {
+            p += (lo_[a] - dnew) * n;
+          } else if (dnew > hi_[a]) {
+            p -= (dnew - hi_[a]) * n;
+          }
+        }
+        if (!std::isfinite(p.x() + p.y() + p.z() + v.x() + v.y() + v.z())) bad[t] = 1;
+        speed_[i] = s;
+        vmax = std::max(vmax, s);
+        dmax = std::max(dmax, (p - ref_pos_[i]).squaredNorm());
+      }
+      max_speed[t] = std::max(max_speed[t], vmax);
+      max_disp[t] = std::max(max_disp[t], dmax);
+    });
+    for (int t = 0; t < nt; ++t) {
+      if (bad[t]) {
+        throw NumericalError("reconstruction: NaN/Inf after step " + std::to_string(steps_) +
+                             " (dt " + formatNumber(dt_) + " s); lower dt_safety");
+      }
+    }
+    ++steps_;
+    const double disp = std::sqrt(*std::max_element(max_disp.begin(), max_disp.end()));
+    if (disp > 0.5 * margin_) rebuildLists();
+    residual_ = *std::max_element(max_speed.begin(), max_speed.end());
+    return residual_;
+  }
+
+  /// Steps until equilibrium (max speed below equilibrium_speed for equilibrium_steps steps) or
+  /// max_relax_steps. Returns true at equilibrium.
+  bool relax(int layer, const char* phase) {
+    int calm = 0;
+    for (int s = 0; s < o_.max_relax_steps && steps_ < o_.max_steps; ++s) {
+      const double r = step();
+      calm = r < o_.equilibrium_speed ? calm + 1 : 0;
+      if (calm >= o_.equilibrium_steps) return true;
+      if (s % 50 == 49) notify(layer, phase);
+    }
+    return calm >= o_.equilibrium_steps || ps_.empty();
+  }
+
+  void notify(int layer, const char* phase) {
+    if (!cb_) return;
+    ReconstructionProgress pr;
+    pr.layer = layer;
+    pr.layer_name = layers_[layer].name;
+    pr.phase = phase;
+    pr.particles = ps_.size();
+    pr.residual = residual_;
+    pr.iteration = steps_;
+    pr.fraction = std::min(1.0, (layer + (std::string(phase) == "refine" ? 0.9 : 0.5)) / nl_);
+    cb_(pr);
+  }
+
+  // ---- creation
+
+  /// One creation round for `layer` around the current seeds. Returns the particles created.
+  std::size_t creationRound(int layer) {
+    index_.rebuild(ps_);  // cheap (linked cells); positions moved since the last round
+    const Layer& l = layers_[layer];
+    std::vector<std::int32_t> keep;
+    std::size_t created = 0;
+    const std::size_t count = active_.size();
+    const bool snap = o_.snap_skin && layer == nl_ - 1;
+    for (std::size_t s = 0; s < count; ++s) {
+      const std::int32_t seed = active_[s];
+      if (speed_[seed] > o_.motionless_speed) {  // next to motionless particles only
+        if (++waits_[seed] < 20) keep.push_back(seed);
+        continue;
+      }
+      Rng rng(o_.seed, static_cast<std::uint64_t>(layer), round_, static_cast<std::uint64_t>(seed));
+      const double r0 = ps_.radius[seed] + l.radius;
+      bool any = false;
+      const Vec3 ps = ps_.position[seed];
+      // A skin seed lying on the boundary grows along the boundary's tangent plane first.
+      const bool on_wall = snap && ps_.layer[seed] == layer && wc_n_[seed].squaredNorm() > 0.5 &&
+                           std::abs(wc_depth_[seed] - lo_[layer]) < 0.25 * l.radius;
+      for (int t = 0; t < o_.candidate_attempts; ++t) {
+        Vec3 dir = rng.direction();
+        if (on_wall && (t % 2 == 0)) {
+          const Vec3& n = wc_n_[seed];
+          const Vec3 tangent = dir - dir.dot(n) * n;
+          if (tangent.squaredNorm() > 1e-6) dir = tangent.normalized();
+        }
+        Vec3 q = ps + r0 * (1.0 + o_.candidate_shell * rng.uniform()) * dir;
+        ++candidates_;
+        if (!isFree(q, layer, o_.overlap_tolerance)) continue;
+        double lower, upper;
+        dg_.depthBounds(q, &lower, &upper);
+        if (upper < lo_[layer] || lower >= hi_[layer]) continue;
+        double depth = -b_.signedDistance(q);
+        if (surface_only_ && depth >= lo_[layer] + l.radius) continue;
+        if (snap && depth < lo_[layer] + l.radius && depth > lo_[layer] - 2.0 * l.radius) {
+          if (!snapToWall(&q, layer, &depth)) continue;
+          if ((q - ps).squaredNorm() > 2.25 * r0 * r0) continue;
+          if (!isFree(q, layer, o_.overlap_tolerance)) continue;
+        }
+        if (!inBand(depth, layer)) continue;
+        const std::int32_t k = addParticle(q, layer, depth);
+        keep.push_back(k);
+        any = true;
+        ++created;
+      }
+      if (any) keep.push_back(seed);  // a productive seed tries again next round
+    }
+    // Deterministic order: sorted, unique.
+    std::sort(keep.begin(), keep.end());
+    keep.erase(std::unique(keep.begin(), keep.end()), keep.end());
+    active_.swap(keep);
+    ++round_;
+    return created;
+  }
+
+  /// Scans a grid of spacing seed_grid_ratio * R over the band and inserts a particle in every
+  /// empty spot (new seeds). Returns the count inserted.
+  std::size_t scan(int layer) {
+    index_.rebuild(ps_);
+    const double h = o_.seed_grid_ratio * layers_[layer].radius;
+    const Vec3 lo = box_.min, size = box_.size();
+    const int nx = static_cast<int>(size.x() / h) + 1, ny = static_cast<int>(size.y() / h) + 1,
+              nz = static_cast<int>(size.z() / h) + 1;
+    std::size_t inserted = 0;
+    const bool snap = o_.snap_skin && layer == nl_ - 1;
+    for (int z = 0; z < nz; ++z) {
+      for (int y = 0; y < ny; ++y) {
+        for (int x = 0; x < nx; ++x) {
+          const Vec3 q = lo + h * Vec3(x + 0.5, y + 0.5, z + 0.5);
+          double lower, upper;
+          dg_.depthBounds(q, &lower, &upper);
+          if (upper < lo_[layer] || lower >= hi_[layer]) continue;
+          if (!isFree(q, layer, 0.0)) continue;
+          Vec3 at = q;
+          double depth = -b_.signedDistance(at);
+          if (!inBand(depth, layer)) continue;
+          if (surface_only_ && depth >= lo_[layer] + layers_[layer].radius) continue;
+          if (snap && depth < lo_[layer] + layers_[layer].radius) {
+            if (!snapToWall(&at, layer, &depth) || !isFree(at, layer, 0.0)) continue;
+          }
+          const std::int32_t k = addParticle(at, layer, depth);
+          active_.push_back(k);
+          ++inserted;
+        }
+      }
+    }
+    return inserted;
+  }
+
+  void fillLayer(int layer) {
+    // Seeds: every particle already there (the inner layers' front) ...
+    active_.clear();
+    waits_.assign(ps_.size(), 0);
+    for (std::size_t i = 0; i < ps_.size(); ++i) active_.push_back(static_cast<std::int32_t>(i));
+    // ... and, for the first layer to receive particles, the deepest inner point.
+    if (ps_.empty() && inBand(max_depth_, layer)) {
+      index_.rebuild(ps_);
+      const std::int32_t k = addParticle(deepest_, layer, max_depth_);
+      active_.push_back(k);
+    }
+    int scans = 0;
+    while (steps_ < o_.max_steps) {
+      if (!active_.empty()) {
+        creationRound(layer);
+        for (int s = 0; s < o_.steps_per_round && steps_ < o_.max_steps; ++s) step();
+        notify(layer, "grow");
+        continue;
+      }
+      // The front is exhausted: relax, then look for empty spots the front did not reach.
+      relax(layer, "relax");
+      ++scans;
+      const std::size_t found = scan(layer);
+      notify(layer, "scan");
+      if (found == 0 || scans > 20) break;
+    }
+  }
+
+  // ---- precision criterion
+
+  /// Moves a refinement candidate towards the centre of the hole it is in: a few iterations
+  /// of q += 1/2 sum_j (r0_j - |q - p_j|) u_j over the overlapped neighbours, kept on the
+  /// skin's wall. False when it leaves the band.
+  bool centreInHole(Vec3* q, int layer) const {
+    const double r = layers_[layer].radius;
+    const Vec3 start = *q;
+    for (int it = 0; it < 12; ++it) {
+      Vec3 push = Vec3::Zero();
+      double worst = 0.0;
+      for (int c = 0; c < nl_; ++c) {
+        const double r0 = pairs_[layer * nl_ + c].r0;
+        index_.grid(c).visit(*q, r0, index_.next(), [&](std::int32_t j) {
+          const Vec3 d = *q - ps_.position[j];
+          const double dist = d.norm();
+          if (dist < r0 && dist > 1e-12) {
+            push += (r0 - dist) / dist * d;
+            worst = std::max(worst, 1.0 - dist / r0);
+          }
+          return false;
+        });
+      }
+      if (worst <= 0.25 * o_.refine_overlap_tolerance) break;
+      const double len = push.norm();
+      *q += (len > 0.5 * r ? 0.5 * r / len : 0.5) * push;
+      if ((*q - start).norm() > 1.5 * r) return false;  // drifted away from the gap
+      double depth = 0.0;
+      if (o_.snap_skin && !snapToWall(q, layer, &depth)) return false;
+    }
+    return true;
+  }
+
+  /// True when some particle of `layer` has its surface within `gap` of q.
+  bool covered(const Vec3& q, int layer, double gap) const {
+    const double reach = gap + layers_[layer].radius;
+    const double reach2 = reach * reach;
+    return index_.grid(layer).visit(q, reach, index_.next(), [&](std::int32_t j) {
+      return (ps_.position[j] - q).squaredNorm() <= reach2;
+    });
+  }
+
+  void refine() {
+    const int skin = nl_ - 1;
+    std::size_t count = o_.coverage_samples;
+    const double rs = layers_[skin].radius;
+    if (count == 0) {
+      count = static_cast<std::size_t>(8.0 * b_.area() / (kPi * rs * rs));
+      count = std::clamp<std::size_t>(count, 2000, 200000);
+    }
+    // Twice the report's density, and a threshold below the tolerance, so that the points
+    // between the samples are covered too (the gap is 1-Lipschitz along the surface).
+    samples_ = b_.sampleSurface(2 * count, o_.seed ^ 0x5eedc0feULL);
+    const double threshold = o_.refine_threshold * tolerance_;
+    const Layer& l = layers_[skin];
+    for (int pass = 0; pass < o_.refinement_passes && steps_ < o_.max_steps; ++pass) {
+      index_.rebuild(ps_);
+      std::vector<std::size_t> uncovered;
+      for (std::size_t s = 0; s < samples_.size(); ++s) {
+        if (!covered(samples_[s], skin, threshold)) uncovered.push_back(s);
+      }
+      report_.refinement_passes = pass;
+      if (uncovered.empty()) return;
+      std::size_t added = 0;
+      for (std::size_t s : uncovered) {
+        const Vec3& q = samples_[s];
+        if (covered(q, skin, threshold)) continue;  // covered meanwhile
+        Vec3 c, nout;
+        b_.closestPoint(q, &c, &nout);
+        Vec3 cand = c - nout * (l.band_min * (1.0 + 1e-6));
+        ++candidates_;
+        const bool centred = centreInHole(&cand, skin);
+        if (!centred) continue;
+        if (!isFree(cand, skin, o_.refine_overlap_tolerance)) continue;
+        const double depth = -b_.signedDistance(cand);
+        if (!inBand(depth, skin)) continue;
+        addParticle(cand, skin, depth);
+        ++added;
+      }
+      report_.refinement_passes = pass + 1;
+      if (std::getenv("POM_RECON_DEBUG")) {
+        std::fprintf(stderr, "refine pass %d: uncovered %zu added %zu particles %zu\n", pass,
+                     uncovered.size(), added, ps_.size());
+      }
+      notify(skin, "refine");
+      if (added == 0) return;
+      relax(skin, "refine");
+    }
+  }
+
+  const Boundary& b_;
+  const ReconstructionOptions& o_;
+  std::vector<Layer> layers_;
+  const ReconstructionCallback& cb_;
+  ThreadPool* pool_;
+  const DepthGrid& dg_;
+  Vec3 deepest_;
+  double max_depth_;
+  int nl_ = 0;
+  std::vector<PairParams> pairs_;
+  std::vector<double> mass_, drag_, speed_scale_, accel_scale_, lo_, hi_;
+  double dt_ = 0.0, r_min_ = 0.0, r_max_ = 0.0, margin_ = 0.0, tolerance_ = 0.0;
+  Aabb box_;
+  ParticleSet ps_;
+  std::vector<Vec3> wc_pos_, wc_n_, ref_pos_;
+  std::vector<double> wc_depth_, speed_;
+  std::vector<std::uint8_t> awake_, mark_;  // sleeping particles are skipped by step()
+  std::vector<std::int32_t> act_;
+  std::vector<std::vector<std::int32_t>> nbr_;
+  LayerIndex index_;
+  std::vector<std::int32_t> active_;
+  std::vector<int> waits_;
+  std::vector<Vec3> samples_;
+  std::size_t active_sum_ = 0;
+  std::size_t steps_ = 0, candidates_ = 0, accepted_ = 0, rebuilds_ = 0;
+  std::uint64_t round_ = 0;
+  double residual_ = 0.0;
+  bool surface_only_ = false;  // creation restricted to the outer wall (skin on the boundary)
+  QualityReport report_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+/// Moves every particle whose centre is not in its layer's band [band_min, band_max) of exact
+/// depths into it along the boundary normal (for the outermost layer band_min = R: the sphere
+/// lies inside); removes those that cannot be (a region thinner than the band). The in-loop
+/// walls use a linearised depth, so the moves are tiny. Returns (moved > 1% R, discarded).
+std::pair<std::size_t, std::size_t> enforceBands(const Boundary& b,
+                                                 const std::vector<Layer>& layers,
+                                                 ParticleSet* ps) {
+  std::size_t projected = 0, discarded = 0;
+  std::vector<bool> keep(ps->size(), true);
+  for (std::size_t i = 0; i < ps->size(); ++i) {
+    const Layer& l = layers[ps->layer[i]];
+    const double lo = l.band_min * (1.0 + 1e-9);
+    const double hi = l.band_max;
+    Vec3& p = ps->position[i];
+    const Vec3 start = p;
+    double d = -b.signedDistance(p);
+    if (d >= lo && d < hi) continue;
+    for (int it = 0; it < 4 && !(d >= lo && d < hi); ++it) {
+      Vec3 c, nout;
+      b.closestPoint(p, &c, &nout);
+      const double target = d < lo ? l.band_min * (1.0 + 1e-6)
+                                   : std::max(l.band_min, hi - 1e-6 * l.radius);
+      p += (d - target) * nout;  // depth d -> target along the inward normal -nout
+      d = -b.signedDistance(p);
+    }
+    ps->velocity[i].setZero();
+    if (!(d >= l.band_min * (1.0 - 1e-6) && d < hi)) {
+      keep[i] = false;
+      ++discarded;
+    } else if ((p - start).norm() > 0.01 * l.radius) {
+      ++projected;
+    }
+  }
+  if (discarded) ps->compact(keep);
+  return {projected, discarded};
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------
+
+QualityReport measureQuality(const ParticleSet& ps, const std::vector<Layer>& layers,
+                             const Boundary& boundary, std::size_t samples, double tolerance,
+                             std::uint64_t seed) {
+  QualityReport q;
+  const int nl = static_cast<int>(layers.size());
+  q.particles = ps.size();
+  q.layers.resize(nl);
+  for (int l = 0; l < nl; ++l) {
+    q.layers[l].name = layers[l].name;
+    q.layers[l].radius = layers[l].radius;
+  }
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const int l = ps.layer[i];
+    if (l < 0 || l >= nl) throw InvalidArgument("measureQuality: particle layer out of range");
+    const double v = 4.0 / 3.0 * kPi * std::pow(ps.radius[i], 3);
+    q.layers[l].count++;
+    q.layers[l].particle_volume += v;
+    q.particle_volume += v;
+  }
+  q.enclosed_volume = boundary.volume();
+  q.filled_fraction = q.enclosed_volume > 0.0 ? q.particle_volume / q.enclosed_volume : 0.0;
+
+  // Spatial index.
+  double rmax = 0.0;
+  for (const Layer& l : layers) rmax = std::max(rmax, l.radius);
+  Aabb box = boundary.bounds();
+  box.min -= Vec3::Constant(2.0 * rmax);
+  box.max += Vec3::Constant(2.0 * rmax);
+  LayerIndex index;
+  std::vector<double> cells;
+  for (const Layer& l : layers) cells.push_back(2.0 * l.radius);
+  index.init(box, cells);
+  index.rebuild(ps);
+
+  // Overlap: smallest |p_i - p_j| / (R_i + R_j) over pairs within 2 r0.
+  q.min_pair_ratio = 2.0;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    for (int c = 0; c < nl; ++c) {
+      const double reach = 2.0 * (ps.radius[i] + layers[c].radius);
+      index.grid(c).visit(ps.position[i], reach, index.next(), [&](std::int32_t j) {
+        if (static_cast<std::size_t>(j) <= i) return false;
+        const double ratio =
+            (ps.position[j] - ps.position[i]).norm() / (ps.radius[i] + ps.radius[j]);
+        q.min_pair_ratio = std::min(q.min_pair_ratio, ratio);
+        return false;
+      });
+    }
+  }
+
+  // Outside / protruding (exact signed distance).
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const double sd = boundary.signedDistance(ps.position[i]);
+    if (sd > 0.0) ++q.outside;
+    if (sd > -0.99 * ps.radius[i]) ++q.protruding;
+  }
+
+  // Coverage by the outermost layer that has particles.
+  int skin = nl - 1;
+  while (skin > 0 && q.layers[skin].count == 0) --skin;
+  const double rs = layers[skin].radius;
+  if (samples == 0) {
+    samples = static_cast<std::size_t>(8.0 * boundary.area() / (kPi * rs * rs));
+    samples = std::clamp<std::size_t>(samples, 2000, 200000);
+  }
+  q.coverage_tolerance = tolerance > 0.0 ? tolerance : rs;
+  const std::vector<Vec3> pts = boundary.sampleSurface(samples, seed);
+  q.coverage_samples = pts.size();
+  std::vector<double> gaps;
+  gaps.reserve(pts.size());
+  std::vector<std::int32_t> skin_ids;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    if (ps.layer[i] == skin) skin_ids.push_back(static_cast<std::int32_t>(i));
+  }
+  for (const Vec3& x : pts) {
+    double best = kInf;
+    // Expanding search; falls back to all skin particles for far points.
+    for (double reach = 4.0 * rs; reach < 64.0 * rs && !std::isfinite(best); reach *= 2.0) {
+      double found = kInf;
+      index.grid(skin).visit(x, reach + rs, index.next(), [&](std::int32_t j) {
+        found = std::min(found, (ps.position[j] - x).norm() - ps.radius[j]);
+        return false;
+      });
+      if (found <= reach) best = found;
+    }
+    if (!std::isfinite(best)) {
+      for (std::int32_t j : skin_ids) {
+        best = std::min(best, (ps.position[j] - x).norm() - ps.radius[j]);
+      }
+    }
+    gaps.push_back(std::isfinite(best) ? std::max(0.0, best) : kInf);
+  }
+  if (!gaps.empty()) {
+    std::vector<double> sorted = gaps;
+    std::sort(sorted.begin(), sorted.end());
+    q.coverage_max = sorted.back();
+    q.coverage_p95 = sorted[static_cast<std::size_t>(0.95 * (sorted.size() - 1))];
+    double sum = 0.0;
+    for (double g : sorted) sum += g;
+    q.coverage_mean = sum / sorted.size();
+  }
+  q.precision_met = q.coverage_max <= q.coverage_tolerance * (1.0 + 1e-9);
+  return q;
+}
+
+OrganReconstruction reconstruct(const BoundaryPtr& boundary, const ReconstructionOptions& options,
+                                const ReconstructionCallback& progress) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!boundary) throw InvalidArgument("reconstruct: no boundary");
+  options.validate();
+  const Boundary& b = *boundary;
+  const Aabb box = b.bounds();
+  if (box.empty() || !box.min.allFinite() || !box.max.allFinite()) {
+    throw InvalidArgument("reconstruct: the boundary has an empty or non-finite bounding box");
+  }
+  // A file read in the wrong units (1000 x too big or too small) is refused before filling.
+  if (options.check_plausible_size) requirePlausibleOrganSize(b, b.describe());
+  ThreadPool pool(options.threads);
+  DepthGrid dg;
+  dg.build(b, kDepthGridResolution, &pool);
+  Vec3 deepest;
+  const double max_depth = refineDeepest(b, dg, &deepest);
+
+  OrganReconstruction rec;
+  rec.layers = layersForDepth(options, max_depth);
+  rec.options = options;
+  rec.options.layers = rec.layers;
+  rec.boundary = boundary;
+  rec.source = b.describe();
+
+  Filler filler(b, rec.options, rec.layers, progress, &pool, &dg, deepest, max_depth);
+  filler.run();
+  rec.particles = std::move(filler.particles());
+  const auto moved = enforceBands(b, rec.layers, &rec.particles);
+  const int skin = static_cast<int>(rec.layers.size()) - 1;
+  for (std::size_t i = 0; i < rec.particles.size(); ++i) {
+    rec.particles.velocity[i].setZero();
+    rec.particles.force[i].setZero();
+    if (rec.particles.layer[i] == skin &&
+        -b.signedDistance(rec.particles.position[i]) < 1.5 * rec.particles.radius[i]) {
+      rec.particles.flags[i] |= kFlagBoundary;
+    }
+  }
+  const QualityReport& fr = filler.report();
+  QualityReport q = measureQuality(rec.particles, rec.layers, b, rec.options.coverage_samples,
+                                   filler.tolerance(), rec.options.seed);
+  q.projected = moved.first;
+  q.discarded = moved.second;
+  q.iterations = fr.iterations;
+  q.candidates = fr.candidates;
+  q.accepted = fr.accepted;
+  q.refinement_passes = fr.refinement_passes;
+  q.max_depth = max_depth;
+  q.threads = options.threads;
+  rec.surface = b.toMesh(std::max(rec.layers.back().radius, box.size().maxCoeff() / 200.0));
+  q.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  rec.report = q;
+  if (progress) {
+    ReconstructionProgress pr;
+    pr.layer = skin;
+    pr.layer_name = rec.layers.back().name;
+    pr.phase = "finish";
+    pr.particles = rec.particles.size();
+    pr.iteration = q.iterations;
+    pr.fraction = 1.0;
+    progress(pr);
+  }
+  return rec;
+}
+
+}  // namespace core
+}  // namespace particle_organ_model

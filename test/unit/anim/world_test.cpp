@@ -1,0 +1,461 @@
+// The World: rest invariants, contact (no particle ever crosses an obstacle, organs do not pass
+// through each other), damping, springs vs LJ behaviour, fracture, rollback, the API.
+#include "particle_organ_model/core/anim/world.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "particle_organ_model/core/anim/obstacle.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+
+using namespace particle_organ_model::core;
+
+namespace {
+
+// A small LJ ball (about 250 particles of R = 2.5 mm) above a floor.
+std::string ballScene(const std::string& links, const std::string& extra_organ = "",
+                      const std::string& obstacles = "", const std::string& top = "") {
+  return top + R"(
+integrator: {dt: 1.0e-4}
+organs:
+  - name: ball
+    shape: "sphere:r=0.02,center=0;0;0.021"
+    layers:
+      - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, e: 1.0e-5}}
+    relax_steps: 400
+    links: )" +
+         links + "\n" + extra_organ + R"(
+obstacles:
+  - {name: floor, type: plane, normal: [0, 0, 1]}
+)" + obstacles;
+}
+
+}  // namespace
+
+TEST(World, RestStateInvariants) {
+  World w(parseScene(ballScene("{mode: lj, drag: 0.005}"), "t.yaml"));
+  ASSERT_EQ(w.organNames().size(), 1u);
+  const auto m = w.metrics();
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_GT(m[0].particles, 150u);
+  EXPECT_EQ(m[0].volume_ratio, 1.0);
+  EXPECT_EQ(m[0].max_displacement, 0.0);
+  EXPECT_EQ(m[0].components, 1);
+  EXPECT_EQ(m[0].broken_springs, 0);
+  EXPECT_NEAR(m[0].rest_volume, 4.0 / 3.0 * M_PI * 8e-6, 0.03 * 4.0 / 3.0 * M_PI * 8e-6);
+  EXPECT_EQ(w.time(), 0.0);
+  EXPECT_EQ(w.restPositions().size(), w.particles().size());
+}
+
+TEST(World, DeformedSurfaceAtRestEqualsInputBoundary) {
+  World w(parseScene(ballScene("{mode: springs}"), "t.yaml"));
+  const auto s = w.surfaces();
+  ASSERT_EQ(s.size(), 1u);
+  const TriangleMesh& input = w.organReconstruction("ball").surface;
+  ASSERT_EQ(s[0].mesh.vertices.size(), input.vertices.size());
+  ASSERT_GT(input.vertices.size(), 100u);
+  for (std::size_t i = 0; i < input.vertices.size(); ++i)
+    ASSERT_EQ(s[0].mesh.vertices[i], input.vertices[i]) << i;  // bitwise: round-off free
+  EXPECT_EQ(s[0].mesh.triangles, input.triangles);
+  // The same after steps that do not move anything (no gravity, at rest on nothing).
+  w.advance(0.002);
+  const auto s2 = w.surfaces();
+  double err = 0;
+  for (std::size_t i = 0; i < input.vertices.size(); ++i)
+    err = std::max(err, (s2[0].mesh.vertices[i] - input.vertices[i]).norm());
+  EXPECT_LT(err, 1e-9);
+}
+
+TEST(World, NoParticleEverCrossesAnObstacle) {
+  // A ball shot at 3 m/s into a floor, a thin plate, a sphere and a capsule, with a plate moving
+  // down onto it: after every step every particle is at distance >= R from every obstacle.
+  const std::string obstacles = R"(
+  - {name: thin, type: box, half_extents: [0.004, 0.05, 0.05], pose: {position: [0.035, 0, 0.02]}}
+  - {name: bead, type: sphere, radius: 0.01, pose: {position: [-0.03, 0, 0.01]}}
+  - {name: rod, type: capsule, radius: 0.004, length: 0.1, pose: {position: [0, 0.03, 0.01], rpy: [0, 1.5707963, 0]}}
+  - name: press
+    type: box
+    half_extents: [0.05, 0.05, 0.004]
+    pose: {position: [0, 0, 0.06]}
+    motion: {type: keyframes, keyframes: [{time: 0, position: [0, 0, 0.06]}, {time: 0.05, position: [0, 0, 0.03]}]}
+)";
+  SceneConfig sc = parseScene(
+      ballScene("{mode: lj, drag: 0.001}", "    velocity: [3, 0, -2]", obstacles), "t.yaml");
+  World w(sc);
+  std::vector<std::shared_ptr<Obstacle>> obs;
+  for (const auto& oc : sc.obstacles) {
+    std::shared_ptr<ObstacleShape> shape;
+    if (oc.type == "plane") shape = std::make_shared<PlaneShape>(oc.normal, oc.size);
+    if (oc.type == "box") shape = std::make_shared<BoxShape>(oc.half_extents);
+    if (oc.type == "sphere") shape = std::make_shared<SphereShape>(oc.radius);
+    if (oc.type == "capsule") shape = std::make_shared<CapsuleShape>(oc.radius, oc.length);
+    obs.push_back(std::make_shared<Obstacle>(oc, shape));
+  }
+  double worst = 1e9;
+  for (int s = 0; s < 400; ++s) {
+    const StepReport r = w.step();
+    ASSERT_TRUE(r.ok) << r.message;
+    for (auto& o : obs) o->update(w.time(), 0.0);
+    const ParticleSet& ps = w.particles();
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      for (auto& o : obs) {
+        Vec3 n;
+        const double d = o->distance(ps.position[i], &n);
+        worst = std::min(worst, d - ps.radius[i]);
+      }
+  }
+  EXPECT_GE(worst, -1e-9);
+}
+
+TEST(World, OrgansRepelAndDoNotPassThroughEachOther) {
+  const std::string second = R"(
+  - name: other
+    shape: "sphere:r=0.02,center=0.06;0;0.021"
+    layers:
+      - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, e: 1.0e-5}}
+    relax_steps: 400
+    velocity: [-1.5, 0, 0]
+    links: {mode: lj, drag: 0.001}
+)";
+  World w(parseScene(ballScene("{mode: lj, drag: 0.001}", "    velocity: [1.5, 0, 0]\n" + second),
+                     "t.yaml"));
+  double closest = 1e9;
+  for (int s = 0; s < 600; ++s) {
+    ASSERT_TRUE(w.step().ok);
+    const ParticleSet& ps = w.particles();
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      for (std::size_t j = i + 1; j < ps.size(); ++j)
+        if (ps.organ[i] != ps.organ[j])
+          closest = std::min(
+              closest, (ps.position[i] - ps.position[j]).norm() / (ps.radius[i] + ps.radius[j]));
+    // The organs stay on their sides: every particle of `ball` left of every one of `other`
+    // would be too strict after sliding; the centroids must never cross.
+    const auto m = w.metrics();
+    ASSERT_LT(m[0].centroid.x(), m[1].centroid.x());
+  }
+  EXPECT_LT(closest, 1.0);  // they touched
+  EXPECT_GT(closest, 0.6);  // and never interpenetrated
+}
+
+TEST(World, EnergyDecreasesUnderDampingWithStaticObstacles) {
+  World w(parseScene(ballScene("{mode: lj, drag: 0.01}", "    velocity: [0.5, 0.2, -1.0]", "",
+                               "gravity: [0, 0, -9.81]\n"),
+                     "t.yaml"));
+  double e = w.totalEnergy();
+  const double e0 = e;
+  for (int k = 0; k < 40; ++k) {
+    ASSERT_TRUE(w.advance(0.005).ok);
+    const double en = w.totalEnergy();
+    // Dissipation only: drag, friction, inelastic contact. Allow round-off of the LJ energy.
+    EXPECT_LE(en, e + 1e-9 * std::abs(e0) + 1e-12) << "t = " << w.time();
+    e = en;
+  }
+  EXPECT_LT(e, e0);
+}
+
+// Largest displacement from rest once the rigid translation (centroid shift) is removed.
+double shapeDeformation(const World& w) {
+  const ParticleSet& ps = w.particles();
+  const auto& rest = w.restPositions();
+  Vec3 c = Vec3::Zero(), cr = Vec3::Zero();
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    c += ps.position[i];
+    cr += rest[i];
+  }
+  c /= ps.size();
+  cr /= ps.size();
+  double d = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i)
+    d = std::max(d, ((ps.position[i] - c) - (rest[i] - cr)).norm());
+  return d;
+}
+
+TEST(World, SpringsRecoverLjFlows) {
+  // Press by 30 % and release: the spring organ returns to its rest shape (elastic), the LJ organ
+  // keeps a permanent deformation (the particles slid: plastic), as the paper describes.
+  const std::string plate = R"(
+  - name: plate
+    type: box
+    half_extents: [0.05, 0.05, 0.004]
+    pose: {position: [0, 0, 0.0455]}
+    motion:
+      type: keyframes
+      keyframes: [{time: 0, position: [0, 0, 0.0455]}, {time: 0.08, position: [0, 0, 0.0335]},
+                  {time: 0.16, position: [0, 0, 0.0455]}, {time: 1, position: [0, 0, 0.0455]}]
+)";
+  World springs(
+      parseScene(ballScene("{mode: springs, drag: 0.02, springs: {ks: 20, range: 1.5}}", "", plate),
+                 "t.yaml"));
+  World lj(parseScene(ballScene("{mode: lj, drag: 0.02}", "", plate), "t.yaml"));
+  double peak_s = 0, peak_l = 0;
+  for (int k = 0; k < 35; ++k) {
+    ASSERT_TRUE(springs.advance(0.01).ok);
+    ASSERT_TRUE(lj.advance(0.01).ok);
+    peak_s = std::max(peak_s, shapeDeformation(springs));
+    peak_l = std::max(peak_l, shapeDeformation(lj));
+  }
+  const double after_s = shapeDeformation(springs);
+  const double after_l = shapeDeformation(lj);
+  EXPECT_GT(peak_s, 0.003);
+  EXPECT_GT(peak_l, 0.003);
+  EXPECT_LT(after_s, 0.25 * peak_s) << "springs: elastic recovery " << after_s << " / " << peak_s;
+  EXPECT_GT(after_l, 0.5 * peak_l) << "LJ: plastic " << after_l << " / " << peak_l;
+  EXPECT_EQ(springs.metrics()[0].components, 1);
+  EXPECT_EQ(springs.metrics()[0].broken_springs, 0);
+}
+
+TEST(World, SpringsBreakPastTheCohesionThreshold) {
+  const std::string top = "gravity: [0, 0, -9.81]\n";
+  World weak(parseScene(ballScene("{mode: springs, springs: {ks: 5, cohesion: 0.03, range: 1.5}}",
+                                  "    velocity: [0, 0, -3]", "", top),
+                        "t.yaml"));
+  World strong(parseScene(ballScene("{mode: springs, springs: {ks: 5, range: 1.5}}",
+                                    "    velocity: [0, 0, -3]", "", top),
+                          "t.yaml"));
+  ASSERT_TRUE(weak.advance(0.03).ok);
+  ASSERT_TRUE(strong.advance(0.03).ok);
+  EXPECT_GT(weak.metrics()[0].broken_springs, 0);
+  EXPECT_EQ(strong.metrics()[0].broken_springs, 0);
+  // Broken springs stay broken (permanent) and the count never decreases.
+  const int b = weak.metrics()[0].broken_springs;
+  ASSERT_TRUE(weak.advance(0.01).ok);
+  EXPECT_GE(weak.metrics()[0].broken_springs, b);
+}
+
+TEST(World, SpringsTooStiffForDtAreSubSteppedFromTheStartOrRefused) {
+  // dt far beyond the stability limit of stiff springs: 2 sqrt(m / k) by Gershgorin's bound is
+  // 3.9e-5 s here (ks = 5000 N/m, 0.07 g particles, about 12 springs each), so dt = 2 ms needs
+  // 64 sub-steps (2e-3 / 32 = 6.3e-5 is not below it, 2e-3 / 64 = 3.1e-5 is).
+  SceneConfig sc = parseScene(
+      ballScene("{mode: springs, springs: {ks: 5000, range: 1.5}}", "    velocity: [0, 0, -2]"),
+      "t.yaml");
+  sc.integrator.dt = 2e-3;
+  sc.integrator.max_substeps = 32;
+  try {
+    World w(sc);
+    ADD_FAILURE() << "a scene needing 64 sub-steps was accepted with max_substeps = 32";
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("t.yaml: integrator.dt = 0.002 s exceeds the stability limit"),
+              std::string::npos) << m;
+    EXPECT_NE(m.find("of the springs of organ 'ball'"), std::string::npos) << m;
+    EXPECT_NE(m.find("max_substeps = 32 (needs 64)"), std::string::npos) << m;
+  }
+  // With enough sub-steps every step takes exactly 64, and the motion stays bounded: the energy
+  // never exceeds the initial one by more than the work of gravity (none here) and the floor.
+  sc.integrator.max_substeps = 64;
+  World w(sc);
+  const double e0 = w.totalEnergy();
+  for (int s = 0; s < 20; ++s) {
+    const StepReport r = w.step();
+    ASSERT_TRUE(r.ok) << r.message;
+    EXPECT_EQ(r.substeps, 64);
+    for (const auto& p : w.particles().position) ASSERT_TRUE(p.allFinite());
+    EXPECT_LE(w.totalEnergy(), e0 * 1.05 + 1e-9) << "step " << s;
+  }
+}
+
+TEST(World, TooLargeAStepIsRefusedWithoutChangingTheState) {
+  // LJ links (no spring limit) at dt = 2 ms: the particles (R = 2.5 mm) falling at 2 m/s move
+  // more than their radius in a step (the speed limit R / h = 1.25 m/s), so every step is
+  // sub-stepped up to max_substeps = 1 and refused, and rolled back bitwise.
+  SceneConfig sc =
+      parseScene(ballScene("{mode: lj, drag: 0.0}", "    velocity: [0, 0, -2]"), "t.yaml");
+  sc.integrator.dt = 2e-3;
+  sc.integrator.max_substeps = 1;
+  World w(sc);
+  const std::vector<Vec3> before = w.particles().position;
+  const std::vector<Vec3> before_v = w.particles().velocity;
+  const StepReport r = w.step();
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.refused_steps, 1);
+  EXPECT_NE(r.message.find("refused after 1 sub-steps"), std::string::npos) << r.message;
+  EXPECT_EQ(w.time(), 0.0);
+  EXPECT_EQ(w.stepCount(), 0u);
+  EXPECT_EQ(w.particles().position, before);  // rolled back bitwise
+  EXPECT_EQ(w.particles().velocity, before_v);
+  // With sub-steps: at h = 1 ms the limit R / h = 2.5 m/s is above 2 m/s, so 2 are enough.
+  sc.integrator.max_substeps = 8;
+  World w2(sc);
+  const StepReport r2 = w2.step();
+  ASSERT_TRUE(r2.ok) << r2.message;
+  EXPECT_EQ(r2.substeps, 2);
+}
+
+TEST(World, TotalParticleLimit) {
+  const std::string scene = ballScene("{mode: lj, drag: 0.005}");
+  const std::size_t n0 = World(parseScene(scene, "t.yaml")).particles().size();
+  ASSERT_GT(n0, 100u);
+  // Built above the limit: refused, naming both numbers.
+  try {
+    World w(parseScene("max_particles: 100\n" + scene, "t.yaml"));
+    ADD_FAILURE() << "a world of " << n0 << " particles was built with max_particles = 100";
+  } catch (const LimitExceeded& e) {
+    EXPECT_NE(std::string(e.what()).find(std::to_string(n0) +
+                                         " particles, more than max_particles = 100"),
+              std::string::npos)
+        << e.what();
+  }
+  // Filling beyond it: refused and nothing added.
+  World w(parseScene("max_particles: " + std::to_string(n0 + 5) + "\n" + scene, "t.yaml"));
+  EXPECT_THROW(w.addParticles("ball", Vec3(0, 0, 0.021), 0.005, 6), LimitExceeded);
+  EXPECT_EQ(w.particles().size(), n0);
+  EXPECT_EQ(w.addParticles("ball", Vec3(0, 0, 0.021), 0.005, 5), 5);
+  EXPECT_EQ(w.particles().size(), n0 + 5);
+  // A scene event adding more than the limit is refused when the scene is read.
+  EXPECT_THROW(parseScene("max_particles: 50\n" + scene +
+                              "events:\n  - {type: add_particles, time: 0.1, organ: ball, count: 51}\n",
+                          "t.yaml"),
+               ConfigError);
+}
+
+TEST(World, Rk4IsSelectableAndConservesMomentum) {
+  // No gravity, no contact (the ball floats 1 mm above the floor), no drag: internal forces only,
+  // so the centroid moves at the initial velocity: x_c(t) = x_c(0) + v t.
+  SceneConfig sc = parseScene(ballScene("{mode: springs, drag: 0.0}", "    velocity: [0.1, 0, 0]"),
+                              "t.yaml");
+  sc.integrator.method = "rk4";
+  World w(sc);
+  ASSERT_TRUE(w.advance(0.01).ok);
+  Vec3 c = Vec3::Zero(), c0 = Vec3::Zero(), p = Vec3::Zero();
+  const ParticleSet& ps = w.particles();
+  double m = 0.0;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    c += ps.mass[i] * ps.position[i];
+    c0 += ps.mass[i] * w.restPositions()[i];
+    p += ps.mass[i] * ps.velocity[i];
+    m += ps.mass[i];
+  }
+  EXPECT_NEAR(p.x() / m, 0.1, 1e-9);
+  EXPECT_NEAR(p.y() / m, 0.0, 1e-9);
+  EXPECT_NEAR((c - c0).x() / m, 0.1 * w.time(), 1e-9);
+  EXPECT_NEAR(w.time(), 0.01, 1e-12);
+}
+
+TEST(World, FillingAndEmptyingApi) {
+  World w(parseScene(ballScene("{mode: lj, drag: 0.005}"), "t.yaml"));
+  const std::size_t n0 = w.particles().size();
+  EXPECT_EQ(w.addParticles("ball", Vec3(0, 0, 0.021), 0.005, 10), 10);
+  EXPECT_EQ(w.particles().size(), n0 + 10);
+  ASSERT_TRUE(w.advance(0.02).ok);
+  const int removed = w.removeParticles("ball", Vec3(0, 0, 0.021), 0.01, 5);
+  EXPECT_EQ(removed, 5);
+  EXPECT_EQ(w.particles().size(), n0 + 5);
+  EXPECT_THROW(w.addParticles("nope", Vec3::Zero(), 0.01, 1), NotFound);
+  EXPECT_THROW(w.addParticles("ball", Vec3(NAN, 0, 0), 0.01, 1), InvalidArgument);
+  EXPECT_EQ(w.surfaces().size(), 1u);
+  ASSERT_TRUE(w.advance(0.005).ok);
+}
+
+TEST(World, ObstacleAndRespirationApi) {
+  SceneConfig sc = parseScene(
+      ballScene("{mode: lj}", "", "", "respiration: {model: sinusoid, period: 2.0}\n"), "t.yaml");
+  World w(sc);
+  EXPECT_THROW(w.setObstacleMotion("nope", "{type: static}"), NotFound);
+  EXPECT_THROW(w.setObstacleMotion("floor", "{type: wobble}"), ConfigError);
+  w.setObstacleMotion("floor", "{type: respiration, direction: [0, 0, -1], travel: 0.01}");
+  w.advance(0.5);  // a = 0.5 at a quarter period
+  const auto v = w.obstacles();
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_NEAR(v[0].pose.translation().z(), -0.005, 1e-9);
+  EXPECT_NEAR(w.respirationAmplitude(), 0.5, 1e-9);
+  EXPECT_NEAR(w.respirationPhase(), 0.25, 1e-9);
+  w.setObstaclePose("floor", makePose(Vec3(0, 0, -0.1), Vec3::Zero()));
+  EXPECT_NEAR(w.obstacles()[0].pose.translation().z(), -0.1, 1e-15);
+  w.setRespiration("{model: live}");
+  w.pushRespirationSample(0.0, 0.2);
+  w.pushRespirationSample(10.0, 0.2, 0.6);
+  EXPECT_NEAR(w.respirationAmplitude(), 0.2, 1e-12);
+  EXPECT_THROW(w.setRespiration("{model: lujan, n: 0}"), ConfigError);
+}
+
+TEST(World, CopyIsDeepAndResetReturnsToRest) {
+  World a(parseScene(ballScene("{mode: lj, drag: 0.005}", "    velocity: [0, 0, -1]"), "t.yaml"));
+  World b(a);
+  ASSERT_TRUE(b.advance(0.01).ok);
+  EXPECT_EQ(a.time(), 0.0);
+  EXPECT_EQ(a.particles().position, a.restPositions());
+  EXPECT_GT(b.metrics()[0].max_displacement, 0.0);
+  b.reset();
+  EXPECT_EQ(b.time(), 0.0);
+  EXPECT_EQ(b.particles().position, a.particles().position);
+}
+
+TEST(World, SaveLoadRoundTripAndReplaceOrgan) {
+  World a(parseScene(ballScene("{mode: lj}"), "t.yaml"));
+  const std::string path = ::testing::TempDir() + "/world.pomw";
+  a.save(path);
+  World b(parseScene(ballScene("{mode: lj}"), "t.yaml"));
+  b.advance(0.002);
+  b.load(path);
+  EXPECT_EQ(b.particles().size(), a.particles().size());
+  EXPECT_EQ(b.particles().position, a.particles().position);
+  {
+    std::FILE* f = std::fopen(path.c_str(), "r+b");
+    std::fseek(f, 40, SEEK_SET);
+    std::fputc('x', f);
+    std::fclose(f);
+  }
+  EXPECT_THROW(b.load(path), ParseError);
+  EXPECT_THROW(b.load("/nonexistent/w.pomw"), Error);
+  OrganReconstruction empty;
+  EXPECT_THROW(b.replaceOrgan("ball", empty), InvalidArgument);
+  EXPECT_THROW(b.replaceOrgan("nope", a.organReconstruction("ball")), NotFound);
+  std::remove(path.c_str());
+}
+
+TEST(World, ZonesAndTrackedPoints) {
+  const std::string zones = R"(
+    zones:
+      - {name: core, shape: "sphere:r=0.008,center=0;0;0.021", mass: 1.0e-3, lj: {e: 5.0e-5}}
+    tracked_points:
+      - {name: centre, position: [0, 0, 0.021]}
+)";
+  World w(parseScene(ballScene("{mode: lj}", zones), "t.yaml"));
+  const ParticleSet& ps = w.particles();
+  int heavy = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const bool in = (ps.position[i] - Vec3(0, 0, 0.021)).norm() < 0.0075;
+    if (in) {
+      EXPECT_EQ(ps.mass[i], 1.0e-3);
+    }
+    heavy += ps.mass[i] == 1.0e-3;
+  }
+  EXPECT_GT(heavy, 3);
+  const auto m = w.metrics()[0];
+  ASSERT_EQ(m.tracked_points.count("centre"), 1u);
+  EXPECT_EQ(m.tracked_points.at("centre"), Vec3(0, 0, 0.021));  // at rest: exact
+}
+
+TEST(World, ImplicitSurfaceEnclosesTheParticles) {
+  World w(parseScene(ballScene("{mode: lj}"), "t.yaml"));
+  const auto s = w.implicitSurfaces(true);
+  ASSERT_EQ(s.size(), 1u);
+  double v = 0;
+  for (const auto& t : s[0].mesh.triangles)
+    v += s[0].mesh.vertices[t[0]].dot(s[0].mesh.vertices[t[1]].cross(s[0].mesh.vertices[t[2]])) / 6;
+  // Between the particles' own volume and the sphere around the outermost particle surface.
+  const ParticleSet& ps = w.particles();
+  const Vec3 c(0, 0, 0.021);
+  double rmax = 0, vp = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    rmax = std::max(rmax, (ps.position[i] - c).norm() + ps.radius[i]);
+    vp += 4.0 / 3.0 * M_PI * std::pow(ps.radius[i], 3);
+  }
+  EXPECT_GT(v, vp);
+  EXPECT_LT(v, 4.0 / 3.0 * M_PI * std::pow(rmax, 3));
+  // Closed: every edge shared by exactly two triangles.
+  std::map<std::pair<Index, Index>, int> edges;
+  for (const auto& t : s[0].mesh.triangles)
+    for (int e = 0; e < 3; ++e) {
+      Index a = t[e], b = t[(e + 1) % 3];
+      if (a > b) std::swap(a, b);
+      edges[{a, b}]++;
+    }
+  for (const auto& e : edges) ASSERT_EQ(e.second, 2);
+  EXPECT_TRUE(w.implicitSurfaces(false).empty());
+}

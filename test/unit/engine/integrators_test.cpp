@@ -1,0 +1,395 @@
+// Integrators: closed forms (explicit Euler energy growth), energy drift of velocity Verlet,
+// momentum conservation, rest, fixed particles, refusal and rollback, determinism, dt bounds.
+#include "particle_organ_model/core/engine/integrators.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/engine/external_forces.hpp"
+#include "particle_organ_model/lj_bench/lattice.hpp"
+#include "particle_organ_model/core/engine/lennard_jones.hpp"
+#include "particle_organ_model/core/engine/particle_ops.hpp"
+#include "particle_organ_model/core/engine/spring.hpp"
+
+using namespace particle_organ_model::core;
+
+namespace {
+
+// One particle on a spring to a fixed anchor at the origin: w^2 = ks / m.
+struct Oscillator {
+  ParticleSet ps;
+  SpringNetwork springs;
+  Oscillator(double m, double ks, double x0) {
+    ps.add(Vec3(0, 0, 0), 0.01, 1.0, 0, 0, 0, kFlagFixed);
+    ps.add(Vec3(1.0 + x0, 0, 0), 0.01, m);
+    springs.add(0, 1, 1.0, ks, 0.0);
+  }
+  ForceFunction forces() {
+    return [this](ParticleSet& p, double) { return springs.compute(p); };
+  }
+  double energy() {
+    return kineticEnergy(ps) +
+           0.5 * springs.springs()[0].ks * std::pow(ps.position[1].x() - 1.0, 2);
+  }
+};
+
+ParticleSet ljCrystal(int cells, double temperature, std::uint64_t seed, Aabb* box) {
+  const double a = fccLatticeConstant(0.8442);
+  ParticleSet ps;
+  for (const auto& p : fccLattice(cells, cells, cells, a))
+    ps.add(p, 0.5 * std::pow(2.0, 1.0 / 6.0), 1.0);
+  ps.velocity = thermalVelocities(ps.mass, temperature, seed);
+  box->extend(Vec3::Zero());
+  box->extend(Vec3::Constant(cells * a));
+  return ps;
+}
+
+struct LjSystem {
+  LennardJones lj;
+  NeighborSearch ns;
+  LjSystem(const Aabb& box, LjCutoffMode mode) : lj(makeLj(mode)), ns(makeNs(box)) {}
+  static LennardJonesOptions makeLj(LjCutoffMode mode) {
+    LennardJonesOptions o;
+    o.defaults.cutoff_factor = 2.0;  // r_c = 2 r0 = 2.245 sigma
+    o.cutoff_mode = mode;
+    return o;
+  }
+  static NeighborSearchOptions makeNs(const Aabb& box) {
+    NeighborSearchOptions o;
+    o.cutoff = 2.0 * std::pow(2.0, 1.0 / 6.0);
+    o.skin = 0.2;
+    o.periodic = true;
+    o.box = box;
+    return o;
+  }
+  ForceFunction forces() {
+    return [this](ParticleSet& p, double) {
+      ns.update(p.position);
+      return lj.compute(p, ns);
+    };
+  }
+};
+
+bool bitwiseEqual(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
+}
+
+IntegratorOptions opts(const std::string& method, double dt) {
+  IntegratorOptions o;
+  o.method = method;
+  o.dt = dt;
+  return o;
+}
+
+}  // namespace
+
+TEST(Integrator, NamesRoundTripAndUnknownNameIsRejected) {
+  for (const char* n : {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"}) {
+    EXPECT_STREQ(integratorName(integratorFromName(n)), n);
+  }
+  EXPECT_THROW(integratorFromName("leapfrog"), InvalidArgument);
+  EXPECT_THROW(Integrator(opts("rk4", 0.0)), InvalidArgument);
+  EXPECT_THROW(Integrator(opts("rk4", NAN)), InvalidArgument);
+}
+
+TEST(Integrator, ExplicitEulerEnergyGrowsByOnePlusW2Dt2PerStep) {
+  const double m = 0.2, ks = 50.0, dt = 0.004;
+  const double w2 = ks / m;
+  Oscillator osc(m, ks, 0.1);
+  IntegratorOptions o = opts("explicit_euler", dt);
+  Integrator integ(o);
+  double e = osc.energy();
+  for (int k = 0; k < 500; ++k) {
+    ASSERT_TRUE(integ.step(osc.ps, osc.forces()).ok());
+    const double expected = (1.0 + w2 * dt * dt) * e;
+    e = osc.energy();
+    EXPECT_NEAR(e, expected, 1e-10 * expected);
+  }
+}
+
+TEST(Integrator, SymplecticAndRk4KeepOscillatorEnergy) {
+  // Semi-implicit Euler's energy oscillates by O(w dt) = 6e-2, velocity Verlet's by
+  // O((w dt)^2) = 4e-3, RK4 dissipates O((w dt)^6) per step.
+  for (auto [method, tol] : {std::pair<const char*, double>{"semi_implicit_euler", 0.05},
+                             {"velocity_verlet", 2e-3},
+                             {"rk4", 1e-5}}) {
+    Oscillator osc(0.2, 50.0, 0.1);
+    Integrator integ(opts(method, 0.004));
+    const double e0 = osc.energy();
+    double worst = 0.0;
+    for (int k = 0; k < 5000; ++k) {
+      ASSERT_TRUE(integ.step(osc.ps, osc.forces()).ok());
+      worst = std::max(worst, std::fabs(osc.energy() - e0) / e0);
+    }
+    EXPECT_LT(worst, tol) << method;
+  }
+}
+
+TEST(Integrator, Rk4MatchesClosedFormTrajectory) {
+  const double m = 0.2, ks = 50.0, dt = 0.004, x0 = 0.1, w = std::sqrt(ks / m);
+  Oscillator osc(m, ks, x0);
+  Integrator integ(opts("rk4", dt));
+  for (int k = 0; k < 1000; ++k) integ.step(osc.ps, osc.forces());
+  // Phase error O((w dt)^5) per step: ~1e-6 here (a 2nd-order scheme would be off by ~1e-3).
+  EXPECT_NEAR(osc.ps.position[1].x() - 1.0, x0 * std::cos(w * 1000 * dt), 3e-6);
+}
+
+TEST(Integrator, VelocityVerletEnergyDriftBoundedOverTenThousandSteps) {
+  Aabb box;
+  ParticleSet ps = ljCrystal(3, 1.0, 42, &box);  // 108 atoms, reduced units
+  LjSystem sys(box, LjCutoffMode::kShiftForce);
+  Integrator integ(opts("velocity_verlet", 0.002));
+  auto forces = sys.forces();
+  StepResult r = integ.step(ps, forces);
+  const double e0 = r.kinetic_energy + r.potential_energy;
+  double worst = 0.0;
+  for (int k = 0; k < 10000; ++k) {
+    r = integ.step(ps, forces);
+    ASSERT_TRUE(r.ok()) << r.message;
+    worst = std::max(worst, std::fabs(r.kinetic_energy + r.potential_energy - e0));
+  }
+  EXPECT_LT(worst / std::fabs(e0), 1e-3);
+}
+
+TEST(Integrator, InternalForcesConserveMomentum) {
+  Aabb box;
+  ParticleSet ps = ljCrystal(3, 2.0, 7, &box);
+  // Add some springs as well, between arbitrary pairs.
+  SpringNetwork springs;
+  for (Index i = 0; i + 5 < static_cast<Index>(ps.size()); i += 5) {
+    springs.add(i, i + 5, (ps.position[i + 5] - ps.position[i]).norm(), 10.0, 0.5);
+  }
+  LjSystem sys(box, LjCutoffMode::kShiftForce);
+  for (const char* method : {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"}) {
+    ParticleSet p = ps;
+    Integrator integ(opts(method, 0.001));
+    ForceFunction f = [&](ParticleSet& q, double) {
+      sys.ns.update(q.position);
+      return sys.lj.compute(q, sys.ns) + springs.compute(q);
+    };
+    const Vec3 p0 = totalMomentum(p);
+    EXPECT_LT(p0.norm(), 1e-12);
+    for (int k = 0; k < 200; ++k) ASSERT_TRUE(integ.step(p, f).ok());
+    EXPECT_LT((totalMomentum(p) - p0).norm(), 1e-11) << method;
+  }
+}
+
+TEST(Integrator, BodyAtRestStaysAtRest) {
+  // A relaxed LJ crystal (perfect lattice, no velocity) under every integrator: nothing moves.
+  Aabb box;
+  ParticleSet ps = ljCrystal(3, 0.0, 1, &box);
+  for (auto& v : ps.velocity) v.setZero();
+  LjSystem sys(box, LjCutoffMode::kShiftForce);
+  for (const char* method : {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"}) {
+    ParticleSet p = ps;
+    Integrator integ(opts(method, 0.005));
+    for (int k = 0; k < 100; ++k) ASSERT_TRUE(integ.step(p, sys.forces()).ok());
+    double dmax = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      dmax = std::max(dmax, (p.position[i] - ps.position[i]).norm());
+    EXPECT_LT(dmax, 1e-12) << method;
+    EXPECT_LT(maxSpeed(p), 1e-12) << method;
+  }
+}
+
+TEST(Integrator, FixedParticlesDoNotMove) {
+  ParticleSet ps;
+  ps.add(Vec3(0, 0, 0), 0.01, 1.0, 0, 0, 0, kFlagFixed);
+  ps.add(Vec3(0, 0, 1), 0.01, 1.0);
+  for (const char* method : {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"}) {
+    ParticleSet p = ps;
+    Integrator integ(opts(method, 0.01));
+    ForceFunction g = [](ParticleSet& q, double) { return applyGravity(q, Vec3(0, 0, -9.81)); };
+    for (int k = 0; k < 10; ++k) integ.step(p, g);
+    EXPECT_EQ(p.position[0], Vec3(0, 0, 0)) << method;
+    EXPECT_LT(p.position[1].z(), 1.0) << method;
+  }
+}
+
+TEST(Integrator, FreeFallMatchesClosedForm) {
+  // Constant acceleration: velocity Verlet and RK4 are exact (up to round-off).
+  for (const char* method : {"velocity_verlet", "rk4"}) {
+    ParticleSet p;
+    p.add(Vec3(0, 0, 10), 0.01, 2.0);
+    p.velocity[0] = Vec3(1, 0, 0);
+    Integrator integ(opts(method, 0.01));
+    ForceFunction g = [](ParticleSet& q, double) { return applyGravity(q, Vec3(0, 0, -9.81)); };
+    for (int k = 0; k < 100; ++k) integ.step(p, g);
+    EXPECT_NEAR(p.position[0].z(), 10 - 0.5 * 9.81 * 1.0, 1e-9) << method;
+    EXPECT_NEAR(p.position[0].x(), 1.0, 1e-12) << method;
+    EXPECT_NEAR(integ.time(), 1.0, 1e-12);
+  }
+}
+
+TEST(Integrator, NanStepIsRefusedAndStateUnchanged) {
+  Aabb box;
+  ParticleSet ps = ljCrystal(2, 1.0, 3, &box);
+  bool poison = false;
+  ForceFunction f = [&](ParticleSet& q, double) {
+    for (auto& v : q.force) v = Vec3(1, 0, 0);
+    if (poison) q.force[5].x() = NAN;
+    return 0.0;
+  };
+  for (const char* method : {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"}) {
+    poison = false;
+    ParticleSet p = ps;
+    Integrator integ(opts(method, 0.01));
+    ASSERT_TRUE(integ.step(p, f).ok());
+    poison = true;
+    const ParticleSet before = p;
+    const StepResult r = integ.step(p, f);
+    EXPECT_FALSE(r.ok()) << method;
+    EXPECT_EQ(r.status, StepStatus::kNonFinite);
+    EXPECT_NE(r.message.find("particle 5"), std::string::npos) << r.message;
+    EXPECT_TRUE(bitwiseEqual(p.position, before.position)) << method;
+    EXPECT_TRUE(bitwiseEqual(p.velocity, before.velocity)) << method;
+    EXPECT_TRUE(bitwiseEqual(p.force, before.force)) << method;
+    EXPECT_EQ(integ.refusedSteps(), 1u);
+    EXPECT_NEAR(integ.time(), 0.01, 1e-15);
+    EXPECT_THROW(integ.stepOrThrow(p, f), NumericalError);
+    EXPECT_TRUE(bitwiseEqual(p.position, before.position)) << method;
+  }
+}
+
+TEST(Integrator, EnergyBlowUpAndSpeedLimitAreRefused) {
+  // dt far beyond 2 / w: the explicit schemes blow up within one or two steps.
+  Oscillator osc(0.01, 1e4, 0.1);  // w = 1000 rad/s
+  IntegratorOptions o = opts("semi_implicit_euler", 0.05);
+  Integrator integ(o);
+  const ParticleSet before = osc.ps;
+  StepResult r = integ.step(osc.ps, osc.forces());
+  EXPECT_EQ(r.status, StepStatus::kEnergyBlowUp) << r.message;
+  EXPECT_TRUE(bitwiseEqual(osc.ps.position, before.position));
+  Oscillator osc2(0.01, 1e4, 0.1);
+  o.dt = 1e-4;
+  o.max_speed = 1.0;  // max speed of this oscillator is w x0 = 100 m/s
+  Integrator integ2(o);
+  bool refused = false;
+  for (int k = 0; k < 100 && !refused; ++k) {
+    r = integ2.step(osc2.ps, osc2.forces());
+    refused = r.status == StepStatus::kSpeedLimit;
+  }
+  EXPECT_TRUE(refused);
+}
+
+TEST(Integrator, ThrowingForceRestoresState) {
+  ParticleSet ps;
+  ps.add(Vec3(0, 0, 0), 0.01, 1.0);
+  ps.velocity[0] = Vec3(1, 2, 3);
+  Integrator integ(opts("rk4", 0.1));
+  int calls = 0;
+  ForceFunction f = [&](ParticleSet&, double) -> double {
+    if (++calls == 3) throw InvalidArgument("boom");
+    return 0.0;
+  };
+  const ParticleSet before = ps;
+  EXPECT_THROW(integ.step(ps, f), InvalidArgument);
+  EXPECT_TRUE(bitwiseEqual(ps.position, before.position));
+  EXPECT_TRUE(bitwiseEqual(ps.velocity, before.velocity));
+}
+
+TEST(Integrator, TwoRunsAreBitwiseEqual) {
+  Aabb box;
+  const ParticleSet ps0 = ljCrystal(3, 1.5, 99, &box);
+  for (int threads : {1, 2}) {
+    std::vector<Vec3> first;
+    for (int run = 0; run < 2; ++run) {
+      ParticleSet p = ps0;
+      LjSystem sys(box, LjCutoffMode::kShiftForce);
+      ThreadPool pool(threads);
+      Integrator integ(opts("velocity_verlet", 0.005));
+      ForceFunction f = [&](ParticleSet& q, double) {
+        sys.ns.update(q.position);
+        return sys.lj.compute(q, sys.ns, &pool);
+      };
+      for (int k = 0; k < 300; ++k) ASSERT_TRUE(integ.step(p, f).ok());
+      if (run == 0) {
+        first = p.position;
+      } else {
+        EXPECT_TRUE(bitwiseEqual(first, p.position)) << threads << " threads";
+      }
+    }
+  }
+}
+
+TEST(StableTimeStep, SpringAndLjBounds) {
+  // One mass on a spring to a fixed anchor: exactly 2 sqrt(m / ks).
+  Oscillator osc(0.3, 12.0, 0.0);
+  std::vector<double> diag, off;
+  osc.springs.addStiffness(osc.ps, &diag, &off);
+  EXPECT_NEAR(stableTimeStep(osc.ps, diag, off), 2.0 * std::sqrt(0.3 / 12.0), 1e-15);
+  // Two free equal masses: 2 sqrt(m / (2 ks)) (reduced mass m / 2).
+  ParticleSet two;
+  two.add(Vec3(0, 0, 0), 0.01, 0.3);
+  two.add(Vec3(1, 0, 0), 0.01, 0.3);
+  SpringNetwork s;
+  s.add(0, 1, 1.0, 12.0, 0.0);
+  diag.clear();
+  off.clear();
+  s.addStiffness(two, &diag, &off);
+  const double limit = stableTimeStep(two, diag, off);
+  EXPECT_NEAR(limit, 2.0 * std::sqrt(0.15 / 12.0), 1e-15);
+  EXPECT_NO_THROW(checkTimeStep(0.9 * limit, limit, "springs"));
+  EXPECT_THROW(checkTimeStep(1.1 * limit, limit, "springs"), InvalidArgument);
+  // The bound is sharp: just above it semi-implicit Euler is unstable, just below it is not.
+  for (double factor : {0.98, 1.02}) {
+    ParticleSet p = two;
+    p.position[1].x() = 1.1;
+    IntegratorOptions o = opts("semi_implicit_euler", factor * limit);
+    o.max_energy_growth = std::numeric_limits<double>::infinity();
+    Integrator integ(o);
+    for (int k = 0; k < 2000; ++k)
+      integ.step(p, [&](ParticleSet& q, double) { return s.compute(q); });
+    const double stretch = std::fabs((p.position[1] - p.position[0]).norm() - 1.0);
+    if (factor < 1) {
+      EXPECT_LT(stretch, 1.0);
+    } else {
+      EXPECT_GT(stretch, 1.0);
+    }
+  }
+  // Blocks: a free particle held by springs along +-x, +-y, +-z to six fixed anchors. The true
+  // w^2 is 2 ks / m (K = 2 ks I); the scalar bound says 6 ks / m, the block bound is exact.
+  {
+    ParticleSet star;
+    star.add(Vec3::Zero(), 0.01, 0.3);
+    SpringNetwork net;
+    for (int a = 0; a < 3; ++a) {
+      for (double sgn : {-1.0, 1.0}) {
+        Vec3 q = Vec3::Zero();
+        q[a] = sgn;
+        const Index k = star.add(q, 0.01, 1.0, 0, 0, 0, kFlagFixed);
+        net.add(0, k, 1.0, 12.0, 0.0);
+      }
+    }
+    std::vector<double> d1, o1;
+    net.addStiffness(star, &d1, &o1);
+    EXPECT_NEAR(stableTimeStep(star, d1, o1), 2.0 * std::sqrt(0.3 / (6 * 12.0)), 1e-15);
+    std::vector<Mat3> d3;
+    std::vector<double> o3;
+    net.addBlockStiffness(star, &d3, &o3);
+    EXPECT_NEAR(stableTimeStepBlocks(star, d3, o3), 2.0 * std::sqrt(0.3 / (2 * 12.0)), 1e-14);
+    // Two free masses on one spring: the same as the scalar bound (offdiag counts ||K_ij|| = ks).
+    std::vector<Mat3> t3;
+    std::vector<double> to3;
+    s.addBlockStiffness(two, &t3, &to3);
+    EXPECT_NEAR(stableTimeStepBlocks(two, t3, to3), limit, 1e-15);
+  }
+  // LJ pair at r0: k = e m n / r0^2.
+  ParticleSet lj2;
+  lj2.add(Vec3(0, 0, 0), 0.5, 1.0);
+  lj2.add(Vec3(1, 0, 0), 0.5, 1.0);
+  LennardJones lj{LennardJonesOptions()};
+  NeighborSearchOptions no;
+  no.cutoff = lj.maxCutoff(lj2);
+  NeighborSearch ns(no);
+  ns.build(lj2.position);
+  diag.clear();
+  off.clear();
+  lj.addStiffness(lj2, ns, &diag, &off);
+  EXPECT_NEAR(diag[0], 72.0, 1e-9);
+  EXPECT_NEAR(stableTimeStep(lj2, diag, off), 2.0 * std::sqrt(0.5 / 72.0), 1e-12);
+}

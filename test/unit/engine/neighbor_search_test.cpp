@@ -1,0 +1,174 @@
+// Neighbour search: cell lists + Verlet skin vs brute force, open and periodic.
+#include "particle_organ_model/core/engine/neighbor_search.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "particle_organ_model/core/common/errors.hpp"
+
+using namespace particle_organ_model::core;
+
+namespace {
+
+std::vector<Vec3> randomPoints(std::size_t n, const Aabb& box, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<Vec3> p(n);
+  for (auto& q : p) {
+    q = box.min + (box.max - box.min).cwiseProduct(Vec3(u(rng), u(rng), u(rng)));
+  }
+  return p;
+}
+
+Aabb makeBox(const Vec3& lo, const Vec3& hi) {
+  Aabb b;
+  b.extend(lo);
+  b.extend(hi);
+  return b;
+}
+
+}  // namespace
+
+TEST(NeighborSearch, OpenDomainEqualsBruteForce) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const Aabb box = makeBox(Vec3(-0.3, 0.1, 2.0), Vec3(0.4, 0.5, 2.6));
+    const auto p = randomPoints(700, box, seed);
+    NeighborSearchOptions o;
+    o.cutoff = 0.05;
+    o.skin = 0.01;
+    NeighborSearch ns(o);
+    ns.build(p);
+    const auto ref = NeighborSearch::bruteForcePairs(p, o.cutoff + o.skin, false, Aabb());
+    EXPECT_EQ(ns.pairsWithin(p, 1e9), ref);  // the list holds exactly the pairs within cutoff+skin
+    EXPECT_EQ(ns.pairsWithin(p, o.cutoff),
+              NeighborSearch::bruteForcePairs(p, o.cutoff, false, Aabb()));
+    EXPECT_GT(ref.size(), 100u);
+  }
+}
+
+TEST(NeighborSearch, PeriodicEqualsBruteForceMinimumImage) {
+  // Box lengths from barely 2 (cutoff + skin) (2 cells, wrap duplicates) to many cells.
+  for (double lx : {0.201, 0.23, 0.37, 1.0}) {
+    const Aabb box = makeBox(Vec3(-0.1, 0.0, 0.0), Vec3(-0.1 + lx, 0.5, 0.31));
+    const auto p = randomPoints(600, box, 7);
+    NeighborSearchOptions o;
+    o.cutoff = 0.08;
+    o.skin = 0.02;
+    o.periodic = true;
+    o.box = box;
+    NeighborSearch ns(o);
+    ns.build(p);
+    const auto ref = NeighborSearch::bruteForcePairs(p, 0.1, true, box);
+    EXPECT_EQ(ns.pairsWithin(p, 1e9), ref) << "lx = " << lx;
+    // Some pairs must cross the boundary for the test to mean anything.
+    bool crossing = false;
+    for (auto [i, j] : ref) crossing = crossing || (p[i] - p[j]).norm() > 0.1;
+    EXPECT_TRUE(crossing);
+  }
+}
+
+TEST(NeighborSearch, PeriodicPositionsOutsideTheBoxAreWrapped) {
+  const Aabb box = makeBox(Vec3(0, 0, 0), Vec3(1, 1, 1));
+  auto p = randomPoints(300, box, 11);
+  // Shift some particles by whole box lengths: same physical configuration.
+  for (std::size_t i = 0; i < p.size(); i += 3) p[i] += Vec3(2.0, -1.0, 3.0);
+  NeighborSearchOptions o;
+  o.cutoff = 0.15;
+  o.periodic = true;
+  o.box = box;
+  NeighborSearch ns(o);
+  ns.build(p);
+  EXPECT_EQ(ns.pairsWithin(p, 0.15), NeighborSearch::bruteForcePairs(p, 0.15, true, box));
+}
+
+TEST(NeighborSearch, SkinCriterionRebuildsOnlyWhenNeededAndStaysComplete) {
+  const Aabb box = makeBox(Vec3(0, 0, 0), Vec3(1, 1, 1));
+  auto p = randomPoints(800, box, 5);
+  NeighborSearchOptions o;
+  o.cutoff = 0.1;
+  o.skin = 0.04;
+  o.periodic = true;
+  o.box = box;
+  NeighborSearch ns(o);
+  EXPECT_TRUE(ns.update(p));
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> g(0.0, 0.004);
+  int rebuilds = 0;
+  for (int step = 0; step < 60; ++step) {
+    for (auto& q : p) q += Vec3(g(rng), g(rng), g(rng));
+    const bool expected = ns.needsRebuild(p);
+    const bool rebuilt = ns.update(p);
+    EXPECT_EQ(expected, rebuilt);
+    rebuilds += rebuilt;
+    // Whatever happened, the list must contain every pair within the cutoff.
+    EXPECT_EQ(ns.pairsWithin(p, o.cutoff), NeighborSearch::bruteForcePairs(p, o.cutoff, true, box));
+  }
+  EXPECT_GT(rebuilds, 0);
+  EXPECT_LT(rebuilds, 60);
+}
+
+TEST(NeighborSearch, SmallMotionDoesNotRebuild) {
+  const Aabb box = makeBox(Vec3(0, 0, 0), Vec3(1, 1, 1));
+  auto p = randomPoints(100, box, 3);
+  NeighborSearchOptions o;
+  o.cutoff = 0.2;
+  o.skin = 0.1;
+  NeighborSearch ns(o);
+  ns.update(p);
+  p[0].x() += 0.049;
+  EXPECT_FALSE(ns.update(p));
+  p[0].x() += 0.002;  // now 0.051 > skin/2
+  EXPECT_TRUE(ns.update(p));
+  EXPECT_EQ(ns.buildCount(), 2u);
+}
+
+TEST(NeighborSearch, RejectsBadInput) {
+  NeighborSearchOptions o;
+  EXPECT_THROW(NeighborSearch{o}, InvalidArgument);  // cutoff 0
+  o.cutoff = 0.1;
+  o.skin = -1.0;
+  EXPECT_THROW(NeighborSearch{o}, InvalidArgument);
+  o.skin = 0.0;
+  o.periodic = true;
+  o.box = makeBox(Vec3(0, 0, 0), Vec3(0.15, 1, 1));  // shorter than 2 cutoff along x
+  try {
+    NeighborSearch ns(o);
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("along x"), std::string::npos);
+  }
+  o.periodic = false;
+  NeighborSearch ns(o);
+  std::vector<Vec3> p = {Vec3(0, 0, 0), Vec3(NAN, 0, 0)};
+  EXPECT_THROW(ns.build(p), InvalidArgument);
+}
+
+TEST(NeighborSearch, EmptyAndSingle) {
+  NeighborSearchOptions o;
+  o.cutoff = 1.0;
+  NeighborSearch ns(o);
+  ns.build({});
+  EXPECT_EQ(ns.pairCount(), 0u);
+  ns.build({Vec3(1, 2, 3)});
+  EXPECT_EQ(ns.pairCount(), 0u);
+  EXPECT_EQ(ns.size(), 1u);
+}
+
+TEST(CellGrid, WithinEqualsBruteForce) {
+  const Aabb box = makeBox(Vec3(0, 0, 0), Vec3(1, 2, 0.5));
+  const auto p = randomPoints(1000, box, 21);
+  CellGrid grid;
+  grid.build(p, 0.1);
+  const auto queries = randomPoints(50, makeBox(Vec3(-0.2, -0.2, -0.2), Vec3(1.2, 2.2, 0.7)), 4);
+  for (const auto& q : queries) {
+    for (double r : {0.05, 0.1, 0.33}) {
+      std::vector<Index> ref;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        if ((p[i] - q).norm() < r) ref.push_back(static_cast<Index>(i));
+      }
+      EXPECT_EQ(grid.within(q, r), ref);
+      EXPECT_EQ(grid.anyWithin(q, r), !ref.empty());
+    }
+  }
+}

@@ -1,0 +1,428 @@
+// Tests of the default thorax phantom (phantom/phantom.hpp): design, specs, obstacles, shipped config
+// and files in step with the generator, anatomy sizes, contour tracing, breathing summary.
+#include "particle_organ_model/phantom/phantom.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "particle_organ_model/core/shapes/contour_stack.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/shapes/rtstruct.hpp"
+
+namespace pom = particle_organ_model::core;
+using pom::Vec3;
+
+namespace {
+
+const std::string kConfig = std::string(POM_SOURCE_DIR) + "/config/patients/phantom.yaml";
+const std::string kDataDir = std::string(POM_SOURCE_DIR) + "/config/patients/phantom";
+
+std::string readFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+/// Monte-Carlo volume of a shape inside a box [m^3] (for sizes and overlaps).
+struct Sampler {
+  explicit Sampler(std::size_t n) : n_(n) {}
+  template <class F>
+  double volume(const pom::Aabb& box, F&& inside) const {
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::size_t hits = 0;
+    const Vec3 size = box.size();
+    for (std::size_t i = 0; i < n_; ++i) {
+      const Vec3 p = box.min + Vec3(u(rng) * size.x(), u(rng) * size.y(), u(rng) * size.z());
+      if (inside(p)) ++hits;
+    }
+    return size.prod() * static_cast<double>(hits) / static_cast<double>(n_);
+  }
+  std::size_t n_;
+};
+
+pom::Aabb thoraxBox() {
+  pom::Aabb b;
+  b.min = Vec3(-0.2, -0.15, -0.25);
+  b.max = Vec3(0.2, 0.17, 0.28);
+  return b;
+}
+
+}  // namespace
+
+TEST(PhantomDesign, DefaultValidates) { EXPECT_NO_THROW(pom::PhantomDesign().validate()); }
+
+TEST(PhantomDesign, BadValuesAreNamed) {
+  auto expectNamed = [](pom::PhantomDesign d, const std::string& field) {
+    try {
+      d.validate();
+      FAIL() << "no error for " << field;
+    } catch (const pom::InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  pom::PhantomDesign d;
+  d.cavity_size.x() = -0.1;
+  expectNamed(d, "cavity_size");
+  d = pom::PhantomDesign();
+  d.heart_radius = std::nan("");
+  expectNamed(d, "heart_radius");
+  d = pom::PhantomDesign();
+  d.left_diaphragm_top_z = d.right_diaphragm_top_z - 2.0 * d.diaphragm_thickness;
+  expectNamed(d, "diaphragm_thickness");
+  d = pom::PhantomDesign();
+  d.body_size.x() = d.cavity_size.x();
+  expectNamed(d, "body_size");
+  d = pom::PhantomDesign();
+  d.chest_wall_expansion = 0.5;
+  expectNamed(d, "chest_wall_expansion");
+}
+
+// The shipped config holds verbatim copies of the generator's specs and obstacles.
+TEST(PhantomConfig, MatchesTheGenerator) {
+  const std::string yaml = readFile(kConfig);
+  ASSERT_FALSE(yaml.empty()) << kConfig;
+  const pom::PhantomSpecs s = pom::phantomSpecs();
+  EXPECT_NE(yaml.find("shape: \"" + s.right_lung + "\""), std::string::npos) << s.right_lung;
+  EXPECT_NE(yaml.find("shape: \"" + s.tumour + "\""), std::string::npos) << s.tumour;
+  EXPECT_NE(yaml.find(pom::phantomObstaclesYaml()), std::string::npos)
+      << "config/patients/phantom.yaml: the obstacles block differs from "
+         "`organ_tool phantom --print`:\n"
+      << pom::phantomObstaclesYaml();
+  const pom::PhantomDesign d;
+  auto pointText = [](const Vec3& p) {
+    std::ostringstream os;
+    os << "[" << p.x() << ", " << p.y() << ", " << p.z() << "]";
+    return os.str();
+  };
+  EXPECT_NE(yaml.find("{name: tumour, position: " + pointText(d.tumour_center) + "}"),
+            std::string::npos);
+  EXPECT_NE(yaml.find("{name: upper_lobe, position: " + pointText(d.upper_lobe_point) + "}"),
+            std::string::npos);
+  EXPECT_NE(yaml.find("{name: liver_centre, position: " + pointText(d.liver_point) + "}"),
+            std::string::npos);
+  EXPECT_NE(
+      yaml.find("{name: anterior_surface, position: " + pointText(d.body_anterior_point) + "}"),
+      std::string::npos);
+}
+
+// The boundary files under config/patients/phantom are exactly what the generator writes.
+TEST(PhantomFiles, ShippedFilesAreRegenerated) {
+  const std::string dir = testing::TempDir() + "/phantom_files";
+  const std::vector<pom::PhantomFile> files = pom::writePhantomFiles(dir);
+  ASSERT_GE(files.size(), 2u);
+  for (const auto& f : files) {
+    const std::string name = std::filesystem::path(f.path).filename().string();
+    const std::string shipped_path = kDataDir + "/" + name;
+    const std::string shipped = readFile(shipped_path);
+    ASSERT_FALSE(shipped.empty()) << "missing " << shipped_path;
+    if (f.kind == "rtstruct") {
+      // DICOM instance UIDs are new on every write: compare the structures instead.
+      const pom::RtStructureSet a = pom::readRtStruct(shipped_path);
+      const pom::RtStructureSet b = pom::readRtStruct(f.path);
+      ASSERT_EQ(a.rois.size(), b.rois.size());
+      EXPECT_EQ(a.frame_of_reference_uid, b.frame_of_reference_uid);
+      for (std::size_t r = 0; r < a.rois.size(); ++r) {
+        EXPECT_EQ(a.rois[r].name, b.rois[r].name);
+        ASSERT_EQ(a.rois[r].contours.size(), b.rois[r].contours.size()) << a.rois[r].name;
+        for (std::size_t c = 0; c < a.rois[r].contours.size(); ++c) {
+          ASSERT_EQ(a.rois[r].contours[c].size(), b.rois[r].contours[c].size());
+          for (std::size_t q = 0; q < a.rois[r].contours[c].size(); ++q)
+            ASSERT_LT((a.rois[r].contours[c][q] - b.rois[r].contours[c][q]).norm(), 1e-9);
+        }
+      }
+      continue;
+    }
+    EXPECT_TRUE(shipped == readFile(f.path))
+        << name << " differs from the generator's output: run "
+        << "`organ_tool phantom --out config/patients/phantom`";
+  }
+}
+
+// The structure set holds the organs as a planning system exports them; the left lung's ROI,
+// read back, encloses the same volume as the shape it was traced from.
+TEST(PhantomFiles, RtStructHasTheThoraxRois) {
+  const std::string path = kDataDir + "/thorax_rtstruct.dcm";
+  const std::vector<pom::RtStructRoiInfo> rois = pom::listRtStructRois(path);
+  std::vector<std::string> names;
+  for (const auto& r : rois) names.push_back(r.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"left_lung", "right_lung", "liver", "tumour_gtv"}));
+  const pom::ContourStack stack = pom::contourStackFromRoi(pom::readRtStructRoi(path, "left_lung"));
+  const auto shape = pom::parseShape(pom::phantomSpecs().left_lung);
+  const Sampler mc(300000);
+  const double v = mc.volume(thoraxBox(), [&](const Vec3& p) { return shape->inside(p); });
+  EXPECT_NEAR(stack.planimetricVolume(), v, 0.04 * v);
+  EXPECT_NEAR(stack.sliceSpacing(), pom::PhantomDesign().contour_spacing, 1e-6);
+  // The mesh the config reads for the left lung is that stack's surface.
+  const auto mesh = pom::MeshBoundary::load(kDataDir + "/left_lung_contours.stl");
+  EXPECT_NEAR(mesh->volume(), v, 0.04 * v);
+}
+
+// Adult sizes: lungs 2-3 L each, liver about 1.5 L, tumour 2-3 cm in the right lower lobe.
+TEST(PhantomAnatomy, PlausibleSizes) {
+  const pom::PhantomSpecs s = pom::phantomSpecs();
+  const auto rl = pom::parseShape(s.right_lung);
+  const auto ll = pom::parseShape(s.left_lung);
+  const auto liver = pom::parseShape(s.liver);
+  const auto tumour = pom::parseShape(s.tumour);
+  const Sampler mc(400000);
+  const double v_rl = mc.volume(thoraxBox(), [&](const Vec3& p) { return rl->inside(p); });
+  const double v_ll = mc.volume(thoraxBox(), [&](const Vec3& p) { return ll->inside(p); });
+  const double v_li = mc.volume(thoraxBox(), [&](const Vec3& p) { return liver->inside(p); });
+  EXPECT_GT(v_rl, 2.0e-3);
+  EXPECT_LT(v_rl, 3.0e-3);
+  EXPECT_GT(v_ll, 2.0e-3);
+  EXPECT_LT(v_ll, 3.0e-3);
+  EXPECT_LT(v_ll, v_rl);  // the heart takes room on the left
+  EXPECT_GT(v_li, 1.3e-3);
+  EXPECT_LT(v_li, 1.8e-3);
+  const pom::PhantomDesign d;
+  EXPECT_GE(2.0 * d.tumour_radius, 0.02);
+  EXPECT_LE(2.0 * d.tumour_radius, 0.03);
+  // Inside the right lung, well away from its surface, in the lower half, posterior half.
+  EXPECT_LT(rl->signedDistance(d.tumour_center), -d.tumour_radius);
+  const pom::Aabb b = rl->bounds();
+  EXPECT_GT(d.tumour_center.y(), 0.5 * (b.min.y() + b.max.y()));
+  EXPECT_LT(d.tumour_center.z() - d.right_diaphragm_top_z, 0.06);
+  EXPECT_GT(tumour->volume(), 0.0);
+  // Tracked points inside their organs.
+  EXPECT_LT(rl->signedDistance(d.upper_lobe_point), 0.0);
+  EXPECT_LT(liver->signedDistance(d.liver_point), 0.0);
+  EXPECT_LT(pom::parseShape(s.body)->signedDistance(d.body_anterior_point), 0.0);
+  EXPECT_GT(d.upper_lobe_point.z() - d.tumour_center.z(), 0.08);
+}
+
+// No organ overlaps another or an obstacle; the lungs are sealed: every point just outside the
+// cavity (where the lungs could leak) lies inside an obstacle.
+TEST(PhantomAnatomy, OrgansDoNotOverlapAndTheCavityIsSealed) {
+  const pom::PhantomSpecs s = pom::phantomSpecs();
+  const std::vector<pom::ImplicitShapePtr> organs = {
+      pom::parseShape(s.right_lung), pom::parseShape(s.left_lung), pom::parseShape(s.liver),
+      pom::parseShape(s.body)};
+  const auto obstacles = pom::parseShape(s.obstacles);
+  std::mt19937_64 rng(3);
+  const pom::Aabb box = thoraxBox();
+  std::uniform_real_distribution<double> ux(box.min.x(), box.max.x()), uy(box.min.y(), box.max.y()),
+      uz(box.min.z(), box.max.z());
+  const pom::PhantomDesign d;
+  for (int i = 0; i < 200000; ++i) {
+    const Vec3 p(ux(rng), uy(rng), uz(rng));
+    int in = 0;
+    for (const auto& o : organs) in += o->inside(p) ? 1 : 0;
+    ASSERT_LE(in, 1) << "two organs overlap at " << p.transpose();
+    if (!obstacles->inside(p)) continue;
+    for (std::size_t k = 0; k + 1 < organs.size(); ++k)
+      ASSERT_FALSE(organs[k]->inside(p))
+          << "organ " << k << " inside an obstacle at " << p.transpose();
+    // The body is pressed onto the chest wall: it may reach body_wall_overlap into it, no more.
+    if (organs.back()->inside(p)) {
+      ASSERT_GT(obstacles->signedDistance(p), -d.body_wall_overlap - 1e-9) << p.transpose();
+    }
+  }
+  // Seal: a shell 2 to 4 mm outside the lungs lies inside the obstacles (walls, top, slabs,
+  // heart), except where the two lungs meet at the midline (no gap there).
+  const auto lungs = pom::makeCsg("union", {organs[0], organs[1]});
+  int checked = 0;
+  for (int i = 0; i < 200000 && checked < 3000; ++i) {
+    const Vec3 p(ux(rng), uy(rng), uz(rng));
+    const double sd = lungs->signedDistance(p);
+    if (!(sd > 0.002 && sd < 0.004)) continue;  // a shell 2-4 mm outside the lungs
+    const Vec3 heart_d = p - d.heart_center;
+    if (heart_d.norm() < d.heart_radius + 0.005) continue;  // the heart is an obstacle too
+    ++checked;
+    EXPECT_TRUE(obstacles->inside(p)) << "the lungs could leak at " << p.transpose();
+  }
+  EXPECT_GT(checked, 1000);
+}
+
+// Marching-squares contours of the left lung give its volume as a contour stack (what a planning
+// system would export), and the stack's continuous inside test agrees with the implicit shape.
+TEST(PhantomContours, LeftLungStackMatchesTheShape) {
+  const pom::PhantomDesign d;
+  const pom::PhantomSpecs s = pom::phantomSpecs(d);
+  const pom::PlanarContours pc =
+      pom::traceContours(s.left_lung, d.contour_spacing, d.contour_pixel);
+  ASSERT_GT(pc.slice_z.size(), 30u);
+  std::vector<std::vector<Vec3>> polygons;
+  for (const auto& sl : pc.polygons) {
+    for (const auto& poly : sl) {
+      ASSERT_GE(poly.size(), 3u);
+      polygons.push_back(poly);
+    }
+  }
+  const pom::ContourStack stack = pom::ContourStack::fromPolygons(polygons);
+  const auto shape = pom::parseShape(s.left_lung);
+  const Sampler mc(300000);
+  const double v_shape = mc.volume(thoraxBox(), [&](const Vec3& p) { return shape->inside(p); });
+  EXPECT_NEAR(stack.planimetricVolume(), v_shape, 0.03 * v_shape);
+  // A slice through the heart has the notch: its area is smaller than a slice above the heart.
+  ASSERT_TRUE(std::is_sorted(pc.slice_z.begin(), pc.slice_z.end()));
+}
+
+TEST(PhantomContours, BadArgumentsAreRefused) {
+  EXPECT_THROW(pom::traceContours("sphere:r=0.05", 0.0, 0.001), pom::InvalidArgument);
+  EXPECT_THROW(pom::traceContours("sphere:r=0.05", 0.005, -1.0), pom::InvalidArgument);
+  EXPECT_THROW(pom::traceContours("sphere:q=0.05", 0.005, 0.001), pom::InvalidArgument);
+  // A sphere: every traced point is on the circle of its slice within a pixel.
+  const pom::PlanarContours pc = pom::traceContours("sphere:r=0.05", 0.01, 0.001);
+  ASSERT_EQ(pc.slice_z.size(), 9u);  // z = -0.04 .. 0.04 (the poles only touch the planes)
+  for (std::size_t k = 0; k < pc.slice_z.size(); ++k) {
+    const double z = pc.slice_z[k];
+    const double rc = std::sqrt(std::max(0.0, 0.05 * 0.05 - z * z));
+    for (const auto& poly : pc.polygons[k]) {
+      for (const auto& p : poly) EXPECT_NEAR(std::hypot(p.x(), p.y()), rc, 0.001);
+    }
+  }
+}
+
+// ------------------------------------------------------------------------------------------
+// Breathing summary: closed forms on synthetic metrics.
+
+namespace {
+
+std::vector<pom::OrganMetrics> syntheticMetrics(double t, double a) {
+  std::vector<pom::OrganMetrics> m(4);
+  m[0].name = "right_lung";
+  m[0].volume = 2.5e-3 + 0.3e-3 * a;
+  m[0].volume_ratio = m[0].volume / 2.5e-3;
+  m[0].tracked_points["tumour"] = Vec3(-0.075 + 0.001 * a, 0.035, 0.035 - 0.012 * a);
+  m[0].tracked_points["upper_lobe"] = Vec3(-0.06, -0.01, 0.14 - 0.003 * a);
+  m[1].name = "left_lung";
+  m[1].volume = 2.2e-3 + 0.2e-3 * a;
+  m[1].volume_ratio = m[1].volume / 2.2e-3;
+  m[2].name = "liver";
+  m[2].volume_ratio = 1.0 + 0.01 * a;
+  m[3].name = "body";
+  m[3].volume_ratio = 1.0 - 0.02 * std::sin(t);
+  m[3].tracked_points["anterior_surface"] = Vec3(0.0, -0.096 - 0.002 * a, 0.05);
+  return m;
+}
+
+std::vector<pom::ObstacleView> syntheticObstacles(double a) {
+  pom::ObstacleView v;
+  v.name = "diaphragm_right";
+  v.pose.translation() = Vec3(-0.05, 0.0, -0.01 - 0.015 * a);
+  return {v};
+}
+
+}  // namespace
+
+TEST(BreathingMonitor, SummaryOfKnownMotion) {
+  pom::BreathingMonitorOptions o;
+  o.settle = 4.0;
+  pom::BreathingMonitor mon(o);
+  for (int i = 0; i <= 1200; ++i) {  // 12 s at 100 Hz
+    const double t = 0.01 * i;
+    const double c = std::cos(pom::kPi * t / 4.0 - pom::kPi / 2.0);
+    const double a = c * c * c * c;  // Lujan n = 2, a(0) = 0, inhale at t = 2 s
+    mon.add(t, a, syntheticMetrics(t, a), syntheticObstacles(a));
+  }
+  const pom::BreathingSummary s = mon.summary();
+  EXPECT_EQ(s.cycles, 2);
+  EXPECT_NEAR(s.tumour_amplitude.z(), 0.012, 1e-9);
+  EXPECT_NEAR(s.tumour_amplitude.x(), 0.001, 1e-9);
+  EXPECT_NEAR(s.tumour_amplitude.y(), 0.0, 1e-12);
+  EXPECT_NEAR(s.diaphragm_amplitude, 0.015, 1e-9);
+  EXPECT_NEAR(s.tumour_to_diaphragm, 0.8, 1e-6);
+  EXPECT_NEAR(s.upper_amplitude.z(), 0.003, 1e-9);
+  EXPECT_NEAR(s.body_anterior_rise, 0.002, 1e-9);
+  EXPECT_NEAR(s.lung_volume_change, 0.5e-3, 1e-9);
+  EXPECT_NEAR(s.lung_rest_volume, 4.7e-3, 1e-12);
+  EXPECT_EQ(s.max_drift_organ, "body");
+  EXPECT_NEAR(s.max_drift, 0.02, 1e-4);
+  // The diaphragm's SI position starts at the design's rest top.
+  EXPECT_DOUBLE_EQ(mon.samples().front().diaphragm_z, 0.0);
+  EXPECT_NE(s.toText().find("SI 12.0"), std::string::npos) << s.toText();
+  EXPECT_NE(s.toJson().find("\"cycles\": 2"), std::string::npos) << s.toJson();
+  // CSV: header and one row per sample.
+  const std::string csv = testing::TempDir() + "/phantom_motion.csv";
+  mon.writeCsv(csv);
+  const std::string text = readFile(csv);
+  EXPECT_EQ(text.rfind("time,amplitude,diaphragm_z,tumour_x,tumour_y,tumour_z,upper_z,"
+                       "body_anterior_rise,lung_volume_change\n",
+                       0),
+            0u);
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1 + 1201);
+}
+
+TEST(BreathingMonitor, RefusesMissingNamesAndNaN) {
+  pom::BreathingMonitor mon;
+  auto m = syntheticMetrics(0.0, 0.0);
+  m[0].tracked_points.erase("tumour");
+  EXPECT_THROW(mon.add(0.0, 0.0, m, syntheticObstacles(0.0)), pom::NotFound);
+  EXPECT_THROW(mon.add(0.0, 0.0, syntheticMetrics(0.0, 0.0), {}), pom::NotFound);
+  auto bad = syntheticMetrics(0.0, 0.0);
+  bad[1].volume = std::nan("");
+  EXPECT_THROW(mon.add(0.0, 0.0, bad, syntheticObstacles(0.0)), pom::InvalidArgument);
+  EXPECT_THROW(mon.summary(), pom::InvalidArgument);  // nothing after settling
+  pom::BreathingMonitorOptions o;
+  o.period = 0.0;
+  EXPECT_THROW(pom::BreathingMonitor{o}, pom::InvalidArgument);
+}
+
+// ------------------------------------------------------------------------------------------
+// The demo's path (organ_tool phantom --simulate, scripts/demo's fallback): the shipped config
+// loads and validates, every organ reconstructs, and three breathing cycles are plausible.
+
+#include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+
+TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
+  const pom::SceneConfig scene = pom::loadScene(kConfig);  // strict loader: validates
+  ASSERT_EQ(scene.organs.size(), 4u);
+  EXPECT_EQ(scene.respiration.model, pom::RespirationConfig::Model::kLujan);
+  EXPECT_NEAR(scene.respiration.period, 4.0, 1e-12);
+  pom::World world(scene, true);
+  for (const auto& name : world.organNames()) {
+    const pom::OrganReconstruction& rec = world.organReconstruction(name);
+    const double skin = rec.layers.back().radius;
+    EXPECT_EQ(rec.report.outside, 0u) << name;
+    // Coverage within the organ's precision: 95 % of the boundary is within one skin particle
+    // diameter of a skin particle's surface (sharp edges and wedges of the CSG anatomy hold the
+    // few points farther away).
+    EXPECT_LE(rec.report.coverage_p95, 2.0 * skin) << name;
+    EXPECT_GT(rec.report.particles, 100u) << name;
+    EXPECT_LT(rec.report.particles, 1000u) << name;  // coarse: faster than real time
+  }
+  pom::BreathingMonitorOptions mo;
+  mo.period = scene.respiration.period;
+  mo.settle = mo.period;  // the first cycle settles the inflated lungs
+  pom::BreathingMonitor monitor(mo);
+  pom::breathe(world, 3.0 * mo.period, 0.02, &monitor);
+  const pom::BreathingSummary s = monitor.summary();
+  const pom::PhantomDesign d;
+  EXPECT_EQ(s.cycles, 2);
+  // The diaphragm obstacle moved by the configured travel.
+  EXPECT_NEAR(s.diaphragm_amplitude, d.diaphragm_travel, 1e-6);
+  // Tumour: mostly superior-inferior, less than the diaphragm but a clear fraction of it.
+  EXPECT_GT(s.tumour_amplitude.z(), 3.0 * s.tumour_amplitude.x()) << s.toText();
+  EXPECT_GT(s.tumour_amplitude.z(), 3.0 * s.tumour_amplitude.y()) << s.toText();
+  EXPECT_LT(s.tumour_amplitude.z(), s.diaphragm_amplitude) << s.toText();
+  EXPECT_GT(s.tumour_amplitude.z(), 0.4 * s.diaphragm_amplitude) << s.toText();
+  // The upper-lobe point moves much less (3D peak-to-peak).
+  EXPECT_LT(s.upper_amplitude.norm(), 0.5 * s.tumour_amplitude.z()) << s.toText();
+  // Tidal volume: of the order of 0.5 L.
+  EXPECT_GT(s.lung_volume_change, 0.2e-3) << s.toText();
+  EXPECT_LT(s.lung_volume_change, 1.0e-3) << s.toText();
+  // The other organs keep their volume within a few percent.
+  EXPECT_LT(s.max_drift, 0.03) << s.toText();
+  // The body surface rises anteriorly on inhale.
+  EXPECT_GT(s.body_anterior_rise, 0.3e-3) << s.toText();
+  // Periodic: the tumour's SI position at the two analysed end-exhales agree within 1 mm.
+  double z8 = 0.0, z12 = 0.0;
+  for (const auto& smp : monitor.samples()) {
+    if (std::abs(smp.time - 8.0) < 1e-6) z8 = smp.tumour.z();
+    if (std::abs(smp.time - 12.0) < 1e-6) z12 = smp.tumour.z();
+  }
+  EXPECT_NEAR(z8, z12, 1e-3);
+  // What the demo prints is this summary.
+  EXPECT_NE(s.toText().find("tumour motion amplitude"), std::string::npos);
+}
