@@ -5,15 +5,15 @@
 //   cmake --build build --target mesh_query_bench -j2
 //   ./build/devel/lib/particle_organ_model/mesh_query_bench --benchmark_min_time=0.5
 // (the binary may also land in build/; `find build -name mesh_query_bench`).
+#include <benchmark/benchmark.h>
+
 #include <memory>
 #include <random>
 #include <vector>
 
-#include <benchmark/benchmark.h>
-
 #include "particle_organ_model/core/geometry/distance_grid.hpp"
-#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/geometry/mesh_generators.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/mesh/mesh_validation.hpp"
 
 using namespace particle_organ_model::core;
@@ -49,7 +49,8 @@ const std::vector<Vec3>& points(int shape, int kind) {
     }
   } else {
     std::normal_distribution<double> g(0.0, 1e-3);
-    for (const Vec3& s : b.sampleSurface(65536, 99)) pts.push_back(s + Vec3(g(rng), g(rng), g(rng)));
+    for (const Vec3& s : b.sampleSurface(65536, 99))
+      pts.push_back(s + Vec3(g(rng), g(rng), g(rng)));
   }
   return pts;
 }

@@ -10,9 +10,9 @@
 #include <random>
 #include <vector>
 
+#include "particle_organ_model/core/geometry/marching_cubes.hpp"
 #include "particle_organ_model/core/shapes/contour_stack.hpp"
 #include "particle_organ_model/core/shapes/implicit_spec.hpp"
-#include "particle_organ_model/core/geometry/marching_cubes.hpp"
 
 using namespace particle_organ_model::core;
 

@@ -1,5 +1,5 @@
-// Fuzz target: the layer file parser (core/recon/layers.hpp). Only typed errors are allowed; accepted
-// layers validate.
+// Fuzz target: the layer file parser (core/recon/layers.hpp). Only typed errors are allowed;
+// accepted layers validate.
 #include <cstdint>
 #include <string>
 

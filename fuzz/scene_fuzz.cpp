@@ -1,5 +1,5 @@
-// Fuzz target: the strict scene YAML loader (core/config/scene.hpp), from a string: the whole scene,
-// an obstacle's motion alone, or the respiration alone (World::setObstacleMotion /
+// Fuzz target: the strict scene YAML loader (core/config/scene.hpp), from a string: the whole
+// scene, an obstacle's motion alone, or the respiration alone (World::setObstacleMotion /
 // setRespiration take those from service calls). Only typed errors are allowed.
 #include <cstdint>
 #include <string>

@@ -1,5 +1,5 @@
-// Fuzz target: the implicit shape spec parser (core/shapes/implicit_spec.hpp) and the shape it builds.
-// A spec is either refused with InvalidArgument or gives a shape whose distance is finite.
+// Fuzz target: the implicit shape spec parser (core/shapes/implicit_spec.hpp) and the shape it
+// builds. A spec is either refused with InvalidArgument or gives a shape whose distance is finite.
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>

@@ -1,7 +1,7 @@
 // organ_model_node: the ROS node of the particle organ model (see docs/node.md).
-#include <ros/ros.h>
-
 #include "particle_organ_model/ros/organ_model_node.hpp"
+
+#include <ros/ros.h>
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "organ_model");

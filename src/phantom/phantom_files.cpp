@@ -6,13 +6,13 @@
 #include <filesystem>
 #include <map>
 
-#include "particle_organ_model/core/shapes/contour_stack.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "particle_organ_model/core/geometry/marching_cubes.hpp"
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
-#include "particle_organ_model/phantom/phantom.hpp"
+#include "particle_organ_model/core/shapes/contour_stack.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "particle_organ_model/core/shapes/rtstruct.hpp"
+#include "particle_organ_model/phantom/phantom.hpp"
 
 namespace particle_organ_model {
 namespace core {

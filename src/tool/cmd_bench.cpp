@@ -13,14 +13,14 @@
 
 #include "commands.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/engine/integrators.hpp"
-#include "particle_organ_model/lj_bench/lattice.hpp"
-#include "particle_organ_model/core/engine/lennard_jones.hpp"
-#include "particle_organ_model/lj_bench/lj_fast.hpp"
-#include "particle_organ_model/core/engine/neighbor_search.hpp"
 #include "particle_organ_model/core/common/parallel.hpp"
-#include "particle_organ_model/core/engine/particle_ops.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/engine/integrators.hpp"
+#include "particle_organ_model/core/engine/lennard_jones.hpp"
+#include "particle_organ_model/core/engine/neighbor_search.hpp"
+#include "particle_organ_model/core/engine/particle_ops.hpp"
+#include "particle_organ_model/lj_bench/lattice.hpp"
+#include "particle_organ_model/lj_bench/lj_fast.hpp"
 
 namespace particle_organ_model {
 namespace tool {

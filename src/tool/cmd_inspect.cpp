@@ -7,8 +7,8 @@
 
 #include "commands.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/common/json_writer.hpp"
 #include "particle_organ_model/core/common/format.hpp"
+#include "particle_organ_model/core/common/json_writer.hpp"
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
 #include "particle_organ_model/core/mesh/mesh_validation.hpp"
@@ -86,7 +86,8 @@ void writeRoiList(const std::vector<core::RtStructRoiInfo>& rois, core::JsonWrit
 
 std::string roiListText(const std::string& file, const std::vector<core::RtStructRoiInfo>& rois) {
   std::string t = "RT Structure Set " + file + ": " + std::to_string(rois.size()) +
-                  (rois.size() == 1 ? " ROI" : " ROIs") + " (number, name, closed contours, points)\n";
+                  (rois.size() == 1 ? " ROI" : " ROIs") +
+                  " (number, name, closed contours, points)\n";
   for (const core::RtStructRoiInfo& r : rois) {
     t += "  " + std::to_string(r.number) + "  '" + r.name + "'  " + std::to_string(r.contours) +
          " contours  " + std::to_string(r.points) + " points\n";
@@ -110,12 +111,11 @@ int inspectRtStruct(const std::string& file, const std::string& roi_name, double
       w.endObject();
       std::cout << w.str() << "\n";
     } else {
-      std::cout << roiListText(file, rois)
-                << (rois.empty() ? "" : "inspect one with --roi NAME\n");
+      std::cout << roiListText(file, rois) << (rois.empty() ? "" : "inspect one with --roi NAME\n");
     }
     if (rois.empty()) {
-      std::cerr << "organ_tool inspect: " << core::errorCodeName(core::ErrorCode::kNotFound)
-                << ": " << file << " has no ROI\n";
+      std::cerr << "organ_tool inspect: " << core::errorCodeName(core::ErrorCode::kNotFound) << ": "
+                << file << " has no ROI\n";
       return 1;
     }
     return 0;
@@ -141,7 +141,8 @@ int inspectRtStruct(const std::string& file, const std::string& roi_name, double
     core::JsonWriter w(2);
     w.beginObject().field("file", file).field("format", "rtstruct").field("units", "mm");
     writeRoiList(rois, &w);
-    w.key("roi").beginObject()
+    w.key("roi")
+        .beginObject()
         .field("number", roi.number)
         .field("name", roi.name)
         .field("interpreted_type", roi.interpreted_type)

@@ -7,11 +7,11 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/phantom/phantom.hpp"
-#include "particle_organ_model/core/recon/reconstruction.hpp"
-#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/anim/world.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/phantom/phantom.hpp"
 
 namespace particle_organ_model {
 namespace tool {

@@ -12,14 +12,14 @@
 
 #include "commands.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "particle_organ_model/core/common/json_writer.hpp"
-#include "particle_organ_model/core/recon/layers.hpp"
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
-#include "particle_organ_model/core/shapes/rtstruct.hpp"
+#include "particle_organ_model/core/recon/layers.hpp"
 #include "particle_organ_model/core/recon/model_io.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
+#include "particle_organ_model/core/shapes/rtstruct.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -97,8 +97,8 @@ core::BoundaryPtr openBoundary(const std::string& input, const std::string& unit
         for (const auto& info : core::listRtStructRois(input)) {
           names += (names.empty() ? "" : ", ") + info.name;
         }
-        throw core::InvalidArgument("INPUT " + input + " is DICOM: give --roi NAME (ROIs: " +
-                                    names + ")");
+        throw core::InvalidArgument("INPUT " + input +
+                                    " is DICOM: give --roi NAME (ROIs: " + names + ")");
       }
       const core::RtStructRoi r = core::readRtStructRoi(input, roi);
       core::ContourBoundaryOptions options;
@@ -120,8 +120,9 @@ core::BoundaryPtr openBoundary(const std::string& input, const std::string& unit
     return core::parseShape(input);
   }
   throw core::Error(core::ErrorCode::kFileNotFound,
-                    "INPUT " + input + ": no such file (and not a shape spec such as "
-                    "'sphere:r=0.05')");
+                    "INPUT " + input +
+                        ": no such file (and not a shape spec such as "
+                        "'sphere:r=0.05')");
 }
 
 int runReconstruct(const Args& args) {
@@ -213,8 +214,9 @@ int runReconstruct(const Args& args) {
   rec.units = source_units;
   if (!out.empty()) core::writeModelFile(rec, out);
   if (!surface_out.empty()) {
-    core::writeMeshFile(surface_out, rec.surface,
-                        units.empty() ? core::LengthUnit::kMillimetre : core::parseLengthUnit(units));
+    core::writeMeshFile(
+        surface_out, rec.surface,
+        units.empty() ? core::LengthUnit::kMillimetre : core::parseLengthUnit(units));
   }
 
   const core::QualityReport& q = rec.report;

@@ -9,9 +9,9 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
-#include "particle_organ_model/core/anim/world.hpp"
 
 namespace particle_organ_model {
 namespace tool {

@@ -57,8 +57,8 @@ int main(int argc, char** argv) {
     try {
       return c.run(args);
     } catch (const particle_organ_model::core::Error& e) {
-      std::cerr << "organ_tool " << name << ": " << particle_organ_model::core::errorCodeName(e.code())
-                << ": " << e.what() << "\n";
+      std::cerr << "organ_tool " << name << ": "
+                << particle_organ_model::core::errorCodeName(e.code()) << ": " << e.what() << "\n";
       return 1;
     } catch (const std::exception& e) {
       std::cerr << "organ_tool " << name << ": error: " << e.what() << "\n";

@@ -269,8 +269,8 @@ std::string inputText(const pc::Entry& e) {
   return e.input;
 }
 
-/// A saved model (the format of core/recon/model_io.hpp) as a world file of one organ (the format of
-/// World::save: magic, version 1, organ count, then name and model bytes per organ).
+/// A saved model (the format of core/recon/model_io.hpp) as a world file of one organ (the format
+/// of World::save: magic, version 1, organ count, then name and model bytes per organ).
 std::string worldFileOf(const std::string& model_bytes, const std::string& organ) {
   std::string w = g_suite->world_magic;
   pc::put(&w, static_cast<std::uint32_t>(1));

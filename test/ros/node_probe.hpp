@@ -17,7 +17,6 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include <Eigen/Core>
-
 #include <array>
 #include <cmath>
 #include <cstdlib>

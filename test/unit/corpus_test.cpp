@@ -32,12 +32,12 @@
 
 #include "corpus_inputs.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/shapes/implicit_spec.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/recon/layers.hpp"
 #include "particle_organ_model/core/recon/model_io.hpp"
 #include "particle_organ_model/core/recon/plausibility.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
-#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 
 #if __has_include("particle_organ_model/core/mesh/mesh_boundary.hpp")
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"

@@ -1,6 +1,8 @@
 // Helpers shared by the mesh unit tests (header only; not a test binary itself).
 #pragma once
 
+#include <unistd.h>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -8,8 +10,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <unistd.h>
 
 #include "particle_organ_model/core/common/types.hpp"
 

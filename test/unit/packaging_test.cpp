@@ -46,8 +46,8 @@ std::set<std::string> providedKeys() {
 
 TEST(Packaging, PackageXmlDeclaresTheCoreDependencies) {
   const auto keys = packageXmlKeys();
-  for (const char* k : {"catkin", "roscpp", "eigen", "assimp", "dcmtk", "yaml-cpp", "rostest",
-                        "gtest"}) {
+  for (const char* k :
+       {"catkin", "roscpp", "eigen", "assimp", "dcmtk", "yaml-cpp", "rostest", "gtest"}) {
     EXPECT_TRUE(keys.count(k)) << "package.xml does not declare " << k;
   }
 }
@@ -56,7 +56,7 @@ TEST(Packaging, EveryPackageXmlKeyIsInstalledBySetup) {
   const auto provided = providedKeys();
   ASSERT_FALSE(provided.empty());
   for (const auto& key : packageXmlKeys()) {
-    EXPECT_TRUE(provided.count(key)) << "package.xml key '" << key
-                                     << "' has no line in scripts/debian-packages.txt";
+    EXPECT_TRUE(provided.count(key))
+        << "package.xml key '" << key << "' has no line in scripts/debian-packages.txt";
   }
 }

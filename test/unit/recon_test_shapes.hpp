@@ -44,8 +44,8 @@ class TestSphere : public core::Boundary {
       const double th = kTestPi * i / nv;
       for (int j = 0; j < nu; ++j) {
         const double ph = 2.0 * kTestPi * j / nu;
-        m.vertices.push_back(c_ + r_ * Vec3(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph),
-                                            -std::cos(th)));
+        m.vertices.push_back(c_ + r_ * Vec3(std::sin(th) * std::cos(ph),
+                                            std::sin(th) * std::sin(ph), -std::cos(th)));
       }
     }
     m.vertices.push_back(c_ + Vec3(0, 0, r_));

@@ -17,11 +17,11 @@
 #include <string>
 #include <vector>
 
+#include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/recon/model_io.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
-#include "particle_organ_model/core/config/scene.hpp"
-#include "particle_organ_model/core/anim/world.hpp"
 
 namespace core = particle_organ_model::core;
 

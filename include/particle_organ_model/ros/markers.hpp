@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/engine/particle_set.hpp"
-#include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/core/anim/world.hpp"
+#include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/engine/particle_set.hpp"
 
 namespace particle_organ_model_ros {
 
@@ -63,7 +63,8 @@ struct MarkerInput {
   /// from the scene's organs[].surface.color / alpha.
   std::vector<std::optional<core::Vec3>> surface_colors;
   std::vector<double> surface_alphas;
-  /// Per organ index (may be shorter): false hides its particles (organs[].surface.particle_markers).
+  /// Per organ index (may be shorter): false hides its particles
+  /// (organs[].surface.particle_markers).
   std::vector<bool> particle_markers;
 };
 

@@ -23,11 +23,11 @@
 #include "particle_organ_model/OrganSurfaceArray.h"
 #include "particle_organ_model/ReconstructionReport.h"
 #include "particle_organ_model/RespirationSample.h"
+#include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/core/engine/particle_set.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
-#include "particle_organ_model/core/common/types.hpp"
-#include "particle_organ_model/core/anim/world.hpp"
 
 namespace particle_organ_model_ros {
 

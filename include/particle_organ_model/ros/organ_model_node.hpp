@@ -46,11 +46,11 @@
 #include "particle_organ_model/SetObstacleMotion.h"
 #include "particle_organ_model/SetRespiration.h"
 #include "particle_organ_model/Trigger.h"
-#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/anim/world.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/recon/reconstruct_request.hpp"
 #include "particle_organ_model/ros/msg_conversion.hpp"
 #include "particle_organ_model/ros/node_options.hpp"
-#include "particle_organ_model/core/recon/reconstruct_request.hpp"
 
 namespace particle_organ_model_ros {
 

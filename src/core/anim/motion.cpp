@@ -11,7 +11,6 @@ namespace particle_organ_model {
 namespace core {
 namespace {
 
-
 double frac(double x) {
   double f = x - std::floor(x);
   if (f >= 1.0) f = 0.0;

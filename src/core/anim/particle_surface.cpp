@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/geometry/marching_cubes.hpp"
 #include "particle_organ_model/core/engine/neighbor_search.hpp"
+#include "particle_organ_model/core/geometry/marching_cubes.hpp"
 
 namespace particle_organ_model {
 namespace core {

@@ -14,26 +14,26 @@
 #include <set>
 #include <sstream>
 
+#include "particle_organ_model/core/anim/motion.hpp"
+#include "particle_organ_model/core/anim/obstacle.hpp"
+#include "particle_organ_model/core/anim/particle_surface.hpp"
+#include "particle_organ_model/core/anim/surface_binding.hpp"
 #include "particle_organ_model/core/common/bounded_read.hpp"
-#include "particle_organ_model/core/engine/external_forces.hpp"
 #include "particle_organ_model/core/common/format.hpp"
-#include "particle_organ_model/core/shapes/implicit_spec.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/engine/external_forces.hpp"
 #include "particle_organ_model/core/engine/integrators.hpp"
 #include "particle_organ_model/core/engine/lennard_jones.hpp"
+#include "particle_organ_model/core/engine/neighbor_search.hpp"
+#include "particle_organ_model/core/engine/particle_ops.hpp"
+#include "particle_organ_model/core/engine/spring.hpp"
+#include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/recon/model_io.hpp"
-#include "particle_organ_model/core/anim/motion.hpp"
-#include "particle_organ_model/core/engine/neighbor_search.hpp"
-#include "particle_organ_model/core/anim/obstacle.hpp"
 #include "particle_organ_model/core/recon/organ_builder.hpp"
-#include "particle_organ_model/core/common/parallel.hpp"
-#include "particle_organ_model/core/engine/particle_ops.hpp"
-#include "particle_organ_model/core/anim/particle_surface.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
-#include "particle_organ_model/core/config/scene.hpp"
-#include "particle_organ_model/core/engine/spring.hpp"
-#include "particle_organ_model/core/anim/surface_binding.hpp"
-#include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -203,9 +203,9 @@ struct World::Impl {
   /// LimitExceeded when the world would hold more than scene.max_particles particles.
   void requireParticleLimit(std::size_t total, const std::string& what) const {
     if (total > scene.max_particles)
-      throw LimitExceeded(scene.source + ": " + what + " would make " + std::to_string(total) +
-                          " particles, more than max_particles = " +
-                          std::to_string(scene.max_particles));
+      throw LimitExceeded(
+          scene.source + ": " + what + " would make " + std::to_string(total) +
+          " particles, more than max_particles = " + std::to_string(scene.max_particles));
   }
 
   /// Time step limit of the springs: 2 / w_max with the block Gershgorin bound on M^-1 K at the
@@ -243,8 +243,8 @@ struct World::Impl {
       std::ostringstream os;
       const std::string organ =
           stiffest_organ >= 0 ? " of organ '" + organs[stiffest_organ].config.name + "'" : "";
-      os << scene.source << ": integrator.dt = " << h << " s exceeds the stability limit "
-         << limit << " s of the springs" << organ << " (2 / w_max, Gershgorin's bound) even "
+      os << scene.source << ": integrator.dt = " << h << " s exceeds the stability limit " << limit
+         << " s of the springs" << organ << " (2 / w_max, Gershgorin's bound) even "
          << "with max_substeps = " << scene.integrator.max_substeps << " (needs " << n
          << "): lower integrator.dt, raise integrator.max_substeps or soften links.ks";
       *why = os.str();
@@ -836,9 +836,9 @@ struct World::Impl {
     for (Index i : idx)
       if ((ps.position[i] - where).squaredNorm() < (ps.position[near] - where).squaredNorm())
         near = i;
-    requireParticleLimit(ps.size() + static_cast<std::size_t>(count),
-                         "adding " + std::to_string(count) + " particles to '" +
-                             organs[k].config.name + "'");
+    requireParticleLimit(
+        ps.size() + static_cast<std::size_t>(count),
+        "adding " + std::to_string(count) + " particles to '" + organs[k].config.name + "'");
     const double radius = ps.radius[near];
     const double mass = ps.mass[near];
     std::mt19937_64 rng(0x9e3779b97f4a7c15ULL ^ static_cast<std::uint64_t>(ps.size()) ^ steps);
@@ -907,8 +907,7 @@ struct World::Impl {
     copy.organs[k].rest_surface = TriangleMesh();
     copy.organs[k].broken = 0;
     copy.appendOrgan(k);
-    copy.requireParticleLimit(copy.ps.size(),
-                              "the new model of '" + organs[k].config.name + "'");
+    copy.requireParticleLimit(copy.ps.size(), "the new model of '" + organs[k].config.name + "'");
     std::string why;
     if (copy.firstSubsteps(&why) > scene.integrator.max_substeps)
       throw InvalidArgument("replaceOrgan(" + organs[k].config.name + "): " + why);

@@ -580,8 +580,8 @@ void SceneConfig::validate() const {
     if (events[i].type == EventConfig::Type::kAddParticles &&
         static_cast<std::size_t>(std::max(events[i].count, 0)) > max_particles)
       fail("events[" + std::to_string(i) + "].count",
-           std::to_string(events[i].count) + " particles is more than max_particles = " +
-               std::to_string(max_particles));
+           std::to_string(events[i].count) +
+               " particles is more than max_particles = " + std::to_string(max_particles));
   }
   if (!(output.interval > 0.0)) fail("output.interval", "must be > 0");
   if (!gravity.allFinite()) fail("gravity", "must be finite");
@@ -619,8 +619,9 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
   if (r.has("integrator")) {
     Reader i = r.child("integrator");
     i.expectMap();
-    s.integrator.method = i.choice("method", s.integrator.method,
-                                   {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"});
+    s.integrator.method =
+        i.choice("method", s.integrator.method,
+                 {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"});
     s.integrator.dt = i.number("dt", s.integrator.dt, 0.0, 0.1, true);
     s.integrator.max_substeps = i.integer("max_substeps", s.integrator.max_substeps, 1, 1024);
     s.integrator.max_speed = i.number("max_speed", s.integrator.max_speed, 0.0, 1e4, true);

@@ -1,7 +1,6 @@
 #include "particle_organ_model/core/engine/integrators.hpp"
 
 #include <Eigen/Eigenvalues>
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>

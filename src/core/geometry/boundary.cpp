@@ -26,14 +26,19 @@ std::vector<Vec3> Boundary::sampleSurface(std::size_t count, std::uint64_t seed)
   out.reserve(count);
   for (std::size_t k = 0; k < count; ++k) {
     const double pick = u(rng) * total;
-    std::size_t ti = std::lower_bound(cumulative.begin(), cumulative.end(), pick) - cumulative.begin();
+    std::size_t ti =
+        std::lower_bound(cumulative.begin(), cumulative.end(), pick) - cumulative.begin();
     ti = std::min(ti, mesh.triangles.size() - 1);
     const Triangle& t = mesh.triangles[ti];
     double s = u(rng), r = u(rng);
-    if (s + r > 1.0) { s = 1.0 - s; r = 1.0 - r; }
+    if (s + r > 1.0) {
+      s = 1.0 - s;
+      r = 1.0 - r;
+    }
     const Vec3& a = mesh.vertices[t[0]];
     Vec3 p = a + s * (mesh.vertices[t[1]] - a) + r * (mesh.vertices[t[2]] - a);
-    // Project onto the true surface (the display mesh is only an approximation for implicit shapes).
+    // Project onto the true surface (the display mesh is only an approximation for implicit
+    // shapes).
     Vec3 c, n;
     closestPoint(p, &c, &n);
     out.push_back(c);

@@ -53,8 +53,14 @@ Vec3 closestPointOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
   const double sum = va + vb + vc;
   if (!(sum > 0.0)) {  // degenerate triangle: the nearest corner
     const double da = ap.squaredNorm(), db = bp.squaredNorm(), dc = cp.squaredNorm();
-    if (da <= db && da <= dc) { f = TriangleFeature::kVertex0; return a; }
-    if (db <= dc) { f = TriangleFeature::kVertex1; return b; }
+    if (da <= db && da <= dc) {
+      f = TriangleFeature::kVertex0;
+      return a;
+    }
+    if (db <= dc) {
+      f = TriangleFeature::kVertex1;
+      return b;
+    }
     f = TriangleFeature::kVertex2;
     return c;
   }
@@ -249,8 +255,8 @@ TriangleBvh::TriangleBvh(const TriangleMesh& mesh) {
       const Node& r = nodes_[n.first + 1];
       const double al = node_area[n.first], ar = node_area[n.first + 1];
       node_area[ni] = al + ar;
-      n.centroid = (al + ar) > 0.0 ? Vec3((al * l.centroid + ar * r.centroid) / (al + ar))
-                                   : n.box.center();
+      n.centroid =
+          (al + ar) > 0.0 ? Vec3((al * l.centroid + ar * r.centroid) / (al + ar)) : n.box.center();
       n.area_vector = l.area_vector + r.area_vector;
       n.moment = l.moment + l.area_vector * (l.centroid - n.centroid).transpose() + r.moment +
                  r.area_vector * (r.centroid - n.centroid).transpose();
@@ -301,15 +307,27 @@ ClosestTriangleHit TriangleBvh::closestWithin(const Vec3& p, double max_distance
     // which finds a tight bound early and keeps such queries from visiting most of the tree.
     bool left_first = dl < dr;
     if (dl == dr) {
-      left_first = (nodes_[l].box.center() - p).squaredNorm() <=
-                   (nodes_[r].box.center() - p).squaredNorm();
+      left_first =
+          (nodes_[l].box.center() - p).squaredNorm() <= (nodes_[r].box.center() - p).squaredNorm();
     }
     if (left_first) {
-      if (dr < best.distance_sq) { stack[top] = r; stack_d[top++] = dr; }
-      if (dl < best.distance_sq) { stack[top] = l; stack_d[top++] = dl; }
+      if (dr < best.distance_sq) {
+        stack[top] = r;
+        stack_d[top++] = dr;
+      }
+      if (dl < best.distance_sq) {
+        stack[top] = l;
+        stack_d[top++] = dl;
+      }
     } else {
-      if (dl < best.distance_sq) { stack[top] = l; stack_d[top++] = dl; }
-      if (dr < best.distance_sq) { stack[top] = r; stack_d[top++] = dr; }
+      if (dl < best.distance_sq) {
+        stack[top] = l;
+        stack_d[top++] = dl;
+      }
+      if (dr < best.distance_sq) {
+        stack[top] = r;
+        stack_d[top++] = dr;
+      }
     }
   }
   if (best_k >= 0) best.triangle = order_[best_k];
@@ -330,8 +348,8 @@ double TriangleBvh::windingNumber(const Vec3& p, double beta) const {
       // Far field: dipole plus first moment (see the file comment).
       const double inv3 = 1.0 / (dist * dist * dist);
       const double inv5 = inv3 / (dist * dist);
-      omega += n.area_vector.dot(d) * inv3 + n.moment.trace() * inv3 -
-               3.0 * d.dot(n.moment * d) * inv5;
+      omega +=
+          n.area_vector.dot(d) * inv3 + n.moment.trace() * inv3 - 3.0 * d.dot(n.moment * d) * inv5;
       continue;
     }
     if (n.count > 0) {

@@ -35,7 +35,8 @@ DistanceGridBoundary::DistanceGridBoundary(BoundaryPtr base, const DistanceGridO
     const double cells = std::max(1.0, std::ceil(ext / h_));
     nodes *= cells + 1.0;
     if (nodes > static_cast<double>(options_.max_nodes)) {
-      throw LimitExceeded("distance grid of spacing " + std::to_string(h_) + " m would have more than " +
+      throw LimitExceeded("distance grid of spacing " + std::to_string(h_) +
+                          " m would have more than " +
                           "max_nodes = " + std::to_string(options_.max_nodes) + " nodes");
     }
     n_[a] = static_cast<int>(cells) + 1;
@@ -59,8 +60,9 @@ DistanceGridBoundary::DistanceGridBoundary(BoundaryPtr base, const DistanceGridO
           v = std::max(-band, std::min(band, base_->signedDistance(p)));
         }
         if (!std::isfinite(v)) {
-          throw NumericalError("DistanceGridBoundary: the base boundary returned a non-finite "
-                               "distance at a grid node");
+          throw NumericalError(
+              "DistanceGridBoundary: the base boundary returned a non-finite "
+              "distance at a grid node");
         }
         values_[idx] = v;
       }

@@ -11,7 +11,8 @@ namespace core {
 
 TriangleMesh makeUvSphere(double r, int stacks, int slices, const Vec3& centre) {
   if (!(r > 0.0) || !std::isfinite(r)) throw InvalidArgument("makeUvSphere: r must be > 0");
-  if (stacks < 2 || slices < 3) throw InvalidArgument("makeUvSphere: need stacks >= 2, slices >= 3");
+  if (stacks < 2 || slices < 3)
+    throw InvalidArgument("makeUvSphere: need stacks >= 2, slices >= 3");
   TriangleMesh m;
   m.vertices.push_back(centre + Vec3(0, 0, r));
   for (int i = 1; i < stacks; ++i) {
@@ -111,7 +112,8 @@ TriangleMesh makeTorus(double major_r, double minor_r, int major_segments, int m
     for (int j = 0; j < minor_segments; ++j) {
       const double w = 2.0 * M_PI * j / minor_segments;
       const double rho = major_r + minor_r * std::cos(w);
-      m.vertices.push_back(centre + Vec3(rho * std::cos(u), rho * std::sin(u), minor_r * std::sin(w)));
+      m.vertices.push_back(centre +
+                           Vec3(rho * std::cos(u), rho * std::sin(u), minor_r * std::sin(w)));
     }
   }
   auto id = [&](int i, int j) {

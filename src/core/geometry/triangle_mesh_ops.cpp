@@ -12,7 +12,8 @@ namespace core {
 double surfaceArea(const TriangleMesh& mesh) {
   double area = 0.0;
   for (const Triangle& t : mesh.triangles) {
-    area += triangleAreaVector2(mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]]).norm();
+    area +=
+        triangleAreaVector2(mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]]).norm();
   }
   return 0.5 * area;
 }
@@ -55,8 +56,10 @@ struct CellKey {
 struct CellKeyHash {
   std::size_t operator()(const CellKey& k) const {
     std::uint64_t h = static_cast<std::uint64_t>(k.x) * 73856093ull;
-    h ^= static_cast<std::uint64_t>(k.y) * 19349663ull + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
-    h ^= static_cast<std::uint64_t>(k.z) * 83492791ull + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+    h ^=
+        static_cast<std::uint64_t>(k.y) * 19349663ull + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+    h ^=
+        static_cast<std::uint64_t>(k.z) * 83492791ull + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
     return static_cast<std::size_t>(h);
   }
 };
@@ -144,13 +147,13 @@ void transformVertices(TriangleMesh* mesh, const Isometry3& transform, double sc
 }
 
 std::size_t EdgeTopology::boundaryEdgeCount() const {
-  return static_cast<std::size_t>(
-      std::count_if(edges.begin(), edges.end(), [](const MeshEdge& e) { return e.face_count == 1; }));
+  return static_cast<std::size_t>(std::count_if(
+      edges.begin(), edges.end(), [](const MeshEdge& e) { return e.face_count == 1; }));
 }
 
 std::size_t EdgeTopology::nonManifoldEdgeCount() const {
-  return static_cast<std::size_t>(
-      std::count_if(edges.begin(), edges.end(), [](const MeshEdge& e) { return e.face_count > 2; }));
+  return static_cast<std::size_t>(std::count_if(
+      edges.begin(), edges.end(), [](const MeshEdge& e) { return e.face_count > 2; }));
 }
 
 EdgeTopology buildEdgeTopology(const TriangleMesh& mesh) {
@@ -211,7 +214,8 @@ std::size_t triangleComponents(const TriangleMesh& mesh, const EdgeTopology& top
   for (const MeshEdge& e : topology.edges) {
     const Index f0 = topology.edge_faces[e.first_face];
     for (Index k = 1; k < e.face_count; ++k) {
-      const Index a = findRoot(parent, f0), b = findRoot(parent, topology.edge_faces[e.first_face + k]);
+      const Index a = findRoot(parent, f0),
+                  b = findRoot(parent, topology.edge_faces[e.first_face + k]);
       if (a != b) parent[std::max(a, b)] = std::min(a, b);
     }
   }

@@ -73,8 +73,8 @@ void MeshBoundary::init() {
   vertex_normals_.assign(mesh_.vertices.size(), Vec3::Zero());
   for (std::size_t f = 0; f < nf; ++f) {
     const Triangle& t = mesh_.triangles[f];
-    const Vec3 n2 = triangleAreaVector2(mesh_.vertices[t[0]], mesh_.vertices[t[1]],
-                                        mesh_.vertices[t[2]]);
+    const Vec3 n2 =
+        triangleAreaVector2(mesh_.vertices[t[0]], mesh_.vertices[t[1]], mesh_.vertices[t[2]]);
     const double l = n2.norm();
     face_normals_[f] = l > 0.0 ? Vec3(n2 / l) : Vec3::Zero();
     // Angle-weighted vertex pseudo-normals (Thuermer and Wuethrich 1998).
@@ -90,7 +90,8 @@ void MeshBoundary::init() {
   const EdgeTopology topo = buildEdgeTopology(mesh_);
   for (const MeshEdge& e : topo.edges) {
     Vec3 sum = Vec3::Zero();
-    for (Index k = 0; k < e.face_count; ++k) sum += face_normals_[topo.edge_faces[e.first_face + k]];
+    for (Index k = 0; k < e.face_count; ++k)
+      sum += face_normals_[topo.edge_faces[e.first_face + k]];
     for (Index k = 0; k < e.face_count; ++k) {
       const Index f = topo.edge_faces[e.first_face + k];
       const Triangle& t = mesh_.triangles[f];
@@ -113,21 +114,32 @@ void MeshBoundary::init() {
     case MeshBoundaryOptions::Sign::kAuto:
       use_winding_ = !(report_.closed && report_.manifold && report_.oriented);
       break;
-    case MeshBoundaryOptions::Sign::kPseudoNormal: use_winding_ = false; break;
-    case MeshBoundaryOptions::Sign::kWindingNumber: use_winding_ = true; break;
+    case MeshBoundaryOptions::Sign::kPseudoNormal:
+      use_winding_ = false;
+      break;
+    case MeshBoundaryOptions::Sign::kWindingNumber:
+      use_winding_ = true;
+      break;
   }
 }
 
 Vec3 MeshBoundary::pseudoNormal(const ClosestTriangleHit& hit) const {
   const Triangle& t = mesh_.triangles[hit.triangle];
   switch (hit.feature) {
-    case TriangleFeature::kFace: return face_normals_[hit.triangle];
-    case TriangleFeature::kVertex0: return vertex_normals_[t[0]];
-    case TriangleFeature::kVertex1: return vertex_normals_[t[1]];
-    case TriangleFeature::kVertex2: return vertex_normals_[t[2]];
-    case TriangleFeature::kEdge01: return edge_normals_[hit.triangle][0];
-    case TriangleFeature::kEdge12: return edge_normals_[hit.triangle][1];
-    case TriangleFeature::kEdge20: return edge_normals_[hit.triangle][2];
+    case TriangleFeature::kFace:
+      return face_normals_[hit.triangle];
+    case TriangleFeature::kVertex0:
+      return vertex_normals_[t[0]];
+    case TriangleFeature::kVertex1:
+      return vertex_normals_[t[1]];
+    case TriangleFeature::kVertex2:
+      return vertex_normals_[t[2]];
+    case TriangleFeature::kEdge01:
+      return edge_normals_[hit.triangle][0];
+    case TriangleFeature::kEdge12:
+      return edge_normals_[hit.triangle][1];
+    case TriangleFeature::kEdge20:
+      return edge_normals_[hit.triangle][2];
   }
   return face_normals_[hit.triangle];
 }
@@ -201,8 +213,9 @@ std::vector<Vec3> MeshBoundary::sampleSurface(std::size_t count, std::uint64_t s
   cumulative.reserve(mesh_.triangles.size());
   double total = 0.0;
   for (const Triangle& t : mesh_.triangles) {
-    total += 0.5 * triangleAreaVector2(mesh_.vertices[t[0]], mesh_.vertices[t[1]],
-                                       mesh_.vertices[t[2]]).norm();
+    total +=
+        0.5 * triangleAreaVector2(mesh_.vertices[t[0]], mesh_.vertices[t[1]], mesh_.vertices[t[2]])
+                  .norm();
     cumulative.push_back(total);
   }
   std::vector<Vec3> out;

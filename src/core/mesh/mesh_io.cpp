@@ -1,6 +1,11 @@
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
 
+#include <assimp/config.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
 #include <algorithm>
+#include <assimp/Importer.hpp>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
@@ -13,11 +18,6 @@
 #include <string>
 #include <vector>
 
-#include <assimp/Importer.hpp>
-#include <assimp/config.h>
-#include <assimp/postprocess.h>
-#include <assimp/scene.h>
-
 #include "particle_organ_model/core/common/errors.hpp"
 
 namespace particle_organ_model {
@@ -25,18 +25,24 @@ namespace core {
 
 double metresPerUnit(LengthUnit unit) {
   switch (unit) {
-    case LengthUnit::kMillimetre: return 1e-3;
-    case LengthUnit::kCentimetre: return 1e-2;
-    case LengthUnit::kMetre: return 1.0;
+    case LengthUnit::kMillimetre:
+      return 1e-3;
+    case LengthUnit::kCentimetre:
+      return 1e-2;
+    case LengthUnit::kMetre:
+      return 1.0;
   }
   return 1.0;
 }
 
 const char* lengthUnitName(LengthUnit unit) {
   switch (unit) {
-    case LengthUnit::kMillimetre: return "mm";
-    case LengthUnit::kCentimetre: return "cm";
-    case LengthUnit::kMetre: return "m";
+    case LengthUnit::kMillimetre:
+      return "mm";
+    case LengthUnit::kCentimetre:
+      return "cm";
+    case LengthUnit::kMetre:
+      return "m";
   }
   return "m";
 }
@@ -67,7 +73,8 @@ namespace {
 
 std::string lowerExtension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return ext;
 }
 
@@ -92,7 +99,8 @@ void checkStlSize(const std::string& path, std::uintmax_t bytes) {
   const bool solid = first != std::string::npos && head.compare(first, 5, "solid") == 0;
   if (solid && (text || head.find("facet") != std::string::npos)) return;  // ASCII: assimp
   if (text) {
-    throw ParseError("mesh file '" + path + "' is not an STL file: it is text but does not start "
+    throw ParseError("mesh file '" + path +
+                     "' is not an STL file: it is text but does not start "
                      "with \"solid\"");
   }
   if (bytes < 84) {
@@ -130,8 +138,7 @@ void checkDeclaredCounts(const std::string& path, std::uintmax_t bytes,
     os << "truncated " << kind << " file '" << path << "': its header declares "
        << static_cast<std::uint64_t>(vertices) << " vertices and "
        << static_cast<std::uint64_t>(faces) << " faces (at least "
-       << static_cast<std::uint64_t>(min_bytes) << " bytes) but the file has " << bytes
-       << " bytes";
+       << static_cast<std::uint64_t>(min_bytes) << " bytes) but the file has " << bytes << " bytes";
     throw ParseError(os.str());
   };
   auto tooMany = [&](const std::string& kind, double faces) {
@@ -218,7 +225,8 @@ void checkDeclaredCounts(const std::string& path, std::uintmax_t bytes,
         ls >> count_type >> item_type;
         // A face has at least 3 indices; other lists may be empty.
         const double items = element == "face" ? 3.0 : 0.0;
-        element_bytes += ascii ? 2.0 * (1.0 + items) : typeSize(count_type) + items * typeSize(item_type);
+        element_bytes +=
+            ascii ? 2.0 * (1.0 + items) : typeSize(count_type) + items * typeSize(item_type);
       } else {
         element_bytes += ascii ? 2.0 : typeSize(type);
       }
@@ -245,9 +253,9 @@ TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& option
   const std::uintmax_t bytes = fs::file_size(path, ec);
   if (ec) throw ParseError("cannot read the size of mesh file '" + path + "': " + ec.message());
   if (bytes > options.max_file_bytes) {
-    throw LimitExceeded("mesh file '" + path + "' has " + std::to_string(bytes) +
-                        " bytes, more than max_file_bytes = " +
-                        std::to_string(options.max_file_bytes));
+    throw LimitExceeded(
+        "mesh file '" + path + "' has " + std::to_string(bytes) +
+        " bytes, more than max_file_bytes = " + std::to_string(options.max_file_bytes));
   }
   if (bytes == 0) throw ParseError("mesh file '" + path + "' is empty (0 bytes)");
   if (meshExtensionIsStl(path)) checkStlSize(path, bytes);
@@ -256,7 +264,8 @@ TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& option
   Assimp::Importer importer;
   // Points and lines are dropped; polygons are split into triangles. Nothing else: no vertex
   // joining, no normal fixing, no degenerate removal (mesh_validation does that, and reports).
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* scene = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_SortByPType);
   if (scene == nullptr) {
     throw ParseError("cannot read mesh file '" + path + "': " + importer.GetErrorString());
@@ -311,7 +320,8 @@ TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& option
           if (depth > 256) throw ParseError("mesh file '" + path + "': scene graph too deep");
           const aiMatrix4x4 tf = parent * node->mTransformation;
           for (unsigned i = 0; i < node->mNumMeshes; ++i) {
-            if (node->mMeshes[i] < scene->mNumMeshes) appendMesh(scene->mMeshes[node->mMeshes[i]], tf);
+            if (node->mMeshes[i] < scene->mNumMeshes)
+              appendMesh(scene->mMeshes[node->mMeshes[i]], tf);
           }
           for (unsigned c = 0; c < node->mNumChildren; ++c) walk(node->mChildren[c], tf, depth + 1);
         };
@@ -327,7 +337,8 @@ TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& option
 
 MeshFileFormat meshFileFormatFromPath(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   if (ext == ".stl") return MeshFileFormat::kStlBinary;
   if (ext == ".obj") return MeshFileFormat::kObj;
   if (ext == ".ply") return MeshFileFormat::kPly;

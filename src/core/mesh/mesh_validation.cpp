@@ -41,8 +41,8 @@ std::string fmt(double v) {
 /// "vertex 331 (12.5, -3, 40.1 in mm)"
 std::string where(const TriangleMesh& mesh, Index v, const MeshValidationOptions& o) {
   const Vec3 p = mesh.vertices[v] / o.display_metres_per_unit;
-  return "vertex " + std::to_string(v) + " (" + fmt(p.x()) + ", " + fmt(p.y()) + ", " +
-         fmt(p.z()) + " in " + o.display_unit + ")";
+  return "vertex " + std::to_string(v) + " (" + fmt(p.x()) + ", " + fmt(p.y()) + ", " + fmt(p.z()) +
+         " in " + o.display_unit + ")";
 }
 
 std::string pointText(const Vec3& p_m, const MeshValidationOptions& o) {
@@ -98,7 +98,9 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
     for (int k = 0; k < 3; ++k) {
       if (std::isfinite(p[k])) continue;
       which += std::string(which.empty() ? "" : ", ") + "xyz"[k] + " is " +
-               (std::isnan(p[k]) ? "NaN" : p[k] > 0 ? "+Inf" : "-Inf");
+               (std::isnan(p[k]) ? "NaN"
+                : p[k] > 0       ? "+Inf"
+                                 : "-Inf");
     }
     r.errors.push_back(name + " has a non-finite coordinate at " +
                        where(*mesh, static_cast<Index>(bad), o) + ": " + which + "; refused");
@@ -127,9 +129,9 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
     for (std::size_t f = 0; f < mesh->triangles.size(); ++f) {
       const Triangle& t = mesh->triangles[f];
       const bool repeated = t[0] == t[1] || t[1] == t[2] || t[2] == t[0];
-      const bool flat =
-          !repeated && triangleAreaVector2(mesh->vertices[t[0]], mesh->vertices[t[1]],
-                                           mesh->vertices[t[2]]).norm() <= min_area2;
+      const bool flat = !repeated && triangleAreaVector2(mesh->vertices[t[0]], mesh->vertices[t[1]],
+                                                         mesh->vertices[t[2]])
+                                             .norm() <= min_area2;
       if (repeated || flat) {
         if (first < 0) first = static_cast<long>(f);
         ++r.degenerate_faces;
@@ -296,9 +298,9 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
     if (r.reoriented_faces > 0) {
       if (o.repair_orientation) {
         flipTriangles(mesh, &to_flip);
-        r.warnings.push_back(name + " had inconsistent orientation: " +
-                             std::to_string(r.reoriented_faces) +
-                             " triangles flipped to match their neighbours");
+        r.warnings.push_back(
+            name + " had inconsistent orientation: " + std::to_string(r.reoriented_faces) +
+            " triangles flipped to match their neighbours");
       } else {
         r.errors.push_back(name + " has inconsistent orientation (" +
                            std::to_string(r.reoriented_faces) +
@@ -369,10 +371,11 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
       std::vector<Index> roots;
       for (Index v : boundary_vertices[c]) roots.push_back(findRoot(parent, v));
       std::sort(roots.begin(), roots.end());
-      mc.boundary_loops = static_cast<std::size_t>(std::unique(roots.begin(), roots.end()) - roots.begin());
+      mc.boundary_loops =
+          static_cast<std::size_t>(std::unique(roots.begin(), roots.end()) - roots.begin());
       mc.closed = mc.boundary_edges == 0;
-      mc.euler_characteristic =
-          static_cast<long>(mc.vertices) - static_cast<long>(mc.edges) + static_cast<long>(mc.triangles);
+      mc.euler_characteristic = static_cast<long>(mc.vertices) - static_cast<long>(mc.edges) +
+                                static_cast<long>(mc.triangles);
       mc.genus = (2 - mc.euler_characteristic - static_cast<long>(mc.boundary_loops)) / 2;
       r.boundary_loops += mc.boundary_loops;
       r.genus += mc.genus;
@@ -397,8 +400,9 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
     double area = 0.0;
     for (Index k = comp_face_start[c]; k < comp_face_start[c + 1]; ++k) {
       const Triangle& t = mesh->triangles[comp_faces[k]];
-      area += 0.5 * triangleAreaVector2(mesh->vertices[t[0]], mesh->vertices[t[1]],
-                                        mesh->vertices[t[2]]).norm();
+      area += 0.5 *
+              triangleAreaVector2(mesh->vertices[t[0]], mesh->vertices[t[1]], mesh->vertices[t[2]])
+                  .norm();
     }
     r.component_list[c].area_m2 = area;
   }
@@ -439,8 +443,8 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
       const bool inside_out = cavity ? mc.volume_m3 > tiny_volume : mc.volume_m3 < -tiny_volume;
       if (!inside_out) continue;
       if (!o.repair_orientation) {
-        r.errors.push_back(name + (r.components == 1 ? std::string()
-                                                     : " component " + std::to_string(c)) +
+        r.errors.push_back(name +
+                           (r.components == 1 ? std::string() : " component " + std::to_string(c)) +
                            " is inside-out (signed volume " + fmt(mc.volume_m3) +
                            " m^3) and repair_orientation is off");
         continue;
@@ -549,8 +553,8 @@ std::string MeshReport::text() const {
      << " merged, " << unreferenced_vertices << " unreferenced removed)\n";
   os << "  triangles       " << triangles << " (" << input_triangles << " read, "
      << degenerate_faces << " degenerate and " << duplicate_faces << " duplicate removed)\n";
-  os << "  edges           " << edges << " (" << boundary_edges << " boundary in "
-     << boundary_loops << " loops, " << nonmanifold_edges << " non-manifold)\n";
+  os << "  edges           " << edges << " (" << boundary_edges << " boundary in " << boundary_loops
+     << " loops, " << nonmanifold_edges << " non-manifold)\n";
   os << "  closed          " << yn(closed) << "\n";
   os << "  manifold        " << yn(manifold) << "\n";
   os << "  oriented        " << yn(oriented) << " (" << reoriented_faces

@@ -1,5 +1,4 @@
 #include "particle_organ_model/core/recon/layers.hpp"
-#include "particle_organ_model/core/common/format.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -10,12 +9,12 @@
 #include <sstream>
 
 #include "particle_organ_model/core/common/bounded_read.hpp"
+#include "particle_organ_model/core/common/format.hpp"
 
 namespace particle_organ_model {
 namespace core {
 
 namespace {
-
 
 void requireFinitePositive(double v, const std::string& key) {
   if (!std::isfinite(v) || v <= 0.0) {
@@ -25,9 +24,7 @@ void requireFinitePositive(double v, const std::string& key) {
 
 }  // namespace
 
-double Layer::particleMass() const {
-  return mass > 0.0 ? mass : density * particleVolume();
-}
+double Layer::particleMass() const { return mass > 0.0 ? mass : density * particleVolume(); }
 
 double Layer::particleVolume() const { return 4.0 / 3.0 * kPi * radius * radius * radius; }
 
@@ -45,18 +42,18 @@ void Layer::validate(const std::string& prefix) const {
   if (mass == 0.0) requireFinitePositive(density, prefix + ".density");
   if (!std::isfinite(band_min) || band_min < radius * (1.0 - 1e-9)) {
     throw ConfigError(prefix + ".band_min: must be >= the radius " + formatNumber(radius) +
-                      " m so that the particles lie inside the boundary (got " + formatNumber(band_min) +
-                      ")");
+                      " m so that the particles lie inside the boundary (got " +
+                      formatNumber(band_min) + ")");
   }
   if (std::isnan(band_max) || band_max <= band_min) {
-    throw ConfigError(prefix + ".band_max: must be > band_min " + formatNumber(band_min) + " (got " +
-                      formatNumber(band_max) + ")");
+    throw ConfigError(prefix + ".band_max: must be > band_min " + formatNumber(band_min) +
+                      " (got " + formatNumber(band_max) + ")");
   }
   requireFinitePositive(lj_n, prefix + ".lj.n");
   requireFinitePositive(lj_m, prefix + ".lj.m");
   if (lj_m <= lj_n) {
-    throw ConfigError(prefix + ".lj.m: must be greater than lj.n (m " + formatNumber(lj_m) + ", n " +
-                      formatNumber(lj_n) + ")");
+    throw ConfigError(prefix + ".lj.m: must be greater than lj.n (m " + formatNumber(lj_m) +
+                      ", n " + formatNumber(lj_n) + ")");
   }
   requireFinitePositive(lj_e, prefix + ".lj.e");
 }
@@ -82,8 +79,10 @@ void validateLayers(const std::vector<Layer>& layers) {
       throw ConfigError(prefix + ".name: duplicate layer name '" + layers[k].name + "'");
     }
     if (k > 0 && layers[k].band_max > layers[k - 1].band_min * (1.0 + 1e-12)) {
-      throw ConfigError(prefix + ".band_max: bands must be disjoint and ordered from the inside "
-                        "out: " + formatNumber(layers[k].band_max) + " > layers[" + std::to_string(k - 1) +
+      throw ConfigError(prefix +
+                        ".band_max: bands must be disjoint and ordered from the inside "
+                        "out: " +
+                        formatNumber(layers[k].band_max) + " > layers[" + std::to_string(k - 1) +
                         "].band_min " + formatNumber(layers[k - 1].band_min));
     }
   }
@@ -111,7 +110,8 @@ void LayerDefaults::validate() const {
 std::vector<Layer> defaultLayers(double precision, double max_depth,
                                  const LayerDefaults& defaults) {
   if (!std::isfinite(precision) || precision <= 0.0) {
-    throw InvalidArgument("precision: must be finite and > 0 (got " + formatNumber(precision) + " m)");
+    throw InvalidArgument("precision: must be finite and > 0 (got " + formatNumber(precision) +
+                          " m)");
   }
   if (std::isnan(max_depth)) throw InvalidArgument("max_depth: NaN");
   defaults.validate();
@@ -178,69 +178,70 @@ std::vector<Layer> parseLayersYaml(const std::string& text, const std::string& s
   std::vector<Layer> layers;
   std::vector<bool> has_max;
   try {
-  for (std::size_t i = 0; i < list.size(); ++i) {
-    const std::string prefix = source + ": layers[" + std::to_string(i) + "]";
-    const YAML::Node node = list[i];
-    if (!node.IsMap()) throw ConfigError(prefix + ": must be a map");
-    Layer l;
-    bool has_radius = false, has_min = false, has_density = false, has_mass = false;
-    bool has_e = false, max_given = false;
-    for (const auto& kv : node) {
-      const std::string k = kv.first.as<std::string>();
-      const std::string key = prefix + "." + k;
-      if (k == "name") {
-        l.name = kv.second.as<std::string>();
-      } else if (k == "radius") {
-        l.radius = readDouble(kv.second, key);
-        has_radius = true;
-      } else if (k == "density") {
-        l.density = readDouble(kv.second, key);
-        has_density = true;
-      } else if (k == "mass") {
-        l.mass = readDouble(kv.second, key);
-        has_mass = true;
-      } else if (k == "band_min") {
-        l.band_min = readDouble(kv.second, key);
-        has_min = true;
-      } else if (k == "band_max") {
-        l.band_max = readDouble(kv.second, key);
-        max_given = true;
-      } else if (k == "lj") {
-        if (!kv.second.IsMap()) throw ConfigError(key + ": must be a map {m, n, e}");
-        for (const auto& lj : kv.second) {
-          const std::string lk = lj.first.as<std::string>();
-          const std::string ljkey = key + "." + lk;
-          if (lk == "m") {
-            l.lj_m = readDouble(lj.second, ljkey);
-          } else if (lk == "n") {
-            l.lj_n = readDouble(lj.second, ljkey);
-          } else if (lk == "e") {
-            l.lj_e = readDouble(lj.second, ljkey);
-            has_e = true;
-          } else {
-            throw ConfigError(ljkey + ": unknown key (expected m, n, e)");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string prefix = source + ": layers[" + std::to_string(i) + "]";
+      const YAML::Node node = list[i];
+      if (!node.IsMap()) throw ConfigError(prefix + ": must be a map");
+      Layer l;
+      bool has_radius = false, has_min = false, has_density = false, has_mass = false;
+      bool has_e = false, max_given = false;
+      for (const auto& kv : node) {
+        const std::string k = kv.first.as<std::string>();
+        const std::string key = prefix + "." + k;
+        if (k == "name") {
+          l.name = kv.second.as<std::string>();
+        } else if (k == "radius") {
+          l.radius = readDouble(kv.second, key);
+          has_radius = true;
+        } else if (k == "density") {
+          l.density = readDouble(kv.second, key);
+          has_density = true;
+        } else if (k == "mass") {
+          l.mass = readDouble(kv.second, key);
+          has_mass = true;
+        } else if (k == "band_min") {
+          l.band_min = readDouble(kv.second, key);
+          has_min = true;
+        } else if (k == "band_max") {
+          l.band_max = readDouble(kv.second, key);
+          max_given = true;
+        } else if (k == "lj") {
+          if (!kv.second.IsMap()) throw ConfigError(key + ": must be a map {m, n, e}");
+          for (const auto& lj : kv.second) {
+            const std::string lk = lj.first.as<std::string>();
+            const std::string ljkey = key + "." + lk;
+            if (lk == "m") {
+              l.lj_m = readDouble(lj.second, ljkey);
+            } else if (lk == "n") {
+              l.lj_n = readDouble(lj.second, ljkey);
+            } else if (lk == "e") {
+              l.lj_e = readDouble(lj.second, ljkey);
+              has_e = true;
+            } else {
+              throw ConfigError(ljkey + ": unknown key (expected m, n, e)");
+            }
           }
+        } else {
+          throw ConfigError(key +
+                            ": unknown key (expected name, radius, density, mass, band_min, "
+                            "band_max, lj)");
         }
-      } else {
-        throw ConfigError(key + ": unknown key (expected name, radius, density, mass, band_min, "
-                          "band_max, lj)");
       }
+      if (l.name.empty()) throw ConfigError(prefix + ".name: missing");
+      if (!has_radius) throw ConfigError(prefix + ".radius: missing");
+      if (!has_min) throw ConfigError(prefix + ".band_min: missing");
+      if (has_density && has_mass) {
+        throw ConfigError(prefix + ".mass: give either density or mass, not both");
+      }
+      if (has_mass && l.mass <= 0.0) throw ConfigError(prefix + ".mass: must be > 0");
+      if (!has_e) {
+        LayerDefaults d;
+        const double r0 = 2.0 * l.radius;
+        l.lj_e = d.young_modulus * r0 * r0 * r0 / (l.lj_m * l.lj_n);
+      }
+      layers.push_back(l);
+      has_max.push_back(max_given);
     }
-    if (l.name.empty()) throw ConfigError(prefix + ".name: missing");
-    if (!has_radius) throw ConfigError(prefix + ".radius: missing");
-    if (!has_min) throw ConfigError(prefix + ".band_min: missing");
-    if (has_density && has_mass) {
-      throw ConfigError(prefix + ".mass: give either density or mass, not both");
-    }
-    if (has_mass && l.mass <= 0.0) throw ConfigError(prefix + ".mass: must be > 0");
-    if (!has_e) {
-      LayerDefaults d;
-      const double r0 = 2.0 * l.radius;
-      l.lj_e = d.young_modulus * r0 * r0 * r0 / (l.lj_m * l.lj_n);
-    }
-    layers.push_back(l);
-    has_max.push_back(max_given);
-  }
   } catch (const YAML::Exception& e) {
     throw ConfigError(source + ": layers: bad value: " + e.what());
   }

@@ -95,7 +95,8 @@ class Reader {
   }
   std::string str(const char* what) {
     const std::uint32_t n = pod<std::uint32_t>(what);
-    if (n > kMaxString) fail(std::string(what) + ": string length " + std::to_string(n) + " too large");
+    if (n > kMaxString)
+      fail(std::string(what) + ": string length " + std::to_string(n) + " too large");
     need(n, what);
     std::string s(data_ + pos_, n);
     pos_ += n;
@@ -174,13 +175,14 @@ std::string unrepresentable(double v) {
 
 template <class S, class T>
 Field field(const char* name, T S::*member) {
-  return {name,
-          [member](const void* s) { return static_cast<double>(static_cast<const S*>(s)->*member); },
-          [member](void* s, double v) {
-            std::string why = unrepresentable<T>(v);
-            if (why.empty()) static_cast<S*>(s)->*member = static_cast<T>(v);
-            return why;
-          }};
+  return {
+      name,
+      [member](const void* s) { return static_cast<double>(static_cast<const S*>(s)->*member); },
+      [member](void* s, double v) {
+        std::string why = unrepresentable<T>(v);
+        if (why.empty()) static_cast<S*>(s)->*member = static_cast<T>(v);
+        return why;
+      }};
 }
 
 const std::vector<Field>& optionFields() {
@@ -260,8 +262,8 @@ void readFields(Reader* r, const std::vector<Field>& fields, void* obj, const ch
   for (std::uint32_t i = 0; i < n; ++i) {
     const std::string key = r->str(what);
     const double v = r->f64(std::string(what) + "." + key);
-    const auto it = std::find_if(fields.begin(), fields.end(),
-                                 [&](const Field& f) { return key == f.name; });
+    const auto it =
+        std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return key == f.name; });
     if (it == fields.end()) r->fail(std::string(what) + ": unknown field '" + key + "'");
     const std::string why = it->set(obj, v);
     if (!why.empty()) {
@@ -434,7 +436,8 @@ OrganReconstruction decodeModel(const std::string& bytes, const std::string& nam
     }
   }
   const std::uint64_t nv = r.pod<std::uint64_t>("vertex count");
-  if (nv > kMaxMeshItems || nv * 24 > r.remaining()) r.fail("bad vertex count " + std::to_string(nv));
+  if (nv > kMaxMeshItems || nv * 24 > r.remaining())
+    r.fail("bad vertex count " + std::to_string(nv));
   r.vec3s(&m.surface.vertices, nv, "vertex");
   const std::uint64_t nf = r.pod<std::uint64_t>("triangle count");
   if (nf > kMaxMeshItems || nf * 12 > r.remaining()) {
@@ -452,7 +455,8 @@ OrganReconstruction decodeModel(const std::string& bytes, const std::string& nam
     }
   }
   readFields(&r, reportFields(), &m.report, "report");
-  if (!r.atEnd()) r.fail(std::to_string(r.remaining()) + " unparsed bytes at the end of the payload");
+  if (!r.atEnd())
+    r.fail(std::to_string(r.remaining()) + " unparsed bytes at the end of the payload");
   // Per-layer figures follow from the particles.
   m.report.layers.clear();
   for (const Layer& l : m.layers) {
@@ -496,8 +500,8 @@ void exportPly(const OrganReconstruction& m, std::ostream& out) {
   out << std::setprecision(17);
   for (std::size_t i = 0; i < ps.size(); ++i) {
     const Vec3& p = ps.position[i];
-    out << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << ps.radius[i] << ' ' << ps.layer[i]
-        << ' ' << ps.organ[i] << ' ' << ps.zone[i] << ' ' << ps.mass[i] << ' '
+    out << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << ps.radius[i] << ' ' << ps.layer[i] << ' '
+        << ps.organ[i] << ' ' << ps.zone[i] << ' ' << ps.mass[i] << ' '
         << static_cast<int>(ps.flags[i]) << '\n';
   }
 }
@@ -511,8 +515,8 @@ void exportCsv(const OrganReconstruction& m, std::ostream& out) {
     const int l = ps.layer[i];
     const std::string lname =
         l >= 0 && static_cast<std::size_t>(l) < m.layers.size() ? m.layers[l].name : "";
-    out << p.x() << ',' << p.y() << ',' << p.z() << ',' << ps.radius[i] << ',' << l << ','
-        << lname << ',' << ps.mass[i] << ',' << ps.organ[i] << ',' << ps.zone[i] << ','
+    out << p.x() << ',' << p.y() << ',' << p.z() << ',' << ps.radius[i] << ',' << l << ',' << lname
+        << ',' << ps.mass[i] << ',' << ps.organ[i] << ',' << ps.zone[i] << ','
         << static_cast<int>(ps.flags[i]) << '\n';
   }
 }

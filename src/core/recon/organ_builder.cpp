@@ -4,11 +4,11 @@
 #include <cmath>
 #include <random>
 
-#include "particle_organ_model/core/shapes/implicit_spec.hpp"
-#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
-#include "particle_organ_model/core/recon/model_io.hpp"
 #include "particle_organ_model/core/engine/neighbor_search.hpp"
 #include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/recon/model_io.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 
 namespace particle_organ_model {
 namespace core {

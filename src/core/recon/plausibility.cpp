@@ -4,8 +4,8 @@
 #include <cmath>
 #include <sstream>
 
-#include "particle_organ_model/core/geometry/boundary.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/geometry/boundary.hpp"
 
 namespace particle_organ_model {
 namespace core {

@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <memory>
 
-#include "particle_organ_model/core/shapes/contour_stack.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/recon/layers.hpp"
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
+#include "particle_organ_model/core/recon/layers.hpp"
 #include "particle_organ_model/core/recon/organ_builder.hpp"
 #include "particle_organ_model/core/recon/plausibility.hpp"
+#include "particle_organ_model/core/shapes/contour_stack.hpp"
 #include "particle_organ_model/core/shapes/rtstruct.hpp"
 
 namespace particle_organ_model {

@@ -1,25 +1,25 @@
 // Reconstruction of a volume object by layered particles (Jaillet, Shariat, Vandorpe, section 2).
 // See reconstruction.hpp for the algorithm, and docs/recon.md for the choices and figures.
 #include "particle_organ_model/core/recon/reconstruction.hpp"
-#include "particle_organ_model/core/common/format.hpp"
-
-#include "particle_organ_model/core/engine/lennard_jones.hpp"
-#include "particle_organ_model/core/common/parallel.hpp"
-#include "particle_organ_model/core/recon/plausibility.hpp"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <iomanip>
 #include <limits>
 #include <mutex>
 #include <sstream>
 #include <thread>
+
+#include "particle_organ_model/core/common/format.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
+#include "particle_organ_model/core/engine/lennard_jones.hpp"
+#include "particle_organ_model/core/recon/plausibility.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -275,13 +275,14 @@ struct PairParams {
 void ReconstructionOptions::validate() const {
   auto positive = [](double v, const char* key) {
     if (!std::isfinite(v) || v <= 0.0) {
-      throw ConfigError(std::string(key) + ": must be finite and > 0 (got " + formatNumber(v) + ")");
+      throw ConfigError(std::string(key) + ": must be finite and > 0 (got " + formatNumber(v) +
+                        ")");
     }
   };
   auto range = [](double v, double lo, double hi, const char* key) {
     if (!std::isfinite(v) || v < lo || v > hi) {
-      throw ConfigError(std::string(key) + ": must be in [" + formatNumber(lo) + ", " + formatNumber(hi) +
-                        "] (got " + formatNumber(v) + ")");
+      throw ConfigError(std::string(key) + ": must be in [" + formatNumber(lo) + ", " +
+                        formatNumber(hi) + "] (got " + formatNumber(v) + ")");
     }
   };
   positive(precision, "precision");
@@ -339,17 +340,15 @@ std::string QualityReport::toText() const {
   s << "enclosed volume: " << enclosed_volume * 1e6 << " cm^3, particle volume "
     << particle_volume * 1e6 << " cm^3, filled fraction " << filled_fraction << "\n";
   s << "boundary coverage (" << coverage_samples << " samples): max " << coverage_max * 1e3
-    << " mm, p95 " << coverage_p95 * 1e3 << " mm, mean " << coverage_mean * 1e3
-    << " mm, tolerance " << coverage_tolerance * 1e3 << " mm"
-    << (precision_met ? " (met)" : " (NOT met)") << "\n";
+    << " mm, p95 " << coverage_p95 * 1e3 << " mm, mean " << coverage_mean * 1e3 << " mm, tolerance "
+    << coverage_tolerance * 1e3 << " mm" << (precision_met ? " (met)" : " (NOT met)") << "\n";
   s << "smallest pair distance / r0: " << min_pair_ratio << "\n";
   s << "outside: " << outside << ", protruding: " << protruding << " (projected " << projected
     << ", discarded " << discarded << ")\n";
   s << "deepest inner point: " << max_depth * 1e3 << " mm\n";
-  s << "iterations: " << iterations << ", candidates: " << candidates << " (accepted "
-    << accepted << "), refinement passes: " << refinement_passes << "\n";
-  s << "seconds: " << seconds << " (" << threads << " thread" << (threads > 1 ? "s" : "")
-    << ")\n";
+  s << "iterations: " << iterations << ", candidates: " << candidates << " (accepted " << accepted
+    << "), refinement passes: " << refinement_passes << "\n";
+  s << "seconds: " << seconds << " (" << threads << " thread" << (threads > 1 ? "s" : "") << ")\n";
   return s.str();
 }
 
@@ -369,7 +368,8 @@ namespace {
 
 std::vector<Layer> layersForDepth(const ReconstructionOptions& options, double depth) {
   if (!(depth > 0.0)) {
-    throw InvalidArgument("boundary: no inner point found (the deepest point is " + formatNumber(depth) +
+    throw InvalidArgument("boundary: no inner point found (the deepest point is " +
+                          formatNumber(depth) +
                           " m inside); is the surface closed and oriented outwards?");
   }
   std::vector<Layer> layers = options.layers;
@@ -453,7 +453,7 @@ class Filler {
       mass_.push_back(m);
       drag_.push_back(o_.damping_ratio * 2.0 * std::sqrt(k * m));
       speed_scale_.push_back(std::sqrt(m / k) / l.radius);  // |v| * T / R
-      accel_scale_.push_back((m / k) / (m * l.radius));    // |f| / m * T^2 / R
+      accel_scale_.push_back((m / k) / (m * l.radius));     // |f| / m * T^2 / R
       lo_.push_back(l.band_min);
       hi_.push_back(l.band_max);
     }
@@ -506,9 +506,9 @@ class Filler {
 
   std::int32_t addParticle(const Vec3& p, int layer, double depth) {
     if (ps_.size() >= o_.max_particles) {
-      throw LimitExceeded("reconstruction: more than max_particles = " +
-                          std::to_string(o_.max_particles) + " particles (layer '" +
-                          layers_[layer].name + "'); raise the precision or max_particles");
+      throw LimitExceeded(
+          "reconstruction: more than max_particles = " + std::to_string(o_.max_particles) +
+          " particles (layer '" + layers_[layer].name + "'); raise the precision or max_particles");
     }
     const std::int32_t k = ps_.add(p, layers_[layer].radius, mass_[layer], 0, layer, 0, 0);
     wc_pos_.push_back(p);
@@ -679,8 +679,8 @@ class Filler {
           const double fn = f.dot(nn);
           if (fn < 0.0) {
             const Vec3 vt = v - v.dot(nn) * nn;
-            f -= fn * nn;                               // contact force: slide along the wall
-            f += -o_.friction * (-fn) * vt;             // Coulomb-like friction
+            f -= fn * nn;                    // contact force: slide along the wall
+            f += -o_.friction * (-fn) * vt;  // Coulomb-like friction
           }
         }
         v = (v + dt / m * f) / (1.0 + dt * drag_[a] / m);
@@ -1020,8 +1020,8 @@ std::pair<std::size_t, std::size_t> enforceBands(const Boundary& b,
     for (int it = 0; it < 4 && !(d >= lo && d < hi); ++it) {
       Vec3 c, nout;
       b.closestPoint(p, &c, &nout);
-      const double target = d < lo ? l.band_min * (1.0 + 1e-6)
-                                   : std::max(l.band_min, hi - 1e-6 * l.radius);
+      const double target =
+          d < lo ? l.band_min * (1.0 + 1e-6) : std::max(l.band_min, hi - 1e-6 * l.radius);
       p += (d - target) * nout;  // depth d -> target along the inward normal -nout
       d = -b.signedDistance(p);
     }

@@ -1,5 +1,4 @@
 #include "particle_organ_model/core/shapes/contour_stack.hpp"
-#include "particle_organ_model/core/common/format.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,8 +7,9 @@
 #include <sstream>
 
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/shapes/implicit_shapes.hpp"
+#include "particle_organ_model/core/common/format.hpp"
 #include "particle_organ_model/core/geometry/marching_cubes.hpp"
+#include "particle_organ_model/core/shapes/implicit_shapes.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -139,8 +139,9 @@ ContourStack ContourStack::fromPolygons(const std::vector<std::vector<Vec3>>& po
     if (wmax - wmin > options.slice_tolerance) {
       throw InvalidArgument("contour stack: contour " + std::to_string(i) +
                             " is not planar perpendicular to the axis " +
-                            point3(options.axis.normalized()) + ": it spans " + formatNumber(wmax - wmin) +
-                            " m along it (tolerance " + formatNumber(options.slice_tolerance) + " m)");
+                            point3(options.axis.normalized()) + ": it spans " +
+                            formatNumber(wmax - wmin) + " m along it (tolerance " +
+                            formatNumber(options.slice_tolerance) + " m)");
     }
     flat.push_back({wsum / poly.size(), std::move(p2)});
   }

@@ -229,13 +229,13 @@ std::string ImplicitShape::describe() const {
   const std::string params = parameterText();
   if (!params.empty()) s += " " + params;
   if (!translation_.isZero(0.0)) {
-    s += " center=(" + formatNumber(translation_.x()) + ", " + formatNumber(translation_.y()) + ", " +
-         formatNumber(translation_.z()) + ")";
+    s += " center=(" + formatNumber(translation_.x()) + ", " + formatNumber(translation_.y()) +
+         ", " + formatNumber(translation_.z()) + ")";
   }
   if (!rotation_.isIdentity(1e-12)) {
     const Eigen::AngleAxisd aa(rotation_);
-    s += " axis=(" + formatNumber(aa.axis().x()) + ", " + formatNumber(aa.axis().y()) + ", " + formatNumber(aa.axis().z()) +
-         ") angle_deg=" + formatNumber(aa.angle() * 180.0 / kPi);
+    s += " axis=(" + formatNumber(aa.axis().x()) + ", " + formatNumber(aa.axis().y()) + ", " +
+         formatNumber(aa.axis().z()) + ") angle_deg=" + formatNumber(aa.angle() * 180.0 / kPi);
   }
   return s;
 }
@@ -453,10 +453,12 @@ ImplicitRoundedBox::ImplicitRoundedBox(const Vec3& size, double round, const Iso
   requirePositive("box", "y", size.y());
   requirePositive("box", "z", size.z());
   if (!std::isfinite(round)) throw InvalidArgument("box: parameter 'round' is not finite");
-  if (round < 0.0) throw InvalidArgument("box: parameter 'round' must be >= 0, got " + formatNumber(round));
+  if (round < 0.0)
+    throw InvalidArgument("box: parameter 'round' must be >= 0, got " + formatNumber(round));
   if (round > 0.5 * size.minCoeff()) {
     throw InvalidArgument("box: parameter 'round' = " + formatNumber(round) +
-                          " exceeds half the smallest edge (" + formatNumber(0.5 * size.minCoeff()) + ")");
+                          " exceeds half the smallest edge (" +
+                          formatNumber(0.5 * size.minCoeff()) + ")");
   }
   inner_half_ = (0.5 * size_ - Vec3::Constant(round_)).cwiseMax(0.0);
 }
@@ -582,8 +584,8 @@ ImplicitSuperquadric::ImplicitSuperquadric(double a, double b, double c, double 
                             "' is not finite");
     }
     if (kv.second < 0.05 || kv.second > 2.0) {
-      throw InvalidArgument(std::string("superquadric: parameter '") + kv.first +
-                            "' = " + formatNumber(kv.second) + " is outside [0.05, 2] (the convex range)");
+      throw InvalidArgument(std::string("superquadric: parameter '") + kv.first + "' = " +
+                            formatNumber(kv.second) + " is outside [0.05, 2] (the convex range)");
     }
   }
   p1_ = 2.0 / e1_;

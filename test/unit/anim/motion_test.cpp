@@ -9,8 +9,7 @@
 
 using namespace particle_organ_model::core;
 
-namespace {
-}
+namespace {}
 
 TEST(Respiration, LujanClosedForm) {
   RespirationConfig c;

@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/anim/world.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 
 using namespace particle_organ_model::core;
 

@@ -9,8 +9,8 @@
 #include <map>
 
 #include "particle_organ_model/core/anim/obstacle.hpp"
-#include "particle_organ_model/core/recon/reconstruction.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
 
 using namespace particle_organ_model::core;
 
@@ -241,7 +241,8 @@ TEST(World, SpringsTooStiffForDtAreSubSteppedFromTheStartOrRefused) {
   } catch (const ConfigError& e) {
     const std::string m = e.what();
     EXPECT_NE(m.find("t.yaml: integrator.dt = 0.002 s exceeds the stability limit"),
-              std::string::npos) << m;
+              std::string::npos)
+        << m;
     EXPECT_NE(m.find("of the springs of organ 'ball'"), std::string::npos) << m;
     EXPECT_NE(m.find("max_substeps = 32 (needs 64)"), std::string::npos) << m;
   }
@@ -307,17 +308,18 @@ TEST(World, TotalParticleLimit) {
   EXPECT_EQ(w.addParticles("ball", Vec3(0, 0, 0.021), 0.005, 5), 5);
   EXPECT_EQ(w.particles().size(), n0 + 5);
   // A scene event adding more than the limit is refused when the scene is read.
-  EXPECT_THROW(parseScene("max_particles: 50\n" + scene +
-                              "events:\n  - {type: add_particles, time: 0.1, organ: ball, count: 51}\n",
-                          "t.yaml"),
-               ConfigError);
+  EXPECT_THROW(
+      parseScene("max_particles: 50\n" + scene +
+                     "events:\n  - {type: add_particles, time: 0.1, organ: ball, count: 51}\n",
+                 "t.yaml"),
+      ConfigError);
 }
 
 TEST(World, Rk4IsSelectableAndConservesMomentum) {
   // No gravity, no contact (the ball floats 1 mm above the floor), no drag: internal forces only,
   // so the centroid moves at the initial velocity: x_c(t) = x_c(0) + v t.
-  SceneConfig sc = parseScene(ballScene("{mode: springs, drag: 0.0}", "    velocity: [0.1, 0, 0]"),
-                              "t.yaml");
+  SceneConfig sc =
+      parseScene(ballScene("{mode: springs, drag: 0.0}", "    velocity: [0.1, 0, 0]"), "t.yaml");
   sc.integrator.method = "rk4";
   World w(sc);
   ASSERT_TRUE(w.advance(0.01).ok);

@@ -1,10 +1,9 @@
 // bounded_read.hpp: whole-file reads with the size bounded before reading.
 #include "particle_organ_model/core/common/bounded_read.hpp"
 
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -73,8 +72,8 @@ TEST_F(BoundedRead, MissingIsNullopt) {
 
 TEST_F(BoundedRead, DirectoriesDevicesAndPipesAreRefusedWithoutReading) {
   mkfifo((dir_ + "/fifo").c_str(), 0600);  // opening it for reading would block forever
-  for (const std::string& p : {dir_, std::string("/dev/zero"), std::string("/dev/urandom"),
-                               dir_ + "/fifo"}) {
+  for (const std::string& p :
+       {dir_, std::string("/dev/zero"), std::string("/dev/urandom"), dir_ + "/fifo"}) {
     core::ErrorCode code = core::ErrorCode::kOk;
     const std::string why = thrown(p, 1u << 20, &code);
     EXPECT_EQ(code, core::ErrorCode::kFileNotFound) << p;

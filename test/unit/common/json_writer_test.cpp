@@ -1,8 +1,8 @@
 #include "particle_organ_model/core/common/json_writer.hpp"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 using namespace particle_organ_model::core;
 
@@ -29,7 +29,9 @@ TEST(JsonWriter, DoublesRoundTrip) {
 }
 
 TEST(JsonWriter, ControlCharactersAreEscaped) {
-  EXPECT_EQ(JsonWriter::quoted(std::string("a\x01" "b\\")), "\"a\\u0001b\\\\\"");
+  EXPECT_EQ(JsonWriter::quoted(std::string("a\x01"
+                                           "b\\")),
+            "\"a\\u0001b\\\\\"");
 }
 
 TEST(JsonWriter, Pretty) {

@@ -135,14 +135,15 @@ TEST(Scene, SurfaceDisplayColourAndAlpha) {
   EXPECT_FALSE(d.organs[0].surface.color.has_value());
   EXPECT_LT(d.organs[0].surface.alpha, 0.0);
   EXPECT_TRUE(d.organs[0].surface.particle_markers);
-  const SceneConfig s = parseScene(
-      with("{color: [0.2, 0.4, 1.0], alpha: 0.15, particle_markers: false}"), "x.yaml");
+  const SceneConfig s =
+      parseScene(with("{color: [0.2, 0.4, 1.0], alpha: 0.15, particle_markers: false}"), "x.yaml");
   EXPECT_FALSE(s.organs[0].surface.particle_markers);
   ASSERT_TRUE(s.organs[0].surface.color.has_value());
   EXPECT_EQ(*s.organs[0].surface.color, Vec3(0.2, 0.4, 1.0));
   EXPECT_EQ(s.organs[0].surface.alpha, 0.15);
-  EXPECT_NE(errorOf(with("{color: [0.2, 0.4, 255]}")).find("organs[0].surface.color: RGB "
-                                                             "components must be in [0, 1]"),
+  EXPECT_NE(errorOf(with("{color: [0.2, 0.4, 255]}"))
+                .find("organs[0].surface.color: RGB "
+                      "components must be in [0, 1]"),
             std::string::npos)
       << errorOf(with("{color: [0.2, 0.4, 255]}"));
   EXPECT_NE(errorOf(with("{alpha: 1.5}")).find("organs[0].surface.alpha: out of range"),
@@ -154,12 +155,13 @@ TEST(Scene, ParticleLimitAndRk4) {
   EXPECT_EQ(parseScene(kMinimal, "x.yaml").max_particles, 2000000u);
   EXPECT_EQ(parseScene(std::string("max_particles: 500\n") + kMinimal, "x.yaml").max_particles,
             500u);
-  EXPECT_NE(errorOf(std::string("max_particles: 0\n") + kMinimal).find("max_particles: out of range"),
-            std::string::npos)
+  EXPECT_NE(
+      errorOf(std::string("max_particles: 0\n") + kMinimal).find("max_particles: out of range"),
+      std::string::npos)
       << errorOf(std::string("max_particles: 0\n") + kMinimal);
-  EXPECT_EQ(parseScene(std::string("integrator: {method: rk4}\n") + kMinimal, "x.yaml")
-                .integrator.method,
-            "rk4");
+  EXPECT_EQ(
+      parseScene(std::string("integrator: {method: rk4}\n") + kMinimal, "x.yaml").integrator.method,
+      "rk4");
   EXPECT_NE(errorOf(std::string("integrator: {method: rk5}\n") + kMinimal).find("rk5"),
             std::string::npos);
 }

@@ -10,10 +10,10 @@
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/engine/external_forces.hpp"
-#include "particle_organ_model/lj_bench/lattice.hpp"
 #include "particle_organ_model/core/engine/lennard_jones.hpp"
 #include "particle_organ_model/core/engine/particle_ops.hpp"
 #include "particle_organ_model/core/engine/spring.hpp"
+#include "particle_organ_model/lj_bench/lattice.hpp"
 
 using namespace particle_organ_model::core;
 

@@ -7,8 +7,8 @@
 #include <random>
 
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/lj_bench/lattice.hpp"
 #include "particle_organ_model/core/engine/particle_ops.hpp"
+#include "particle_organ_model/lj_bench/lattice.hpp"
 
 using namespace particle_organ_model::core;
 

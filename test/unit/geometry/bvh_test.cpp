@@ -1,10 +1,10 @@
 #include "particle_organ_model/core/geometry/bvh.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "mesh_test_util.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
@@ -49,10 +49,17 @@ TEST(Bvh, ClosestPointOnTriangleMatchesBruteForce) {
     const Vec3 q = closestPointOnTriangle(p, a, b, c, &f);
     ASSERT_NEAR((q - p).norm(), bruteDistanceToTriangle(p, a, b, c), 1e-9) << i;
     switch (f) {
-      case TriangleFeature::kVertex0: EXPECT_EQ(q, a); break;
-      case TriangleFeature::kVertex1: EXPECT_EQ(q, b); break;
-      case TriangleFeature::kVertex2: EXPECT_EQ(q, c); break;
-      default: break;
+      case TriangleFeature::kVertex0:
+        EXPECT_EQ(q, a);
+        break;
+      case TriangleFeature::kVertex1:
+        EXPECT_EQ(q, b);
+        break;
+      case TriangleFeature::kVertex2:
+        EXPECT_EQ(q, c);
+        break;
+      default:
+        break;
     }
   }
 }
@@ -87,14 +94,16 @@ TEST(Bvh, ClosestEqualsBruteForceOnRandomPoints) {
       const Vec3 p = pom_test::randomPoint(rng, box.min - pad, box.max + pad);
       double best = std::numeric_limits<double>::infinity();
       for (const Triangle& t : m.triangles) {
-        const Vec3 q = closestPointOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]);
+        const Vec3 q =
+            closestPointOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]);
         best = std::min(best, (q - p).squaredNorm());
       }
       const ClosestTriangleHit hit = bvh.closest(p);
       ASSERT_NEAR(hit.distance_sq, best, 1e-14 * (1 + best));
       ASSERT_GE(hit.triangle, 0);
       const Triangle& t = m.triangles[hit.triangle];
-      const Vec3 q = closestPointOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]);
+      const Vec3 q =
+          closestPointOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]);
       EXPECT_NEAR((q - hit.point).norm(), 0.0, 1e-12);
     }
   }

@@ -1,14 +1,14 @@
 #include "particle_organ_model/core/geometry/distance_grid.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "mesh_test_util.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/geometry/mesh_generators.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 
 using namespace particle_organ_model::core;
 
@@ -108,7 +108,8 @@ TEST(DistanceGrid, ClampedMeshDistance) {
   MeshBoundary b(makeIcosphere(1.0, 4), "s");
   EXPECT_DOUBLE_EQ(b.clampedSignedDistance(Vec3::Zero(), 0.1), -0.1);
   EXPECT_DOUBLE_EQ(b.clampedSignedDistance(Vec3(3, 0, 0), 0.1), 0.1);
-  EXPECT_NEAR(b.clampedSignedDistance(Vec3(1.05, 0, 0), 0.1), b.signedDistance(Vec3(1.05, 0, 0)), 1e-15);
+  EXPECT_NEAR(b.clampedSignedDistance(Vec3(1.05, 0, 0), 0.1), b.signedDistance(Vec3(1.05, 0, 0)),
+              1e-15);
 }
 
 TEST(DistanceGrid, BadOptionsAndLimits) {

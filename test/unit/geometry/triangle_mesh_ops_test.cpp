@@ -1,9 +1,9 @@
 #include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "mesh_test_util.hpp"
 #include "particle_organ_model/core/geometry/mesh_generators.hpp"
@@ -39,7 +39,8 @@ TEST(TriangleMeshOps, IcosphereVolumeAndAreaConvergeQuadratically) {
 
 TEST(TriangleMeshOps, UvSphereVolumeMatchesClosedForm) {
   // A UV sphere is a stack of bands: each band between polar angles t0, t1 over slices s is
-  // exactly computable, but simpler: the error must shrink as O(1/n^2) with stacks = slices / 2 = n.
+  // exactly computable, but simpler: the error must shrink as O(1/n^2) with stacks = slices / 2 =
+  // n.
   const double r = 2.0;
   const double v_exact = 4.0 / 3.0 * M_PI * r * r * r;
   double prev = 0.0;

@@ -9,9 +9,9 @@
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/engine/integrators.hpp"
-#include "particle_organ_model/lj_bench/lattice.hpp"
 #include "particle_organ_model/core/engine/lennard_jones.hpp"
 #include "particle_organ_model/core/engine/neighbor_search.hpp"
+#include "particle_organ_model/lj_bench/lattice.hpp"
 
 using namespace particle_organ_model::core;
 

@@ -1,9 +1,9 @@
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "mesh_test_util.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
@@ -38,7 +38,8 @@ double sdBox(const Vec3& p, const Vec3& lo, const Vec3& hi, Vec3* grad) {
 double sphereHausdorff(const TriangleMesh& m, const Vec3& centre, double r) {
   double min_plane = r;
   for (const Triangle& t : m.triangles) {
-    const Vec3 n = triangleAreaVector2(m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]).normalized();
+    const Vec3 n =
+        triangleAreaVector2(m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]).normalized();
     min_plane = std::min(min_plane, n.dot(m.vertices[t[0]] - centre));
   }
   return r - min_plane;
@@ -96,7 +97,8 @@ TEST(MeshBoundary, SphereDistanceInsideAndNormals) {
   std::mt19937_64 rng(5);
   int checked = 0;
   for (int i = 0; i < 20000; ++i) {
-    const Vec3 p = pom_test::randomPoint(rng, centre - Vec3::Constant(2 * r), centre + Vec3::Constant(2 * r));
+    const Vec3 p =
+        pom_test::randomPoint(rng, centre - Vec3::Constant(2 * r), centre + Vec3::Constant(2 * r));
     const double exact = (p - centre).norm() - r;
     ASSERT_NEAR(b.signedDistance(p), exact, h + 1e-12) << p.transpose();
     if (std::abs(exact) > h) {
@@ -147,7 +149,8 @@ TEST(MeshBoundary, OpenMeshUsesWindingNumber) {
   EXPECT_FALSE(b.inside(Vec3(1.5, 0, 0)));
   EXPECT_LT(b.signedDistance(Vec3(0.1, 0.2, 0.3)), 0.0);
   EXPECT_GT(b.signedDistance(Vec3(0, 0, 1.3)), 0.0);
-  EXPECT_NEAR(b.windingNumber(Vec3(0, 0, 0)), windingNumberBruteForce(b.mesh(), Vec3::Zero()), 0.06);
+  EXPECT_NEAR(b.windingNumber(Vec3(0, 0, 0)), windingNumberBruteForce(b.mesh(), Vec3::Zero()),
+              0.06);
 }
 
 TEST(MeshBoundary, InsideAgreesWithTheSignOfTheDistance) {
@@ -201,7 +204,8 @@ TEST(MeshBoundary, CavityStaysACavity) {
   flipTriangles(&inner);
   const Index base = static_cast<Index>(outer.vertices.size());
   for (const Vec3& v : inner.vertices) outer.vertices.push_back(v);
-  for (Triangle t : inner.triangles) outer.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  for (Triangle t : inner.triangles)
+    outer.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
   MeshBoundary b(outer, "shell", metres());
   EXPECT_FALSE(b.report().flipped);
   EXPECT_EQ(b.report().components, 2u);

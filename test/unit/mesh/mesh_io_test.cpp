@@ -1,16 +1,16 @@
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstring>
 #include <fstream>
 
-#include <gtest/gtest.h>
-
 #include "mesh_test_util.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/geometry/mesh_generators.hpp"
 #include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 
 using namespace particle_organ_model::core;
 
@@ -41,7 +41,7 @@ TEST(MeshIo, EveryFormatLoadsWithTheSameVolume) {
   for (const auto& c : cases) {
     const std::string path = dir.file(c.file);
     writeMeshFile(path, torus, c.format);  // mm
-    const LoadedMesh lm = loadMesh(path);   // mm is the default
+    const LoadedMesh lm = loadMesh(path);  // mm is the default
     SCOPED_TRACE(c.file);
     EXPECT_TRUE(lm.report.usable()) << lm.report.text();
     EXPECT_TRUE(lm.report.closed);
@@ -70,7 +70,7 @@ TEST(MeshIo, StlHasNoSharedVerticesUntilMerged) {
 TEST(MeshIo, UnitsScaleCorrectly) {
   pom_test::TempDir dir;
   const TriangleMesh box = makeBox(Vec3(0, 0, 0), Vec3(0.01, 0.02, 0.03));  // metres
-  writeMeshFile(dir.file("b.obj"), box, LengthUnit::kMetre);                 // numbers 0.01 ...
+  writeMeshFile(dir.file("b.obj"), box, LengthUnit::kMetre);                // numbers 0.01 ...
   MeshLoadOptions o;
   for (LengthUnit u : {LengthUnit::kMillimetre, LengthUnit::kCentimetre, LengthUnit::kMetre}) {
     o.read.units = u;

@@ -1,8 +1,8 @@
 #include "particle_organ_model/core/mesh/mesh_validation.hpp"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/geometry/mesh_generators.hpp"
@@ -57,8 +57,9 @@ TEST(MeshValidation, GenusOfTorusAndDoubleTorusLikeUnion) {
   EXPECT_EQ(r.euler_characteristic, 0);
   EXPECT_EQ(r.genus, 1);
   // Two disjoint tori and a sphere: 3 components, genus sums to 2, chi = 0 + 0 + 2.
-  TriangleMesh m = merged(merged(makeTorus(0.1, 0.03, 32, 12), makeTorus(0.1, 0.03, 32, 12, Vec3(1, 0, 0))),
-                          makeIcosphere(0.05, 2, Vec3(0, 1, 0)));
+  TriangleMesh m =
+      merged(merged(makeTorus(0.1, 0.03, 32, 12), makeTorus(0.1, 0.03, 32, 12, Vec3(1, 0, 0))),
+             makeIcosphere(0.05, 2, Vec3(0, 1, 0)));
   r = validateAndRepairMesh(&m, "three");
   EXPECT_EQ(r.components, 3u);
   EXPECT_EQ(r.closed_components, 3u);
@@ -173,7 +174,8 @@ TEST(MeshValidation, ZeroVolumeIsRefused) {
   // Keep only the bottom face (z = 0): a flat sheet.
   std::vector<Triangle> keep;
   for (const Triangle& t : m.triangles) {
-    if (m.vertices[t[0]].z() == 0 && m.vertices[t[1]].z() == 0 && m.vertices[t[2]].z() == 0) keep.push_back(t);
+    if (m.vertices[t[0]].z() == 0 && m.vertices[t[1]].z() == 0 && m.vertices[t[2]].z() == 0)
+      keep.push_back(t);
   }
   m.triangles = keep;
   const MeshReport r = validateAndRepairMesh(&m, "sheet.stl");
@@ -184,11 +186,11 @@ TEST(MeshValidation, ZeroVolumeIsRefused) {
 TEST(MeshValidation, DegenerateAndDuplicateFacesAreRemoved) {
   TriangleMesh m = makeIcosphere(0.05, 2);
   const std::size_t nf = m.triangles.size();
-  m.triangles.push_back(m.triangles[3]);                                        // duplicate
+  m.triangles.push_back(m.triangles[3]);                                             // duplicate
   m.triangles.push_back({m.triangles[5][1], m.triangles[5][0], m.triangles[5][2]});  // reversed dup
-  m.triangles.push_back({0, 0, 1});                                             // repeated index
-  m.vertices.push_back(0.5 * (m.vertices[0] + m.vertices[1]));                  // collinear
-  m.triangles.push_back({0, 1, static_cast<Index>(m.vertices.size() - 1)});     // zero area
+  m.triangles.push_back({0, 0, 1});                                          // repeated index
+  m.vertices.push_back(0.5 * (m.vertices[0] + m.vertices[1]));               // collinear
+  m.triangles.push_back({0, 1, static_cast<Index>(m.vertices.size() - 1)});  // zero area
   const MeshReport r = validateAndRepairMesh(&m, "d.stl");
   EXPECT_EQ(r.duplicate_faces, 2u);
   EXPECT_EQ(r.degenerate_faces, 2u);
@@ -202,7 +204,8 @@ TEST(MeshValidation, DegenerateAndDuplicateFacesAreRemoved) {
 
 TEST(MeshValidation, NonManifoldEdgeIsReported) {
   // Two cubes sharing one edge: that edge has four triangles.
-  TriangleMesh m = merged(makeBox(Vec3(0, 0, 0), Vec3(1, 1, 1)), makeBox(Vec3(1, 1, 0), Vec3(2, 2, 1)));
+  TriangleMesh m =
+      merged(makeBox(Vec3(0, 0, 0), Vec3(1, 1, 1)), makeBox(Vec3(1, 1, 0), Vec3(2, 2, 1)));
   const MeshReport r = validateAndRepairMesh(&m, "nm.stl");
   EXPECT_TRUE(r.usable());
   EXPECT_FALSE(r.manifold);
@@ -217,8 +220,8 @@ TEST(MeshValidation, MoebiusStripCannotBeOriented) {
   for (int i = 0; i < n; ++i) {
     const double u = 2 * M_PI * i / n;
     for (double s : {-0.2, 0.2}) {
-      m.vertices.emplace_back((1 + s * std::cos(u / 2)) * std::cos(u), (1 + s * std::cos(u / 2)) * std::sin(u),
-                              s * std::sin(u / 2));
+      m.vertices.emplace_back((1 + s * std::cos(u / 2)) * std::cos(u),
+                              (1 + s * std::cos(u / 2)) * std::sin(u), s * std::sin(u / 2));
     }
   }
   for (int i = 0; i < n; ++i) {
@@ -263,11 +266,11 @@ TEST(MeshValidation, HugeCoordinatesAreRefused) {
 TEST(MeshValidation, JsonHasTheDocumentedKeys) {
   TriangleMesh m = makeTorus(0.1, 0.03, 16, 8);
   const std::string j = meshReportJson(validateAndRepairMesh(&m, "t\"q"));
-  for (const char* k : {"\"name\":\"t\\\"q\"", "\"vertices\":128", "\"triangles\":256",
-                        "\"closed\":true", "\"boundary_edges\":0", "\"nonmanifold_edges\":0",
-                        "\"degenerate_faces\":0", "\"flipped\":false", "\"genus\":1",
-                        "\"volume_m3\":", "\"area_m2\":", "\"bbox_min_m\":[", "\"bbox_max_m\":[",
-                        "\"warnings\":[]", "\"errors\":[]"}) {
+  for (const char* k :
+       {"\"name\":\"t\\\"q\"", "\"vertices\":128", "\"triangles\":256", "\"closed\":true",
+        "\"boundary_edges\":0", "\"nonmanifold_edges\":0", "\"degenerate_faces\":0",
+        "\"flipped\":false", "\"genus\":1", "\"volume_m3\":", "\"area_m2\":", "\"bbox_min_m\":[",
+        "\"bbox_max_m\":[", "\"warnings\":[]", "\"errors\":[]"}) {
     EXPECT_NE(j.find(k), std::string::npos) << k << " in " << j;
   }
 }

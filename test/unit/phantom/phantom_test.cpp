@@ -1,5 +1,5 @@
-// Tests of the default thorax phantom (phantom/phantom.hpp): design, specs, obstacles, shipped config
-// and files in step with the generator, anatomy sizes, contour tracing, breathing summary.
+// Tests of the default thorax phantom (phantom/phantom.hpp): design, specs, obstacles, shipped
+// config and files in step with the generator, anatomy sizes, contour tracing, breathing summary.
 #include "particle_organ_model/phantom/phantom.hpp"
 
 #include <gtest/gtest.h>
@@ -10,10 +10,10 @@
 #include <random>
 #include <sstream>
 
-#include "particle_organ_model/core/shapes/contour_stack.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/shapes/contour_stack.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "particle_organ_model/core/shapes/rtstruct.hpp"
 
 namespace pom = particle_organ_model::core;
@@ -372,8 +372,8 @@ TEST(BreathingMonitor, RefusesMissingNamesAndNaN) {
 // The demo's path (organ_tool phantom --simulate, scripts/demo's fallback): the shipped config
 // loads and validates, every organ reconstructs, and three breathing cycles are plausible.
 
-#include "particle_organ_model/core/recon/reconstruction.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
 
 TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
   const pom::SceneConfig scene = pom::loadScene(kConfig);  // strict loader: validates

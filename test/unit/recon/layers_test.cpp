@@ -110,14 +110,14 @@ layers:
   EXPECT_DOUBLE_EQ(layers[1].band_max, 0.02);  // the inner layer's band_min
   EXPECT_GT(layers[1].lj_e, 0.0);              // derived
   auto msg = messageOf([&] {
-    parseLayersYaml("layers:\n  - {name: a, radius: 0.01, band_min: 0.01, colour: red}\n", "f.yaml");
+    parseLayersYaml("layers:\n  - {name: a, radius: 0.01, band_min: 0.01, colour: red}\n",
+                    "f.yaml");
   });
   EXPECT_NE(msg.find("f.yaml: layers[0].colour"), std::string::npos) << msg;
   msg = messageOf([&] { parseLayersYaml("layers:\n  - {name: a, band_min: 0.01}\n", "f.yaml"); });
   EXPECT_NE(msg.find("radius: missing"), std::string::npos) << msg;
-  msg = messageOf([&] {
-    parseLayersYaml("layers:\n  - {name: a, radius: .nan, band_min: 0.01}\n", "f.yaml");
-  });
+  msg = messageOf(
+      [&] { parseLayersYaml("layers:\n  - {name: a, radius: .nan, band_min: 0.01}\n", "f.yaml"); });
   EXPECT_NE(msg.find("radius"), std::string::npos) << msg;
   msg = messageOf([&] { parseLayersYaml("nucleus: {}\n", "f.yaml"); });
   EXPECT_NE(msg.find("unknown key 'nucleus'"), std::string::npos) << msg;

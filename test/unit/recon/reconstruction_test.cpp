@@ -52,7 +52,6 @@ TEST(Reconstruction, SphereFillsInsideWithOrderedLayersAndCoverage) {
   EXPECT_GT(q.min_pair_ratio, 0.7);
 }
 
-
 TEST(Reconstruction, SphereCountsPerLayerFollowTheLayerVolumes) {
   const double R = 0.05;
   auto sphere = std::make_shared<TestSphere>(Vec3::Zero(), R);
@@ -168,7 +167,6 @@ TEST(Reconstruction, ProgressIsReported) {
   EXPECT_EQ(last_layer, 2);
 }
 
-
 TEST(Reconstruction, YShapedVesselFillsEveryBranch) {
   // A trunk along z and two branches at +-35 degrees from its top (CSG union of capsules).
   const std::string spec =
@@ -186,8 +184,7 @@ TEST(Reconstruction, YShapedVesselFillsEveryBranch) {
   EXPECT_LE(rec.report.coverage_max, 1.25 * o.precision);
   EXPECT_LE(rec.report.coverage_p95, 0.75 * o.precision);
   for (std::size_t i = 0; i < rec.particles.size(); ++i) {
-    EXPECT_LE(vessel->signedDistance(rec.particles.position[i]),
-              -0.99 * rec.particles.radius[i]);
+    EXPECT_LE(vessel->signedDistance(rec.particles.position[i]), -0.99 * rec.particles.radius[i]);
   }
   // Particles near the tips of the trunk and of both branches.
   const Vec3 tips[] = {Vec3(0, 0, -0.06), Vec3(0.0287, 0, 0.041), Vec3(-0.0287, 0, 0.041)};

@@ -12,14 +12,13 @@
 
 #include "mesh_checks.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/shapes/implicit_shapes.hpp"
 #include "particle_organ_model/core/geometry/marching_cubes.hpp"
+#include "particle_organ_model/core/shapes/implicit_shapes.hpp"
 
 namespace pom = particle_organ_model;
 using namespace pom::core;
 
 namespace {
-
 
 std::vector<Vec3> circle(const Vec3& c, double r, int n, bool ccw = true) {
   std::vector<Vec3> p;

@@ -20,7 +20,6 @@ using namespace pom::core;
 
 namespace {
 
-
 std::vector<Vec3> randomPoints(const Aabb& box, int n, std::uint64_t seed, double pad) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);

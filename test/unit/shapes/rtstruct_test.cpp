@@ -25,10 +25,11 @@ using namespace pom::core;
 
 namespace {
 
-
 using pom_test::TempDir;
 
-std::vector<Vec3> circle(const Vec3& c, double r, int n) { return pom_test::circlePolygon(c, r, n); }
+std::vector<Vec3> circle(const Vec3& c, double r, int n) {
+  return pom_test::circlePolygon(c, r, n);
+}
 
 RtStructureSet twoRois() {
   RtStructureSet set;

@@ -1,17 +1,17 @@
 // organ_tool inspect, run as a process (POM_TOOL_PATH).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
 
-#include <gtest/gtest.h>
-#include <sys/wait.h>
-
 #include "mesh_test_util.hpp"
 #include "particle_organ_model/core/geometry/mesh_generators.hpp"
+#include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
 #include "particle_organ_model/core/shapes/rtstruct.hpp"
-#include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
 
 using namespace particle_organ_model::core;
 
@@ -43,10 +43,11 @@ TEST(CmdInspect, JsonOfAClosedTorus) {
   writeMeshFile(dir.file("torus.stl"), torus);  // written in mm
   const ToolRun r = runTool("inspect " + dir.file("torus.stl") + " --json", dir);
   EXPECT_EQ(r.status, 0) << r.err;
-  for (const char* k : {"\"vertices\": 800", "\"triangles\": 1600", "\"closed\": true",
-                        "\"boundary_edges\": 0", "\"nonmanifold_edges\": 0", "\"degenerate_faces\": 0",
-                        "\"flipped\": false", "\"genus\": 1", "\"volume_m3\": ", "\"area_m2\": ",
-                        "\"bbox_min_m\": [", "\"bbox_max_m\": [", "\"usable\": true"}) {
+  for (const char* k :
+       {"\"vertices\": 800", "\"triangles\": 1600", "\"closed\": true", "\"boundary_edges\": 0",
+        "\"nonmanifold_edges\": 0", "\"degenerate_faces\": 0", "\"flipped\": false", "\"genus\": 1",
+        "\"volume_m3\": ", "\"area_m2\": ", "\"bbox_min_m\": [", "\"bbox_max_m\": [",
+        "\"usable\": true"}) {
     EXPECT_NE(r.out.find(k), std::string::npos) << k << "\n" << r.out;
   }
   // Volume in m^3 (file in mm), to float precision.
@@ -108,7 +109,9 @@ TEST(CmdInspect, UnusableAndUnreadableFilesExitNonZero) {
 
 // --- DICOM RT Structure Sets -------------------------------------------------------------------
 
-std::vector<Vec3> circle(const Vec3& c, double r, int n) { return pom_test::circlePolygon(c, r, n); }
+std::vector<Vec3> circle(const Vec3& c, double r, int n) {
+  return pom_test::circlePolygon(c, r, n);
+}
 
 constexpr double kR = 0.04;         // the "Liver" ROI: a sphere of radius 4 cm
 constexpr double kSpacing = 0.002;  // contours every 2 mm
@@ -167,9 +170,9 @@ TEST(CmdInspect, RtStructRoiSurfaceIsAClosedSphere) {
   writeRtStruct(dir.file("rs.dcm"), twoRois());
   const ToolRun r = runTool("inspect " + dir.file("rs.dcm") + " --roi Liver --json", dir);
   EXPECT_EQ(r.status, 0) << r.err;
-  for (const char* k : {"\"closed\": true", "\"boundary_edges\": 0", "\"nonmanifold_edges\": 0",
-                        "\"genus\": 0", "\"flipped\": false", "\"usable\": true",
-                        "\"name\": \"Liver\"", "\"slices\": 40"}) {
+  for (const char* k :
+       {"\"closed\": true", "\"boundary_edges\": 0", "\"nonmanifold_edges\": 0", "\"genus\": 0",
+        "\"flipped\": false", "\"usable\": true", "\"name\": \"Liver\"", "\"slices\": 40"}) {
     EXPECT_NE(r.out.find(k), std::string::npos) << k << "\n" << r.out;
   }
   const double sphere = 4.0 / 3.0 * M_PI * kR * kR * kR;
@@ -185,9 +188,8 @@ TEST(CmdInspect, RtStructRoiSurfaceIsAClosedSphere) {
   EXPECT_LE(jsonNumber(r.out, "surface_resolution_m"), 2 * kR / 64 + 1e-12);
   EXPECT_GE(jsonNumber(r.out, "surface_resolution_m"), 2 * kR / 400);
   // --surface-out writes that surface (in mm): reading it back gives the same volume.
-  const ToolRun w = runTool("inspect " + dir.file("rs.dcm") + " --roi Liver --surface-out " +
-                                dir.file("liver.stl"),
-                            dir);
+  const ToolRun w = runTool(
+      "inspect " + dir.file("rs.dcm") + " --roi Liver --surface-out " + dir.file("liver.stl"), dir);
   ASSERT_EQ(w.status, 0) << w.err;
   const TriangleMesh back = readMeshFile(dir.file("liver.stl"));
   EXPECT_NEAR(signedVolume(back), jsonNumber(r.out, "volume_m3"),

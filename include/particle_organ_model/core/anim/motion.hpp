@@ -27,8 +27,8 @@
 #include <optional>
 #include <vector>
 
-#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 
 namespace particle_organ_model {
 namespace core {

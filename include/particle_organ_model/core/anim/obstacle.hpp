@@ -14,11 +14,11 @@
 #include <memory>
 #include <string>
 
-#include "particle_organ_model/core/geometry/boundary.hpp"
 #include "particle_organ_model/core/anim/motion.hpp"
-#include "particle_organ_model/core/config/scene.hpp"
-#include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/core/anim/world.hpp"
+#include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/geometry/boundary.hpp"
 
 namespace particle_organ_model {
 namespace core {

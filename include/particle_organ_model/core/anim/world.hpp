@@ -12,26 +12,26 @@
 #include <vector>
 
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/engine/particle_set.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/engine/particle_set.hpp"
 
 namespace particle_organ_model {
 namespace core {
 
-struct SceneConfig;            // scene.hpp: the parsed, validated scene / patient config YAML
-struct OrganReconstruction;    // reconstruction.hpp: a filled organ (particles, layers, report)
+struct SceneConfig;          // scene.hpp: the parsed, validated scene / patient config YAML
+struct OrganReconstruction;  // reconstruction.hpp: a filled organ (particles, layers, report)
 
 /// Metrics of one organ at the current time.
 struct OrganMetrics {
   std::string name;
-  Vec3 centroid = Vec3::Zero();      ///< [m], mean particle position
-  double volume = 0.0;               ///< [m^3], volume enclosed by the deformed surface
-  double rest_volume = 0.0;          ///< [m^3], the same at rest
-  double volume_ratio = 1.0;         ///< volume / rest_volume
-  double kinetic_energy = 0.0;       ///< [J]
-  double max_displacement = 0.0;     ///< [m], largest particle displacement from rest
-  int broken_springs = 0;            ///< springs broken since the last reset
-  int components = 1;                ///< connected components of the link graph
+  Vec3 centroid = Vec3::Zero();   ///< [m], mean particle position
+  double volume = 0.0;            ///< [m^3], volume enclosed by the deformed surface
+  double rest_volume = 0.0;       ///< [m^3], the same at rest
+  double volume_ratio = 1.0;      ///< volume / rest_volume
+  double kinetic_energy = 0.0;    ///< [J]
+  double max_displacement = 0.0;  ///< [m], largest particle displacement from rest
+  int broken_springs = 0;         ///< springs broken since the last reset
+  int components = 1;             ///< connected components of the link graph
   std::size_t particles = 0;
   std::map<std::string, Vec3> tracked_points;  ///< [m], name -> current position
 };
@@ -39,18 +39,18 @@ struct OrganMetrics {
 /// One obstacle as shown and published.
 struct ObstacleView {
   std::string name;
-  std::string type;          ///< "plane", "sphere", "capsule", "box", "mesh"
+  std::string type;                        ///< "plane", "sphere", "capsule", "box", "mesh"
   Isometry3 pose = Isometry3::Identity();  ///< current pose in the patient frame
-  Vec3 scale = Vec3::Ones(); ///< current scaling (chest wall expansion)
-  TriangleMesh mesh;         ///< display mesh in the patient frame (already posed)
+  Vec3 scale = Vec3::Ones();               ///< current scaling (chest wall expansion)
+  TriangleMesh mesh;                       ///< display mesh in the patient frame (already posed)
 };
 
 /// Outcome of one step or of advance().
 struct StepReport {
   bool ok = true;
-  int substeps = 1;           ///< > 1 when a step was rolled back and retried with sub-steps
-  int refused_steps = 0;      ///< steps refused (NaN/Inf, blow-up) and rolled back
-  std::string message;        ///< why, when a step was refused
+  int substeps = 1;       ///< > 1 when a step was rolled back and retried with sub-steps
+  int refused_steps = 0;  ///< steps refused (NaN/Inf, blow-up) and rolled back
+  std::string message;    ///< why, when a step was refused
 };
 
 class World {
@@ -62,11 +62,11 @@ class World {
   using Progress = std::function<void(const std::string&, double, const std::string&)>;
   explicit World(const SceneConfig& scene, bool reconstruct = true, Progress progress = {});
   ~World();
-  World(const World&);             ///< deep copy (used to roll back and for snapshots)
+  World(const World&);  ///< deep copy (used to roll back and for snapshots)
   World& operator=(const World&);
 
-  double time() const;             ///< simulated time [s]
-  double dt() const;               ///< integrator step [s]
+  double time() const;  ///< simulated time [s]
+  double dt() const;    ///< integrator step [s]
 
   /// Advance by one integrator step (with rollback and sub-steps on a refused step).
   StepReport step();
@@ -104,8 +104,8 @@ class World {
   /// Back to the rest state of every organ; time to zero.
   void reset();
 
-  void save(const std::string& path) const;   ///< every organ's model (native format)
-  void load(const std::string& path);         ///< replace the models (validated like any input)
+  void save(const std::string& path) const;  ///< every organ's model (native format)
+  void load(const std::string& path);        ///< replace the models (validated like any input)
 
   /// The scene this world was built from.
   const SceneConfig& scene() const;

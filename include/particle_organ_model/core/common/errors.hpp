@@ -13,34 +13,46 @@ namespace core {
 /// Status codes, stable: they are sent on ROS services (`code` field) and printed by organ_tool.
 enum class ErrorCode : std::uint8_t {
   kOk = 0,
-  kInvalidArgument = 1,   ///< a value out of range, NaN/Inf, an unknown name
-  kFileNotFound = 2,      ///< a path that does not exist
-  kAccessDenied = 3,      ///< a path outside the allowed directories
-  kParseError = 4,        ///< a file that cannot be parsed (not a mesh, malformed YAML, truncated)
-  kMeshDefect = 5,        ///< a mesh that cannot be used (open beyond repair, zero volume, ...)
-  kLimitExceeded = 6,     ///< too many triangles / particles / bytes
-  kNumericalError = 7,    ///< NaN/Inf or a blow-up during a step
-  kBusy = 8,              ///< an operation on that organ is already running
-  kConfigError = 9,       ///< a bad key in a config or scene (missing, unknown, out of range)
-  kNotFound = 10,         ///< an unknown organ, obstacle or ROI name
+  kInvalidArgument = 1,  ///< a value out of range, NaN/Inf, an unknown name
+  kFileNotFound = 2,     ///< a path that does not exist
+  kAccessDenied = 3,     ///< a path outside the allowed directories
+  kParseError = 4,       ///< a file that cannot be parsed (not a mesh, malformed YAML, truncated)
+  kMeshDefect = 5,       ///< a mesh that cannot be used (open beyond repair, zero volume, ...)
+  kLimitExceeded = 6,    ///< too many triangles / particles / bytes
+  kNumericalError = 7,   ///< NaN/Inf or a blow-up during a step
+  kBusy = 8,             ///< an operation on that organ is already running
+  kConfigError = 9,      ///< a bad key in a config or scene (missing, unknown, out of range)
+  kNotFound = 10,        ///< an unknown organ, obstacle or ROI name
   kInternal = 255,
 };
 
 /// Short upper-case name of a code, e.g. "MESH_DEFECT" (used as a searchable log prefix).
 inline const char* errorCodeName(ErrorCode c) {
   switch (c) {
-    case ErrorCode::kOk: return "OK";
-    case ErrorCode::kInvalidArgument: return "INVALID_ARGUMENT";
-    case ErrorCode::kFileNotFound: return "FILE_NOT_FOUND";
-    case ErrorCode::kAccessDenied: return "ACCESS_DENIED";
-    case ErrorCode::kParseError: return "PARSE_ERROR";
-    case ErrorCode::kMeshDefect: return "MESH_DEFECT";
-    case ErrorCode::kLimitExceeded: return "LIMIT_EXCEEDED";
-    case ErrorCode::kNumericalError: return "NUMERICAL_ERROR";
-    case ErrorCode::kBusy: return "BUSY";
-    case ErrorCode::kConfigError: return "CONFIG_ERROR";
-    case ErrorCode::kNotFound: return "NOT_FOUND";
-    case ErrorCode::kInternal: return "INTERNAL";
+    case ErrorCode::kOk:
+      return "OK";
+    case ErrorCode::kInvalidArgument:
+      return "INVALID_ARGUMENT";
+    case ErrorCode::kFileNotFound:
+      return "FILE_NOT_FOUND";
+    case ErrorCode::kAccessDenied:
+      return "ACCESS_DENIED";
+    case ErrorCode::kParseError:
+      return "PARSE_ERROR";
+    case ErrorCode::kMeshDefect:
+      return "MESH_DEFECT";
+    case ErrorCode::kLimitExceeded:
+      return "LIMIT_EXCEEDED";
+    case ErrorCode::kNumericalError:
+      return "NUMERICAL_ERROR";
+    case ErrorCode::kBusy:
+      return "BUSY";
+    case ErrorCode::kConfigError:
+      return "CONFIG_ERROR";
+    case ErrorCode::kNotFound:
+      return "NOT_FOUND";
+    case ErrorCode::kInternal:
+      return "INTERNAL";
   }
   return "INTERNAL";
 }

@@ -24,10 +24,10 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/engine/neighbor_search.hpp"
 #include "particle_organ_model/core/common/parallel.hpp"
-#include "particle_organ_model/core/engine/particle_set.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/engine/neighbor_search.hpp"
+#include "particle_organ_model/core/engine/particle_set.hpp"
 
 namespace particle_organ_model {
 namespace core {

@@ -4,8 +4,8 @@
 
 #include <string>
 
-#include "particle_organ_model/core/engine/particle_set.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/engine/particle_set.hpp"
 
 namespace particle_organ_model {
 namespace core {

@@ -24,15 +24,15 @@ enum DefaultLayer : std::int32_t { kLayerNucleus = 0, kLayerDerm = 1, kLayerSkin
 
 /// The particles of one or more organs. Every array has size() entries.
 struct ParticleSet {
-  std::vector<double> mass;        ///< [kg], > 0
-  std::vector<double> radius;      ///< [m], > 0
-  std::vector<Vec3> position;      ///< [m], patient frame
-  std::vector<Vec3> velocity;      ///< [m/s]
-  std::vector<Vec3> force;         ///< [N], accumulated by the force units, cleared each step
-  std::vector<std::int32_t> organ; ///< organ index (into the owning model's organ list)
-  std::vector<std::int32_t> layer; ///< layer index, 0 = innermost (nucleus)
-  std::vector<std::int32_t> zone;  ///< material zone index (per-zone parameters)
-  std::vector<std::uint8_t> flags; ///< ParticleFlag bits
+  std::vector<double> mass;         ///< [kg], > 0
+  std::vector<double> radius;       ///< [m], > 0
+  std::vector<Vec3> position;       ///< [m], patient frame
+  std::vector<Vec3> velocity;       ///< [m/s]
+  std::vector<Vec3> force;          ///< [N], accumulated by the force units, cleared each step
+  std::vector<std::int32_t> organ;  ///< organ index (into the owning model's organ list)
+  std::vector<std::int32_t> layer;  ///< layer index, 0 = innermost (nucleus)
+  std::vector<std::int32_t> zone;   ///< material zone index (per-zone parameters)
+  std::vector<std::uint8_t> flags;  ///< ParticleFlag bits
 
   std::size_t size() const { return position.size(); }
   bool empty() const { return position.empty(); }
@@ -53,8 +53,15 @@ struct ParticleSet {
   }
 
   void reserve(std::size_t n) {
-    mass.reserve(n); radius.reserve(n); position.reserve(n); velocity.reserve(n);
-    force.reserve(n); organ.reserve(n); layer.reserve(n); zone.reserve(n); flags.reserve(n);
+    mass.reserve(n);
+    radius.reserve(n);
+    position.reserve(n);
+    velocity.reserve(n);
+    force.reserve(n);
+    organ.reserve(n);
+    layer.reserve(n);
+    zone.reserve(n);
+    flags.reserve(n);
   }
 
   void clear() { *this = ParticleSet(); }
@@ -67,13 +74,26 @@ struct ParticleSet {
     for (std::size_t i = 0; i < size(); ++i) {
       if (!keep[i]) continue;
       map[i] = static_cast<Index>(j);
-      mass[j] = mass[i]; radius[j] = radius[i]; position[j] = position[i];
-      velocity[j] = velocity[i]; force[j] = force[i]; organ[j] = organ[i];
-      layer[j] = layer[i]; zone[j] = zone[i]; flags[j] = flags[i];
+      mass[j] = mass[i];
+      radius[j] = radius[i];
+      position[j] = position[i];
+      velocity[j] = velocity[i];
+      force[j] = force[i];
+      organ[j] = organ[i];
+      layer[j] = layer[i];
+      zone[j] = zone[i];
+      flags[j] = flags[i];
       ++j;
     }
-    mass.resize(j); radius.resize(j); position.resize(j); velocity.resize(j); force.resize(j);
-    organ.resize(j); layer.resize(j); zone.resize(j); flags.resize(j);
+    mass.resize(j);
+    radius.resize(j);
+    position.resize(j);
+    velocity.resize(j);
+    force.resize(j);
+    organ.resize(j);
+    layer.resize(j);
+    zone.resize(j);
+    flags.resize(j);
     return map;
   }
 
@@ -91,7 +111,9 @@ struct ParticleSet {
   }
 
   bool isFixed(std::size_t i) const { return (flags[i] & kFlagFixed) != 0; }
-  void clearForces() { for (auto& f : force) f.setZero(); }
+  void clearForces() {
+    for (auto& f : force) f.setZero();
+  }
 };
 
 }  // namespace core

@@ -16,8 +16,8 @@
 #include <limits>
 #include <vector>
 
-#include "particle_organ_model/core/engine/particle_set.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/engine/particle_set.hpp"
 
 namespace particle_organ_model {
 namespace core {

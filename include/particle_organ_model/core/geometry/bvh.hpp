@@ -24,8 +24,12 @@ namespace core {
 /// Closest-point on a triangle, exact, with the Voronoi feature it lies in.
 enum class TriangleFeature : std::uint8_t {
   kFace = 0,
-  kVertex0, kVertex1, kVertex2,
-  kEdge01, kEdge12, kEdge20,
+  kVertex0,
+  kVertex1,
+  kVertex2,
+  kEdge01,
+  kEdge12,
+  kEdge20,
 };
 
 /// Closest point to p on triangle (a, b, c) (Voronoi-region method, exact up to rounding).
@@ -47,7 +51,8 @@ class TriangleBvh {
  public:
   struct Node {
     Aabb box;
-    Index first = 0;  ///< leaf: first entry in the triangle order; inner: left child (right = first + 1)
+    Index first =
+        0;  ///< leaf: first entry in the triangle order; inner: left child (right = first + 1)
     Index count = 0;  ///< leaf: number of triangles (> 0); inner: 0
     // Winding number far field: area-weighted centroid, vector area, radius around the centroid.
     Vec3 centroid = Vec3::Zero();

@@ -79,7 +79,8 @@ double windingNumberBruteForce(const TriangleMesh& mesh, const Vec3& p);
 
 /// Signed solid angle [sr] of triangle (a, b, c) seen from p: positive when p is on the inner side
 /// (behind the counter-clockwise face). Van Oosterom and Strackee (1983):
-/// tan(Omega/2) = a.(b x c) / (|a||b||c| + (a.b)|c| + (b.c)|a| + (c.a)|b|), with a, b, c relative to p.
+/// tan(Omega/2) = a.(b x c) / (|a||b||c| + (a.b)|c| + (b.c)|a| + (c.a)|b|), with a, b, c relative
+/// to p.
 double triangleSolidAngle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
 
 }  // namespace core

@@ -86,7 +86,8 @@ class MeshBoundary : public Boundary {
 
   double signedDistance(const Vec3& p) const override;
   /// Closest point, and the outward unit normal: the gradient of the signed distance
-  /// sign * (p - c) / |p - c| away from the surface, the pseudo-normal of the closest feature on it.
+  /// sign * (p - c) / |p - c| away from the surface, the pseudo-normal of the closest feature on
+  /// it.
   void closestPoint(const Vec3& p, Vec3* closest, Vec3* outward_normal) const override;
   bool inside(const Vec3& p) const override;
   Aabb bounds() const override { return report_.bbox_m; }
@@ -125,8 +126,8 @@ class MeshBoundary : public Boundary {
   TriangleBvh bvh_;
   bool use_winding_ = false;
   double near_radius_ = 0.0;  ///< [m] bounded search radius of inside() (10 mean edge lengths)
-  std::vector<Vec3> face_normals_;    ///< unit
-  std::vector<Vec3> vertex_normals_;  ///< angle-weighted sums
+  std::vector<Vec3> face_normals_;                 ///< unit
+  std::vector<Vec3> vertex_normals_;               ///< angle-weighted sums
   std::vector<std::array<Vec3, 3>> edge_normals_;  ///< per triangle, edge i = (v_i, v_i+1)
 };
 

@@ -27,10 +27,10 @@ namespace core {
 
 /// Options of validateAndRepairMesh.
 struct MeshValidationOptions {
-  bool merge_vertices = true;         ///< weld duplicate vertices
-  double merge_tolerance_rel = 1e-7;  ///< weld distance / bounding-box diagonal [-]
+  bool merge_vertices = true;          ///< weld duplicate vertices
+  double merge_tolerance_rel = 1e-7;   ///< weld distance / bounding-box diagonal [-]
   double degenerate_area_rel = 1e-14;  ///< triangles with area <= this * diagonal^2 are degenerate
-  bool repair_orientation = true;     ///< make orientation consistent and flip inside-out parts
+  bool repair_orientation = true;      ///< make orientation consistent and flip inside-out parts
   /// Unit used to print coordinates in messages (the file's unit) and metres per that unit; the
   /// mesh itself is always in metres.
   std::string display_unit = "m";
@@ -71,10 +71,10 @@ struct MeshReport {
   std::size_t orientation_conflicts = 0;  ///< edges no consistent orientation can satisfy
   std::size_t flipped_components = 0;     ///< inside-out components flipped
   std::size_t components = 0, closed_components = 0;
-  bool closed = false;    ///< no boundary edge
-  bool manifold = false;  ///< no edge with more than two triangles
-  bool oriented = false;  ///< consistently oriented after repair
-  bool flipped = false;   ///< some component was inside-out and has been flipped
+  bool closed = false;            ///< no boundary edge
+  bool manifold = false;          ///< no edge with more than two triangles
+  bool oriented = false;          ///< consistently oriented after repair
+  bool flipped = false;           ///< some component was inside-out and has been flipped
   long euler_characteristic = 0;  ///< V - E + F
   long genus = 0;                 ///< sum over components
   double area_m2 = 0.0;

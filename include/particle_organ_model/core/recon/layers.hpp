@@ -62,13 +62,13 @@ LjPairParams layerPairParams(const Layer& a, const Layer& b);
 
 /// How defaultLayers() derives the three default layers from one precision p [m].
 struct LayerDefaults {
-  double skin_ratio = 1.0;        ///< skin radius = skin_ratio * p
-  double derm_ratio = 2.0;        ///< derm radius = derm_ratio * p
-  double nucleus_ratio = 4.0;     ///< nucleus radius = nucleus_ratio * p (upper bound)
-  double skin_thickness = 1.0;    ///< skin shell thickness, in skin diameters
-  double derm_thickness = 1.0;    ///< derm shell thickness, in derm diameters
-  double density = 1060.0;        ///< [kg/m^3], soft tissue
-  double young_modulus = 5.0e3;   ///< [Pa], sets e (liver: a few kPa)
+  double skin_ratio = 1.0;       ///< skin radius = skin_ratio * p
+  double derm_ratio = 2.0;       ///< derm radius = derm_ratio * p
+  double nucleus_ratio = 4.0;    ///< nucleus radius = nucleus_ratio * p (upper bound)
+  double skin_thickness = 1.0;   ///< skin shell thickness, in skin diameters
+  double derm_thickness = 1.0;   ///< derm shell thickness, in derm diameters
+  double density = 1060.0;       ///< [kg/m^3], soft tissue
+  double young_modulus = 5.0e3;  ///< [Pa], sets e (liver: a few kPa)
   double lj_m = 12.0;
   double lj_n = 6.0;
   void validate() const;  ///< @throw ConfigError naming the bad key

@@ -15,10 +15,10 @@
 #include <string>
 #include <vector>
 
+#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/geometry/boundary.hpp"
 #include "particle_organ_model/core/recon/layers.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
-#include "particle_organ_model/core/config/scene.hpp"
 
 namespace particle_organ_model {
 namespace core {

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/recon/reconstruction.hpp"
-#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
 
 namespace particle_organ_model {
 namespace core {

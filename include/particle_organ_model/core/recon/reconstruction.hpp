@@ -39,11 +39,11 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/geometry/boundary.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/recon/layers.hpp"
-#include "particle_organ_model/core/engine/particle_set.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/engine/particle_set.hpp"
+#include "particle_organ_model/core/geometry/boundary.hpp"
+#include "particle_organ_model/core/recon/layers.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -52,49 +52,49 @@ namespace core {
 struct ReconstructionOptions {
   /// Layers, innermost first. Empty: defaultLayers(precision, deepest inner depth).
   std::vector<Layer> layers;
-  double precision = 0.003;           ///< [m] skin radius of the default layers
-  double coverage_tolerance = 0.0;    ///< [m] precision criterion; 0 = the skin radius
-  std::uint64_t seed = 1;             ///< random seed
-  int threads = 1;                    ///< worker threads for the forces (>= 1)
+  double precision = 0.003;             ///< [m] skin radius of the default layers
+  double coverage_tolerance = 0.0;      ///< [m] precision criterion; 0 = the skin radius
+  std::uint64_t seed = 1;               ///< random seed
+  int threads = 1;                      ///< worker threads for the forces (>= 1)
   std::size_t max_particles = 2000000;  ///< LimitExceeded beyond this
-  std::size_t max_steps = 200000;     ///< integrator steps in all; the fill stops there
-  /// Refuse boundaries of implausible organ size (core/recon/plausibility.hpp defaults: bounding-box
-  /// diagonal in [5 mm, 1 m], volume in [10 mm^3, 200 l]), which catches mm/m mix-ups.
+  std::size_t max_steps = 200000;       ///< integrator steps in all; the fill stops there
+  /// Refuse boundaries of implausible organ size (core/recon/plausibility.hpp defaults:
+  /// bounding-box diagonal in [5 mm, 1 m], volume in [10 mm^3, 200 l]), which catches mm/m mix-ups.
   bool check_plausible_size = true;
 
   // --- candidates (section 2.5 of the paper)
-  int candidate_attempts = 16;        ///< random candidates per seed and round
-  double candidate_shell = 0.05;      ///< relative width of the shell around r0
-  double overlap_tolerance = 0.1;     ///< accepted overlap (fraction of r0) at creation
-  double motionless_speed = 0.05;     ///< a seed creates only below this speed [R/T]
-  double seed_grid_ratio = 1.0;       ///< empty-spot scan grid spacing, in new-particle radii
+  int candidate_attempts = 16;     ///< random candidates per seed and round
+  double candidate_shell = 0.05;   ///< relative width of the shell around r0
+  double overlap_tolerance = 0.1;  ///< accepted overlap (fraction of r0) at creation
+  double motionless_speed = 0.05;  ///< a seed creates only below this speed [R/T]
+  double seed_grid_ratio = 1.0;    ///< empty-spot scan grid spacing, in new-particle radii
   /// Outermost-layer candidates less than one radius from their wall are moved onto it (depth
   /// band_min), and skin seeds on the wall grow along its tangent plane: a skin packed against
   /// the boundary, which is what the precision criterion measures.
   bool snap_skin = true;
 
   // --- dynamics
-  double dt_safety = 0.2;             ///< dt = dt_safety * min sqrt(m / k_pair)
-  double damping_ratio = 1.0;         ///< drag c = damping_ratio * 2 sqrt(k m) per particle
-  double cutoff_ratio = 1.0;          ///< LJ cutoff / r0 during the fill (1 = repulsion only)
+  double dt_safety = 0.2;      ///< dt = dt_safety * min sqrt(m / k_pair)
+  double damping_ratio = 1.0;  ///< drag c = damping_ratio * 2 sqrt(k m) per particle
+  double cutoff_ratio = 1.0;   ///< LJ cutoff / r0 during the fill (1 = repulsion only)
   /// Soft core during the fill: for r < force_cap_ratio r0 the LJ force keeps its value at
   /// force_cap_ratio r0, so that an overlapping new particle is pushed out without the step
   /// becoming unstable (the stiffness there is ~17 x that at r0 for 12-6).
   double force_cap_ratio = 0.85;
-  double restitution = 0.0;           ///< boundary restitution r in [0, 1]
-  double friction = 0.0;              ///< boundary friction k >= 0
-  int steps_per_round = 6;            ///< integrator steps between two creation rounds
+  double restitution = 0.0;  ///< boundary restitution r in [0, 1]
+  double friction = 0.0;     ///< boundary friction k >= 0
+  int steps_per_round = 6;   ///< integrator steps between two creation rounds
 
   // --- equilibrium and precision criteria
-  double equilibrium_speed = 0.02;    ///< [R/T]
-  int equilibrium_steps = 5;          ///< consecutive steps below equilibrium_speed
-  int max_relax_steps = 400;          ///< per relaxation phase, then move on anyway
+  double equilibrium_speed = 0.02;  ///< [R/T]
+  int equilibrium_steps = 5;        ///< consecutive steps below equilibrium_speed
+  int max_relax_steps = 400;        ///< per relaxation phase, then move on anyway
   /// A particle slower than this [R/T] and accelerated by less than this [R/T^2] stops and
   /// sleeps (skipped by the integrator) until a neighbour moves: the settled bulk costs nothing.
   /// 0 disables sleeping.
   double sleep_threshold = 1e-3;
-  std::size_t coverage_samples = 0;   ///< 0 = automatic (about 8 per skin particle footprint)
-  int refinement_passes = 6;          ///< precision-criterion passes at most
+  std::size_t coverage_samples = 0;       ///< 0 = automatic (about 8 per skin particle footprint)
+  int refinement_passes = 6;              ///< precision-criterion passes at most
   double refine_overlap_tolerance = 0.3;  ///< accepted overlap of a refinement particle
   /// A refinement sample is uncovered when its gap exceeds refine_threshold * tolerance
   /// (< 1 so that the points between samples meet the tolerance too).
@@ -116,26 +116,26 @@ struct LayerReport {
 struct QualityReport {
   std::vector<LayerReport> layers;
   std::size_t particles = 0;
-  double enclosed_volume = 0.0;   ///< [m^3] Boundary::volume()
-  double particle_volume = 0.0;   ///< [m^3] sum of 4/3 pi R^3
-  double filled_fraction = 0.0;   ///< particle_volume / enclosed_volume
+  double enclosed_volume = 0.0;  ///< [m^3] Boundary::volume()
+  double particle_volume = 0.0;  ///< [m^3] sum of 4/3 pi R^3
+  double filled_fraction = 0.0;  ///< particle_volume / enclosed_volume
   std::size_t coverage_samples = 0;
-  double coverage_max = 0.0;      ///< [m] largest gap boundary point -> skin particle surface
-  double coverage_p95 = 0.0;      ///< [m] 95th percentile of that gap
-  double coverage_mean = 0.0;     ///< [m]
+  double coverage_max = 0.0;        ///< [m] largest gap boundary point -> skin particle surface
+  double coverage_p95 = 0.0;        ///< [m] 95th percentile of that gap
+  double coverage_mean = 0.0;       ///< [m]
   double coverage_tolerance = 0.0;  ///< [m] the precision criterion used
-  bool precision_met = false;     ///< coverage_max <= coverage_tolerance
-  double min_pair_ratio = 0.0;    ///< min |p_i - p_j| / (R_i + R_j) (2 = no pair within 2 r0)
-  std::size_t outside = 0;        ///< particles whose centre is outside the boundary
-  std::size_t protruding = 0;     ///< particles whose sphere crosses the boundary by > 1% R
-  std::size_t projected = 0;      ///< particles moved inside at the end
-  std::size_t discarded = 0;      ///< particles removed at the end (no room inside)
-  std::size_t iterations = 0;     ///< integrator steps
-  std::size_t candidates = 0;     ///< candidates tried
-  std::size_t accepted = 0;       ///< candidates accepted (including scan seeds)
+  bool precision_met = false;       ///< coverage_max <= coverage_tolerance
+  double min_pair_ratio = 0.0;      ///< min |p_i - p_j| / (R_i + R_j) (2 = no pair within 2 r0)
+  std::size_t outside = 0;          ///< particles whose centre is outside the boundary
+  std::size_t protruding = 0;       ///< particles whose sphere crosses the boundary by > 1% R
+  std::size_t projected = 0;        ///< particles moved inside at the end
+  std::size_t discarded = 0;        ///< particles removed at the end (no room inside)
+  std::size_t iterations = 0;       ///< integrator steps
+  std::size_t candidates = 0;       ///< candidates tried
+  std::size_t accepted = 0;         ///< candidates accepted (including scan seeds)
   int refinement_passes = 0;
-  double max_depth = 0.0;         ///< [m] deepest inner point found
-  double seconds = 0.0;           ///< wall time of the reconstruction
+  double max_depth = 0.0;  ///< [m] deepest inner point found
+  double seconds = 0.0;    ///< wall time of the reconstruction
   int threads = 1;
 
   /// Multi-line human-readable report.
@@ -144,25 +144,25 @@ struct QualityReport {
 
 /// A filled organ: what the World and the node start from.
 struct OrganReconstruction {
-  ParticleSet particles;            ///< at rest; `layer` indexes `layers`
-  std::vector<Layer> layers;        ///< innermost first
-  ReconstructionOptions options;    ///< as used (layers resolved)
+  ParticleSet particles;          ///< at rest; `layer` indexes `layers`
+  std::vector<Layer> layers;      ///< innermost first
+  ReconstructionOptions options;  ///< as used (layers resolved)
   QualityReport report;
-  TriangleMesh surface;             ///< boundary surface mesh [m]
-  std::string source;               ///< e.g. "sphere:r=0.05", "mesh liver.stl"
-  std::string units = "m";          ///< units of the source file ("mm", "cm", "m")
-  BoundaryPtr boundary;             ///< may be null after load: then `surface` is the boundary
+  TriangleMesh surface;     ///< boundary surface mesh [m]
+  std::string source;       ///< e.g. "sphere:r=0.05", "mesh liver.stl"
+  std::string units = "m";  ///< units of the source file ("mm", "cm", "m")
+  BoundaryPtr boundary;     ///< may be null after load: then `surface` is the boundary
 };
 
 /// What the progress callback sees.
 struct ReconstructionProgress {
-  int layer = 0;                ///< current layer index
+  int layer = 0;  ///< current layer index
   std::string layer_name;
-  std::string phase;            ///< "grow", "scan", "relax", "refine", "finish"
+  std::string phase;  ///< "grow", "scan", "relax", "refine", "finish"
   std::size_t particles = 0;
-  double residual = 0.0;        ///< largest speed [R/T]
-  std::size_t iteration = 0;    ///< integrator steps so far
-  double fraction = 0.0;        ///< rough fraction done in [0, 1]
+  double residual = 0.0;      ///< largest speed [R/T]
+  std::size_t iteration = 0;  ///< integrator steps so far
+  double fraction = 0.0;      ///< rough fraction done in [0, 1]
 };
 using ReconstructionCallback = std::function<void(const ReconstructionProgress&)>;
 

@@ -35,9 +35,9 @@
 #include <string>
 #include <vector>
 
+#include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/core/geometry/boundary.hpp"
 #include "particle_organ_model/core/geometry/marching_cubes.hpp"
-#include "particle_organ_model/core/common/types.hpp"
 
 namespace particle_organ_model {
 namespace core {

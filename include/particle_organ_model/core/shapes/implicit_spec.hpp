@@ -39,8 +39,8 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/shapes/implicit_shapes.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/shapes/implicit_shapes.hpp"
 
 namespace particle_organ_model {
 namespace core {

@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "particle_organ_model/core/shapes/contour_stack.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/shapes/contour_stack.hpp"
 
 namespace particle_organ_model {
 namespace core {
