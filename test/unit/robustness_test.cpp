@@ -250,8 +250,8 @@ TEST(Robustness, BadCallsLeaveTheWorldUnchanged) {
   expectCode(core::ErrorCode::kInvalidArgument, "negative advance", [&] { w.advance(-1.0); });
   expectCode(core::ErrorCode::kInvalidArgument, "zero threads", [&] { w.setThreads(0); });
   // Malformed driver YAML: a parse or config error, and the old driver stays.
-  for (const std::string& bad : {"{type: [", "{type: keyframes}", "{type: teleport}",
-                                 "{type: keyframes, keyframes: [{time: .nan}]}"}) {
+  for (const char* bad : {"{type: [", "{type: keyframes}", "{type: teleport}",
+                          "{type: keyframes, keyframes: [{time: .nan}]}"}) {
     try {
       w.setObstacleMotion("press", bad);
       ADD_FAILURE() << "motion '" << bad << "' accepted";
@@ -262,8 +262,8 @@ TEST(Robustness, BadCallsLeaveTheWorldUnchanged) {
     }
     EXPECT_TRUE(sameState(before, w)) << bad;
   }
-  for (const std::string& bad : {"{model: [", "{model: lujan, period: -4}",
-                                 "{model: trace, file: /nonexistent/trace.csv}"}) {
+  for (const char* bad : {"{model: [", "{model: lujan, period: -4}",
+                          "{model: trace, file: /nonexistent/trace.csv}"}) {
     try {
       w.setRespiration(bad);
       ADD_FAILURE() << "respiration '" << bad << "' accepted";
