@@ -86,6 +86,151 @@ struct Segment {
   double umin, umax, vmin, vmax;
 };
 
+/// `count` points of p from index `from` on, cyclically.
+Polygon2 cyclicRange(const Polygon2& p, std::size_t from, std::size_t count) {
+  Polygon2 out;
+  out.reserve(count);
+  for (std::size_t k = 0; k < count; ++k) out.push_back(p[(from + k) % p.size()]);
+  return out;
+}
+
+/// Removes zero-width cuts from the polygons of one slice: two segments traversed in opposite
+/// directions whose ends are within `tol` cancel. In one contour (a keyhole cut, a spike) the
+/// contour splits into the two loops on either side of the cut; in two contours (a shared edge)
+/// they merge into one loop. With `even_odd`, two segments of different contours traversed in
+/// the same direction also cancel after reversing one contour (orientation does not matter for
+/// that rule). Repeated until no pair is left; loops that a split leaves with fewer than three
+/// points (the remnants of a cut drawn with several points) are dropped.
+void removeCuts(std::vector<Polygon2>* polys, double tol, bool even_odd) {
+  if (!(tol > 0.0)) return;
+  struct Seg {
+    std::size_t poly, index;
+    Vec2 mid;
+  };
+  std::vector<Seg> segs;
+  for (;;) {
+    segs.clear();
+    for (std::size_t c = 0; c < polys->size(); ++c) {
+      const Polygon2& p = (*polys)[c];
+      const std::size_t n = p.size();
+      if (n < 3) continue;
+      for (std::size_t j = 0; j < n; ++j) {
+        const Vec2 &a = p[j], &b = p[(j + 1) % n];
+        if ((b - a).norm() > tol) segs.push_back({c, j, 0.5 * (a + b)});
+      }
+    }
+    std::sort(segs.begin(), segs.end(),
+              [](const Seg& x, const Seg& y) { return x.mid.x() < y.mid.x(); });
+    bool found = false, same_direction = false;
+    std::size_t pa = 0, ia = 0, pb = 0, ib = 0;
+    for (std::size_t s = 0; s < segs.size() && !found; ++s) {
+      for (std::size_t t = s + 1; t < segs.size() && segs[t].mid.x() - segs[s].mid.x() <= tol;
+           ++t) {
+        if (std::abs(segs[t].mid.y() - segs[s].mid.y()) > tol) continue;
+        const Polygon2 &p = (*polys)[segs[s].poly], &q = (*polys)[segs[t].poly];
+        const Vec2 &a1 = p[segs[s].index], &b1 = p[(segs[s].index + 1) % p.size()];
+        const Vec2 &a2 = q[segs[t].index], &b2 = q[(segs[t].index + 1) % q.size()];
+        const bool opposite = (a1 - b2).norm() <= tol && (b1 - a2).norm() <= tol;
+        const bool same = even_odd && segs[s].poly != segs[t].poly && (a1 - a2).norm() <= tol &&
+                          (b1 - b2).norm() <= tol;
+        if (!opposite && !same) continue;
+        found = true;
+        same_direction = !opposite;
+        pa = segs[s].poly;
+        ia = segs[s].index;
+        pb = segs[t].poly;
+        ib = segs[t].index;
+        break;
+      }
+    }
+    if (!found) return;
+    if (pa == pb) {
+      // Segments i < j of P: the loop between them P[i+1 .. j-1] and the rest P[j+1 .. i-1]
+      // (P[j] ~ P[i+1] and P[j+1] ~ P[i] are the cut's other ends).
+      const Polygon2 p = (*polys)[pa];
+      const std::size_t n = p.size(), i = std::min(ia, ib), j = std::max(ia, ib);
+      Polygon2 inner = cleaned(cyclicRange(p, i + 1, j - 1 - i));
+      Polygon2 outer = cleaned(cyclicRange(p, j + 1, n - j - 1 + i));
+      polys->erase(polys->begin() + static_cast<std::ptrdiff_t>(pa));
+      if (outer.size() >= 3) polys->push_back(std::move(outer));
+      if (inner.size() >= 3) polys->push_back(std::move(inner));
+    } else {
+      // A[ia] -> A[ia+1] against B[ib] -> B[ib+1] (B[ib] ~ A[ia+1], B[ib+1] ~ A[ia]): all of A
+      // from A[ia+1] round to A[ia], then B from B[ib+2] round to B[ib-1].
+      const Polygon2& a = (*polys)[pa];
+      Polygon2 b = (*polys)[pb];
+      const std::size_t nb = b.size();
+      if (same_direction) {
+        std::reverse(b.begin(), b.end());
+        ib = (2 * nb - 2 - ib) % nb;  // the segment B'[nb-2-ib] -> B'[nb-1-ib]
+      }
+      Polygon2 merged = cyclicRange(a, ia + 1, a.size());
+      const Polygon2 rest = cyclicRange(b, ib + 2, nb - 2);
+      merged.insert(merged.end(), rest.begin(), rest.end());
+      merged = cleaned(merged);
+      const std::size_t lo = std::min(pa, pb), hi = std::max(pa, pb);
+      polys->erase(polys->begin() + static_cast<std::ptrdiff_t>(hi));
+      polys->erase(polys->begin() + static_cast<std::ptrdiff_t>(lo));
+      if (merged.size() >= 3) polys->push_back(std::move(merged));
+    }
+  }
+}
+
+/// The two neighbours of point v on the contour through segment s (v a vertex of s or inside it).
+void passAt(const std::vector<Polygon2>& polys, const Segment& s, const Vec2& v, Vec2* in,
+            Vec2* out) {
+  const Polygon2& p = polys[s.poly];
+  const std::size_t n = p.size(), i = s.index;
+  *in = s.a;
+  *out = s.b;
+  if (v == s.a) *in = p[(i + n - 1) % n];
+  if (v == s.b) *out = p[(i + 2) % n];
+}
+
+/// Segments s1, s2 (known to share a point) only touch: they meet at one point, a vertex of one
+/// of them, and the two contour passes through that point do not cross (the rays of the second
+/// pass lie in the same sector of the first). Overlapping or crossing segments are not a touch.
+bool isTouch(const std::vector<Polygon2>& polys, const Segment& s1, const Segment& s2) {
+  const double o1 = orient(s1.a, s1.b, s2.a), o2 = orient(s1.a, s1.b, s2.b);
+  const double o3 = orient(s2.a, s2.b, s1.a), o4 = orient(s2.a, s2.b, s1.b);
+  Vec2 v;
+  if (o1 == 0.0 && o2 == 0.0) {
+    if (s1.a == s2.a || s1.a == s2.b) {
+      v = s1.a;
+    } else if (s1.b == s2.a || s1.b == s2.b) {
+      v = s1.b;
+    } else {
+      return false;
+    }
+    const Vec2 e1 = (v == s1.a ? s1.b : s1.a) - v, e2 = (v == s2.a ? s2.b : s2.a) - v;
+    if (e1.dot(e2) > 0.0) return false;  // they overlap beyond the shared end
+  } else if (o1 == 0.0 && onSegment(s1.a, s1.b, s2.a)) {
+    v = s2.a;
+  } else if (o2 == 0.0 && onSegment(s1.a, s1.b, s2.b)) {
+    v = s2.b;
+  } else if (o3 == 0.0 && onSegment(s2.a, s2.b, s1.a)) {
+    v = s1.a;
+  } else if (o4 == 0.0 && onSegment(s2.a, s2.b, s1.b)) {
+    v = s1.b;
+  } else {
+    return false;  // a proper crossing
+  }
+  Vec2 in1, out1, in2, out2;
+  passAt(polys, s1, v, &in1, &out1);
+  passAt(polys, s2, v, &in2, &out2);
+  const Vec2 r0 = in1 - v;
+  constexpr double kTwoPi = 6.283185307179586;
+  auto angle = [&](const Vec2& x) {  // counter-clockwise from r0, in [0, 2 pi)
+    const double t = std::atan2(cross2(r0, x - v), r0.dot(x - v));
+    return t < 0.0 ? t + kTwoPi : t;
+  };
+  const double b = angle(out1), a2 = angle(in2), b2 = angle(out2);
+  constexpr double kEps = 1e-12;
+  auto onRay = [&](double t) { return t < kEps || t > kTwoPi - kEps || std::abs(t - b) < kEps; };
+  if (onRay(a2) || onRay(b2)) return false;  // a segment along another: an overlap
+  return (a2 < b) == (b2 < b);
+}
+
 }  // namespace
 
 // ------------------------------------------------------------------------------------------------
@@ -100,6 +245,10 @@ void ContourStackOptions::validate() const {
   }
   if (!(std::isfinite(single_slice_thickness) && single_slice_thickness >= 0.0)) {
     throw InvalidArgument("ContourStackOptions.single_slice_thickness must be finite and >= 0");
+  }
+  if (!(std::isfinite(cut_tolerance) && cut_tolerance >= 0.0)) {
+    throw InvalidArgument("ContourStackOptions.cut_tolerance must be finite and >= 0, got " +
+                          formatNumber(cut_tolerance));
   }
   if (max_points == 0) throw InvalidArgument("ContourStackOptions.max_points must be > 0");
 }
@@ -207,6 +356,15 @@ void ContourStack::finish() {
     }
   }
   slices_ = std::move(merged);
+  for (std::size_t k = 0; k < slices_.size(); ++k) {
+    removeCuts(&slices_[k].polygons, options_.cut_tolerance,
+               options_.hole_rule == HoleRule::kEvenOdd);
+    if (slices_[k].polygons.empty()) {
+      throw InvalidArgument("contour stack: slice " + std::to_string(k) +
+                            " (w = " + formatNumber(slices_[k].w) +
+                            " m): its contours are zero-width cuts only (no area)");
+    }
+  }
 
   for (std::size_t k = 0; k < slices_.size(); ++k) {
     const ContourSlice& s = slices_[k];
@@ -219,9 +377,16 @@ void ContourStack::finish() {
         throw InvalidArgument(where + ": contour " + std::to_string(i) + " has " +
                               std::to_string(p.size()) + " distinct points (at least 3 needed)");
       }
-      double extent = 0.0;
-      for (const Vec2& q : p) extent = std::max(extent, (q - p[0]).norm());
-      if (!(std::abs(signedArea(p)) > 1e-12 * extent * extent)) {
+      // Zero area: every point on the line through p[0] and the point farthest from it (a
+      // figure-eight has zero signed area too, but it is a crossing, reported below).
+      std::size_t far = 0;
+      for (std::size_t j = 1; j < p.size(); ++j) {
+        if ((p[j] - p[0]).squaredNorm() > (p[far] - p[0]).squaredNorm()) far = j;
+      }
+      const Vec2 dir = p[far] - p[0];
+      double off_line = 0.0;
+      for (const Vec2& q : p) off_line = std::max(off_line, std::abs(cross2(dir, q - p[0])));
+      if (!(off_line > 1e-12 * dir.squaredNorm())) {
         throw InvalidArgument(where + ": contour " + std::to_string(i) + " has zero area");
       }
       for (std::size_t j = 0; j < p.size(); ++j) {
@@ -248,6 +413,7 @@ void ContourStack::finish() {
           }
         }
         if (!segmentsIntersect(s1.a, s1.b, s2.a, s2.b)) continue;
+        if (isTouch(s.polygons, s1, s2)) continue;
         Vec2 x = s2.a;
         const double den = cross2(s1.b - s1.a, s2.b - s2.a);
         if (den != 0.0) x = s1.a + cross2(s2.a - s1.a, s2.b - s2.a) / den * (s1.b - s1.a);

@@ -402,3 +402,200 @@ TEST(ContourStack, AcceleratedSliceDistanceEqualsBruteForce) {
     }
   }
 }
+
+namespace {
+
+/// A keyhole contour as planning systems write a region with holes: the outer boundary, and at
+/// each attachment index a zero-width cut to the hole's first point, the hole (its points in
+/// the given order, back to its first point) and the cut back to the outer boundary.
+std::vector<Vec3> keyhole(const std::vector<Vec3>& outer,
+                          const std::vector<std::pair<int, std::vector<Vec3>>>& holes,
+                          double cut_noise = 0.0) {
+  std::vector<Vec3> out;
+  for (int i = 0; i < static_cast<int>(outer.size()); ++i) {
+    out.push_back(outer[i]);
+    for (const auto& [at, hole] : holes) {
+      if (at != i) continue;
+      out.insert(out.end(), hole.begin(), hole.end());
+      out.push_back(hole.front() + Vec3(cut_noise, -cut_noise, 0));
+      out.push_back(outer[i] + Vec3(-cut_noise, cut_noise, 0));
+    }
+  }
+  return out;
+}
+
+std::vector<Vec3> square(double x0, double y0, double side, double z, bool ccw = true) {
+  std::vector<Vec3> p = {
+      {x0, y0, z}, {x0 + side, y0, z}, {x0 + side, y0 + side, z}, {x0, y0 + side, z}};
+  if (!ccw) std::reverse(p.begin(), p.end());
+  return p;
+}
+
+/// The accelerated slice distance equals the brute force one at random points of every slice.
+void expectFastDistanceIsExact(const ContourStack& stack) {
+  std::mt19937 rng(7);
+  const Aabb box = stack.stackBounds();
+  std::uniform_real_distribution<double> u(box.min.x() - 0.005, box.max.x() + 0.005);
+  std::uniform_real_distribution<double> v(box.min.y() - 0.005, box.max.y() + 0.005);
+  for (std::size_t k = 0; k < stack.slices().size(); ++k) {
+    for (int i = 0; i < 400; ++i) {
+      const Vec2 q(u(rng), v(rng));
+      EXPECT_NEAR(stack.sliceSignedDistance(k, q), stack.sliceSignedDistanceBruteForce(k, q), 1e-12)
+          << "slice " << k << " at " << q.transpose();
+    }
+  }
+}
+
+}  // namespace
+
+TEST(ContourStack, KeyholeRingEqualsTwoContourRing) {
+  std::vector<std::vector<Vec3>> two, key, noisy;
+  for (int k = 0; k < 5; ++k) {
+    const Vec3 c(0, 0, 0.004 * k);
+    const auto outer = circle(c, 0.03, 120), inner = circle(c, 0.015, 120, /*ccw=*/false);
+    two.push_back(outer);
+    two.push_back(inner);
+    key.push_back(keyhole(outer, {{7 * k, inner}}));
+    noisy.push_back(keyhole(outer, {{7 * k, inner}}, 3e-6));  // 3 um apart, within 0.02 mm
+  }
+  const ContourBoundary b2(ContourStack::fromPolygons(two));
+  const TriangleMesh m2 = b2.toMesh(0.0015);
+  EXPECT_EQ(pom::test::eulerCharacteristic(m2), 0);
+  for (const auto* polys : {&key, &noisy}) {
+    for (const HoleRule rule : {HoleRule::kEvenOdd, HoleRule::kNonzeroWinding}) {
+      ContourStackOptions o;
+      o.hole_rule = rule;
+      const ContourBoundary bk(ContourStack::fromPolygons(*polys, o));
+      ASSERT_EQ(bk.stack().slices().size(), 5u);
+      for (std::size_t k = 0; k < 5; ++k) {
+        EXPECT_EQ(bk.stack().slices()[k].polygons.size(), 2u);  // outer boundary + hole
+        // Exact for the exact cut; the noisy cut keeps its shifted ends (3 um off the circle).
+        EXPECT_NEAR(bk.stack().sliceArea(k), b2.stack().sliceArea(k),
+                    (polys == &key ? 1e-12 : 1e-5) * b2.stack().sliceArea(k));
+      }
+      EXPECT_FALSE(bk.inside(Vec3(0, 0, 0.008)));
+      EXPECT_TRUE(bk.inside(Vec3(0.022, 0, 0.008)));
+      if (polys != &key) continue;  // the surface of the exact keyhole form
+      const TriangleMesh mk = bk.toMesh(0.0015);
+      EXPECT_EQ(pom::test::orientedClosedDefect(mk), "");
+      EXPECT_EQ(pom::test::eulerCharacteristic(mk), 0);  // genus 1, as the two-contour form
+      EXPECT_NEAR(polygonisedVolume(mk), polygonisedVolume(m2), 0.005 * polygonisedVolume(m2));
+    }
+  }
+  // The cut tolerance off: the keyhole is refused, the cut named as a self-contact.
+  ContourStackOptions off;
+  off.cut_tolerance = 0.0;
+  EXPECT_THROW(ContourStack::fromPolygons(key, off), MeshDefect);
+}
+
+TEST(ContourStack, KeyholeWithTwoHoles) {
+  std::vector<std::vector<Vec3>> two, key;
+  const double R = 0.04, r = 0.01;
+  for (int k = 0; k < 4; ++k) {
+    const double z = 0.003 * k;
+    const auto outer = circle(Vec3(0, 0, z), R, 160);
+    // Holes started at their point nearest to the attachment (angle 0 and pi of the outer).
+    auto right = circle(Vec3(0.02, 0, z), r, 60, false),
+         left = circle(Vec3(-0.02, 0, z), r, 60, false);
+    std::rotate(left.begin(), left.begin() + 30, left.end());
+    key.push_back(keyhole(outer, {{0, right}, {80, left}}));
+    two.push_back(outer);
+    two.push_back(right);
+    two.push_back(left);
+  }
+  const ContourStack sk = ContourStack::fromPolygons(key), s3 = ContourStack::fromPolygons(two);
+  for (std::size_t k = 0; k < 4; ++k) {
+    EXPECT_EQ(sk.slices()[k].polygons.size(), 3u);
+    EXPECT_NEAR(sk.sliceArea(k), s3.sliceArea(k), 1e-6 * s3.sliceArea(k));
+  }
+  const ContourBoundary b(sk);
+  EXPECT_FALSE(b.inside(Vec3(0.02, 0, 0.004)));
+  EXPECT_FALSE(b.inside(Vec3(-0.02, 0, 0.004)));
+  EXPECT_TRUE(b.inside(Vec3(0, 0, 0.004)));
+  const TriangleMesh m = b.toMesh(0.001);
+  EXPECT_EQ(pom::test::orientedClosedDefect(m), "");
+  EXPECT_EQ(pom::test::eulerCharacteristic(m), -2);  // genus 2
+  expectFastDistanceIsExact(sk);
+}
+
+TEST(ContourStack, FigureEightIsRefusedWithItsPlace) {
+  // Lemniscate of Gerono x = a sin t, y = a sin t cos t: one contour crossing itself at (0, 0).
+  // With an odd number of points the crossing lies inside two segments; with an even number it
+  // is a vertex visited twice, the two passes crossing there.
+  for (const int n : {63, 64}) {
+    std::vector<std::vector<Vec3>> polys;
+    for (int k = 0; k < 3; ++k) {
+      std::vector<Vec3> p;
+      for (int i = 0; i < n; ++i) {
+        const double t = 2 * kPi * (i + (n % 2 ? 0.25 : 0.0)) / n;
+        p.emplace_back(0.1 + 0.03 * std::sin(t), 0.2 + 0.03 * std::sin(t) * std::cos(t),
+                       0.01 + 0.003 * k);
+      }
+      polys.push_back(p);
+    }
+    const std::string what = defectOf(polys);
+    ASSERT_NE(what.find("crosses itself"), std::string::npos) << what;
+    EXPECT_NE(what.find("slice 0 (w = 0.01 m)"), std::string::npos) << what;
+    const auto at = what.find("near (");
+    ASSERT_NE(at, std::string::npos) << what;
+    double x = 0, y = 0, z = 0;
+    ASSERT_EQ(std::sscanf(what.c_str() + at, "near (%lf, %lf, %lf)", &x, &y, &z), 3) << what;
+    EXPECT_NEAR(x, 0.1, 1e-4) << what;  // the chords pass within O(h^3) of the crossing
+    EXPECT_NEAR(y, 0.2, 1e-4) << what;
+    EXPECT_NEAR(z, 0.01, 1e-12) << what;
+  }
+}
+
+TEST(ContourStack, TouchingContoursByTheRule) {
+  const double s = 0.01;
+  // Two lobes sharing a corner point: kept apart, the region is their union.
+  std::vector<std::vector<Vec3>> corner, tee, edge, edge_cw;
+  for (int k = 0; k < 3; ++k) {
+    const double z = 0.002 * k;
+    corner.push_back(square(0, 0, s, z));
+    corner.push_back(square(s, s, s, z));
+    // A vertex of one on the side of the other.
+    tee.push_back(square(0, 0, s, z));
+    tee.push_back({{s, 0.5 * s, z}, {2 * s, 0, z}, {2 * s, s, z}});
+    // Sharing a side: merged into one contour.
+    edge.push_back(square(0, 0, s, z));
+    edge.push_back(square(s, 0, s, z));
+    edge_cw.push_back(square(0, 0, s, z));
+    edge_cw.push_back(square(s, 0, s, z, /*ccw=*/false));
+  }
+  {
+    const ContourStack st = ContourStack::fromPolygons(corner);
+    EXPECT_EQ(st.slices()[0].polygons.size(), 2u);
+    EXPECT_NEAR(st.sliceArea(1), 2 * s * s, 1e-15);
+    const ContourBoundary b(st);
+    EXPECT_TRUE(b.inside(Vec3(0.5 * s, 0.5 * s, 0.002)));
+    EXPECT_TRUE(b.inside(Vec3(1.5 * s, 1.5 * s, 0.002)));
+    EXPECT_FALSE(b.inside(Vec3(1.5 * s, 0.5 * s, 0.002)));
+    EXPECT_NEAR(b.stack().planimetricVolume(), 2 * s * s * 0.006, 1e-15);
+    expectFastDistanceIsExact(st);
+  }
+  {
+    const ContourStack st = ContourStack::fromPolygons(tee);
+    EXPECT_NEAR(st.sliceArea(0), s * s + 0.5 * s * s, 1e-15);
+    expectFastDistanceIsExact(st);
+  }
+  for (const auto* polys : {&edge, &edge_cw}) {
+    const ContourStack st = ContourStack::fromPolygons(*polys);
+    ASSERT_EQ(st.slices()[0].polygons.size(), 1u);
+    EXPECT_EQ(st.slices()[0].polygons[0].size(), 6u);  // the shared side gone, its ends kept
+    EXPECT_NEAR(st.sliceArea(0), 2 * s * s, 1e-15);
+    const ContourBoundary b(st);
+    // No wall along the shared side: the distance there is the distance to the outer boundary.
+    EXPECT_NEAR(b.stack().sliceSignedDistance(1, Vec2(s, 0.5 * s)), -0.5 * s, 1e-12);
+    expectFastDistanceIsExact(st);
+  }
+  // With the orientation rule a side shared in the same direction is not a cut: refused.
+  ContourStackOptions winding;
+  winding.hole_rule = HoleRule::kNonzeroWinding;
+  EXPECT_NO_THROW(ContourStack::fromPolygons(edge, winding));
+  EXPECT_THROW(ContourStack::fromPolygons(edge_cw, winding), MeshDefect);
+  // Lobes that overlap are still refused.
+  std::vector<std::vector<Vec3>> overlap = {square(0, 0, s, 0), square(0.9 * s, 0.2 * s, s, 0),
+                                            square(0, 0, s, 0.002)};
+  EXPECT_NE(defectOf(overlap).find("crosses contour"), std::string::npos);
+}

@@ -59,6 +59,11 @@ struct ContourStackOptions {
   /// Contours whose planes are closer than this along the axis share a slice; also the planarity
   /// tolerance of one contour [m] (DICOM coordinates are often rounded to 0.01 mm).
   double slice_tolerance = 2e-5;
+  /// Zero-width cuts [m]: two segments of a slice traversed in opposite directions whose ends
+  /// are within this distance of each other cancel (the cut of a keyhole contour, a spike, an
+  /// edge shared by two touching contours), and the rest is re-linked into closed loops; 0 turns
+  /// this off. DICOM coordinates are often rounded to 0.01 mm.
+  double cut_tolerance = 2e-5;
   /// Slab thickness of a stack with a single slice [m]; 0 refuses single-slice stacks.
   double single_slice_thickness = 0.0;
   std::size_t max_points = 20000000;  ///< LimitExceeded beyond this many contour points
@@ -71,11 +76,16 @@ struct ContourStackOptions {
 class ContourStack {
  public:
   /// From closed planar polygons in the patient frame [m] (e.g. RTSTRUCT contours). Consecutive
-  /// duplicate points and a repeated closing point are dropped.
+  /// duplicate points and a repeated closing point are dropped. Zero-width cuts (see
+  /// ContourStackOptions::cut_tolerance) are removed: a keyhole contour becomes its outer boundary
+  /// and its holes, two contours sharing an edge become one (with the even-odd rule an edge
+  /// shared in the same direction too: one contour is reversed first). Contours touching at a
+  /// point (a shared vertex, or a vertex on another segment) without crossing are kept apart:
+  /// the region is their union, the point on its boundary. The slices hold the result.
   /// @throw InvalidArgument NaN/Inf, a polygon with fewer than 3 distinct points or zero area, a
   ///        polygon not planar or not perpendicular to the axis (names it), no polygons
-  /// @throw MeshDefect a self-intersecting contour or two crossing contours (names slice, contour,
-  ///        segment and the crossing point)
+  /// @throw MeshDefect a self-intersecting contour, two crossing contours, or segments that
+  ///        overlap without cancelling (names slice, contour, segment and the crossing point)
   /// @throw LimitExceeded more than options.max_points points
   static ContourStack fromPolygons(const std::vector<std::vector<Vec3>>& polygons,
                                    const ContourStackOptions& options = ContourStackOptions());
