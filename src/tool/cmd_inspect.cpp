@@ -79,9 +79,19 @@ void writeRoiList(const std::vector<core::RtStructRoiInfo>& rois, core::JsonWrit
         .field("name", r.name)
         .field("contours", r.contours)
         .field("points", r.points)
-        .endObject();
+        .field("interpreted_type", r.interpreted_type)
+        .field("open_contours", r.open_contours);
+    w->key("markers_mm").beginArray();
+    for (const core::Vec3& m : r.markers) w->value(core::Vec3(m * 1e3));
+    w->endArray();
+    w->endObject();
   }
   w->endArray();
+}
+
+std::string millimetres(const core::Vec3& p) {
+  return "(" + core::formatNumber(p.x() * 1e3) + ", " + core::formatNumber(p.y() * 1e3) + ", " +
+         core::formatNumber(p.z() * 1e3) + ") mm";
 }
 
 std::string roiListText(const std::string& file, const std::vector<core::RtStructRoiInfo>& rois) {
@@ -90,7 +100,19 @@ std::string roiListText(const std::string& file, const std::vector<core::RtStruc
                   " (number, name, closed contours, points)\n";
   for (const core::RtStructRoiInfo& r : rois) {
     t += "  " + std::to_string(r.number) + "  '" + r.name + "'  " + std::to_string(r.contours) +
-         " contours  " + std::to_string(r.points) + " points\n";
+         " contours  " + std::to_string(r.points) + " points";
+    if (!r.markers.empty()) {
+      t += "  " + std::to_string(r.markers.size()) +
+           (r.markers.size() == 1 ? " point marker " : " point markers ");
+      for (std::size_t m = 0; m < r.markers.size(); ++m) {
+        t += (m ? ", " : "") + millimetres(r.markers[m]);
+      }
+    }
+    if (r.open_contours > 0) {
+      t += "  " + std::to_string(r.open_contours) + " open contours (ignored: no volume)";
+    }
+    if (!r.interpreted_type.empty()) t += "  [" + r.interpreted_type + "]";
+    t += "\n";
   }
   return t;
 }
@@ -121,6 +143,36 @@ int inspectRtStruct(const std::string& file, const std::string& roi_name, double
     return 0;
   }
   const core::RtStructRoi roi = core::readRtStructRoi(file, roi_name);
+  if (roi.contours.empty() && !roi.markers.empty()) {
+    // A point ROI (fiducial, reference point): no volume, usable as a tracked point.
+    if (json) {
+      core::JsonWriter w(2);
+      w.beginObject().field("file", file).field("format", "rtstruct").field("units", "mm");
+      writeRoiList(rois, &w);
+      w.key("roi")
+          .beginObject()
+          .field("number", roi.number)
+          .field("name", roi.name)
+          .field("interpreted_type", roi.interpreted_type)
+          .field("tracked_point", roi.markers.size() == 1);
+      w.key("markers_mm").beginArray();
+      for (const core::Vec3& m : roi.markers) w.value(core::Vec3(m * 1e3));
+      w.endArray();
+      w.endObject();
+      w.endObject();
+      std::cout << w.str() << "\n";
+    } else {
+      std::cout << roiListText(file, rois) << "ROI '" << roi.name << "' (number " << roi.number
+                << ", " << roi.interpreted_type << "): " << roi.markers.size()
+                << (roi.markers.size() == 1 ? " point marker at " : " point markers, the first at ")
+                << millimetres(roi.markers.front()) << ", no volume\n";
+      if (roi.markers.size() == 1) {
+        std::cout << "a tracked point in a patient config: tracked_points: [{rtstruct: " << file
+                  << ", roi: " << roi.name << "}]\n";
+      }
+    }
+    return 0;
+  }
   const core::ContourStack stack = core::contourStackFromRoi(roi);
   core::ContourBoundaryOptions boundary_options;
   boundary_options.name = roi_name;
@@ -165,7 +217,10 @@ int inspectRtStruct(const std::string& file, const std::string& roi_name, double
               << " mm, planimetric volume " << core::formatNumber(stack.planimetricVolume() * 1e6)
               << " cm^3";
     if (roi.skipped_contours > 0) {
-      std::cout << "; " << roi.skipped_contours << " contours not CLOSED_PLANAR skipped";
+      std::cout << "; " << roi.skipped_contours << " open contours ignored (no volume)";
+    }
+    if (!roi.markers.empty()) {
+      std::cout << "; " << roi.markers.size() << " point markers (not part of the volume)";
     }
     std::cout << "\nsurface built at " << core::formatNumber(resolution * 1e3) << " mm:\n"
               << r.text();

@@ -99,7 +99,8 @@ std::vector<RoiHeader> roiHeaders(DRTStructureSetIOD& rt, const std::string& pat
 /// Contours by referenced ROI number.
 struct RoiContours {
   std::vector<std::vector<Vec3>> contours;
-  std::size_t skipped = 0;
+  std::vector<Vec3> markers;
+  std::vector<std::vector<Vec3>> open;
   std::array<int, 3> color{{255, 0, 0}};
   bool has_color = false;
 };
@@ -126,10 +127,6 @@ std::map<int, RoiContours> roiContours(DRTStructureSetIOD& rt, const std::string
       DRTContourSequence::Item& c = cs.getItem(j);
       OFString type;
       c.getContourGeometricType(type);
-      if (type != "CLOSED_PLANAR") {
-        ++rc.skipped;
-        continue;
-      }
       OFVector<Float64> data;
       if (c.getContourData(data).bad() || data.empty()) {
         throw ParseError(path + ": ROI " + std::to_string(ref) + " contour " + std::to_string(j) +
@@ -157,10 +154,31 @@ std::map<int, RoiContours> roiContours(DRTStructureSetIOD& rt, const std::string
         }
         poly.push_back(kMmToM * p);
       }
-      rc.contours.push_back(std::move(poly));
+      if (type == "POINT" || poly.size() == 1) {
+        rc.markers.insert(rc.markers.end(), poly.begin(), poly.end());
+      } else if (type == "CLOSED_PLANAR") {
+        rc.contours.push_back(std::move(poly));
+      } else {
+        rc.open.push_back(std::move(poly));
+      }
     }
   }
   return out;
+}
+
+/// RT ROI Interpreted Type by referenced ROI number.
+std::map<int, std::string> interpretedTypes(DRTStructureSetIOD& rt) {
+  std::map<int, std::string> types;
+  DRTRTROIObservationsSequence& obs = rt.getRTROIObservationsSequence();
+  OFString s;
+  for (std::size_t i = 0; i < obs.getNumberOfItems(); ++i) {
+    Sint32 ref = 0;
+    if (obs.getItem(i).getReferencedROINumber(ref).good() &&
+        obs.getItem(i).getRTROIInterpretedType(s).good()) {
+      types[static_cast<int>(ref)] = s.c_str();
+    }
+  }
+  return types;
 }
 
 std::string newUid() {
@@ -205,6 +223,7 @@ std::vector<RtStructRoiInfo> listRtStructRois(const std::string& path) {
   const auto rt = load(path);
   const auto headers = roiHeaders(*rt, path);
   const auto contours = roiContours(*rt, path);
+  const auto types = interpretedTypes(*rt);
   std::vector<RtStructRoiInfo> out;
   for (const auto& h : headers) {
     RtStructRoiInfo info;
@@ -214,7 +233,10 @@ std::vector<RtStructRoiInfo> listRtStructRois(const std::string& path) {
     if (it != contours.end()) {
       info.contours = it->second.contours.size();
       for (const auto& c : it->second.contours) info.points += c.size();
+      info.markers = it->second.markers;
+      info.open_contours = it->second.open.size();
     }
+    info.interpreted_type = types.count(h.number) ? types.at(h.number) : "";
     out.push_back(info);
   }
   return out;
@@ -234,15 +256,7 @@ RtStructureSet readRtStruct(const std::string& path) {
   }
   const auto headers = roiHeaders(*rt, path);
   auto contours = roiContours(*rt, path);
-  std::map<int, std::string> types;
-  DRTRTROIObservationsSequence& obs = rt->getRTROIObservationsSequence();
-  for (std::size_t i = 0; i < obs.getNumberOfItems(); ++i) {
-    Sint32 ref = 0;
-    if (obs.getItem(i).getReferencedROINumber(ref).good() &&
-        obs.getItem(i).getRTROIInterpretedType(s).good()) {
-      types[static_cast<int>(ref)] = s.c_str();
-    }
-  }
+  auto types = interpretedTypes(*rt);
   for (const auto& h : headers) {
     RtStructRoi roi;
     roi.number = h.number;
@@ -251,7 +265,9 @@ RtStructureSet readRtStruct(const std::string& path) {
     auto it = contours.find(h.number);
     if (it != contours.end()) {
       roi.contours = std::move(it->second.contours);
-      roi.skipped_contours = it->second.skipped;
+      roi.markers = std::move(it->second.markers);
+      roi.open_contours = std::move(it->second.open);
+      roi.skipped_contours = roi.open_contours.size();
       if (it->second.has_color) roi.color = it->second.color;
     }
     set.rois.push_back(std::move(roi));
@@ -291,6 +307,24 @@ void writeRtStruct(const std::string& path, const RtStructureSet& set) {
           throw InvalidArgument("RTSTRUCT: ROI '" + roi.name + "' contour " + std::to_string(c) +
                                 " has a non-finite point");
         }
+      }
+    }
+    for (std::size_t c = 0; c < roi.open_contours.size(); ++c) {
+      if (roi.open_contours[c].size() < 2) {
+        throw InvalidArgument("RTSTRUCT: ROI '" + roi.name + "' open contour " + std::to_string(c) +
+                              " has fewer than 2 points");
+      }
+      for (const Vec3& p : roi.open_contours[c]) {
+        if (!p.allFinite()) {
+          throw InvalidArgument("RTSTRUCT: ROI '" + roi.name + "' open contour " +
+                                std::to_string(c) + " has a non-finite point");
+        }
+      }
+    }
+    for (std::size_t m = 0; m < roi.markers.size(); ++m) {
+      if (!roi.markers[m].allFinite()) {
+        throw InvalidArgument("RTSTRUCT: ROI '" + roi.name + "' marker " + std::to_string(m) +
+                              " is not finite");
       }
     }
     for (int k : roi.color) {
@@ -349,22 +383,26 @@ void writeRtStruct(const std::string& path, const RtStructureSet& set) {
     const std::string color = std::to_string(roi.color[0]) + "\\" + std::to_string(roi.color[1]) +
                               "\\" + std::to_string(roi.color[2]);
     check(rc->setROIDisplayColor(color.c_str()), "ROIDisplayColor", path);
-    for (std::size_t c = 0; c < roi.contours.size(); ++c) {
+    std::size_t contour_number = 0;
+    auto addContour = [&](const std::vector<Vec3>& points, const char* type) {
       DRTContourSequence::Item* ci = nullptr;
       check(rc->getContourSequence().addItem(ci), "ContourSequence", path);
-      check(ci->setContourNumber(std::to_string(c + 1).c_str()), "ContourNumber", path);
-      check(ci->setContourGeometricType("CLOSED_PLANAR"), "ContourGeometricType", path);
-      check(ci->setNumberOfContourPoints(std::to_string(roi.contours[c].size()).c_str()),
+      check(ci->setContourNumber(std::to_string(++contour_number).c_str()), "ContourNumber", path);
+      check(ci->setContourGeometricType(type), "ContourGeometricType", path);
+      check(ci->setNumberOfContourPoints(std::to_string(points.size()).c_str()),
             "NumberOfContourPoints", path);
       std::string data;
-      for (const Vec3& p : roi.contours[c]) {
+      for (const Vec3& p : points) {
         for (int a = 0; a < 3; ++a) {
           if (!data.empty()) data += '\\';
           data += decimal(p[a] / kMmToM);
         }
       }
       check(ci->setContourData(data.c_str()), "ContourData", path);
-    }
+    };
+    for (const auto& c : roi.contours) addContour(c, "CLOSED_PLANAR");
+    for (const auto& c : roi.open_contours) addContour(c, "OPEN_PLANAR");
+    for (const Vec3& m : roi.markers) addContour({m}, "POINT");
 
     DRTRTROIObservationsSequence::Item* ob = nullptr;
     check(rt->getRTROIObservationsSequence().addItem(ob), "RTROIObservationsSequence", path);
@@ -384,10 +422,16 @@ void writeRtStruct(const std::string& path, const RtStructureSet& set) {
 
 ContourStack contourStackFromRoi(const RtStructRoi& roi, const ContourStackOptions& options) {
   if (roi.contours.empty()) {
-    throw InvalidArgument(
-        "RTSTRUCT ROI '" + roi.name + "' has no closed planar contours" +
-        (roi.skipped_contours ? " (" + std::to_string(roi.skipped_contours) + " non-closed skipped)"
-                              : std::string()));
+    std::string what;
+    if (!roi.markers.empty()) {
+      what += std::to_string(roi.markers.size()) + " point marker(s): use it as a tracked point";
+    }
+    if (!roi.open_contours.empty()) {
+      what += (what.empty() ? "" : "; ") + std::to_string(roi.open_contours.size()) +
+              " open contour(s), which do not enclose a volume";
+    }
+    throw InvalidArgument("RTSTRUCT ROI '" + roi.name + "' has no closed planar contours" +
+                          (what.empty() ? std::string() : " (" + what + ")"));
   }
   try {
     return ContourStack::fromPolygons(roi.contours, options);
@@ -396,6 +440,16 @@ ContourStack contourStackFromRoi(const RtStructRoi& roi, const ContourStackOptio
   } catch (const InvalidArgument& e) {
     throw InvalidArgument("RTSTRUCT ROI '" + roi.name + "': " + e.what());
   }
+}
+
+Vec3 readRtStructMarker(const std::string& path, const std::string& roi_name) {
+  const RtStructRoi roi = readRtStructRoi(path, roi_name);
+  if (roi.markers.size() != 1) {
+    throw InvalidArgument("RTSTRUCT " + path + ": ROI '" + roi_name + "' has " +
+                          std::to_string(roi.markers.size()) +
+                          " point markers (POINT or single-point contours), not one");
+  }
+  return roi.markers.front();
 }
 
 }  // namespace core

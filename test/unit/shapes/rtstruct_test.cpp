@@ -253,6 +253,33 @@ void writeHandMade(const std::string& path, const char* declared_points) {
   ASSERT_TRUE(ff.saveFile(path.c_str(), EXS_LittleEndianExplicit).good());
 }
 
+// One ROI with a closed contour of a single point (a marker, as some systems store seeds) and
+// one of two points (too few for a polygon).
+void writeFewPoints(const std::string& path) {
+  DcmFileFormat ff;
+  DcmDataset* ds = ff.getDataset();
+  ds->putAndInsertString(DCM_SOPClassUID, UID_RTStructureSetStorage);
+  ds->putAndInsertString(DCM_SOPInstanceUID, "1.2.826.0.1.3680043.2.1125.3");
+  ds->putAndInsertString(DCM_Modality, "RTSTRUCT");
+  DcmItem* roi = nullptr;
+  ds->findOrCreateSequenceItem(DCM_StructureSetROISequence, roi, -2);
+  roi->putAndInsertString(DCM_ROINumber, "6");
+  roi->putAndInsertString(DCM_ROIName, "Seeds");
+  DcmItem* rc = nullptr;
+  ds->findOrCreateSequenceItem(DCM_ROIContourSequence, rc, -2);
+  rc->putAndInsertString(DCM_ReferencedROINumber, "6");
+  DcmItem* c = nullptr;
+  rc->findOrCreateSequenceItem(DCM_ContourSequence, c, -2);
+  c->putAndInsertString(DCM_ContourGeometricType, "CLOSED_PLANAR");
+  c->putAndInsertString(DCM_NumberOfContourPoints, "1");
+  c->putAndInsertString(DCM_ContourData, "4\\5\\6");
+  rc->findOrCreateSequenceItem(DCM_ContourSequence, c, -2);
+  c->putAndInsertString(DCM_ContourGeometricType, "CLOSED_PLANAR");
+  c->putAndInsertString(DCM_NumberOfContourPoints, "2");
+  c->putAndInsertString(DCM_ContourData, "0\\0\\6\\5\\5\\6");
+  ASSERT_TRUE(ff.saveFile(path.c_str(), EXS_LittleEndianExplicit).good());
+}
+
 }  // namespace
 
 TEST(RtStruct, ReadsAMinimalFileFromElsewhere) {
@@ -265,7 +292,13 @@ TEST(RtStruct, ReadsAMinimalFileFromElsewhere) {
   EXPECT_EQ(list[0].name, "Bladder");
   EXPECT_EQ(list[0].contours, 1u);
   const RtStructRoi roi = readRtStructRoi(path, "Bladder");
-  EXPECT_EQ(roi.skipped_contours, 2u);  // the open contour and the point
+  EXPECT_EQ(roi.skipped_contours, 1u);  // the open contour
+  ASSERT_EQ(roi.open_contours.size(), 1u);
+  EXPECT_EQ(roi.open_contours[0].size(), 2u);
+  ASSERT_EQ(roi.markers.size(), 1u);  // the point
+  EXPECT_NEAR((roi.markers[0] - Vec3(0.001, 0.002, 0.003)).norm(), 0.0, 1e-12);
+  EXPECT_EQ(list[0].markers.size(), 1u);
+  EXPECT_EQ(list[0].open_contours, 1u);
   EXPECT_EQ(roi.color, (std::array<int, 3>{{0, 128, 255}}));
   ASSERT_EQ(roi.contours.size(), 1u);
   ASSERT_EQ(roi.contours[0].size(), 4u);
@@ -280,4 +313,63 @@ TEST(RtStruct, ReadsAMinimalFileFromElsewhere) {
   } catch (const ParseError& e) {
     EXPECT_NE(std::string(e.what()).find("ROI 5 contour 0"), std::string::npos) << e.what();
   }
+}
+
+TEST(RtStruct, PointRoisAreMarkers) {
+  TempDir dir;
+  const std::string path = dir.file("markers.dcm");
+  RtStructureSet set = twoRois();
+  RtStructRoi fiducial;
+  fiducial.number = 9;
+  fiducial.name = "Fiducial 1";
+  fiducial.interpreted_type = "MARKER";
+  fiducial.markers = {Vec3(0.0123, -0.0456, 0.0987)};
+  set.rois[1].open_contours = {{Vec3(0, 0, 0.1), Vec3(0.01, 0.01, 0.1)}};
+  set.rois.push_back(fiducial);
+  writeRtStruct(path, set);
+  const auto list = listRtStructRois(path);
+  ASSERT_EQ(list.size(), 3u);
+  EXPECT_EQ(list[2].name, "Fiducial 1");
+  EXPECT_EQ(list[2].interpreted_type, "MARKER");
+  EXPECT_EQ(list[2].contours, 0u);
+  ASSERT_EQ(list[2].markers.size(), 1u);
+  EXPECT_EQ(list[1].open_contours, 1u);
+  EXPECT_EQ(list[1].contours, 3u);
+  // At its coordinates (written to 0.001 mm).
+  EXPECT_NEAR((readRtStructMarker(path, "Fiducial 1") - fiducial.markers[0]).norm(), 0.0, 1e-9);
+  try {
+    readRtStructMarker(path, "Liver");
+    FAIL() << "no exception";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("ROI 'Liver' has 0 point markers"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(readRtStructMarker(path, "fiducial 1"), NotFound);
+  try {
+    contourStackFromRoi(readRtStructRoi(path, "Fiducial 1"));
+    FAIL() << "no exception";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("1 point marker(s): use it as a tracked point"),
+              std::string::npos)
+        << e.what();
+  }
+  // The open contour takes no part in the GTV's volume.
+  EXPECT_EQ(contourStackFromRoi(readRtStructRoi(path, "GTV 1")).totalPolygons(), 3u);
+  // Single-point and two-point closed contours from elsewhere.
+  writeFewPoints(dir.file("few.dcm"));
+  const RtStructRoi seeds = readRtStructRoi(dir.file("few.dcm"), "Seeds");
+  ASSERT_EQ(seeds.markers.size(), 1u);
+  EXPECT_NEAR((seeds.markers[0] - Vec3(0.004, 0.005, 0.006)).norm(), 0.0, 1e-12);
+  ASSERT_EQ(seeds.contours.size(), 1u);
+  try {
+    contourStackFromRoi(seeds);
+    FAIL() << "no exception";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("has 2 distinct points (at least 3 needed)"),
+              std::string::npos)
+        << e.what();
+  }
+  // A marker that is not finite is refused on writing.
+  set.rois.back().markers[0].x() = std::nan("");
+  EXPECT_THROW(writeRtStruct(dir.file("nan.dcm"), set), InvalidArgument);
 }

@@ -150,10 +150,10 @@ TEST(CmdInspect, RtStructListsItsRois) {
   // Both ROIs, in file order, with their numbers and counts (40 contours of 90 points; 3 of 24).
   const std::string liver =
       "{\n      \"number\": 3,\n      \"name\": \"Liver\",\n      \"contours\": 40,\n"
-      "      \"points\": 3600\n    }";
+      "      \"points\": 3600,\n";
   const std::string gtv =
       "{\n      \"number\": 7,\n      \"name\": \"GTV 1\",\n      \"contours\": 3,\n"
-      "      \"points\": 72\n    }";
+      "      \"points\": 72,\n";
   EXPECT_NE(r.out.find("\"format\": \"rtstruct\""), std::string::npos) << r.out;
   ASSERT_NE(r.out.find(liver), std::string::npos) << r.out;
   ASSERT_NE(r.out.find(gtv), std::string::npos) << r.out;
@@ -163,6 +163,35 @@ TEST(CmdInspect, RtStructListsItsRois) {
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("2 ROIs"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("7  'GTV 1'  3 contours  72 points"), std::string::npos) << r.out;
+}
+
+TEST(CmdInspect, RtStructPointRoiIsListedAsATrackedPoint) {
+  pom_test::TempDir dir;
+  RtStructureSet set = twoRois();
+  RtStructRoi fiducial;
+  fiducial.number = 9;
+  fiducial.name = "Fiducial1";
+  fiducial.interpreted_type = "MARKER";
+  fiducial.markers = {Vec3(0.0123, -0.0456, 0.0987)};
+  set.rois.push_back(fiducial);
+  writeRtStruct(dir.file("rs.dcm"), set);
+  ToolRun r = runTool("inspect " + dir.file("rs.dcm"), dir);
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("9  'Fiducial1'  0 contours  0 points  1 point marker (12.3, -45.6, 98.7) mm"
+                       "  [MARKER]"),
+            std::string::npos)
+      << r.out;
+  r = runTool("inspect " + dir.file("rs.dcm") + " --roi Fiducial1", dir);
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("1 point marker at (12.3, -45.6, 98.7) mm, no volume"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("tracked_points: [{rtstruct: " + dir.file("rs.dcm") + ", roi: Fiducial1}]"),
+            std::string::npos)
+      << r.out;
+  r = runTool("inspect " + dir.file("rs.dcm") + " --roi Fiducial1 --json", dir);
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("\"tracked_point\": true"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"markers_mm\": ["), std::string::npos) << r.out;
 }
 
 TEST(CmdInspect, RtStructRoiSurfaceIsAClosedSphere) {
