@@ -182,6 +182,22 @@ struct World::Impl {
       organs.push_back(std::move(o));
     }
     rebuildAll();
+    if (do_reconstruct) {
+      for (std::size_t i = 0; i < scene.tracked_points.size(); ++i) {
+        const TrackedPointConfig& t = scene.tracked_points[i];
+        bool bound = false;
+        for (const auto& o : organs) {
+          bound = bound || std::find(o.tracked_names.begin(), o.tracked_names.end(), t.name) !=
+                               o.tracked_names.end();
+        }
+        if (!bound) {
+          throw ConfigError(scene.source + ": tracked_points[" + std::to_string(i) + "] '" +
+                            t.name + "' at (" + formatNumber(t.position.x()) + ", " +
+                            formatNumber(t.position.y()) + ", " + formatNumber(t.position.z()) +
+                            ") m is inside no organ");
+        }
+      }
+    }
     relax();
     requireParticleLimit(ps.size(), "the scene's organs");
     std::string why;
@@ -444,6 +460,12 @@ struct World::Impl {
     bindOrgan(k);
   }
 
+  /// The organ's rest boundary contains p (its boundary, else the winding number of its surface).
+  static bool organContains(const OrganRuntime& o, const Vec3& p) {
+    if (o.rec.boundary) return o.rec.boundary->inside(p);
+    return !o.rest_surface.triangles.empty() && windingNumberBruteForce(o.rest_surface, p) > 0.5;
+  }
+
   void bindOrgan(int k) {
     OrganRuntime& o = organs[k];
     if (o.empty()) return;
@@ -462,6 +484,11 @@ struct World::Impl {
     std::vector<Vec3> tp;
     o.tracked_names.clear();
     for (const auto& t : o.config.tracked_points) {
+      tp.push_back(t.position);
+      o.tracked_names.push_back(t.name);
+    }
+    for (const auto& t : scene.tracked_points) {
+      if (!organContains(o, t.position)) continue;
       tp.push_back(t.position);
       o.tracked_names.push_back(t.name);
     }

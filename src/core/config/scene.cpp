@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "particle_organ_model/core/common/bounded_read.hpp"
+#include "particle_organ_model/core/shapes/rtstruct.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -364,6 +365,35 @@ LinkConfig readLinks(Reader r) {
   return l;
 }
 
+/// `tracked_points`: a list of `{name, position: [x, y, z]}` or `{rtstruct: FILE, roi: NAME}`
+/// (the ROI's point marker, read now; `name` defaults to the ROI name).
+std::vector<TrackedPointConfig> readTrackedPoints(Reader ts, const std::string& base_dir) {
+  if (!ts.node().IsSequence()) ts.fail("must be a list");
+  std::vector<TrackedPointConfig> out;
+  for (std::size_t i = 0; i < ts.size(); ++i) {
+    Reader t = ts.at(i);
+    t.expectMap();
+    TrackedPointConfig tc;
+    if (t.has("rtstruct")) {
+      if (t.has("position")) t.failKey("position", "give position or rtstruct, not both");
+      tc.rtstruct_file = resolvePath(base_dir, t.child("rtstruct").asString());
+      tc.roi = t.required("roi").asString();
+      tc.name = t.string("name", tc.roi);
+      try {
+        tc.position = readRtStructMarker(tc.rtstruct_file, tc.roi);
+      } catch (const Error& e) {
+        t.failKey("roi", e.what());
+      }
+    } else {
+      tc.name = t.required("name").asString();
+      tc.position = t.required("position").asVec3();
+    }
+    t.finish();
+    out.push_back(tc);
+  }
+  return out;
+}
+
 OrganConfig readOrgan(Reader r, const std::string& base_dir) {
   OrganConfig o;
   r.expectMap();
@@ -462,19 +492,8 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
       o.zones.push_back(zc);
     }
   }
-  if (r.has("tracked_points")) {
-    Reader ts = r.child("tracked_points");
-    if (!ts.node().IsSequence()) ts.fail("must be a list");
-    for (std::size_t i = 0; i < ts.size(); ++i) {
-      Reader t = ts.at(i);
-      t.expectMap();
-      TrackedPointConfig tc;
-      tc.name = t.required("name").asString();
-      tc.position = t.required("position").asVec3();
-      t.finish();
-      o.tracked_points.push_back(tc);
-    }
-  }
+  if (r.has("tracked_points"))
+    o.tracked_points = readTrackedPoints(r.child("tracked_points"), base_dir);
   if (r.has("surface")) {
     Reader s = r.child("surface");
     s.expectMap();
@@ -597,6 +616,14 @@ void SceneConfig::validate() const {
     for (const auto& t : organs[i].tracked_points)
       if (!tp.insert(t.name).second) fail(p + ".tracked_points", "duplicate name '" + t.name + "'");
   }
+  std::set<std::string> tp;
+  for (std::size_t i = 0; i < tracked_points.size(); ++i) {
+    const std::string& n = tracked_points[i].name;
+    bool taken = !tp.insert(n).second;
+    for (const auto& o : organs)
+      for (const auto& t : o.tracked_points) taken = taken || t.name == n;
+    if (taken) fail("tracked_points[" + std::to_string(i) + "].name", "duplicate name '" + n + "'");
+  }
   std::set<std::string> onames;
   for (std::size_t i = 0; i < obstacles.size(); ++i)
     if (!onames.insert(obstacles[i].name).second)
@@ -650,6 +677,8 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
     if (!os.node().IsSequence()) os.fail("must be a list of organs");
     for (std::size_t i = 0; i < os.size(); ++i) s.organs.push_back(readOrgan(os.at(i), base_dir));
   }
+  if (r.has("tracked_points"))
+    s.tracked_points = readTrackedPoints(r.child("tracked_points"), base_dir);
   if (r.has("obstacles")) {
     Reader os = r.child("obstacles");
     if (!os.node().IsSequence()) os.fail("must be a list of obstacles");

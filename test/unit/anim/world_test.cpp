@@ -8,9 +8,11 @@
 #include <cstdio>
 #include <map>
 
+#include "mesh_test_util.hpp"
 #include "particle_organ_model/core/anim/obstacle.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
+#include "particle_organ_model/core/shapes/rtstruct.hpp"
 
 using namespace particle_organ_model::core;
 
@@ -460,4 +462,98 @@ TEST(World, ImplicitSurfaceEnclosesTheParticles) {
     }
   for (const auto& e : edges) ASSERT_EQ(e.second, 2);
   EXPECT_TRUE(w.implicitSurfaces(false).empty());
+}
+
+// A fiducial stored as a POINT ROI of an RTSTRUCT becomes a tracked point at its coordinates,
+// bound to the organ that contains it, and follows that organ in a breathing scene exactly as
+// the same point given by position does (the same binding); a point inside no organ is refused.
+TEST(World, RtStructPointRoiIsATrackedPointThatFollowsItsOrgan) {
+  pom_test::TempDir dir;
+  RtStructureSet set;
+  RtStructRoi fiducial, outside;
+  fiducial.number = 1;
+  fiducial.name = "Fiducial";
+  fiducial.interpreted_type = "MARKER";
+  fiducial.markers = {Vec3(0.01, 0.0, 0.02)};
+  outside.number = 2;
+  outside.name = "Couch";
+  outside.interpreted_type = "MARKER";
+  outside.markers = {Vec3(0.3, 0.0, 0.0)};
+  set.rois = {fiducial, outside};
+  const std::string rs = dir.file("rs.dcm");
+  writeRtStruct(rs, set);
+  const Vec3 marker = readRtStructMarker(rs, "Fiducial");
+
+  // The breathing scenario's liver under a diaphragm (period 1 s).
+  auto scene = [&](const std::string& top, const std::string& organ_points) {
+    return "integrator: {dt: 4.0e-4, max_substeps: 16}\n"
+           "gravity: [0, 0, -9.81]\n"
+           "respiration: {model: lujan, period: 1.0, amplitude: 1.0, n: 2, phi: 0.0}\n" +
+           top +
+           "organs:\n"
+           "  - name: liver\n"
+           "    shape: \"ellipsoid:a=0.06,b=0.04,c=0.03,center=0;0;0.0155\"\n"
+           "    layers: [{name: skin, radius: 0.004, density: 1060, lj: {m: 12, n: 6, e: "
+           "4.0e-5}}]\n"
+           "    links: {mode: springs, drag: 2.0e-2, springs: {kd: 0.0, range: 1.5}}\n" +
+           organ_points +
+           "obstacles:\n"
+           "  - {name: diaphragm, type: plane, normal: [0, 0, 1], friction: 0.3,\n"
+           "     motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}}\n"
+           "  - {name: wall, type: plane, normal: [0, 0, -1], pose: {position: [0, 0, 0.0465]}}\n";
+  };
+  const SceneConfig sc =
+      parseScene(scene("tracked_points: [{rtstruct: rs.dcm, roi: Fiducial}]\n",
+                       "    tracked_points: [{name: tumour, position: [0.01, 0, 0.02]},\n"
+                       "                     {rtstruct: rs.dcm, roi: Fiducial, name: fid2}]\n"),
+                 "t.yaml", dir.file(""));
+  ASSERT_EQ(sc.tracked_points.size(), 1u);
+  EXPECT_EQ(sc.tracked_points[0].name, "Fiducial");  // the ROI name by default
+  EXPECT_EQ(sc.tracked_points[0].position, marker);
+  World w(sc);
+  auto at = [&](const std::string& name) { return w.metrics()[0].tracked_points.at(name); };
+  EXPECT_EQ(at("Fiducial"), marker);  // at rest: exactly at its coordinates
+  EXPECT_EQ(at("fid2"), marker);
+  double moved = 0.0;
+  for (int k = 0; k < 10; ++k) {
+    ASSERT_TRUE(w.advance(0.05).ok);
+    EXPECT_EQ(at("Fiducial"), at("tumour")) << "t = " << w.time();
+    EXPECT_EQ(at("fid2"), at("tumour"));
+    moved = std::max(moved, (at("Fiducial") - marker).norm());
+  }
+  EXPECT_GT(moved, 0.2 * 0.015) << "the fiducial moves with the liver";
+  EXPECT_LT(moved, 0.015) << "less than the diaphragm";
+
+  // Inside no organ: refused when the world is built, naming the point.
+  try {
+    World bad(parseScene(scene("tracked_points: [{rtstruct: rs.dcm, roi: Couch}]\n", ""), "t.yaml",
+                         dir.file("")));
+    FAIL() << "no exception";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("tracked_points[0] 'Couch' at (0.3, 0, 0) m is inside "
+                                         "no organ"),
+              std::string::npos)
+        << e.what();
+  }
+  // A missing ROI, an ROI with no marker, both forms at once: ConfigError naming the key.
+  auto configError = [&](const std::string& entry) {
+    try {
+      parseScene(scene("tracked_points: [" + entry + "]\n", ""), "t.yaml", dir.file(""));
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(configError("{rtstruct: rs.dcm, roi: fiducial}").find("tracked_points[0].roi"),
+            std::string::npos);
+  EXPECT_NE(configError("{rtstruct: rs.dcm, roi: fiducial}").find("no ROI named 'fiducial'"),
+            std::string::npos);
+  EXPECT_NE(configError("{rtstruct: nope.dcm, roi: Fiducial}").find("not found"),
+            std::string::npos);
+  EXPECT_NE(configError("{rtstruct: rs.dcm, roi: Fiducial, position: [0, 0, 0]}")
+                .find("give position or rtstruct, not both"),
+            std::string::npos);
+  EXPECT_NE(configError("{rtstruct: rs.dcm, roi: Fiducial}, {name: Fiducial, position: [0, 0, 0]}")
+                .find("duplicate name 'Fiducial'"),
+            std::string::npos);
 }

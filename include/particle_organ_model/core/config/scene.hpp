@@ -132,6 +132,8 @@ struct LinkConfig {
 struct TrackedPointConfig {
   std::string name;
   Vec3 position = Vec3::Zero();  ///< [m] at rest, patient frame
+  std::string rtstruct_file;     ///< the RTSTRUCT the position came from (empty: given)
+  std::string roi;               ///< its point ROI
 };
 
 /// Organ surface output.
@@ -220,6 +222,9 @@ struct SceneConfig {
   std::vector<OrganConfig> organs;
   std::vector<ObstacleConfig> obstacles;
   std::vector<EventConfig> events;  ///< sorted by time
+  /// Tracked points of the scene (`tracked_points` at the top level): each is bound to every
+  /// organ whose rest boundary contains it (World: ConfigError when none does).
+  std::vector<TrackedPointConfig> tracked_points;
   /// Total particles of the world (every organ, after reconstruction and after every
   /// add_particles event or call): LimitExceeded beyond it.
   std::size_t max_particles = 2000000;
