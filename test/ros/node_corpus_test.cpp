@@ -324,7 +324,18 @@ const std::map<std::string, std::array<std::string, 3>>& nodeOverrides() {
         "a request field out of range is INVALID_ARGUMENT; the core's CONFIG_ERROR is for an "
         "options struct"}},
   };
-  return o;
+  static const std::map<std::string, std::array<std::string, 3>> with_rtstruct = [] {
+    auto all = o;
+    // Accepted RTSTRUCTs: the core entry names the contour count, the node answers with the
+    // organ it built.
+    for (const char* id :
+         {"rtstruct_keyhole_ring", "rtstruct_keyhole_two_holes", "rtstruct_touching_lobes",
+          "rtstruct_shared_side", "rtstruct_open_planar_ignored"}) {
+      all[id] = {"OK", "-", "the node's answer names the organ, not the contour count"};
+    }
+    return all;
+  }();
+  return with_rtstruct;
 }
 
 /// The node whose limits equal the entry's limit arguments (among those, the one with the fewest

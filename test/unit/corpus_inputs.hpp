@@ -6,7 +6,9 @@
 /// tried through every entry point that can take it. Needs POM_SOURCE_DIR.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -366,6 +368,49 @@ inline std::vector<core::Vec3> squareContour(double side, double z, bool bow_tie
   return {{-h, -h, z}, {h, -h, z}, {h, h, z}, {-h, h, z}};
 }
 
+/// A circle of n points (counter-clockwise, or clockwise for a hole) in the plane z [m].
+inline std::vector<core::Vec3> circleContour(double cx, double cy, double r, double z, int n,
+                                             bool ccw = true) {
+  std::vector<core::Vec3> p;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * i / n * (ccw ? 1 : -1);
+    p.emplace_back(cx + r * std::cos(a), cy + r * std::sin(a), z);
+  }
+  return p;
+}
+
+/// A keyhole contour as planning systems write a region with holes: the outer boundary, and
+/// after outer point `at[h]` a zero-width cut to hole h's first point, the hole back to that
+/// point, and the cut back to the outer boundary.
+inline std::vector<core::Vec3> keyholeContour(const std::vector<core::Vec3>& outer,
+                                              const std::vector<int>& at,
+                                              const std::vector<std::vector<core::Vec3>>& holes) {
+  std::vector<core::Vec3> out;
+  for (int i = 0; i < static_cast<int>(outer.size()); ++i) {
+    out.push_back(outer[i]);
+    for (std::size_t h = 0; h < holes.size(); ++h) {
+      if (at[h] != i) continue;
+      out.insert(out.end(), holes[h].begin(), holes[h].end());
+      out.push_back(holes[h].front());
+      out.push_back(outer[i]);
+    }
+  }
+  return out;
+}
+
+inline core::RtStructRoi namedRoi(int number, const std::string& name) {
+  core::RtStructRoi roi;
+  roi.number = number;
+  roi.name = name;
+  return roi;
+}
+
+inline void writeRois(const std::string& path, std::vector<core::RtStructRoi> rois) {
+  core::RtStructureSet set;
+  set.rois = std::move(rois);
+  core::writeRtStruct(path, set);
+}
+
 /// RTSTRUCT files, written with shapes' writer (which the reader must read back).
 inline const std::map<std::string, std::function<void(const std::string&)>>& fileGenerators() {
   static const std::map<std::string, std::function<void(const std::string&)>> g = {
@@ -394,6 +439,95 @@ inline const std::map<std::string, std::function<void(const std::string&)>>& fil
            liver.contours.push_back(squareContour(0.12, 0.005 * k, k == 2));
          set.rois = {liver};
          core::writeRtStruct(path, set);
+       }},
+      // --- RTSTRUCTs as planning systems write them
+      {"rtstruct_keyhole_ring.dcm",  // a ring as one keyhole contour per slice (5 slices)
+       [](const std::string& path) {
+         auto ring = namedRoi(1, "ring");
+         for (int k = 0; k < 5; ++k) {
+           const double z = 0.004 * k;
+           // The cut radial at 30k degrees (outer point 6k, hole point (48 - 4k) % 48).
+           auto hole = circleContour(0, 0, 0.015, z, 48, false);
+           std::rotate(hole.begin(), hole.begin() + (48 - 4 * k) % 48, hole.end());
+           ring.contours.push_back(
+               keyholeContour(circleContour(0, 0, 0.03, z, 72), {6 * k}, {hole}));
+         }
+         writeRois(path, {ring});
+       }},
+      {"rtstruct_keyhole_two_holes.dcm",  // one keyhole contour with two holes per slice
+       [](const std::string& path) {
+         auto lung = namedRoi(1, "lung");
+         for (int k = 0; k < 8; ++k) {
+           const double z = 0.003 * k;
+           auto left = circleContour(-0.02, 0, 0.008, z, 40, false);
+           std::rotate(left.begin(), left.begin() + 20, left.end());  // start at its right side
+           lung.contours.push_back(
+               keyholeContour(circleContour(0, 0, 0.04, z, 96), {0, 48},
+                              {circleContour(0.02, 0, 0.008, z, 40, false), left}));
+         }
+         writeRois(path, {lung});
+       }},
+      {"rtstruct_touching.dcm",  // lobes touching at a corner; halves sharing a side
+       [](const std::string& path) {
+         auto lobes = namedRoi(1, "lobes"), halves = namedRoi(2, "halves");
+         auto square = [](double x0, double y0, double z) {
+           const double s = 0.02;
+           return std::vector<core::Vec3>{
+               {x0, y0, z}, {x0 + s, y0, z}, {x0 + s, y0 + s, z}, {x0, y0 + s, z}};
+         };
+         for (int k = 0; k < 8; ++k) {
+           const double z = 0.003 * k;
+           lobes.contours.push_back(square(0, 0, z));
+           lobes.contours.push_back(square(0.02, 0.02, z));
+           halves.contours.push_back(square(0, 0, z));
+           halves.contours.push_back(square(0.02, 0, z));
+         }
+         writeRois(path, {lobes, halves});
+       }},
+      {"rtstruct_figure_eight.dcm",  // slice 1 crosses itself at (0.1, 0.2, 0.003) m
+       [](const std::string& path) {
+         auto roi = namedRoi(1, "liver");
+         for (int k = 0; k < 4; ++k) {
+           std::vector<core::Vec3> p;
+           for (int i = 0; i < 63; ++i) {
+             const double t = 2 * M_PI * (i + 0.25) / 63;  // lemniscate of Gerono
+             p.emplace_back(0.1 + 0.03 * std::sin(t), 0.2 + 0.03 * std::sin(t) * std::cos(t),
+                            0.003 * k);
+           }
+           roi.contours.push_back(k == 1 ? p : circleContour(0.1, 0.2, 0.02, 0.003 * k, 48));
+         }
+         writeRois(path, {roi});
+       }},
+      {"rtstruct_point_roi.dcm",  // a fiducial (POINT) beside an organ
+       [](const std::string& path) {
+         auto organ = namedRoi(1, "organ"), fiducial = namedRoi(2, "Fiducial");
+         for (int k = 0; k < 4; ++k)
+           organ.contours.push_back(circleContour(0, 0, 0.03, 0.004 * k, 48));
+         fiducial.interpreted_type = "MARKER";
+         fiducial.markers = {core::Vec3(0.0105, -0.002, 0.006)};
+         writeRois(path, {organ, fiducial});
+       }},
+      {"rtstruct_open_planar.dcm",  // open contours: alone, and beside closed ones
+       [](const std::string& path) {
+         auto line = namedRoi(1, "line"), body = namedRoi(2, "body");
+         for (int k = 0; k < 4; ++k) {
+           const double z = 0.004 * k;
+           line.open_contours.push_back({{0, 0, z}, {0.01, 0.005, z}, {0.02, 0, z}});
+           body.contours.push_back(circleContour(0, 0, 0.03, z, 48));
+         }
+         body.open_contours.push_back({{-0.01, 0, 0.004}, {0.01, 0, 0.004}});
+         writeRois(path, {line, body});
+       }},
+      {"rtstruct_few_points.dcm",  // slice 2: three points, two of them equal to 0.001 mm
+       [](const std::string& path) {
+         auto roi = namedRoi(1, "organ");
+         for (int k = 0; k < 4; ++k) {
+           const double z = 0.004 * k;
+           roi.contours.push_back(
+               k == 2 ? std::vector<core::Vec3>{{0, 0, z}, {1e-7, 0, z}, {0.01, 0.01, z}}
+                      : circleContour(0, 0, 0.03, z, 48));
+         }
+         writeRois(path, {roi});
        }},
       {"rtstruct_truncated.dcm",
        [](const std::string& path) {

@@ -518,6 +518,35 @@ TEST(ContourStack, KeyholeWithTwoHoles) {
   expectFastDistanceIsExact(sk);
 }
 
+TEST(ContourStack, CutsWithSeveralPointsAndSpikesCancel) {
+  const double s = 0.02;
+  std::vector<std::vector<Vec3>> two, drawn;
+  for (int k = 0; k < 3; ++k) {
+    const double z = 0.002 * k;
+    const auto outer = square(0, 0, s, z);
+    const std::vector<Vec3> hole = {{0.25 * s, 0.25 * s, z},
+                                    {0.25 * s, 0.75 * s, z},
+                                    {0.75 * s, 0.75 * s, z},
+                                    {0.75 * s, 0.25 * s, z}};  // cw
+    two.push_back(outer);
+    two.push_back(hole);
+    // The cut from (0, 0) to the hole's corner (0.25 s, 0.25 s) through a midpoint, and a spike
+    // out of the outer boundary's top side.
+    const Vec3 mid(0.125 * s, 0.125 * s, z);
+    std::vector<Vec3> p = {outer[0], mid};
+    p.insert(p.end(), hole.begin(), hole.end());
+    p.insert(p.end(), {hole[0], mid, outer[0], outer[1], outer[2], Vec3(0.5 * s, s, z),
+                       Vec3(0.5 * s, 1.5 * s, z), Vec3(0.5 * s, s, z), outer[3]});
+    drawn.push_back(p);
+  }
+  const ContourStack a = ContourStack::fromPolygons(two), b = ContourStack::fromPolygons(drawn);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(b.slices()[k].polygons.size(), 2u);
+    EXPECT_NEAR(b.sliceArea(k), a.sliceArea(k), 1e-15);
+  }
+  expectFastDistanceIsExact(b);
+}
+
 TEST(ContourStack, FigureEightIsRefusedWithItsPlace) {
   // Lemniscate of Gerono x = a sin t, y = a sin t cos t: one contour crossing itself at (0, 0).
   // With an odd number of points the crossing lies inside two segments; with an even number it
