@@ -382,7 +382,11 @@ std::vector<TrackedPointConfig> readTrackedPoints(Reader ts, const std::string& 
       try {
         tc.position = readRtStructMarker(tc.rtstruct_file, tc.roi);
       } catch (const Error& e) {
-        t.failKey("roi", e.what());
+        // A file that is missing or not an RTSTRUCT is named under `rtstruct`, the rest under
+        // `roi`.
+        const bool file =
+            e.code() == ErrorCode::kFileNotFound || e.code() == ErrorCode::kParseError;
+        t.failKey(file ? "rtstruct" : "roi", e.what());
       }
     } else {
       tc.name = t.required("name").asString();

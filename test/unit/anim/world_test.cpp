@@ -548,7 +548,8 @@ TEST(World, RtStructPointRoiIsATrackedPointThatFollowsItsOrgan) {
             std::string::npos);
   EXPECT_NE(configError("{rtstruct: rs.dcm, roi: fiducial}").find("no ROI named 'fiducial'"),
             std::string::npos);
-  EXPECT_NE(configError("{rtstruct: nope.dcm, roi: Fiducial}").find("not found"),
+  EXPECT_NE(configError("{rtstruct: nope.dcm, roi: Fiducial}")
+                .find("tracked_points[0].rtstruct: RTSTRUCT file not found"),
             std::string::npos);
   EXPECT_NE(configError("{rtstruct: rs.dcm, roi: Fiducial, position: [0, 0, 0]}")
                 .find("give position or rtstruct, not both"),
