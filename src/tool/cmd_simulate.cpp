@@ -121,10 +121,16 @@ int runSimulate(const Args& args) {
     if (!*file) throw core::Error(core::ErrorCode::kFileNotFound, out_path + ": cannot write");
     out = file.get();
   }
-  // Tracked point columns of every organ.
+  // Tracked point columns of every organ: its own, then the scene's bound to it.
   std::vector<std::pair<std::string, std::string>> tracked;  // organ, point
-  for (const auto& o : scene.organs)
+  for (const auto& o : scene.organs) {
     for (const auto& t : o.tracked_points) tracked.emplace_back(o.name, t.name);
+    if (scene.tracked_points.empty()) continue;
+    const auto bound = world.organMetrics(o.name).tracked_points;
+    for (const auto& t : scene.tracked_points) {
+      if (bound.count(t.name)) tracked.emplace_back(o.name, t.name);
+    }
+  }
   *out << "time,organ,particles,volume,volume_ratio,centroid_x,centroid_y,centroid_z,"
           "kinetic_energy,max_displacement,broken_springs,components,respiration_amplitude,"
           "respiration_phase,substeps";

@@ -350,6 +350,28 @@ inline const std::map<std::string, Generator>& generators() {
          fixModelHash(&b);
          return b;
        }},
+      // --- scenes with a tracked point from an RTSTRUCT point ROI (rtstruct_point_roi.dcm,
+      //     generated next to them; the fiducial is at (10.5, -2, 6) mm)
+      {"scene_rtstruct_point.yaml",
+       [] {
+         return "name: corpus\nduration: 0.002\ntracked_points: [{rtstruct: "
+                "rtstruct_point_roi.dcm, "
+                "roi: Fiducial}]\norgans:\n  - {name: ball, shape: \"sphere:r=0.02,center=0.01;0;"
+                "0.006\", precision: 0.005}\n";
+       }},
+      {"scene_rtstruct_point_outside.yaml",
+       [] {
+         return "name: corpus\nduration: 0.002\ntracked_points: [{rtstruct: "
+                "rtstruct_point_roi.dcm, "
+                "roi: Fiducial}]\norgans:\n  - {name: ball, shape: \"sphere:r=0.02,center=0.1;0;"
+                "0.006\", precision: 0.005}\n";
+       }},
+      {"scene_rtstruct_point_no_marker.yaml",
+       [] {
+         return "name: corpus\nduration: 0.002\norgans:\n  - name: ball\n    shape: "
+                "\"sphere:r=0.02\"\n    precision: 0.005\n    tracked_points: [{rtstruct: "
+                "rtstruct_point_roi.dcm, roi: organ}]\n";
+       }},
       // --- a scene that loads a corrupted model (written next to it)
       {"scene_with_corrupt_model.yaml",
        [] {
