@@ -294,6 +294,7 @@ std::vector<NamedIsometry> fromMessage(const ::particle_organ_model::NamedPoseAr
   requireFiniteOutput(report.filled_fraction, who + "filled_fraction");
   requireFiniteOutput(report.coverage_max, who + "coverage_max");
   requireFiniteOutput(report.coverage_p95, who + "coverage_p95");
+  requireFiniteOutput(report.coverage_tolerance, who + "coverage_tolerance");
   requireFiniteOutput(report.min_pair_ratio, who + "min_pair_ratio");
   requireFiniteOutput(report.seconds, who + "seconds");
   ::particle_organ_model::ReconstructionReport msg;
@@ -309,8 +310,11 @@ std::vector<NamedIsometry> fromMessage(const ::particle_organ_model::NamedPoseAr
   }
   msg.particles = static_cast<std::uint32_t>(report.particles);
   msg.filled_fraction = report.filled_fraction;
+  msg.coverage_samples = static_cast<std::uint32_t>(report.coverage_samples);
   msg.coverage_max = report.coverage_max;
   msg.coverage_p95 = report.coverage_p95;
+  msg.coverage_tolerance = report.coverage_tolerance;
+  msg.precision_met = report.precision_met;
   msg.outside = static_cast<std::uint32_t>(report.outside);
   msg.min_pair_ratio = report.min_pair_ratio;
   msg.iterations = static_cast<std::uint32_t>(report.iterations);

@@ -136,6 +136,7 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
     ROS_INFO("POM_PROGRESS: %s %3.0f%% %s", organ.c_str(), 100.0 * fraction, text.c_str());
   };
   world_ = std::make_unique<core::World>(scene_, options_.reconstruct_on_start, progress);
+  world_->setRespirationRateLimit(options_.max_respiration_rate);
   for (const auto& [obstacle, frame] : options_.follow_tf) {
     bool found = false;
     for (const auto& o : scene_.obstacles) found = found || o.name == obstacle;
@@ -304,7 +305,6 @@ void OrganModelNode::simulationLoop() {
         std::lock_guard<std::mutex> lock(world_mutex_);
         if (paused_) break;  // checked under the lock: ~pause answers after the last step
         applyPendingInputs();
-        const ::ros::Time pending = pending_respiration_stamp_;
         try {
           report = world_->step();
         } catch (const std::exception& e) {
@@ -314,7 +314,8 @@ void OrganModelNode::simulationLoop() {
           report.refused_steps = 1;
           report.message = std::string("step failed: ") + e.what();
         }
-        applied_respiration_stamp_ = pending;
+        // The sample's amplitude is reflected once a rate-limited approach has reached it.
+        if (world_->respirationInputSettled()) applied_respiration_stamp_ = fed_respiration_stamp_;
       }
       // A callback waiting for the World goes first (std::mutex is not fair: re-locking at once
       // would starve the publisher and the services while the simulation runs behind).
@@ -530,54 +531,17 @@ void OrganModelNode::applyPendingInputs() {
     std::lock_guard<std::mutex> lock(input_mutex_);
     samples.swap(pending_samples_);
   }
-  // Applied at the current simulated time (the live driver holds the latest). The driver keeps
-  // samples with increasing times only: several samples within one step go a nanosecond apart.
-  auto push = [&](double amplitude, std::optional<double> phase) {
-    const double t = std::max(world_->time(), last_respiration_time_ + 1e-9);
-    world_->pushRespirationSample(t, amplitude, phase);
-    last_respiration_time_ = t;
-  };
-  const double rate = options_.max_respiration_rate;
+  // Applied at the current simulated time (World::feedRespiration: the newest wins within a
+  // step; ~max_respiration_rate bounds the amplitude's rate of change).
   for (const auto& p : samples) {
     try {
-      if (rate > 0.0) {
-        // Validated now, applied below at a bounded rate.
-        if (p.input.phase) push(respiration_applied_, p.input.phase);
-        respiration_target_ = p.input.amplitude;
-        respiration_target_stamp_ = p.stamp;
-        has_respiration_target_ = true;
-        continue;
-      }
-      push(p.input.amplitude, p.input.phase);
+      world_->feedRespiration(p.input.amplitude, p.input.phase);
     } catch (const core::Error& e) {
       ROS_WARN_THROTTLE(1.0, "POM_RESPIRATION_REFUSED: %s: %s", core::errorCodeName(e.code()),
                         e.what());
       continue;
     }
-    pending_respiration_stamp_ = p.stamp;
-  }
-  if (rate > 0.0 && has_respiration_target_) {
-    // The amplitude approaches the newest sample by at most rate x dt per step: a signal that
-    // jumps (or a simulation slower than real time, which sees many samples' change at once)
-    // moves the obstacles at a bounded speed instead of within one step, which the World would
-    // refuse as a blow-up again and again.
-    const double max_change = rate * world_->dt();
-    const double diff = respiration_target_ - respiration_applied_;
-    const double a = std::abs(diff) <= max_change
-                         ? respiration_target_
-                         : respiration_applied_ + std::copysign(max_change, diff);
-    try {
-      push(a, std::nullopt);
-      respiration_applied_ = a;
-    } catch (const core::Error& e) {
-      ROS_WARN_THROTTLE(1.0, "POM_RESPIRATION_REFUSED: %s: %s", core::errorCodeName(e.code()),
-                        e.what());
-      has_respiration_target_ = false;
-    }
-    if (a == respiration_target_) {
-      pending_respiration_stamp_ = respiration_target_stamp_;  // reflected from the next step
-      has_respiration_target_ = false;
-    }
+    fed_respiration_stamp_ = p.stamp;
   }
 }
 
@@ -611,6 +575,7 @@ void OrganModelNode::boundaryMeshCallback(const msgs::NamedMesh::ConstPtr& msg) 
     core::ReconstructRequest r;
     r.organ = msg->name;
     r.has_mesh = true;
+    r.units = msg->units;  // recorded in the model; the mesh is converted to m already
     r.mesh = fromMessage(*msg).mesh;
     const msgs::ReconstructionReport report = reconstruct(r);
     ROS_INFO("POM_RECONSTRUCTED: %s from ~%s: %u particles in %.2f s", r.organ.c_str(),
@@ -661,6 +626,7 @@ msgs::ReconstructionReport OrganModelNode::reconstruct(const core::ReconstructRe
   r.max_file_bytes = static_cast<std::uint64_t>(options_.max_file_bytes);
   r.max_triangles = static_cast<std::size_t>(options_.max_request_triangles);
   r.max_particles = static_cast<std::size_t>(options_.max_particles);
+  r.threads = scene_.integrator.threads;  // the recipe of the World's start-up
   auto last_log = Clock::now() - std::chrono::seconds(10);
   const std::string organ = request.organ;
   // The long part, without the World lock: the simulation and publishing go on
@@ -744,11 +710,7 @@ bool OrganModelNode::setRespirationService(msgs::SetRespiration::Request& req,
                                            msgs::SetRespiration::Response& res) {
   return answer("SET_RESPIRATION", res, [&] {
     CallbackLock lock(world_mutex_, lock_waiters_);
-    world_->setRespiration(req.driver_yaml);
-    // A new driver has no samples: a live one starts from its baseline (amplitude 0 above it).
-    respiration_applied_ = 0.0;
-    has_respiration_target_ = false;
-    last_respiration_time_ = -1.0;
+    world_->setRespiration(req.driver_yaml);  // forgets the live input
     res.message = "respiration driver set";
   });
 }
@@ -793,16 +755,7 @@ bool OrganModelNode::resetService(msgs::Reset::Request&, msgs::Reset::Response& 
   return answer("RESET", res, [&] {
     {
       CallbackLock lock(world_mutex_, lock_waiters_);
-      world_->reset();
-      // The clock is back to 0: a live respiration driver must forget the samples it was given
-      // at later times (it keeps samples in time order only).
-      const core::RespirationConfig& rc = world_->scene().respiration;
-      if (rc.model == core::RespirationConfig::Model::kLive) {
-        world_->setRespiration("{model: live, baseline: " + std::to_string(rc.baseline) + "}");
-      }
-      last_respiration_time_ = -1.0;
-      respiration_applied_ = 0.0;
-      has_respiration_target_ = false;
+      world_->reset();  // a live respiration driver forgets its samples
       markers_need_reset_ = true;
     }
     rebase_ = true;

@@ -156,15 +156,9 @@ class OrganModelNode {
   mutable std::mutex world_mutex_;    ///< guards world_ and the members marked (W)
   std::atomic<int> lock_waiters_{0};  ///< callbacks waiting for world_mutex_ (the sim yields)
   std::unique_ptr<core::World> world_;
-  ::ros::Time pending_respiration_stamp_;  ///< (W) latest sample pushed
-  ::ros::Time applied_respiration_stamp_;  ///< (W) latest sample a step has used
-  double last_respiration_time_ = -1.0;    ///< (W) [s] simulated time of the latest sample
-  // (W) ~max_respiration_rate: the amplitude given to the World approaches the newest sample.
-  double respiration_applied_ = 0.0;      ///< (W) latest amplitude given to the World
-  double respiration_target_ = 0.0;       ///< (W) newest sample's amplitude
-  ::ros::Time respiration_target_stamp_;  ///< (W) its stamp
-  bool has_respiration_target_ = false;   ///< (W) the target is not reached yet
-  bool markers_need_reset_ = true;        ///< (W) send DELETEALL with the next markers
+  ::ros::Time fed_respiration_stamp_;      ///< (W) latest sample given to the World
+  ::ros::Time applied_respiration_stamp_;  ///< (W) latest sample whose amplitude a step has used
+  bool markers_need_reset_ = true;         ///< (W) send DELETEALL with the next markers
 
   std::mutex input_mutex_;
   std::deque<PendingSample> pending_samples_;  ///< (input_mutex_)

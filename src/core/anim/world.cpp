@@ -110,19 +110,21 @@ struct PoolHolder {
 };
 
 std::shared_ptr<const ObstacleShape> makeObstacleShape(const ObstacleConfig& c) {
-  if (c.type == "plane") return std::make_shared<PlaneShape>(c.normal, c.size);
-  if (c.type == "sphere") return std::make_shared<SphereShape>(c.radius);
-  if (c.type == "capsule") return std::make_shared<CapsuleShape>(c.radius, c.length);
-  if (c.type == "box") return std::make_shared<BoxShape>(c.half_extents);
-  if (c.type == "shape") return std::make_shared<BoundaryShape>(parseShape(c.shape), "shape", 0.0);
-  if (c.type == "mesh") {
+  if (c.type == ObstacleConfig::Type::kPlane) return std::make_shared<PlaneShape>(c.normal, c.size);
+  if (c.type == ObstacleConfig::Type::kSphere) return std::make_shared<SphereShape>(c.radius);
+  if (c.type == ObstacleConfig::Type::kCapsule)
+    return std::make_shared<CapsuleShape>(c.radius, c.length);
+  if (c.type == ObstacleConfig::Type::kBox) return std::make_shared<BoxShape>(c.half_extents);
+  if (c.type == ObstacleConfig::Type::kShape)
+    return std::make_shared<BoundaryShape>(parseShape(c.shape), "shape", 0.0);
+  if (c.type == ObstacleConfig::Type::kMesh) {
     MeshLoadOptions lo;
     lo.read.units = c.mesh_units == 1.0    ? LengthUnit::kMetre
                     : c.mesh_units == 0.01 ? LengthUnit::kCentimetre
                                            : LengthUnit::kMillimetre;
     return std::make_shared<BoundaryShape>(MeshBoundary::load(c.mesh_file, lo), "mesh", 0.0);
   }
-  throw ConfigError("obstacle '" + c.name + "': unknown type '" + c.type + "'");
+  throw ConfigError("obstacle '" + c.name + "': unknown type '" + obstacleTypeName(c.type) + "'");
 }
 
 }  // namespace
@@ -136,6 +138,14 @@ struct World::Impl {
   std::vector<OrganRuntime> organs;
   std::vector<Obstacle> obstacles;
   RespirationSignal respiration;
+  // Live respiration input (feedRespiration): samples at least 1 ns apart (the live signal keeps
+  // increasing times only); with a rate limit [1/s] the amplitude given to the signal approaches
+  // the newest sample by at most rate * dt per step.
+  double respiration_rate = 0.0;
+  double live_time = -1.0;    // [s] time of the latest sample given to the signal
+  double live_applied = 0.0;  // latest amplitude given to the signal
+  double live_target = 0.0;   // newest amplitude fed
+  bool live_pending = false;  // the target is not reached yet
   SpringNetwork springs;
   std::vector<Material> materials;
   std::optional<LennardJones> lj;
@@ -469,6 +479,30 @@ struct World::Impl {
   }
 
   /// Rebuild the whole particle system from every organ's rest model.
+  void pushLive(double amplitude, std::optional<double> phase) {
+    const double t = std::max(time, live_time + 1e-9);
+    respiration.pushSample(t, amplitude, phase);
+    live_time = t;
+  }
+
+  void forgetLiveInput() {
+    live_time = -1.0;
+    live_applied = 0.0;
+    live_pending = false;
+  }
+
+  /// Before a step: the rate-limited amplitude moves towards the newest sample.
+  void approachLiveTarget() {
+    if (!(respiration_rate > 0.0) || !live_pending) return;
+    const double max_change = respiration_rate * scene.integrator.dt;
+    const double diff = live_target - live_applied;
+    const double a =
+        std::abs(diff) <= max_change ? live_target : live_applied + std::copysign(max_change, diff);
+    pushLive(a, std::nullopt);
+    live_applied = a;
+    if (a == live_target) live_pending = false;
+  }
+
   void rebuildAll() {
     ps.clear();
     rest.clear();
@@ -933,7 +967,10 @@ World& World::operator=(const World& o) {
 double World::time() const { return impl_->time; }
 double World::dt() const { return impl_->scene.integrator.dt; }
 
-StepReport World::step() { return impl_->step(); }
+StepReport World::step() {
+  impl_->approachLiveTarget();
+  return impl_->step();
+}
 
 StepReport World::advance(double duration) {
   if (!(duration >= 0.0) || !std::isfinite(duration))
@@ -942,6 +979,7 @@ StepReport World::advance(double duration) {
   total.substeps = 1;
   const double end = impl_->time + duration - 1e-12 * std::max(1.0, duration);
   while (impl_->time < end) {
+    impl_->approachLiveTarget();
     const StepReport r = impl_->step();
     total.substeps = std::max(total.substeps, r.substeps);
     total.refused_steps += r.refused_steps;
@@ -1015,19 +1053,42 @@ void World::pushRespirationSample(double time_s, double amplitude, std::optional
 }
 
 void World::setRespiration(const std::string& yaml_driver) {
-  RespirationConfig c = parseRespiration(yaml_driver);
+  RespirationConfig c = parseRespiration(yaml_driver, impl_->scene.base_dir);
   RespirationSignal s(c);
   impl_->respiration = s;
   impl_->scene.respiration = c;
   impl_->obstacle_time = -1.0;
+  impl_->forgetLiveInput();  // a new driver has no samples: a live one starts from its baseline
 }
+
+void World::feedRespiration(double amplitude, std::optional<double> phase) {
+  if (!std::isfinite(amplitude) || (phase && !std::isfinite(*phase)))
+    throw InvalidArgument("respiration sample: NaN/Inf value");
+  Impl& w = *impl_;
+  if (!(w.respiration_rate > 0.0)) {
+    w.pushLive(amplitude, phase);
+    return;
+  }
+  if (phase) w.pushLive(w.live_applied, phase);  // the phase at once, the amplitude rate-limited
+  w.live_target = amplitude;
+  w.live_pending = w.live_target != w.live_applied;
+}
+
+void World::setRespirationRateLimit(double rate) {
+  if (!std::isfinite(rate) || rate < 0.0)
+    throw InvalidArgument("respiration rate limit: must be finite and >= 0 (got " +
+                          formatNumber(rate) + ")");
+  impl_->respiration_rate = rate;
+}
+
+bool World::respirationInputSettled() const { return !impl_->live_pending; }
 
 double World::respirationAmplitude() const { return impl_->respiration.amplitude(impl_->time); }
 double World::respirationPhase() const { return impl_->respiration.phase(impl_->time); }
 
 void World::setObstacleMotion(const std::string& obstacle, const std::string& yaml_motion) {
   const int k = impl_->obstacleIndex(obstacle);
-  impl_->obstacles[k].setMotion(parseMotion(yaml_motion));
+  impl_->obstacles[k].setMotion(parseMotion(yaml_motion, impl_->scene.base_dir));
   impl_->obstacle_time = -1.0;
 }
 
@@ -1049,6 +1110,12 @@ int World::removeParticles(const std::string& organ, const Vec3& where, double r
 void World::reset() {
   impl_->rebuildAll();
   impl_->refreshPotentialEnergy();
+  // The clock is back to 0: a live driver forgets the samples it was given at later times (it
+  // keeps samples in time order only) and starts again from its baseline.
+  if (impl_->scene.respiration.model == RespirationConfig::Model::kLive) {
+    impl_->respiration = RespirationSignal(impl_->scene.respiration);
+  }
+  impl_->forgetLiveInput();
 }
 
 // World file: "POMWORLD" + u32 version 1 + u32 organ count, then per organ: u32 name length,

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "particle_organ_model/core/common/bounded_read.hpp"
+#include "particle_organ_model/core/common/format.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -364,6 +365,44 @@ LinkConfig readLinks(Reader r) {
   return l;
 }
 
+/// An organ's `layers` or a layer file's: the one layer reader (LayerConfig's rule).
+std::vector<LayerConfig> readLayers(Reader ls) {
+  if (!ls.node().IsSequence() || ls.size() < 1) ls.fail("must be a non-empty list of layers");
+  std::vector<LayerConfig> layers;
+  for (std::size_t i = 0; i < ls.size(); ++i) {
+    Reader l = ls.at(i);
+    l.expectMap();
+    LayerConfig lc;
+    lc.name = l.string("name", "layer" + std::to_string(i));
+    if (lc.name.empty()) l.failKey("name", "must not be empty");
+    lc.radius = l.required("radius").asDouble();
+    if (!(lc.radius > 0.0 && lc.radius < 1.0)) l.failKey("radius", "must be in (0, 1) m");
+    lc.density = l.number("density", 0.0, 0.0, 1e5, true);
+    lc.mass = l.number("mass", 0.0, 0.0, 1e3, true);
+    if (l.has("density") && l.has("mass")) l.failKey("mass", "give density or mass, not both");
+    lc.band_min = l.number("band_min", -1.0, 0.0, 10.0);
+    if (l.has("band_max")) {
+      lc.band_max = l.number("band_max", kInf, 0.0, kInf, true);
+      lc.band_max_set = true;
+    }
+    if (l.has("lj")) {
+      Reader lj = l.child("lj");
+      lj.expectMap();
+      lc.lj_m = lj.optNumber("m", 0.0, 64.0, true);
+      lc.lj_n = lj.optNumber("n", 0.0, 64.0, true);
+      lc.lj_e = lj.optNumber("e", 0.0, 1e3, true);
+      lj.finish();
+      if (lc.lj_m && lc.lj_n && !(*lc.lj_m > *lc.lj_n)) {
+        lj.failKey("m", "must be greater than lj.n (m " + formatNumber(*lc.lj_m) + ", n " +
+                            formatNumber(*lc.lj_n) + ")");
+      }
+    }
+    l.finish();
+    layers.push_back(lc);
+  }
+  return layers;
+}
+
 OrganConfig readOrgan(Reader r, const std::string& base_dir) {
   OrganConfig o;
   r.expectMap();
@@ -385,7 +424,9 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
   if (sources != 1) r.fail("needs exactly one boundary source: shape, mesh or model");
   o.mesh_units = readUnits(r, "units", 0.001);
   if (r.has("pose")) o.pose = readPose(r.child("pose"));
-  o.fill = r.choice("fill", "lattice", {"lattice", "reconstruct"});
+  o.fill = r.choice("fill", "lattice", {"lattice", "reconstruct"}) == "lattice"
+               ? FillMode::kLattice
+               : FillMode::kReconstruct;
   o.density = r.number("density", o.density, 0.0, 1e5, true);
   o.seed = static_cast<std::uint64_t>(r.integer("seed", 1, 0, 1 << 30));
   o.initial_velocity = r.vec3("velocity", Vec3::Zero());
@@ -397,35 +438,7 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
       r.fail("needs 'layers' or 'precision' (the skin radius of the default layers)");
   }
   if (o.model_file.empty() && r.has("layers")) {
-    Reader ls = r.child("layers");
-    if (!ls.node().IsSequence() || ls.size() < 1) ls.fail("must be a non-empty list of layers");
-    for (std::size_t i = 0; i < ls.size(); ++i) {
-      Reader l = ls.at(i);
-      l.expectMap();
-      LayerConfig lc;
-      lc.name = l.string("name", "layer" + std::to_string(i));
-      lc.radius = l.required("radius").asDouble();
-      if (!(lc.radius > 0.0 && lc.radius < 1.0)) l.failKey("radius", "must be in (0, 1) m");
-      lc.density = l.number("density", 0.0, 0.0, 1e5, true);
-      lc.mass = l.number("mass", 0.0, 0.0, 1e3, true);
-      if (l.has("density") && l.has("mass")) l.failKey("mass", "give density or mass, not both");
-      lc.band_min = l.number("band_min", -1.0, 0.0, 10.0);
-      if (l.has("band_max")) {
-        lc.band_max = l.number("band_max", kInf, 0.0, kInf, true);
-        lc.band_max_set = true;
-      }
-      if (l.has("lj")) {
-        Reader lj = l.child("lj");
-        lj.expectMap();
-        lc.lj_m = lj.optNumber("m", 0.0, 64.0, true);
-        lc.lj_n = lj.optNumber("n", 0.0, 64.0, true);
-        lc.lj_e = lj.optNumber("e", 0.0, 1e3, true);
-        lj.finish();
-        if (lc.lj_m && lc.lj_n && !(*lc.lj_m > *lc.lj_n)) lj.fail("m must be greater than n");
-      }
-      l.finish();
-      o.layers.push_back(lc);
-    }
+    o.layers = readLayers(r.child("layers"));
   } else if (r.has("layers")) {
     r.failKey("layers", "not allowed with 'model' (the saved model has its layers)");
   }
@@ -503,30 +516,36 @@ ObstacleConfig readObstacle(Reader r, const std::string& base_dir) {
   c.name = r.required("name").asString();
   if (c.name.empty()) r.failKey("name", "must not be empty");
   if (!r.has("type")) r.fail("missing required key 'type'");
-  c.type = r.choice("type", "", {"plane", "sphere", "capsule", "box", "mesh", "shape"});
+  const std::string type =
+      r.choice("type", "", {"plane", "sphere", "capsule", "box", "mesh", "shape"});
+  for (auto t :
+       {ObstacleConfig::Type::kPlane, ObstacleConfig::Type::kSphere, ObstacleConfig::Type::kCapsule,
+        ObstacleConfig::Type::kBox, ObstacleConfig::Type::kMesh, ObstacleConfig::Type::kShape}) {
+    if (type == obstacleTypeName(t)) c.type = t;
+  }
   if (r.has("pose")) c.pose = readPose(r.child("pose"));
   c.restitution = r.number("restitution", 0.0, 0.0, 1.0);
   c.friction = r.number("friction", 0.0, 0.0, 1e3);
-  if (c.type == "plane") {
+  if (c.type == ObstacleConfig::Type::kPlane) {
     Vec3 n = r.vec3("normal", Vec3::UnitZ());
     if (!(n.norm() > 1e-12)) r.failKey("normal", "must be a non-zero vector");
     c.normal = n.normalized();
     c.size = r.number("size", c.size, 0.0, 100.0, true);
-  } else if (c.type == "sphere") {
+  } else if (c.type == ObstacleConfig::Type::kSphere) {
     c.radius = r.required("radius").asDouble();
     if (!(c.radius > 0.0 && c.radius < 100.0)) r.failKey("radius", "must be in (0, 100) m");
-  } else if (c.type == "capsule") {
+  } else if (c.type == ObstacleConfig::Type::kCapsule) {
     c.radius = r.required("radius").asDouble();
     if (!(c.radius > 0.0 && c.radius < 100.0)) r.failKey("radius", "must be in (0, 100) m");
     c.length = r.number("length", 0.0, 0.0, 100.0);
-  } else if (c.type == "box") {
+  } else if (c.type == ObstacleConfig::Type::kBox) {
     c.half_extents = r.required("half_extents").asVec3();
     if ((c.half_extents.array() <= 0.0).any())
       r.failKey("half_extents", "every half extent must be > 0");
-  } else if (c.type == "mesh") {
+  } else if (c.type == ObstacleConfig::Type::kMesh) {
     c.mesh_file = resolvePath(base_dir, r.required("file").asString());
     c.mesh_units = readUnits(r, "units", 0.001);
-  } else if (c.type == "shape") {
+  } else if (c.type == ObstacleConfig::Type::kShape) {
     c.shape = r.required("shape").asString();
   }
   if (r.has("motion")) c.motion = readMotion(r.child("motion"), base_dir);
@@ -604,6 +623,44 @@ void SceneConfig::validate() const {
            "duplicate name '" + obstacles[i].name + "'");
 }
 
+const char* obstacleTypeName(ObstacleConfig::Type type) {
+  switch (type) {
+    case ObstacleConfig::Type::kPlane:
+      return "plane";
+    case ObstacleConfig::Type::kSphere:
+      return "sphere";
+    case ObstacleConfig::Type::kCapsule:
+      return "capsule";
+    case ObstacleConfig::Type::kBox:
+      return "box";
+    case ObstacleConfig::Type::kMesh:
+      return "mesh";
+    case ObstacleConfig::Type::kShape:
+      return "shape";
+  }
+  return "?";
+}
+
+const char* fillModeName(FillMode fill) {
+  return fill == FillMode::kLattice ? "lattice" : "reconstruct";
+}
+
+std::vector<LayerConfig> parseLayerConfigs(const std::string& yaml_text,
+                                           const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw ParseError(source + ": malformed YAML: " + e.what());
+  }
+  Reader r(root, "", source);
+  if (!root.IsMap()) r.fail("the top level must be a map with key 'layers'");
+  const bool has_layers = r.has("layers");
+  r.finish();  // an unknown top-level key first: it may be the misspelt 'layers'
+  if (!has_layers) r.fail("missing required key 'layers' (a list, innermost first)");
+  return readLayers(r.child("layers"));
+}
+
 SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
                        const std::string& base_dir) {
   YAML::Node root = parseYaml(yaml_text, source);
@@ -611,6 +668,7 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
   if (!root.IsMap()) r.fail("a scene must be a YAML map");
   SceneConfig s;
   s.source = source;
+  s.base_dir = base_dir;
   s.name = r.string("name", "");
   s.duration = r.number("duration", 1.0, 0.0, 1e6);
   s.gravity = r.vec3("gravity", Vec3::Zero());

@@ -1,7 +1,5 @@
 #include "particle_organ_model/core/recon/layers.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -141,119 +139,41 @@ std::vector<Layer> defaultLayers(double precision, double max_depth,
           make("derm", rd, b_d, b_n), make("skin", rs, rs, b_d)};
 }
 
-// ------------------------------------------------------------------------------------------
-// YAML
-
-namespace {
-
-double readDouble(const YAML::Node& n, const std::string& key) {
-  if (!n.IsScalar()) throw ConfigError(key + ": must be a number");
-  try {
-    const double v = n.as<double>();
-    if (std::isnan(v)) throw ConfigError(key + ": NaN is not allowed");
-    return v;
-  } catch (const YAML::Exception&) {
-    throw ConfigError(key + ": must be a number (got '" + n.Scalar() + "')");
+std::vector<Layer> layersFromConfig(const std::vector<LayerConfig>& configs, double density,
+                                    const std::string& source) {
+  const LayerDefaults defaults;
+  std::vector<Layer> out;
+  for (const LayerConfig& c : configs) {
+    Layer l;
+    l.name = c.name;
+    l.radius = c.radius;
+    l.density = c.density > 0.0 ? c.density : density;
+    l.mass = c.mass;
+    l.band_min = c.band_min >= 0.0 ? c.band_min : c.radius;
+    l.band_max = std::numeric_limits<double>::infinity();
+    l.lj_m = c.lj_m.value_or(defaults.lj_m);
+    l.lj_n = c.lj_n.value_or(defaults.lj_n);
+    const double r0 = 2.0 * c.radius;
+    l.lj_e = c.lj_e.value_or(defaults.young_modulus * r0 * r0 * r0 / (l.lj_m * l.lj_n));
+    out.push_back(l);
   }
-}
-
-}  // namespace
-
-std::vector<Layer> parseLayersYaml(const std::string& text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw ParseError(source + ": malformed YAML: " + e.what());
-  }
-  if (!root.IsMap()) throw ConfigError(source + ": the top level must be a map with key 'layers'");
-  for (const auto& kv : root) {
-    const std::string k = kv.first.as<std::string>();
-    if (k != "layers") throw ConfigError(source + ": unknown key '" + k + "' (expected 'layers')");
-  }
-  const YAML::Node list = root["layers"];
-  if (!list || !list.IsSequence() || list.size() == 0) {
-    throw ConfigError(source + ": layers: must be a non-empty list (innermost first)");
-  }
-  std::vector<Layer> layers;
-  std::vector<bool> has_max;
-  try {
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      const std::string prefix = source + ": layers[" + std::to_string(i) + "]";
-      const YAML::Node node = list[i];
-      if (!node.IsMap()) throw ConfigError(prefix + ": must be a map");
-      Layer l;
-      bool has_radius = false, has_min = false, has_density = false, has_mass = false;
-      bool has_e = false, max_given = false;
-      for (const auto& kv : node) {
-        const std::string k = kv.first.as<std::string>();
-        const std::string key = prefix + "." + k;
-        if (k == "name") {
-          l.name = kv.second.as<std::string>();
-        } else if (k == "radius") {
-          l.radius = readDouble(kv.second, key);
-          has_radius = true;
-        } else if (k == "density") {
-          l.density = readDouble(kv.second, key);
-          has_density = true;
-        } else if (k == "mass") {
-          l.mass = readDouble(kv.second, key);
-          has_mass = true;
-        } else if (k == "band_min") {
-          l.band_min = readDouble(kv.second, key);
-          has_min = true;
-        } else if (k == "band_max") {
-          l.band_max = readDouble(kv.second, key);
-          max_given = true;
-        } else if (k == "lj") {
-          if (!kv.second.IsMap()) throw ConfigError(key + ": must be a map {m, n, e}");
-          for (const auto& lj : kv.second) {
-            const std::string lk = lj.first.as<std::string>();
-            const std::string ljkey = key + "." + lk;
-            if (lk == "m") {
-              l.lj_m = readDouble(lj.second, ljkey);
-            } else if (lk == "n") {
-              l.lj_n = readDouble(lj.second, ljkey);
-            } else if (lk == "e") {
-              l.lj_e = readDouble(lj.second, ljkey);
-              has_e = true;
-            } else {
-              throw ConfigError(ljkey + ": unknown key (expected m, n, e)");
-            }
-          }
-        } else {
-          throw ConfigError(key +
-                            ": unknown key (expected name, radius, density, mass, band_min, "
-                            "band_max, lj)");
-        }
-      }
-      if (l.name.empty()) throw ConfigError(prefix + ".name: missing");
-      if (!has_radius) throw ConfigError(prefix + ".radius: missing");
-      if (!has_min) throw ConfigError(prefix + ".band_min: missing");
-      if (has_density && has_mass) {
-        throw ConfigError(prefix + ".mass: give either density or mass, not both");
-      }
-      if (has_mass && l.mass <= 0.0) throw ConfigError(prefix + ".mass: must be > 0");
-      if (!has_e) {
-        LayerDefaults d;
-        const double r0 = 2.0 * l.radius;
-        l.lj_e = d.young_modulus * r0 * r0 * r0 / (l.lj_m * l.lj_n);
-      }
-      layers.push_back(l);
-      has_max.push_back(max_given);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (configs[i].band_max_set) {
+      out[i].band_max = configs[i].band_max;
+    } else if (i > 0) {
+      out[i].band_max = out[i - 1].band_min;  // down to the next inner layer
     }
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(source + ": layers: bad value: " + e.what());
-  }
-  for (std::size_t i = 1; i < layers.size(); ++i) {
-    if (!has_max[i]) layers[i].band_max = layers[i - 1].band_min;
   }
   try {
-    validateLayers(layers);
+    validateLayers(out);
   } catch (const ConfigError& e) {
     throw ConfigError(source + ": " + e.what());
   }
-  return layers;
+  return out;
+}
+
+std::vector<Layer> parseLayersYaml(const std::string& text, const std::string& source) {
+  return layersFromConfig(parseLayerConfigs(text, source), LayerDefaults().density, source);
 }
 
 std::vector<Layer> loadLayersYaml(const std::string& path) {

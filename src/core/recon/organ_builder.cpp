@@ -1,9 +1,11 @@
 #include "particle_organ_model/core/recon/organ_builder.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <random>
 
+#include "particle_organ_model/core/common/format.hpp"
 #include "particle_organ_model/core/engine/neighbor_search.hpp"
 #include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
@@ -13,8 +15,6 @@
 namespace particle_organ_model {
 namespace core {
 namespace {
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 LengthUnit unitOf(double metres_per_unit) {
   if (metres_per_unit == 1.0) return LengthUnit::kMetre;
@@ -90,45 +90,22 @@ std::vector<Layer> organLayers(const OrganConfig& organ, const Boundary& boundar
   if (organ.layers.empty()) {
     Vec3 where;
     const double depth = deepestPoint(boundary, &where);
+    if (organ.precision > depth) {
+      throw InvalidArgument("organ '" + organ.name + "': precision " +
+                            formatNumber(organ.precision) +
+                            " m is larger than the organ (its deepest inner point is " +
+                            formatNumber(depth) + " m from the boundary)");
+    }
     LayerDefaults d;
     d.density = organ.density;
     return defaultLayers(organ.precision, depth, d);
   }
-  const LayerDefaults defaults;
-  std::vector<Layer> out;
-  for (std::size_t i = 0; i < organ.layers.size(); ++i) {
-    const LayerConfig& c = organ.layers[i];
-    Layer l;
-    l.name = c.name;
-    l.radius = c.radius;
-    l.density = c.density > 0.0 ? c.density : organ.density;
-    l.mass = c.mass;
-    l.band_min = c.band_min >= 0.0 ? c.band_min : c.radius;
-    l.band_max = kInf;
-    l.lj_m = c.lj_m.value_or(defaults.lj_m);
-    l.lj_n = c.lj_n.value_or(defaults.lj_n);
-    const double r0 = 2.0 * c.radius;
-    l.lj_e = c.lj_e.value_or(defaults.young_modulus * r0 * r0 * r0 / (l.lj_m * l.lj_n));
-    out.push_back(l);
-  }
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    if (organ.layers[i].band_max_set) {
-      out[i].band_max = organ.layers[i].band_max;
-    } else if (i > 0) {
-      out[i].band_max = out[i - 1].band_min;  // down to the next inner layer
-    }
-  }
-  // Scene layers are innermost first: the innermost (deepest) band is unbounded unless given.
-  try {
-    validateLayers(out);
-  } catch (const ConfigError& e) {
-    throw ConfigError("organ '" + organ.name + "': " + e.what());
-  }
-  return out;
+  return layersFromConfig(organ.layers, organ.density, "organ '" + organ.name + "'");
 }
 
 OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<Layer>& layers,
                                 std::uint64_t seed, std::size_t max_particles) {
+  const auto t0 = std::chrono::steady_clock::now();
   if (!boundary) throw InvalidArgument("lattice fill: null boundary");
   validateLayers(layers);
   OrganReconstruction rec;
@@ -156,8 +133,9 @@ OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<L
     const int ny = static_cast<int>(std::ceil(span.y() / a)) + 1;
     const int nz = static_cast<int>(std::ceil(span.z() / a)) + 1;
     if (static_cast<double>(nx) * ny * nz * 4 > 4.0 * static_cast<double>(max_particles) + 1e6)
-      throw LimitExceeded("lattice fill: layer '" + l.name + "' would need more than " +
-                          std::to_string(max_particles) + " particles");
+      throw LimitExceeded(
+          "lattice fill: layer '" + l.name +
+          "' would need more than max_particles = " + std::to_string(max_particles) + " particles");
     const double mass = l.particleMass();
     for (int ix = 0; ix < nx; ++ix)
       for (int iy = 0; iy < ny; ++iy)
@@ -172,8 +150,8 @@ OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<L
             if (!ps.empty() && grid.size() > 0 && grid.anyWithin(p, 0.9 * (l.radius + inner_r)))
               continue;
             if (ps.size() >= max_particles)
-              throw LimitExceeded("lattice fill: more than " + std::to_string(max_particles) +
-                                  " particles");
+              throw LimitExceeded("lattice fill: more than max_particles = " +
+                                  std::to_string(max_particles) + " particles");
             ps.add(p, l.radius, mass, 0, static_cast<std::int32_t>(li),
                    static_cast<std::int32_t>(li),
                    li + 1 == layers.size() ? kFlagBoundary : kFlagNone);
@@ -181,43 +159,62 @@ OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<L
   }
   if (ps.empty()) throw InvalidArgument("lattice fill: no particle fits in " + rec.source);
   rec.surface = boundary->toMesh(std::max(layers.back().radius, 1e-4));
-  // Quality summary (coverage is not measured for a lattice).
-  QualityReport& q = rec.report;
-  q.particles = ps.size();
-  q.enclosed_volume = boundary->volume();
-  for (std::size_t li = 0; li < layers.size(); ++li) {
-    LayerReport lr;
-    lr.name = layers[li].name;
-    lr.radius = layers[li].radius;
-    for (std::size_t k = 0; k < ps.size(); ++k)
-      if (ps.layer[k] == static_cast<std::int32_t>(li)) ++lr.count;
-    lr.particle_volume = lr.count * 4.0 / 3.0 * kPi * std::pow(lr.radius, 3);
-    q.particle_volume += lr.particle_volume;
-    q.layers.push_back(lr);
-  }
-  q.filled_fraction = q.enclosed_volume > 0 ? q.particle_volume / q.enclosed_volume : 0.0;
-  q.precision_met = true;
+  // Measured like a reconstruction: coverage by the outermost layer against the skin radius.
+  rec.report = measureQuality(ps, layers, *boundary, rec.options.coverage_samples,
+                              rec.options.coverage_tolerance, seed);
+  rec.report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rec;
 }
 
 OrganReconstruction buildOrganModel(const OrganConfig& organ, int threads,
+                                    const OrganOverrides& overrides,
                                     const ReconstructionCallback& progress) {
-  if (!organ.model_file.empty()) return loadModel(organ.model_file);
-  BoundaryPtr boundary = makeOrganBoundary(organ);
-  std::vector<Layer> layers = organLayers(organ, *boundary);
+  const bool relayered = !overrides.layers.empty() || overrides.precision > 0.0;
+  if (!organ.model_file.empty() && !overrides.boundary) {
+    if (relayered) {
+      throw InvalidArgument("organ '" + organ.name + "' is loaded from the saved model " +
+                            organ.model_file +
+                            ": give a boundary to fill it with other layers or precision");
+    }
+    return loadModel(organ.model_file);
+  }
+  const BoundaryPtr boundary = overrides.boundary ? overrides.boundary : makeOrganBoundary(organ);
+  OrganConfig recipe = organ;
+  if (overrides.precision > 0.0) {
+    recipe.layers.clear();
+    recipe.precision = overrides.precision;
+  }
+  // An organ loaded from a model has neither layers nor precision: recon's default precision.
+  if (recipe.layers.empty() && !(recipe.precision > 0.0)) {
+    recipe.precision = ReconstructionOptions().precision;
+  }
+  std::vector<Layer> layers =
+      overrides.layers.empty() ? organLayers(recipe, *boundary) : overrides.layers;
   OrganReconstruction rec;
-  if (organ.fill == "lattice") {
-    rec = latticeFill(boundary, layers, organ.seed);
+  if (organ.fill == FillMode::kLattice) {
+    rec = overrides.max_particles > 0
+              ? latticeFill(boundary, layers, organ.seed, overrides.max_particles)
+              : latticeFill(boundary, layers, organ.seed);
   } else {
     ReconstructionOptions o;
     o.layers = layers;
     o.seed = organ.seed;
     o.threads = threads;
-    if (organ.precision > 0.0) o.precision = organ.precision;
+    if (recipe.precision > 0.0) o.precision = recipe.precision;
+    if (overrides.max_particles > 0) o.max_particles = overrides.max_particles;
     rec = reconstruct(boundary, o, progress);
   }
-  rec.units = organ.mesh_file.empty() ? "m" : lengthUnitName(unitOf(organ.mesh_units));
+  if (!overrides.units.empty()) {
+    rec.units = overrides.units;
+  } else {
+    rec.units = organ.mesh_file.empty() ? "m" : lengthUnitName(unitOf(organ.mesh_units));
+  }
   return rec;
+}
+
+OrganReconstruction buildOrganModel(const OrganConfig& organ, int threads,
+                                    const ReconstructionCallback& progress) {
+  return buildOrganModel(organ, threads, OrganOverrides(), progress);
 }
 
 }  // namespace core

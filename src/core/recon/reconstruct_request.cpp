@@ -23,8 +23,15 @@ bool endsWith(const std::string& s, const std::string& suffix) {
   return tail == suffix;
 }
 
+std::string unitName(double metres_per_unit) {
+  if (metres_per_unit == 1.0) return "m";
+  if (metres_per_unit == 0.01) return "cm";
+  return "mm";
+}
+
+// The request's boundary (null when it names none) and the units its source was read in.
 core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfig& config,
-                             std::vector<std::string>* warnings) {
+                             std::vector<std::string>* warnings, std::string* units) {
   if (r.has_mesh) {
     if (r.mesh.triangles.size() > r.max_triangles) {
       throw core::LimitExceeded("mesh has " + std::to_string(r.mesh.triangles.size()) +
@@ -33,6 +40,7 @@ core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfi
     }
     auto b = std::make_shared<core::MeshBoundary>(r.mesh, r.organ);
     *warnings = b->report().warnings;
+    *units = r.units.empty() ? "m" : r.units;
     return b;
   }
   if (!r.file.empty()) {
@@ -42,39 +50,45 @@ core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfi
         throw core::InvalidArgument("'" + r.file + "' is a DICOM file: give the ROI name ('roi')");
       }
       const core::RtStructRoi roi = core::readRtStructRoi(r.file, r.roi);
+      *units = "mm";  // DICOM patient coordinates
       return std::make_shared<core::ContourBoundary>(core::contourStackFromRoi(roi));
     }
+    *units = r.units.empty() ? unitName(config.mesh_units) : r.units;
     core::MeshLoadOptions lo;
-    lo.read.units =
-        r.units.empty() ? core::LengthUnit::kMillimetre : core::parseLengthUnit(r.units);
+    lo.read.units = core::parseLengthUnit(*units);
     lo.read.max_file_bytes = r.max_file_bytes;
     lo.read.max_triangles = r.max_triangles;
     auto b = core::MeshBoundary::load(r.file, lo);
     *warnings = b->report().warnings;
     return b;
   }
-  // No boundary in the request: the organ's configured one (e.g. to change the precision).
-  return core::makeOrganBoundary(config);
+  return nullptr;  // the organ's configured boundary (e.g. to change the precision)
 }
 
 }  // namespace
 
-core::ReconstructionOptions reconstructionOptionsFor(const core::OrganConfig& config,
-                                                     const ReconstructRequest& request,
-                                                     const core::Boundary& boundary) {
-  core::ReconstructionOptions o;
-  o.seed = config.seed;
-  o.max_particles = request.max_particles;
-  if (!request.layers_yaml.empty()) {
-    o.layers = core::parseLayersYaml(request.layers_yaml, "layers_yaml of organ " + request.organ);
-  } else if (request.precision > 0.0) {
-    o.precision = request.precision;  // recon's default layers for this precision
-  } else if (!config.layers.empty()) {
-    o.layers = core::organLayers(config, boundary);
-  } else if (config.precision > 0.0) {
-    o.precision = config.precision;
+core::OrganOverrides requestOverrides(const ReconstructRequest& request,
+                                      const core::OrganConfig& config,
+                                      std::vector<std::string>* warnings) {
+  std::vector<std::string> mesh_warnings;
+  core::OrganOverrides o;
+  o.boundary = boundaryOf(request, config, &mesh_warnings, &o.units);
+  if (warnings) *warnings = mesh_warnings;
+  // A boundary given with the request may be in the wrong units (a liver in mm read as m is 197 m
+  // across): refused before filling. (The configured boundary is the patient config's own.)
+  if (o.boundary) {
+    core::requirePlausibleOrganSize(
+        *o.boundary, request.has_mesh ? "mesh of organ '" + request.organ + "'" : request.file);
   }
-  o.validate();
+  if (!request.layers_yaml.empty()) {
+    // The patient config's layer rule, with the organ's density for layers without one.
+    const std::string source = "layers_yaml of organ " + request.organ;
+    o.layers = core::layersFromConfig(core::parseLayerConfigs(request.layers_yaml, source),
+                                      config.density, source);
+  } else if (request.precision > 0.0) {
+    o.precision = request.precision;
+  }
+  o.max_particles = request.max_particles;
   return o;
 }
 
@@ -82,19 +96,8 @@ core::OrganReconstruction runReconstruction(const ReconstructRequest& request,
                                             const core::OrganConfig& config,
                                             const core::ReconstructionCallback& progress,
                                             std::vector<std::string>* warnings) {
-  std::vector<std::string> mesh_warnings;
-  const core::BoundaryPtr boundary = boundaryOf(request, config, &mesh_warnings);
-  if (warnings) *warnings = mesh_warnings;
-  // A boundary given with the request may be in the wrong units (a liver in mm read as m is 197 m
-  // across): refused before filling. (The configured boundary is the patient config's own.)
-  if (request.has_mesh || !request.file.empty()) {
-    core::requirePlausibleOrganSize(
-        *boundary, request.has_mesh ? "mesh of organ '" + request.organ + "'" : request.file);
-  }
-  const core::ReconstructionOptions options = reconstructionOptionsFor(config, request, *boundary);
-  core::OrganReconstruction rec = core::reconstruct(boundary, options, progress);
-  if (!request.units.empty()) rec.units = request.units;
-  return rec;
+  const core::OrganOverrides overrides = requestOverrides(request, config, warnings);
+  return core::buildOrganModel(config, request.threads, overrides, progress);
 }
 
 }  // namespace core

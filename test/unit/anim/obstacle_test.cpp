@@ -73,7 +73,7 @@ TEST(ObstacleShape, DisplayMeshesAreClosedAndOutward) {
 TEST(Obstacle, PlacementMovesAndScalesTheShape) {
   ObstacleConfig c;
   c.name = "dome";
-  c.type = "sphere";
+  c.type = ObstacleConfig::Type::kSphere;
   c.pose = makePose(Vec3(0, 0, -0.1), Vec3::Zero());
   c.motion.type = MotionConfig::Type::kRespiration;
   c.motion.direction = Vec3(0, 0, 1);

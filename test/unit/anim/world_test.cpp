@@ -89,10 +89,12 @@ TEST(World, NoParticleEverCrossesAnObstacle) {
   std::vector<std::shared_ptr<Obstacle>> obs;
   for (const auto& oc : sc.obstacles) {
     std::shared_ptr<ObstacleShape> shape;
-    if (oc.type == "plane") shape = std::make_shared<PlaneShape>(oc.normal, oc.size);
-    if (oc.type == "box") shape = std::make_shared<BoxShape>(oc.half_extents);
-    if (oc.type == "sphere") shape = std::make_shared<SphereShape>(oc.radius);
-    if (oc.type == "capsule") shape = std::make_shared<CapsuleShape>(oc.radius, oc.length);
+    if (oc.type == ObstacleConfig::Type::kPlane)
+      shape = std::make_shared<PlaneShape>(oc.normal, oc.size);
+    if (oc.type == ObstacleConfig::Type::kBox) shape = std::make_shared<BoxShape>(oc.half_extents);
+    if (oc.type == ObstacleConfig::Type::kSphere) shape = std::make_shared<SphereShape>(oc.radius);
+    if (oc.type == ObstacleConfig::Type::kCapsule)
+      shape = std::make_shared<CapsuleShape>(oc.radius, oc.length);
     obs.push_back(std::make_shared<Obstacle>(oc, shape));
   }
   double worst = 1e9;

@@ -113,9 +113,9 @@ layers:
     parseLayersYaml("layers:\n  - {name: a, radius: 0.01, band_min: 0.01, colour: red}\n",
                     "f.yaml");
   });
-  EXPECT_NE(msg.find("f.yaml: layers[0].colour"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("f.yaml: layers[0]: unknown key 'colour'"), std::string::npos) << msg;
   msg = messageOf([&] { parseLayersYaml("layers:\n  - {name: a, band_min: 0.01}\n", "f.yaml"); });
-  EXPECT_NE(msg.find("radius: missing"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("layers[0]: missing required key 'radius'"), std::string::npos) << msg;
   msg = messageOf(
       [&] { parseLayersYaml("layers:\n  - {name: a, radius: .nan, band_min: 0.01}\n", "f.yaml"); });
   EXPECT_NE(msg.find("radius"), std::string::npos) << msg;

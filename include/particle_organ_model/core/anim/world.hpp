@@ -86,9 +86,23 @@ class World {
   const OrganReconstruction& organReconstruction(const std::string& organ) const;
 
   /// Respiration: push a live surrogate sample (amplitude in the driver's units, normally
-  /// [0,1] with 0 = exhale), or set the driver by YAML text of the scene's `respiration` key.
+  /// [0,1] with 0 = exhale), or set the driver by YAML text of the scene's `respiration` key
+  /// (a relative trace `file` resolves against the scene's directory, SceneConfig::base_dir).
   void pushRespirationSample(double time_s, double amplitude, std::optional<double> phase = {});
   void setRespiration(const std::string& yaml_driver);
+  /// Live input (the node's ~respiration_signal): a sample applied at the current simulated
+  /// time; samples fed within one step go 1 ns apart (the live signal keeps increasing times
+  /// only, so the newest wins). With a rate limit the amplitude given to the signal approaches
+  /// the newest sample by at most rate * dt() before each step (a phase is applied at once): a
+  /// signal that jumps moves the obstacles at a bounded speed instead of within one step, which
+  /// would be refused as a blow-up again and again. setRespiration() and reset() forget the input.
+  /// @throw InvalidArgument for a NaN/Inf amplitude or phase.
+  void feedRespiration(double amplitude, std::optional<double> phase = {});
+  /// [1/s] largest change of the live amplitude per second of simulated time; 0 = no limit.
+  /// @throw InvalidArgument when negative or not finite.
+  void setRespirationRateLimit(double rate);
+  /// False while a rate-limited amplitude has not reached the newest sample yet.
+  bool respirationInputSettled() const;
   double respirationAmplitude() const;  ///< current amplitude
   double respirationPhase() const;      ///< current phase [0,1)
 
@@ -101,7 +115,8 @@ class World {
   int addParticles(const std::string& organ, const Vec3& where, double region_radius, int count);
   int removeParticles(const std::string& organ, const Vec3& where, double region_radius, int count);
 
-  /// Back to the rest state of every organ; time to zero.
+  /// Back to the rest state of every organ; time to zero; a live respiration driver restarts
+  /// from its baseline without samples.
   void reset();
 
   void save(const std::string& path) const;  ///< every organ's model (native format)

@@ -62,8 +62,10 @@ struct RespirationConfig {
 
 /// One obstacle (rigid, posed, possibly moving).
 struct ObstacleConfig {
+  /// The `type` key: plane, sphere, capsule, box, mesh or shape.
+  enum class Type { kPlane, kSphere, kCapsule, kBox, kMesh, kShape };
   std::string name;
-  std::string type;                        ///< plane | sphere | capsule | box | mesh | shape
+  Type type = Type::kPlane;
   Isometry3 pose = Isometry3::Identity();  ///< initial / static pose (local -> patient)
   // plane: the local plane z = 0 with normal +z (after `normal` rotation), display half-size
   Vec3 normal = Vec3::UnitZ();
@@ -79,9 +81,13 @@ struct ObstacleConfig {
   MotionConfig motion;
 };
 
-/// Particle layer (nucleus, derm, skin, innermost first); the same keys as recon's layer files
-/// (layers.hpp): the centres of a layer's particles lie at depths [band_min, band_max) below the
-/// boundary.
+/// Particle layer (nucleus, derm, skin, innermost first), as read from an organ's `layers` key or
+/// a layer file (parseLayerConfigs; one reader, one rule for both): the centres of a layer's
+/// particles lie at depths [band_min, band_max) below the boundary. Only `radius` is required:
+/// `name` defaults to "layer<i>", `band_min` to the radius (the sphere touches the boundary),
+/// `band_max` to the next inner layer's band_min (inf for the innermost), density/mass to the
+/// organ's density (1060 kg/m^3 in a layer file), `lj` to recon's defaults (layersFromConfig(),
+/// recon/layers.hpp, resolves them).
 struct LayerConfig {
   std::string name;
   double radius = 0.0;     ///< [m] particle radius
@@ -149,6 +155,12 @@ struct SurfaceConfig {
   bool particle_markers = true;  ///< draw the organ's particles in rviz (markers) too
 };
 
+/// How an organ's boundary is filled (the `fill` key).
+enum class FillMode {
+  kLattice,      ///< `lattice`: fcc lattice per layer band (recon/organ_builder.hpp)
+  kReconstruct,  ///< `reconstruct`: recon's reconstruction (the paper's algorithm)
+};
+
 /// One organ.
 struct OrganConfig {
   std::string name;
@@ -158,12 +170,12 @@ struct OrganConfig {
   double mesh_units = 0.001;               ///< metres per mesh unit (default mm)
   std::string model_file;                  ///< saved reconstruction (recon's format)
   Isometry3 pose = Isometry3::Identity();  ///< placement of the boundary
-  std::string fill = "lattice";            ///< lattice | reconstruct
-  double density = 1060.0;                 ///< [kg/m^3] for layers without density/mass
-  double precision = 0.0;                  ///< [m] skin radius of the default layers (no layers)
-  std::vector<LayerConfig> layers;         ///< innermost first; empty: defaults from precision
-  int relax_steps = 0;                     ///< damped relaxation steps before t = 0 (LJ organs)
-  double fill_grow_time = 0.1;             ///< [s] growth time of particles added by filling
+  FillMode fill = FillMode::kLattice;
+  double density = 1060.0;          ///< [kg/m^3] for layers without density/mass
+  double precision = 0.0;           ///< [m] skin radius of the default layers (no layers)
+  std::vector<LayerConfig> layers;  ///< innermost first; empty: defaults from precision
+  int relax_steps = 0;              ///< damped relaxation steps before t = 0 (LJ organs)
+  double fill_grow_time = 0.1;      ///< [s] growth time of particles added by filling
   std::uint64_t seed = 1;
   Vec3 initial_velocity = Vec3::Zero();  ///< [m/s]
   LinkConfig links;
@@ -210,6 +222,9 @@ struct OutputConfig {
 
 struct SceneConfig {
   std::string source = "<string>";  ///< file name used in error messages
+  /// Directory that relative paths of the scene resolve against (the scene file's directory),
+  /// also those of a driver set later (World::setRespiration: a trace `file`).
+  std::string base_dir = ".";
   std::string name;
   double duration = 1.0;        ///< [s]
   Vec3 gravity = Vec3::Zero();  ///< [m/s^2]
@@ -236,6 +251,17 @@ SceneConfig loadScene(const std::string& path);
 /// Parse scene YAML text. `source` names it in messages; `base_dir` resolves relative paths.
 SceneConfig parseScene(const std::string& yaml_text, const std::string& source = "<string>",
                        const std::string& base_dir = ".");
+
+/// Parse a layer file, a YAML map `{layers: [...]}` whose entries have the keys of an organ's
+/// `layers` (LayerConfig; the same reader). `source` names it in messages.
+/// @throw ParseError ("malformed YAML"), ConfigError naming the key path ("layers[0].radius").
+std::vector<LayerConfig> parseLayerConfigs(const std::string& yaml_text,
+                                           const std::string& source = "layers");
+
+/// The `type` word of an obstacle type ("plane", ...).
+const char* obstacleTypeName(ObstacleConfig::Type type);
+/// The `fill` word of a fill mode ("lattice", "reconstruct").
+const char* fillModeName(FillMode fill);
 
 /// Parse the YAML of an obstacle's `motion` key alone (World::setObstacleMotion).
 MotionConfig parseMotion(const std::string& yaml_text, const std::string& base_dir = ".");

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/engine/lennard_jones.hpp"
 
 namespace particle_organ_model {
@@ -91,12 +92,22 @@ struct LayerDefaults {
 std::vector<Layer> defaultLayers(double precision, double max_depth,
                                  const LayerDefaults& defaults = LayerDefaults());
 
-/// Parses a layer file (YAML, strict keys, metres), e.g.
+/// The layers of LayerConfig entries (config/scene.hpp) resolved by the one rule of both the
+/// patient config and the layer files: density (or mass) else `density` [kg/m^3]; band_min else
+/// the radius; band_max else the next inner layer's band_min (inf for the innermost); LJ m, n
+/// else 12, 6 and e else E (2R)^3 / (m n) with E = 5 kPa (LayerDefaults). Then validateLayers().
+/// @param source prefixes the messages ("organ 'liver'", a file name)
+/// @throw ConfigError naming the layer key.
+std::vector<Layer> layersFromConfig(const std::vector<LayerConfig>& configs, double density,
+                                    const std::string& source);
+
+/// Parses a layer file (YAML, strict keys, metres; the patient config's layer reader,
+/// parseLayerConfigs() in config/scene.hpp, and layersFromConfig() with 1060 kg/m^3), e.g.
 ///   layers:                       # innermost first
-///     - name: nucleus
-///       radius: 0.012
+///     - name: nucleus             # optional, default "layer<i>"
+///       radius: 0.012             # required
 ///       density: 1060             # or `mass` [kg] (not both)
-///       band_min: 0.030           # [m] centre depth from the boundary
+///       band_min: 0.030           # [m] centre depth from the boundary; default: the radius
 ///       band_max: .inf            # optional, default: the next inner layer's band_min, or inf
 ///       lj: {m: 12, n: 6, e: 1.0e-4}   # optional, e [J] default from E = 5 kPa
 ///     - name: derm
