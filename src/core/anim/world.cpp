@@ -94,16 +94,10 @@ struct PoolHolder {
     if (!pool || pool->threads() != threads) pool = std::make_unique<ThreadPool>(threads);
     return pool.get();
   }
+  /// f(i) for every i in [0, n), on the pool's fixed chunks (serial below 2048 items).
   template <class F>
   void forEach(std::size_t n, F&& f) const {
-    ThreadPool* p = get();
-    if (!p || n < 2048) {
-      for (std::size_t i = 0; i < n; ++i) f(i);
-      return;
-    }
-    p->run([&](int t) {
-      std::size_t b, e;
-      ThreadPool::chunk(n, p->threads(), t, &b, &e);
+    parallelChunks(get(), n, 2048, [&](std::size_t b, std::size_t e, int) {
       for (std::size_t i = b; i < e; ++i) f(i);
     });
   }

@@ -63,19 +63,10 @@ class Rng {
   std::uint64_t s_;
 };
 
-/// Calls f(begin, end, t) on the pool's fixed chunks of [0, count) (serial for small counts).
+/// Calls f(begin, end, t) on the pool's fixed chunks of [0, count) (serial below 256 items).
 template <class F>
 void parallelFor(ThreadPool* pool, std::size_t count, F&& f) {
-  const int nt = pool ? pool->threads() : 1;
-  if (nt == 1 || count < 256) {
-    f(std::size_t(0), count, 0);
-    return;
-  }
-  pool->run([&](int t) {
-    std::size_t b, e;
-    ThreadPool::chunk(count, nt, t, &b, &e);
-    f(b, e, t);
-  });
+  parallelChunks(pool, count, 256, std::forward<F>(f));
 }
 
 // ------------------------------------------------------------------------------------------

@@ -3,8 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <mutex>
 #include <stdexcept>
+#include <tuple>
 #include <vector>
 
 #include "particle_organ_model/core/common/errors.hpp"
@@ -46,4 +49,40 @@ TEST(ThreadPool, ExceptionsPropagateAndPoolStaysUsable) {
   pool.run([&](int) { ++n; });
   EXPECT_EQ(n.load(), 3);
   EXPECT_THROW(ThreadPool(0), InvalidArgument);
+}
+
+TEST(ParallelChunks, RunsThePoolsChunksOnceOrSeriallyBelowTheThreshold) {
+  for (int threads : {1, 2, 3}) {
+    ThreadPool pool(threads);
+    for (std::size_t n : {0u, 5u, 300u, 5000u}) {
+      std::mutex m;
+      std::vector<std::tuple<std::size_t, std::size_t, int>> calls;
+      parallelChunks(&pool, n, 256, [&](std::size_t b, std::size_t e, int t) {
+        std::lock_guard<std::mutex> lock(m);
+        calls.emplace_back(b, e, t);
+      });
+      if (threads == 1 || n < 256) {
+        ASSERT_EQ(calls.size(), 1u);
+        EXPECT_EQ(calls[0], std::make_tuple(std::size_t(0), n, 0));
+        continue;
+      }
+      ASSERT_EQ(calls.size(), static_cast<std::size_t>(threads));
+      std::sort(calls.begin(), calls.end(),
+                [](const auto& a, const auto& b) { return std::get<2>(a) < std::get<2>(b); });
+      for (int t = 0; t < threads; ++t) {
+        std::size_t b, e;
+        ThreadPool::chunk(n, threads, t, &b, &e);
+        EXPECT_EQ(calls[t], std::make_tuple(b, e, t)) << "n " << n << " thread " << t;
+      }
+    }
+  }
+  // Without a pool: serial.
+  int calls = 0;
+  parallelChunks(nullptr, 10000, 1, [&](std::size_t b, std::size_t e, int t) {
+    ++calls;
+    EXPECT_EQ(b, 0u);
+    EXPECT_EQ(e, 10000u);
+    EXPECT_EQ(t, 0);
+  });
+  EXPECT_EQ(calls, 1);
 }

@@ -55,7 +55,7 @@ TEST(Scene, MinimalSceneParses) {
   EXPECT_DOUBLE_EQ(s.organs[0].layers[0].radius, 0.003);
   EXPECT_EQ(s.organs[0].links.mode, LinkMode::kLennardJones);
   ASSERT_EQ(s.obstacles.size(), 1u);
-  EXPECT_EQ(s.obstacles[0].type, "plane");
+  EXPECT_EQ(s.obstacles[0].type, ObstacleConfig::Type::kPlane);
   EXPECT_DOUBLE_EQ(s.obstacles[0].friction, 0.2);
 }
 

@@ -9,6 +9,7 @@
 #include <functional>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace particle_organ_model {
@@ -47,6 +48,24 @@ class ThreadPool {
   bool stop_ = false;
   std::exception_ptr error_;
 };
+
+/// The one parallel-for of the core: calls f(begin, end, t) on the fixed chunks
+/// ThreadPool::chunk(count, threads, t) of [0, count), one per thread t, and waits; serially as
+/// f(0, count, 0) without a pool, with one thread or when count < serial_below (small loops are
+/// not worth waking the workers). The chunks depend on the thread count only.
+template <class F>
+void parallelChunks(ThreadPool* pool, std::size_t count, std::size_t serial_below, F&& f) {
+  const int nt = pool ? pool->threads() : 1;
+  if (nt == 1 || count < serial_below) {
+    f(std::size_t(0), count, 0);
+    return;
+  }
+  pool->run([&](int t) {
+    std::size_t b, e;
+    ThreadPool::chunk(count, nt, t, &b, &e);
+    f(b, e, t);
+  });
+}
 
 }  // namespace core
 }  // namespace particle_organ_model
