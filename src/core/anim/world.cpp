@@ -1102,14 +1102,15 @@ int World::removeParticles(const std::string& organ, const Vec3& where, double r
 }
 
 void World::reset() {
-  impl_->rebuildAll();
-  impl_->refreshPotentialEnergy();
-  // The clock is back to 0: a live driver forgets the samples it was given at later times (it
-  // keeps samples in time order only) and starts again from its baseline.
+  // The clock goes back to 0: a live driver forgets the samples it was given at later times (it
+  // keeps samples in time order only) and starts again from its baseline, before the obstacles
+  // are placed at time 0.
   if (impl_->scene.respiration.model == RespirationConfig::Model::kLive) {
     impl_->respiration = RespirationSignal(impl_->scene.respiration);
   }
   impl_->forgetLiveInput();
+  impl_->rebuildAll();
+  impl_->refreshPotentialEnergy();
 }
 
 // World file: "POMWORLD" + u32 version 1 + u32 organ count, then per organ: u32 name length,
