@@ -141,6 +141,16 @@ void NodeOptions::validate() const {
   requireRange(static_cast<double>(max_request_vertices), 3.0, 1e8, "max_request_vertices", "");
   requireRange(static_cast<double>(max_request_triangles), 1.0, 2e8, "max_request_triangles", "");
   requireRange(static_cast<double>(max_particles), 1.0, 1e8, "max_particles", "");
+  requireRange(max_reconstruction_seconds, 0.0, 1e6, "max_reconstruction_seconds",
+               "s (0 = no bound)");
+  requireRange(max_volume_change_factor, 0.0, 1e6, "max_volume_change_factor", "(0 = no check)");
+  if (max_volume_change_factor > 0.0 && max_volume_change_factor < 1.0) {
+    throw core::ConfigError(
+        "parameter 'max_volume_change_factor' = " + std::to_string(max_volume_change_factor) +
+        " is below 1 (a factor either way; 0 = no check)");
+  }
+  requireRange(static_cast<double>(recover_after_refused_steps), 0.0, 1e9,
+               "recover_after_refused_steps", "(0 = never)");
   requireRange(max_respiration_rate, 0.0, 1e6, "max_respiration_rate", "1/s (0 = no limit)");
   for (const auto& d : allowed_mesh_dirs) {
     if (d.empty() || d[0] != '/') {
@@ -192,7 +202,10 @@ const std::vector<std::string>& knownParameterNames() {
                                                   "max_particles",
                                                   "follow_tf",
                                                   "test_hold_reconstructions",
-                                                  "max_respiration_rate"};
+                                                  "max_respiration_rate",
+                                                  "max_reconstruction_seconds",
+                                                  "max_volume_change_factor",
+                                                  "recover_after_refused_steps"};
   return kNames;
 }
 
@@ -250,6 +263,9 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("follow_tf", &o.follow_tf);
   r.get("test_hold_reconstructions", &o.test_hold_reconstructions);
   r.get("max_respiration_rate", &o.max_respiration_rate);
+  r.get("max_reconstruction_seconds", &o.max_reconstruction_seconds);
+  r.get("max_volume_change_factor", &o.max_volume_change_factor);
+  r.get("recover_after_refused_steps", &o.recover_after_refused_steps);
   try {
     o.validate();
   } catch (const core::ConfigError& e) {

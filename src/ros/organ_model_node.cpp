@@ -315,12 +315,19 @@ void OrganModelNode::simulationLoop() {
           report.message = std::string("step failed: ") + e.what();
         }
         applied_respiration_stamp_ = pending;
+        // The organ replaced last stays the first suspect of a frozen World until it has
+        // stepped for a while.
+        if (report.ok && previous_model_ && ++steps_since_replace_ >= kSuspectSteps) {
+          previous_model_.reset();
+          last_replaced_organ_.clear();
+        }
       }
       // A callback waiting for the World goes first (std::mutex is not fair: re-locking at once
       // would starve the publisher and the services while the simulation runs behind).
       while (lock_waiters_.load() > 0 && !stop_) std::this_thread::yield();
       ++steps_;
       substeps_ += static_cast<std::uint64_t>(std::max(report.substeps, 1));
+      if (report.ok) refused_in_a_row_ = 0;
       if (report.refused_steps > 0 || !report.ok) {
         refused_steps_ += static_cast<std::uint64_t>(std::max(report.refused_steps, 1));
         {
@@ -328,6 +335,21 @@ void OrganModelNode::simulationLoop() {
           last_step_message_ = report.message;
         }
         ROS_WARN_THROTTLE(1.0, "POM_STEP_REFUSED: %s", report.message.c_str());
+        if (!report.ok && options_.recover_after_refused_steps > 0 &&
+            ++refused_in_a_row_ >= options_.recover_after_refused_steps) {
+          // The World would stay frozen (every retry refused the same way, e.g. an organ
+          // reconstructed inside another one): recovered here, and the simulation goes on.
+          refused_in_a_row_ = 0;
+          std::string done;
+          {
+            std::lock_guard<std::mutex> lock(world_mutex_);
+            done = recoverWorld(report.message);
+          }
+          std::lock_guard<std::mutex> lock(metrics_mutex_);
+          last_recovery_ = done;
+          last_recovery_at_ = Clock::now();
+          ++recoveries_;
+        }
         if (!report.ok) {
           // The same step would be retried at once (a refusal costs several sub-steps under the
           // World lock): give the publisher and the services the World first, and let new inputs
@@ -489,7 +511,16 @@ void OrganModelNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& statu
     last_message = last_step_message_;
   }
   const std::uint64_t refused = refused_steps_;
-  if (paused_) {
+  std::string recovery;
+  bool recovered_lately = false;
+  {
+    std::lock_guard<std::mutex> lock(metrics_mutex_);
+    recovery = last_recovery_;
+    recovered_lately = recoveries_ > 0 && now - last_recovery_at_ < std::chrono::seconds(30);
+  }
+  if (recovered_lately) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "POM_WORLD_RECOVERED: " + recovery);
+  } else if (paused_) {
     status.summary(diagnostic_msgs::DiagnosticStatus::OK, "paused");
   } else if (options_.real_time && rtf < 0.9 * options_.time_scale && wall > 0.5) {
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "simulation slower than real time");
@@ -503,10 +534,51 @@ void OrganModelNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& statu
   status.add("simulated time [s]", sim_time);
   status.add("max volume drift [1]", drift);
   status.add("refused steps", refused);
+  status.add("recoveries", static_cast<std::uint64_t>(recoveries_));
+  if (!recovery.empty()) status.add("last recovery", recovery);
   status.add("sub-steps", static_cast<std::uint64_t>(substeps_));
   status.add("pacing restarts (fell behind)", static_cast<std::uint64_t>(late_));
   status.add("particles", particles);
   status.add("dt [s]", scene_.integrator.dt);
+}
+
+std::string OrganModelNode::recoverWorld(const std::string& last_refusal) {
+  const std::string why = std::to_string(options_.recover_after_refused_steps) +
+                          " steps refused in a row (last: " + last_refusal + ")";
+  std::string done;
+  if (previous_model_ && !last_replaced_organ_.empty()) {
+    try {
+      world_->replaceOrgan(last_replaced_organ_, *previous_model_);
+      done = "organ '" + last_replaced_organ_ + "' rolled back to its previous model";
+    } catch (const std::exception& e) {
+      done.clear();
+      ROS_ERROR("POM_WORLD_RECOVERY_FAILED: rolling '%s' back: %s", last_replaced_organ_.c_str(),
+                e.what());
+    }
+    previous_model_.reset();
+    last_replaced_organ_.clear();
+  }
+  if (done.empty()) {
+    // Every organ back to its rest model, at the current time (obstacles and respiration keep
+    // their drivers).
+    std::size_t failed = 0;
+    for (const std::string& organ : world_->organNames()) {
+      try {
+        const core::OrganReconstruction rest = world_->organReconstruction(organ);
+        if (rest.particles.empty()) continue;
+        world_->replaceOrgan(organ, rest);
+      } catch (const std::exception& e) {  // never out of the simulation thread
+        ++failed;
+        ROS_ERROR("POM_WORLD_RECOVERY_FAILED: '%s' back to rest: %s", organ.c_str(), e.what());
+      }
+    }
+    done = failed == 0 ? "every organ set back to rest"
+                       : "every organ set back to rest but " + std::to_string(failed);
+  }
+  markers_need_reset_ = true;
+  ROS_ERROR("POM_WORLD_RECOVERED: %s: %s; the simulation goes on at t = %.4f s", why.c_str(),
+            done.c_str(), world_->time());
+  return why + ": " + done;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -661,13 +733,30 @@ msgs::ReconstructionReport OrganModelNode::reconstruct(const core::ReconstructRe
   r.max_file_bytes = static_cast<std::uint64_t>(options_.max_file_bytes);
   r.max_triangles = static_cast<std::size_t>(options_.max_request_triangles);
   r.max_particles = static_cast<std::size_t>(options_.max_particles);
-  auto last_log = Clock::now() - std::chrono::seconds(10);
+  r.max_volume_change_factor = options_.max_volume_change_factor;
+  const auto started = Clock::now();
+  auto last_log = started - std::chrono::seconds(10);
   const std::string organ = request.organ;
+  const double max_seconds = options_.max_reconstruction_seconds;
   // The long part, without the World lock: the simulation and publishing go on
-  // meanwhile.
+  // meanwhile. The progress callback abandons the fill (by throwing) past
+  // ~max_reconstruction_seconds and at shutdown.
   core::OrganReconstruction rec = core::runReconstruction(
       r, config,
       [&](const core::ReconstructionProgress& p) {
+        const double elapsed = std::chrono::duration<double>(Clock::now() - started).count();
+        if (stop_) {
+          throw core::Error(core::ErrorCode::kBusy, "reconstruction of '" + organ +
+                                                        "' abandoned: the node is shutting down");
+        }
+        if (max_seconds > 0.0 && elapsed > max_seconds) {
+          std::ostringstream os;
+          os << "reconstruction of '" << organ << "' abandoned after " << elapsed
+             << " s, above ~max_reconstruction_seconds = " << max_seconds << " s (" << p.particles
+             << " particles, layer " << p.layer_name << " " << p.phase
+             << "); the previous model is kept";
+          throw core::LimitExceeded(os.str());
+        }
         if (Clock::now() - last_log < std::chrono::seconds(1)) return;
         last_log = Clock::now();
         ROS_INFO("POM_PROGRESS: %s layer %s %s: %zu particles (%.0f%%)", organ.c_str(),
@@ -682,7 +771,12 @@ msgs::ReconstructionReport OrganModelNode::reconstruct(const core::ReconstructRe
           "the model would hold " + std::to_string(others + rec.particles.size()) +
           " particles, above max_particles " + std::to_string(options_.max_particles));
     }
+    auto previous =
+        std::make_unique<core::OrganReconstruction>(world_->organReconstruction(request.organ));
     world_->replaceOrgan(request.organ, rec);  // unchanged on throw
+    previous_model_ = std::move(previous);
+    last_replaced_organ_ = request.organ;
+    steps_since_replace_ = 0;
     markers_need_reset_ = true;
   }
   msgs::ReconstructionReport report = toMessage(rec.report, request.organ, rec.source);
@@ -708,6 +802,7 @@ bool OrganModelNode::reconstructService(msgs::Reconstruct::Request& req,
     r.precision = req.precision;
     r.layers_yaml = req.layers_yaml;
     r.roi = req.roi;
+    r.volume_change_intended = req.volume_change_intended;
     if (has_mesh) {
       checkMeshSize(req.mesh, options_);
       r.has_mesh = true;
@@ -857,6 +952,8 @@ bool OrganModelNode::loadModelService(msgs::LoadModel::Request& req,
       CallbackLock lock(world_mutex_, lock_waiters_);
       world_->load(path);  // validated; unchanged on throw
       markers_need_reset_ = true;
+      previous_model_.reset();  // the suspect of a frozen World is the loaded model now
+      last_replaced_organ_.clear();
     }
     rebase_ = true;
     res.message = "loaded " + path;

@@ -432,6 +432,9 @@ std::vector<Route> routesFor(const pc::Entry& e, std::string* why) {
         s.request.units = units;
         s.request.precision = precision;
         s.request.roi = roi;
+        // The corpus' meshes are about other defects than their size relative to blob's
+        // (node_reliability_test covers the volume check).
+        s.request.volume_change_intended = true;
         return answerOf(call(name, "reconstruct", s).response);
       };
     }
@@ -464,6 +467,7 @@ std::vector<Route> routesFor(const pc::Entry& e, std::string* why) {
         s.request.mesh = b->mesh;
         s.request.units = u;
         s.request.precision = precision;
+        s.request.volume_change_intended = true;
         return answerOf(call(name, "reconstruct", s).response);
       };
       routes.push_back(r);
@@ -484,6 +488,7 @@ std::vector<Route> routesFor(const pc::Entry& e, std::string* why) {
       s.request.mesh = *mesh;
       s.request.units = "m";
       s.request.precision = precision;
+      s.request.volume_change_intended = true;
       return answerOf(call(name, "reconstruct", s).response);
     };
     routes.push_back(r);

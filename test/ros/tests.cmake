@@ -38,6 +38,12 @@ if(TARGET organ_model_node)
   target_link_libraries(node_busy_test particle_organ_model_ros ${GTEST_LIBRARIES})
   add_dependencies(node_busy_test organ_model_node)
 
+  # Limits on a request's size and time, stricter surfaces, recovery of a frozen World.
+  add_rostest_gtest(node_reliability_test ${PROJECT_SOURCE_DIR}/test/ros/node_reliability.test
+    ${PROJECT_SOURCE_DIR}/test/ros/node_reliability_test.cpp)
+  target_link_libraries(node_reliability_test particle_organ_model_ros ${GTEST_LIBRARIES})
+  add_dependencies(node_reliability_test organ_model_node)
+
   # Headless rviz screenshot check: runs only when POM_FULL_TESTS=1 (./scripts/test --full);
   # otherwise it prints that it was skipped and passes.
   add_test(NAME rviz_check COMMAND ${PROJECT_SOURCE_DIR}/test/ros/rviz_check

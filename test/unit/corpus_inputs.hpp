@@ -168,6 +168,28 @@ inline std::vector<std::array<core::Vec3, 3>> boxTriangles(double sx, double sy,
   return tris;
 }
 
+/// boxTriangles() with every quad split into n x n quads (12 n^2 triangles, closed, outward).
+inline std::vector<std::array<core::Vec3, 3>> finerBoxTriangles(double sx, double sy, double sz,
+                                                                int n) {
+  std::vector<std::array<core::Vec3, 3>> tris;
+  for (const auto& t : boxTriangles(sx, sy, sz)) tris.push_back(t);
+  std::vector<std::array<core::Vec3, 3>> fine;
+  for (std::size_t q = 0; q + 1 < tris.size(); q += 2) {
+    const core::Vec3 a = tris[q][0], b = tris[q][1], c = tris[q][2], d = tris[q + 1][2];
+    auto at = [&](int i, int j) {  // bilinear over the quad a b c d
+      const double u = static_cast<double>(i) / n, w = static_cast<double>(j) / n;
+      return core::Vec3((1 - u) * (1 - w) * a + u * (1 - w) * b + u * w * c + (1 - u) * w * d);
+    };
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) {
+        fine.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+        fine.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+      }
+    }
+  }
+  return fine;
+}
+
 inline std::uint64_t fnv1a64(const char* data, std::size_t n) {
   std::uint64_t h = 14695981039346656037ull;
   for (std::size_t i = 0; i < n; ++i) {
@@ -245,6 +267,19 @@ inline const std::map<std::string, Generator>& generators() {
        [] {
          const std::string full = binaryStl(boxTriangles(40, 30, 20));
          return full.substr(0, 84 + 5 * 50 + 17);
+       }},
+      // 3 of the 4 faces of a tetrahedron (the liver request of issue 18): half its edges open.
+      {"open_tetrahedron.stl",
+       [] {
+         const core::Vec3 a(0, 0, 0), b(60, 0, 0), c(0, 60, 0), d(0, 0, 60);
+         return binaryStl({{a, c, b}, {a, b, d}, {a, d, c}});
+       }},
+      // A closed 768-triangle box with one triangle missing: 3 of 1152 edges open, usable.
+      {"box_one_hole.stl",
+       [] {
+         auto t = finerBoxTriangles(40, 30, 20, 8);
+         t.erase(t.begin() + 100);
+         return binaryStl(t);
        }},
       {"claims_4e9_triangles.stl", [] { return binaryStl(boxTriangles(40, 30, 20), 4000000000u); }},
       {"many_triangles.stl",

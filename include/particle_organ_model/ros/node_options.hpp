@@ -50,6 +50,17 @@ struct NodeOptions {
   std::int64_t max_request_vertices = 2000000;  ///< largest mesh accepted on a service or topic
   std::int64_t max_request_triangles = 4000000;
   std::int64_t max_particles = 2000000;  ///< largest total particle count after a change
+  /// [s] wall time after which a reconstruction is abandoned (LIMIT_EXCEEDED; the previous model
+  /// is kept); checked at every progress report of the fill. 0 = no bound.
+  double max_reconstruction_seconds = 600.0;
+  /// A new boundary given with ~reconstruct whose volume differs from the organ's configured
+  /// boundary's by more than this factor (either way) is refused (INVALID_ARGUMENT) unless the
+  /// request sets `volume_change_intended`. 0 = no check.
+  double max_volume_change_factor = 5.0;
+  /// After this many refused steps in a row, the organ that the last refusal names is set back
+  /// to rest (every organ when none is named), logged as POM_WORLD_RECOVERED and reported ERROR
+  /// on /diagnostics; the simulation then goes on. 0 = never.
+  std::int64_t recover_after_refused_steps = 10;
   /// [1/s] largest change of the live respiration amplitude per simulated second: the amplitude
   /// given to the World approaches the newest ~respiration_signal sample at this rate (4: a full
   /// breath 0 -> 1 in 0.25 s at the least, faster than any breathing). A jump in the signal, or a

@@ -98,6 +98,11 @@ class OrganModelNode {
 
   // Threads and timers.
   void simulationLoop();
+  /// Called by the simulation thread, under the World lock, after
+  /// ~recover_after_refused_steps refused steps in a row: rolls the organ replaced last (fewer
+  /// than kSuspectSteps good steps ago) back to its previous model, or else sets every organ back
+  /// to rest at the current time; logs POM_WORLD_RECOVERED. @return what was done.
+  std::string recoverWorld(const std::string& last_refusal);
   void publishTimer(const ::ros::TimerEvent& event);
   void followTfTimer(const ::ros::TimerEvent& event);
   void diagnosticsTimer(const ::ros::TimerEvent& event);
@@ -195,6 +200,18 @@ class OrganModelNode {
   std::mutex metrics_mutex_;
   double max_volume_drift_ = 0.0;  ///< largest |volume_ratio - 1| in the last snapshot
   std::string last_step_message_;
+
+  // Recovery after ~recover_after_refused_steps refused steps in a row (simulation thread).
+  int refused_in_a_row_ = 0;  ///< (simulation thread)
+  /// (W) The organ replaced last (~reconstruct, ~boundary_mesh) and its model before that: the
+  /// first suspect when the World stops stepping. Cleared once rolled back.
+  std::string last_replaced_organ_;
+  std::unique_ptr<core::OrganReconstruction> previous_model_;  ///< (W)
+  std::size_t steps_since_replace_ = 0;                        ///< (W) good steps since then
+  static constexpr std::size_t kSuspectSteps = 1000;           ///< then the suspect is forgotten
+  std::atomic<std::uint64_t> recoveries_{0};
+  std::string last_recovery_;                               ///< (metrics_mutex_)
+  std::chrono::steady_clock::time_point last_recovery_at_;  ///< (metrics_mutex_)
 
   ::ros::Publisher particles_pub_, markers_pub_, surfaces_pub_, state_pub_, report_pub_;
   ::ros::Subscriber respiration_sub_, obstacle_poses_sub_, boundary_mesh_sub_;

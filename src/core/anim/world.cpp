@@ -1082,15 +1082,7 @@ void World::save(const std::string& path) const {
     putRaw<std::uint64_t>(&out, m.size());
     out += m;
   }
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw Error(ErrorCode::kFileNotFound, path + ": cannot write");
-    f.write(out.data(), static_cast<std::streamsize>(out.size()));
-    if (!f) throw Error(ErrorCode::kFileNotFound, path + ": write failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw Error(ErrorCode::kFileNotFound, path + ": cannot rename into place");
+  writeFileAtomically(path, out, "world file");  // a kill mid-save leaves the old file
 }
 
 void World::load(const std::string& path) {

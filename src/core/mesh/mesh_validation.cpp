@@ -22,6 +22,10 @@ void MeshValidationOptions::validate() const {
     throw InvalidArgument("degenerate_area_rel must be in [0, 1e-3), got " +
                           std::to_string(degenerate_area_rel));
   }
+  if (!(max_boundary_edge_fraction >= 0.0 && max_boundary_edge_fraction <= 1.0)) {
+    throw InvalidArgument("max_boundary_edge_fraction must be in [0, 1], got " +
+                          std::to_string(max_boundary_edge_fraction));
+  }
   if (!(display_metres_per_unit > 0.0) || !std::isfinite(display_metres_per_unit)) {
     throw InvalidArgument("display_metres_per_unit must be > 0, got " +
                           std::to_string(display_metres_per_unit));
@@ -477,6 +481,16 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
                          " boundary edges in " + std::to_string(r.boundary_loops) +
                          " loops, the first at " + where(*mesh, v, o) +
                          "; inside tests use the generalized winding number");
+  }
+  if (!r.closed && r.edges > 0 &&
+      static_cast<double>(r.boundary_edges) >
+          o.max_boundary_edge_fraction * static_cast<double>(r.edges)) {
+    r.errors.push_back(
+        name + " is mostly open: " + std::to_string(r.boundary_edges) + " of its " +
+        std::to_string(r.edges) + " edges are boundary edges (" +
+        fmt(100.0 * static_cast<double>(r.boundary_edges) / static_cast<double>(r.edges)) +
+        " %, above the " + fmt(100.0 * o.max_boundary_edge_fraction) +
+        " % allowed): it does not bound an organ");
   }
   if (!r.manifold) {
     const MeshEdge& me = topo.edges[first_nonmanifold];

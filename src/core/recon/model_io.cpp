@@ -284,20 +284,6 @@ std::string lowerExtension(const std::string& path) {
   return ext;
 }
 
-void writeFileAtomically(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw Error(ErrorCode::kFileNotFound, "cannot write " + path);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!out) throw Error(ErrorCode::kFileNotFound, "cannot write " + path + " (disk full?)");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw Error(ErrorCode::kFileNotFound, "cannot write " + path);
-  }
-}
-
 }  // namespace
 
 std::string encodeModel(const OrganReconstruction& m) {
@@ -474,7 +460,7 @@ OrganReconstruction decodeModel(const std::string& bytes, const std::string& nam
 }
 
 void saveModel(const OrganReconstruction& model, const std::string& path) {
-  writeFileAtomically(path, encodeModel(model));
+  writeFileAtomically(path, encodeModel(model), "model file");
 }
 
 OrganReconstruction loadModel(const std::string& path) {
@@ -524,13 +510,13 @@ void exportCsv(const OrganReconstruction& m, std::ostream& out) {
 void exportPly(const OrganReconstruction& model, const std::string& path) {
   std::ostringstream s;
   exportPly(model, s);
-  writeFileAtomically(path, s.str());
+  writeFileAtomically(path, s.str(), "PLY file");
 }
 
 void exportCsv(const OrganReconstruction& model, const std::string& path) {
   std::ostringstream s;
   exportCsv(model, s);
-  writeFileAtomically(path, s.str());
+  writeFileAtomically(path, s.str(), "CSV file");
 }
 
 void writeModelFile(const OrganReconstruction& model, const std::string& path) {

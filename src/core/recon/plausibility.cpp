@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/format.hpp"
 #include "particle_organ_model/core/geometry/boundary.hpp"
 
 namespace particle_organ_model {
@@ -105,6 +106,26 @@ void requirePlausibleOrganSize(const Aabb& bbox, double volume, const std::strin
 void requirePlausibleOrganSize(const Boundary& boundary, const std::string& name,
                                const PlausibilityOptions& options) {
   requirePlausibleOrganSize(boundary.bounds(), boundary.volume(), name, options);
+}
+
+void requireSimilarVolume(double volume, double reference, double factor, const std::string& name,
+                          const std::string& reference_name) {
+  if (!(factor >= 1.0)) {
+    throw ConfigError("volume change factor: " + formatNumber(factor) + " must be >= 1");
+  }
+  if (!(reference > 0.0) || !std::isfinite(reference)) return;  // nothing to compare with
+  if (!(volume > 0.0) || !std::isfinite(volume)) {
+    throw InvalidArgument(name + " encloses a volume of " + formatNumber(volume) +
+                          " m^3: not a usable organ boundary");
+  }
+  const double ratio = volume / reference;
+  if (ratio <= factor && ratio >= 1.0 / factor) return;
+  const bool more = ratio > 1.0;
+  throw InvalidArgument(
+      name + " encloses " + formatNumber(volume) + " m^3, " +
+      formatNumber(more ? ratio : 1.0 / ratio) + " times " + (more ? "more" : "less") + " than " +
+      reference_name + " (" + formatNumber(reference) + " m^3), beyond the factor " +
+      formatNumber(factor) + " allowed; set volume_change_intended if that is meant");
 }
 
 }  // namespace core

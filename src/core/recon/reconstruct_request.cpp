@@ -57,6 +57,18 @@ core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfi
   return core::makeOrganBoundary(config);
 }
 
+/// A requested boundary far from the organ's configured size (the open tetrahedron sent as a
+/// liver encloses 1/80 of it) is refused unless the request says it is meant.
+void checkVolumeChange(const ReconstructRequest& r, const core::OrganConfig& config,
+                       const core::Boundary& boundary) {
+  if (r.max_volume_change_factor <= 0.0 || r.volume_change_intended) return;
+  if (!r.has_mesh && r.file.empty()) return;  // the configured boundary itself
+  const double reference = core::makeOrganBoundary(config)->volume();
+  core::requireSimilarVolume(boundary.volume(), reference, r.max_volume_change_factor,
+                             r.has_mesh ? "mesh of organ '" + r.organ + "'" : r.file,
+                             "the configured boundary of '" + r.organ + "'");
+}
+
 }  // namespace
 
 core::ReconstructionOptions reconstructionOptionsFor(const core::OrganConfig& config,
@@ -91,6 +103,7 @@ core::OrganReconstruction runReconstruction(const ReconstructRequest& request,
     core::requirePlausibleOrganSize(
         *boundary, request.has_mesh ? "mesh of organ '" + request.organ + "'" : request.file);
   }
+  checkVolumeChange(request, config, *boundary);
   const core::ReconstructionOptions options = reconstructionOptionsFor(config, request, *boundary);
   core::OrganReconstruction rec = core::reconstruct(boundary, options, progress);
   if (!request.units.empty()) rec.units = request.units;

@@ -29,6 +29,11 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Cells per longest box side of the coarse signed-distance grid (deepest point, cheap bounds).
 constexpr int kDepthGridResolution = 24;
+// Number density of a fill's centres times a particle's volume (estimateFill), measured on
+// fills: in the inner layers, and in the outermost one (packed against the wall, and refined
+// until the boundary is covered).
+constexpr double kFillPackingFraction = 0.55;
+constexpr double kSkinPackingFraction = 0.8;
 
 // ------------------------------------------------------------------------------------------
 // Random numbers: a counter-based generator so that a candidate's numbers depend only on
@@ -246,6 +251,39 @@ double refineDeepest(const Boundary& b, const DepthGrid& g, Vec3* where) {
   return d;
 }
 
+/// estimateFill() on a depth grid already built (reconstruct() reuses its own).
+FillEstimate estimateFromGrid(const Boundary& b, const DepthGrid& g,
+                              const std::vector<Layer>& layers) {
+  validateLayers(layers);
+  const double volume = b.volume();
+  const double area = b.area();
+  const double h = g.spacing();
+  const double cell = h * h * h;
+  auto grid_volume = [&](double t) {  // volume of the nodes at least t deep
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < g.size(); ++k) n += -g.value(k) >= t ? 1 : 0;
+    return static_cast<double>(n) * cell;
+  };
+  const double first_order_h = std::max(0.0, volume - area * h);
+  const double grid_h = grid_volume(h);
+  const double scale = grid_h > 0.0 ? first_order_h / grid_h : 0.0;
+  auto deeper = [&](double t) {  // V(t): the volume deeper than t
+    if (!(t < kInf)) return 0.0;
+    if (t <= h) return std::max(0.0, volume - area * std::max(t, 0.0));
+    return grid_volume(t) * scale;
+  };
+  FillEstimate e;
+  for (std::size_t k = 0; k < layers.size(); ++k) {
+    const Layer& l = layers[k];
+    const double band = std::max(0.0, deeper(l.band_min) - deeper(l.band_max));
+    const double phi = k + 1 == layers.size() ? kSkinPackingFraction : kFillPackingFraction;
+    const double n = phi * band / l.particleVolume();
+    e.layer_particles.push_back(n);
+    e.particles += n;
+  }
+  return e;
+}
+
 /// The interaction between a particle of layer a and one of layer b: the engine's generalized
 /// LJ law (shift_force cutoff) with the mixing rule of layerPairParams(), plus a soft core
 /// during the fill (below rcap the force magnitude stays F(rcap)).
@@ -391,6 +429,29 @@ std::vector<Layer> layersForDepth(const ReconstructionOptions& options, double d
 }
 
 }  // namespace
+
+std::string FillEstimate::toText(const std::vector<Layer>& layers) const {
+  std::ostringstream os;
+  os << std::setprecision(2) << particles << " particles (";
+  for (std::size_t l = 0; l < layer_particles.size(); ++l) {
+    os << (l ? ", " : "") << (l < layers.size() ? layers[l].name : "layer " + std::to_string(l))
+       << " " << layer_particles[l];
+  }
+  os << ")";
+  return os.str();
+}
+
+FillEstimate estimateFill(const Boundary& boundary, const std::vector<Layer>& layers,
+                          int resolution) {
+  if (resolution < 2) throw InvalidArgument("estimateFill: resolution must be >= 2");
+  const Aabb box = boundary.bounds();
+  if (box.empty() || !box.min.allFinite() || !box.max.allFinite()) {
+    throw InvalidArgument("estimateFill: the boundary has an empty or non-finite bounding box");
+  }
+  DepthGrid g;
+  g.build(boundary, resolution, nullptr);
+  return estimateFromGrid(boundary, g, layers);
+}
 
 std::vector<Layer> resolveLayers(const Boundary& boundary, const ReconstructionOptions& options) {
   options.validate();
@@ -1165,6 +1226,15 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
 
   OrganReconstruction rec;
   rec.layers = layersForDepth(options, max_depth);
+  // Refused before any particle exists: a fill far above the limit would run for hours before
+  // reaching it (a liver at a precision of 0.1 um).
+  const FillEstimate estimate = estimateFromGrid(b, dg, rec.layers);
+  if (estimate.particles > static_cast<double>(options.max_particles)) {
+    throw LimitExceeded("reconstruction: an estimated " + estimate.toText(rec.layers) + " for " +
+                        b.describe() +
+                        ", above max_particles = " + std::to_string(options.max_particles) +
+                        "; raise the precision (larger particles) or max_particles");
+  }
   rec.options = options;
   rec.options.layers = rec.layers;
   rec.boundary = boundary;

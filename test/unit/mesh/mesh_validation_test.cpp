@@ -67,6 +67,28 @@ TEST(MeshValidation, GenusOfTorusAndDoubleTorusLikeUnion) {
   EXPECT_EQ(r.genus, 2);
 }
 
+TEST(MeshValidation, MostlyOpenMeshIsAnError) {
+  // 3 of the 4 faces of a tetrahedron: 3 of its 6 edges are boundary edges (50 %).
+  TriangleMesh m;
+  m.vertices = {Vec3(0, 0, 0), Vec3(0.06, 0, 0), Vec3(0, 0.06, 0), Vec3(0, 0, 0.06)};
+  m.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}};
+  TriangleMesh copy = m;
+  const MeshReport r = validateAndRepairMesh(&copy, "liver.stl", mm());
+  EXPECT_FALSE(r.usable());
+  ASSERT_TRUE(contains(r.errors,
+                       "liver.stl is mostly open: 3 of its 6 edges are boundary edges "
+                       "(50 %, above the 10 % allowed)"))
+      << (r.errors.empty() ? "" : r.errors.front());
+  EXPECT_THROW(requireUsable(r), MeshDefect);
+  // The bound is an option: at 50 % allowed the same mesh is only a warning.
+  MeshValidationOptions o = mm();
+  o.max_boundary_edge_fraction = 0.5;
+  copy = m;
+  EXPECT_TRUE(validateAndRepairMesh(&copy, "liver.stl", o).usable());
+  o.max_boundary_edge_fraction = 1.5;
+  EXPECT_THROW(o.validate(), InvalidArgument);
+}
+
 TEST(MeshValidation, OpenMeshIsReportedWithLocation) {
   TriangleMesh m = makeIcosphere(50.0e-3, 2);
   m.triangles.erase(m.triangles.begin() + 4);

@@ -1,16 +1,21 @@
 #include "particle_organ_model/core/recon/model_io.hpp"
 
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <memory>
 #include <sstream>
 #include <vector>
 
+#include "particle_organ_model/core/common/bounded_read.hpp"
 #include "recon_test_shapes.hpp"
 
 namespace particle_organ_model {
@@ -92,6 +97,75 @@ TEST(ModelIo, TruncatedFilesAreRefusedAtEveryLength) {
     EXPECT_THROW(decodeModel(bytes.substr(0, len)), ParseError) << "length " << len;
   }
   EXPECT_THROW(decodeModel(bytes + "x"), ParseError);
+}
+
+TEST(ModelIo, TruncatedModelFileIsAParseErrorOnLoad) {
+  const std::string bytes = encodeModel(smallModel());
+  const std::string path = ::testing::TempDir() + "/model_io_truncated.pom";
+  for (const double f : {0.0, 0.01, 0.1, 0.3, 0.5, 0.77, 0.99}) {
+    const std::size_t len = static_cast<std::size_t>(f * bytes.size());
+    {
+      std::ofstream out(path, std::ios::binary | std::ios::trunc);
+      out.write(bytes.data(), static_cast<std::streamsize>(len));
+    }
+    try {
+      loadModel(path);
+      ADD_FAILURE() << "a model file cut at " << len << " of " << bytes.size() << " was loaded";
+    } catch (const ParseError& e) {
+      EXPECT_NE(std::string(e.what()).find("model_io_truncated.pom"), std::string::npos)
+          << e.what();
+    }
+  }
+  std::remove(path.c_str());
+}
+
+TEST(ModelIo, SaveKilledMidWriteLeavesThePreviousFileLoadable) {
+  // A model of ~10 MB, written by a child process again and again (saveModel's atomic write,
+  // each write flushed to disk) until it is killed with SIGKILL, at a different point each time.
+  // The file must always load and be the model (the old or the new copy, both the same), never
+  // a part of one: the temporary file is renamed only once complete.
+  OrganReconstruction big = smallModel();
+  const ParticleSet one = big.particles;
+  for (int k = 0; big.particles.size() < 100000; ++k) {
+    for (std::size_t i = 0; i < one.size(); ++i) {
+      big.particles.add(one.position[i] + Vec3(0.05 * (k + 1), 0, 0), one.radius[i], one.mass[i],
+                        one.organ[i], one.layer[i]);
+    }
+  }
+  const std::filesystem::path dir =
+      std::filesystem::path(::testing::TempDir()) / ("model_io_kill_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "model.pom").string();
+  saveModel(big, path);
+  const std::string bytes = encodeModel(big);
+  int killed_while_writing = 0;
+  const int rounds = 8;
+  for (int round = 0; round < rounds; ++round) {
+    const pid_t child = fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      for (;;) writeFileAtomically(path, bytes, "model file");  // until killed
+    }
+    usleep(static_cast<useconds_t>(3000 + 11000 * round));
+    kill(child, SIGKILL);
+    int status = 0;
+    waitpid(child, &status, 0);
+    EXPECT_TRUE(WIFSIGNALED(status));
+    std::size_t leftovers = 0;  // the killed write's temporary file
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+      if (e.path().filename() != "model.pom") {
+        ++leftovers;
+        EXPECT_EQ(e.path().filename().string().rfind(".model.pom.tmp.", 0), 0u) << e.path();
+        std::filesystem::remove(e.path());
+      }
+    }
+    killed_while_writing += leftovers > 0 ? 1 : 0;
+    EXPECT_EQ(encodeModel(loadModel(path)), bytes) << "round " << round;
+  }
+  std::cout << bytes.size() << " bytes; killed during a write in " << killed_while_writing << " of "
+            << rounds << " rounds\n";
+  EXPECT_GT(killed_while_writing, 0) << "no kill landed in a write: the test showed nothing";
+  std::filesystem::remove_all(dir);
 }
 
 TEST(ModelIo, CorruptedBytesAreRefused) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/shapes/contour_stack.hpp"
 #include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "recon_test_shapes.hpp"
@@ -149,6 +150,71 @@ TEST(Reconstruction, RefusesBadInput) {
   o.dt_safety = std::nan("");
   EXPECT_THROW(reconstruct(sphere, o), ConfigError);
   EXPECT_THROW(reconstruct(nullptr, coarse(0.002)), InvalidArgument);
+}
+
+TEST(Reconstruction, FillEstimateIsWithinAFactorOfTheActualFill) {
+  // Shapes of different aspect (sphere, flat ellipsoid, torus, rounded box, the phantom's liver
+  // mesh), the sphere at two precisions): the estimate made before filling is within a factor 2 of
+  // the fill's count, in total and for every layer with more than 20 particles.
+  struct Case {
+    std::string spec;
+    double precision;
+  };
+  const std::vector<Case> cases = {
+      {"sphere:r=0.03", 0.004},        {"sphere:r=0.03", 0.002},
+      {"sphere:r=0.03", 0.001},        {"ellipsoid:a=0.05,b=0.03,c=0.015", 0.003},
+      {"torus:R=0.04,r=0.012", 0.003}, {"box:x=0.06,y=0.04,z=0.03,round=0.005", 0.003}};
+  const std::string liver = std::string(POM_SOURCE_DIR) + "/config/patients/phantom/liver.stl";
+  std::vector<Case> all = cases;
+  all.push_back({liver, 0.008});
+  for (const Case& c : all) {
+    const BoundaryPtr b =
+        c.spec == liver ? BoundaryPtr(MeshBoundary::load(liver)) : BoundaryPtr(parseShape(c.spec));
+    const ReconstructionOptions o = coarse(c.precision);
+    const std::vector<Layer> layers = resolveLayers(*b, o);
+    const FillEstimate e = estimateFill(*b, layers);
+    const OrganReconstruction rec = reconstruct(b, o);
+    const double actual = static_cast<double>(rec.report.particles);
+    std::cout << c.spec << " p=" << c.precision << ": estimate " << e.toText(layers) << ", actual "
+              << actual << " (ratio " << actual / e.particles << "); per layer";
+    for (std::size_t l = 0; l < layers.size(); ++l) {
+      std::cout << " " << rec.report.layers[l].count << "/" << e.layer_particles[l];
+    }
+    std::cout << "\n";
+    EXPECT_LT(e.particles, 2.0 * actual) << c.spec;
+    EXPECT_GT(e.particles, 0.5 * actual) << c.spec;
+    for (std::size_t l = 0; l < layers.size(); ++l) {
+      const double n = static_cast<double>(rec.report.layers[l].count);
+      if (n <= 20) continue;
+      EXPECT_LT(e.layer_particles[l], 2.0 * n) << c.spec << " " << layers[l].name;
+      EXPECT_GT(e.layer_particles[l], 0.5 * n) << c.spec << " " << layers[l].name;
+    }
+  }
+}
+
+TEST(Reconstruction, FillFarAboveTheLimitIsRefusedBeforeFilling) {
+  // A 10 cm ellipsoid at 0.1 um: ~1e15 particles. Refused with the estimate at once, not after
+  // creating max_particles of them.
+  const BoundaryPtr b = parseShape("ellipsoid:a=0.1,b=0.08,c=0.06");
+  ReconstructionOptions o = coarse(1e-7);
+  bool progressed = false;
+  try {
+    reconstruct(b, o, [&](const ReconstructionProgress&) { progressed = true; });
+    FAIL() << "a fill of ~1e15 particles was not refused";
+  } catch (const LimitExceeded& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("an estimated "), std::string::npos) << m;
+    EXPECT_NE(m.find("e+1"), std::string::npos) << m;  // 1e+14 .. 1e+19
+    EXPECT_NE(m.find("above max_particles = 2000000"), std::string::npos) << m;
+    EXPECT_NE(m.find("skin "), std::string::npos) << m;
+  }
+  EXPECT_FALSE(progressed);
+  // Just above and below the estimate of a small fill: the limit is applied to the estimate.
+  const BoundaryPtr s = parseShape("sphere:r=0.03");
+  o = coarse(0.004);
+  const double est = estimateFill(*s, resolveLayers(*s, o)).particles;
+  o.max_particles = static_cast<std::size_t>(est * 0.9);
+  EXPECT_THROW(reconstruct(s, o), LimitExceeded);
 }
 
 TEST(Reconstruction, ProgressIsReported) {

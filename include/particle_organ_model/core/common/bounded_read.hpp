@@ -28,5 +28,16 @@ constexpr std::uint64_t kMaxTextFileBytes = 64ull << 20;  ///< 64 MiB: scenes, l
 std::optional<std::string> readRegularFile(const std::string& path, std::uint64_t max_bytes,
                                            const std::string& what);
 
+/// Writes `bytes` to `path` so that a reader (or a process killed mid-write) sees either the old
+/// file or the complete new one, never a part: the bytes go to a new temporary file in the same
+/// directory (mkstemp: created exclusively, never through an existing name or link), are flushed
+/// to disk (fsync), and the temporary file is renamed over `path` (atomic within a directory);
+/// the directory is then flushed too. On any failure the temporary file is removed and `path` is
+/// unchanged.
+/// @param what names the file's role in messages ("model file", "world file")
+/// @throw Error(kFileNotFound) "cannot write <what> '<path>': <reason>"
+void writeFileAtomically(const std::string& path, const std::string& bytes,
+                         const std::string& what);
+
 }  // namespace core
 }  // namespace particle_organ_model

@@ -11,9 +11,11 @@
 ///   manifold edges), when the component is orientable,
 /// - inside-out components (negative signed volume where a positive one is expected) are flipped;
 ///   a closed component nested inside another (a cavity) is expected to be negative.
-/// What is only reported (warnings): open (boundary edges), non-manifold edges.
+/// What is only reported (warnings): open (boundary edges, up to max_boundary_edge_fraction of the
+/// edges), non-manifold edges.
 /// What makes the mesh unusable (errors): empty, NaN/Inf coordinates, a non-orientable component,
-/// zero enclosed volume. Nothing is ever fixed silently.
+/// zero enclosed volume, more boundary edges than max_boundary_edge_fraction of all edges. Nothing
+/// is ever fixed silently.
 #pragma once
 
 #include <cstddef>
@@ -31,6 +33,10 @@ struct MeshValidationOptions {
   double merge_tolerance_rel = 1e-7;   ///< weld distance / bounding-box diagonal [-]
   double degenerate_area_rel = 1e-14;  ///< triangles with area <= this * diagonal^2 are degenerate
   bool repair_orientation = true;      ///< make orientation consistent and flip inside-out parts
+  /// More boundary edges (edges of one triangle) than this fraction of all edges is an error: the
+  /// surface is mostly open and does not bound an organ (3 faces of a tetrahedron: 3 of 6 edges;
+  /// a closed mesh with one missing triangle: 3 of ~1.5 n). In [0, 1]; 1 = never an error.
+  double max_boundary_edge_fraction = 0.1;
   /// Unit used to print coordinates in messages (the file's unit) and metres per that unit; the
   /// mesh itself is always in metres.
   std::string display_unit = "m";

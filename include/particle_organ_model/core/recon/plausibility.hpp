@@ -46,5 +46,14 @@ void requirePlausibleOrganSize(const Aabb& bbox, double volume, const std::strin
 void requirePlausibleOrganSize(const Boundary& boundary, const std::string& name,
                                const PlausibilityOptions& options = {});
 
+/// Refuses a new boundary whose volume differs from a reference (the organ's configured
+/// boundary) by more than `factor` either way: "mesh of organ 'liver' encloses 1.9e-05 m^3, 80
+/// times less than the configured boundary of 'liver' (0.0015 m^3), beyond the factor 5 allowed;
+/// set volume_change_intended if that is meant".
+/// @param factor >= 1; @throw InvalidArgument as above (also for a non-finite or non-positive
+/// volume), ConfigError for a factor below 1.
+void requireSimilarVolume(double volume, double reference, double factor, const std::string& name,
+                          const std::string& reference_name);
+
 }  // namespace core
 }  // namespace particle_organ_model

@@ -30,10 +30,16 @@ struct ReconstructRequest {
   std::uint64_t max_file_bytes = 256ull << 20;
   std::size_t max_triangles = 4000000;
   std::size_t max_particles = 2000000;
+  /// A boundary given with the request (mesh or file) whose volume differs from the organ's
+  /// configured boundary's by more than this factor, either way, is refused (InvalidArgument)
+  /// unless `volume_change_intended`. 0 = no check.
+  double max_volume_change_factor = 0.0;
+  bool volume_change_intended = false;
 };
 
 /// Builds the boundary, checks that a requested one has a plausible organ size
-/// (core/recon/plausibility.hpp: a file in the wrong units is refused), and fills it.
+/// (core/recon/plausibility.hpp: a file in the wrong units is refused) and a volume within
+/// max_volume_change_factor of the configured one, and fills it.
 /// @param warnings when not null, receives the mesh validation's warnings (open, inside-out,
 ///        duplicate or degenerate faces repaired)
 /// @param config the organ's entry in the patient config (layers, seed, pose,

@@ -175,10 +175,34 @@ double deepestPoint(const Boundary& boundary, Vec3* where, int resolution = 32);
 /// organ (the skin radius exceeds the deepest inner depth).
 std::vector<Layer> resolveLayers(const Boundary& boundary, const ReconstructionOptions& options);
 
+/// A fill's particle count, estimated before filling (reconstruct() refuses above max_particles).
+/// Layer k's centres lie at depths [band_min, band_max); the volume of that band is
+/// V(band_min) - V(band_max), where V(t) is the volume deeper than t: V - A t (Steiner, first
+/// order, exact volume V and area A of the boundary) for t up to one cell of a coarse depth grid,
+/// beyond it the grid's count of deeper nodes (scaled to meet the first-order value). The count is
+/// phi * band volume / (4/3 pi R_k^3), phi = 0.55 (0.8 in the outermost layer, packed against
+/// the wall and refined until the boundary is covered): number density times particle volume,
+/// measured on fills.
+/// Measured on sphere, ellipsoid, torus and mesh-liver fills: within a factor 2 of the actual
+/// count (reconstruction_test `FillEstimateIsWithinAFactorOfTheActualFill`).
+struct FillEstimate {
+  std::vector<double> layer_particles;  ///< estimated particles per layer, innermost first
+  double particles = 0.0;               ///< their sum (a double: it may be far above any limit)
+  /// "2.1e+12 particles (nucleus 3e+09, derm 5e+10, skin 2e+12)".
+  std::string toText(const std::vector<Layer>& layers) const;
+};
+
+/// Estimates the particles a fill of `boundary` with `layers` creates; cost: one signed distance
+/// per node of a grid of `resolution` cells along the longest box side.
+/// @throw InvalidArgument for an empty or non-finite boundary box, ConfigError for bad layers.
+FillEstimate estimateFill(const Boundary& boundary, const std::vector<Layer>& layers,
+                          int resolution = 24);
+
 /// Fills `boundary` with particles.
 /// @param progress called every few rounds (from the calling thread).
 /// @throw ConfigError for bad options, InvalidArgument when the precision does not fit the organ,
-/// LimitExceeded past options.max_particles, NumericalError on NaN/Inf (never published).
+/// LimitExceeded when estimateFill() is above options.max_particles (before any particle is
+/// created) or the fill passes it, NumericalError on NaN/Inf (never published).
 OrganReconstruction reconstruct(const BoundaryPtr& boundary, const ReconstructionOptions& options,
                                 const ReconstructionCallback& progress = {});
 
