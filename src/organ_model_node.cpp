@@ -13,6 +13,8 @@ int main(int argc, char** argv) {
     ros::AsyncSpinner spinner(4);  // a long ~reconstruct must not stop the other callbacks
     spinner.start();
     ros::waitForShutdown();
+    node.requestStop();  // running fills end at their next progress report, before the spinner
+                         // (destroyed first) joins the threads that run them
   } catch (const particle_organ_model::core::Error& e) {
     ROS_FATAL("POM_START_REFUSED: %s: %s", particle_organ_model::core::errorCodeName(e.code()),
               e.what());

@@ -235,13 +235,17 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
            options_.real_time ? "real-time pacing" : "as fast as possible");
 }
 
+void OrganModelNode::requestStop() {
+  stop_ = true;
+  sim_wait_.notify_all();
+  released_.notify_all();
+}
+
 OrganModelNode::~OrganModelNode() {
   publish_timer_.stop();
   follow_tf_timer_.stop();
   diagnostics_timer_.stop();
-  stop_ = true;
-  sim_wait_.notify_all();
-  released_.notify_all();
+  requestStop();
   if (sim_thread_.joinable()) sim_thread_.join();
   if (publish_thread_.joinable()) publish_thread_.join();
 }

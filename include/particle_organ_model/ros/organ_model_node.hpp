@@ -67,6 +67,10 @@ class OrganModelNode {
   ///        MeshDefect, ...) when the node cannot start; nothing is left
   ///        running then.
   OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHandle& pnh);
+  /// Stops the simulation thread and makes every running reconstruction abandon its fill at its
+  /// next progress report (its service answers BUSY "the node is shutting down"). Call it before
+  /// the spinner that runs the callbacks is stopped; the destructor calls it too.
+  void requestStop();
   /// Stops the simulation thread and the timers.
   ~OrganModelNode();
 

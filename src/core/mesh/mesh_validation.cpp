@@ -482,16 +482,6 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
                          " loops, the first at " + where(*mesh, v, o) +
                          "; inside tests use the generalized winding number");
   }
-  if (!r.closed && r.edges > 0 &&
-      static_cast<double>(r.boundary_edges) >
-          o.max_boundary_edge_fraction * static_cast<double>(r.edges)) {
-    r.errors.push_back(
-        name + " is mostly open: " + std::to_string(r.boundary_edges) + " of its " +
-        std::to_string(r.edges) + " edges are boundary edges (" +
-        fmt(100.0 * static_cast<double>(r.boundary_edges) / static_cast<double>(r.edges)) +
-        " %, above the " + fmt(100.0 * o.max_boundary_edge_fraction) +
-        " % allowed): it does not bound an organ");
-  }
   if (!r.manifold) {
     const MeshEdge& me = topo.edges[first_nonmanifold];
     r.warnings.push_back(name + " is not manifold: " + std::to_string(r.nonmanifold_edges) +
@@ -501,6 +491,17 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
   if (std::abs(r.volume_m3) <= 1e-12 * diag * diag * diag) {
     r.errors.push_back(name + " encloses zero volume (" + fmt(r.volume_m3) +
                        " m^3): a flat or open sheet cannot bound an organ");
+  }
+  // After zero volume: a flat sheet is open too, and its zero volume is the first defect.
+  if (!r.closed && r.edges > 0 &&
+      static_cast<double>(r.boundary_edges) >
+          o.max_boundary_edge_fraction * static_cast<double>(r.edges)) {
+    r.errors.push_back(
+        name + " is mostly open: " + std::to_string(r.boundary_edges) + " of its " +
+        std::to_string(r.edges) + " edges are boundary edges (" +
+        fmt(100.0 * static_cast<double>(r.boundary_edges) / static_cast<double>(r.edges)) +
+        " %, above the " + fmt(100.0 * o.max_boundary_edge_fraction) +
+        " % allowed): it does not bound an organ");
   }
   finishReport(&r, *mesh);
   return r;
