@@ -800,7 +800,9 @@ class Filler {
       const double r = step();
       calm = r < o_.equilibrium_speed ? calm + 1 : 0;
       if (calm >= o_.equilibrium_steps) return true;
-      if (s % 50 == 49) notify(layer, phase);
+      // Often enough that a caller's callback can abandon the fill within a fraction of a second
+      // (the node's wall-time bound and shutdown), at the cost of one call per 10 steps.
+      if (s % 10 == 9) notify(layer, phase);
     }
     return calm >= o_.equilibrium_steps || ps_.empty();
   }
