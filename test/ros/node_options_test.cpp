@@ -65,6 +65,19 @@ TEST(NodeOptions, EachBadValueNamesItsParameter) {
   o = valid();
   o.max_particles = 0;
   EXPECT_NE(std::string::npos, errorOf(o).find("max_particles"));
+  o = valid();
+  o.max_reconstruction_seconds = -1.0;
+  EXPECT_NE(std::string::npos, errorOf(o).find("parameter 'max_reconstruction_seconds'"));
+  o = valid();
+  o.max_volume_change_factor = 0.5;  // a factor either way: below 1 makes no sense
+  EXPECT_NE(std::string::npos,
+            errorOf(o).find("parameter 'max_volume_change_factor' = 0.500000 is below 1"))
+      << errorOf(o);
+  o.max_volume_change_factor = 0.0;  // no check
+  EXPECT_EQ("", errorOf(o));
+  o = valid();
+  o.recover_after_refused_steps = -1;
+  EXPECT_NE(std::string::npos, errorOf(o).find("parameter 'recover_after_refused_steps'"));
 }
 
 TEST(NodeOptions, KnownNamesHaveNoDuplicates) {
