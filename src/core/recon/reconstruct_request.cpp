@@ -65,6 +65,18 @@ core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfi
   return nullptr;  // the organ's configured boundary (e.g. to change the precision)
 }
 
+/// A requested boundary far from the organ's configured size (the open tetrahedron sent as a
+/// liver encloses 1/80 of it) is refused unless the request says it is meant.
+void checkVolumeChange(const ReconstructRequest& r, const core::OrganConfig& config,
+                       const core::Boundary& boundary) {
+  if (r.max_volume_change_factor <= 0.0 || r.volume_change_intended) return;
+  if (!r.has_mesh && r.file.empty()) return;  // the configured boundary itself
+  const double reference = core::makeOrganBoundary(config)->volume();
+  core::requireSimilarVolume(boundary.volume(), reference, r.max_volume_change_factor,
+                             r.has_mesh ? "mesh of organ '" + r.organ + "'" : r.file,
+                             "the configured boundary of '" + r.organ + "'");
+}
+
 }  // namespace
 
 core::OrganOverrides requestOverrides(const ReconstructRequest& request,
@@ -79,6 +91,7 @@ core::OrganOverrides requestOverrides(const ReconstructRequest& request,
   if (o.boundary) {
     core::requirePlausibleOrganSize(
         *o.boundary, request.has_mesh ? "mesh of organ '" + request.organ + "'" : request.file);
+    checkVolumeChange(request, config, *o.boundary);
   }
   if (!request.layers_yaml.empty()) {
     // The patient config's layer rule, with the organ's density for layers without one.
