@@ -18,6 +18,7 @@
 #include "particle_organ_model/core/anim/obstacle.hpp"
 #include "particle_organ_model/core/anim/particle_surface.hpp"
 #include "particle_organ_model/core/anim/surface_binding.hpp"
+#include "particle_organ_model/core/anim/xpbd_solver.hpp"
 #include "particle_organ_model/core/common/bounded_read.hpp"
 #include "particle_organ_model/core/common/format.hpp"
 #include "particle_organ_model/core/common/parallel.hpp"
@@ -71,6 +72,7 @@ struct OrganRuntime {
   std::vector<BoundaryPtr> zone_boundaries;  // per configured zone (null for layer zones)
   TriangleMesh rest_surface;
   double rest_volume = 0.0;
+  double rest_mass = 0.0;  // [kg] of the particles at rest (the volume target follows the mass)
   SurfaceBinding surface;
   SurfaceBinding tracked;
   std::vector<std::string> tracked_names;
@@ -234,6 +236,7 @@ struct World::Impl {
   /// Sub-steps the springs need from the start of every step (a power of two, 1 when dt is below
   /// their limit); when it exceeds max_substeps, `why` says so.
   int firstSubsteps(std::string* why) const {
+    if (xpbd()) return 1;  // no explicit stability limit
     const double limit = springStepLimit();
     const double h = scene.integrator.dt;
     if (h < limit) return 1;
@@ -250,6 +253,13 @@ struct World::Impl {
       *why = os.str();
     }
     return n;
+  }
+
+  bool xpbd() const { return scene.integrator.method == IntegratorMethod::kXpbd; }
+  bool anyLennardJonesOrgan() const {
+    for (const auto& o : organs)
+      if (o.config.links.mode == LinkMode::kLennardJones && !o.empty()) return true;
+    return false;
   }
 
   int organIndex(const std::string& name) const {
@@ -348,6 +358,8 @@ struct World::Impl {
         zp.zone_b = static_cast<std::int32_t>(b);
         if (A.organ != B.organ) {
           zp.params = opt.defaults;  // contact between organs: repulsion only
+          // xpbd: contact between organs is a constraint, not a force.
+          if (xpbd()) zp.params.epsilon = 1e-300;
         } else {
           const OrganConfig& oc = organs[A.organ].config;
           zp.params.m = 0.5 * (A.lj_m + B.lj_m);
@@ -358,6 +370,7 @@ struct World::Impl {
           } else {
             zp.params.cutoff_factor = kRepulsiveCutoff;
             zp.params.r0_scale = kSpringRepulsionScale;
+            if (xpbd()) zp.params.epsilon = 1e-300;  // anti-overlap: a constraint
           }
         }
         opt.zone_pairs.push_back(zp);
@@ -404,6 +417,7 @@ struct World::Impl {
   void appendOrgan(int k) {
     spring_dt_limit = -1.0;
     OrganRuntime& o = organs[k];
+    o.rest_mass = 0.0;
     if (o.empty()) return;
     const ParticleSet& r = o.rec.particles;
     const Index first = static_cast<Index>(ps.size());
@@ -418,6 +432,7 @@ struct World::Impl {
       ps.velocity[idx] = o.config.initial_velocity;
       rest.push_back(r.position[i]);
       drag.push_back(m.drag);
+      o.rest_mass += mass;
     }
     const Index last = static_cast<Index>(ps.size());
     if (o.config.links.mode == LinkMode::kSprings) {
@@ -582,6 +597,46 @@ struct World::Impl {
     obstacle_time = t;
   }
 
+  /// The volume term of organ k (bulk_modulus > 0 and a bound surface), or none. Its target
+  /// follows the organ's mass (filling raises it, emptying lowers it).
+  std::optional<XpbdVolume> volumeTerm(int k) const {
+    const OrganRuntime& o = organs[k];
+    if (!(o.config.bulk_modulus > 0.0) || o.rest_surface.triangles.empty() ||
+        o.surface.size() != o.rest_surface.vertices.size() || !(std::abs(o.rest_volume) > 0.0))
+      return std::nullopt;
+    double mass = 0.0;
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      if (ps.organ[i] == k) mass += ps.mass[i];
+    XpbdVolume v;
+    v.binding = &o.surface;
+    v.triangles = &o.rest_surface.triangles;
+    v.rest = &rest;
+    v.reference = o.rest_surface.vertices.front();
+    v.target_volume = o.rest_volume * (o.rest_mass > 0.0 ? mass / o.rest_mass : 1.0);
+    v.compliance = std::abs(o.rest_volume) / o.config.bulk_modulus;
+    return v;
+  }
+  std::vector<XpbdVolume> volumeTerms() const {
+    std::vector<XpbdVolume> out;
+    for (std::size_t k = 0; k < organs.size(); ++k)
+      if (auto v = volumeTerm(static_cast<int>(k))) out.push_back(*v);
+    return out;
+  }
+
+  /// Explicit schemes: the pressure p = K (V_target - V) / |V0| of every volume term, as the
+  /// force p grad V (energy K (V - V_target)^2 / (2 |V0|)). @return that energy [J].
+  double applyPressure(ParticleSet& p) const {
+    double energy = 0.0;
+    std::vector<Vec3> g;
+    for (const XpbdVolume& v : volumeTerms()) {
+      const double dv = boundVolume(v, p.position, &g) - v.target_volume;
+      const double kv = 1.0 / v.compliance;
+      energy += 0.5 * kv * dv * dv;
+      for (std::size_t i = 0; i < p.size(); ++i) p.force[i] -= kv * dv * g[i];
+    }
+    return energy;
+  }
+
   double forces(ParticleSet& p, double t) {
     updateObstacles(t);
     double energy = 0.0;
@@ -591,6 +646,7 @@ struct World::Impl {
     }
     if (springs.size()) energy += springs.compute(p);
     if (scene.gravity.squaredNorm() > 0.0) energy += applyGravity(p, scene.gravity);
+    energy += applyPressure(p);
     const double h = h_current;
     pool.forEach(p.size(), [&](std::size_t i) {
       Vec3& f = p.force[i];
@@ -627,10 +683,80 @@ struct World::Impl {
     });
   }
 
+  /// One xpbd step of h; false (state restored) when refused. Sets pe.
+  bool stepXpbd(double h, std::string* why) {
+    XpbdOptions xo;
+    xo.substeps = scene.integrator.substeps;
+    const double hs = h / xo.substeps;
+    double rmin = kInf;
+    for (double r : ps.radius) rmin = std::min(rmin, r);
+    // No particle moves more than its radius in one sub-step (see stepOnce).
+    xo.max_speed = std::min(scene.integrator.max_speed, ps.empty() ? kInf : rmin / hs);
+    XpbdModel model;
+    model.springs = springs.size() ? &springs : nullptr;
+    model.obstacles = &obstacles;
+    model.volumes = volumeTerms();
+    model.drag = &drag;
+    bool self_contact = false;
+    for (const auto& o : organs) {
+      const bool spr = o.config.links.mode == LinkMode::kSprings;
+      model.self_contact_scale.push_back(spr ? kSpringRepulsionScale : 0.0);
+      self_contact = self_contact || (spr && !o.empty());
+    }
+    int nonempty = 0;
+    for (const auto& o : organs) nonempty += o.empty() ? 0 : 1;
+    if (ns && (self_contact || nonempty > 1)) model.neighbors = &*ns;
+    const bool lj_forces = ns && anyLennardJonesOrgan();
+    // The LJ forces serially: LennardJones::compute() with a pool is reproducible only for a
+    // given thread count.
+    auto ext = [&](ParticleSet& p, double /*t*/) {
+      double e = 0.0;
+      if (lj_forces) {
+        ns->update(p.position);
+        e += lj->compute(p, *ns, nullptr);
+      }
+      if (scene.gravity.squaredNorm() > 0.0) e += applyGravity(p, scene.gravity);
+      return e;
+    };
+    XpbdResult r;
+    try {
+      r = xpbdStep(
+          ps, time, h, xo, model, ext, [this](double t) { updateObstacles(t); }, pool.get());
+    } catch (const Error& e) {
+      *why = std::string("force evaluation failed: ") + e.what();
+      obstacle_time = -1.0;
+      updateObstacles(time);
+      return false;
+    }
+    if (!r.ok) {
+      *why = "xpbd: " + r.message;
+      obstacle_time = -1.0;
+      updateObstacles(time);
+      return false;
+    }
+    // Potential energy at the end: the external forces' (last sub-step), springs, volume terms.
+    pe = r.potential_energy;
+    if (springs.size()) {
+      pe += springs.compute(ps);
+      ps.clearForces();
+    }
+    for (const XpbdVolume& v : model.volumes) {
+      const double dv = boundVolume(v, ps.position) - v.target_volume;
+      pe += 0.5 * dv * dv / v.compliance;
+    }
+    return true;
+  }
+
   /// One integrator step of h; false (state restored by the integrator) when refused.
   bool stepOnce(double h, std::string* why) {
+    if (xpbd()) {
+      if (!stepXpbd(h, why)) return false;
+      time += h;
+      updateObstacles(time);
+      return finishStep(h);
+    }
     IntegratorOptions io;
-    io.method = scene.integrator.method;
+    io.method = integratorMethodName(scene.integrator.method);
     io.dt = h;
     double rmin = kInf;
     for (double r : ps.radius) rmin = std::min(rmin, r);
@@ -660,6 +786,11 @@ struct World::Impl {
     time += h;
     pe = r.potential_energy;
     updateObstacles(time);
+    return finishStep(h);
+  }
+
+  /// After an accepted step: contacts resolved, fracture, growth of filled particles.
+  bool finishStep(double h) {
     resolveContacts();
     if (springs.size()) {
       for (std::size_t s : springs.applyFracture(ps))

@@ -391,6 +391,7 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
   o.initial_velocity = r.vec3("velocity", Vec3::Zero());
   o.relax_steps = r.integer("relax_steps", 0, 0, 1000000);
   o.fill_grow_time = r.number("fill_grow_time", o.fill_grow_time, 0.0, 100.0, true);
+  o.bulk_modulus = r.number("bulk_modulus", 0.0, 0.0, 1e12);
   if (o.model_file.empty()) {
     o.precision = r.number("precision", 0.0, 0.0, 1.0, true);
     if (!r.has("layers") && !(o.precision > 0.0))
@@ -566,6 +567,31 @@ Isometry3 makePose(const Vec3& position, const Vec3& rpy) {
   return t;
 }
 
+const char* integratorMethodName(IntegratorMethod method) {
+  switch (method) {
+    case IntegratorMethod::kExplicitEuler:
+      return "explicit_euler";
+    case IntegratorMethod::kSemiImplicitEuler:
+      return "semi_implicit_euler";
+    case IntegratorMethod::kVelocityVerlet:
+      return "velocity_verlet";
+    case IntegratorMethod::kRk4:
+      return "rk4";
+    case IntegratorMethod::kXpbd:
+      return "xpbd";
+  }
+  return "?";
+}
+
+IntegratorMethod integratorMethodFromName(const std::string& name) {
+  for (IntegratorMethod m :
+       {IntegratorMethod::kExplicitEuler, IntegratorMethod::kSemiImplicitEuler,
+        IntegratorMethod::kVelocityVerlet, IntegratorMethod::kRk4, IntegratorMethod::kXpbd})
+    if (name == integratorMethodName(m)) return m;
+  throw ConfigError("integrator.method: unknown method '" + name +
+                    "' (explicit_euler, semi_implicit_euler, velocity_verlet, rk4, xpbd)");
+}
+
 void SceneConfig::validate() const {
   auto fail = [&](const std::string& path, const std::string& what) {
     throw ConfigError(source + ": " + path + ": " + what);
@@ -575,6 +601,7 @@ void SceneConfig::validate() const {
     fail("integrator.dt", "must be in (0, 0.1] s");
   if (integrator.max_substeps < 1) fail("integrator.max_substeps", "must be >= 1");
   if (integrator.threads < 1) fail("integrator.threads", "must be >= 1");
+  if (integrator.substeps < 1) fail("integrator.substeps", "must be >= 1");
   if (max_particles < 1) fail("max_particles", "must be >= 1");
   for (std::size_t i = 0; i < events.size(); ++i) {
     if (events[i].type == EventConfig::Type::kAddParticles &&
@@ -619,9 +646,10 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
   if (r.has("integrator")) {
     Reader i = r.child("integrator");
     i.expectMap();
-    s.integrator.method =
-        i.choice("method", s.integrator.method,
-                 {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4"});
+    s.integrator.method = integratorMethodFromName(
+        i.choice("method", integratorMethodName(s.integrator.method),
+                 {"explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4", "xpbd"}));
+    s.integrator.substeps = i.integer("substeps", s.integrator.substeps, 1, 1000);
     s.integrator.dt = i.number("dt", s.integrator.dt, 0.0, 0.1, true);
     s.integrator.max_substeps = i.integer("max_substeps", s.integrator.max_substeps, 1, 1024);
     s.integrator.max_speed = i.number("max_speed", s.integrator.max_speed, 0.0, 1e4, true);

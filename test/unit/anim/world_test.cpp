@@ -320,7 +320,7 @@ TEST(World, Rk4IsSelectableAndConservesMomentum) {
   // so the centroid moves at the initial velocity: x_c(t) = x_c(0) + v t.
   SceneConfig sc =
       parseScene(ballScene("{mode: springs, drag: 0.0}", "    velocity: [0.1, 0, 0]"), "t.yaml");
-  sc.integrator.method = "rk4";
+  sc.integrator.method = IntegratorMethod::kRk4;
   World w(sc);
   ASSERT_TRUE(w.advance(0.01).ok);
   Vec3 c = Vec3::Zero(), c0 = Vec3::Zero(), p = Vec3::Zero();

@@ -64,8 +64,8 @@ TEST(Scene, UnknownKeyIsNamedWithItsPath) {
   EXPECT_NE(e.find("scene.yaml: organs[0].layers[0]: unknown key 'radus'"), std::string::npos) << e;
   const std::string e2 = errorOf(std::string(kMinimal) + "extra_key: 1\n");
   EXPECT_NE(e2.find("scene.yaml: <root>: unknown key 'extra_key'"), std::string::npos) << e2;
-  const std::string e3 = errorOf(replaced(kMinimal, "dt: 1.0e-4", "dt: 1.0e-4, substeps: 3"));
-  EXPECT_NE(e3.find("integrator: unknown key 'substeps'"), std::string::npos) << e3;
+  const std::string e3 = errorOf(replaced(kMinimal, "dt: 1.0e-4", "dt: 1.0e-4, sub_steps: 3"));
+  EXPECT_NE(e3.find("integrator: unknown key 'sub_steps'"), std::string::npos) << e3;
 }
 
 TEST(Scene, MissingRequiredKeyIsNamed) {
@@ -161,7 +161,11 @@ TEST(Scene, ParticleLimitAndRk4) {
       << errorOf(std::string("max_particles: 0\n") + kMinimal);
   EXPECT_EQ(
       parseScene(std::string("integrator: {method: rk4}\n") + kMinimal, "x.yaml").integrator.method,
-      "rk4");
+      IntegratorMethod::kRk4);
+  EXPECT_EQ(
+      parseScene(std::string("integrator: {method: xpbd, substeps: 7}\n") + kMinimal, "x.yaml")
+          .integrator.substeps,
+      7);
   EXPECT_NE(errorOf(std::string("integrator: {method: rk5}\n") + kMinimal).find("rk5"),
             std::string::npos);
 }

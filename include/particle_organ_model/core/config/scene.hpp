@@ -164,6 +164,10 @@ struct OrganConfig {
   std::vector<LayerConfig> layers;         ///< innermost first; empty: defaults from precision
   int relax_steps = 0;                     ///< damped relaxation steps before t = 0 (LJ organs)
   double fill_grow_time = 0.1;             ///< [s] growth time of particles added by filling
+  /// [Pa] bulk modulus K of the organ as a whole: a global volume constraint C = V - V0 on its
+  /// bound surface mesh with compliance V0 / K (xpbd), or the pressure p = K (V0 - V) / V0 on the
+  /// skin (explicit schemes). 0 = no volume term. V0 follows the organ's mass when filled/emptied.
+  double bulk_modulus = 0.0;
   std::uint64_t seed = 1;
   Vec3 initial_velocity = Vec3::Zero();  ///< [m/s]
   LinkConfig links;
@@ -172,10 +176,20 @@ struct OrganConfig {
   SurfaceConfig surface;
 };
 
+/// Time stepping of the World: the paper's explicit schemes (engine/integrators.hpp) or the
+/// large-step XPBD solver (anim/xpbd_solver.hpp).
+enum class IntegratorMethod { kExplicitEuler, kSemiImplicitEuler, kVelocityVerlet, kRk4, kXpbd };
+/// "explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4", "xpbd".
+const char* integratorMethodName(IntegratorMethod method);
+/// The inverse of integratorMethodName(). @throw ConfigError listing the valid names.
+IntegratorMethod integratorMethodFromName(const std::string& name);
+
 struct IntegratorConfig {
-  std::string method = "semi_implicit_euler";  ///< explicit_euler | semi_implicit_euler |
-                                               ///< velocity_verlet | rk4
-  double dt = 1e-4;                            ///< [s]
+  IntegratorMethod method = IntegratorMethod::kSemiImplicitEuler;
+  double dt = 1e-4;  ///< [s]
+  /// xpbd only: sub-steps per step, one constraint iteration each (Macklin et al. 2019, "Small
+  /// steps"); the sub-step is dt / substeps.
+  int substeps = 20;
   /// A refused step is retried with 2, 4, ... sub-steps up to this. Springs stiffer than dt
   /// allows (dt >= 2 sqrt(m / k) by Gershgorin's bound, see stableTimeStep()) are sub-stepped from
   /// the start; a scene needing more sub-steps than this is refused.

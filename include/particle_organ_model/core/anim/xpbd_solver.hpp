@@ -1,0 +1,103 @@
+/// @file xpbd_solver.hpp
+/// A large-step position-based solver for the World: XPBD (Macklin, Mueller, Chentanez 2016,
+/// "XPBD: Position-Based Simulation of Compliant Constrained Dynamics") with many sub-steps of one
+/// constraint iteration each (Macklin et al. 2019, "Small Steps in Physics Simulation").
+///
+/// Per sub-step h = dt / substeps:
+///   f = external forces (gravity, LJ links, ...) at x;  v <- (v + h f / m) / (1 + h c / m)
+///   (viscous drag c implicit);  x_prev = x;  x <- x + h v
+///   springs:  C = |x_j - x_i| - l, compliance alpha = 1 / ks, damping gamma = kd / (ks h):
+///     dlambda = (-C - gamma grad C . (x - x_prev)) / ((1 + gamma)(w_i + w_j) + alpha / h^2),
+///     x_i -= w_i u dlambda, x_j += w_j u dlambda (u = (x_j - x_i) / r; lambda reset per sub-step)
+///   pairs:    particles of different organs at least R_i + R_j apart, of the same spring organ at
+///             least `self_contact_scale` (R_i + R_j) apart (inequality, rigid)
+///   volume:   C = V(q) - V_target on a closed mesh whose vertices q are bound linearly to
+///             particles (q = q_rest + sum_p w_qp (x_p - x_p,rest), chain rule for grad_x V),
+///             compliance V0 / K (K bulk modulus [Pa])
+///   obstacles: C = phi(x) - R >= 0 along the obstacle normal; Coulomb friction limits the
+///             tangential correction (relative to the obstacle) to mu times the normal one
+///   v = (x - x_prev) / h; restitution on the normal velocity of the particles in contact.
+/// Springs are projected Gauss-Seidel in colours (no two springs of a colour share a particle), so
+/// that every colour runs in parallel and the result is the same for any thread count; pairs and
+/// the volume are projected in a fixed serial order, obstacles per particle.
+#pragma once
+
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/engine/particle_set.hpp"
+
+namespace particle_organ_model {
+namespace core {
+
+class Obstacle;
+class SpringNetwork;
+class NeighborSearch;
+class ThreadPool;
+class SurfaceBinding;
+
+struct XpbdOptions {
+  int substeps = 20;                                           ///< sub-steps per step, >= 1
+  double max_speed = std::numeric_limits<double>::infinity();  ///< [m/s] a faster particle: refused
+  /// @throw InvalidArgument naming the field.
+  void validate() const;
+};
+
+/// A global volume constraint of one organ.
+struct XpbdVolume {
+  const SurfaceBinding* binding = nullptr;           ///< mesh vertices -> particles
+  const std::vector<Triangle>* triangles = nullptr;  ///< closed, outward oriented
+  const std::vector<Vec3>* rest = nullptr;           ///< rest position of every particle [m]
+  Vec3 reference = Vec3::Zero();                     ///< origin of the signed volume sum [m]
+  double target_volume = 0.0;                        ///< V_target [m^3]
+  double compliance = 0.0;                           ///< V0 / K [m^3 / Pa], >= 0
+};
+
+/// What the solver projects. Pointers may be null (nothing of that kind).
+struct XpbdModel {
+  const SpringNetwork* springs = nullptr;
+  const std::vector<Obstacle>* obstacles = nullptr;
+  std::vector<XpbdVolume> volumes;
+  /// Pair constraints from this list (updated per sub-step); null: none.
+  NeighborSearch* neighbors = nullptr;
+  /// Per organ: same-organ pairs closer than this times (R_i + R_j) are pushed apart (0: none,
+  /// e.g. organs whose own LJ law keeps them apart).
+  std::vector<double> self_contact_scale;
+  const std::vector<double>* drag = nullptr;  ///< [N s/m] per particle (null: none)
+};
+
+/// External forces: on entry ps.force is zero; add the forces at (ps.position, ps.velocity, t);
+/// return their potential energy [J].
+using XpbdForces = std::function<double(ParticleSet& ps, double t)>;
+/// Move the obstacles to time t [s].
+using XpbdMoveObstacles = std::function<void(double t)>;
+
+struct XpbdResult {
+  bool ok = true;
+  std::string message;          ///< why a step was refused (names the particle)
+  double potential_energy = 0;  ///< [J] of the external forces at the last sub-step
+  int substeps = 0;
+};
+
+/// One step dt [s] from time t. On refusal (a non-finite state, a speed above options.max_speed)
+/// positions, velocities and forces are restored bitwise and the result says why.
+/// @throw InvalidArgument for bad options; whatever `forces` throws (state restored first).
+XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& options,
+                    const XpbdModel& model, const XpbdForces& forces,
+                    const XpbdMoveObstacles& move_obstacles, ThreadPool* pool = nullptr);
+
+/// Greedy edge colouring of the intact springs: colours[c] lists spring indices (ascending) of
+/// which no two share a particle.
+std::vector<std::vector<std::size_t>> colourSprings(const SpringNetwork& springs,
+                                                    std::size_t particles);
+
+/// Volume [m^3] enclosed by the bound mesh and its gradient with respect to every particle
+/// (grad, resized to ps size; zero for unbound particles). Used by the explicit pressure force.
+double boundVolume(const XpbdVolume& v, const std::vector<Vec3>& positions,
+                   std::vector<Vec3>* grad = nullptr);
+
+}  // namespace core
+}  // namespace particle_organ_model

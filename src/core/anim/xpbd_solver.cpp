@@ -1,0 +1,299 @@
+// XPBD with small steps for the World (see xpbd_solver.hpp for the formulas and sources).
+#include "particle_organ_model/core/anim/xpbd_solver.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "particle_organ_model/core/anim/obstacle.hpp"
+#include "particle_organ_model/core/anim/surface_binding.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
+#include "particle_organ_model/core/engine/neighbor_search.hpp"
+#include "particle_organ_model/core/engine/spring.hpp"
+
+namespace particle_organ_model {
+namespace core {
+namespace {
+
+/// Below this many items a loop runs on the calling thread.
+constexpr std::size_t kParallelMin = 1024;
+
+template <class F>
+void forEach(ThreadPool* pool, std::size_t n, F&& f) {
+  if (!pool || pool->threads() < 2 || n < kParallelMin) {
+    for (std::size_t i = 0; i < n; ++i) f(i);
+    return;
+  }
+  pool->run([&](int t) {
+    std::size_t b, e;
+    ThreadPool::chunk(n, pool->threads(), t, &b, &e);
+    for (std::size_t i = b; i < e; ++i) f(i);
+  });
+}
+
+double invMass(const ParticleSet& ps, std::size_t i) {
+  return ps.isFixed(i) ? 0.0 : 1.0 / ps.mass[i];
+}
+
+/// One distance-constraint projection of spring s (Macklin 2016, eq. 26 with damping).
+void projectSpring(const Spring& s, double h, const std::vector<Vec3>& prev, ParticleSet& ps) {
+  const double wi = invMass(ps, s.i), wj = invMass(ps, s.j);
+  if (wi + wj == 0.0 || !(s.ks > 0.0)) return;
+  Vec3& xi = ps.position[s.i];
+  Vec3& xj = ps.position[s.j];
+  const Vec3 d = xj - xi;
+  const double r = d.norm();
+  if (!(r > 0.0)) return;
+  const Vec3 u = d / r;
+  const double c = r - s.rest_length;
+  const double alpha = 1.0 / (s.ks * h * h);
+  const double gamma = s.kd / (s.ks * h);
+  const double rate = u.dot((xj - prev[s.j]) - (xi - prev[s.i]));
+  const double dl = (-c - gamma * rate) / ((1.0 + gamma) * (wi + wj) + alpha);
+  xi -= wi * dl * u;
+  xj += wj * dl * u;
+}
+
+/// Obstacle contact of one particle: projection to distance R with Coulomb friction on the
+/// tangential motion of the sub-step relative to the obstacle. @return true when in contact
+/// (n, vobs: the last contact's normal and obstacle velocity).
+bool projectObstacles(const std::vector<Obstacle>& obstacles, std::size_t i, double h,
+                      const Vec3& prev, ParticleSet& ps, Vec3* n_out, Vec3* vobs_out,
+                      double* restitution) {
+  bool touched = false;
+  Vec3& x = ps.position[i];
+  const double R = ps.radius[i];
+  for (int pass = 0; pass < 2; ++pass) {
+    bool moved = false;
+    for (const Obstacle& ob : obstacles) {
+      Vec3 n;
+      const double d = ob.distance(x, &n);
+      if (!(d < R)) continue;
+      const double depth = R - d;
+      x += depth * n;
+      const Vec3 vob = ob.velocityAt(x);
+      const double mu = ob.friction();
+      if (mu > 0.0) {
+        const Vec3 rel = (x - prev) - h * vob;
+        const Vec3 t = rel - rel.dot(n) * n;
+        const double tl = t.norm();
+        if (tl > 0.0) x -= (tl <= mu * depth ? 1.0 : mu * depth / tl) * t;
+      }
+      *n_out = n;
+      *vobs_out = vob;
+      *restitution = ob.restitution();
+      touched = moved = true;
+    }
+    if (!moved) break;
+  }
+  return touched;
+}
+
+}  // namespace
+
+void XpbdOptions::validate() const {
+  if (substeps < 1)
+    throw InvalidArgument("xpbd: substeps must be >= 1, got " + std::to_string(substeps));
+  if (!(max_speed > 0.0)) throw InvalidArgument("xpbd: max_speed must be > 0");
+}
+
+std::vector<std::vector<std::size_t>> colourSprings(const SpringNetwork& springs,
+                                                    std::size_t particles) {
+  // used[p]: bit mask of colours taken at particle p, in words of 64 colours.
+  std::vector<std::vector<std::uint64_t>> used(particles);
+  std::vector<std::vector<std::size_t>> colours;
+  const auto& sp = springs.springs();
+  for (std::size_t k = 0; k < sp.size(); ++k) {
+    const Spring& s = sp[k];
+    if (s.broken) continue;
+    auto& a = used[s.i];
+    auto& b = used[s.j];
+    std::size_t c = 0;
+    for (;; ++c) {
+      const std::size_t w = c / 64;
+      const std::uint64_t bit = std::uint64_t{1} << (c % 64);
+      const bool ta = w < a.size() && (a[w] & bit);
+      const bool tb = w < b.size() && (b[w] & bit);
+      if (!ta && !tb) break;
+    }
+    const std::size_t w = c / 64;
+    if (a.size() <= w) a.resize(w + 1, 0);
+    if (b.size() <= w) b.resize(w + 1, 0);
+    a[w] |= std::uint64_t{1} << (c % 64);
+    b[w] |= std::uint64_t{1} << (c % 64);
+    if (colours.size() <= c) colours.resize(c + 1);
+    colours[c].push_back(k);
+  }
+  return colours;
+}
+
+double boundVolume(const XpbdVolume& v, const std::vector<Vec3>& positions,
+                   std::vector<Vec3>* grad) {
+  const SurfaceBinding& b = *v.binding;
+  std::vector<Vec3> q;
+  b.deform(positions, *v.rest, &q);
+  const Vec3 r = v.reference;
+  double six_v = 0.0;
+  std::vector<Vec3> gq(grad ? q.size() : 0, Vec3::Zero());
+  for (const Triangle& t : *v.triangles) {
+    const Vec3 a = q[t[0]] - r, bb = q[t[1]] - r, c = q[t[2]] - r;
+    six_v += a.dot(bb.cross(c));
+    if (grad) {
+      gq[t[0]] += bb.cross(c);
+      gq[t[1]] += c.cross(a);
+      gq[t[2]] += a.cross(bb);
+    }
+  }
+  if (grad) {
+    grad->assign(positions.size(), Vec3::Zero());
+    const auto& off = b.offsets();
+    const auto& parts = b.particles();
+    const auto& w = b.weights();
+    for (std::size_t i = 0; i < q.size(); ++i)
+      for (Index e = off[i]; e < off[i + 1]; ++e) (*grad)[parts[e]] += (w[e] / 6.0) * gq[i];
+  }
+  return six_v / 6.0;
+}
+
+XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& options,
+                    const XpbdModel& model, const XpbdForces& forces,
+                    const XpbdMoveObstacles& move_obstacles, ThreadPool* pool) {
+  options.validate();
+  if (!(dt > 0.0) || !std::isfinite(dt))
+    throw InvalidArgument("xpbd: dt must be finite and > 0, got " + std::to_string(dt));
+  XpbdResult res;
+  const std::size_t n = ps.size();
+  const int N = options.substeps;
+  const double h = dt / N;
+  const std::vector<Vec3> x0 = ps.position, v0 = ps.velocity, f0 = ps.force;
+  auto refuse = [&](const std::string& why) {
+    ps.position = x0;
+    ps.velocity = v0;
+    ps.force = f0;
+    res.ok = false;
+    res.message = why;
+    return res;
+  };
+  const std::vector<std::vector<std::size_t>> colours =
+      model.springs ? colourSprings(*model.springs, n) : std::vector<std::vector<std::size_t>>();
+  std::vector<Vec3> prev(n), grad;
+  std::vector<std::uint8_t> contact(n, 0);
+  std::vector<Vec3> cn(n), cv(n);
+  std::vector<double> crest(n, 0.0), vn_before(n, 0.0), load(n, 0.0);
+  std::vector<Vec3> vstart(n);
+  const bool pairs = model.neighbors != nullptr;
+  try {
+    for (int s = 0; s < N; ++s) {
+      const double ts = t + s * h;
+      std::fill(ps.force.begin(), ps.force.end(), Vec3::Zero());
+      res.potential_energy = forces ? forces(ps, ts) : 0.0;
+      if (move_obstacles) move_obstacles(ts + h);
+      // Prediction (drag implicit).
+      forEach(pool, n, [&](std::size_t i) {
+        prev[i] = ps.position[i];
+        vstart[i] = ps.velocity[i];
+        if (ps.isFixed(i)) return;
+        load[i] = h * ps.force[i].norm() / ps.mass[i];
+        const double c = model.drag ? (*model.drag)[i] : 0.0;
+        ps.velocity[i] =
+            (ps.velocity[i] + h * ps.force[i] / ps.mass[i]) / (1.0 + h * c / ps.mass[i]);
+        ps.position[i] += h * ps.velocity[i];
+      });
+      // Springs, colour by colour.
+      if (model.springs) {
+        const auto& sp = model.springs->springs();
+        for (const auto& col : colours)
+          forEach(pool, col.size(), [&](std::size_t k) { projectSpring(sp[col[k]], h, prev, ps); });
+      }
+      // Pairs (contact between organs, anti-overlap in spring organs), serial in list order.
+      if (pairs) {
+        model.neighbors->update(ps.position);
+        const auto& off = model.neighbors->offsets();
+        const auto& nb = model.neighbors->neighbors();
+        for (std::size_t i = 0; i < n; ++i) {
+          for (Index e = off[i]; e < off[i + 1]; ++e) {
+            const std::size_t j = static_cast<std::size_t>(nb[e]);
+            double scale = 1.0;
+            if (ps.organ[i] == ps.organ[j]) {
+              const std::size_t o = static_cast<std::size_t>(ps.organ[i]);
+              scale = o < model.self_contact_scale.size() ? model.self_contact_scale[o] : 0.0;
+              if (!(scale > 0.0)) continue;
+            }
+            const double wi = invMass(ps, i), wj = invMass(ps, j);
+            if (wi + wj == 0.0) continue;
+            const double lmin = scale * (ps.radius[i] + ps.radius[j]);
+            const Vec3 d = ps.position[j] - ps.position[i];
+            const double r2 = d.squaredNorm();
+            if (!(r2 < lmin * lmin) || !(r2 > 0.0)) continue;
+            const double r = std::sqrt(r2);
+            const Vec3 u = d / r;
+            const double dl = (lmin - r) / (wi + wj);
+            ps.position[i] -= wi * dl * u;
+            ps.position[j] += wj * dl * u;
+          }
+        }
+      }
+      // Volume of each organ (a global constraint, serial).
+      for (const XpbdVolume& vol : model.volumes) {
+        const double V = boundVolume(vol, ps.position, &grad);
+        const double c = V - vol.target_volume;
+        double denom = vol.compliance / (h * h);
+        for (std::size_t i = 0; i < n; ++i)
+          if (grad[i].squaredNorm() > 0.0) denom += invMass(ps, i) * grad[i].squaredNorm();
+        if (!(denom > 0.0)) continue;
+        const double dl = -c / denom;
+        for (std::size_t i = 0; i < n; ++i)
+          if (grad[i].squaredNorm() > 0.0) ps.position[i] += invMass(ps, i) * dl * grad[i];
+      }
+      // Obstacles, per particle; then velocities and restitution.
+      forEach(pool, n, [&](std::size_t i) {
+        if (ps.isFixed(i)) return;
+        const Vec3 v_pre = vstart[i];
+        contact[i] = 0;
+        if (model.obstacles &&
+            projectObstacles(*model.obstacles, i, h, prev[i], ps, &cn[i], &cv[i], &crest[i])) {
+          contact[i] = 1;
+          vn_before[i] = (v_pre - cv[i]).dot(cn[i]);
+        }
+        ps.velocity[i] = (ps.position[i] - prev[i]) / h;
+        if (contact[i] && crest[i] > 0.0 && vn_before[i] < -2.0 * load[i]) {
+          // Restitution (Mueller et al. 2020, "Detailed rigid body simulation with XPBD"): the
+          // normal velocity after the solve becomes -r times the one at the start of the
+          // sub-step; approach speeds below what the external forces add in two sub-steps are
+          // left to the solve (resting contact does not bounce).
+          const Vec3 rel = ps.velocity[i] - cv[i];
+          const double vn = rel.dot(cn[i]);
+          const double want = -crest[i] * vn_before[i];
+          if (want > vn) ps.velocity[i] += (want - vn) * cn[i];
+        }
+      });
+      // Refusal.
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite()) {
+          std::ostringstream os;
+          os << "non-finite state of particle " << i << " at t = " << ts + h << " s";
+          return refuse(os.str());
+        }
+        const double sp = ps.velocity[i].norm();
+        if (sp > options.max_speed) {
+          std::ostringstream os;
+          os << "particle " << i << " at " << sp << " m/s exceeds max_speed " << options.max_speed
+             << " m/s at t = " << ts + h << " s";
+          return refuse(os.str());
+        }
+      }
+      res.substeps = s + 1;
+    }
+  } catch (...) {
+    ps.position = x0;
+    ps.velocity = v0;
+    ps.force = f0;
+    throw;
+  }
+  std::fill(ps.force.begin(), ps.force.end(), Vec3::Zero());
+  return res;
+}
+
+}  // namespace core
+}  // namespace particle_organ_model
