@@ -16,12 +16,13 @@ namespace particle_organ_model {
 namespace core {
 namespace {
 
-/// Below this many items a loop runs on the calling thread.
+/// Below this many items a loop runs on the calling thread (particles; springs of one colour).
 constexpr std::size_t kParallelMin = 1024;
+constexpr std::size_t kParallelMinSprings = 512;
 
 template <class F>
-void forEach(ThreadPool* pool, std::size_t n, F&& f) {
-  if (!pool || pool->threads() < 2 || n < kParallelMin) {
+void forEach(ThreadPool* pool, std::size_t n, F&& f, std::size_t min_parallel = kParallelMin) {
+  if (!pool || pool->threads() < 2 || n < min_parallel) {
     for (std::size_t i = 0; i < n; ++i) f(i);
     return;
   }
@@ -204,7 +205,9 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
       if (model.springs) {
         const auto& sp = model.springs->springs();
         for (const auto& col : colours)
-          forEach(pool, col.size(), [&](std::size_t k) { projectSpring(sp[col[k]], h, prev, ps); });
+          forEach(
+              pool, col.size(), [&](std::size_t k) { projectSpring(sp[col[k]], h, prev, ps); },
+              kParallelMinSprings);
       }
       // Pairs (contact between organs, anti-overlap in spring organs), serial in list order.
       if (pairs) {
@@ -235,16 +238,18 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
         }
       }
       // Volume of each organ (a global constraint, serial).
+      // Particles that touched an obstacle in the last sub-step do not take part (weight 0):
+      // the obstacle would undo their share, and the volume would settle below its target.
       for (const XpbdVolume& vol : model.volumes) {
         const double V = boundVolume(vol, ps.position, &grad);
         const double c = V - vol.target_volume;
         double denom = vol.compliance / (h * h);
         for (std::size_t i = 0; i < n; ++i)
-          if (grad[i].squaredNorm() > 0.0) denom += invMass(ps, i) * grad[i].squaredNorm();
+          if (!contact[i]) denom += invMass(ps, i) * grad[i].squaredNorm();
         if (!(denom > 0.0)) continue;
         const double dl = -c / denom;
         for (std::size_t i = 0; i < n; ++i)
-          if (grad[i].squaredNorm() > 0.0) ps.position[i] += invMass(ps, i) * dl * grad[i];
+          if (!contact[i]) ps.position[i] += invMass(ps, i) * dl * grad[i];
       }
       // Obstacles, per particle; then velocities and restitution.
       forEach(pool, n, [&](std::size_t i) {

@@ -40,7 +40,7 @@ class ThreadPool;
 class SurfaceBinding;
 
 struct XpbdOptions {
-  int substeps = 20;                                           ///< sub-steps per step, >= 1
+  int substeps = 40;                                           ///< sub-steps per step, >= 1
   double max_speed = std::numeric_limits<double>::infinity();  ///< [m/s] a faster particle: refused
   /// @throw InvalidArgument naming the field.
   void validate() const;

@@ -189,7 +189,7 @@ struct IntegratorConfig {
   double dt = 1e-4;  ///< [s]
   /// xpbd only: sub-steps per step, one constraint iteration each (Macklin et al. 2019, "Small
   /// steps"); the sub-step is dt / substeps.
-  int substeps = 20;
+  int substeps = 40;
   /// A refused step is retried with 2, 4, ... sub-steps up to this. Springs stiffer than dt
   /// allows (dt >= 2 sqrt(m / k) by Gershgorin's bound, see stableTimeStep()) are sub-stepped from
   /// the start; a scene needing more sub-steps than this is refused.

@@ -1,0 +1,312 @@
+// The XPBD solver of the World (integrator.method: xpbd): the same equilibria as the explicit
+// reference, stability at dt = 1/60 s, the volume term, no crossing of obstacles, and results
+// independent of the thread count.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "particle_organ_model/core/anim/obstacle.hpp"
+#include "particle_organ_model/core/anim/surface_binding.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
+#include "particle_organ_model/core/anim/xpbd_solver.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/engine/spring.hpp"
+
+using namespace particle_organ_model::core;
+
+namespace {
+
+constexpr double kFrame = 1.0 / 60.0;
+
+// A spring ball (r = 3 cm, particles of R = 2.5 mm, about 900) resting on a floor, under a plate
+// (`plate_z`: its lower face at rest; the plate moves to `plate_to` in 0.5 s and holds).
+std::string ballScene(const std::string& integrator, const std::string& organ_extra = "",
+                      double plate_z = 0.0, double plate_to = 0.0, double height = 0.0301,
+                      double friction = 0.0) {
+  std::ostringstream os;
+  os << "gravity: [0, 0, -9.81]\n"
+     << "integrator: " << integrator << "\n"
+     << "organs:\n"
+     << "  - name: ball\n"
+     << "    shape: \"sphere:r=0.03,center=0;0;" << height << "\"\n"
+     << "    layers:\n"
+     << "      - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, e: 4.0e-5}}\n"
+     << "    links: {mode: springs, drag: 1.0e-2, springs: {kd: 0.0, range: 1.5}}\n"
+     << organ_extra << "obstacles:\n"
+     << "  - {name: floor, type: plane, normal: [0, 0, 1], friction: " << friction << "}\n";
+  if (plate_z > 0.0)
+    os << "  - name: plate\n"
+       << "    type: box\n"
+       << "    half_extents: [0.08, 0.08, 0.005]\n"
+       << "    pose: {position: [0, 0, " << plate_z + 0.005 << "]}\n"
+       << "    friction: " << friction << "\n"
+       << "    motion:\n"
+       << "      type: keyframes\n"
+       << "      interpolation: cubic\n"
+       << "      keyframes:\n"
+       << "        - {time: 0.0, position: [0, 0, " << plate_z + 0.005 << "]}\n"
+       << "        - {time: 0.5, position: [0, 0, " << plate_to + 0.005 << "]}\n"
+       << "        - {time: 9.0, position: [0, 0, " << plate_to + 0.005 << "]}\n";
+  return os.str();
+}
+
+const char* kExplicit = "{method: semi_implicit_euler, dt: 1.0e-4}";
+// The default sub-steps (40).
+const char* kXpbd = "{method: xpbd, dt: 0.016666666666666666}";
+
+double maxDistance(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double d = 0.0;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i) d = std::max(d, (a[i] - b[i]).norm());
+  return d;
+}
+
+std::vector<Vec3> settle(const std::string& yaml, double duration) {
+  World w(parseScene(yaml, "t.yaml"));
+  const StepReport r = w.advance(duration);
+  EXPECT_TRUE(r.ok) << r.message;
+  return w.particles().position;
+}
+
+}  // namespace
+
+TEST(Xpbd, SpringColouringSharesNoParticle) {
+  SpringNetwork net;
+  // A ring of 7 and a star: every spring in exactly one colour, no two of a colour share a node.
+  for (int i = 0; i < 7; ++i) net.add(i, (i + 1) % 7, 1.0, 1.0, 0.0);
+  for (int i = 1; i < 7; ++i) net.add(0, i, 1.0, 1.0, 0.0);
+  const auto colours = colourSprings(net, 7);
+  std::vector<int> seen(net.size(), 0);
+  for (const auto& c : colours) {
+    std::vector<int> used(7, 0);
+    for (std::size_t k : c) {
+      ++seen[k];
+      EXPECT_EQ(used[net.springs()[k].i]++, 0);
+      EXPECT_EQ(used[net.springs()[k].j]++, 0);
+    }
+  }
+  for (int s : seen) EXPECT_EQ(s, 1);
+  EXPECT_GE(colours.size(), 8u);  // node 0 has degree 8
+}
+
+TEST(Xpbd, SingleSpringHangsAtTheExplicitElongation) {
+  // A mass m on a spring ks from a fixed point under gravity: elongation m g / ks exactly (the
+  // XPBD fixed point of one constraint), with damping, at sub-steps far above 2 sqrt(m / ks).
+  ParticleSet ps;
+  ps.add(Vec3(0, 0, 0), 0.001, 1.0, 0, 0, 0, kFlagFixed);
+  ps.add(Vec3(0, 0, -0.1), 0.001, 1e-3, 0, 0, 0, kFlagNone);
+  SpringNetwork net;
+  net.add(0, 1, 0.1, 100.0, 0.05);
+  XpbdModel model;
+  model.springs = &net;
+  XpbdOptions o;
+  o.substeps = 4;  // h = 4e-3 s against 2 sqrt(m / ks) = 6.3e-3 s ... and beyond: dt = 0.1
+  auto gravity = [](ParticleSet& p, double) {
+    for (std::size_t i = 0; i < p.size(); ++i) p.force[i] += p.mass[i] * Vec3(0, 0, -9.81);
+    return 0.0;
+  };
+  for (int k = 0; k < 400; ++k) ASSERT_TRUE(xpbdStep(ps, 0.0, 0.1, o, model, gravity, {}).ok);
+  EXPECT_NEAR(ps.position[1].z(), -0.1 - 1e-3 * 9.81 / 100.0, 1e-9);
+}
+
+TEST(Xpbd, RefusedStepRestoresTheState) {
+  ParticleSet ps;
+  ps.add(Vec3(0, 0, 0), 0.001, 1e-3, 0, 0, 0, kFlagNone);
+  ps.velocity[0] = Vec3(0, 0, 3.0);
+  XpbdModel model;
+  XpbdOptions o;
+  o.max_speed = 1.0;
+  const ParticleSet before = ps;
+  const XpbdResult r = xpbdStep(ps, 0.0, kFrame, o, model, {}, {});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("exceeds max_speed"), std::string::npos) << r.message;
+  EXPECT_EQ(ps.position[0], before.position[0]);
+  EXPECT_EQ(ps.velocity[0], before.velocity[0]);
+}
+
+// Frictionless obstacles: the explicit contact law's friction (MODEL.md) is viscous (zero at rest),
+// xpbd's is Coulomb (static): with friction the two equilibria differ by design.
+TEST(Xpbd, FloorEquilibriumMatchesExplicit) {
+  const auto ref = settle(ballScene(kExplicit), 1.0);
+  const auto x = settle(ballScene(kXpbd), 1.0);
+  const double d = maxDistance(ref, x);
+  std::printf("floor equilibrium: %zu particles, largest distance xpbd - explicit %.3f mm\n",
+              ref.size(), 1e3 * d);
+  EXPECT_LT(d, 0.5e-3);
+}
+
+TEST(Xpbd, SqueezeBetweenPlatesMatchesExplicit) {
+  // The plate comes down from 62 mm to 50 mm (the ball's top is at 60 mm) in 0.5 s and holds.
+  // The loads are larger than on the floor alone, and so is the bias of one iteration per
+  // sub-step (proportional to h^2): 80 sub-steps here (0.93 mm with the default 40).
+  const auto ref = settle(ballScene(kExplicit, "", 0.062, 0.050), 1.8);
+  const auto x = settle(
+      ballScene("{method: xpbd, dt: 0.016666666666666666, substeps: 80}", "", 0.062, 0.050), 1.8);
+  const double d = maxDistance(ref, x);
+  std::printf("squeeze equilibrium: largest distance xpbd (80 sub-steps) - explicit %.3f mm\n",
+              1e3 * d);
+  EXPECT_LT(d, 0.5e-3);
+}
+
+namespace {
+
+/// Runs a scene frame by frame; every particle stays above the floor (z >= R) and below the
+/// plate's lower face (when plate_to > 0, at its position from the keyframes); returns the final
+/// volume ratio.
+double runChecked(const std::string& yaml, double duration, double plate_z, double plate_to) {
+  World w(parseScene(yaml, "t.yaml"));
+  double worst = 1.0;
+  while (w.time() < duration - 1e-9) {
+    const StepReport r = w.step();
+    EXPECT_TRUE(r.ok) << r.message;
+    if (!r.ok) break;
+    const double t = w.time();
+    double plate = 1e9;
+    if (plate_z > 0.0) {
+      for (const ObstacleView& ov : w.obstacles())
+        if (ov.name == "plate") plate = ov.pose.translation().z() - 0.005;
+    }
+    const ParticleSet& ps = w.particles();
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      worst = std::min(worst, ps.position[i].z() - ps.radius[i]);
+      worst = std::min(worst, plate - ps.position[i].z() - ps.radius[i]);
+    }
+    (void)t;
+    (void)plate_to;
+  }
+  EXPECT_GE(worst, -1e-9) << "a particle crossed an obstacle";
+  return w.metrics()[0].volume_ratio;
+}
+
+}  // namespace
+
+TEST(Xpbd, DropKeepsVolumeWithBulkModulus) {
+  // Dropped from 20 mm above the floor, settles for 1 s.
+  const std::string bulk = "    bulk_modulus: 1.0e6\n";
+  const double with = runChecked(ballScene(kXpbd, bulk, 0.0, 0.0, 0.0501, 0.3), 1.0, 0.0, 0.0);
+  const double without = runChecked(ballScene(kXpbd, "", 0.0, 0.0, 0.0501, 0.3), 1.0, 0.0, 0.0);
+  std::printf("drop: volume ratio %.5f with bulk_modulus 1 MPa, %.5f without\n", with, without);
+  EXPECT_NEAR(with, 1.0, 0.01);
+}
+
+TEST(Xpbd, PressKeepsVolumeWithBulkModulus) {
+  // A plate presses the ball from 60 mm to 42 mm (30 % of its height) and holds.
+  const std::string bulk = "    bulk_modulus: 1.0e6\n";
+  const double with =
+      runChecked(ballScene(kXpbd, bulk, 0.0605, 0.042, 0.0301, 0.3), 1.0, 0.0605, 0.042);
+  const double without =
+      runChecked(ballScene(kXpbd, "", 0.0605, 0.042, 0.0301, 0.3), 1.0, 0.0605, 0.042);
+  std::printf("30 %% press: volume ratio %.5f with bulk_modulus 1 MPa, %.5f without\n", with,
+              without);
+  EXPECT_NEAR(with, 1.0, 0.02);
+}
+
+TEST(Xpbd, BoundVolumeAndItsGradient) {
+  // An octahedron (6 vertices) bound to 6 particles at its vertices, each vertex to 2 particles
+  // (weights 3/4, 1/4): V = 4/3 a^3 at rest, and grad_x V matches central differences.
+  const double a = 0.02;
+  TriangleMesh m;
+  m.vertices = {Vec3(a, 0, 0),  Vec3(-a, 0, 0), Vec3(0, a, 0),
+                Vec3(0, -a, 0), Vec3(0, 0, a),  Vec3(0, 0, -a)};
+  m.triangles = {{0, 2, 4}, {2, 1, 4}, {1, 3, 4}, {3, 0, 4},
+                 {2, 0, 5}, {1, 2, 5}, {3, 1, 5}, {0, 3, 5}};
+  std::vector<Vec3> rest = m.vertices;
+  SurfaceBinding b;
+  b.bind(m.vertices, rest, {0, 1, 2, 3, 4, 5}, 1, 1.0);
+  XpbdVolume v;
+  v.binding = &b;
+  v.triangles = &m.triangles;
+  v.rest = &rest;
+  std::vector<Vec3> x = rest;
+  EXPECT_NEAR(boundVolume(v, x), 4.0 / 3.0 * a * a * a, 1e-18);
+  // A deformed state, then finite differences.
+  for (std::size_t i = 0; i < x.size(); ++i)
+    x[i] += 1e-3 * Vec3(std::sin(3.0 * i), std::cos(5.0 * i), std::sin(7.0 * i + 1));
+  std::vector<Vec3> g;
+  boundVolume(v, x, &g);
+  const double eps = 1e-7;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    for (int d = 0; d < 3; ++d) {
+      std::vector<Vec3> p = x, q = x;
+      p[i][d] += eps;
+      q[i][d] -= eps;
+      const double fd = (boundVolume(v, p) - boundVolume(v, q)) / (2 * eps);
+      EXPECT_NEAR(g[i][d], fd, 1e-12) << i << " " << d;
+    }
+}
+
+TEST(Xpbd, BreathingIsStableAndPeriodicAtOneSixtieth) {
+  // config/scenarios/breathing.yaml with a 1 s cycle, at dt = 1/60 s: 10 cycles, 60 steps each.
+  std::ifstream f(std::string(POM_SOURCE_DIR) + "/config/scenarios/breathing.yaml");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  std::string y = ss.str();
+  auto replace = [&](const std::string& a, const std::string& b) {
+    const auto at = y.find(a);
+    ASSERT_NE(at, std::string::npos) << a;
+    y.replace(at, a.size(), b);
+  };
+  replace("{method: semi_implicit_euler, dt: 2.0e-4, max_substeps: 16}", kXpbd);
+  replace("period: 4.0", "period: 1.0");
+  World w(parseScene(y, "breathing.yaml"));
+  std::vector<std::vector<Vec3>> at_cycle;
+  double e_first = 0.0, e_last = 0.0;
+  for (int cycle = 0; cycle < 10; ++cycle) {
+    for (int k = 0; k < 60; ++k) {
+      const StepReport r = w.step();
+      ASSERT_TRUE(r.ok) << r.message;
+      const double e = w.totalEnergy();
+      ASSERT_TRUE(std::isfinite(e));
+      if (cycle == 1) e_first = std::max(e_first, std::abs(e));
+      if (cycle == 9) e_last = std::max(e_last, std::abs(e));
+    }
+    at_cycle.push_back(w.particles().position);
+  }
+  const double d = maxDistance(at_cycle[8], at_cycle[9]);
+  std::printf(
+      "breathing at 1/60 s: cycle 9 to 10 largest distance %.4f mm, |E| max %.3g -> %.3g J\n",
+      1e3 * d, e_first, e_last);
+  EXPECT_LT(d, 0.2e-3);
+  EXPECT_LT(e_last, 1.1 * e_first + 1e-9);
+}
+
+TEST(Xpbd, OneAndTwoThreadsGiveTheSameCsv) {
+  // Two spring balls (about 1500 particles each), the upper one falling on the lower one.
+  const std::string dir = ::testing::TempDir();
+  const std::string scene = dir + "/xpbd_threads.yaml";
+  {
+    std::ofstream f(scene);
+    f << "gravity: [0, 0, -9.81]\n"
+      << "duration: 0.1\n"
+      << "integrator: " << kXpbd << "\n"
+      << "output: {interval: 0.0166}\n"
+      << "organs:\n";
+    for (int k = 0; k < 2; ++k)
+      f << "  - name: ball" << k << "\n"
+        << "    shape: \"sphere:r=0.035,center=0.01;0;" << (k ? 0.11 : 0.0351) << "\"\n"
+        << "    layers:\n"
+        << "      - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, e: 4.0e-5}}\n"
+        << "    bulk_modulus: 1.0e6\n"
+        << "    links: {mode: springs, drag: 1.0e-2, springs: {kd: 1.0e-3, range: 1.5}}\n";
+    f << "obstacles:\n"
+      << "  - {name: floor, type: plane, normal: [0, 0, 1], friction: 0.3, restitution: 0.2}\n";
+  }
+  std::string csv[2];
+  for (int t = 1; t <= 2; ++t) {
+    const std::string out = dir + "/xpbd_threads_" + std::to_string(t) + ".csv";
+    const std::string cmd = std::string(POM_TOOL_PATH) + " simulate " + scene +
+                            " --quiet --threads " + std::to_string(t) + " --out " + out +
+                            " 2>/dev/null";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    std::ifstream f(out);
+    std::stringstream s;
+    s << f.rdbuf();
+    csv[t - 1] = s.str();
+  }
+  EXPECT_GT(csv[0].size(), 200u);
+  EXPECT_EQ(csv[0], csv[1]);
+}
