@@ -47,6 +47,10 @@ constexpr double kRepulsiveCutoff = 1.0 + 1e-9;
 /// Spring organs: the anti-overlap repulsion starts at this fraction of R_i + R_j, below every
 /// rest length of a fresh reconstruction, so it does not disturb the rest state.
 constexpr double kSpringRepulsionScale = 0.85;
+/// xpbd, LJ organs: pairs closer than this times r0 are pushed apart by a constraint, so that the
+/// explicit LJ force inside a sub-step never meets the stiff core of the law (r << r0), e.g. at
+/// particles added by filling.
+constexpr double kLjContactScale = 0.9;
 /// LJ organs: two particles closer than this times r0 are linked for the component count.
 constexpr double kContactLinkFactor = 1.25;
 
@@ -708,8 +712,8 @@ struct World::Impl {
     bool self_contact = false;
     for (const auto& o : organs) {
       const bool spr = o.config.links.mode == LinkMode::kSprings;
-      model.self_contact_scale.push_back(spr ? kSpringRepulsionScale : 0.0);
-      self_contact = self_contact || (spr && !o.empty());
+      model.self_contact_scale.push_back(spr ? kSpringRepulsionScale : kLjContactScale);
+      self_contact = self_contact || !o.empty();
     }
     int nonempty = 0;
     for (const auto& o : organs) nonempty += o.empty() ? 0 : 1;

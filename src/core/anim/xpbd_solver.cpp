@@ -37,23 +37,29 @@ double invMass(const ParticleSet& ps, std::size_t i) {
   return ps.isFixed(i) ? 0.0 : 1.0 / ps.mass[i];
 }
 
-/// One distance-constraint projection of spring s (Macklin 2016, eq. 26 with damping).
-void projectSpring(const Spring& s, double h, const std::vector<Vec3>& prev, ParticleSet& ps) {
-  const double wi = invMass(ps, s.i), wj = invMass(ps, s.j);
-  if (wi + wj == 0.0 || !(s.ks > 0.0)) return;
-  Vec3& xi = ps.position[s.i];
-  Vec3& xj = ps.position[s.j];
+/// A spring as the sub-steps use it: compliance and damping for the sub-step h precomputed.
+struct PackedSpring {
+  Index i, j;
+  double rest;   // l [m]
+  double alpha;  // 1 / (ks h^2)
+  double gamma;  // kd / (ks h)
+};
+
+/// One distance-constraint projection (Macklin 2016, eq. 26 with its damping term).
+inline void projectSpring(const PackedSpring& s, const std::vector<double>& w,
+                          const std::vector<Vec3>& prev, std::vector<Vec3>& x) {
+  const double wi = w[s.i], wj = w[s.j];
+  Vec3& xi = x[s.i];
+  Vec3& xj = x[s.j];
   const Vec3 d = xj - xi;
   const double r = d.norm();
   if (!(r > 0.0)) return;
   const Vec3 u = d / r;
-  const double c = r - s.rest_length;
-  const double alpha = 1.0 / (s.ks * h * h);
-  const double gamma = s.kd / (s.ks * h);
+  const double c = r - s.rest;
   const double rate = u.dot((xj - prev[s.j]) - (xi - prev[s.i]));
-  const double dl = (-c - gamma * rate) / ((1.0 + gamma) * (wi + wj) + alpha);
-  xi -= wi * dl * u;
-  xj += wj * dl * u;
+  const double dl = (-c - s.gamma * rate) / ((1.0 + s.gamma) * (wi + wj) + s.alpha);
+  xi -= (wi * dl) * u;
+  xj += (wj * dl) * u;
 }
 
 /// Obstacle contact of one particle: projection to distance R with Coulomb friction on the
@@ -176,8 +182,21 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
     res.message = why;
     return res;
   };
-  const std::vector<std::vector<std::size_t>> colours =
-      model.springs ? colourSprings(*model.springs, n) : std::vector<std::vector<std::size_t>>();
+  std::vector<double> w(n);
+  for (std::size_t i = 0; i < n; ++i) w[i] = invMass(ps, i);
+  std::vector<std::vector<PackedSpring>> colours;
+  if (model.springs) {
+    const auto& sp = model.springs->springs();
+    for (const auto& col : colourSprings(*model.springs, n)) {
+      colours.emplace_back();
+      for (std::size_t k : col) {
+        const Spring& s = sp[k];
+        if (!(s.ks > 0.0) || w[s.i] + w[s.j] == 0.0) continue;
+        colours.back().push_back(
+            {s.i, s.j, s.rest_length, 1.0 / (s.ks * h * h), s.kd / (s.ks * h)});
+      }
+    }
+  }
   std::vector<Vec3> prev(n), grad;
   std::vector<std::uint8_t> contact(n, 0);
   std::vector<Vec3> cn(n), cv(n);
@@ -202,13 +221,10 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
         ps.position[i] += h * ps.velocity[i];
       });
       // Springs, colour by colour.
-      if (model.springs) {
-        const auto& sp = model.springs->springs();
-        for (const auto& col : colours)
-          forEach(
-              pool, col.size(), [&](std::size_t k) { projectSpring(sp[col[k]], h, prev, ps); },
-              kParallelMinSprings);
-      }
+      for (const auto& col : colours)
+        forEach(
+            pool, col.size(), [&](std::size_t k) { projectSpring(col[k], w, prev, ps.position); },
+            kParallelMinSprings);
       // Pairs (contact between organs, anti-overlap in spring organs), serial in list order.
       if (pairs) {
         model.neighbors->update(ps.position);

@@ -310,3 +310,74 @@ TEST(Xpbd, OneAndTwoThreadsGiveTheSameCsv) {
   EXPECT_GT(csv[0].size(), 200u);
   EXPECT_EQ(csv[0], csv[1]);
 }
+
+namespace {
+
+/// A shipped scenario under xpbd at dt = 1/60 s (its integrator line replaced).
+SceneConfig xpbdScenario(const std::string& name) {
+  const std::string path = std::string(POM_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml";
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  std::string y = ss.str();
+  const auto a = y.find("integrator: {");
+  const auto b = y.find('}', a);
+  EXPECT_NE(a, std::string::npos);
+  y.replace(a, b - a + 1, std::string("integrator: ") + kXpbd);
+  return parseScene(y, path);
+}
+
+}  // namespace
+
+// The outcomes scenarios_test checks for the explicit scheme, under xpbd.
+TEST(Xpbd, ScenariosKeepTheirOutcomes) {
+  {
+    World w(xpbdScenario("press"));  // the LJ ball keeps its volume within 3 %
+    double lo = 1.0, hi = 1.0;
+    while (w.time() < 0.35) {
+      ASSERT_TRUE(w.step().ok);
+      lo = std::min(lo, w.metrics()[0].volume_ratio);
+      hi = std::max(hi, w.metrics()[0].volume_ratio);
+    }
+    EXPECT_GT(w.metrics()[0].max_displacement, 0.01);
+    EXPECT_GT(lo, 0.97);
+    EXPECT_LT(hi, 1.03);
+    EXPECT_EQ(w.metrics()[0].components, 1);
+  }
+  {
+    World weak(xpbdScenario("fall_break"));
+    ASSERT_TRUE(weak.advance(weak.scene().duration).ok);
+    EXPECT_GE(weak.metrics()[0].components, 3);
+    World strong(xpbdScenario("fall_break_strong"));
+    ASSERT_TRUE(strong.advance(strong.scene().duration).ok);
+    EXPECT_EQ(strong.metrics()[0].components, 1);
+    EXPECT_LT(strong.metrics()[0].centroid.z(), 0.06);
+  }
+  {
+    World w(xpbdScenario("fill"));
+    const OrganMetrics m0 = w.metrics()[0];
+    const double expected = 60 * m0.rest_volume / static_cast<double>(m0.particles);
+    ASSERT_TRUE(w.advance(0.3).ok);
+    const OrganMetrics m1 = w.metrics()[0];
+    EXPECT_EQ(m1.particles, m0.particles + 60);
+    const double grown = m1.volume - m0.volume;
+    EXPECT_NEAR(grown, expected, 0.3 * expected);
+    EXPECT_EQ(m1.components, 1);
+    ASSERT_TRUE(w.advance(0.2).ok);
+    EXPECT_LT(w.metrics()[0].volume, m1.volume - 0.2 * grown);
+  }
+  {
+    World w(xpbdScenario("anisotropic"));
+    const OrganMetrics m0 = w.metrics()[0];
+    ASSERT_TRUE(w.advance(w.scene().duration).ok);
+    const OrganMetrics m = w.metrics()[0];
+    auto height = [](const OrganMetrics& x, const std::string& zone) {
+      return x.tracked_points.at(zone + "_top").z() - x.tracked_points.at(zone + "_bottom").z();
+    };
+    const double soft = height(m0, "soft") - height(m, "soft");
+    const double stiff = height(m0, "stiff") - height(m, "stiff");
+    std::printf("anisotropic under xpbd: soft %.3f mm, stiff %.3f mm\n", 1e3 * soft, 1e3 * stiff);
+    EXPECT_GT(stiff, 0.0);
+    EXPECT_GT(soft, 3.0 * stiff);
+  }
+}
