@@ -381,3 +381,22 @@ TEST(Xpbd, ScenariosKeepTheirOutcomes) {
     EXPECT_GT(soft, 3.0 * stiff);
   }
 }
+
+TEST(Xpbd, WorldRefusedStepRollsBackBitwise) {
+  // The ball thrown at 3 m/s with max_speed 1 m/s: every retry is refused, the state is unchanged.
+  const std::string y =
+      ballScene("{method: xpbd, dt: 0.016666666666666666, max_speed: 1.0, max_substeps: 4}",
+                "    velocity: [0, 0, 3.0]\n");
+  World w(parseScene(y, "t.yaml"));
+  const ParticleSet before = w.particles();
+  const StepReport r = w.step();
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.refused_steps, 1);
+  EXPECT_NE(r.message.find("exceeds max_speed"), std::string::npos) << r.message;
+  EXPECT_EQ(w.time(), 0.0);
+  ASSERT_EQ(w.particles().size(), before.size());
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    ASSERT_EQ(w.particles().position[i], before.position[i]);
+    ASSERT_EQ(w.particles().velocity[i], before.velocity[i]);
+  }
+}
