@@ -51,6 +51,7 @@ constexpr double kSpringRepulsionScale = 0.85;
 /// explicit LJ force inside a sub-step never meets the stiff core of the law (r << r0), e.g. at
 /// particles added by filling.
 constexpr double kLjContactScale = 0.9;
+constexpr double kLjStiffCoreM = 8.0;
 /// LJ organs: two particles closer than this times r0 are linked for the component count.
 constexpr double kContactLinkFactor = 1.25;
 
@@ -710,10 +711,17 @@ struct World::Impl {
     model.volumes = volumeTerms();
     model.drag = &drag;
     bool self_contact = false;
-    for (const auto& o : organs) {
-      const bool spr = o.config.links.mode == LinkMode::kSprings;
-      model.self_contact_scale.push_back(spr ? kSpringRepulsionScale : kLjContactScale);
-      self_contact = self_contact || !o.empty();
+    for (std::size_t k = 0; k < organs.size(); ++k) {
+      const bool spr = organs[k].config.links.mode == LinkMode::kSprings;
+      // LJ organs: only laws with a stiff core (m >= kLjStiffCoreM) need the constraint; a soft
+      // law (the phantom's m = 4 foam, pressed below r0 at rest) is left to its own force.
+      double m_max = 0.0;
+      for (const Material& mat : materials)
+        if (mat.organ == static_cast<int>(k)) m_max = std::max(m_max, mat.lj_m);
+      const double scale =
+          spr ? kSpringRepulsionScale : (m_max >= kLjStiffCoreM ? kLjContactScale : 0.0);
+      model.self_contact_scale.push_back(scale);
+      self_contact = self_contact || (scale > 0.0 && !organs[k].empty());
     }
     int nonempty = 0;
     for (const auto& o : organs) nonempty += o.empty() ? 0 : 1;

@@ -103,6 +103,8 @@ void XpbdOptions::validate() const {
   if (substeps < 1)
     throw InvalidArgument("xpbd: substeps must be >= 1, got " + std::to_string(substeps));
   if (!(max_speed > 0.0)) throw InvalidArgument("xpbd: max_speed must be > 0");
+  if (!(max_depenetration_speed > 0.0))
+    throw InvalidArgument("xpbd: max_depenetration_speed must be > 0");
 }
 
 std::vector<std::vector<std::size_t>> colourSprings(const SpringNetwork& springs,
@@ -203,6 +205,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
   std::vector<double> crest(n, 0.0), vn_before(n, 0.0), load(n, 0.0);
   std::vector<Vec3> vstart(n);
   const bool pairs = model.neighbors != nullptr;
+  const double max_corr = options.max_depenetration_speed * h;
   try {
     for (int s = 0; s < N; ++s) {
       const double ts = t + s * h;
@@ -247,7 +250,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
             if (!(r2 < lmin * lmin) || !(r2 > 0.0)) continue;
             const double r = std::sqrt(r2);
             const Vec3 u = d / r;
-            const double dl = (lmin - r) / (wi + wj);
+            const double dl = std::min(lmin - r, max_corr) / (wi + wj);
             ps.position[i] -= wi * dl * u;
             ps.position[j] += wj * dl * u;
           }
@@ -278,6 +281,13 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
           vn_before[i] = (v_pre - cv[i]).dot(cn[i]);
         }
         ps.velocity[i] = (ps.position[i] - prev[i]) / h;
+        if (contact[i]) {
+          // A penetration present at the start (a particle pressed into a wall at rest) is
+          // projected out at once but leaves at most max_depenetration_speed.
+          const double vn = (ps.velocity[i] - cv[i]).dot(cn[i]);
+          if (vn > options.max_depenetration_speed)
+            ps.velocity[i] -= (vn - options.max_depenetration_speed) * cn[i];
+        }
         if (contact[i] && crest[i] > 0.0 && vn_before[i] < -2.0 * load[i]) {
           // Restitution (Mueller et al. 2020, "Detailed rigid body simulation with XPBD"): the
           // normal velocity after the solve becomes -r times the one at the start of the

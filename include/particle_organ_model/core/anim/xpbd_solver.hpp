@@ -42,6 +42,11 @@ class SurfaceBinding;
 struct XpbdOptions {
   int substeps = 40;                                           ///< sub-steps per step, >= 1
   double max_speed = std::numeric_limits<double>::infinity();  ///< [m/s] a faster particle: refused
+  /// [m/s] a pair constraint (contact between organs, anti-overlap) corrects at most this times h
+  /// per sub-step, so that overlaps present at the start (organs pressed together at rest) are
+  /// resolved over several sub-steps instead of becoming a velocity of overlap / h; a particle
+  /// projected out of an obstacle leaves it at most this fast (the projection itself is whole).
+  double max_depenetration_speed = 1.0;
   /// @throw InvalidArgument naming the field.
   void validate() const;
 };
