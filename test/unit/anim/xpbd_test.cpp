@@ -142,7 +142,7 @@ TEST(Xpbd, FloorEquilibriumMatchesExplicit) {
 TEST(Xpbd, SqueezeBetweenPlatesMatchesExplicit) {
   // The plate comes down from 62 mm to 50 mm (the ball's top is at 60 mm) in 0.5 s and holds.
   // The loads are larger than on the floor alone, and so is the bias of one iteration per
-  // sub-step (proportional to h^2): 80 sub-steps here (0.93 mm with the default 40).
+  // sub-step (proportional to h^2): 80 sub-steps here (0.88 mm with the default 40).
   const auto ref = settle(ballScene(kExplicit, "", 0.062, 0.050), 1.8);
   const auto x = settle(
       ballScene("{method: xpbd, dt: 0.016666666666666666, substeps: 80}", "", 0.062, 0.050), 1.8);
