@@ -400,3 +400,21 @@ TEST(Xpbd, WorldRefusedStepRollsBackBitwise) {
     ASSERT_EQ(w.particles().velocity[i], before.velocity[i]);
   }
 }
+
+TEST(Xpbd, SpringsBreakPastTheirCohesionAndStayBroken) {
+  // The ball with springs that break past 1 % elongation, thrown at 2 m/s onto the floor from
+  // 30 mm: springs break on impact, the count is reported per organ and never goes down.
+  std::string y = ballScene(kXpbd, "    velocity: [0, 0, -2.0]\n", 0.0, 0.0, 0.0601);
+  const std::string a = "springs: {kd: 0.0, range: 1.5}";
+  y.replace(y.find(a), a.size(), "springs: {kd: 0.0, range: 1.5, cohesion: 0.01}");
+  World w(parseScene(y, "t.yaml"));
+  int last = 0;
+  for (int k = 0; k < 30; ++k) {
+    ASSERT_TRUE(w.step().ok);
+    const int broken = w.metrics()[0].broken_springs;
+    EXPECT_GE(broken, last);
+    last = broken;
+  }
+  std::printf("fracture under xpbd: %d springs broken\n", last);
+  EXPECT_GT(last, 0);
+}
