@@ -13,6 +13,7 @@ TriangleMesh makeUvSphere(double r, int stacks, int slices, const Vec3& centre) 
   if (!(r > 0.0) || !std::isfinite(r)) throw InvalidArgument("makeUvSphere: r must be > 0");
   if (stacks < 2 || slices < 3)
     throw InvalidArgument("makeUvSphere: need stacks >= 2, slices >= 3");
+  if (!centre.allFinite()) throw InvalidArgument("makeUvSphere: centre must be finite");
   TriangleMesh m;
   m.vertices.push_back(centre + Vec3(0, 0, r));
   for (int i = 1; i < stacks; ++i) {
@@ -43,6 +44,7 @@ TriangleMesh makeUvSphere(double r, int stacks, int slices, const Vec3& centre) 
 TriangleMesh makeIcosphere(double r, int level, const Vec3& centre) {
   if (!(r > 0.0) || !std::isfinite(r)) throw InvalidArgument("makeIcosphere: r must be > 0");
   if (level < 0 || level > 9) throw InvalidArgument("makeIcosphere: level must be in 0..9");
+  if (!centre.allFinite()) throw InvalidArgument("makeIcosphere: centre must be finite");
   const double g = 0.5 * (1.0 + std::sqrt(5.0));
   std::vector<Vec3> v;
   for (int s1 : {-1, 1}) {
@@ -106,6 +108,7 @@ TriangleMesh makeTorus(double major_r, double minor_r, int major_segments, int m
   if (major_segments < 3 || minor_segments < 3) {
     throw InvalidArgument("makeTorus: need at least 3 segments each way");
   }
+  if (!centre.allFinite()) throw InvalidArgument("makeTorus: centre must be finite");
   TriangleMesh m;
   for (int i = 0; i < major_segments; ++i) {
     const double u = 2.0 * M_PI * i / major_segments;
