@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/format.hpp"
 #include "particle_organ_model/core/engine/neighbor_search.hpp"
 #include "particle_organ_model/core/geometry/marching_cubes.hpp"
 
@@ -23,6 +25,16 @@ TriangleMesh particleSurface(const std::vector<Vec3>& positions, const std::vect
                              const std::vector<Index>& which,
                              const ParticleSurfaceOptions& options) {
   options.validate();
+  if (positions.size() != radii.size()) {
+    throw InvalidArgument("particle surface: " + std::to_string(positions.size()) +
+                          " positions but " + std::to_string(radii.size()) + " radii");
+  }
+  for (Index i : which) {
+    if (i < 0 || static_cast<std::size_t>(i) >= positions.size()) {
+      throw InvalidArgument("particle surface: index " + std::to_string(i) + " out of range (" +
+                            std::to_string(positions.size()) + " particles)");
+    }
+  }
   std::vector<Vec3> pts;
   std::vector<double> rad;
   if (which.empty()) {
@@ -35,6 +47,15 @@ TriangleMesh particleSurface(const std::vector<Vec3>& positions, const std::vect
     }
   }
   if (pts.empty()) return {};
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const std::string who =
+        "particle surface: particle " + std::to_string(which.empty() ? i : which[i]);
+    if (!pts[i].allFinite()) throw InvalidArgument(who + ": position must be finite");
+    if (!(rad[i] > 0.0) || !std::isfinite(rad[i])) {
+      throw InvalidArgument(who + ": radius must be finite and > 0 (got " + formatNumber(rad[i]) +
+                            ")");
+    }
+  }
   const double h = options.kernel_scale;
   double rmax = 0.0, rmin = std::numeric_limits<double>::infinity();
   Aabb box;

@@ -25,6 +25,8 @@ struct ParticleSurfaceOptions {
 
 /// Polygonise the implicit surface of the particles `which` (all when empty).
 /// @return a closed, outward-oriented mesh [m] (empty when there is no particle).
+/// @throw InvalidArgument for bad options, positions and radii of different sizes, an index of
+/// `which` out of range, a non-finite position or a radius that is not finite and > 0
 TriangleMesh particleSurface(const std::vector<Vec3>& positions, const std::vector<double>& radii,
                              const std::vector<Index>& which,
                              const ParticleSurfaceOptions& options = ParticleSurfaceOptions());
