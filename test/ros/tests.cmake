@@ -38,6 +38,18 @@ if(TARGET organ_model_node)
   target_link_libraries(node_busy_test particle_organ_model_ros ${GTEST_LIBRARIES})
   add_dependencies(node_busy_test organ_model_node)
 
+  # Inputs from outside: ~follow_tf, ~obstacle_poses in another frame, ~add/remove_particles.
+  add_rostest_gtest(node_inputs_test ${PROJECT_SOURCE_DIR}/test/ros/node_inputs.test
+    ${PROJECT_SOURCE_DIR}/test/ros/node_inputs_test.cpp)
+  target_link_libraries(node_inputs_test particle_organ_model_ros ${GTEST_LIBRARIES})
+  add_dependencies(node_inputs_test organ_model_node)
+
+  # launch/phantom.launch as shipped: every organ of the phantom published, finite, breathing.
+  add_rostest_gtest(phantom_launch_test ${PROJECT_SOURCE_DIR}/test/ros/phantom_launch.test
+    ${PROJECT_SOURCE_DIR}/test/ros/phantom_launch_test.cpp)
+  target_link_libraries(phantom_launch_test particle_organ_model_ros ${GTEST_LIBRARIES})
+  add_dependencies(phantom_launch_test organ_model_node)
+
   # Headless rviz screenshot check: runs only when POM_FULL_TESTS=1 (./scripts/test --full);
   # otherwise it prints that it was skipped and passes.
   add_test(NAME rviz_check COMMAND ${PROJECT_SOURCE_DIR}/test/ros/rviz_check
