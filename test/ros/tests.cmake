@@ -1,7 +1,7 @@
 # Tests of the ROS layer (included by CMakeLists.txt when present).
 #  - gtests without a ROS master: conversions, markers, path security, options;
 #  - rostests (each .test file starts its own master, with a time limit): the node itself;
-#  - the headless rviz check (test/ros/rviz_check), run only when POM_FULL_TESTS=1.
+#  - the headless rviz check (test/ros/rviz_check) of both shipped rviz configs.
 set(POM_ROS_GTESTS msg_conversion_test markers_test path_security_test node_options_test)
 foreach(t ${POM_ROS_GTESTS})
   catkin_add_gtest(${t} ${PROJECT_SOURCE_DIR}/test/ros/${t}.cpp
@@ -50,11 +50,11 @@ if(TARGET organ_model_node)
   target_link_libraries(phantom_launch_test particle_organ_model_ros ${GTEST_LIBRARIES})
   add_dependencies(phantom_launch_test organ_model_node)
 
-  # Headless rviz screenshot check: runs only when POM_FULL_TESTS=1 (./scripts/test --full);
-  # otherwise it prints that it was skipped and passes.
+  # Headless rviz screenshot check of both shipped rviz configs (test/ros/rviz_check): Xvfb, Mesa
+  # software GL, ImageMagick. A missing display stack fails the test.
   add_test(NAME rviz_check COMMAND ${PROJECT_SOURCE_DIR}/test/ros/rviz_check
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
-  set_tests_properties(rviz_check PROPERTIES TIMEOUT 300)
+  set_tests_properties(rviz_check PROPERTIES TIMEOUT 600)
 endif()
 
 # The publishing benchmark's client (test/ros/node_bench.py runs it): built apart from the tests.
