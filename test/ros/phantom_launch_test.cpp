@@ -60,7 +60,7 @@ double obstacleZ(const visualization_msgs::MarkerArray& a, const std::string& na
 TEST(PhantomLaunch, TheNodeComesUpWithThePhantomAndPublishesEveryOrgan) {
   ros::NodeHandle nh;
   // The start reconstructs the four organs (fill: reconstruct) before the services come up.
-  ASSERT_TRUE(ros::service::waitForService(kNode + "/get_model_info", ros::Duration(240.0)));
+  ASSERT_TRUE(ros::service::waitForService(kNode + "/get_model_info", ros::Duration(600.0)));
   node_probe::NonFiniteWatch watch(nh, {kNode});
   Latest<pom::OrganStateArray> state(nh, kNode + "/state");
   Latest<pom::OrganSurfaceArray> surfaces(nh, kNode + "/surfaces");

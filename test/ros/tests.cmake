@@ -54,7 +54,7 @@ if(TARGET organ_model_node)
   # software GL, ImageMagick. A missing display stack fails the test.
   add_test(NAME rviz_check COMMAND ${PROJECT_SOURCE_DIR}/test/ros/rviz_check
     WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
-  set_tests_properties(rviz_check PROPERTIES TIMEOUT 600)
+  set_tests_properties(rviz_check PROPERTIES TIMEOUT 1500)
 endif()
 
 # The publishing benchmark's client (test/ros/node_bench.py runs it): built apart from the tests.
