@@ -1,7 +1,9 @@
 // organ_tool simulate SCENE.yaml [--duration S] [--threads T] [--out FILE.csv] [--scale F]
+//                     [--dt S] [--surface-out PREFIX] [--quiet]
 // Runs a scene and writes one CSV row per organ per output step.
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -12,6 +14,7 @@
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/mesh/mesh_io.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -19,7 +22,7 @@ namespace {
 
 const char* kUsage =
     "usage: organ_tool simulate SCENE.yaml [--duration S] [--threads T] [--out FILE.csv]\n"
-    "                           [--scale F] [--dt S] [--quiet]\n"
+    "                           [--scale F] [--dt S] [--surface-out PREFIX] [--quiet]\n"
     "  Runs the scene (docs/anim.md) and writes one CSV row per organ per output step:\n"
     "  time, organ, particles, volume, volume_ratio, centroid_x, centroid_y, centroid_z,\n"
     "  kinetic_energy, max_displacement, broken_springs, components, respiration_amplitude,\n"
@@ -29,8 +32,11 @@ const char* kUsage =
     "  --out FILE    CSV file (default: the scene's output.csv, else stdout)\n"
     "  --scale F     multiply the particle count by about F (same material; benchmarks)\n"
     "  --dt S        override the integrator step [s]\n"
+    "  --surface-out PREFIX  at the end, write every organ's deformed surface (the one whose\n"
+    "                volume is in the CSV) to PREFIX<organ>.obj, in metres\n"
     "  --quiet       no progress bar\n"
-    "  A summary (particles, steps, wall time, steps/s, real-time factor) goes to stderr.\n";
+    "  A summary (particles, steps, wall time, steps/s, real-time factor, build time, threads,\n"
+    "  CPU time of the steps summed over the threads) goes to stderr.\n";
 
 double parseNumber(const std::string& opt, const std::string& v) {
   char* end = nullptr;
@@ -52,7 +58,7 @@ void progressBar(double fraction, double t, double rtf) {
 }  // namespace
 
 int runSimulate(const Args& args) {
-  std::string scene_path, out_path;
+  std::string scene_path, out_path, surface_prefix;
   double duration = -1.0, scale = 1.0, dt = 0.0;
   int threads = 0;
   bool quiet = false;
@@ -80,6 +86,8 @@ int runSimulate(const Args& args) {
     } else if (a == "--dt") {
       dt = parseNumber(a, value());
       if (!(dt > 0)) throw core::InvalidArgument("--dt must be > 0");
+    } else if (a == "--surface-out") {
+      surface_prefix = value();
     } else if (a == "--quiet") {
       quiet = true;
     } else if (!a.empty() && a[0] == '-') {
@@ -155,6 +163,7 @@ int runSimulate(const Args& args) {
   writeRows();
   const double interval = scene.output.interval;
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t cpu0 = std::clock();
   double next_out = interval;
   std::size_t steps0 = world.stepCount();
   int refused = 0;
@@ -182,6 +191,7 @@ int runSimulate(const Args& args) {
     }
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double cpu = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
   const std::size_t steps = world.stepCount() - steps0;
   if (!quiet) {
     progressBar(scene.duration > 0 ? world.time() / scene.duration : 1.0, world.time(),
@@ -191,7 +201,12 @@ int runSimulate(const Args& args) {
   std::cerr << std::setprecision(4) << "simulate: " << world.particles().size() << " particles, "
             << steps << " steps in " << wall << " s (" << (wall > 0 ? steps / wall : 0.0)
             << " steps/s, real-time factor " << (wall > 0 ? world.time() / wall : 0.0)
-            << "), build " << build_s << " s, threads " << scene.integrator.threads << "\n";
+            << "), build " << build_s << " s, threads " << scene.integrator.threads << ", cpu "
+            << cpu << " s\n";
+  if (!surface_prefix.empty())
+    for (const core::NamedMesh& s : world.surfaces())
+      core::writeMeshFile(surface_prefix + s.name + ".obj", s.mesh, core::MeshFileFormat::kObj,
+                          core::LengthUnit::kMetre);
   if (refused) {
     std::cerr << "simulate: " << core::errorCodeName(core::ErrorCode::kNumericalError) << ": "
               << failure << "\n";
