@@ -12,7 +12,7 @@
 
 --method explicit (default) is the World's semi-implicit Euler step; xpbd selects
 `integrator.method: xpbd`. --dt defaults to the material's explicit step (2e-4 s x R / 4 mm), or
-1/600 s for xpbd.
+1/60 s for xpbd (with the volume term, bulk_modulus 1 MPa).
 """
 import argparse
 import os
