@@ -12,7 +12,9 @@ respiration: {model: live}
 organs:
   - name: blob
     shape: "sphere:r=0.02,center=0;0;0.25"
-    fill: lattice
+    # The layered reconstruction: the service's requests for blob go through the fill whose
+    # estimate, wall-time bound and validity rules the corpus and reliability tests check.
+    fill: reconstruct
     layers:
       - {name: skin, radius: 0.006, density: 1060}
     links:

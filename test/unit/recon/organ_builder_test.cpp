@@ -277,13 +277,13 @@ TEST(OrganBuilder, LatticeFillErrors) {
   EXPECT_EQ("lattice fill: null boundary",
             messageOf<InvalidArgument>([&] { latticeFill(nullptr, {skin}, 1); }));
   const BoundaryPtr ball = parseShape("sphere:r=0.03");
-  EXPECT_EQ("lattice fill: more than 100 particles",
+  EXPECT_EQ("lattice fill: more than max_particles = 100 particles",
             messageOf<LimitExceeded>([&] { latticeFill(ball, {skin}, 1, 100); }));
   // A grid far beyond the limit is refused before it is scanned.
   const BoundaryPtr huge = parseShape("sphere:r=0.3");
   Layer fine = skin;
   fine.radius = fine.band_min = 0.0002;
-  EXPECT_EQ("lattice fill: layer 'skin' would need more than 100 particles",
+  EXPECT_EQ("lattice fill: layer 'skin' would need more than max_particles = 100 particles",
             messageOf<LimitExceeded>([&] { latticeFill(huge, {fine}, 1, 100); }));
   // A sphere barely bigger than a particle: no lattice node lies within 0.1 mm of its centre.
   const BoundaryPtr tiny = parseShape("sphere:r=0.0021");
