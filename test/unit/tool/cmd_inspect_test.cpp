@@ -12,30 +12,14 @@
 #include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
 #include "particle_organ_model/core/shapes/rtstruct.hpp"
+#include "tool/tool_run.hpp"
 
 using namespace particle_organ_model::core;
 
 namespace {
 
-struct ToolRun {
-  int status;
-  std::string out, err;
-};
-
-ToolRun runTool(const std::string& args, const pom_test::TempDir& dir) {
-  const std::string err_file = dir.file("stderr.txt");
-  const std::string cmd = std::string(POM_TOOL_PATH) + " " + args + " 2>" + err_file;
-  ToolRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof(buf), p)) > 0) r.out.append(buf, n);
-  const int st = pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  std::ifstream f(err_file);
-  r.err.assign(std::istreambuf_iterator<char>(f), {});
-  return r;
-}
+using pom_test::runTool;
+using pom_test::ToolRun;
 
 TEST(CmdInspect, JsonOfAClosedTorus) {
   pom_test::TempDir dir;
