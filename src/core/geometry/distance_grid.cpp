@@ -1,10 +1,10 @@
 #include "particle_organ_model/core/geometry/distance_grid.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include "particle_organ_model/core/common/errors.hpp"
-#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -46,19 +46,13 @@ DistanceGridBoundary::DistanceGridBoundary(BoundaryPtr base, const DistanceGridO
     box_.max[a] = centre + 0.5 * cells * h_;
   }
   values_.resize(static_cast<std::size_t>(n_[0]) * n_[1] * n_[2]);
-  const auto* mesh = dynamic_cast<const MeshBoundary*>(base_.get());
   const double band = options_.band;
   std::size_t idx = 0;
   for (int k = 0; k < n_[2]; ++k) {
     for (int j = 0; j < n_[1]; ++j) {
       for (int i = 0; i < n_[0]; ++i, ++idx) {
         const Vec3 p = box_.min + h_ * Vec3(i, j, k);
-        double v;
-        if (mesh != nullptr) {
-          v = mesh->clampedSignedDistance(p, band);
-        } else {
-          v = std::max(-band, std::min(band, base_->signedDistance(p)));
-        }
+        const double v = base_->clampedSignedDistance(p, band);
         if (!std::isfinite(v)) {
           throw NumericalError(
               "DistanceGridBoundary: the base boundary returned a non-finite "

@@ -3,6 +3,7 @@
 /// triangle meshes (BVH-accelerated), implicit shapes and planar contour stacks.
 #pragma once
 
+#include <algorithm>
 #include <memory>
 #include <string>
 
@@ -20,6 +21,12 @@ class Boundary {
   /// exact distance has no closed form return a bound that is exact on the surface (documented
   /// per shape), so |value| never overestimates by more than stated.
   virtual double signedDistance(const Vec3& p) const = 0;
+
+  /// clamp(signedDistance(p), -band, band) [m] for band > 0 (what a distance grid caches); a
+  /// boundary may answer it faster than signedDistance far from its surface (MeshBoundary does).
+  virtual double clampedSignedDistance(const Vec3& p, double band) const {
+    return std::max(-band, std::min(band, signedDistance(p)));
+  }
 
   /// Closest point on the surface to p [m], and the outward unit normal there.
   virtual void closestPoint(const Vec3& p, Vec3* closest, Vec3* outward_normal) const = 0;

@@ -100,7 +100,7 @@ class MeshBoundary : public Boundary {
 
   /// clamp(signedDistance(p), -band, band), fast deep inside: the closest-point search is bounded
   /// by band (the sign there comes from the winding number). Exact where |value| < band.
-  double clampedSignedDistance(const Vec3& p, double band) const;
+  double clampedSignedDistance(const Vec3& p, double band) const override;
 
   /// Unsigned closest point query (exact, BVH).
   ClosestTriangleHit closest(const Vec3& p) const { return bvh_.closest(p); }
