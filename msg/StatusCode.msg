@@ -10,6 +10,7 @@ uint8 NUMERICAL_ERROR=7
 uint8 BUSY=8
 uint8 CONFIG_ERROR=9
 uint8 NOT_FOUND=10
+uint8 CANCELLED=11
 uint8 INTERNAL=255
 uint8 code
 string message

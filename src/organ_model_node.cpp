@@ -3,8 +3,20 @@
 
 #include <ros/ros.h>
 
+#include <csignal>
+
+namespace {
+
+/// SIGTERM (what `kill`, systemd and roslaunch's escalation send) shuts the node down the way
+/// SIGINT does: running fills stop at their next progress report and the node exits cleanly.
+/// ros::requestShutdown only sets a flag, which is what roscpp's own SIGINT handler does.
+void onTerminate(int) { ros::requestShutdown(); }
+
+}  // namespace
+
 int main(int argc, char** argv) {
   ros::init(argc, argv, "organ_model");
+  std::signal(SIGTERM, onTerminate);
   // Outlives the node object: the last NodeHandle going away shuts ROS (and its logging) down,
   // and the refusal below must still be printed.
   ros::NodeHandle nh;

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/mesh/mesh_io.hpp"
 
 namespace particle_organ_model_ros {
 namespace {
@@ -157,6 +158,13 @@ void NodeOptions::validate() const {
       throw core::ConfigError("parameter 'allowed_mesh_dirs': '" + d + "' is not an absolute path");
     }
   }
+  try {
+    core::MeshReadOptions read;
+    read.extra_formats = extra_mesh_formats;
+    read.validate();
+  } catch (const core::Error& e) {
+    throw core::ConfigError(std::string("parameter 'extra_mesh_formats': ") + e.what());
+  }
   for (const auto& d : allowed_model_dirs) {
     if (d.empty() || d[0] != '/') {
       throw core::ConfigError("parameter 'allowed_model_dirs': '" + d +
@@ -195,6 +203,7 @@ const std::vector<std::string>& knownParameterNames() {
                                                   "marker_particle_scale",
                                                   "marker_label_height",
                                                   "allowed_mesh_dirs",
+                                                  "extra_mesh_formats",
                                                   "allowed_model_dirs",
                                                   "max_file_bytes",
                                                   "max_request_vertices",
@@ -255,6 +264,7 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("marker_particle_scale", &o.markers.particle_scale);
   r.get("marker_label_height", &o.markers.label_height);
   r.get("allowed_mesh_dirs", &o.allowed_mesh_dirs);
+  r.get("extra_mesh_formats", &o.extra_mesh_formats);
   r.get("allowed_model_dirs", &o.allowed_model_dirs);
   r.get("max_file_bytes", &o.max_file_bytes);
   r.get("max_request_vertices", &o.max_request_vertices);

@@ -76,9 +76,9 @@ class CallbackLock {
 // RAII: marks an organ busy for the time of a reconstruction.
 class BusyGuard {
  public:
-  BusyGuard(std::mutex& m, std::set<std::string>& busy, const std::string& organ,
-            const std::uint64_t& generation)
-      : m_(m), busy_(busy), organ_(organ) {
+  BusyGuard(std::mutex& m, std::set<std::string>& busy, std::set<std::string>& cancelled,
+            const std::string& organ, const std::uint64_t& generation)
+      : m_(m), busy_(busy), cancelled_(cancelled), organ_(organ) {
     std::lock_guard<std::mutex> lock(m_);
     if (!busy_.insert(organ_).second) {
       throw core::Error(core::ErrorCode::kBusy,
@@ -91,6 +91,7 @@ class BusyGuard {
   ~BusyGuard() {
     std::lock_guard<std::mutex> lock(m_);
     busy_.erase(organ_);
+    cancelled_.erase(organ_);  // a cancel applies to the reconstruction running when it came
   }
   BusyGuard(const BusyGuard&) = delete;
   BusyGuard& operator=(const BusyGuard&) = delete;
@@ -98,6 +99,7 @@ class BusyGuard {
  private:
   std::mutex& m_;
   std::set<std::string>& busy_;
+  std::set<std::string>& cancelled_;
   std::string organ_;
   std::uint64_t generation_ = 0;
 };
@@ -187,6 +189,8 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
       p.advertiseService(kLoadModelService, &OrganModelNode::loadModelService, this));
   services_.push_back(p.advertiseService(kPauseService, &OrganModelNode::pauseService, this));
   services_.push_back(p.advertiseService(kResumeService, &OrganModelNode::resumeService, this));
+  services_.push_back(p.advertiseService(kCancelReconstructionService,
+                                         &OrganModelNode::cancelReconstructionService, this));
   if (options_.test_hold_reconstructions) {
     ROS_WARN(
         "POM_TEST_HOOK: ~test_hold_reconstructions is set: every reconstruction waits for "
@@ -671,12 +675,43 @@ const core::OrganConfig& OrganModelNode::organConfig(const std::string& organ) c
   throw core::NotFound("unknown organ '" + organ + "' (organs: " + names + ")");
 }
 
-void OrganModelNode::holdReconstruction(std::uint64_t held_at) {
+void OrganModelNode::holdReconstruction(const std::string& organ, std::uint64_t held_at) {
   std::unique_lock<std::mutex> lock(busy_mutex_);
   ROS_INFO("POM_TEST_HOLD: reconstruction held until ~test/release_reconstructions");
   // Bounded, so that a test that dies does not leave a spinner thread blocked for ever.
-  released_.wait_for(lock, std::chrono::seconds(120),
-                     [&] { return release_generation_ != held_at || stop_; });
+  released_.wait_for(lock, std::chrono::seconds(120), [&] {
+    return release_generation_ != held_at || stop_ || cancel_requested_.count(organ) != 0;
+  });
+}
+
+bool OrganModelNode::cancelRequested(const std::string& organ) {
+  std::lock_guard<std::mutex> lock(busy_mutex_);
+  return cancel_requested_.count(organ) != 0;
+}
+
+bool OrganModelNode::cancelReconstructionService(msgs::CancelReconstruction::Request& req,
+                                                 msgs::CancelReconstruction::Response& res) {
+  return answer("CANCEL_RECONSTRUCTION", res, [&] {
+    if (!req.organ.empty()) organConfig(req.organ);  // NotFound naming the organs
+    {
+      std::lock_guard<std::mutex> lock(busy_mutex_);
+      for (const std::string& organ : busy_organs_) {
+        if (!req.organ.empty() && organ != req.organ) continue;
+        cancel_requested_.insert(organ);
+        res.cancelled.push_back(organ);
+      }
+    }
+    released_.notify_all();  // a held reconstruction (test hook) wakes up to see it
+    if (res.cancelled.empty()) {
+      res.message = req.organ.empty() ? "no reconstruction is running"
+                                      : "no reconstruction of '" + req.organ + "' is running";
+      return;
+    }
+    std::string names;
+    for (const auto& o : res.cancelled) names += (names.empty() ? "'" : ", '") + o + "'";
+    res.message = "asked the reconstruction of " + names + " to stop";
+    ROS_INFO("POM_CANCEL_REQUESTED: %s", res.message.c_str());
+  });
 }
 
 bool OrganModelNode::releaseReconstructionsService(msgs::Trigger::Request&,
@@ -696,11 +731,17 @@ bool OrganModelNode::releaseReconstructionsService(msgs::Trigger::Request&,
 msgs::ReconstructionReport OrganModelNode::reconstruct(const core::ReconstructRequest& request,
                                                        std::vector<std::string>* warnings) {
   const core::OrganConfig& config = organConfig(request.organ);
-  BusyGuard busy(busy_mutex_, busy_organs_, request.organ, release_generation_);
-  if (options_.test_hold_reconstructions) holdReconstruction(busy.generation());
+  BusyGuard busy(busy_mutex_, busy_organs_, cancel_requested_, request.organ, release_generation_);
+  if (options_.test_hold_reconstructions) holdReconstruction(request.organ, busy.generation());
+  if (cancelRequested(request.organ)) {
+    throw core::Cancelled("reconstruction of '" + request.organ + "' cancelled by ~" +
+                          kCancelReconstructionService +
+                          " before it started; the previous model is kept");
+  }
   core::ReconstructRequest r = request;
   r.max_file_bytes = static_cast<std::uint64_t>(options_.max_file_bytes);
   r.max_triangles = static_cast<std::size_t>(options_.max_request_triangles);
+  r.extra_mesh_formats = options_.extra_mesh_formats;
   r.max_particles = static_cast<std::size_t>(options_.max_particles);
   r.threads = scene_.integrator.threads;  // the recipe of the World's start-up
   r.max_volume_change_factor = options_.max_volume_change_factor;
@@ -718,6 +759,13 @@ msgs::ReconstructionReport OrganModelNode::reconstruct(const core::ReconstructRe
         if (stop_) {
           throw core::Error(core::ErrorCode::kBusy, "reconstruction of '" + organ +
                                                         "' abandoned: the node is shutting down");
+        }
+        if (cancelRequested(organ)) {
+          std::ostringstream os;
+          os << "reconstruction of '" << organ << "' cancelled by ~" << kCancelReconstructionService
+             << " after " << elapsed << " s (" << p.particles << " particles, layer "
+             << p.layer_name << " " << p.phase << "); the previous model is kept";
+          throw core::Cancelled(os.str());
         }
         if (max_seconds > 0.0 && elapsed > max_seconds) {
           std::ostringstream os;

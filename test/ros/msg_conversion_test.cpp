@@ -67,6 +67,7 @@ TEST(MsgConversion, StatusCodesEqualErrorCodes) {
   EXPECT_EQ(pom::StatusCode::BUSY, pom_ros::toStatusCode(core::ErrorCode::kBusy));
   EXPECT_EQ(pom::StatusCode::CONFIG_ERROR, pom_ros::toStatusCode(core::ErrorCode::kConfigError));
   EXPECT_EQ(pom::StatusCode::NOT_FOUND, pom_ros::toStatusCode(core::ErrorCode::kNotFound));
+  EXPECT_EQ(pom::StatusCode::CANCELLED, pom_ros::toStatusCode(core::ErrorCode::kCancelled));
   EXPECT_EQ(pom::StatusCode::INTERNAL, pom_ros::toStatusCode(core::ErrorCode::kInternal));
 }
 

@@ -3,10 +3,19 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Log.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <atomic>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <string>
+#include <thread>
 
 #include "node_probe.hpp"
+#include "particle_organ_model/CancelReconstruction.h"
 #include "particle_organ_model/GetModelInfo.h"
 #include "particle_organ_model/OrganStateArray.h"
 #include "particle_organ_model/Reconstruct.h"
@@ -105,6 +114,141 @@ TEST(NodeReliability, SurfaceFarFromTheOrganOrMostlyOpenIsRefused) {
   EXPECT_EQ(pom::StatusCode::MESH_DEFECT, res.code) << res.message;
   EXPECT_NE(std::string::npos, res.message.find("is mostly open: 3 of its 6 edges")) << res.message;
   EXPECT_EQ(before, blobParticles(kNode));
+}
+
+/// Waits until ~state lists `organ` among the organs being reconstructed. @return false on timeout.
+bool waitUntilReconstructing(Latest<pom::OrganStateArray>& state, const std::string& organ,
+                             double timeout) {
+  return static_cast<bool>(state.waitFor(ros::Time(0), timeout, [&](const pom::OrganStateArray& s) {
+    for (const auto& o : s.reconstructing) {
+      if (o == organ) return true;
+    }
+    return false;
+  }));
+}
+
+TEST(NodeReliability, CancelNamesUnknownOrgansAndSaysWhenNothingRuns) {
+  pom::CancelReconstruction c;
+  c.request.organ = "spleen";
+  c = call(kNode, "cancel_reconstruction", c);
+  EXPECT_EQ(pom::StatusCode::NOT_FOUND, c.response.code) << c.response.message;
+  EXPECT_EQ("NOT_FOUND: unknown organ 'spleen' (organs: blob, kidney)", c.response.message);
+  c.request.organ = "blob";
+  c = call(kNode, "cancel_reconstruction", c);
+  EXPECT_EQ(pom::StatusCode::OK, c.response.code) << c.response.message;
+  EXPECT_EQ("no reconstruction of 'blob' is running", c.response.message);
+  EXPECT_TRUE(c.response.cancelled.empty());
+  c.request.organ = "";
+  c = call(kNode, "cancel_reconstruction", c);
+  EXPECT_EQ("no reconstruction is running", c.response.message);
+}
+
+TEST(NodeReliability, CancelledFillAnswersWithinASecondAndKeepsTheModel) {
+  // At 0.45 mm blob's fill (tens of thousands of particles) takes far longer than a second.
+  ros::NodeHandle nh;
+  Latest<pom::OrganStateArray> state(nh, kNode + "/state");
+  pom::GetModelInfo info;
+  info.request.organ = "blob";
+  const pom::GetModelInfo before = call(kNode, "get_model_info", info);
+  ASSERT_EQ(1u, before.response.reports.size());
+  pom::Reconstruct::Response answer;
+  std::atomic<bool> answered{false};
+  ros::WallTime answered_at;
+  std::thread fill([&] {
+    pom::Reconstruct r;
+    r.request.precision = 0.00045;
+    answer = reconstruct(kNode, r);
+    answered_at = ros::WallTime::now();
+    answered = true;
+  });
+  ASSERT_TRUE(waitUntilReconstructing(state, "blob", 60.0)) << "blob's fill never started";
+  ASSERT_FALSE(answered) << "the fill ended before the cancel: " << answer.message;
+  pom::CancelReconstruction c;
+  c.request.organ = "blob";
+  const ros::WallTime asked = ros::WallTime::now();
+  c = call(kNode, "cancel_reconstruction", c);
+  fill.join();
+  const double seconds = (answered_at - asked).toSec();
+  std::cout << "cancelled fill answered " << seconds << " s after the cancel: " << answer.message
+            << "\n";
+  EXPECT_EQ(pom::StatusCode::OK, c.response.code) << c.response.message;
+  EXPECT_EQ("asked the reconstruction of 'blob' to stop", c.response.message);
+  ASSERT_EQ(1u, c.response.cancelled.size());
+  EXPECT_EQ("blob", c.response.cancelled[0]);
+  EXPECT_EQ(pom::StatusCode::CANCELLED, answer.code) << answer.message;
+  EXPECT_EQ(0u, answer.message.rfind(
+                    "CANCELLED: reconstruction of 'blob' cancelled by ~cancel_reconstruction "
+                    "after ",
+                    0))
+      << answer.message;
+  EXPECT_NE(std::string::npos, answer.message.find("the previous model is kept")) << answer.message;
+  EXPECT_LE(seconds, 1.0) << "the issue's bound: a cancelled fill answers within a second";
+  // The previous model is kept: the same reconstruction report (count, time, source, quality).
+  const pom::GetModelInfo after = call(kNode, "get_model_info", info);
+  ASSERT_EQ(1u, after.response.reports.size());
+  const auto& a = after.response.reports[0];
+  const auto& b = before.response.reports[0];
+  EXPECT_EQ(b.particles, a.particles);
+  EXPECT_EQ(b.seconds, a.seconds);
+  EXPECT_EQ(b.boundary, a.boundary);
+  EXPECT_EQ(b.coverage_max, a.coverage_max);
+  // The organ is free again: a new cancel finds nothing to stop.
+  c.request.organ = "blob";
+  c = call(kNode, "cancel_reconstruction", c);
+  EXPECT_EQ("no reconstruction of 'blob' is running", c.response.message);
+}
+
+TEST(NodeReliability, SigtermDuringAFillExitsWithinTwoSeconds) {
+  // A node of its own (this test kills it), started like roslaunch starts one.
+  const std::string name = "organ_model_sigterm";
+  const std::string log_path = "/tmp/pom_sigterm_" + std::to_string(getpid()) + ".log";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::string config = std::string("_patient_config:=") + POM_CORPUS_CONFIG;
+    if (freopen(log_path.c_str(), "w", stdout) == nullptr) _exit(127);
+    if (dup2(fileno(stdout), STDERR_FILENO) < 0) _exit(127);
+    execl(POM_NODE_BINARY, POM_NODE_BINARY, ("__name:=" + name).c_str(), config.c_str(),
+          "_publish_rate:=10.0", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  auto log = [&] {
+    std::ifstream in(log_path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  ros::NodeHandle nh;
+  Latest<pom::OrganStateArray> state(nh, "/" + name + "/state");
+  ASSERT_TRUE(ros::service::waitForService("/" + name + "/reconstruct", ros::Duration(60.0)))
+      << log();
+  std::thread fill([&] {
+    pom::Reconstruct r;
+    r.request.organ = "blob";
+    r.request.precision = 0.00045;
+    ros::service::call("/" + name + "/reconstruct", r);  // fails when the node goes away
+  });
+  fill.detach();  // its connection ends with the node; nothing of it is used
+  ASSERT_TRUE(waitUntilReconstructing(state, "blob", 60.0)) << log();
+  ASSERT_EQ(0, kill(pid, SIGTERM));
+  const ros::WallTime sent = ros::WallTime::now();
+  int status = 0;
+  pid_t done = 0;
+  while ((done = waitpid(pid, &status, WNOHANG)) == 0 &&
+         (ros::WallTime::now() - sent).toSec() < 20.0) {
+    ros::WallDuration(0.01).sleep();
+  }
+  const double seconds = (ros::WallTime::now() - sent).toSec();
+  if (done == 0) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    FAIL() << "the node did not exit within 20 s of SIGTERM\n" << log();
+  }
+  std::cout << "node exited " << seconds << " s after SIGTERM\n";
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status) << "\n" << log();
+  EXPECT_EQ(0, WEXITSTATUS(status)) << log();
+  EXPECT_LE(seconds, 2.0) << "the issue's bound: SIGTERM during a fill exits within 2 s\n" << log();
+  std::remove(log_path.c_str());
 }
 
 TEST(NodeReliability, OrganInsideAnotherIsRolledBackAndTimeGoesOn) {

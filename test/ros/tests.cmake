@@ -42,6 +42,10 @@ if(TARGET organ_model_node)
   add_rostest_gtest(node_reliability_test ${PROJECT_SOURCE_DIR}/test/ros/node_reliability.test
     ${PROJECT_SOURCE_DIR}/test/ros/node_reliability_test.cpp)
   target_link_libraries(node_reliability_test particle_organ_model_ros ${GTEST_LIBRARIES})
+  # The SIGTERM test starts a node of its own.
+  target_compile_definitions(node_reliability_test PRIVATE
+    POM_NODE_BINARY="$<TARGET_FILE:organ_model_node>"
+    POM_CORPUS_CONFIG="${PROJECT_SOURCE_DIR}/test/ros/node_corpus.yaml")
   add_dependencies(node_reliability_test organ_model_node)
 
   # Inputs from outside: ~follow_tf, ~obstacle_poses in another frame, ~add/remove_particles.

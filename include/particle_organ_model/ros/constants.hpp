@@ -31,6 +31,7 @@ constexpr char kSetRespirationService[] = "set_respiration";
 constexpr char kAddParticlesService[] = "add_particles";
 constexpr char kRemoveParticlesService[] = "remove_particles";
 constexpr char kResetService[] = "reset";
+constexpr char kCancelReconstructionService[] = "cancel_reconstruction";
 constexpr char kGetModelInfoService[] = "get_model_info";
 constexpr char kSaveModelService[] = "save_model";
 constexpr char kLoadModelService[] = "load_model";

@@ -43,6 +43,9 @@ struct NodeOptions {
 
   /// Directories from which mesh files (~reconstruct mesh_uri) may be read, besides package://.
   std::vector<std::string> allowed_mesh_dirs;
+  /// Mesh formats read besides STL, OBJ, PLY and OFF (extensions without the dot, e.g. "dae"):
+  /// only these reach assimp's other importers (see core/mesh/mesh_io.hpp).
+  std::vector<std::string> extra_mesh_formats;
   /// Directories where ~save_model may write and ~load_model may read (besides package:// for
   /// load).
   std::vector<std::string> allowed_model_dirs;

@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "particle_organ_model/AddParticles.h"
+#include "particle_organ_model/CancelReconstruction.h"
 #include "particle_organ_model/GetModelInfo.h"
 #include "particle_organ_model/LoadModel.h"
 #include "particle_organ_model/NamedMesh.h"
@@ -142,14 +143,18 @@ class OrganModelNode {
   bool loadModelService(msgs::LoadModel::Request& req, msgs::LoadModel::Response& res);
   bool pauseService(msgs::Trigger::Request& req, msgs::Trigger::Response& res);
   bool resumeService(msgs::Trigger::Request& req, msgs::Trigger::Response& res);
+  bool cancelReconstructionService(msgs::CancelReconstruction::Request& req,
+                                   msgs::CancelReconstruction::Response& res);
+  /// True when ~cancel_reconstruction asked the running reconstruction of `organ` to stop.
+  bool cancelRequested(const std::string& organ);
 
   /// Validates the request, fills the organ off-lock, swaps it in. @throw
   /// core::Error.
   msgs::ReconstructionReport reconstruct(const core::ReconstructRequest& request,
                                          std::vector<std::string>* warnings = nullptr);
   /// Test hook (~test_hold_reconstructions): waits until ~test/release_reconstructions is called
-  /// after this reconstruction was marked busy (generation `held_at`).
-  void holdReconstruction(std::uint64_t held_at);
+  /// after this reconstruction was marked busy (generation `held_at`), or until it is cancelled.
+  void holdReconstruction(const std::string& organ, std::uint64_t held_at);
   bool releaseReconstructionsService(msgs::Trigger::Request& req, msgs::Trigger::Response& res);
   /// Index of `organ` in the patient config. @throw core::NotFound naming it.
   const core::OrganConfig& organConfig(const std::string& organ) const;
@@ -173,9 +178,10 @@ class OrganModelNode {
   std::deque<PendingSample> pending_samples_;  ///< (input_mutex_)
 
   std::mutex busy_mutex_;
-  std::set<std::string> busy_organs_;     ///< (busy_mutex_) organs being reconstructed
-  std::uint64_t release_generation_ = 0;  ///< (busy_mutex_) ~test/release_reconstructions calls
-  std::condition_variable released_;      ///< (busy_mutex_) signalled by a release
+  std::set<std::string> busy_organs_;       ///< (busy_mutex_) organs being reconstructed
+  std::uint64_t release_generation_ = 0;    ///< (busy_mutex_) ~test/release_reconstructions calls
+  std::condition_variable released_;        ///< (busy_mutex_) signalled by a release or a cancel
+  std::set<std::string> cancel_requested_;  ///< (busy_mutex_) busy organs asked to stop
 
   // Publishing thread (its own callback queue) and simulation thread.
   ::ros::CallbackQueue publish_queue_;

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -67,6 +68,18 @@ LengthUnit parseLengthUnit(const std::string& text) {
 void MeshReadOptions::validate() const {
   if (max_file_bytes == 0) throw InvalidArgument("max_file_bytes must be > 0");
   if (max_triangles == 0) throw InvalidArgument("max_triangles must be > 0");
+  for (const std::string& e : extra_formats) {
+    const bool plain = !e.empty() && std::all_of(e.begin(), e.end(), [](unsigned char c) {
+      return std::islower(c) || std::isdigit(c);
+    });
+    if (!plain) {
+      throw InvalidArgument("extra_formats entry '" + e +
+                            "' is not an extension (lower-case letters and digits, no dot)");
+    }
+    if (e == "stl" || e == "obj" || e == "ply" || e == "off") {
+      throw InvalidArgument("extra_formats entry '" + e + "' is read without being listed");
+    }
+  }
 }
 
 namespace {
@@ -77,8 +90,6 @@ std::string lowerExtension(const std::string& path) {
                  [](unsigned char c) { return std::tolower(c); });
   return ext;
 }
-
-bool meshExtensionIsStl(const std::string& path) { return lowerExtension(path) == ".stl"; }
 
 /// Refuses an STL file that assimp would only report as "Failed to determine STL storage
 /// representation": a binary STL (80-byte header, uint32 triangle count n, then 50 bytes per
@@ -237,7 +248,112 @@ void checkDeclaredCounts(const std::string& path, std::uintmax_t bytes,
   if (min_bytes > static_cast<double>(bytes)) refuse("PLY", nv, nf, min_bytes);
 }
 
+/// The first `limit` bytes of the file.
+std::string fileHead(const std::string& path, std::uintmax_t bytes, std::size_t limit) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ParseError("cannot open mesh file '" + path + "'");
+  std::string head(static_cast<std::size_t>(std::min<std::uintmax_t>(bytes, limit)), '\0');
+  in.read(&head[0], static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  return head;
+}
+
+bool isText(unsigned char u) {
+  return (u >= 0x20 && u < 0x7f) || u == '\n' || u == '\r' || u == '\t' || u == '\f' || u == '\v' ||
+         u >= 0x80;  // >= 0x80: UTF-8 in comments and object names
+}
+
+/// A printable excerpt of `word` for an error message.
+std::string excerpt(const std::string& word) {
+  std::string out;
+  for (char c : word.substr(0, 16)) {
+    out += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+  }
+  return word.size() > 16 ? out + "..." : out;
+}
+
+/// OBJ: text whose non-empty, non-comment lines (in the first 64 KiB) start with an OBJ keyword,
+/// at least one of them a vertex.
+void checkObjContent(const std::string& path, std::uintmax_t bytes) {
+  static const std::set<std::string> kKeywords = {
+      "v",         "vt",    "vn",     "vp",     "f",        "l",        "p",     "o",
+      "g",         "s",     "mtllib", "usemtl", "cstype",   "deg",      "bmat",  "step",
+      "curv",      "curv2", "surf",   "parm",   "trim",     "hole",     "scrv",  "sp",
+      "end",       "con",   "mg",     "bevel",  "c_interp", "d_interp", "lod",   "shadow_obj",
+      "trace_obj", "ctech", "stech",  "call",   "csh",      "maplib",   "usemap"};
+  const std::string head = fileHead(path, bytes, 65536);
+  const bool truncated = head.size() < bytes;
+  if (!std::all_of(head.begin(), head.end(), [](char c) { return isText(c); })) {
+    throw ParseError("mesh file '" + path + "' is not an OBJ file: it is not text");
+  }
+  std::istringstream is(head);
+  std::string line;
+  std::size_t number = 0;
+  bool vertex = false;
+  while (std::getline(is, line)) {
+    ++number;
+    if (truncated && is.eof()) break;  // the last line may be cut by the window
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream ls(line);
+    std::string key;
+    if (!(ls >> key)) continue;
+    if (kKeywords.count(key) == 0) {
+      throw ParseError("mesh file '" + path + "' is not an OBJ file: line " +
+                       std::to_string(number) + " starts with '" + excerpt(key) +
+                       "', not an OBJ keyword");
+    }
+    vertex = vertex || key == "v";
+  }
+  if (!vertex && !truncated) {
+    throw ParseError("mesh file '" + path + "' is not an OBJ file: it has no vertex ('v') line");
+  }
+}
+
 }  // namespace
+
+void checkMeshFileAllowed(const std::string& path, std::uintmax_t bytes,
+                          const std::vector<std::string>& extra_formats) {
+  const std::string ext = lowerExtension(path);
+  if (ext == ".stl") {
+    checkStlSize(path, bytes);
+  } else if (ext == ".obj") {
+    checkObjContent(path, bytes);
+  } else if (ext == ".ply") {
+    const std::string head = fileHead(path, bytes, 5);
+    if (head.compare(0, 3, "ply") != 0 || head.size() < 4 || (head[3] != '\n' && head[3] != '\r')) {
+      throw ParseError("mesh file '" + path +
+                       "' is not a PLY file: it does not start with the line \"ply\"");
+    }
+  } else if (ext == ".off") {
+    std::istringstream is(fileHead(path, bytes, 4096));
+    std::string line, first;
+    while (first.empty() && std::getline(is, line)) {
+      const auto hash = line.find('#');
+      if (hash != std::string::npos) line.resize(hash);
+      std::istringstream ls(line);
+      ls >> first;
+    }
+    // [ST][C][N][4][n]OFF, possibly glued to the vertex count's line in old files: the word
+    // must end with OFF and have at most 5 letters before it.
+    const bool off =
+        first.size() >= 3 && first.size() <= 8 && first.compare(first.size() - 3, 3, "OFF") == 0;
+    if (!off) {
+      throw ParseError("mesh file '" + path + "' is not an OFF file: its first word is '" +
+                       excerpt(first) + "', not OFF");
+    }
+  } else {
+    const std::string bare = ext.empty() ? "" : ext.substr(1);
+    if (bare.empty() ||
+        std::find(extra_formats.begin(), extra_formats.end(), bare) == extra_formats.end()) {
+      throw ParseError("mesh file '" + path + "': " +
+                       (ext.empty() ? std::string("no extension") : "extension '" + ext + "'") +
+                       " is not an allowed mesh format (STL, OBJ, PLY and OFF are read; other "
+                       "assimp formats only when listed in extra_formats, the node's "
+                       "~extra_mesh_formats)");
+    }
+  }
+}
 
 TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& options) {
   options.validate();
@@ -258,7 +374,7 @@ TriangleMesh readMeshFile(const std::string& path, const MeshReadOptions& option
         " bytes, more than max_file_bytes = " + std::to_string(options.max_file_bytes));
   }
   if (bytes == 0) throw ParseError("mesh file '" + path + "' is empty (0 bytes)");
-  if (meshExtensionIsStl(path)) checkStlSize(path, bytes);
+  checkMeshFileAllowed(path, bytes, options.extra_formats);
   checkDeclaredCounts(path, bytes, options.max_triangles);
 
   Assimp::Importer importer;

@@ -58,6 +58,7 @@ core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfi
     lo.read.units = core::parseLengthUnit(*units);
     lo.read.max_file_bytes = r.max_file_bytes;
     lo.read.max_triangles = r.max_triangles;
+    lo.read.extra_formats = r.extra_mesh_formats;
     auto b = core::MeshBoundary::load(r.file, lo);
     *warnings = b->report().warnings;
     return b;

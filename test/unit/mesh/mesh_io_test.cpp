@@ -190,6 +190,83 @@ TEST(MeshIo, TruncatedBinaryStlIsRefused) {
   EXPECT_EQ(readMeshFile(dir.file("solid.stl")).triangles.size(), 320u);
 }
 
+// The allow-list before assimp: only STL, OBJ, PLY and OFF files whose content is of the format
+// their extension names reach it; other formats only when listed in extra_formats.
+TEST(MeshIo, OnlyAllowedFormatsReachAssimp) {
+  pom_test::TempDir dir;
+  const auto write = [&](const std::string& name, const std::string& content) {
+    std::ofstream f(dir.file(name), std::ios::binary);
+    f.write(content.data(), static_cast<std::streamsize>(content.size()));
+    return dir.file(name);
+  };
+  const auto refusal = [&](const std::string& path, const MeshReadOptions& o = {}) {
+    try {
+      readMeshFile(path, o);
+    } catch (const ParseError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  // A Quake MD3 header (one of assimp's importers with heap-overflow CVEs), under its own
+  // extension and disguised as OBJ.
+  const std::string md3 = std::string("IDP3\x0f\0\0\0", 8) + std::string(200, '\0');
+  const std::string p_md3 = write("model.md3", md3);
+  EXPECT_EQ("mesh file '" + p_md3 +
+                "': extension '.md3' is not an allowed mesh format (STL, OBJ, PLY and OFF are "
+                "read; other assimp formats only when listed in extra_formats, the node's "
+                "~extra_mesh_formats)",
+            refusal(p_md3));
+  EXPECT_EQ("mesh file '" + dir.file("model.obj") + "' is not an OBJ file: it is not text",
+            refusal(write("model.obj", md3)));
+  EXPECT_EQ("mesh file '" + dir.file("md5.obj") +
+                "' is not an OBJ file: line 2 starts with 'MD5Version', not an OBJ keyword",
+            refusal(write("md5.obj", "# exported\nMD5Version 10\ncommandline \"\"\n")));
+  EXPECT_EQ(
+      "mesh file '" + dir.file("none.obj") + "' is not an OBJ file: it has no vertex ('v') line",
+      refusal(write("none.obj", "# only a comment\no thing\n")));
+  EXPECT_EQ("mesh file '" + dir.file("lwo.ply") +
+                "' is not a PLY file: it does not start with the line \"ply\"",
+            refusal(write("lwo.ply", "FORM\0\0\0\x10LWO2")));
+  EXPECT_EQ("mesh file '" + dir.file("ac.off") +
+                "' is not an OFF file: its first word is 'AC3Db', not OFF",
+            refusal(write("ac.off", "AC3Db\nMATERIAL \"\" rgb 1 1 1\n")));
+  const std::string p_none = write("noext", "v 0 0 0\n");
+  EXPECT_EQ("mesh file '" + p_none +
+                "': no extension is not an allowed mesh format (STL, OBJ, PLY and OFF are read; "
+                "other assimp formats only when listed in extra_formats, the node's "
+                "~extra_mesh_formats)",
+            refusal(p_none));
+  // assimp's RAW format (one triangle of 9 numbers a line): refused unless listed.
+  const std::string raw = write("tet.raw",
+                                "0 0 0 0 10 0 10 0 0\n0 0 0 0 0 10 0 10 0\n"
+                                "0 0 0 10 0 0 0 0 10\n10 0 0 0 10 0 0 0 10\n");
+  EXPECT_NE(std::string::npos, refusal(raw).find("extension '.raw' is not an allowed mesh format"));
+  MeshReadOptions o;
+  o.extra_formats = {"raw"};
+  EXPECT_EQ(4u, readMeshFile(raw, o).triangles.size());
+  // The four formats still load (the OBJ with comments, groups and a material reference).
+  EXPECT_EQ(1u, readMeshFile(write("tri.obj",
+                                   "# a triangle\nmtllib none.mtl\no t\ng g\n"
+                                   "v 0 0 0\nv 1 0 0\nv 0 1 0\ns off\nf 1 2 3\n"))
+                    .triangles.size());
+  EXPECT_EQ(1u, readMeshFile(write("tri.off",
+                                   "# header\nOFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n"
+                                   "3 0 1 2\n"))
+                    .triangles.size());
+  // Bad extra_formats entries are named.
+  for (const std::string bad : {".dae", "DAE", "", "stl"}) {
+    MeshReadOptions b;
+    b.extra_formats = {bad};
+    try {
+      b.validate();
+      ADD_FAILURE() << "'" << bad << "' accepted";
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string::npos, std::string(e.what()).find("extra_formats entry '" + bad + "'"))
+          << e.what();
+    }
+  }
+}
+
 // Regression: one NaN coordinate was printed as (nan, nan, nan) and an infinite one as -nan (the
 // node transform multiplied them into the other coordinates). The actual coordinates are printed,
 // in the file's units, and the bad ones named.

@@ -23,6 +23,7 @@ enum class ErrorCode : std::uint8_t {
   kBusy = 8,             ///< an operation on that organ is already running
   kConfigError = 9,      ///< a bad key in a config or scene (missing, unknown, out of range)
   kNotFound = 10,        ///< an unknown organ, obstacle or ROI name
+  kCancelled = 11,       ///< work stopped on request (~cancel_reconstruction); nothing changed
   kInternal = 255,
 };
 
@@ -51,6 +52,8 @@ inline const char* errorCodeName(ErrorCode c) {
       return "CONFIG_ERROR";
     case ErrorCode::kNotFound:
       return "NOT_FOUND";
+    case ErrorCode::kCancelled:
+      return "CANCELLED";
     case ErrorCode::kInternal:
       return "INTERNAL";
   }
@@ -101,6 +104,12 @@ class NumericalError : public Error {
 class NotFound : public Error {
  public:
   explicit NotFound(const std::string& m) : Error(ErrorCode::kNotFound, m) {}
+};
+
+/// Work stopped because a caller asked for it (a cancelled reconstruction); nothing was changed.
+class Cancelled : public Error {
+ public:
+  explicit Cancelled(const std::string& m) : Error(ErrorCode::kCancelled, m) {}
 };
 
 }  // namespace core

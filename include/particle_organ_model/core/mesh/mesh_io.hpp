@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "particle_organ_model/core/common/types.hpp"
 
@@ -31,14 +32,29 @@ struct MeshReadOptions {
   LengthUnit units = LengthUnit::kMillimetre;  ///< unit of the file's coordinates
   std::uint64_t max_file_bytes = 1ull << 30;   ///< files larger than this are refused [bytes]
   std::size_t max_triangles = 5000000;         ///< meshes with more triangles are refused
-  /// @throw InvalidArgument naming the bad field (zero limits).
+  /// Extensions (lower case, without the dot, e.g. "dae") of further formats handed to assimp as
+  /// they are. By default only STL, OBJ, PLY and OFF files are read, and only when their content
+  /// is of the format their extension names: assimp's other importers (MD3, MD5, LWO, AC3D, ...)
+  /// have a record of heap overflows on hostile files, so they see no file unless allowed here.
+  std::vector<std::string> extra_formats;
+  /// @throw InvalidArgument naming the bad field (zero limits, an extension that is empty, has a
+  /// dot or upper case letters, or is one of the four formats already read).
   void validate() const;
 };
+
+/// The allow-list readMeshFile applies before assimp sees a file: an extension .stl, .obj, .ply
+/// or .off whose content is of that format (STL: "solid" text, or a binary of 84 + 50 n bytes;
+/// OBJ: text whose lines start with OBJ keywords; PLY: the "ply" magic line; OFF: a first word
+/// [ST][C][N][4][n]OFF), or an extension listed in `extra_formats`.
+/// @throw ParseError naming the file and what is wrong (extension not allowed, or content that is
+/// not the format of the extension)
+void checkMeshFileAllowed(const std::string& path, std::uintmax_t bytes,
+                          const std::vector<std::string>& extra_formats = {});
 
 /// Reads every triangle of every mesh in the file, with node transforms applied, scaled to metres.
 /// Polygons are triangulated; points and lines are ignored. Vertices are NOT merged and nothing
 /// is repaired (see mesh_validation.hpp): the result is exactly what the file says.
-/// @param path   the file; the format is found by assimp from the extension and the contents
+/// @param path   the file; its extension and content must pass checkMeshFileAllowed
 /// @return the triangles [m] in the file's frame (no patient transform yet)
 /// @throw Error(kFileNotFound) when path does not exist or is not a regular file
 /// @throw LimitExceeded when the file is larger than max_file_bytes or has more than max_triangles

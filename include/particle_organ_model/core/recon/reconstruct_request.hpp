@@ -32,6 +32,7 @@ struct ReconstructRequest {
   int threads = 1;          ///< worker threads of a reconstruction (the scene's integrator.threads)
   std::uint64_t max_file_bytes = 256ull << 20;
   std::size_t max_triangles = 4000000;
+  std::vector<std::string> extra_mesh_formats;  ///< MeshReadOptions::extra_formats of `file`
   std::size_t max_particles = 2000000;
   /// A boundary given with the request (mesh or file) whose volume differs from the organ's
   /// configured boundary's by more than this factor, either way, is refused (InvalidArgument)
