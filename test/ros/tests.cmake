@@ -39,6 +39,10 @@ if(TARGET organ_model_node)
   add_dependencies(node_busy_test organ_model_node)
 
   # Limits on a request's size and time, stricter surfaces, recovery of a frozen World.
+  add_rostest_gtest(node_load_test ${PROJECT_SOURCE_DIR}/test/ros/node_load.test
+    ${PROJECT_SOURCE_DIR}/test/ros/node_load_test.cpp)
+  target_link_libraries(node_load_test particle_organ_model_ros ${GTEST_LIBRARIES})
+  add_dependencies(node_load_test organ_model_node)
   add_rostest_gtest(node_reliability_test ${PROJECT_SOURCE_DIR}/test/ros/node_reliability.test
     ${PROJECT_SOURCE_DIR}/test/ros/node_reliability_test.cpp)
   target_link_libraries(node_reliability_test particle_organ_model_ros ${GTEST_LIBRARIES})
