@@ -27,6 +27,8 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runSimulate},
     {"phantom", "the default thorax phantom: 'phantom --out DIR' writes its files, '--print'",
      &particle_organ_model::tool::runPhantom},
+    {"export", "4D export: 'export SCENE.yaml --out DIR' (per phase RTSTRUCT + DVF .mha)",
+     &particle_organ_model::tool::runExport},
 };
 
 void printHelp(std::ostream& os) {

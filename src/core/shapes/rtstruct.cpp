@@ -452,5 +452,7 @@ Vec3 readRtStructMarker(const std::string& path, const std::string& roi_name) {
   return roi.markers.front();
 }
 
+std::string newDicomUid() { return newUid(); }
+
 }  // namespace core
 }  // namespace particle_organ_model

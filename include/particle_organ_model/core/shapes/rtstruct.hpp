@@ -80,6 +80,10 @@ RtStructRoi readRtStructRoi(const std::string& path, const std::string& roi_name
 ///        Error(kInternal) when DCMTK cannot encode or save the file (names the path).
 void writeRtStruct(const std::string& path, const RtStructureSet& set);
 
+/// A new DICOM UID (DCMTK's generator under its site root): e.g. one frame of reference UID that
+/// several structure sets share.
+std::string newDicomUid();
+
 /// The contour stack of an ROI (slices perpendicular to options.axis, patient z by default).
 /// @throw InvalidArgument an ROI without closed contours (names it, and says when it has markers
 ///        or open contours only); as ContourStack::fromPolygons.

@@ -1,0 +1,143 @@
+// organ_tool export SCENE.yaml --out DIR [--phases N] [--slice L] [--dvf-voxel L] [--cycles N]
+//                   [--no-dvf] [--max-voxels N] [--quiet]
+// The 4D export (docs/export.md): per phase bin an RTSTRUCT and a DVF that plastimatch reads.
+#include <cmath>
+#include <iomanip>
+#include <iostream>
+#include <string>
+
+#include "commands.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
+#include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/planning/export.hpp"
+
+namespace particle_organ_model {
+namespace tool {
+namespace {
+
+const char* kUsage =
+    "usage: organ_tool export SCENE.yaml --out DIR [--phases N] [--slice L] [--dvf-voxel L]\n"
+    "                         [--cycles N] [--no-dvf] [--max-voxels N] [--quiet]\n"
+    "  Simulates the scene through N warm-up breathing cycles, then samples the next cycle in\n"
+    "  phase bins (0 % = end-exhale, from the respiration driver's phase) and writes per bin\n"
+    "  (kk = the bin's percentage) into DIR (docs/export.md):\n"
+    "    phase_kk_rtstruct.dcm  every organ's deformed surface and every zone with a surface,\n"
+    "                           sliced into closed axial contours (one frame of reference UID)\n"
+    "    phase_kk_dvf.mha       the displacement field from phase 0 %: 3 floats [mm], patient\n"
+    "                           frame (LPS), plastimatch's pull convention: I_k(y) = I_0(y + "
+    "v(y))\n"
+    "    phases.csv             bin, percent, time, phase, amplitude, tracked points [mm]\n"
+    "  --phases N      phase bins (default 10, 2..100)\n"
+    "  --slice L       axial contour spacing, with a unit: 2.5mm (default), 0.25cm, 0.0025m\n"
+    "  --dvf-voxel L   DVF voxel size, with a unit (default 3mm)\n"
+    "  --cycles N      warm-up cycles before the sampled one (default 1)\n"
+    "  --no-dvf        contours only\n"
+    "  --max-voxels N  refuse a DVF grid of more voxels (default 8000000)\n"
+    "  --quiet         no progress on stderr\n";
+
+double parseNumber(const std::string& opt, const std::string& v) {
+  char* end = nullptr;
+  const double x = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || !std::isfinite(x))
+    throw core::InvalidArgument(opt + ": not a number: '" + v + "'");
+  return x;
+}
+
+/// "2.5mm", "0.25cm", "0.0025m" -> metres.
+double parseLength(const std::string& opt, const std::string& v) {
+  char* end = nullptr;
+  const double x = std::strtod(v.c_str(), &end);
+  const std::string unit = end ? std::string(end) : "";
+  double scale = 0.0;
+  if (unit == "mm") scale = 1e-3;
+  if (unit == "cm") scale = 1e-2;
+  if (unit == "m") scale = 1.0;
+  if (v.empty() || end == v.c_str() || !std::isfinite(x) || scale == 0.0)
+    throw core::InvalidArgument(opt + ": '" + v +
+                                "' is not a length with a unit (mm, cm or m), e.g. 2.5mm");
+  if (!(x > 0.0)) throw core::InvalidArgument(opt + " must be > 0");
+  return x * scale;
+}
+
+}  // namespace
+
+int runExport(const Args& args) {
+  std::string scene_path, out_dir;
+  core::ExportOptions opt;
+  opt.max_voxels = 8000000;
+  bool quiet = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= args.size()) throw core::InvalidArgument(a + ": missing value");
+      return args[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--out") {
+      out_dir = value();
+    } else if (a == "--phases") {
+      const double n = parseNumber(a, value());
+      if (n != std::floor(n) || n < 2 || n > 100)
+        throw core::InvalidArgument("--phases must be an integer in [2, 100]");
+      opt.phases = static_cast<int>(n);
+    } else if (a == "--slice") {
+      opt.slice = parseLength(a, value());
+    } else if (a == "--dvf-voxel") {
+      opt.dvf_voxel = parseLength(a, value());
+    } else if (a == "--cycles") {
+      const double n = parseNumber(a, value());
+      if (n != std::floor(n) || n < 0 || n > 1000)
+        throw core::InvalidArgument("--cycles must be an integer in [0, 1000]");
+      opt.warmup_cycles = static_cast<int>(n);
+    } else if (a == "--no-dvf") {
+      opt.write_dvf = false;
+    } else if (a == "--max-voxels") {
+      const double n = parseNumber(a, value());
+      if (n != std::floor(n) || n < 1 || n > 1e9)
+        throw core::InvalidArgument("--max-voxels must be an integer in [1, 1e9]");
+      opt.max_voxels = static_cast<std::size_t>(n);
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (!a.empty() && a[0] == '-') {
+      std::cerr << "organ_tool export: unknown option '" << a << "'\n" << kUsage;
+      return 2;
+    } else if (scene_path.empty()) {
+      scene_path = a;
+    } else {
+      std::cerr << "organ_tool export: one scene file only\n" << kUsage;
+      return 2;
+    }
+  }
+  if (scene_path.empty() || out_dir.empty()) {
+    std::cerr << "organ_tool export: a scene and --out DIR are required\n" << kUsage;
+    return 2;
+  }
+  opt.validate();
+  const core::SceneConfig scene = core::loadScene(scene_path);
+  core::World world(scene, true, [&](const std::string& organ, double f, const std::string& what) {
+    if (!quiet)
+      std::cerr << "\rbuilding " << organ << ": " << std::setw(3)
+                << static_cast<int>(std::round(100 * f)) << "% " << what << "          "
+                << std::flush;
+  });
+  if (!quiet) std::cerr << "\n";
+  const core::ExportReport rep =
+      core::export4d(&world, out_dir, opt, [&](double, const std::string& what) {
+        if (!quiet) std::cerr << "export: " << what << "\n";
+      });
+  std::cerr << "export: " << rep.samples.size() << " phases from t = " << rep.samples.front().time
+            << " s to " << rep.samples.back().time << " s, " << rep.files.size() << " files in "
+            << out_dir;
+  if (opt.write_dvf)
+    std::cerr << ", DVF grid " << rep.dvf_grid.dims[0] << " x " << rep.dvf_grid.dims[1] << " x "
+              << rep.dvf_grid.dims[2] << " at " << rep.dvf_grid.spacing.x() << " mm";
+  std::cerr << ", frame of reference " << rep.frame_of_reference_uid << "\n";
+  for (const std::string& f : rep.files) std::cout << f << "\n";
+  return 0;
+}
+
+}  // namespace tool
+}  // namespace particle_organ_model
