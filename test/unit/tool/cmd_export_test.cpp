@@ -183,11 +183,11 @@ TEST_F(CmdExport, PlastimatchWarpMovesASphereToTheTumoursPositionInThePhase) {
       }
   const std::string sphere = dir_->file("sphere.mha");
   writeMetaImage(sphere, img);
-  for (const int bin : {3, 5, 7}) {
+  for (const int bin : {4, 5, 6}) {
     const auto& row = rows[bin];
     const Vec3 expected = tumourAt(row);
     // The phase moves the tumour far more than the tolerance: the direction is tested.
-    ASSERT_GT((expected - reference).norm(), 3.0) << "phase " << row.at("percent");
+    ASSERT_GT((expected - reference).norm(), 5.0) << "phase " << row.at("percent");
     const std::string warped = dir_->file("warped_" + row.at("percent") + ".mha");
     ASSERT_TRUE(plastimatch("warp --input " + sphere + " --xf " +
                                 out("phase_" + row.at("percent") + "_dvf.mha") + " --fixed " +
