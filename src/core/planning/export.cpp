@@ -448,6 +448,7 @@ ExportReport export4d(World* world, const std::string& dir, const ExportOptions&
   ExportReport rep;
   rep.samples = samplePhases(world, options, progress);
   rep.frame_of_reference_uid = newDicomUid();
+  const std::string study_uid = newDicomUid();  // one study for the phases, as one 4D CT
   const SceneConfig& scene = world->scene();
   const std::array<std::array<int, 3>, 6> palette = {{{{80, 160, 255}},
                                                       {{160, 60, 40}},
@@ -469,6 +470,7 @@ ExportReport export4d(World* world, const std::string& dir, const ExportOptions&
     rt.label = "POM 4D " + tag + "%";
     if (!scene.name.empty()) rt.patient_name = scene.name.substr(0, 64);
     rt.frame_of_reference_uid = rep.frame_of_reference_uid;
+    rt.study_instance_uid = study_uid;
     std::map<std::string, int> used;
     for (std::size_t m = 0; m < s.surfaces.size(); ++m) {
       RtStructRoi r;

@@ -249,6 +249,7 @@ RtStructureSet readRtStruct(const std::string& path) {
   if (rt->getStructureSetLabel(s).good()) set.label = s.c_str();
   if (rt->getPatientName(s).good()) set.patient_name = s.c_str();
   if (rt->getPatientID(s).good()) set.patient_id = s.c_str();
+  if (rt->getStudyInstanceUID(s).good()) set.study_instance_uid = s.c_str();
   set.frame_of_reference_uid.clear();
   DRTStructureSetROISequence& ssr = rt->getStructureSetROISequence();
   if (ssr.getNumberOfItems() > 0 && ssr.getItem(0).getReferencedFrameOfReferenceUID(s).good()) {
@@ -349,7 +350,8 @@ void writeRtStruct(const std::string& path, const RtStructureSet& set) {
 
   check(rt->setSOPClassUID(UID_RTStructureSetStorage), "SOPClassUID", path);
   check(rt->setSOPInstanceUID(newUid().c_str()), "SOPInstanceUID", path);
-  check(rt->setStudyInstanceUID(newUid().c_str()), "StudyInstanceUID", path);
+  const std::string study = set.study_instance_uid.empty() ? newUid() : set.study_instance_uid;
+  check(rt->setStudyInstanceUID(study.c_str()), "StudyInstanceUID", path);
   check(rt->setSeriesInstanceUID(newUid().c_str()), "SeriesInstanceUID", path);
   check(rt->setModality("RTSTRUCT"), "Modality", path);
   check(rt->setSeriesNumber("1"), "SeriesNumber", path);

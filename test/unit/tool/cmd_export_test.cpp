@@ -125,17 +125,21 @@ ToolRun* CmdExport::run_ = nullptr;
 TEST_F(CmdExport, PlastimatchReadsEveryRtstructWithTheSurfacesVolumes) {
   const auto rows = readCsv(out("phases.csv"));
   ASSERT_EQ(rows.size(), 10u);
-  std::string frame;
+  std::string frame, study;
   for (const auto& row : rows) {
     const std::string tag = row.at("percent");
     const std::string rt = out("phase_" + tag + "_rtstruct.dcm");
-    // One frame of reference for every phase (our reader).
-    const std::string f = readRtStruct(rt).frame_of_reference_uid;
-    if (frame.empty()) frame = f;
-    EXPECT_EQ(f, frame) << rt;
+    // One frame of reference and one study for every phase (our reader).
+    const RtStructureSet set = readRtStruct(rt);
+    if (frame.empty()) frame = set.frame_of_reference_uid;
+    if (study.empty()) study = set.study_instance_uid;
+    EXPECT_EQ(set.frame_of_reference_uid, frame) << rt;
+    EXPECT_EQ(set.study_instance_uid, study) << rt;
+    EXPECT_FALSE(frame.empty());
     const std::string masks = dir_->file("masks_" + tag);
     ASSERT_TRUE(plastimatch("convert --input " + rt + " --output-prefix " + masks +
-                                " --prefix-format mha --output-ss-list " + masks + ".txt",
+                                " --prefix-format mha --xor-contours --output-ss-list " + masks +
+                                ".txt",
                             masks + ".log"))
         << slurp(masks + ".log");
     // The ROI list: index|colour|name, in the exported order.

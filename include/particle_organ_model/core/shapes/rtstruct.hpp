@@ -42,6 +42,7 @@ struct RtStructureSet {
   std::string patient_name = "PHANTOM";
   std::string patient_id = "POM0001";
   std::string frame_of_reference_uid;  ///< generated when empty on write
+  std::string study_instance_uid;      ///< generated when empty on write
   std::vector<RtStructRoi> rois;
 };
 
