@@ -42,6 +42,7 @@ struct RtStructureSet {
   std::string patient_name = "PHANTOM";
   std::string patient_id = "POM0001";
   std::string frame_of_reference_uid;  ///< generated when empty on write
+  std::string study_instance_uid;      ///< generated when empty on write
   std::vector<RtStructRoi> rois;
 };
 
@@ -79,6 +80,10 @@ RtStructRoi readRtStructRoi(const std::string& path, const std::string& roi_name
 ///        of fewer than 3 points, open contours of fewer than 2;
 ///        Error(kInternal) when DCMTK cannot encode or save the file (names the path).
 void writeRtStruct(const std::string& path, const RtStructureSet& set);
+
+/// A new DICOM UID (DCMTK's generator under its site root): e.g. one frame of reference UID that
+/// several structure sets share.
+std::string newDicomUid();
 
 /// The contour stack of an ROI (slices perpendicular to options.axis, patient z by default).
 /// @throw InvalidArgument an ROI without closed contours (names it, and says when it has markers
