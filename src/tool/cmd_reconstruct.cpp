@@ -251,6 +251,15 @@ int runReconstruct(const Args& args) {
     j.field("coverage_mean_m", q.coverage_mean);
     j.field("coverage_tolerance_m", q.coverage_tolerance);
     j.field("precision_met", q.precision_met);
+    count("uncovered_samples", q.uncovered_samples);
+    j.key("worst_gaps").beginArray();
+    for (const core::CoverageGap& g : q.worst_gaps) {
+      j.beginObject();
+      j.key("position_m").value(g.position);
+      j.field("gap_m", g.gap);
+      j.endObject();
+    }
+    j.endArray();
     count("outside", q.outside);
     count("protruding", q.protruding);
     count("projected", q.projected);

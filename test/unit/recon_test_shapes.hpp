@@ -1,11 +1,17 @@
-// Test-only closed boundaries with closed-form distances (a sphere and a torus), so that the
-// reconstruction tests do not depend on core/shapes.
+// Test-only closed boundaries: with closed-form distances (a sphere and a torus), and the
+// organ-like surfaces of the reconstruction's precision tests (a liver-like mesh, a Y-shaped
+// vessel, a contour stack with a concave slice), built with core/shapes and core/mesh.
 #pragma once
 
 #include <cmath>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "particle_organ_model/core/geometry/boundary.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/shapes/contour_stack.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 
 namespace particle_organ_model {
 namespace test {
@@ -120,6 +126,48 @@ class TestTorus : public core::Boundary {
  private:
   double R_, r_;
 };
+
+/// The liver-like surface of ./scripts/bench's recon section (LIVER_SPEC there: a rounded box
+/// cut by a tilted plane, 1.6 l, concave-free but with sharp creases), polygonised at `res` [m].
+inline core::BoundaryPtr liverLikeMesh(double res = 0.012) {
+  const std::string spec =
+      "intersection(box:x=0.092,y=0.138,z=0.255,round=0.02,center=-0.058;0.01;-0.0275 | "
+      "box:x=1,y=1,z=1,center=-0.053;-0.0802971;-0.5121,axis=1;0;0,angle_deg=-10)";
+  return std::make_shared<core::MeshBoundary>(core::parseShape(spec)->toMesh(res), "liver-like");
+}
+
+/// A trunk along z and two branches at +-35 degrees from its top (CSG union of capsules): thin
+/// parts and concave creases where they meet.
+inline core::BoundaryPtr yVessel() {
+  return core::parseShape(
+      "union(capsule:r=0.012,length=0.06,center=0;0;-0.03"
+      " | capsule:r=0.009,length=0.05,axis=0;1;0,angle_deg=35,center=0.0143;0;0.0205"
+      " | capsule:r=0.009,length=0.05,axis=0;1;0,angle_deg=-35,center=-0.0143;0;0.0205)");
+}
+
+/// Kidney-like contours (CT slices every 4 mm, z in [-38, 38] mm): ellipses of semi-axes
+/// 45 x 30 mm scaled by sqrt(1 - (z / 46 mm)^2), with a notch on the +y side, deepest (12 mm)
+/// in the middle slice.
+inline core::BoundaryPtr concaveContourStack() {
+  const double h = 0.046;  // the end slices (z = +-38 mm) keep half the middle's size
+  std::vector<std::vector<Vec3>> polygons;
+  for (double z = -0.038; z < 0.039; z += 0.004) {
+    const double s = std::sqrt(1.0 - (z / h) * (z / h));
+    const double notch = 0.012 * s;
+    std::vector<Vec3> poly;
+    for (int k = 0; k < 72; ++k) {
+      const double a = 2.0 * kTestPi * k / 72;
+      const double x = 0.045 * s * std::cos(a);
+      double y = 0.03 * s * std::sin(a);
+      // Concave side: the +y half is pushed in by a smooth bump around a = pi/2.
+      const double da = (a - 0.5 * kTestPi) / 0.6;
+      if (y > 0.0) y -= notch * std::exp(-da * da);
+      poly.emplace_back(x, y, z);
+    }
+    polygons.push_back(poly);
+  }
+  return std::make_shared<core::ContourBoundary>(core::ContourStack::fromPolygons(polygons));
+}
 
 }  // namespace test
 }  // namespace particle_organ_model

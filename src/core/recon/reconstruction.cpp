@@ -34,6 +34,8 @@ constexpr int kDepthGridResolution = 24;
 // until the boundary is covered).
 constexpr double kFillPackingFraction = 0.55;
 constexpr double kSkinPackingFraction = 0.8;
+// Refinement samples per report sample (so that the points between them are covered too).
+constexpr std::size_t kRefineSampling = 2;
 
 // ------------------------------------------------------------------------------------------
 // Random numbers: a counter-based generator so that a candidate's numbers depend only on
@@ -371,6 +373,14 @@ std::string QualityReport::toText() const {
   s << "boundary coverage (" << coverage_samples << " samples): max " << coverage_max * 1e3
     << " mm, p95 " << coverage_p95 * 1e3 << " mm, mean " << coverage_mean * 1e3 << " mm, tolerance "
     << coverage_tolerance * 1e3 << " mm" << (precision_met ? " (met)" : " (NOT met)") << "\n";
+  if (!precision_met) {
+    s << "  " << uncovered_samples << " samples above the tolerance; largest gaps at";
+    for (const CoverageGap& g : worst_gaps) {
+      s << " (" << g.position.x() << ", " << g.position.y() << ", " << g.position.z()
+        << ") m: " << g.gap * 1e3 << " mm (+" << (g.gap - coverage_tolerance) * 1e3 << ");";
+    }
+    s << "\n";
+  }
   s << "smallest pair distance / r0: " << min_pair_ratio << "\n";
   s << "outside: " << outside << ", protruding: " << protruding << " (projected " << projected
     << ", discarded " << discarded << ")\n";
@@ -529,14 +539,17 @@ class Filler {
     // The outermost layer: first the particles on the boundary (the skin proper), then the
     // precision criterion on them, then the rest of its band.
     if (o_.snap_skin) {
+      const int skin = nl_ - 1;
       surface_only_ = true;
-      fillLayer(nl_ - 1);
+      fillLayer(skin);
       surface_only_ = false;
-      refine();
-      fillLayer(nl_ - 1);
+      refine(o_.refinement_passes);
+      fillLayer(skin);
+      // The band's interior fill may have moved the skin: a last pass without relaxation.
+      if (o_.refinement_passes > 0) refine(1);
     } else {
       fillLayer(nl_ - 1);
-      refine();
+      refine(o_.refinement_passes);
     }
     report_.iterations = steps_;
     report_.candidates = candidates_;
@@ -965,6 +978,53 @@ class Filler {
     return true;
   }
 
+  /// Smallest |q - p_j| / r0_j over the particles near a skin candidate q (2 when none).
+  double clearance(const Vec3& q, int layer) const {
+    double best = 2.0;
+    for (int c = 0; c < nl_; ++c) {
+      const double r0 = pairs_[layer * nl_ + c].r0;
+      index_.grid(c).visit(q, r0, index_.next(), [&](std::int32_t j) {
+        best = std::min(best, (ps_.position[j] - q).norm() / r0);
+        return false;
+      });
+    }
+    return best;
+  }
+
+  /// Targeted refinement of an uncovered boundary point q (foot point c, outward normal n):
+  /// the spot on the skin's wall, among a fixed pattern of tangential offsets from c, that
+  /// covers q within `gap` and overlaps its neighbours least; accepted when that overlap is at
+  /// most refine_overlap_tolerance. Writes the spot and its exact depth.
+  bool bestSpotNear(const Vec3& q, const Vec3& c, const Vec3& n, double gap, Vec3* spot,
+                    double* depth) const {
+    const int skin = nl_ - 1;
+    const double r = layers_[skin].radius;
+    const Vec3 helper = std::abs(n.x()) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
+    const Vec3 t1 = n.cross(helper).normalized();
+    const Vec3 t2 = n.cross(t1);
+    const double reach2 = (r + gap) * (r + gap);
+    double best = 1.0 - o_.refine_overlap_tolerance;
+    bool found = false;
+    for (double rho : {0.0, 0.35, 0.7, 1.05, 1.4}) {
+      const int dirs = rho == 0.0 ? 1 : 8;
+      for (int k = 0; k < dirs; ++k) {
+        const double a = 2.0 * kPi * (k + 0.5 * (rho > 0.6 && rho < 1.2)) / dirs;
+        Vec3 x = c + rho * r * (std::cos(a) * t1 + std::sin(a) * t2) - n * lo_[skin];
+        double d = 0.0;
+        if (!snapToWall(&x, skin, &d)) continue;
+        if ((x - q).squaredNorm() > reach2) continue;  // would not cover q
+        const double cl = clearance(x, skin);
+        if (cl > best) {
+          best = cl;
+          *spot = x;
+          *depth = d;
+          found = true;
+        }
+      }
+    }
+    return found;
+  }
+
   /// True when some particle of `layer` has its surface within `gap` of q.
   bool covered(const Vec3& q, int layer, double gap) const {
     const double reach = gap + layers_[layer].radius;
@@ -974,7 +1034,9 @@ class Filler {
     });
   }
 
-  void refine() {
+  /// The precision criterion: up to `passes` passes of targeted refinement, each followed by a
+  /// relaxation except the last one (so that what it covered stays covered).
+  void refine(int passes) {
     const int skin = nl_ - 1;
     std::size_t count = o_.coverage_samples;
     const double rs = layers_[skin].radius;
@@ -984,16 +1046,16 @@ class Filler {
     }
     // Twice the report's density, and a threshold below the tolerance, so that the points
     // between the samples are covered too (the gap is 1-Lipschitz along the surface).
-    samples_ = b_.sampleSurface(2 * count, o_.seed ^ 0x5eedc0feULL);
+    samples_ = b_.sampleSurface(kRefineSampling * count, o_.seed ^ 0x5eedc0feULL);
     const double threshold = o_.refine_threshold * tolerance_;
     const Layer& l = layers_[skin];
-    for (int pass = 0; pass < o_.refinement_passes && steps_ < o_.max_steps; ++pass) {
+    for (int pass = 0; pass < passes && steps_ < o_.max_steps; ++pass) {
+      const bool last = pass + 1 == passes;
       index_.rebuild(ps_);
       std::vector<std::size_t> uncovered;
       for (std::size_t s = 0; s < samples_.size(); ++s) {
         if (!covered(samples_[s], skin, threshold)) uncovered.push_back(s);
       }
-      report_.refinement_passes = pass;
       if (uncovered.empty()) return;
       std::size_t added = 0;
       for (std::size_t s : uncovered) {
@@ -1004,20 +1066,22 @@ class Filler {
         Vec3 cand = c - nout * (l.band_min * (1.0 + 1e-6));
         ++candidates_;
         const bool centred = centreInHole(&cand, skin);
-        if (!centred) continue;
-        if (!isFree(cand, skin, o_.refine_overlap_tolerance)) continue;
-        const double depth = -b_.signedDistance(cand);
-        if (!inBand(depth, skin)) continue;
+        double depth = 0.0;
+        if (!(centred && isFree(cand, skin, o_.refine_overlap_tolerance) &&
+              inBand(depth = -b_.signedDistance(cand), skin)) &&
+            !(last && bestSpotNear(q, c, nout, threshold, &cand, &depth))) {
+          continue;
+        }
         addParticle(cand, skin, depth);
         ++added;
       }
-      report_.refinement_passes = pass + 1;
+      ++report_.refinement_passes;
       if (std::getenv("POM_RECON_DEBUG")) {
         std::fprintf(stderr, "refine pass %d: uncovered %zu added %zu particles %zu\n", pass,
                      uncovered.size(), added, ps_.size());
       }
       notify(skin, "refine");
-      if (added == 0) return;
+      if (added == 0 || pass + 1 == passes) return;
       relax(skin, "refine");
     }
   }
@@ -1097,7 +1161,7 @@ std::pair<std::size_t, std::size_t> enforceBands(const Boundary& b,
 
 QualityReport measureQuality(const ParticleSet& ps, const std::vector<Layer>& layers,
                              const Boundary& boundary, std::size_t samples, double tolerance,
-                             std::uint64_t seed) {
+                             std::uint64_t seed, int threads) {
   QualityReport q;
   const int nl = static_cast<int>(layers.size());
   q.particles = ps.size();
@@ -1162,15 +1226,14 @@ QualityReport measureQuality(const ParticleSet& ps, const std::vector<Layer>& la
   q.coverage_tolerance = tolerance > 0.0 ? tolerance : rs;
   const std::vector<Vec3> pts = boundary.sampleSurface(samples, seed);
   q.coverage_samples = pts.size();
-  std::vector<double> gaps;
-  gaps.reserve(pts.size());
   std::vector<std::int32_t> skin_ids;
   for (std::size_t i = 0; i < ps.size(); ++i) {
     if (ps.layer[i] == skin) skin_ids.push_back(static_cast<std::int32_t>(i));
   }
-  for (const Vec3& x : pts) {
+  // Gap of a boundary point to the nearest skin particle's surface: an expanding search, then
+  // all skin particles for far points.
+  auto skin_gap = [&](const Vec3& x) {
     double best = kInf;
-    // Expanding search; falls back to all skin particles for far points.
     for (double reach = 4.0 * rs; reach < 64.0 * rs && !std::isfinite(best); reach *= 2.0) {
       double found = kInf;
       index.grid(skin).visit(x, reach + rs, index.next(), [&](std::int32_t j) {
@@ -1184,8 +1247,13 @@ QualityReport measureQuality(const ParticleSet& ps, const std::vector<Layer>& la
         best = std::min(best, (ps.position[j] - x).norm() - ps.radius[j]);
       }
     }
-    gaps.push_back(std::isfinite(best) ? std::max(0.0, best) : kInf);
-  }
+    return std::isfinite(best) ? std::max(0.0, best) : kInf;
+  };
+  std::vector<double> gaps(pts.size(), 0.0);
+  ThreadPool pool(std::clamp(threads, 1, 256));
+  parallelFor(&pool, pts.size(), [&](std::size_t begin, std::size_t end, int) {
+    for (std::size_t s = begin; s < end; ++s) gaps[s] = skin_gap(pts[s]);
+  });
   if (!gaps.empty()) {
     std::vector<double> sorted = gaps;
     std::sort(sorted.begin(), sorted.end());
@@ -1194,6 +1262,22 @@ QualityReport measureQuality(const ParticleSet& ps, const std::vector<Layer>& la
     double sum = 0.0;
     for (double g : sorted) sum += g;
     q.coverage_mean = sum / sorted.size();
+  }
+  // Where the tolerance is not met: the largest gaps, one per neighbourhood of 4 skin radii.
+  const double limit = q.coverage_tolerance * (1.0 + 1e-9);
+  std::vector<std::size_t> above;
+  for (std::size_t s = 0; s < gaps.size(); ++s) {
+    if (gaps[s] > limit) above.push_back(s);
+  }
+  q.uncovered_samples = above.size();
+  std::stable_sort(above.begin(), above.end(),
+                   [&](std::size_t a, std::size_t b) { return gaps[a] > gaps[b]; });
+  for (std::size_t s : above) {
+    if (q.worst_gaps.size() >= QualityReport::kMaxReportedGaps) break;
+    bool near = false;
+    for (const CoverageGap& g : q.worst_gaps)
+      near = near || (g.position - pts[s]).norm() < 4.0 * rs;
+    if (!near) q.worst_gaps.push_back({pts[s], gaps[s]});
   }
   q.precision_met = q.coverage_max <= q.coverage_tolerance * (1.0 + 1e-9);
   return q;
@@ -1248,7 +1332,7 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   }
   const QualityReport& fr = filler.report();
   QualityReport q = measureQuality(rec.particles, rec.layers, b, rec.options.coverage_samples,
-                                   filler.tolerance(), rec.options.seed);
+                                   filler.tolerance(), rec.options.seed, options.threads);
   q.projected = moved.first;
   q.discarded = moved.second;
   q.iterations = fr.iterations;

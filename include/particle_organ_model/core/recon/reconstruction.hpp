@@ -112,6 +112,12 @@ struct LayerReport {
   double particle_volume = 0.0;  ///< [m^3] sum of the particle volumes
 };
 
+/// A place on the boundary left uncovered: a sample point and its gap to the skin.
+struct CoverageGap {
+  Vec3 position = Vec3::Zero();  ///< [m] the boundary sample point
+  double gap = 0.0;              ///< [m] distance to the nearest skin particle's surface
+};
+
 /// Quality of a reconstruction (MODEL.md: "Quality must be measured and reported").
 struct QualityReport {
   std::vector<LayerReport> layers;
@@ -120,19 +126,24 @@ struct QualityReport {
   double particle_volume = 0.0;  ///< [m^3] sum of 4/3 pi R^3
   double filled_fraction = 0.0;  ///< particle_volume / enclosed_volume
   std::size_t coverage_samples = 0;
-  double coverage_max = 0.0;        ///< [m] largest gap boundary point -> skin particle surface
-  double coverage_p95 = 0.0;        ///< [m] 95th percentile of that gap
-  double coverage_mean = 0.0;       ///< [m]
-  double coverage_tolerance = 0.0;  ///< [m] the precision criterion used
-  bool precision_met = false;       ///< coverage_max <= coverage_tolerance
-  double min_pair_ratio = 0.0;      ///< min |p_i - p_j| / (R_i + R_j) (2 = no pair within 2 r0)
-  std::size_t outside = 0;          ///< particles whose centre is outside the boundary
-  std::size_t protruding = 0;       ///< particles whose sphere crosses the boundary by > 1% R
-  std::size_t projected = 0;        ///< particles moved inside at the end
-  std::size_t discarded = 0;        ///< particles removed at the end (no room inside)
-  std::size_t iterations = 0;       ///< integrator steps
-  std::size_t candidates = 0;       ///< candidates tried
-  std::size_t accepted = 0;         ///< candidates accepted (including scan seeds)
+  double coverage_max = 0.0;          ///< [m] largest gap boundary point -> skin particle surface
+  double coverage_p95 = 0.0;          ///< [m] 95th percentile of that gap
+  double coverage_mean = 0.0;         ///< [m]
+  double coverage_tolerance = 0.0;    ///< [m] the precision criterion used
+  bool precision_met = false;         ///< coverage_max <= coverage_tolerance
+  std::size_t uncovered_samples = 0;  ///< samples whose gap exceeds coverage_tolerance
+  /// Where the precision is not met: the largest gaps above the tolerance, largest first, at
+  /// most kMaxReportedGaps, one per neighbourhood of 4 skin radii (not saved in .pom files).
+  std::vector<CoverageGap> worst_gaps;
+  static constexpr std::size_t kMaxReportedGaps = 8;
+  double min_pair_ratio = 0.0;  ///< min |p_i - p_j| / (R_i + R_j) (2 = no pair within 2 r0)
+  std::size_t outside = 0;      ///< particles whose centre is outside the boundary
+  std::size_t protruding = 0;   ///< particles whose sphere crosses the boundary by > 1% R
+  std::size_t projected = 0;    ///< particles moved inside at the end
+  std::size_t discarded = 0;    ///< particles removed at the end (no room inside)
+  std::size_t iterations = 0;   ///< integrator steps
+  std::size_t candidates = 0;   ///< candidates tried
+  std::size_t accepted = 0;     ///< candidates accepted (including scan seeds)
   int refinement_passes = 0;
   double max_depth = 0.0;  ///< [m] deepest inner point found
   double seconds = 0.0;    ///< wall time of the reconstruction
@@ -208,10 +219,11 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
 
 /// Measures the quality of a particle set against a boundary (used by reconstruct(); also on a
 /// loaded model). The outermost layer present counts as the skin for the coverage.
-/// @param samples boundary sample points (0 = automatic), @param tolerance coverage criterion [m].
+/// @param samples boundary sample points (0 = automatic), @param tolerance coverage criterion [m],
+/// @param threads for the coverage loop (the figures do not depend on it).
 QualityReport measureQuality(const ParticleSet& particles, const std::vector<Layer>& layers,
                              const Boundary& boundary, std::size_t samples, double tolerance,
-                             std::uint64_t seed = 1);
+                             std::uint64_t seed = 1, int threads = 1);
 
 }  // namespace core
 }  // namespace particle_organ_model
