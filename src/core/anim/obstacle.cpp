@@ -165,11 +165,25 @@ TriangleMesh BoxShape::mesh() const {
 }
 
 // ---------------------------------------------------------------------------------------------
-BoundaryShape::BoundaryShape(BoundaryPtr boundary, std::string type_name, double resolution)
+BoundaryShape::BoundaryShape(BoundaryPtr boundary, std::string type_name, double resolution,
+                             double cull_spacing)
     : b_(std::move(boundary)), type_(std::move(type_name)) {
   if (!b_) throw InvalidArgument("obstacle: null boundary");
   const Aabb box = b_->bounds();
   mesh_ = b_->toMesh(resolution > 0.0 ? resolution : std::max(box.size().norm() / 48.0, 1e-4));
+  box_ = box;
+  if (cull_spacing > 0.0) {
+    DistanceGridOptions go;
+    go.spacing = cull_spacing;
+    // Values beyond a few cells are only compared with small limits (particle radii).
+    go.band = 8.0 * cull_spacing;
+    go.max_nodes = 4000000;
+    try {
+      grid_ = std::make_shared<DistanceGridBoundary>(b_, go);
+    } catch (const Error&) {
+      grid_.reset();  // unbounded or too large: exact queries only
+    }
+  }
 }
 
 double BoundaryShape::distance(const Vec3& x, Vec3* normal) const {
@@ -181,6 +195,26 @@ double BoundaryShape::distance(const Vec3& x, Vec3* normal) const {
 }
 
 Aabb BoundaryShape::bounds() const { return b_->bounds(); }
+
+double BoundaryShape::distanceWithin(const Vec3& x, double limit, Vec3* normal) const {
+  if (grid_) {
+    // Soundness: the grid holds g = clamp(f, -band, band) of the 1-Lipschitz signed distance f,
+    // |g(x) - I(x)| <= e (distance_grid.hpp). I(x) > limit + e gives g(x) > limit and, as
+    // limit < band, f(x) >= g(x) > limit. Outside the grid (or anywhere), the distance to the
+    // solid is at least the distance to its bounding box.
+    const double e = grid_->errorBound();
+    double v;
+    if (grid_->gridValue(x, &v)) {
+      if (limit + e < grid_->band() && v > limit + e)
+        return std::max(v - e, std::nextafter(limit, kInf));
+    } else {
+      const Vec3 out = (box_.min - x).cwiseMax(x - box_.max).cwiseMax(0.0);
+      const double lb = out.norm();
+      if (lb > limit) return lb;
+    }
+  }
+  return distance(x, normal);
+}
 
 // ---------------------------------------------------------------------------------------------
 Obstacle::Obstacle(const ObstacleConfig& config, std::shared_ptr<const ObstacleShape> shape)
@@ -239,6 +273,15 @@ void Obstacle::setMotion(const MotionConfig& motion) {
 double Obstacle::distance(const Vec3& x, Vec3* normal) const {
   Vec3 nl;
   const double d = shape_->distance(toLocal(x), &nl);
+  *normal = now_.pose.linear() * nl;
+  return d * now_.scale;
+}
+
+double Obstacle::distanceWithin(const Vec3& x, double limit, Vec3* normal) const {
+  Vec3 nl;
+  const double local_limit = limit / now_.scale;
+  const double d = shape_->distanceWithin(toLocal(x), local_limit, &nl);
+  if (d > local_limit) return std::max(d * now_.scale, std::nextafter(limit, kInf));
   *normal = now_.pose.linear() * nl;
   return d * now_.scale;
 }

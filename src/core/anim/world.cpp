@@ -110,20 +110,34 @@ struct PoolHolder {
   }
 };
 
-std::shared_ptr<const ObstacleShape> makeObstacleShape(const ObstacleConfig& c) {
+/// Spacing [m] of a mesh or shape obstacle's cull grid: 48 cells along its longest side, at
+/// least 1 mm (about 10^5 nodes for a compact solid).
+double cullSpacing(const Boundary& b) {
+  const Vec3 size = b.bounds().size();
+  return std::max(size.maxCoeff() / 48.0, 1e-3);
+}
+
+/// @param cull with a cull grid for mesh and shape obstacles (the xpbd contact asks
+///        distanceWithin(), the explicit contact the exact distance()).
+std::shared_ptr<const ObstacleShape> makeObstacleShape(const ObstacleConfig& c, bool cull) {
   if (c.type == ObstacleConfig::Type::kPlane) return std::make_shared<PlaneShape>(c.normal, c.size);
   if (c.type == ObstacleConfig::Type::kSphere) return std::make_shared<SphereShape>(c.radius);
   if (c.type == ObstacleConfig::Type::kCapsule)
     return std::make_shared<CapsuleShape>(c.radius, c.length);
   if (c.type == ObstacleConfig::Type::kBox) return std::make_shared<BoxShape>(c.half_extents);
-  if (c.type == ObstacleConfig::Type::kShape)
-    return std::make_shared<BoundaryShape>(parseShape(c.shape), "shape", 0.0);
+  if (c.type == ObstacleConfig::Type::kShape) {
+    BoundaryPtr b = parseShape(c.shape);
+    const double h = cull ? cullSpacing(*b) : 0.0;
+    return std::make_shared<BoundaryShape>(std::move(b), "shape", 0.0, h);
+  }
   if (c.type == ObstacleConfig::Type::kMesh) {
     MeshLoadOptions lo;
     lo.read.units = c.mesh_units == 1.0    ? LengthUnit::kMetre
                     : c.mesh_units == 0.01 ? LengthUnit::kCentimetre
                                            : LengthUnit::kMillimetre;
-    return std::make_shared<BoundaryShape>(MeshBoundary::load(c.mesh_file, lo), "mesh", 0.0);
+    BoundaryPtr b = MeshBoundary::load(c.mesh_file, lo);
+    const double h = cull ? cullSpacing(*b) : 0.0;
+    return std::make_shared<BoundaryShape>(std::move(b), "mesh", 0.0, h);
   }
   throw ConfigError("obstacle '" + c.name + "': unknown type '" + obstacleTypeName(c.type) + "'");
 }
@@ -151,6 +165,8 @@ struct World::Impl {
   std::vector<Material> materials;
   std::optional<LennardJones> lj;
   mutable std::optional<NeighborSearch> ns;
+  /// The full form of ns for the xpbd step's LJ forces.
+  SymmetricNeighbors lj_full;
   std::vector<Growing> growing;
   std::optional<Integrator> integ;
   PoolHolder pool;
@@ -170,7 +186,8 @@ struct World::Impl {
       : scene(s), respiration(s.respiration) {
     scene.validate();
     pool.threads = scene.integrator.threads;
-    for (const auto& oc : scene.obstacles) obstacles.emplace_back(oc, makeObstacleShape(oc));
+    for (const auto& oc : scene.obstacles)
+      obstacles.emplace_back(oc, makeObstacleShape(oc, xpbd()));
     for (std::size_t k = 0; k < scene.organs.size(); ++k) {
       OrganRuntime o;
       o.config = scene.organs[k];
@@ -418,6 +435,7 @@ struct World::Impl {
     o.cutoff = std::max(lj->maxCutoff(ps), kContactLinkFactor * 2.0 * rmax);
     o.skin = 0.3 * rmin;
     ns.emplace(o);
+    lj_full.invalidate();
   }
 
   // ------------------------------------------------------------------ organ particles
@@ -782,13 +800,13 @@ struct World::Impl {
     for (const auto& o : organs) nonempty += o.empty() ? 0 : 1;
     if (ns && (self_contact || nonempty > 1)) model.neighbors = &*ns;
     const bool lj_forces = ns && anyLennardJonesOrgan();
-    // The LJ forces serially: LennardJones::compute() with a pool is reproducible only for a
-    // given thread count.
+    // The LJ forces over the full list: parallel and the same for any thread count.
     auto ext = [&](ParticleSet& p, double /*t*/) {
       double e = 0.0;
       if (lj_forces) {
         ns->update(p.position);
-        e += lj->compute(p, *ns, nullptr);
+        lj_full.update(*ns);
+        e += lj->computeSymmetric(p, *ns, lj_full, pool.get());
       }
       if (scene.gravity.squaredNorm() > 0.0) e += applyGravity(p, scene.gravity);
       return e;

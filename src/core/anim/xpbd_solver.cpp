@@ -65,17 +65,23 @@ inline void projectSpring(const PackedSpring& s, const std::vector<double>& w,
 /// Obstacle contact of one particle: projection to distance R with Coulomb friction on the
 /// tangential motion of the sub-step relative to the obstacle. @return true when in contact
 /// (n, vobs: the last contact's normal and obstacle velocity).
-bool projectObstacles(const std::vector<Obstacle>& obstacles, std::size_t i, double h,
-                      const Vec3& prev, ParticleSet& ps, Vec3* n_out, Vec3* vobs_out,
-                      double* restitution) {
+/// Broad phase: `boxes` holds every obstacle's world bounding box inflated by the largest
+/// particle radius (at the sub-step's placement), so that a particle outside a box cannot touch
+/// that obstacle; the others answer distanceWithin(x, R), exact within R and cheap beyond.
+bool projectObstacles(const std::vector<Obstacle>& obstacles, const std::vector<Aabb>& boxes,
+                      std::size_t i, double h, const Vec3& prev, ParticleSet& ps, Vec3* n_out,
+                      Vec3* vobs_out, double* restitution) {
   bool touched = false;
   Vec3& x = ps.position[i];
   const double R = ps.radius[i];
   for (int pass = 0; pass < 2; ++pass) {
     bool moved = false;
-    for (const Obstacle& ob : obstacles) {
+    for (std::size_t k = 0; k < obstacles.size(); ++k) {
+      const Aabb& box = boxes[k];
+      if ((x.array() < box.min.array()).any() || (x.array() > box.max.array()).any()) continue;
+      const Obstacle& ob = obstacles[k];
       Vec3 n;
-      const double d = ob.distance(x, &n);
+      const double d = ob.distanceWithin(x, R, &n);
       if (!(d < R)) continue;
       const double depth = R - d;
       x += depth * n;
@@ -204,6 +210,11 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
   std::vector<Vec3> cn(n), cv(n);
   std::vector<double> crest(n, 0.0), vn_before(n, 0.0), load(n, 0.0);
   std::vector<Vec3> vstart(n);
+  double r_max = 0.0;
+  for (std::size_t i = 0; i < n; ++i) r_max = std::max(r_max, ps.radius[i]);
+  // Inflated a little more than the largest radius: a contact at distance R exactly still counts.
+  r_max *= 1.0 + 1e-9;
+  std::vector<Aabb> boxes;
   const bool pairs = model.neighbors != nullptr;
   const double max_corr = options.max_depenetration_speed * h;
   try {
@@ -228,7 +239,9 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
         forEach(
             pool, col.size(), [&](std::size_t k) { projectSpring(col[k], w, prev, ps.position); },
             kParallelMinSprings);
-      // Pairs (contact between organs, anti-overlap in spring organs), serial in list order.
+      // Pairs (contact between organs, anti-overlap in spring organs), serial in list order:
+      // Gauss-Seidel. (A Jacobi pass over the full list, parallel, splits the filling scenario's
+      // organ: an inserted particle's summed corrections push its neighbours out of contact.)
       if (pairs) {
         model.neighbors->update(ps.position);
         const auto& off = model.neighbors->offsets();
@@ -271,12 +284,17 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
           if (!contact[i]) ps.position[i] += invMass(ps, i) * dl * grad[i];
       }
       // Obstacles, per particle; then velocities and restitution.
+      if (model.obstacles) {
+        boxes.resize(model.obstacles->size());
+        for (std::size_t k = 0; k < boxes.size(); ++k)
+          boxes[k] = (*model.obstacles)[k].worldBounds(r_max);
+      }
       forEach(pool, n, [&](std::size_t i) {
         if (ps.isFixed(i)) return;
         const Vec3 v_pre = vstart[i];
         contact[i] = 0;
-        if (model.obstacles &&
-            projectObstacles(*model.obstacles, i, h, prev[i], ps, &cn[i], &cv[i], &crest[i])) {
+        if (model.obstacles && projectObstacles(*model.obstacles, boxes, i, h, prev[i], ps, &cn[i],
+                                                &cv[i], &crest[i])) {
           contact[i] = 1;
           vn_before[i] = (v_pre - cv[i]).dot(cn[i]);
         }

@@ -209,6 +209,55 @@ double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPo
   return total;
 }
 
+double LennardJones::computeSymmetric(ParticleSet& ps, const NeighborSearch& ns,
+                                      const SymmetricNeighbors& full, ThreadPool* pool) const {
+  const std::size_t n = ps.size();
+  if (ns.size() != n || full.size() != n) {
+    throw InvalidArgument("LennardJones: neighbour lists have " + std::to_string(ns.size()) +
+                          " and " + std::to_string(full.size()) + " particles, the set has " +
+                          std::to_string(n) + " (call update())");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (ps.zone[i] < 0) {
+      throw InvalidArgument("LennardJones: particle " + std::to_string(i) + " has negative zone");
+    }
+  }
+  const auto& off = full.offsets();
+  const auto& nb = full.neighbors();
+  const bool filtered = static_cast<bool>(options_.filter);
+  particle_energy_.resize(n);
+  parallelChunks(pool, n, 1024, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t i = b; i < e; ++i) {
+      const Vec3 pi = ps.position[i];
+      const double ri = ps.radius[i];
+      const std::int32_t zi = ps.zone[i];
+      Vec3 fi = Vec3::Zero();
+      double energy = 0.0;
+      for (Index k = off[i]; k < off[i + 1]; ++k) {
+        const Index j = nb[k];
+        const Vec3 d = -ns.displacement(pi, ps.position[j]);  // p_i - p_j
+        const LjPairKernel& law = kernel(zi, ps.zone[j]);
+        const double r0 = law.r0(ri, ps.radius[j]);
+        const double rc = law.params().cutoff_factor * r0;
+        const double r2 = d.squaredNorm();
+        if (r2 >= rc * rc) continue;
+        const Index lo = std::min(static_cast<Index>(i), j),
+                    hi = std::max(static_cast<Index>(i), j);
+        if (filtered && !options_.filter(ps, lo, hi)) continue;
+        double en, f_over_r;
+        law.evaluateSquared(r2, r0, &en, &f_over_r);
+        fi += f_over_r * d;
+        energy += en;
+      }
+      ps.force[i] += fi;
+      particle_energy_[i] = energy;
+    }
+  });
+  double total = 0.0;
+  for (std::size_t i = 0; i < n; ++i) total += particle_energy_[i];
+  return 0.5 * total;
+}
+
 double LennardJones::computeBruteForce(ParticleSet& ps, bool periodic, const Aabb& box) const {
   const Vec3 len = periodic ? box.size() : Vec3::Zero();
   double energy = 0.0;

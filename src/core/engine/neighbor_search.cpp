@@ -316,5 +316,34 @@ std::vector<std::pair<Index, Index>> NeighborSearch::bruteForcePairs(
   return out;
 }
 
+bool SymmetricNeighbors::update(const NeighborSearch& ns) {
+  if (source_ == &ns && builds_ == ns.buildCount() && size() == ns.size() &&
+      neighbors_.size() == 2 * ns.pairCount())
+    return false;
+  source_ = &ns;
+  builds_ = ns.buildCount();
+  const std::size_t n = ns.size();
+  const auto& off = ns.offsets();
+  const auto& nb = ns.neighbors();
+  offsets_.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    offsets_[i + 1] += off[i + 1] - off[i];
+    for (Index e = off[i]; e < off[i + 1]; ++e) ++offsets_[static_cast<std::size_t>(nb[e]) + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+  neighbors_.resize(static_cast<std::size_t>(offsets_[n]));
+  std::vector<Index> fill(offsets_.begin(), offsets_.end() - 1);
+  // Lower neighbours (j < i) first, in ascending j (the outer loop), then the upper ones (> i,
+  // ascending in the half list): every row ends up ascending.
+  for (std::size_t i = 0; i < n; ++i)
+    for (Index e = off[i]; e < off[i + 1]; ++e)
+      neighbors_[static_cast<std::size_t>(fill[static_cast<std::size_t>(nb[e])]++)] =
+          static_cast<Index>(i);
+  for (std::size_t i = 0; i < n; ++i)
+    for (Index e = off[i]; e < off[i + 1]; ++e)
+      neighbors_[static_cast<std::size_t>(fill[i]++)] = nb[e];
+  return true;
+}
+
 }  // namespace core
 }  // namespace particle_organ_model

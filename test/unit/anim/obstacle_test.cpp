@@ -7,6 +7,9 @@
 #include <cmath>
 #include <random>
 
+#include "particle_organ_model/core/geometry/mesh_generators.hpp"
+#include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+
 using namespace particle_organ_model::core;
 
 namespace {
@@ -123,4 +126,44 @@ TEST(Contact, Restitution) {
   Vec3 w(0, 0, 1.0);
   applyRestitution(n, Vec3(0, 0, 2.0), 0.0, &w);  // obstacle faster: relative approach
   EXPECT_NEAR(w.z(), 2.0, 1e-15);
+}
+
+// The cull grid of a mesh obstacle: within the limit the answer is the exact one (distance and
+// normal, bit for bit), beyond it a lower bound above the limit, at most twice the grid's stated
+// error below the exact distance where the grid answered; most far points never reach the mesh.
+TEST(BoundaryShape, CullGridIsExactNearTheSurfaceAndALowerBoundFarFromIt) {
+  auto mesh = std::make_shared<MeshBoundary>(makeIcosphere(0.03, 3), "ball");
+  const BoundaryShape exact(mesh, "mesh", 0.0);
+  const BoundaryShape culled(mesh, "mesh", 0.0, 0.002);
+  ASSERT_EQ(exact.cullGrid(), nullptr);
+  ASSERT_NE(culled.cullGrid(), nullptr);
+  const double e = culled.cullGrid()->errorBound();
+  EXPECT_NEAR(e, 0.002 * std::sqrt(3.0) / 2.0, 1e-15);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-0.06, 0.06);
+  int near = 0, culled_by_grid = 0;
+  for (int k = 0; k < 4000; ++k) {
+    const Vec3 x(u(rng), u(rng), u(rng));
+    for (double limit : {0.0025, 0.006}) {
+      Vec3 n_exact, n_cull(0, 0, 0);
+      const double d = exact.distance(x, &n_exact);
+      const double dc = culled.distanceWithin(x, limit, &n_cull);
+      if (d <= limit) {
+        ++near;
+        EXPECT_EQ(dc, d) << "at " << x.transpose();
+        EXPECT_EQ(n_cull, n_exact);
+      } else {
+        EXPECT_GT(dc, limit);
+        EXPECT_LE(dc, d + 1e-15);
+        if (dc != d) {
+          ++culled_by_grid;
+          double v;
+          if (culled.cullGrid()->gridValue(x, &v))  // the grid answered: within 2 e below
+            EXPECT_GE(dc, std::min(d, culled.cullGrid()->band()) - 2.0 * e - 1e-12);
+        }
+      }
+    }
+  }
+  EXPECT_GT(near, 500);
+  EXPECT_GT(culled_by_grid, 4000);
 }

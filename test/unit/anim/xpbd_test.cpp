@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -417,4 +418,93 @@ TEST(Xpbd, SpringsBreakPastTheirCohesionAndStayBroken) {
   }
   std::printf("fracture under xpbd: %d springs broken\n", last);
   EXPECT_GT(last, 0);
+}
+
+// The whole sub-step parallel and deterministic: springs with a volume term, an LJ organ with a
+// volume term (LJ forces and its anti-overlap constraint), contact between the organs, a plane
+// and a shape obstacle with friction: the particle state after six frames is bitwise the same
+// with 1 and 2 threads (about 3000 particles, above every serial threshold; the LJ organ first
+// and the larger, so that the two threads' chunks split it).
+TEST(Xpbd, OneAndTwoThreadsGiveBitwiseTheSameState) {
+  const std::string yaml =
+      std::string("gravity: [0, 0, -9.81]\n") + "integrator: " + kXpbd +
+      "\n"
+      "organs:\n"
+      "  - name: lj\n"
+      "    shape: \"sphere:r=0.035,center=0;0;0.0351\"\n"
+      "    layers:\n"
+      "      - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, "
+      "e: 4.0e-5}}\n"
+      "    bulk_modulus: 1.0e6\n"
+      "    links: {mode: lj, drag: 5.0e-3, lj: {cutoff: 1.8}}\n"
+      "  - name: springs\n"
+      "    shape: \"sphere:r=0.03,center=0.01;0;0.103\"\n"
+      "    layers:\n"
+      "      - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, "
+      "e: 4.0e-5}}\n"
+      "    bulk_modulus: 1.0e6\n"
+      "    links: {mode: springs, drag: 1.0e-2, springs: {kd: 1.0e-3, range: "
+      "1.5}}\n"
+      "obstacles:\n"
+      "  - {name: floor, type: plane, normal: [0, 0, 1], friction: 0.3, "
+      "restitution: 0.2}\n"
+      "  - {name: post, type: shape, shape: \"sphere:r=0.02,center=0.05;0;0\", "
+      "friction: 0.2}\n";
+  const SceneConfig scene = parseScene(yaml, "t.yaml");
+  std::vector<ParticleSet> out;
+  for (int t = 1; t <= 2; ++t) {
+    World w(scene);
+    w.setThreads(t);
+    for (int k = 0; k < 6; ++k) {
+      const StepReport r = w.advance(kFrame);
+      ASSERT_TRUE(r.ok) << r.message;
+    }
+    out.push_back(w.particles());
+  }
+  const ParticleSet& a = out[0];
+  const ParticleSet& b = out[1];
+  ASSERT_GT(a.size(), 2500u);
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      // Bitwise (== would also accept -0.0 for 0.0).
+      EXPECT_EQ(std::memcmp(&a.position[i][k], &b.position[i][k], sizeof(double)), 0)
+          << "position of particle " << i;
+      EXPECT_EQ(std::memcmp(&a.velocity[i][k], &b.velocity[i][k], sizeof(double)), 0)
+          << "velocity of particle " << i;
+    }
+    if (a.velocity[i].norm() > 1e-3) ++moved;
+  }
+  EXPECT_GT(moved, a.size() / 4);  // the scene did move
+}
+
+// Contact with a shape obstacle through its cull grid: a spring ball dropped on an implicit
+// sphere (a "shape" obstacle) never has a particle closer than its radius to the sphere (exact
+// signed distance), frame by frame, and comes to rest on it.
+TEST(Xpbd, NoParticleCrossesACulledShapeObstacle) {
+  const std::string yaml = std::string("gravity: [0, 0, -9.81]\n") + "integrator: " + kXpbd +
+                           "\n"
+                           "organs:\n"
+                           "  - name: ball\n"
+                           "    shape: \"sphere:r=0.02,center=0.004;0;0.048\"\n"
+                           "    layers:\n"
+                           "      - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, "
+                           "e: 4.0e-5}}\n"
+                           "    links: {mode: springs, drag: 1.0e-2, springs: {kd: 0.0, range: "
+                           "1.5}}\n"
+                           "obstacles:\n"
+                           "  - {name: dome, type: shape, shape: \"sphere:r=0.025,center=0;0;0\", "
+                           "friction: 0.3}\n";
+  World w(parseScene(yaml, "t.yaml"));
+  double worst = 1.0;
+  for (int k = 0; k < 30; ++k) {
+    ASSERT_TRUE(w.advance(kFrame).ok);
+    const ParticleSet& ps = w.particles();
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      worst = std::min(worst, ps.position[i].norm() - 0.025 - ps.radius[i]);
+  }
+  std::printf("shape obstacle: smallest clearance %.4f mm\n", 1e3 * worst);
+  EXPECT_GT(worst, -1e-6);  // the projection is exact: no particle inside R of the sphere
+  EXPECT_LT(worst, 1e-4);   // and the ball does rest on it
 }

@@ -230,3 +230,39 @@ TEST(LennardJones, FilterExcludesPairs) {
   EXPECT_EQ(lj.compute(ps, ns), 0.0);
   EXPECT_EQ(ps.force[0], Vec3::Zero());
 }
+
+TEST(LennardJones, SymmetricEqualsHalfListAndDoesNotDependOnThreads) {
+  // 1500 particles: above the serial threshold, so that 2 and 3 threads really split the rows.
+  ParticleSet ps = randomCluster(1500, 0.004, 0.006, 5);
+  LennardJonesOptions o;
+  o.defaults = params(12, 6, 1e-6, 2.0);
+  o.zone_pairs.push_back({1, 2, params(9, 3, 3e-6, 2.5)});
+  LennardJones lj(o);
+  NeighborSearchOptions no;
+  no.cutoff = lj.maxCutoff(ps);
+  NeighborSearch ns(no);
+  ns.build(ps.position);
+  SymmetricNeighbors full;
+  EXPECT_TRUE(full.update(ns));
+  EXPECT_FALSE(full.update(ns));  // unchanged list: not rebuilt
+  ParticleSet ref = ps;
+  ref.clearForces();
+  const double e_ref = lj.compute(ref, ns);
+  std::vector<ParticleSet> out;
+  std::vector<double> energy;
+  for (int t : {1, 2, 3}) {
+    ThreadPool pool(t);
+    ParticleSet p = ps;
+    p.clearForces();
+    energy.push_back(lj.computeSymmetric(p, ns, full, &pool));
+    out.push_back(p);
+  }
+  EXPECT_NEAR(energy[0], e_ref, 1e-12 * std::fabs(e_ref));
+  EXPECT_GT(std::fabs(e_ref), 0.0);
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    EXPECT_LT((out[0].force[i] - ref.force[i]).norm(), 1e-12 * (1 + ref.force[i].norm()));
+    for (int t = 1; t < 3; ++t) EXPECT_EQ(out[t].force[i], out[0].force[i]) << i;
+  }
+  EXPECT_EQ(energy[1], energy[0]);
+  EXPECT_EQ(energy[2], energy[0]);
+}

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "particle_organ_model/core/common/errors.hpp"
@@ -170,5 +171,39 @@ TEST(CellGrid, WithinEqualsBruteForce) {
       EXPECT_EQ(grid.within(q, r), ref);
       EXPECT_EQ(grid.anyWithin(q, r), !ref.empty());
     }
+  }
+}
+
+TEST(SymmetricNeighbors, HoldsEveryPairBothWaysAscendingAndFollowsRebuilds) {
+  const Aabb box = makeBox(Vec3(0, 0, 0), Vec3(0.5, 0.4, 0.3));
+  auto p = randomPoints(800, box, 4);
+  NeighborSearchOptions o;
+  o.cutoff = 0.05;
+  o.skin = 0.01;
+  NeighborSearch ns(o);
+  SymmetricNeighbors full;
+  for (int round = 0; round < 2; ++round) {
+    ns.update(p);
+    EXPECT_TRUE(full.update(ns));
+    const auto ref = NeighborSearch::bruteForcePairs(p, o.cutoff + o.skin, false, Aabb());
+    std::vector<std::vector<Index>> want(p.size());
+    for (const auto& [i, j] : ref) {
+      want[i].push_back(j);
+      want[j].push_back(i);
+    }
+    ASSERT_EQ(full.size(), p.size());
+    std::size_t total = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      std::sort(want[i].begin(), want[i].end());
+      const std::vector<Index> got(full.neighbors().begin() + full.offsets()[i],
+                                   full.neighbors().begin() + full.offsets()[i + 1]);
+      EXPECT_EQ(got, want[i]) << "particle " << i;
+      total += got.size();
+    }
+    EXPECT_EQ(total, 2 * ref.size());
+    EXPECT_GT(ref.size(), 100u);
+    // Far moves: the half list is rebuilt, the full list follows it.
+    for (auto& q : p) q += Vec3(0.03, -0.02, 0.01);
+    p[0] = Vec3(0.25, 0.2, 0.15);
   }
 }

@@ -19,6 +19,7 @@
 #include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/geometry/boundary.hpp"
+#include "particle_organ_model/core/geometry/distance_grid.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -32,6 +33,13 @@ class ObstacleShape {
   virtual double distance(const Vec3& x, Vec3* normal) const = 0;
   /// Local bounding box of the solid (infinite for a plane).
   virtual Aabb bounds() const = 0;
+  /// distance() where it is at most `limit` [m]; where the distance is certainly larger, any
+  /// value > limit (a lower bound, normal untouched) found without the exact query. The default
+  /// is distance().
+  virtual double distanceWithin(const Vec3& x, double limit, Vec3* normal) const {
+    return distance(x, normal);
+  }
+
   /// Display mesh in the local frame.
   virtual TriangleMesh mesh() const = 0;
   virtual std::string type() const = 0;
@@ -91,10 +99,19 @@ class BoxShape : public ObstacleShape {
 };
 
 /// Any closed Boundary (a triangle mesh through MeshBoundary, an implicit shape) as a solid.
+/// With a cull grid, distanceWithin() answers far points from a cached signed-distance grid
+/// (DistanceGridBoundary, error <= h sqrt(3) / 2) or the distance to the bounding box, and asks
+/// the boundary only near its surface, where the answer is exact.
 class BoundaryShape : public ObstacleShape {
  public:
-  BoundaryShape(BoundaryPtr boundary, std::string type_name, double display_resolution);
+  /// @param cull_spacing [m] spacing h of the cull grid (> 0), or 0: no grid. A boundary whose
+  ///        grid cannot be built (unbounded, too many nodes) has none.
+  BoundaryShape(BoundaryPtr boundary, std::string type_name, double display_resolution,
+                double cull_spacing = 0.0);
   double distance(const Vec3& x, Vec3* normal) const override;
+  double distanceWithin(const Vec3& x, double limit, Vec3* normal) const override;
+  /// The cull grid (null without one).
+  const DistanceGridBoundary* cullGrid() const { return grid_.get(); }
   Aabb bounds() const override;
   TriangleMesh mesh() const override { return mesh_; }
   std::string type() const override { return type_; }
@@ -103,6 +120,8 @@ class BoundaryShape : public ObstacleShape {
   BoundaryPtr b_;
   std::string type_;
   TriangleMesh mesh_;
+  std::shared_ptr<const DistanceGridBoundary> grid_;
+  Aabb box_;  // b_->bounds()
 };
 
 /// An obstacle in the scene: shape, material, driver, and its placement now and one step ago.
@@ -130,6 +149,9 @@ class Obstacle {
   /// Velocity of the obstacle's material point at x [m/s] (finite difference over the last
   /// update interval; zero when static).
   Vec3 velocityAt(const Vec3& x) const;
+  /// distance() where it is at most `limit` [m]; elsewhere any value > limit, cheaply (see
+  /// ObstacleShape::distanceWithin).
+  double distanceWithin(const Vec3& x, double limit, Vec3* normal) const;
   /// World bounding box of the solid inflated by `margin` (infinite for planes).
   Aabb worldBounds(double margin) const;
   const ObstaclePlacement& placement() const { return now_; }

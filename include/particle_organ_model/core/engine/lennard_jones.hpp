@@ -134,6 +134,13 @@ class LennardJones {
   /// one force buffer each, reduced in chunk order: bitwise reproducible for a given T.
   /// @throw InvalidArgument when the list does not match ps or a zone is negative.
   double compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPool* pool = nullptr) const;
+  /// The same forces and energy as compute() over the full list `full` of ns (updated by the
+  /// caller): each particle sums only its own interactions, in ascending neighbour order, and the
+  /// energy is summed per particle in index order, so the result is bitwise the same for any
+  /// thread count (each pair is evaluated twice).
+  /// @throw InvalidArgument when the lists do not match ps or a zone is negative.
+  double computeSymmetric(ParticleSet& ps, const NeighborSearch& ns, const SymmetricNeighbors& full,
+                          ThreadPool* pool = nullptr) const;
   /// O(N^2) reference over all pairs (minimum image when periodic box given). For tests.
   double computeBruteForce(ParticleSet& ps, bool periodic = false, const Aabb& box = Aabb()) const;
 
@@ -151,6 +158,7 @@ class LennardJones {
   LjPairKernel default_kernel_;
   mutable std::vector<std::vector<Vec3>> buffers_;
   mutable std::vector<double> energies_;
+  mutable std::vector<double> particle_energy_;
 };
 
 inline void LjPairKernel::evaluateSquared(double r2, double r0, double* energy,

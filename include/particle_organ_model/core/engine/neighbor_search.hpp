@@ -122,5 +122,28 @@ class NeighborSearch {
   std::vector<Index> neighbors_;
 };
 
+/// The full (symmetric) form of a NeighborSearch half list: the neighbours of particle i are
+/// every j with (i, j) or (j, i) listed, ascending, so that a loop over particles can sum each
+/// particle's own interactions without writing to another particle: parallel over particles
+/// with results that do not depend on the thread count.
+class SymmetricNeighbors {
+ public:
+  /// Rebuild from ns when ns was rebuilt since the last call (or its size changed).
+  /// @return true when rebuilt.
+  bool update(const NeighborSearch& ns);
+  /// Rebuild at the next update() (call when the NeighborSearch was replaced).
+  void invalidate() { source_ = nullptr; }
+  /// Neighbours of i: neighbors()[offsets()[i] .. offsets()[i+1]), ascending.
+  const std::vector<Index>& offsets() const { return offsets_; }
+  const std::vector<Index>& neighbors() const { return neighbors_; }
+  std::size_t size() const { return offsets_.empty() ? 0 : offsets_.size() - 1; }
+
+ private:
+  const NeighborSearch* source_ = nullptr;
+  std::size_t builds_ = 0;
+  std::vector<Index> offsets_;
+  std::vector<Index> neighbors_;
+};
+
 }  // namespace core
 }  // namespace particle_organ_model

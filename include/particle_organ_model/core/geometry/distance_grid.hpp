@@ -61,6 +61,11 @@ class DistanceGridBoundary : public Boundary {
   }
   std::string describe() const override;
 
+  /// The interpolated grid value at p (clamped to [-band, band]): within errorBound() of
+  /// clamp(exact signed distance, -band, band). @return false outside the grid (value untouched).
+  bool gridValue(const Vec3& p, double* value) const { return interpolate(p, value); }
+  /// The band [m] the grid values are clamped to (+inf: none).
+  double band() const { return options_.band; }
   /// h sqrt(3) / 2 [m]: the proved bound on |signedDistance - exact| inside the grid.
   double errorBound() const { return error_bound_; }
   double spacing() const { return h_; }
