@@ -167,6 +167,9 @@ struct World::Impl {
   mutable std::optional<NeighborSearch> ns;
   /// The full form of ns for the xpbd step's LJ forces.
   SymmetricNeighbors lj_full;
+  /// The xpbd step's spring colouring, kept while the network is unchanged (springKey()).
+  std::vector<std::vector<std::size_t>> spring_colours;
+  std::uint64_t spring_colours_key = 0;
   std::vector<Growing> growing;
   std::optional<Integrator> integ;
   PoolHolder pool;
@@ -769,6 +772,19 @@ struct World::Impl {
     });
   }
 
+  /// A checksum of the spring network's topology (endpoints, broken flags) and the particle
+  /// count: the colouring is redone when it changes.
+  std::uint64_t springKey() const {
+    std::uint64_t k = 1469598103934665603ull ^ ps.size();
+    auto mix = [&k](std::uint64_t v) { k = (k ^ v) * 1099511628211ull; };
+    for (const Spring& s : springs.springs()) {
+      mix(static_cast<std::uint32_t>(s.i));
+      mix(static_cast<std::uint32_t>(s.j));
+      mix(s.broken ? 1u : 0u);
+    }
+    return k;
+  }
+
   /// One xpbd step of h; false (state restored) when refused. Sets pe.
   bool stepXpbd(double h, std::string* why) {
     XpbdOptions xo;
@@ -780,6 +796,14 @@ struct World::Impl {
     xo.max_speed = std::min(scene.integrator.max_speed, ps.empty() ? kInf : rmin / hs);
     XpbdModel model;
     model.springs = springs.size() ? &springs : nullptr;
+    if (model.springs) {
+      const std::uint64_t key = springKey();
+      if (key != spring_colours_key || spring_colours.empty()) {
+        spring_colours = colourSprings(springs, ps.size());
+        spring_colours_key = key;
+      }
+      model.spring_colours = &spring_colours;
+    }
     model.obstacles = &obstacles;
     model.volumes = volumeTerms();
     model.drag = &drag;

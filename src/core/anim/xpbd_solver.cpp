@@ -195,7 +195,9 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
   std::vector<std::vector<PackedSpring>> colours;
   if (model.springs) {
     const auto& sp = model.springs->springs();
-    for (const auto& col : colourSprings(*model.springs, n)) {
+    std::vector<std::vector<std::size_t>> own;
+    if (!model.spring_colours) own = colourSprings(*model.springs, n);
+    for (const auto& col : model.spring_colours ? *model.spring_colours : own) {
       colours.emplace_back();
       for (std::size_t k : col) {
         const Spring& s = sp[k];

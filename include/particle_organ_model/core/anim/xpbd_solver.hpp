@@ -64,6 +64,8 @@ struct XpbdVolume {
 /// What the solver projects. Pointers may be null (nothing of that kind).
 struct XpbdModel {
   const SpringNetwork* springs = nullptr;
+  /// colourSprings(*springs, particles) kept by the caller across steps (null: coloured per step).
+  const std::vector<std::vector<std::size_t>>* spring_colours = nullptr;
   const std::vector<Obstacle>* obstacles = nullptr;
   std::vector<XpbdVolume> volumes;
   /// Pair constraints from this list (updated per sub-step); null: none.
