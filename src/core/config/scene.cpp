@@ -11,8 +11,8 @@
 #include <sstream>
 
 #include "particle_organ_model/core/common/bounded_read.hpp"
-#include "particle_organ_model/core/shapes/rtstruct.hpp"
 #include "particle_organ_model/core/common/format.hpp"
+#include "particle_organ_model/core/shapes/rtstruct.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -399,6 +399,33 @@ std::vector<TrackedPointConfig> readTrackedPoints(Reader ts, const std::string& 
   return out;
 }
 
+/// `targets`: a list of `{name, organ, zone}` or `{name, organ, tracked_points: [names]}`; the
+/// names are checked against the organs in SceneConfig::validate().
+std::vector<TargetConfig> readTargets(Reader ts) {
+  if (!ts.node().IsSequence()) ts.fail("must be a list of targets");
+  std::vector<TargetConfig> out;
+  for (std::size_t i = 0; i < ts.size(); ++i) {
+    Reader t = ts.at(i);
+    t.expectMap();
+    TargetConfig tc;
+    tc.name = t.required("name").asString();
+    if (tc.name.empty()) t.failKey("name", "must not be empty");
+    tc.organ = t.required("organ").asString();
+    const bool zone = t.has("zone"), points = t.has("tracked_points");
+    if (zone == points) t.fail("needs exactly one of: zone, tracked_points");
+    if (zone) tc.zone = t.child("zone").asString();
+    if (points) {
+      Reader ps = t.child("tracked_points");
+      if (!ps.node().IsSequence() || ps.size() < 1)
+        ps.fail("must be a non-empty list of tracked point names");
+      for (std::size_t k = 0; k < ps.size(); ++k) tc.tracked_points.push_back(ps.at(k).asString());
+    }
+    t.finish();
+    out.push_back(tc);
+  }
+  return out;
+}
+
 /// An organ's `layers` or a layer file's: the one layer reader (LayerConfig's rule).
 std::vector<LayerConfig> readLayers(Reader ls) {
   if (!ls.node().IsSequence() || ls.size() < 1) ls.fail("must be a non-empty list of layers");
@@ -674,6 +701,39 @@ void SceneConfig::validate() const {
       for (const auto& t : o.tracked_points) taken = taken || t.name == n;
     if (taken) fail("tracked_points[" + std::to_string(i) + "].name", "duplicate name '" + n + "'");
   }
+  std::set<std::string> target_names;
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    const TargetConfig& t = targets[i];
+    const std::string p = "targets[" + std::to_string(i) + "]";
+    if (!target_names.insert(t.name).second) fail(p + ".name", "duplicate name '" + t.name + "'");
+    const OrganConfig* organ = nullptr;
+    for (const auto& o : organs)
+      if (o.name == t.organ) organ = &o;
+    if (!organ) fail(p + ".organ", "unknown organ '" + t.organ + "'");
+    if (t.zone.empty() == t.tracked_points.empty())
+      fail(p, "needs exactly one of: zone, tracked_points");
+    if (!t.zone.empty()) {
+      const ZoneConfig* zone = nullptr;
+      for (const auto& z : organ->zones)
+        if (z.name == t.zone) zone = &z;
+      if (!zone) fail(p + ".zone", "organ '" + t.organ + "' has no zone '" + t.zone + "'");
+      if (zone->kind == ZoneConfig::Kind::kLayer)
+        fail(p + ".zone", "zone '" + t.zone +
+                              "' is a layer zone without a surface (give it a shape or surface)");
+    }
+    std::set<std::string> seen;
+    for (std::size_t k = 0; k < t.tracked_points.size(); ++k) {
+      const std::string& n = t.tracked_points[k];
+      const std::string pk = p + ".tracked_points[" + std::to_string(k) + "]";
+      if (!seen.insert(n).second) fail(pk, "duplicate point '" + n + "'");
+      bool known = false;
+      for (const auto& tp : organ->tracked_points) known = known || tp.name == n;
+      for (const auto& tp : tracked_points) known = known || tp.name == n;
+      if (!known)
+        fail(pk, "unknown tracked point '" + n + "' (not in organ '" + t.organ +
+                     "' nor in the scene's tracked_points)");
+    }
+  }
   std::set<std::string> onames;
   for (std::size_t i = 0; i < obstacles.size(); ++i)
     if (!onames.insert(obstacles[i].name).second)
@@ -769,6 +829,7 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
   }
   if (r.has("tracked_points"))
     s.tracked_points = readTrackedPoints(r.child("tracked_points"), base_dir);
+  if (r.has("targets")) s.targets = readTargets(r.child("targets"));
   if (r.has("obstacles")) {
     Reader os = r.child("obstacles");
     if (!os.node().IsSequence()) os.fail("must be a list of obstacles");

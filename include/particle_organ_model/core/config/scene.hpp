@@ -236,6 +236,16 @@ struct OutputConfig {
   std::string csv;         ///< resolved path ("" = none unless --out)
 };
 
+/// A planning target (the scene's `targets` key): a zone of an organ that has a surface (`shape`
+/// or `surface`), or a set of tracked points of that organ (its own `tracked_points` or the
+/// scene's). Exactly one of `zone` / `tracked_points` (planning/target.hpp tracks it).
+struct TargetConfig {
+  std::string name;
+  std::string organ;                        ///< organ carrying the target
+  std::string zone;                         ///< zone name (empty: a point target)
+  std::vector<std::string> tracked_points;  ///< tracked point names (empty: a zone target)
+};
+
 struct SceneConfig {
   std::string source = "<string>";  ///< file name used in error messages
   /// Directory that relative paths of the scene resolve against (the scene file's directory),
@@ -254,6 +264,8 @@ struct SceneConfig {
   /// Tracked points of the scene (`tracked_points` at the top level): each is bound to every
   /// organ whose rest boundary contains it (World: ConfigError when none does).
   std::vector<TrackedPointConfig> tracked_points;
+  /// Planning targets, in config order (names unique).
+  std::vector<TargetConfig> targets;
   /// Total particles of the world (every organ, after reconstruction and after every
   /// add_particles event or call): LimitExceeded beyond it.
   std::size_t max_particles = 2000000;
