@@ -27,6 +27,9 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runSimulate},
     {"phantom", "the default thorax phantom: 'phantom --out DIR' writes its files, '--print'",
      &particle_organ_model::tool::runPhantom},
+    {"envelope",
+     "a target's motion envelope: 'envelope SCENE --target NAME [--cycles N] [--out F]'",
+     &particle_organ_model::tool::runEnvelope},
 };
 
 void printHelp(std::ostream& os) {
