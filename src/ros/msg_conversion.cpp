@@ -363,4 +363,72 @@ sensor_msgs::PointCloud2 toPointCloud(const core::ParticleSet& particles,
   return cloud;
 }
 
+::particle_organ_model::TargetState toMessage(const core::TargetState& target,
+                                              const ::ros::Time& stamp) {
+  if (!target.finite()) throw core::NumericalError("target '" + target.name + "' is not finite");
+  ::particle_organ_model::TargetState m;
+  m.name = target.name;
+  m.organ = target.organ;
+  m.stamp = stamp;
+  m.sim_time = target.sim_time;
+  m.centroid = toPoint(target.centroid);
+  m.velocity.x = target.velocity.x();
+  m.velocity.y = target.velocity.y();
+  m.velocity.z = target.velocity.z();
+  m.volume = target.volume;
+  m.has_surface = target.has_surface && !target.surface.vertices.empty();
+  if (m.has_surface) m.surface = toMessage(target.surface);
+  m.respiration_amplitude = target.respiration_amplitude;
+  m.respiration_phase = target.respiration_phase;
+  return m;
+}
+
+void toMessage(const core::MotionEnvelope& e,
+               ::particle_organ_model::ComputeMotionEnvelope::Response* r) {
+  auto check = [&](double v, const char* what) {
+    if (!std::isfinite(v))
+      throw core::NumericalError("envelope of '" + e.target + "': " + what + " is not finite");
+    return v;
+  };
+  r->start_time = check(e.start_time, "start_time");
+  r->period = check(e.period, "period");
+  r->window = check(e.window, "window");
+  r->samples = static_cast<std::uint32_t>(e.samples);
+  r->itv = toMessage(e.itv);
+  r->itv_volume = check(e.itv_volume, "itv_volume");
+  core::Vec3 lo, hi, mid = e.mid_ventilation, hlo, hw;
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = e.excursion[a].min;
+    hi[a] = e.excursion[a].max;
+    hlo[a] = e.histograms[a].lo;
+    hw[a] = e.histograms[a].width;
+  }
+  if (!finite(lo) || !finite(hi) || !finite(mid) || !finite(hlo) || !finite(hw))
+    throw core::NumericalError("envelope of '" + e.target + "': a position is not finite");
+  r->excursion_min = toPoint(lo);
+  r->excursion_max = toPoint(hi);
+  r->peak_to_peak.x = hi.x() - lo.x();
+  r->peak_to_peak.y = hi.y() - lo.y();
+  r->peak_to_peak.z = hi.z() - lo.z();
+  r->mid_ventilation = toPoint(mid);
+  r->mid_ventilation_phase = check(e.mid_ventilation_phase, "mid_ventilation_phase");
+  r->phase_bin_centroids.clear();
+  r->phase_bin_samples.clear();
+  for (const core::PhaseBin& b : e.phase_bins) {
+    if (!finite(b.centroid))
+      throw core::NumericalError("envelope of '" + e.target + "': a phase bin is not finite");
+    r->phase_bin_centroids.push_back(toPoint(b.centroid));
+    r->phase_bin_samples.push_back(static_cast<std::uint32_t>(b.samples));
+  }
+  r->histogram_lo = toPoint(hlo);
+  r->histogram_bin_width.x = hw.x();
+  r->histogram_bin_width.y = hw.y();
+  r->histogram_bin_width.z = hw.z();
+  std::vector<double>* h[3] = {&r->histogram_x, &r->histogram_y, &r->histogram_z};
+  for (int a = 0; a < 3; ++a) {
+    h[a]->clear();
+    for (double d : e.histograms[a].density) h[a]->push_back(check(d, "a histogram value"));
+  }
+}
+
 }  // namespace particle_organ_model_ros

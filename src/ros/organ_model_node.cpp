@@ -10,6 +10,7 @@
 #include "particle_organ_model/OrganStateArray.h"
 #include "particle_organ_model/OrganSurfaceArray.h"
 #include "particle_organ_model/StatusCode.h"
+#include "particle_organ_model/core/planning/envelope.hpp"
 #include "particle_organ_model/ros/constants.hpp"
 #include "particle_organ_model/ros/markers.hpp"
 #include "particle_organ_model/ros/msg_conversion.hpp"
@@ -137,6 +138,9 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
   };
   world_ = std::make_unique<core::World>(scene_, options_.reconstruct_on_start, progress);
   world_->setRespirationRateLimit(options_.max_respiration_rate);
+  // Targets bind now when the organs have particles (a bad target config stops the start).
+  if (!scene_.targets.empty() && options_.reconstruct_on_start)
+    targets_ = std::make_unique<core::TargetTracker>(*world_);
   for (const auto& [obstacle, frame] : options_.follow_tf) {
     bool found = false;
     for (const auto& o : scene_.obstacles) found = found || o.name == obstacle;
@@ -160,6 +164,7 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
   surfaces_pub_ = p.advertise<msgs::OrganSurfaceArray>(kSurfacesTopic, 1);
   state_pub_ = p.advertise<msgs::OrganStateArray>(kStateTopic, 10);
   report_pub_ = p.advertise<msgs::ReconstructionReport>(kReconstructionTopic, 16, /*latch=*/true);
+  targets_pub_ = p.advertise<msgs::TargetArray>(kTargetsTopic, 10);
 
   respiration_sub_ = p.subscribe(kRespirationTopic, 100, &OrganModelNode::respirationCallback, this,
                                  ::ros::TransportHints().tcpNoDelay());
@@ -187,6 +192,8 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
       p.advertiseService(kLoadModelService, &OrganModelNode::loadModelService, this));
   services_.push_back(p.advertiseService(kPauseService, &OrganModelNode::pauseService, this));
   services_.push_back(p.advertiseService(kResumeService, &OrganModelNode::resumeService, this));
+  services_.push_back(p.advertiseService(kComputeMotionEnvelopeService,
+                                         &OrganModelNode::computeMotionEnvelopeService, this));
   if (options_.test_hold_reconstructions) {
     ROS_WARN(
         "POM_TEST_HOOK: ~test_hold_reconstructions is set: every reconstruction waits for "
@@ -408,7 +415,23 @@ OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
     }
   }
   s.metrics = world_->metrics();
+  s.targets_out = !scene_.targets.empty() && targets_pub_.getNumSubscribers() > 0;
+  if (s.targets_out) s.targets = targetStates();
   return s;
+}
+
+std::vector<core::TargetState> OrganModelNode::targetStates() {
+  if (!targets_) {
+    try {
+      targets_ = std::make_unique<core::TargetTracker>(*world_);
+    } catch (const core::Error& e) {
+      ROS_WARN_STREAM_THROTTLE(
+          5.0, "POM_TARGETS_UNBOUND: " << core::errorCodeName(e.code()) << ": " << e.what());
+      return {};
+    }
+  }
+  targets_->sync(*world_);
+  return targets_->states(*world_, true);
 }
 
 void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
@@ -460,7 +483,24 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
       std::lock_guard<std::mutex> lock(metrics_mutex_);
       max_volume_drift_ = drift;
     }
+    // Targets: a non-finite one is left out of this frame (the others are published).
+    msgs::TargetArray targets;
+    targets.header = header;
+    targets.horizon = 0.0;
+    for (const auto& t : s.targets) {
+      try {
+        targets.targets.push_back(toMessage(t, s.stamp));
+      } catch (const core::Error& e) {
+        ++skipped_targets_;
+        {
+          std::lock_guard<std::mutex> lock(metrics_mutex_);
+          last_skipped_target_ = t.name;
+        }
+        ROS_WARN_STREAM_THROTTLE(1.0, "POM_TARGET_SKIPPED: " << e.what());
+      }
+    }
     state_pub_.publish(state);
+    if (s.targets_out) targets_pub_.publish(targets);
     if (cloud_out) particles_pub_.publish(cloud);
     if (surfaces_out) surfaces_pub_.publish(surfaces);
     if (markers_out) markers_pub_.publish(markers);
@@ -542,6 +582,11 @@ void OrganModelNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& statu
   status.add("recoveries", static_cast<std::uint64_t>(recoveries_));
   if (!recovery.empty()) status.add("last recovery", recovery);
   status.add("sub-steps", static_cast<std::uint64_t>(substeps_));
+  if (!scene_.targets.empty()) {
+    status.add("targets skipped (not finite)", static_cast<std::uint64_t>(skipped_targets_));
+    std::lock_guard<std::mutex> lock(metrics_mutex_);
+    if (!last_skipped_target_.empty()) status.add("last target skipped", last_skipped_target_);
+  }
   status.add("pacing restarts (fell behind)", static_cast<std::uint64_t>(late_));
   status.add("particles", particles);
   status.add("dt [s]", scene_.integrator.dt);
@@ -933,6 +978,50 @@ bool OrganModelNode::resumeService(msgs::Trigger::Request&, msgs::Trigger::Respo
     rebase_ = true;
     sim_wait_.notify_all();
     res.message = "running";
+  });
+}
+
+bool OrganModelNode::computeMotionEnvelopeService(msgs::ComputeMotionEnvelope::Request& req,
+                                                  msgs::ComputeMotionEnvelope::Response& res) {
+  return answer("COMPUTE_MOTION_ENVELOPE", res, [&] {
+    core::EnvelopeOptions o;
+    if (req.cycles < 0)
+      throw core::InvalidArgument("cycles must be >= 0 (got " + std::to_string(req.cycles) + ")");
+    if (!(req.window >= 0.0) || !std::isfinite(req.window))
+      throw core::InvalidArgument("window must be >= 0 and finite [s]");
+    if (!(req.voxel > 0.0) || !std::isfinite(req.voxel))
+      throw core::InvalidArgument("voxel must be > 0 and finite [m] (got " +
+                                  std::to_string(req.voxel) + ")");
+    if (!(req.sample_interval >= 0.0) || !std::isfinite(req.sample_interval))
+      throw core::InvalidArgument("sample_interval must be >= 0 and finite [s]");
+    o.cycles = req.cycles > 0 ? req.cycles : 1;
+    o.window = req.window;
+    o.voxel = req.voxel;
+    if (req.sample_interval > 0.0) o.sample_interval = req.sample_interval;
+    o.validate();
+    if (envelope_running_.exchange(true))
+      throw core::Error(core::ErrorCode::kBusy, "a motion envelope is already being computed");
+    struct Clear {
+      std::atomic<bool>& flag;
+      ~Clear() { flag = false; }
+    } clear{envelope_running_};
+    // The copy is taken under the lock; everything else runs without it.
+    std::unique_ptr<core::World> copy;
+    std::unique_ptr<core::TargetTracker> tracker;
+    {
+      CallbackLock lock(world_mutex_, lock_waiters_);
+      if (!targets_) targets_ = std::make_unique<core::TargetTracker>(*world_);
+      targets_->sync(*world_);
+      targets_->index(req.target);  // NOT_FOUND before the copy
+      copy = std::make_unique<core::World>(*world_);
+      tracker = std::make_unique<core::TargetTracker>(*targets_);
+    }
+    const core::MotionEnvelope env =
+        core::computeMotionEnvelope(copy.get(), tracker.get(), req.target, o, &stop_);
+    toMessage(env, &res);
+    res.message = "envelope of '" + req.target + "': " + std::to_string(env.samples) +
+                  " samples over " + std::to_string(env.window) + " s, ITV " +
+                  std::to_string(env.itv_volume * 1e6) + " cm^3";
   });
 }
 

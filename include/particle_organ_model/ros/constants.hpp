@@ -18,6 +18,9 @@ constexpr char kStateTopic[] = "state";          ///< particle_organ_model/Organ
 constexpr char kReconstructionTopic[] =
     "reconstruction_reports";  ///< ReconstructionReport (latched)
 
+// Planning targets.
+constexpr char kTargetsTopic[] = "targets";  ///< particle_organ_model/TargetArray
+
 // Subscribed topics.
 constexpr char kRespirationTopic[] =
     "respiration_signal";  ///< particle_organ_model/RespirationSample
@@ -36,6 +39,7 @@ constexpr char kSaveModelService[] = "save_model";
 constexpr char kLoadModelService[] = "load_model";
 constexpr char kPauseService[] = "pause";
 constexpr char kResumeService[] = "resume";
+constexpr char kComputeMotionEnvelopeService[] = "compute_motion_envelope";
 
 // Frames (REP 103 / DICOM patient coordinates: +x left, +y posterior, +z superior).
 constexpr char kDefaultWorldFrame[] = "world";

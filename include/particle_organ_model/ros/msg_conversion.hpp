@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "particle_organ_model/ComputeMotionEnvelope.h"
 #include "particle_organ_model/NamedMesh.h"
 #include "particle_organ_model/NamedPoseArray.h"
 #include "particle_organ_model/OrganState.h"
@@ -23,10 +24,13 @@
 #include "particle_organ_model/OrganSurfaceArray.h"
 #include "particle_organ_model/ReconstructionReport.h"
 #include "particle_organ_model/RespirationSample.h"
+#include "particle_organ_model/TargetArray.h"
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/core/engine/particle_set.hpp"
+#include "particle_organ_model/core/planning/envelope.hpp"
+#include "particle_organ_model/core/planning/target.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
 
 namespace particle_organ_model_ros {
@@ -135,5 +139,15 @@ std::vector<NamedIsometry> fromMessage(const ::particle_organ_model::NamedPoseAr
 /// @throw core::NumericalError when a position or radius is NaN/Inf (naming the particle).
 sensor_msgs::PointCloud2 toPointCloud(const core::ParticleSet& particles,
                                       const std_msgs::Header& header);
+
+/// One planning target's state; `stamp` is the ROS time of that state.
+/// @throw core::NumericalError when a value or a surface vertex is NaN/Inf (naming the target).
+::particle_organ_model::TargetState toMessage(const core::TargetState& target,
+                                              const ::ros::Time& stamp);
+
+/// The figures of a motion envelope into a ~compute_motion_envelope answer (code and message
+/// are left to the caller). @throw core::NumericalError when a figure is NaN/Inf.
+void toMessage(const core::MotionEnvelope& envelope,
+               ::particle_organ_model::ComputeMotionEnvelope::Response* response);
 
 }  // namespace particle_organ_model_ros

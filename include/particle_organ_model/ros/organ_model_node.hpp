@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "particle_organ_model/AddParticles.h"
+#include "particle_organ_model/ComputeMotionEnvelope.h"
 #include "particle_organ_model/GetModelInfo.h"
 #include "particle_organ_model/LoadModel.h"
 #include "particle_organ_model/NamedMesh.h"
@@ -45,9 +46,11 @@
 #include "particle_organ_model/SaveModel.h"
 #include "particle_organ_model/SetObstacleMotion.h"
 #include "particle_organ_model/SetRespiration.h"
+#include "particle_organ_model/TargetArray.h"
 #include "particle_organ_model/Trigger.h"
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/planning/target.hpp"
 #include "particle_organ_model/core/recon/reconstruct_request.hpp"
 #include "particle_organ_model/ros/msg_conversion.hpp"
 #include "particle_organ_model/ros/node_options.hpp"
@@ -98,6 +101,8 @@ class OrganModelNode {
     std::vector<core::NamedMesh> surfaces;
     std::vector<core::ObstacleView> obstacles;
     std::vector<core::OrganMetrics> metrics;
+    bool targets_out = false;                ///< ~targets has subscribers and the scene targets
+    std::vector<core::TargetState> targets;  ///< planning targets (config order)
   };
 
   // Threads and timers.
@@ -141,6 +146,13 @@ class OrganModelNode {
   bool saveModelService(msgs::SaveModel::Request& req, msgs::SaveModel::Response& res);
   bool loadModelService(msgs::LoadModel::Request& req, msgs::LoadModel::Response& res);
   bool pauseService(msgs::Trigger::Request& req, msgs::Trigger::Response& res);
+  /// The motion envelope of a target on a copy of the World (the copy is taken under the lock,
+  /// the sampling runs in this service thread without it). One at a time (BUSY).
+  bool computeMotionEnvelopeService(msgs::ComputeMotionEnvelope::Request& req,
+                                    msgs::ComputeMotionEnvelope::Response& res);
+  /// The planning targets' states for a snapshot; binds the tracker first when needed (an organ
+  /// reconstructed later). Caller holds world_mutex_.
+  std::vector<core::TargetState> targetStates();
   bool resumeService(msgs::Trigger::Request& req, msgs::Trigger::Response& res);
 
   /// Validates the request, fills the organ off-lock, swaps it in. @throw
@@ -212,6 +224,12 @@ class OrganModelNode {
   std::chrono::steady_clock::time_point last_recovery_at_;  ///< (metrics_mutex_)
 
   ::ros::Publisher particles_pub_, markers_pub_, surfaces_pub_, state_pub_, report_pub_;
+  // Planning targets (the patient config's `targets`).
+  ::ros::Publisher targets_pub_;
+  std::unique_ptr<core::TargetTracker> targets_;   ///< (W) null until the organs have particles
+  std::atomic<bool> envelope_running_{false};      ///< a ~compute_motion_envelope is running
+  std::atomic<std::uint64_t> skipped_targets_{0};  ///< non-finite targets not published
+  std::string last_skipped_target_;                ///< (metrics_mutex_)
   ::ros::Subscriber respiration_sub_, obstacle_poses_sub_, boundary_mesh_sub_;
   std::vector<::ros::ServiceServer> services_;
   ::ros::Timer publish_timer_, follow_tf_timer_, diagnostics_timer_;

@@ -135,12 +135,23 @@ void TargetTracker::bindAll(const World& world) {
     const SurfaceConfig& sc = world.scene().organs[b.organ].surface;
     b.binding.bind(b.config.zone.empty() ? b.rest_points : b.rest_surface.vertices, rest,
                    candidates, sc.k, sc.power);
+    b.bound_rest.clear();
+    for (Index j : b.binding.particles()) b.bound_rest.push_back(rest[j]);
   }
   bound_particles_ = ps.size();
 }
 
 bool TargetTracker::sync(const World& world) {
-  if (world.particles().size() == bound_particles_) return false;
+  const ParticleSet& ps = world.particles();
+  const std::vector<Vec3>& rest = world.restPositions();
+  bool same = ps.size() == bound_particles_;
+  for (std::size_t t = 0; t < targets_.size() && same; ++t) {
+    const Bound& b = targets_[t];
+    const auto& pid = b.binding.particles();
+    for (std::size_t j = 0; j < pid.size() && same; ++j)
+      same = ps.organ[pid[j]] == b.organ && rest[pid[j]] == b.bound_rest[j];
+  }
+  if (same) return false;
   bindAll(world);
   return true;
 }

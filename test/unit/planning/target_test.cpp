@@ -9,6 +9,7 @@
 
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/geometry/mesh_generators.hpp"
+#include "particle_organ_model/core/recon/reconstruction.hpp"
 #include "planning_scenes.hpp"
 
 using namespace particle_organ_model::core;
@@ -159,6 +160,12 @@ TEST(TargetTracker, RebindsAfterParticlesChange) {
   EXPECT_TRUE(tr.sync(w));
   EXPECT_FALSE(tr.sync(w));
   EXPECT_NEAR(tr.state(w, 0).volume, v0, 1e-3 * v0);
+  // An organ replaced by a model of as many particles, shifted by 1 mm: rebound too.
+  OrganReconstruction rec = w.organReconstruction("ball");
+  for (Vec3& p : rec.particles.position) p += Vec3(0.001, 0.0, 0.0);
+  w.replaceOrgan("ball", rec);
+  EXPECT_TRUE(tr.sync(w));
+  EXPECT_FALSE(tr.sync(w));
 }
 
 TEST(TargetTrackerOptions, RefusesANegativeResolution) {

@@ -81,8 +81,9 @@ class TargetTracker {
   /// Rest surface of target i [m] (empty for point targets).
   const TriangleMesh& restSurface(std::size_t i) const { return targets_.at(i).rest_surface; }
 
-  /// Rebind when the World's particles changed (count differs from the bound state: particles
-  /// added or removed, an organ replaced). @return true when it rebound.
+  /// Rebind when the World's particles changed since binding (particles added or removed, an
+  /// organ replaced or loaded): the count differs, or a bound particle's rest position or organ
+  /// is not the bound one. @return true when it rebound.
   bool sync(const World& world);
   /// State of target i in the World's current state; the deformed surface only when
   /// `with_surface`. @throw InvalidArgument when the World's particles changed since binding
@@ -98,6 +99,7 @@ class TargetTracker {
     TriangleMesh rest_surface;      // zone targets
     std::vector<Vec3> rest_points;  // point targets
     SurfaceBinding binding;         // of rest_surface vertices or rest_points
+    std::vector<Vec3> bound_rest;   // rest position of each bound particle (binding.particles())
   };
   void bindAll(const World& world);
   TargetTrackerOptions options_;
