@@ -50,6 +50,12 @@ if(TARGET organ_model_node)
   target_link_libraries(node_inputs_test particle_organ_model_ros ${GTEST_LIBRARIES})
   add_dependencies(node_inputs_test organ_model_node)
 
+  # Planning targets: ~targets and ~compute_motion_envelope on a drifting ball (closed forms).
+  add_rostest_gtest(node_targets_test ${PROJECT_SOURCE_DIR}/test/ros/node_targets.test
+    ${PROJECT_SOURCE_DIR}/test/ros/node_targets_test.cpp)
+  target_link_libraries(node_targets_test particle_organ_model_ros ${GTEST_LIBRARIES})
+  add_dependencies(node_targets_test organ_model_node)
+
   # launch/phantom.launch as shipped: every organ of the phantom published, finite, breathing.
   add_rostest_gtest(phantom_launch_test ${PROJECT_SOURCE_DIR}/test/ros/phantom_launch.test
     ${PROJECT_SOURCE_DIR}/test/ros/phantom_launch_test.cpp)

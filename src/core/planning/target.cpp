@@ -89,7 +89,7 @@ TargetTracker::TargetTracker(const World& world, const TargetTrackerOptions& opt
       if (!zone || zone->kind == ZoneConfig::Kind::kLayer)
         throw ConfigError(key + ".zone: organ '" + tc.organ + "' has no zone '" + tc.zone +
                           "' with a surface");
-      double res = options_.resolution;
+      double res = options_.resolution > 0.0 ? options_.resolution : oc.surface.resolution;
       if (!(res > 0.0)) {
         res = std::numeric_limits<double>::infinity();
         for (const auto& l : world.organReconstruction(tc.organ).layers)

@@ -48,8 +48,8 @@ struct TargetState {
 
 /// Options of TargetTracker.
 struct TargetTrackerOptions {
-  /// [m] triangle edge of the polygonised rest surface of shape zones (0: the organ's smallest
-  /// particle radius, as organ surfaces of implicit boundaries).
+  /// [m] triangle edge of the polygonised rest surface of shape zones (0: the organ's
+  /// `surface.resolution`, else its smallest particle radius, as for organ surfaces).
   double resolution = 0.0;
   /// @throw InvalidArgument naming the field when out of range.
   void validate() const;
