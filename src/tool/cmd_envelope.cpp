@@ -72,6 +72,7 @@ void writeJson(const core::MotionEnvelope& env, const std::string& out) {
   w.field("window_s", env.window).field("samples", static_cast<long>(env.samples));
   w.field("voxel_m", env.voxel).field("itv_volume_m3", env.itv_volume);
   w.field("itv_voxels", static_cast<long>(env.itv_voxels));
+  w.field("target_volume_min_m3", env.volume_min).field("target_volume_max_m3", env.volume_max);
   w.field("itv_triangles", static_cast<long>(env.itv.triangles.size()));
   if (!out.empty()) w.field("itv_file", out);
   const char* axes[3] = {"x", "y", "z"};
@@ -113,6 +114,8 @@ void writeText(const core::MotionEnvelope& env, const std::string& out) {
               << mm(env.voxel) << " mm, " << env.itv.triangles.size() << " triangles)";
     if (!out.empty()) std::cout << " -> " << out << " (mm)";
     std::cout << "\n";
+    std::cout << "target volume: " << env.volume_min * 1e6 << " .. " << env.volume_max * 1e6
+              << " cm^3\n";
   } else {
     std::cout << "ITV: none (a point target)\n";
   }

@@ -179,6 +179,11 @@ MotionEnvelope envelopeFromSamples(const std::vector<EnvelopeSample>& samples,
   }
   mean /= total;
   for (int a = 0; a < 3; ++a) env.excursion[a] = {lo[a], hi[a], hi[a] - lo[a]};
+  env.volume_min = env.volume_max = samples.front().volume;
+  for (const EnvelopeSample& e : samples) {
+    env.volume_min = std::min(env.volume_min, e.volume);
+    env.volume_max = std::max(env.volume_max, e.volume);
+  }
   env.mid_ventilation = mean;
   double best = std::numeric_limits<double>::infinity();
   for (const EnvelopeSample& e : samples) {
@@ -328,6 +333,7 @@ MotionEnvelope computeMotionEnvelope(World* world, TargetTracker* tracker,
               : period > 0 ? frac(s.sim_time / period)
                            : std::min(1.0 - 1e-12, (s.sim_time - t0) / window);
     e.centroid = s.centroid;
+    e.volume = s.volume;
     e.vertices = s.surface.vertices;
     samples.push_back(std::move(e));
   };

@@ -89,14 +89,18 @@ TargetTracker::TargetTracker(const World& world, const TargetTrackerOptions& opt
       if (!zone || zone->kind == ZoneConfig::Kind::kLayer)
         throw ConfigError(key + ".zone: organ '" + tc.organ + "' has no zone '" + tc.zone +
                           "' with a surface");
+      const BoundaryPtr boundary = makeZoneBoundary(*zone);
       double res = options_.resolution > 0.0 ? options_.resolution : oc.surface.resolution;
       if (!(res > 0.0)) {
-        res = std::numeric_limits<double>::infinity();
+        // The smallest particle radius, and at least 20 edges across the zone's smallest
+        // extent (a tumour smaller than the organ's particles keeps its shape and volume).
+        const Aabb zb = boundary->bounds();
+        res = (zb.max - zb.min).minCoeff() / 20.0;
         for (const auto& l : world.organReconstruction(tc.organ).layers)
           res = std::min(res, l.radius);
-        if (!std::isfinite(res)) res = 0.002;
+        if (!(res > 0.0) || !std::isfinite(res)) res = 0.001;
       }
-      b.rest_surface = makeZoneBoundary(*zone)->toMesh(res);
+      b.rest_surface = boundary->toMesh(res);
       if (b.rest_surface.triangles.empty())
         throw ConfigError(key + ".zone: zone '" + tc.zone + "' gives an empty surface");
     } else {

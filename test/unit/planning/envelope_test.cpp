@@ -64,6 +64,9 @@ TEST(Envelope, SphereOnAKeyframedPathGivesTheSweptVolume) {
   o.voxel = 0.001;
   const MotionEnvelope env = envelopeFromSamples(samples, sphere.triangles, o);
   EXPECT_EQ(env.samples, 101u);
+  // A rigid motion keeps the volume (the sample volumes are given as 0 here: point-like input).
+  EXPECT_EQ(env.volume_min, 0.0);
+  EXPECT_EQ(env.volume_max, 0.0);
   EXPECT_NEAR(env.window, 2.0, 1e-12);
   // ITV = capsule of radius r and length L, within one voxel layer (area x voxel); it comes
   // within 0.02 of a layer (0.5 %), so a tenth of a layer is asserted.
@@ -134,6 +137,8 @@ TEST(Envelope, DriftingWorldSampledOnACopy) {
   EXPECT_NEAR(env.excursion[0].peak_to_peak, length, 1e-4);
   EXPECT_NEAR(env.excursion[0].min, 0.0, 1e-4);
   EXPECT_NEAR(env.mid_ventilation.x(), 0.5 * length, 1e-4);
+  EXPECT_NEAR(env.volume_min, v0, 1e-12 * v0);  // rigid: the volume of every sample is v0
+  EXPECT_NEAR(env.volume_max, v0, 1e-12 * v0);
   // Without a periodic driver the phase is the fraction of the window: bins in time order.
   for (int b = 1; b < 10; ++b)
     EXPECT_GT(env.phase_bins[b].centroid.x(), env.phase_bins[b - 1].centroid.x()) << b;

@@ -70,6 +70,7 @@ struct EnvelopeSample {
   double time = 0.0;             ///< [s]
   double phase = 0.0;            ///< [cycles] in [0, 1)
   Vec3 centroid = Vec3::Zero();  ///< [m]
+  double volume = 0.0;           ///< [m^3] of the target's surface (0 for point targets)
   std::vector<Vec3> vertices;    ///< [m]
 };
 
@@ -83,6 +84,8 @@ struct MotionEnvelope {
   double itv_volume = 0.0;     ///< [m^3] enclosed by `itv`
   std::size_t itv_voxels = 0;  ///< occupied voxels
   double voxel = 0.0;          ///< [m]
+  double volume_min = 0.0;     ///< [m^3] smallest target volume over the samples
+  double volume_max = 0.0;     ///< [m^3] largest
   std::array<AxisExcursion, 3> excursion;
   Vec3 mid_ventilation = Vec3::Zero();  ///< [m] time-weighted mean centroid
   double mid_ventilation_phase = 0.0;   ///< [cycles] phase of the sample nearest to it

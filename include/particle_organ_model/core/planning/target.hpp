@@ -49,7 +49,8 @@ struct TargetState {
 /// Options of TargetTracker.
 struct TargetTrackerOptions {
   /// [m] triangle edge of the polygonised rest surface of shape zones (0: the organ's
-  /// `surface.resolution`, else its smallest particle radius, as for organ surfaces).
+  /// `surface.resolution`, else the smaller of its smallest particle radius and a twentieth of
+  /// the zone's smallest bounding-box extent).
   double resolution = 0.0;
   /// @throw InvalidArgument naming the field when out of range.
   void validate() const;
