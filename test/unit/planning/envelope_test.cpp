@@ -64,7 +64,7 @@ TEST(Envelope, SphereOnAKeyframedPathGivesTheSweptVolume) {
   o.voxel = 0.001;
   const MotionEnvelope env = envelopeFromSamples(samples, sphere.triangles, o);
   EXPECT_EQ(env.samples, 101u);
-  // A rigid motion keeps the volume (the sample volumes are given as 0 here: point-like input).
+  // The samples carry no volume here (0): the range is 0.
   EXPECT_EQ(env.volume_min, 0.0);
   EXPECT_EQ(env.volume_max, 0.0);
   EXPECT_NEAR(env.window, 2.0, 1e-12);
