@@ -29,6 +29,9 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runPhantom},
     {"export", "4D export: 'export SCENE.yaml --out DIR' (per phase RTSTRUCT + DVF .mha)",
      &particle_organ_model::tool::runExport},
+    {"envelope",
+     "a target's motion envelope: 'envelope SCENE --target NAME [--cycles N] [--out F]'",
+     &particle_organ_model::tool::runEnvelope},
 };
 
 void printHelp(std::ostream& os) {
