@@ -27,6 +27,8 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runSimulate},
     {"phantom", "the default thorax phantom: 'phantom --out DIR' writes its files, '--print'",
      &particle_organ_model::tool::runPhantom},
+    {"calibrate", "fit scene parameters to observed landmarks: 'calibrate SCENE --observations F'",
+     &particle_organ_model::tool::runCalibrate},
 };
 
 void printHelp(std::ostream& os) {

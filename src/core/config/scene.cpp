@@ -728,6 +728,7 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
   s.source = source;
   s.base_dir = base_dir;
   s.name = r.string("name", "");
+  r.has("calibration");  // read by core/calib (calib/parameters.hpp), not by the scene
   s.duration = r.number("duration", 1.0, 0.0, 1e6);
   s.gravity = r.vec3("gravity", Vec3::Zero());
   s.max_particles = static_cast<std::size_t>(
