@@ -27,8 +27,8 @@ namespace {
 const char* kUsage =
     "usage: organ_tool calibrate SCENE.yaml --observations FILE [--params SPEC] [--start PATH=V]\n"
     "                            [--threads T] [--holdout K|NAMES] [--max-evaluations N]\n"
-    "                            [--out calibrated.yaml] [--json] [--quiet]\n"
-    "       organ_tool calibrate SCENE.yaml --observations FILE --evaluate [--json]\n"
+    "                            [--fit-offsets] [--out calibrated.yaml] [--json] [--quiet]\n"
+    "       organ_tool calibrate SCENE.yaml --observations FILE --evaluate [--fit-offsets]\n"
     "       organ_tool calibrate SCENE.yaml --synthesize N --times T1,T2,... [--noise MM]\n"
     "                            [--seed S] [--margin MM] [--out obs.csv]\n"
     "  Fits scene parameters to observed landmark trajectories (docs/calibration.md) by a bounded\n"
@@ -45,6 +45,8 @@ const char* kUsage =
     "  --max-evaluations N  model evaluations of the whole fit (default 120)\n"
     "  --out FILE       write the scene with the fitted values (calibrate) or the observations\n"
     "                   (--synthesize; default stdout)\n"
+    "  --fit-offsets    also fit a constant offset per landmark (the error of its binding\n"
+    "                   observation); the residual then counts time 0 too\n"
     "  --evaluate       no fit: report the residual of the scene as it is\n"
     "  --synthesize N   observations of N landmarks drawn inside the organs, simulated by the\n"
     "                   scene at time 0 and --times [s], plus --noise MM Gaussian noise per axis\n"
@@ -151,7 +153,7 @@ int runCalibrate(const Args& args) {
   int threads = 1, synth = 0, max_evals = 120;
   double noise = 0.0, margin = 2.0;
   std::uint64_t seed = 1;
-  bool json = false, quiet = false, evaluate = false;
+  bool json = false, quiet = false, evaluate = false, fit_offsets = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&]() -> std::string {
@@ -181,6 +183,8 @@ int runCalibrate(const Args& args) {
       json = true;
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--fit-offsets") {
+      fit_offsets = true;
     } else if (a == "--evaluate") {
       evaluate = true;
     } else if (a == "--synthesize") {
@@ -254,7 +258,7 @@ int runCalibrate(const Args& args) {
       held = splitList(holdout);
     }
   }
-  const core::CalibrationProblem problem(scene, obs, params, held);
+  const core::CalibrationProblem problem(scene, obs, params, held, fit_offsets);
   if (!quiet)
     std::cerr << "calibrate: " << obs.landmarks.size() << " landmarks (" << held.size()
               << " held out), " << obs.fittedObservationCount() << " observations after t = 0, "

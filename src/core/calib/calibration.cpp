@@ -82,8 +82,11 @@ void CalibrationOptions::validate() const {
 
 CalibrationProblem::CalibrationProblem(const SceneConfig& scene, ObservationSet observations,
                                        std::vector<ParameterSpec> params,
-                                       const std::vector<std::string>& holdout)
-    : scene_(scene), obs_(std::move(observations)), params_(std::move(params)) {
+                                       const std::vector<std::string>& holdout, bool fit_offsets)
+    : scene_(scene),
+      obs_(std::move(observations)),
+      params_(std::move(params)),
+      fit_offsets_(fit_offsets) {
   resolveParameters(scene_, &params_);
   const bool periodic = scene_.respiration.model == RespirationConfig::Model::kLujan ||
                         scene_.respiration.model == RespirationConfig::Model::kSinusoid;
@@ -206,17 +209,31 @@ LandmarkTrajectories CalibrationProblem::simulate(const std::vector<double>& val
   return out;
 }
 
+std::vector<Vec3> CalibrationProblem::landmarkResiduals(const LandmarkTrajectories& model,
+                                                        std::size_t k) const {
+  const auto& o = obs_.landmarks[k].observations;
+  std::vector<Vec3> d;
+  Vec3 offset = Vec3::Zero();
+  if (fit_offsets_) {
+    for (std::size_t j = 0; j < o.size(); ++j) offset += o[j].position - model[k][j];
+    offset /= static_cast<double>(o.size());
+  }
+  for (std::size_t j = fit_offsets_ ? 0 : 1; j < o.size(); ++j)
+    d.push_back(1000.0 * (model[k][j] + offset - o[j].position));
+  return d;
+}
+
 ResidualSummary CalibrationProblem::residuals(const LandmarkTrajectories& model) const {
   ResidualSummary s;
   std::vector<double> fitted, held;
   for (std::size_t k = 0; k < obs_.landmarks.size(); ++k) {
     std::vector<double> d;
-    for (std::size_t j = 1; j < obs_.landmarks[k].observations.size(); ++j)
-      d.push_back(1000.0 * (model[k][j] - obs_.landmarks[k].observations[j].position).norm());
+    for (const Vec3& v : landmarkResiduals(model, k)) d.push_back(v.norm());
     LandmarkResidual r = pool(bindings_[k].name, d);
     r.held_out = bindings_[k].held_out;
     s.landmarks.push_back(r);
-    (r.held_out ? held : fitted).insert((r.held_out ? held : fitted).end(), d.begin(), d.end());
+    std::vector<double>& to = r.held_out ? held : fitted;
+    to.insert(to.end(), d.begin(), d.end());
   }
   s.fitted = pool("fitted", fitted);
   s.held_out = pool("held out", held);
@@ -228,10 +245,7 @@ std::vector<double> CalibrationProblem::residualVector(const LandmarkTrajectorie
   std::vector<double> r;
   for (std::size_t k = 0; k < obs_.landmarks.size(); ++k) {
     if (bindings_[k].held_out) continue;
-    for (std::size_t j = 1; j < obs_.landmarks[k].observations.size(); ++j) {
-      const Vec3 d = 1000.0 * (model[k][j] - obs_.landmarks[k].observations[j].position);
-      r.insert(r.end(), {d.x(), d.y(), d.z()});
-    }
+    for (const Vec3& d : landmarkResiduals(model, k)) r.insert(r.end(), {d.x(), d.y(), d.z()});
   }
   return r;
 }

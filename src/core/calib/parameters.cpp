@@ -167,15 +167,16 @@ Location locate(SceneConfig* s, const std::string& path) {
 
 std::string formatExact(double v) {
   char buf[40];
-  std::snprintf(buf, sizeof(buf), "%.12g", v);
+  std::snprintf(buf, sizeof(buf), "%.17g", v);  // exact: the calibrated scene reproduces the fit
   return buf;
 }
 
-void checkBounds(const std::string& where, const std::string& path, double lo, double hi) {
+/// `what` names the parameter in the message.
+void checkBounds(const std::string& what, double lo, double hi) {
   if (!std::isfinite(lo) || !std::isfinite(hi))
-    throw InvalidArgument(where + "'" + path + "': bounds must be finite");
+    throw InvalidArgument(what + ": bounds must be finite");
   if (!(lo < hi))
-    throw InvalidArgument(where + "'" + path + "': bounds inverted [" + formatNumber(lo) + ", " +
+    throw InvalidArgument(what + ": bounds inverted [" + formatNumber(lo) + ", " +
                           formatNumber(hi) + "] (lower must be below upper)");
 }
 
@@ -219,7 +220,7 @@ std::vector<ParameterSpec> parseParameterSpecs(const std::string& spec) {
     p.upper = std::strtod(hi.c_str(), &e2);
     if (lo.empty() || hi.empty() || *e1 != '\0' || *e2 != '\0')
       throw InvalidArgument("--params '" + item + "': bounds must be two numbers [lower,upper]");
-    checkBounds("--params ", p.path, p.lower, p.upper);
+    checkBounds("--params '" + p.path + "'", p.lower, p.upper);
     if (!seen.insert(p.path).second)
       throw InvalidArgument("--params: '" + p.path + "' is given twice");
     out.push_back(p);
@@ -260,7 +261,7 @@ std::vector<ParameterSpec> calibrationBlockParameters(const std::string& scene_y
       throw ConfigError(where + p.path + ": bounds must be [lower, upper]");
     }
     try {
-      checkBounds(where, p.path, p.lower, p.upper);
+      checkBounds(where + p.path, p.lower, p.upper);
     } catch (const InvalidArgument& e) {
       throw ConfigError(e.what());
     }

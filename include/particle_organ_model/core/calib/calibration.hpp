@@ -73,9 +73,10 @@ class CalibrationProblem {
   ///        hold-out name, no landmark left to fit; ParseError naming the line of
   ///        an observation outside the run or a landmark inside no organ; what resolveParameters()
   ///        and World() throw.
+  /// `fit_offsets`: also fit a constant offset per landmark (its binding error, see residuals()).
   CalibrationProblem(const SceneConfig& scene, ObservationSet observations,
                      std::vector<ParameterSpec> params,
-                     const std::vector<std::string>& holdout = {});
+                     const std::vector<std::string>& holdout = {}, bool fit_offsets = false);
 
   const SceneConfig& scene() const { return scene_; }
   const ObservationSet& observations() const { return obs_; }
@@ -89,15 +90,25 @@ class CalibrationProblem {
   SceneConfig sceneWith(const std::vector<double>& values) const;
   /// One model evaluation. @throw NumericalError when a step is refused for good.
   LandmarkTrajectories simulate(const std::vector<double>& values) const;
+  /// The residual per landmark. Without fit_offsets: |x_k(t) - y_k(t)| over the observations
+  /// after time 0 (x_k(0) = y_k(0) by the binding). With fit_offsets, over every observation
+  /// including time 0: |x_k(t) + b_k - y_k(t)| with b_k = mean_t (y_k(t) - x_k(t)), the least-
+  /// squares offset of landmark k: noise on the binding observation shifts the whole modelled
+  /// trajectory, and the offset takes it out to first order (it is exact for a binding error
+  /// that moves rigidly with the tissue; the strain times the error is left).
   ResidualSummary residuals(const LandmarkTrajectories& model) const;
-  /// Components (x, y, z) of x_k(t) - y_k(t) [mm] of the fitted landmarks after time 0.
+  /// The residual components (x, y, z) [mm] of the fitted landmarks, as residuals() defines them.
   std::vector<double> residualVector(const LandmarkTrajectories& model) const;
+  bool fitOffsets() const { return fit_offsets_; }
 
  private:
   SceneConfig scene_;
   ObservationSet obs_;
   std::vector<ParameterSpec> params_;
   std::vector<LandmarkBinding> bindings_;
+  bool fit_offsets_ = false;
+  /// Residual vectors x + b - y [mm] of landmark k at each counted observation.
+  std::vector<Vec3> landmarkResiduals(const LandmarkTrajectories& model, std::size_t k) const;
 };
 
 struct FittedParameter {
