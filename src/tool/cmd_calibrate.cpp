@@ -29,7 +29,8 @@ const char* kUsage =
     "                            [--threads T] [--holdout K|NAMES] [--max-evaluations N]\n"
     "                            [--fit-offsets] [--out calibrated.yaml] [--json] [--quiet]\n"
     "       organ_tool calibrate SCENE.yaml --observations FILE --evaluate [--fit-offsets]\n"
-    "       organ_tool calibrate SCENE.yaml --synthesize N --times T1,T2,... [--noise MM]\n"
+    "       organ_tool calibrate SCENE.yaml --synthesize N --times T1,T2,...|--phases P1,...\n"
+    "                            [--noise MM]\n"
     "                            [--seed S] [--margin MM] [--out obs.csv]\n"
     "  Fits scene parameters to observed landmark trajectories (docs/calibration.md) by a bounded\n"
     "  Levenberg-Marquardt with finite-difference Jacobians, then prints the fitted values with\n"
@@ -49,7 +50,8 @@ const char* kUsage =
     "                   observation); the residual then counts time 0 too\n"
     "  --evaluate       no fit: report the residual of the scene as it is\n"
     "  --synthesize N   observations of N landmarks drawn inside the organs, simulated by the\n"
-    "                   scene at time 0 and --times [s], plus --noise MM Gaussian noise per axis\n"
+    "                   scene at time 0 and --times [s] (or --phases of the respiration\n"
+    "                   period, written as a phase file), plus --noise MM Gaussian noise per axis\n"
     "                   (default 0) with --seed S (default 1), at least --margin MM (default 2)\n"
     "                   inside an organ\n"
     "  --json           the report as JSON on stdout\n"
@@ -126,10 +128,30 @@ void jsonSummary(core::JsonWriter& w, const core::ResidualSummary& s) {
   w.endArray().endObject();
 }
 
-int synthesize(const core::SceneConfig& scene, int count, const std::vector<double>& times,
-               double noise_mm, std::uint64_t seed, double margin_mm, const std::string& out) {
-  const core::ObservationSet set =
+int synthesize(const core::SceneConfig& scene, int count, std::vector<double> times,
+               const std::vector<double>& phases, double noise_mm, std::uint64_t seed,
+               double margin_mm, const std::string& out) {
+  if (!phases.empty()) {
+    if (!times.empty()) throw core::InvalidArgument("--synthesize: --times or --phases, not both");
+    if (scene.respiration.model != core::RespirationConfig::Model::kLujan &&
+        scene.respiration.model != core::RespirationConfig::Model::kSinusoid)
+      throw core::InvalidArgument(
+          "--phases needs a periodic respiration model (lujan or sinusoid)");
+    for (double p : phases) {
+      if (!(p > 0.0 && p < 1.0)) throw core::InvalidArgument("--phases: each must be in (0, 1)");
+      times.push_back(p * scene.respiration.period);
+    }
+  }
+  if (times.empty())
+    throw core::InvalidArgument("--synthesize needs --times T1,... or --phases P1,...");
+  core::ObservationSet set =
       core::synthesizeObservations(scene, count, times, noise_mm * 1e-3, seed, margin_mm * 1e-3);
+  if (!phases.empty()) {
+    set.by_phase = true;
+    for (auto& l : set.landmarks)
+      for (std::size_t j = 1; j < l.observations.size(); ++j)
+        l.observations[j].time = phases[j - 1];
+  }
   std::string text = "# synthetic: organ_tool calibrate " + scene.source + " --synthesize " +
                      std::to_string(count) + ", noise " + core::formatNumber(noise_mm) +
                      " mm per axis, seed " + std::to_string(seed) + "\n";
@@ -149,7 +171,7 @@ int synthesize(const core::SceneConfig& scene, int count, const std::vector<doub
 int runCalibrate(const Args& args) {
   std::string scene_path, obs_path, out_path, holdout;
   std::vector<std::string> param_specs, starts;
-  std::vector<double> times;
+  std::vector<double> times, phases;
   int threads = 1, synth = 0, max_evals = 120;
   double noise = 0.0, margin = 2.0;
   std::uint64_t seed = 1;
@@ -192,6 +214,8 @@ int runCalibrate(const Args& args) {
       if (synth < 1) throw core::InvalidArgument("--synthesize must be >= 1");
     } else if (a == "--times") {
       for (const auto& t : splitList(value())) times.push_back(parseNumber(a, t));
+    } else if (a == "--phases") {
+      for (const auto& t : splitList(value())) phases.push_back(parseNumber(a, t));
     } else if (a == "--noise") {
       noise = parseNumber(a, value());
     } else if (a == "--seed") {
@@ -214,8 +238,7 @@ int runCalibrate(const Args& args) {
   }
   core::SceneConfig scene = core::loadScene(scene_path);
   if (synth > 0) {
-    if (times.empty()) throw core::InvalidArgument("--synthesize needs --times T1,T2,...");
-    return synthesize(scene, synth, times, noise, seed, margin, out_path);
+    return synthesize(scene, synth, times, phases, noise, seed, margin, out_path);
   }
   if (obs_path.empty()) {
     std::cerr << "organ_tool calibrate: missing --observations FILE\n" << kUsage;

@@ -133,6 +133,9 @@ CalibrationProblem::CalibrationProblem(const SceneConfig& scene, ObservationSet 
     }
     bindings_.push_back(b);
   }
+  for (const auto& o : scene_.organs)
+    fills_.push_back(
+        std::make_shared<const OrganReconstruction>(world.organReconstruction(o.name)));
   bool any_fitted = false;
   for (const auto& b : bindings_)
     any_fitted = any_fitted || (!b.held_out && obs_.landmarks.size() > 0);
@@ -178,7 +181,9 @@ SceneConfig CalibrationProblem::sceneWith(const std::vector<double>& values) con
 LandmarkTrajectories CalibrationProblem::simulate(const std::vector<double>& values) const {
   SceneConfig s = sceneWith(values);
   s.integrator.threads = 1;  // evaluations run in parallel instead
-  World world(s);
+  World world(s, /*reconstruct=*/false);
+  for (std::size_t k = 0; k < s.organs.size(); ++k)
+    world.replaceOrgan(s.organs[k].name, *fills_[k]);
   // Observation times, ascending, with their (landmark, observation) indices.
   std::vector<std::pair<double, std::pair<std::size_t, std::size_t>>> order;
   for (std::size_t k = 0; k < obs_.landmarks.size(); ++k)

@@ -11,6 +11,7 @@
 #include <iterator>
 #include <string>
 
+#include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 
 namespace pom = particle_organ_model::core;
@@ -117,4 +118,25 @@ TEST(Calibration, RecoversKnownParametersFromNoisyObservations) {
   EXPECT_NEAR(s.fitted.rms_mm, r.after.fitted.rms_mm, 1e-9);
   EXPECT_NEAR(s.held_out.rms_mm, r.after.held_out.rms_mm, 1e-9);
   EXPECT_NEAR(s.fitted.max_mm, r.after.fitted.max_mm, 1e-9);
+}
+
+// An evaluation reuses the fills built once with the problem: the same trajectories as a World
+// built from scratch with the same parameters.
+TEST(Calibration, EvaluationMatchesAWorldBuiltFromScratch) {
+  const std::string csv =
+      "# units: "
+      "mm\nname,time,x,y,z\nA,0,0,0,15\nA,0.5,0,0,15\nA,1,0,0,15\nB,0,20,10,30\nB,1,0,0,0\n";
+  const pom::CalibrationProblem p(scene(), pom::parseObservations(csv),
+                                  pom::calibrationBlockParameters(sceneText()));
+  const std::vector<double> v = {11.0, 3.0, 0.012};
+  const pom::LandmarkTrajectories x = p.simulate(v);
+  pom::World w(p.sceneWith(v));
+  w.advance(0.5);
+  const pom::Vec3 a05 = w.organMetrics("liver").tracked_points.at("landmark:A");
+  w.advance(0.5);
+  const auto m = w.organMetrics("liver");
+  EXPECT_LT((x[0][1] - a05).norm(), 1e-12);
+  EXPECT_LT((x[0][2] - m.tracked_points.at("landmark:A")).norm(), 1e-12);
+  EXPECT_LT((x[1][1] - m.tracked_points.at("landmark:B")).norm(), 1e-12);
+  EXPECT_GT((x[0][2] - x[0][0]).norm(), 1e-3);  // it moved
 }

@@ -8,7 +8,8 @@
 /// distance weights to its nearest particles (anim/surface_binding.hpp), so x_k(0) = y_k(0) and
 /// the time-0 observations do not enter the residual. A model evaluation copies the scene, sets
 /// theta, builds a World, runs it to each observation time (the nearest integrator step) and reads
-/// the bound landmarks.
+/// the bound landmarks. The organs' fills (recon) do not depend on the parameters: they are built
+/// once, with the problem, and handed to each evaluation's World (World::replaceOrgan).
 ///
 /// The optimiser is a bounded Levenberg-Marquardt (Levenberg 1944, Marquardt 1963; as in
 /// Nocedal & Wright, "Numerical Optimization", 2nd ed., 10.3) on scaled parameters
@@ -18,6 +19,7 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -29,6 +31,8 @@
 
 namespace particle_organ_model {
 namespace core {
+
+struct OrganReconstruction;
 
 struct CalibrationOptions {
   int threads = 1;            ///< model evaluations run at once (1..256)
@@ -107,6 +111,7 @@ class CalibrationProblem {
   std::vector<ParameterSpec> params_;
   std::vector<LandmarkBinding> bindings_;
   bool fit_offsets_ = false;
+  std::vector<std::shared_ptr<const OrganReconstruction>> fills_;  ///< per organ, built once
   /// Residual vectors x + b - y [mm] of landmark k at each counted observation.
   std::vector<Vec3> landmarkResiduals(const LandmarkTrajectories& model, std::size_t k) const;
 };
