@@ -44,6 +44,7 @@ const char* kUsage =
     "  --holdout K|NAMES  leave K evenly spaced landmarks (or the named ones, comma-separated)\n"
     "                   out of the fit and report their error apart\n"
     "  --max-evaluations N  model evaluations of the whole fit (default 120)\n"
+    "  --fd-step H      finite-difference step in scaled units, bounds span 1 (default 0.002)\n"
     "  --out FILE       write the scene with the fitted values (calibrate) or the observations\n"
     "                   (--synthesize; default stdout)\n"
     "  --fit-offsets    also fit a constant offset per landmark (the error of its binding\n"
@@ -173,7 +174,7 @@ int runCalibrate(const Args& args) {
   std::vector<std::string> param_specs, starts;
   std::vector<double> times, phases;
   int threads = 1, synth = 0, max_evals = 120;
-  double noise = 0.0, margin = 2.0;
+  double noise = 0.0, margin = 2.0, fd_step = core::CalibrationOptions().fd_step;
   std::uint64_t seed = 1;
   bool json = false, quiet = false, evaluate = false, fit_offsets = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -197,6 +198,8 @@ int runCalibrate(const Args& args) {
         throw core::InvalidArgument("--threads must be in [1, 256]");
     } else if (a == "--holdout") {
       holdout = value();
+    } else if (a == "--fd-step") {
+      fd_step = parseNumber(a, value());
     } else if (a == "--max-evaluations") {
       max_evals = static_cast<int>(parseNumber(a, value()));
     } else if (a == "--out") {
@@ -302,6 +305,7 @@ int runCalibrate(const Args& args) {
   core::CalibrationOptions options;
   options.threads = threads;
   options.max_evaluations = max_evals;
+  options.fd_step = fd_step;
   core::CalibrationProgress progress;
   if (!quiet) {
     progress = [&](int it, int evals, double rms, const std::vector<double>& v) {
