@@ -32,6 +32,8 @@ const CommandEntry kCommands[] = {
     {"envelope",
      "a target's motion envelope: 'envelope SCENE --target NAME [--cycles N] [--out F]'",
      &particle_organ_model::tool::runEnvelope},
+    {"calibrate", "fit scene parameters to observed landmarks: 'calibrate SCENE --observations F'",
+     &particle_organ_model::tool::runCalibrate},
 };
 
 void printHelp(std::ostream& os) {
