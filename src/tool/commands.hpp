@@ -16,5 +16,6 @@ int runReconstruct(const Args& args);  // organ_tool reconstruct INPUT [...]
 int runInspect(const Args& args);      // organ_tool inspect FILE [--units U] [--json]
 int runSimulate(const Args& args);     // organ_tool simulate SCENE.yaml ...
 int runPhantom(const Args& args);      // organ_tool phantom --out DIR | --print
+int runPredict(const Args& args);      // organ_tool predict SCENE.yaml --trace F [...]
 }  // namespace tool
 }  // namespace particle_organ_model

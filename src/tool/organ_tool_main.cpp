@@ -27,6 +27,8 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runSimulate},
     {"phantom", "the default thorax phantom: 'phantom --out DIR' writes its files, '--print'",
      &particle_organ_model::tool::runPhantom},
+    {"predict", "score target prediction: 'predict SCENE.yaml --trace F [--horizon 0.2]'",
+     &particle_organ_model::tool::runPredict},
 };
 
 void printHelp(std::ostream& os) {

@@ -34,6 +34,8 @@ void PredictionOptions::validate() const {
     throw InvalidArgument("prediction: harmonics must be in [1, 4], got " +
                           std::to_string(harmonics));
   requireRange("hysteresis", hysteresis, 0.0, 0.45, false);
+  requireRange("map_memory", map_memory, 0.0, 600.0, true);
+  requireRange("map_bandwidth", map_bandwidth, 0.0, 1.0, true);
 }
 
 TargetPredictor::TargetPredictor(const PredictionOptions& options)
@@ -62,7 +64,7 @@ bool TargetPredictor::push(double t, double amplitude, const Vec3& position) {
   const Sample s{t, amplitude, position};
   updatePeriod(s);
   history_.push_back(s);
-  const double keep = 2.0 * options_.max_period;
+  const double keep = std::max(2.0 * options_.max_period, 1.5 * options_.map_memory);
   while (history_.size() > 2 && t - history_.front().t > keep) history_.pop_front();
   fit();
   return true;
@@ -99,9 +101,7 @@ void TargetPredictor::fit() {
   const int K = options_.harmonics, n = 2 + 2 * K;
   const Sample& newest = history_.back();
   Eigen::MatrixXd m = Eigen::MatrixXd::Zero(n, n);
-  Eigen::Matrix<double, Eigen::Dynamic, 4> b = Eigen::Matrix<double, Eigen::Dynamic, 4>::Zero(n, 4);
-  Eigen::VectorXd phi(n);
-  Eigen::Matrix<double, 1, 4> y;
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(n), phi(n);
   std::size_t used = 0;
   for (auto it = history_.rbegin(); it != history_.rend(); ++it) {
     const double tau = it->t - newest.t;
@@ -113,25 +113,52 @@ void TargetPredictor::fit() {
       phi(2 * k) = std::cos(k * omega * tau);
       phi(2 * k + 1) = std::sin(k * omega * tau);
     }
-    y << it->a - newest.a, (it->p - newest.p).transpose();
     m.noalias() += w * phi * phi.transpose();
-    b.noalias() += w * phi * y;
+    b.noalias() += w * (it->a - newest.a) * phi;
     ++used;
   }
   if (used < static_cast<std::size_t>(3 * n)) return;
-  // A tiny ridge keeps a constant or a purely linear target solvable.
+  // A tiny ridge keeps a constant or a purely linear signal solvable.
   m.diagonal().array() += 1e-10 * m.trace() / n;
   coefficients_ = m.ldlt().solve(b);
-  fitted_ = coefficients_.allFinite();
+  double lo = newest.a, hi = newest.a;
+  for (const Sample& s : history_) {
+    lo = std::min(lo, s.a);
+    hi = std::max(hi, s.a);
+  }
+  range_ = hi - lo;
+  fitted_ = coefficients_.allFinite() && range_ > 0.0;
 }
 
-double TargetPredictor::evaluate(int column, double h) const {
+double TargetPredictor::evaluate(double h) const {
   const double T = period_, omega = 2.0 * kPi / T;
-  double v = coefficients_(0, column) + coefficients_(1, column) * h / T;
+  double v = coefficients_(0) + coefficients_(1) * h / T;
   for (int k = 1; k <= options_.harmonics; ++k)
-    v += coefficients_(2 * k, column) * std::cos(k * omega * h) +
-         coefficients_(2 * k + 1, column) * std::sin(k * omega * h);
+    v += coefficients_(2 * k) * std::cos(k * omega * h) +
+         coefficients_(2 * k + 1) * std::sin(k * omega * h);
   return v;
+}
+
+Vec3 TargetPredictor::map(double a) const {
+  // Local linear kernel regression: minimise sum_i w_i |p_i - g - s (a_i - a)|^2 over g, s.
+  const double width = options_.map_bandwidth * range_, t_n = history_.back().t;
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+  Vec3 q0 = Vec3::Zero(), q1 = Vec3::Zero();
+  for (const Sample& s : history_) {
+    const double u = (s.a - a) / width;
+    const double w = std::exp(-0.5 * u * u - (t_n - s.t) / options_.map_memory);
+    const double x = s.a - a;
+    s0 += w;
+    s1 += w * x;
+    s2 += w * x * x;
+    q0 += w * s.p;
+    q1 += w * x * s.p;
+  }
+  if (!(s0 > 0.0)) return history_.back().p;
+  const double det = s0 * s2 - s1 * s1;
+  // Too few distinct amplitudes near a for a slope: the weighted mean (Nadaraya-Watson).
+  if (!(det > 1e-12 * s0 * s0 * width * width)) return q0 / s0;
+  return (s2 * q0 - s1 * q1) / det;
 }
 
 Vec3 TargetPredictor::predict(double h) const {
@@ -139,7 +166,7 @@ Vec3 TargetPredictor::predict(double h) const {
   requireRange("horizon", h, 0.0, kMaxHorizon, false);
   const Sample& newest = history_.back();
   if (!fitted_) return newest.p;
-  return newest.p + Vec3(evaluate(1, h), evaluate(2, h), evaluate(3, h));
+  return newest.p + map(newest.a + evaluate(h)) - map(newest.a);
 }
 
 double TargetPredictor::predictAmplitude(double h) const {
@@ -147,7 +174,7 @@ double TargetPredictor::predictAmplitude(double h) const {
   requireRange("horizon", h, 0.0, kMaxHorizon, false);
   const Sample& newest = history_.back();
   if (!fitted_) return newest.a;
-  return newest.a + evaluate(0, h);
+  return newest.a + evaluate(h);
 }
 
 RespirationEstimate TargetPredictor::estimate() const {
@@ -158,7 +185,7 @@ RespirationEstimate TargetPredictor::estimate() const {
     if (!history_.empty()) e.baseline = history_.back().a;
     return e;
   }
-  const double alpha = coefficients_(2, 0), beta = coefficients_(3, 0);
+  const double alpha = coefficients_(2), beta = coefficients_(3);
   const double a1 = std::hypot(alpha, beta);
   // a(tau) = c + a1 cos(omega tau - psi); its minimum (end-exhale) is phase 0.
   const double psi = std::atan2(beta, alpha);
@@ -166,8 +193,8 @@ RespirationEstimate TargetPredictor::estimate() const {
   phase -= std::floor(phase);
   e.phase = phase >= 1.0 ? 0.0 : phase;
   e.amplitude = 2.0 * a1;
-  e.baseline = history_.back().a + coefficients_(0, 0) - a1;
-  e.drift = coefficients_(1, 0) / period_;
+  e.baseline = history_.back().a + coefficients_(0) - a1;
+  e.drift = coefficients_(1) / period_;
   return e;
 }
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <string>
 
@@ -141,6 +142,35 @@ TEST(TargetPredictor, FollowsAPeriodChange) {
   const FeedResult r = feed(a, 33.0, t_change + 3.0 * T1);
   EXPECT_LT(r.max_error_after, 1e-6);
   EXPECT_NEAR(r.last.period, T1, 1e-5);
+}
+
+// The shipped traces (config/respiration/, scripts/make_respiration_traces) through a nonlinear,
+// saturating amplitude -> target relation, sampled at 30 Hz: the prediction at 0.2 s beats
+// holding the last position (RMS over the samples after 12 s). The figures on a simulated organ
+// are benchmark output (./scripts/bench --only prediction), not asserted.
+TEST(TargetPredictor, BeatsHoldingOnTheShippedTraces) {
+  for (const char* name : {"regular", "irregular"}) {
+    RespirationConfig rc;
+    rc.model = RespirationConfig::Model::kTrace;
+    rc.trace_file = std::string(POM_SOURCE_DIR) + "/config/respiration/" + name + ".csv";
+    const RespirationSignal signal(rc);
+    ASSERT_GT(signal.trace().back().first, 100.0) << name;
+    auto target = [&](double t) {
+      return targetAt(std::tanh(1.5 * signal.amplitude(t)) / std::tanh(1.5));
+    };
+    TargetPredictor p;
+    double sum_pred = 0.0, sum_hold = 0.0;
+    for (int i = 0; i / kRate <= 100.0; ++i) {
+      const double t = i / kRate;
+      p.push(t, signal.amplitude(t), target(t));
+      if (t < 12.0) continue;
+      const Vec3 reached = target(t + 0.2);
+      sum_pred += (p.predict() - reached).squaredNorm();
+      sum_hold += (target(t) - reached).squaredNorm();
+    }
+    EXPECT_LT(sum_pred, sum_hold) << name;
+    std::printf("%s: RMS prediction / hold = %.3f\n", name, std::sqrt(sum_pred / sum_hold));
+  }
 }
 
 }  // namespace

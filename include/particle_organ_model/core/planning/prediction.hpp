@@ -2,28 +2,39 @@
 /// Prediction of a breathing target's position `h` seconds ahead (tracking systems act 150-600 ms
 /// after the signal), from the live respiration signal and the target's own recent motion.
 ///
-/// Method: a local harmonic model fitted online by weighted least squares, the batch form of the
-/// Fourier linear combiner (Vaz & Thakor 1989, IEEE Trans. Biomed. Eng. 36(4); Riviere, Rader &
-/// Thakor 1998, IEEE Trans. Biomed. Eng. 45(7), who adapt it to a quasi-periodic physiological
-/// motion). Around the newest sample time t_n, with tau = t - t_n and omega = 2 pi / T,
+/// Method, in two parts:
+///  1. The respiration signal a(t) ahead: a local harmonic model fitted online by weighted least
+///     squares, the batch form of the Fourier linear combiner (Vaz & Thakor 1989, IEEE Trans.
+///     Biomed. Eng. 36(4); Riviere, Rader & Thakor 1998, IEEE Trans. Biomed. Eng. 45(7), who adapt
+///     it to quasi-periodic physiological motion). Around the newest sample time t_n, with
+///     tau = t - t_n and omega = 2 pi / T,
 ///
-///     x(t_n + tau) ~ c + d tau + sum_{k=1..K} [ alpha_k cos(k omega tau) + beta_k sin(k omega tau)
-///     ]
+///         a(t_n + tau) ~ c + d tau + sum_{k=1..K} [ alpha_k cos(k omega tau) + beta_k sin(k omega
+///         tau) ]
 ///
-/// is fitted to the recent samples with weights exp(tau / (memory T)) (tau <= 0), separately for
-/// the respiration signal a(t) and each coordinate of the target, and evaluated at tau = h. The
-/// period T comes from the respiration signal: the interval between its last two upward crossings
-/// of the mid level (the mean of the running minimum and maximum over the last cycles, with a
-/// hysteresis band). The respiration fit gives the estimates a planner reads: phase (of the
-/// fundamental, 0 = its minimum = end-exhale, in cycles), peak-to-peak amplitude 2 |A_1|, baseline
-/// (the fundamental's minimum, c - |A_1|) and baseline drift d.
+///     is fitted to the recent samples with weights exp(tau / (memory T)) (tau <= 0) and evaluated
+///     at tau = h. The period T is the interval between the signal's last two upward crossings of
+///     its mid level (the mean of the running minimum and maximum over the last 1.5 periods, with
+///     a hysteresis band). The fit gives the estimates a planner reads: phase of the fundamental
+///     (0 = its minimum = end-exhale, in cycles), peak-to-peak amplitude 2 |A_1|, baseline (the
+///     fundamental's minimum) and baseline drift d.
+///  2. The target from the respiration: a correlation model from the surrogate a to the target
+///     position, learned online from the model's own motion, as motion-tracking radiotherapy
+///     correlates an external breathing signal with the tumour (Schweikard et al. 2000, Comput.
+///     Aided Surg. 5(4), the CyberKnife Synchrony model). Here the model is local linear kernel
+///     regression of the position on a over the recent states (Gaussian kernel of width
+///     map_bandwidth times the signal's range, exponential forgetting with map_memory), so a
+///     saturating or curved relation (an organ squeezed against a wall) is followed. The prediction
+///     is the newest position plus the model's increment, p(t_n) + g(a^(t_n + h)) - g(a(t_n)), so a
+///     bias of g cancels.
 ///
-/// Closed forms: a target x(t) = c + d t + a sum of K harmonics of a constant period is
-/// reproduced exactly, so the prediction error of a pure sinusoid goes to round-off once two
-/// crossings have been seen. A phase jump is forgotten after a few memory times; a period change
-/// is followed after the next two crossings. Prediction methods for respiratory motion are judged
-/// by RMS error against holding the last position (Sharp et al. 2004, Phys. Med. Biol. 49:425;
-/// Ernst et al. 2013, Phys. Med. Biol. 58:3911): `organ_tool predict` measures exactly that.
+/// Closed forms: a signal c + d t + K harmonics of a constant period is extrapolated exactly, and a
+/// target linear in a is mapped exactly, so the prediction error of a pure sinusoid goes to
+/// round-off once two crossings have been seen. A phase jump is forgotten after a few memory
+/// times; a period change is followed after the next two crossings. Prediction methods for
+/// respiratory motion are judged by RMS error against holding the last position (Sharp et al.
+/// 2004, Phys. Med. Biol. 49:425; Ernst et al. 2013, Phys. Med. Biol. 58:3911): `organ_tool
+/// predict` measures exactly that (docs/prediction.md).
 #pragma once
 
 #include <deque>
@@ -40,8 +51,10 @@ struct PredictionOptions {
   double initial_period = 4.0;  ///< [s] period assumed until two upward crossings have been seen
   double min_period = 1.0;      ///< [s] shortest accepted crossing interval (shorter: noise)
   double max_period = 15.0;     ///< [s] longest; also bounds the history kept (2 max_period)
-  double memory = 0.4;          ///< [periods] time constant of the fit's exponential weights
-  int harmonics = 2;            ///< K: harmonics of the breathing frequency in the model, 1..4
+  double memory = 0.2;       ///< [periods] time constant of the respiration fit's weights, (0, 5]
+  int harmonics = 3;         ///< K: harmonics of the breathing frequency in the model, 1..4
+  double map_memory = 20.0;  ///< [s] forgetting time of the amplitude -> position map, (0, 600]
+  double map_bandwidth = 0.03;  ///< [-] kernel width of the map, fraction of the range of a, (0, 1]
   double hysteresis = 0.1;      ///< [-] crossing band, fraction of the signal's range, [0, 0.45]
   /// Throws InvalidArgument naming the bad field (not finite, out of range, min >= max period).
   void validate() const;
@@ -94,7 +107,9 @@ class TargetPredictor {
   };
   void updatePeriod(const Sample& s);
   void fit();
-  double evaluate(int column, double h) const;
+  double evaluate(double h) const;
+  /// The amplitude -> position map g at amplitude a [m].
+  Vec3 map(double a) const;
 
   PredictionOptions options_;
   std::deque<Sample> history_;
@@ -103,8 +118,8 @@ class TargetPredictor {
   int crossings_ = 0;
   bool below_ = false;  // the signal was last seen below the lower hysteresis band
   bool fitted_ = false;
-  // coefficients_(j, c): parameter j (c, d, alpha_1, beta_1, ...) of column c (a, x, y, z)
-  Eigen::Matrix<double, Eigen::Dynamic, 4> coefficients_;
+  Eigen::VectorXd coefficients_;  // c, d, alpha_1, beta_1, ... of the respiration fit
+  double range_ = 0.0;            // max - min of a over the history
 };
 
 }  // namespace core
