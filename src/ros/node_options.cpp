@@ -136,6 +136,9 @@ void NodeOptions::validate() const {
   if (dt != 0.0) requireRange(dt, 1e-7, 0.1, "dt", "s (0 = the patient config's dt)");
   requireRange(time_scale, 0.01, 100.0, "time_scale", "");
   requireRange(publish_rate, 0.1, 1000.0, "publish_rate", "Hz");
+  if (!(std::isfinite(prediction_horizon) && prediction_horizon > 0.0 && prediction_horizon <= 2.0))
+    throw core::ConfigError("parameter 'prediction_horizon' must be finite and in (0, 2] s, got " +
+                            std::to_string(prediction_horizon));
   requireRange(diagnostic_period, 0.01, 60.0, "diagnostic_period", "s");
   requireRange(static_cast<double>(max_file_bytes), 1.0, 16e9, "max_file_bytes", "bytes");
   requireRange(static_cast<double>(max_request_vertices), 3.0, 1e8, "max_request_vertices", "");
@@ -241,6 +244,7 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("real_time", &o.real_time);
   r.get("time_scale", &o.time_scale);
   r.get("publish_rate", &o.publish_rate);
+  r.get("prediction_horizon", &o.prediction_horizon);
   r.get("diagnostic_period", &o.diagnostic_period);
   r.get("start_paused", &o.start_paused);
   r.get("reconstruct_on_start", &o.reconstruct_on_start);

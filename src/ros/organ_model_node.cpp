@@ -159,6 +159,12 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
   markers_pub_ = p.advertise<visualization_msgs::MarkerArray>(kMarkersTopic, 1);
   surfaces_pub_ = p.advertise<msgs::OrganSurfaceArray>(kSurfacesTopic, 1);
   state_pub_ = p.advertise<msgs::OrganStateArray>(kStateTopic, 10);
+  targets_predicted_pub_ = p.advertise<msgs::TargetArray>(kTargetsPredictedTopic, 10);
+  {
+    core::PredictionOptions prediction;
+    prediction.horizon = options_.prediction_horizon;
+    prediction_ = std::make_unique<TargetPrediction>(prediction);
+  }
   report_pub_ = p.advertise<msgs::ReconstructionReport>(kReconstructionTopic, 16, /*latch=*/true);
 
   respiration_sub_ = p.subscribe(kRespirationTopic, 100, &OrganModelNode::respirationCallback, this,
@@ -848,6 +854,15 @@ bool OrganModelNode::removeParticlesService(msgs::RemoveParticles::Request& req,
     markers_need_reset_ = true;
     res.message = "removed " + std::to_string(res.changed) + " particles from '" + req.organ + "'";
   });
+}
+
+void OrganModelNode::publishPredictedTargets(const msgs::TargetArray& current) {
+  try {
+    std::lock_guard<std::mutex> lock(prediction_mutex_);
+    targets_predicted_pub_.publish(prediction_->predict(current));
+  } catch (const core::Error& e) {
+    ROS_WARN_STREAM_THROTTLE(5.0, "POM_PREDICTION_FAILED: " << e.what());
+  }
 }
 
 bool OrganModelNode::resetService(msgs::Reset::Request&, msgs::Reset::Response& res) {

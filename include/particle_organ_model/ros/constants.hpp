@@ -15,6 +15,8 @@ constexpr char kParticlesTopic[] = "particles";  ///< sensor_msgs/PointCloud2
 constexpr char kMarkersTopic[] = "markers";      ///< visualization_msgs/MarkerArray
 constexpr char kSurfacesTopic[] = "surfaces";    ///< particle_organ_model/OrganSurfaceArray
 constexpr char kStateTopic[] = "state";          ///< particle_organ_model/OrganStateArray
+/// particle_organ_model/TargetArray: ~targets ~prediction_horizon seconds ahead
+constexpr char kTargetsPredictedTopic[] = "targets_predicted";
 constexpr char kReconstructionTopic[] =
     "reconstruction_reports";  ///< ReconstructionReport (latched)
 

@@ -67,6 +67,8 @@ struct NodeOptions {
   /// simulation slower than real time, then moves the obstacles at a bounded speed instead of
   /// within one step (a blow-up the World refuses, again and again). 0 = no limit.
   double max_respiration_rate = 4.0;
+  /// [s] how far ahead ~targets_predicted looks (core/planning/prediction.hpp); finite, (0, 2].
+  double prediction_horizon = 0.2;
 
   /// Obstacles that follow a tf frame: obstacle name -> frame id (looked up in the patient frame
   /// at every publish period).

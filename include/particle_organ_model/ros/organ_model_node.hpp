@@ -51,6 +51,7 @@
 #include "particle_organ_model/core/recon/reconstruct_request.hpp"
 #include "particle_organ_model/ros/msg_conversion.hpp"
 #include "particle_organ_model/ros/node_options.hpp"
+#include "particle_organ_model/ros/target_prediction.hpp"
 
 namespace particle_organ_model_ros {
 
@@ -78,6 +79,12 @@ class OrganModelNode {
   OrganModelNode& operator=(const OrganModelNode&) = delete;
 
   const NodeOptions& options() const { return options_; }
+
+  /// Publishes ~targets_predicted from the TargetArray just published on ~targets (call it from
+  /// the publish cycle, after ~targets): the same targets ~prediction_horizon seconds ahead,
+  /// header stamp = state stamp + horizon (TargetPrediction). Bad values in `current` are logged
+  /// (POM_PREDICTION_FAILED, throttled) and nothing is published for that cycle.
+  void publishPredictedTargets(const particle_organ_model::TargetArray& current);
 
  private:
   /// What the publish timer copies from the World under the lock.
@@ -212,6 +219,9 @@ class OrganModelNode {
   std::chrono::steady_clock::time_point last_recovery_at_;  ///< (metrics_mutex_)
 
   ::ros::Publisher particles_pub_, markers_pub_, surfaces_pub_, state_pub_, report_pub_;
+  ::ros::Publisher targets_predicted_pub_;
+  std::mutex prediction_mutex_;
+  std::unique_ptr<TargetPrediction> prediction_;  ///< (prediction_mutex_)
   ::ros::Subscriber respiration_sub_, obstacle_poses_sub_, boundary_mesh_sub_;
   std::vector<::ros::ServiceServer> services_;
   ::ros::Timer publish_timer_, follow_tf_timer_, diagnostics_timer_;

@@ -96,6 +96,10 @@ class TargetPredictor {
   RespirationEstimate estimate() const;
   double period() const { return period_; }
   double newestTime() const;
+  /// newestTime(), or `fallback` when nothing has been pushed.
+  double newestTimeOr(double fallback) const {
+    return history_.empty() ? fallback : history_.back().t;
+  }
   const PredictionOptions& options() const { return options_; }
   void reset();
 
