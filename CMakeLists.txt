@@ -86,6 +86,14 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/src/organ_model_node.cpp)
   add_executable(organ_model_node src/organ_model_node.cpp)
   target_link_libraries(organ_model_node particle_organ_model_ros)
 endif()
+# The gating example (README "Gating example"): a planning node that reads ~targets.
+if(TARGET particle_organ_model_ros)
+  add_executable(gating_node src/examples/gating_node.cpp)
+  target_link_libraries(gating_node ${catkin_LIBRARIES})
+  add_dependencies(gating_node ${PROJECT_NAME}_generate_messages_cpp)
+  target_include_directories(gating_node PRIVATE ${catkin_INCLUDE_DIRS})
+  install(TARGETS gating_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endif()
 
 install(TARGETS particle_organ_model_core particle_organ_model_phantom particle_organ_model_lj_bench
   organ_tool

@@ -67,3 +67,11 @@ endif()
 # The publishing benchmark's client (test/ros/node_bench.py runs it): built apart from the tests.
 add_executable(node_bench_client EXCLUDE_FROM_ALL ${PROJECT_SOURCE_DIR}/test/ros/node_bench_client.cpp)
 target_link_libraries(node_bench_client particle_organ_model_ros)
+
+# The gating example on a Lujan-driven target (the test publishes ~targets from the closed form).
+if(TARGET gating_node)
+  add_rostest_gtest(gating_test ${PROJECT_SOURCE_DIR}/test/ros/gating.test
+    ${PROJECT_SOURCE_DIR}/test/ros/gating_test.cpp)
+  target_link_libraries(gating_test ${catkin_LIBRARIES} ${GTEST_LIBRARIES})
+  add_dependencies(gating_test gating_node ${PROJECT_NAME}_generate_messages_cpp)
+endif()
