@@ -34,6 +34,8 @@ const CommandEntry kCommands[] = {
      &particle_organ_model::tool::runEnvelope},
     {"calibrate", "fit scene parameters to observed landmarks: 'calibrate SCENE --observations F'",
      &particle_organ_model::tool::runCalibrate},
+    {"predict", "score target prediction: 'predict SCENE.yaml --trace F [--horizon 0.2]'",
+     &particle_organ_model::tool::runPredict},
 };
 
 void printHelp(std::ostream& os) {

@@ -55,6 +55,7 @@
 #include "particle_organ_model/core/recon/reconstruct_request.hpp"
 #include "particle_organ_model/ros/msg_conversion.hpp"
 #include "particle_organ_model/ros/node_options.hpp"
+#include "particle_organ_model/ros/target_prediction.hpp"
 
 namespace particle_organ_model_ros {
 
@@ -82,6 +83,12 @@ class OrganModelNode {
   OrganModelNode& operator=(const OrganModelNode&) = delete;
 
   const NodeOptions& options() const { return options_; }
+
+  /// Publishes ~targets_predicted from the TargetArray just published on ~targets (call it from
+  /// the publish cycle, after ~targets): the same targets ~prediction_horizon seconds ahead,
+  /// header stamp = state stamp + horizon (TargetPrediction). Bad values in `current` are logged
+  /// (POM_PREDICTION_FAILED, throttled) and nothing is published for that cycle.
+  void publishPredictedTargets(const particle_organ_model::TargetArray& current);
 
  private:
   /// What the publish timer copies from the World under the lock.
@@ -236,6 +243,9 @@ class OrganModelNode {
   std::atomic<bool> envelope_running_{false};      ///< a ~compute_motion_envelope is running
   std::atomic<std::uint64_t> skipped_targets_{0};  ///< non-finite targets not published
   std::string last_skipped_target_;                ///< (metrics_mutex_)
+  ::ros::Publisher targets_predicted_pub_;
+  std::mutex prediction_mutex_;
+  std::unique_ptr<TargetPrediction> prediction_;  ///< (prediction_mutex_)
   ::ros::Subscriber respiration_sub_, obstacle_poses_sub_, boundary_mesh_sub_;
   std::vector<::ros::ServiceServer> services_;
   ::ros::Timer publish_timer_, follow_tf_timer_, diagnostics_timer_;
