@@ -112,11 +112,12 @@ class GatingNode {
       std_msgs::Float64 duty;
       duty.data = total_ > 0 ? on_ / total_ : 0.0;
       duty_pub_.publish(duty);
-      ROS_INFO("gating: cycle of %.2f s, duty cycle %.1f %% (%.1f %% over all cycles), residual "
-               "motion in the window RMS %.2f mm, max %.2f mm",
-               cycle_total_, cycle_total_ > 0 ? 100.0 * cycle_on_ / cycle_total_ : 0.0,
-               100.0 * duty.data, on_ > 0 ? 1e3 * std::sqrt(residual_sq_total_ / on_) : 0.0,
-               1e3 * residual_max_);
+      ROS_INFO(
+          "gating: cycle of %.2f s, duty cycle %.1f %% (%.1f %% over all cycles), residual "
+          "motion in the window RMS %.2f mm, max %.2f mm",
+          cycle_total_, cycle_total_ > 0 ? 100.0 * cycle_on_ / cycle_total_ : 0.0,
+          100.0 * duty.data, on_ > 0 ? 1e3 * std::sqrt(residual_sq_total_ / on_) : 0.0,
+          1e3 * residual_max_);
     }
     if (wrapped) {
       counting_ = true;  // cycles are counted from the first wrap after learning

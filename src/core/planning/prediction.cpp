@@ -126,6 +126,7 @@ void TargetPredictor::fit() {
     lo = std::min(lo, s.a);
     hi = std::max(hi, s.a);
   }
+  lo_ = lo;
   range_ = hi - lo;
   fitted_ = coefficients_.allFinite() && range_ > 0.0;
 }
@@ -161,12 +162,34 @@ Vec3 TargetPredictor::map(double a) const {
   return (s2 * q0 - s1 * q1) / det;
 }
 
+Vec3 TargetPredictor::globalSlope() const {
+  const double t_n = history_.back().t;
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0;
+  Vec3 q0 = Vec3::Zero(), q1 = Vec3::Zero();
+  for (const Sample& s : history_) {
+    const double w = std::exp(-(t_n - s.t) / options_.map_memory);
+    s0 += w;
+    s1 += w * s.a;
+    s2 += w * s.a * s.a;
+    q0 += w * s.p;
+    q1 += w * s.a * s.p;
+  }
+  const double det = s0 * s2 - s1 * s1;
+  if (!(det > 0.0)) return Vec3::Zero();
+  return (s0 * q1 - s1 * q0) / det;
+}
+
 Vec3 TargetPredictor::predict(double h) const {
   if (history_.empty()) throw InvalidArgument("prediction: no state pushed yet");
   requireRange("horizon", h, 0.0, kMaxHorizon, false);
   const Sample& newest = history_.back();
   if (!fitted_) return newest.p;
-  return newest.p + map(newest.a + evaluate(h)) - map(newest.a);
+  // Beyond the amplitudes seen, g is continued linearly from the nearest one seen with the slope
+  // of a straight-line fit over the whole history (a local slope at the edge, from a few samples
+  // of a breath's turning point, is unreliable).
+  const double a_ahead = newest.a + evaluate(h);
+  const double a_seen = std::clamp(a_ahead, lo_, lo_ + range_);
+  return newest.p + map(a_seen) + (a_ahead - a_seen) * globalSlope() - map(newest.a);
 }
 
 double TargetPredictor::predictAmplitude(double h) const {

@@ -26,7 +26,7 @@
 ///     map_bandwidth times the signal's range, exponential forgetting with map_memory), so a
 ///     saturating or curved relation (an organ squeezed against a wall) is followed. The prediction
 ///     is the newest position plus the model's increment, p(t_n) + g(a^(t_n + h)) - g(a(t_n)), so a
-///     bias of g cancels.
+///     bias of g cancels; beyond the amplitudes in the history g goes on linearly (global slope).
 ///
 /// Closed forms: a signal c + d t + K harmonics of a constant period is extrapolated exactly, and a
 /// target linear in a is mapped exactly, so the prediction error of a pure sinusoid goes to
@@ -114,6 +114,8 @@ class TargetPredictor {
   double evaluate(double h) const;
   /// The amplitude -> position map g at amplitude a [m].
   Vec3 map(double a) const;
+  /// Slope [m per unit of a] of a straight-line fit of the position on a over the history.
+  Vec3 globalSlope() const;
 
   PredictionOptions options_;
   std::deque<Sample> history_;
@@ -122,8 +124,8 @@ class TargetPredictor {
   int crossings_ = 0;
   bool below_ = false;  // the signal was last seen below the lower hysteresis band
   bool fitted_ = false;
-  Eigen::VectorXd coefficients_;  // c, d, alpha_1, beta_1, ... of the respiration fit
-  double range_ = 0.0;            // max - min of a over the history
+  Eigen::VectorXd coefficients_;   // c, d, alpha_1, beta_1, ... of the respiration fit
+  double lo_ = 0.0, range_ = 0.0;  // min and max - min of a over the history
 };
 
 }  // namespace core
