@@ -17,11 +17,11 @@
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kTau = 2.0;      // [s] period
+constexpr double kTau = 2.0;       // [s] period
 constexpr double kTravel = 0.015;  // [m]
-constexpr int kN = 2;             // cos^(2n)
-constexpr double kPhi = 0.3;      // [rad]
-constexpr double kWindow = 3.0;   // [mm], as in gating.test
+constexpr int kN = 2;              // cos^(2n)
+constexpr double kPhi = 0.3;       // [rad]
+constexpr double kWindow = 3.0;    // [mm], as in gating.test
 
 double lujan(double t) { return std::pow(std::cos(kPi * t / kTau - kPhi), 2 * kN); }
 
@@ -35,10 +35,8 @@ TEST(GatingNode, DutyCycleMatchesTheLujanClosedForm) {
         duty = m->data;
         ++duties;
       });
-  ros::Subscriber beam_sub =
-      nh.subscribe<std_msgs::Bool>("/gating/beam_on", 100, [&](const std_msgs::Bool::ConstPtr&) {
-        ++beams;
-      });
+  ros::Subscriber beam_sub = nh.subscribe<std_msgs::Bool>(
+      "/gating/beam_on", 100, [&](const std_msgs::Bool::ConstPtr&) { ++beams; });
   ros::AsyncSpinner spinner(1);
   spinner.start();
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(20.0);
