@@ -425,7 +425,8 @@ OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
     }
   }
   s.metrics = world_->metrics();
-  s.targets_out = !scene_.targets.empty() && targets_pub_.getNumSubscribers() > 0;
+  s.targets_out = !scene_.targets.empty() && (targets_pub_.getNumSubscribers() > 0 ||
+                                              targets_predicted_pub_.getNumSubscribers() > 0);
   if (s.targets_out) s.targets = targetStates();
   return s;
 }
@@ -510,7 +511,10 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
       }
     }
     state_pub_.publish(state);
-    if (s.targets_out) targets_pub_.publish(targets);
+    if (s.targets_out) {
+      targets_pub_.publish(targets);
+      publishPredictedTargets(targets);  // the same targets ~prediction_horizon ahead
+    }
     if (cloud_out) particles_pub_.publish(cloud);
     if (surfaces_out) surfaces_pub_.publish(surfaces);
     if (markers_out) markers_pub_.publish(markers);
