@@ -159,7 +159,6 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
   markers_pub_ = p.advertise<visualization_msgs::MarkerArray>(kMarkersTopic, 1);
   surfaces_pub_ = p.advertise<msgs::OrganSurfaceArray>(kSurfacesTopic, 1);
   state_pub_ = p.advertise<msgs::OrganStateArray>(kStateTopic, 10);
-  targets_predicted_pub_ = p.advertise<msgs::TargetArray>(kTargetsPredictedTopic, 10);
   {
     core::PredictionOptions prediction;
     prediction.horizon = options_.prediction_horizon;
@@ -859,6 +858,9 @@ bool OrganModelNode::removeParticlesService(msgs::RemoveParticles::Request& req,
 void OrganModelNode::publishPredictedTargets(const msgs::TargetArray& current) {
   try {
     std::lock_guard<std::mutex> lock(prediction_mutex_);
+    // Advertised at the first TargetArray, so that a node without targets offers no silent topic.
+    if (!targets_predicted_pub_)
+      targets_predicted_pub_ = pnh_.advertise<msgs::TargetArray>(kTargetsPredictedTopic, 10);
     targets_predicted_pub_.publish(prediction_->predict(current));
   } catch (const core::Error& e) {
     ROS_WARN_STREAM_THROTTLE(5.0, "POM_PREDICTION_FAILED: " << e.what());

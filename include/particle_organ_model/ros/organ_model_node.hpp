@@ -219,7 +219,7 @@ class OrganModelNode {
   std::chrono::steady_clock::time_point last_recovery_at_;  ///< (metrics_mutex_)
 
   ::ros::Publisher particles_pub_, markers_pub_, surfaces_pub_, state_pub_, report_pub_;
-  ::ros::Publisher targets_predicted_pub_;
+  ::ros::Publisher targets_predicted_pub_;  ///< (prediction_mutex_) advertised at first use
   std::mutex prediction_mutex_;
   std::unique_ptr<TargetPrediction> prediction_;  ///< (prediction_mutex_)
   ::ros::Subscriber respiration_sub_, obstacle_poses_sub_, boundary_mesh_sub_;
