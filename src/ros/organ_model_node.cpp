@@ -165,14 +165,16 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
   markers_pub_ = p.advertise<visualization_msgs::MarkerArray>(kMarkersTopic, 1);
   surfaces_pub_ = p.advertise<msgs::OrganSurfaceArray>(kSurfacesTopic, 1);
   state_pub_ = p.advertise<msgs::OrganStateArray>(kStateTopic, 10);
-  targets_predicted_pub_ = p.advertise<msgs::TargetArray>(kTargetsPredictedTopic, 10);
   {
     core::PredictionOptions prediction;
     prediction.horizon = options_.prediction_horizon;
     prediction_ = std::make_unique<TargetPrediction>(prediction);
   }
   report_pub_ = p.advertise<msgs::ReconstructionReport>(kReconstructionTopic, 16, /*latch=*/true);
-  targets_pub_ = p.advertise<msgs::TargetArray>(kTargetsTopic, 10);
+  if (!scene_.targets.empty()) {  // a node without targets offers no silent topic
+    targets_pub_ = p.advertise<msgs::TargetArray>(kTargetsTopic, 10);
+    targets_predicted_pub_ = p.advertise<msgs::TargetArray>(kTargetsPredictedTopic, 10);
+  }
 
   respiration_sub_ = p.subscribe(kRespirationTopic, 100, &OrganModelNode::respirationCallback, this,
                                  ::ros::TransportHints().tcpNoDelay());

@@ -238,12 +238,12 @@ class OrganModelNode {
 
   ::ros::Publisher particles_pub_, markers_pub_, surfaces_pub_, state_pub_, report_pub_;
   // Planning targets (the patient config's `targets`).
-  ::ros::Publisher targets_pub_;
+  ::ros::Publisher targets_pub_;                   ///< advertised only when the config has targets
   std::unique_ptr<core::TargetTracker> targets_;   ///< (W) null until the organs have particles
   std::atomic<bool> envelope_running_{false};      ///< a ~compute_motion_envelope is running
   std::atomic<std::uint64_t> skipped_targets_{0};  ///< non-finite targets not published
   std::string last_skipped_target_;                ///< (metrics_mutex_)
-  ::ros::Publisher targets_predicted_pub_;
+  ::ros::Publisher targets_predicted_pub_;         ///< advertised with targets_pub_
   std::mutex prediction_mutex_;
   std::unique_ptr<TargetPrediction> prediction_;  ///< (prediction_mutex_)
   ::ros::Subscriber respiration_sub_, obstacle_poses_sub_, boundary_mesh_sub_;
