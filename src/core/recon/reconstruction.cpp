@@ -545,8 +545,6 @@ class Filler {
       surface_only_ = false;
       refine(o_.refinement_passes);
       fillLayer(skin);
-      // The band's interior fill may have moved the skin: a last pass without relaxation.
-      if (o_.refinement_passes > 0) refine(1);
     } else {
       fillLayer(nl_ - 1);
       refine(o_.refinement_passes);
@@ -978,53 +976,6 @@ class Filler {
     return true;
   }
 
-  /// Smallest |q - p_j| / r0_j over the particles near a skin candidate q (2 when none).
-  double clearance(const Vec3& q, int layer) const {
-    double best = 2.0;
-    for (int c = 0; c < nl_; ++c) {
-      const double r0 = pairs_[layer * nl_ + c].r0;
-      index_.grid(c).visit(q, r0, index_.next(), [&](std::int32_t j) {
-        best = std::min(best, (ps_.position[j] - q).norm() / r0);
-        return false;
-      });
-    }
-    return best;
-  }
-
-  /// Targeted refinement of an uncovered boundary point q (foot point c, outward normal n):
-  /// the spot on the skin's wall, among a fixed pattern of tangential offsets from c, that
-  /// covers q within `gap` and overlaps its neighbours least; accepted when that overlap is at
-  /// most refine_overlap_tolerance. Writes the spot and its exact depth.
-  bool bestSpotNear(const Vec3& q, const Vec3& c, const Vec3& n, double gap, Vec3* spot,
-                    double* depth) const {
-    const int skin = nl_ - 1;
-    const double r = layers_[skin].radius;
-    const Vec3 helper = std::abs(n.x()) < 0.9 ? Vec3(1, 0, 0) : Vec3(0, 1, 0);
-    const Vec3 t1 = n.cross(helper).normalized();
-    const Vec3 t2 = n.cross(t1);
-    const double reach2 = (r + gap) * (r + gap);
-    double best = 1.0 - o_.refine_overlap_tolerance;
-    bool found = false;
-    for (double rho : {0.0, 0.35, 0.7, 1.05, 1.4}) {
-      const int dirs = rho == 0.0 ? 1 : 8;
-      for (int k = 0; k < dirs; ++k) {
-        const double a = 2.0 * kPi * (k + 0.5 * (rho > 0.6 && rho < 1.2)) / dirs;
-        Vec3 x = c + rho * r * (std::cos(a) * t1 + std::sin(a) * t2) - n * lo_[skin];
-        double d = 0.0;
-        if (!snapToWall(&x, skin, &d)) continue;
-        if ((x - q).squaredNorm() > reach2) continue;  // would not cover q
-        const double cl = clearance(x, skin);
-        if (cl > best) {
-          best = cl;
-          *spot = x;
-          *depth = d;
-          found = true;
-        }
-      }
-    }
-    return found;
-  }
-
   /// True when some particle of `layer` has its surface within `gap` of q.
   bool covered(const Vec3& q, int layer, double gap) const {
     const double reach = gap + layers_[layer].radius;
@@ -1035,7 +986,7 @@ class Filler {
   }
 
   /// The precision criterion: up to `passes` passes of targeted refinement, each followed by a
-  /// relaxation except the last one (so that what it covered stays covered).
+  /// relaxation (new particles may overlap by refine_overlap_tolerance: relaxed before use).
   void refine(int passes) {
     const int skin = nl_ - 1;
     std::size_t count = o_.coverage_samples;
@@ -1050,7 +1001,6 @@ class Filler {
     const double threshold = o_.refine_threshold * tolerance_;
     const Layer& l = layers_[skin];
     for (int pass = 0; pass < passes && steps_ < o_.max_steps; ++pass) {
-      const bool last = pass + 1 == passes;
       index_.rebuild(ps_);
       std::vector<std::size_t> uncovered;
       for (std::size_t s = 0; s < samples_.size(); ++s) {
@@ -1068,8 +1018,7 @@ class Filler {
         const bool centred = centreInHole(&cand, skin);
         double depth = 0.0;
         if (!(centred && isFree(cand, skin, o_.refine_overlap_tolerance) &&
-              inBand(depth = -b_.signedDistance(cand), skin)) &&
-            !(last && bestSpotNear(q, c, nout, threshold, &cand, &depth))) {
+              inBand(depth = -b_.signedDistance(cand), skin))) {
           continue;
         }
         addParticle(cand, skin, depth);
@@ -1081,7 +1030,7 @@ class Filler {
                      uncovered.size(), added, ps_.size());
       }
       notify(skin, "refine");
-      if (added == 0 || pass + 1 == passes) return;
+      if (added == 0) return;
       relax(skin, "refine");
     }
   }
