@@ -415,8 +415,8 @@ OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
     }
   }
   s.metrics = world_->metrics();
-  s.targets_out = !scene_.targets.empty() && targets_pub_.getNumSubscribers() > 0;
-  if (s.targets_out) s.targets = targetStates();
+  s.targets_out = targets_pub_.getNumSubscribers() > 0;  // empty without configured targets
+  if (s.targets_out && !scene_.targets.empty()) s.targets = targetStates();
   return s;
 }
 

@@ -101,7 +101,7 @@ class OrganModelNode {
     std::vector<core::NamedMesh> surfaces;
     std::vector<core::ObstacleView> obstacles;
     std::vector<core::OrganMetrics> metrics;
-    bool targets_out = false;                ///< ~targets has subscribers and the scene targets
+    bool targets_out = false;                ///< ~targets has subscribers
     std::vector<core::TargetState> targets;  ///< planning targets (config order)
   };
 
