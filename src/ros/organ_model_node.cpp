@@ -171,10 +171,8 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
     prediction_ = std::make_unique<TargetPrediction>(prediction);
   }
   report_pub_ = p.advertise<msgs::ReconstructionReport>(kReconstructionTopic, 16, /*latch=*/true);
-  if (!scene_.targets.empty()) {  // a node without targets offers no silent topic
-    targets_pub_ = p.advertise<msgs::TargetArray>(kTargetsTopic, 10);
-    targets_predicted_pub_ = p.advertise<msgs::TargetArray>(kTargetsPredictedTopic, 10);
-  }
+  targets_pub_ = p.advertise<msgs::TargetArray>(kTargetsTopic, 10);
+  targets_predicted_pub_ = p.advertise<msgs::TargetArray>(kTargetsPredictedTopic, 10);
 
   respiration_sub_ = p.subscribe(kRespirationTopic, 100, &OrganModelNode::respirationCallback, this,
                                  ::ros::TransportHints().tcpNoDelay());
@@ -427,9 +425,10 @@ OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
     }
   }
   s.metrics = world_->metrics();
-  s.targets_out = !scene_.targets.empty() && (targets_pub_.getNumSubscribers() > 0 ||
-                                              targets_predicted_pub_.getNumSubscribers() > 0);
-  if (s.targets_out) s.targets = targetStates();
+  // Empty arrays without configured targets: every advertised topic carries messages.
+  s.targets_out =
+      targets_pub_.getNumSubscribers() > 0 || targets_predicted_pub_.getNumSubscribers() > 0;
+  if (s.targets_out && !scene_.targets.empty()) s.targets = targetStates();
   return s;
 }
 
