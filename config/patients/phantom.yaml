@@ -139,3 +139,7 @@ obstacles:
     normal: [0, -1, 0]
     size: 0.3
     pose: {position: [0, 0.135, 0.02]}
+# Planning targets (docs/planning.md): the tumour zone's deformed surface, and its centre point.
+targets:
+  - {name: GTV, organ: right_lung, zone: tumour}
+  - {name: GTV_centre, organ: right_lung, tracked_points: [tumour]}
