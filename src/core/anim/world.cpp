@@ -582,8 +582,7 @@ struct World::Impl {
     steps = 0;
     next_event = 0;
     pe = 0.0;
-    const double a0 = respiration.amplitude(0.0);
-    for (auto& ob : obstacles) ob.reset(a0);
+    for (auto& ob : obstacles) ob.reset(respiration.amplitude(-ob.config().motion.lag));
     obstacle_time = 0.0;
   }
 
@@ -682,7 +681,10 @@ struct World::Impl {
   void updateObstacles(double t) {
     if (t == obstacle_time) return;
     const double a = respiration.amplitude(t);
-    for (auto& o : obstacles) o.update(t, a);
+    for (auto& o : obstacles) {
+      const double lag = o.config().motion.lag;
+      o.update(t, lag > 0.0 ? respiration.amplitude(t - lag) : a);
+    }
     obstacle_time = t;
   }
 

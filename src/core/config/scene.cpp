@@ -281,6 +281,7 @@ MotionConfig readMotion(Reader r, const std::string& base_dir) {
     m.travel = r.number("travel", 0.0, -1.0, 1.0);
     m.expansion = r.number("expansion", 0.0, -0.5, 1.0);
     if (r.has("center")) m.center = r.child("center").asVec3();
+    m.lag = r.number("lag", 0.0, 0.0, 10.0);
   }
   r.finish();
   return m;

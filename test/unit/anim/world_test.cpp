@@ -115,6 +115,39 @@ TEST(World, NoParticleEverCrossesAnObstacle) {
   EXPECT_GE(worst, -1e-9);
 }
 
+// motion.lag: a respiration-driven obstacle follows a(t - lag); the unlagged one a(t).
+TEST(World, LaggedObstacleFollowsTheSignalLater) {
+  const std::string obstacles = R"(  - name: prompt
+    type: sphere
+    radius: 0.01
+    pose: {position: [0.1, 0, 0.05]}
+    motion: {type: respiration, direction: [0, 0, -1], travel: 0.02}
+  - name: late
+    type: sphere
+    radius: 0.01
+    pose: {position: [-0.1, 0, 0.05]}
+    motion: {type: respiration, direction: [0, 0, -1], travel: 0.02, lag: 0.1}
+)";
+  const std::string top = "respiration: {model: sinusoid, period: 1.0, amplitude: 1.0}\n";
+  World w(parseScene(ballScene("{mode: lj, drag: 0.005}", "", obstacles, top), "t.yaml"));
+  auto z = [&](const std::string& name) {
+    for (const auto& v : w.obstacles())
+      if (v.name == name) return v.pose.translation().z();
+    ADD_FAILURE() << "no obstacle " << name;
+    return 0.0;
+  };
+  std::map<int, double> prompt_at;  // step -> z of the unlagged sphere
+  const int lag_steps = 1000;       // 0.1 s at dt = 1e-4 s
+  for (int k = 1; k <= lag_steps + 300; ++k) {
+    ASSERT_TRUE(w.step().ok);
+    prompt_at[k] = z("prompt");
+    if (k > lag_steps && k % 50 == 0) {
+      EXPECT_NEAR(z("late"), prompt_at[k - lag_steps], 1e-9) << "step " << k;
+    }
+  }
+  EXPECT_GT(std::abs(z("late") - z("prompt")), 1e-3);  // the lag is visible
+}
+
 TEST(World, OrgansRepelAndDoNotPassThroughEachOther) {
   const std::string second = R"(
   - name: other

@@ -188,6 +188,14 @@ keyframes:
       parseMotion("{type: respiration, direction: [0, 0, -2], travel: 0.02, expansion: 0.05}");
   EXPECT_NEAR(r.direction.z(), -1.0, 1e-15);
   EXPECT_DOUBLE_EQ(r.travel, 0.02);
+  EXPECT_DOUBLE_EQ(r.lag, 0.0);
+  EXPECT_DOUBLE_EQ(parseMotion("{type: respiration, travel: 0.01, lag: 0.25}").lag, 0.25);
+  try {
+    parseMotion("{type: respiration, travel: 0.01, lag: -0.1}");
+    ADD_FAILURE() << "a negative lag was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("lag"), std::string::npos) << e.what();
+  }
   const RespirationConfig c = parseRespiration("{model: lujan, period: 4, amplitude: 1, n: 3}");
   EXPECT_EQ(c.model, RespirationConfig::Model::kLujan);
   EXPECT_EQ(c.n, 3);

@@ -43,6 +43,9 @@ struct MotionConfig {
   double travel = 0.0;                    ///< [m] displacement at a(t) = 1
   double expansion = 0.0;                 ///< relative uniform scaling at a(t) = 1 (0.05 = 5 %)
   std::optional<Vec3> center;             ///< [m] scaling centre (default: the obstacle origin)
+  /// [s] the obstacle follows a(t - lag) instead of a(t): a phase lag between two structures
+  /// driven by the same signal (rib cage behind the diaphragm gives the loop of hysteresis).
+  double lag = 0.0;
 };
 
 /// The respiration signal (the scene's `respiration` key), a(t) with 0 = end-exhale.
