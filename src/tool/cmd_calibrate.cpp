@@ -19,6 +19,7 @@
 #include "particle_organ_model/core/common/format.hpp"
 #include "particle_organ_model/core/common/json_writer.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
+#include "tool_args.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -57,14 +58,6 @@ const char* kUsage =
     "                   inside an organ\n"
     "  --json           the report as JSON on stdout\n"
     "  Progress goes to stderr.\n";
-
-double parseNumber(const std::string& opt, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !std::isfinite(x))
-    throw core::InvalidArgument(opt + ": not a number: '" + v + "'");
-  return x;
-}
 
 std::vector<std::string> splitList(const std::string& s) {
   std::vector<std::string> out;

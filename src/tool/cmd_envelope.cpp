@@ -14,6 +14,7 @@
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
 #include "particle_organ_model/core/planning/envelope.hpp"
 #include "particle_organ_model/core/planning/target.hpp"
+#include "tool_args.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -36,28 +37,6 @@ const char* kUsage =
     "  --warmup S     simulate S seconds before sampling (default 0: from rest)\n"
     "  --out FILE     write the ITV mesh, format from the extension (.stl .obj .ply .off), mm\n"
     "  --json         the figures as JSON on stdout (SI units: m, m^3, s)\n";
-
-double parseNumber(const std::string& opt, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !std::isfinite(x))
-    throw core::InvalidArgument(opt + ": not a number: '" + v + "'");
-  return x;
-}
-
-/// "2mm", "0.2cm", "0.002m" or "0.002" (metres) -> metres.
-double parseLength(const std::string& opt, const std::string& v) {
-  struct Unit {
-    const char* suffix;
-    double metres;
-  };
-  for (const Unit& u : {Unit{"mm", 1e-3}, Unit{"cm", 1e-2}, Unit{"m", 1.0}}) {
-    const std::string s = u.suffix;
-    if (v.size() > s.size() && v.compare(v.size() - s.size(), s.size(), s) == 0)
-      return parseNumber(opt, v.substr(0, v.size() - s.size())) * u.metres;
-  }
-  return parseNumber(opt, v);
-}
 
 std::string mm(double m) {
   char buf[32];
@@ -178,7 +157,7 @@ int runEnvelope(const Args& args) {
     } else if (a == "--interval") {
       o.sample_interval = parseNumber(a, value());
     } else if (a == "--voxel") {
-      o.voxel = parseLength(a, value());
+      o.voxel = parseLength(a, value(), BareLength::kMetres);
     } else if (a == "--warmup") {
       warmup = parseNumber(a, value());
       if (!(warmup >= 0)) throw core::InvalidArgument("--warmup must be >= 0 s");

@@ -11,6 +11,7 @@
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/planning/export.hpp"
+#include "tool_args.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -36,28 +37,11 @@ const char* kUsage =
     "  --max-voxels N  refuse a DVF grid of more voxels (default 8000000)\n"
     "  --quiet         no progress on stderr\n";
 
-double parseNumber(const std::string& opt, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !std::isfinite(x))
-    throw core::InvalidArgument(opt + ": not a number: '" + v + "'");
-  return x;
-}
-
-/// "2.5mm", "0.25cm", "0.0025m" -> metres.
-double parseLength(const std::string& opt, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  const std::string unit = end ? std::string(end) : "";
-  double scale = 0.0;
-  if (unit == "mm") scale = 1e-3;
-  if (unit == "cm") scale = 1e-2;
-  if (unit == "m") scale = 1.0;
-  if (v.empty() || end == v.c_str() || !std::isfinite(x) || scale == 0.0)
-    throw core::InvalidArgument(opt + ": '" + v +
-                                "' is not a length with a unit (mm, cm or m), e.g. 2.5mm");
+/// A length with its unit, > 0 [m].
+double positiveLength(const std::string& opt, const std::string& v) {
+  const double x = parseLength(opt, v, BareLength::kRefused);
   if (!(x > 0.0)) throw core::InvalidArgument(opt + " must be > 0");
-  return x * scale;
+  return x;
 }
 
 }  // namespace
@@ -84,9 +68,9 @@ int runExport(const Args& args) {
         throw core::InvalidArgument("--phases must be an integer in [2, 100]");
       opt.phases = static_cast<int>(n);
     } else if (a == "--slice") {
-      opt.slice = parseLength(a, value());
+      opt.slice = positiveLength(a, value());
     } else if (a == "--dvf-voxel") {
-      opt.dvf_voxel = parseLength(a, value());
+      opt.dvf_voxel = positiveLength(a, value());
     } else if (a == "--cycles") {
       const double n = parseNumber(a, value());
       if (n != std::floor(n) || n < 0 || n > 1000)

@@ -17,6 +17,7 @@
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/planning/prediction.hpp"
+#include "tool_args.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -38,14 +39,6 @@ const char* kUsage =
     "  --target O.P  organ and tracked point (default: the first tracked point)\n"
     "  --csv FILE    per sample: time, amplitude, reached x y z, predicted x y z [m] (for t + h)\n"
     "  --json        one JSON object on stdout instead of the text summary\n";
-
-double number(const std::string& opt, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !std::isfinite(x))
-    throw core::InvalidArgument(opt + ": not a number: '" + v + "'");
-  return x;
-}
 
 struct Score {
   double rms = 0.0, p95 = 0.0, max = 0.0;
@@ -83,15 +76,15 @@ int runPredict(const Args& args) {
     } else if (a == "--trace") {
       trace = value();
     } else if (a == "--horizon") {
-      horizon = number(a, value());
+      horizon = parseNumber(a, value());
     } else if (a == "--duration") {
-      duration = number(a, value());
+      duration = parseNumber(a, value());
       if (!(duration > 0)) throw core::InvalidArgument("--duration must be > 0");
     } else if (a == "--rate") {
-      rate = number(a, value());
+      rate = parseNumber(a, value());
       if (!(rate >= 1 && rate <= 1000)) throw core::InvalidArgument("--rate must be in [1, 1000]");
     } else if (a == "--warmup") {
-      warmup = number(a, value());
+      warmup = parseNumber(a, value());
       if (warmup < 0) throw core::InvalidArgument("--warmup must be >= 0");
     } else if (a == "--target") {
       target = value();

@@ -20,6 +20,7 @@
 #include "particle_organ_model/core/recon/reconstruction.hpp"
 #include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "particle_organ_model/core/shapes/rtstruct.hpp"
+#include "tool_args.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -55,17 +56,6 @@ const char* kUsage =
     "                   (default mm), e.g. to mesh the same surface with tetgen\n"
     "  --json           print the report as one JSON object on stdout\n"
     "  --quiet          no progress on stderr\n";
-
-double parseNumber(const std::string& opt, const std::string& v) {
-  try {
-    std::size_t used = 0;
-    const double d = std::stod(v, &used);
-    if (used != v.size() || !std::isfinite(d)) throw std::invalid_argument(v);
-    return d;
-  } catch (const std::exception&) {
-    throw core::InvalidArgument(opt + ": not a number: '" + v + "'");
-  }
-}
 
 long long parseInteger(const std::string& opt, const std::string& v, long long lo, long long hi) {
   try {

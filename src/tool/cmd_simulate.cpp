@@ -15,6 +15,7 @@
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
+#include "tool_args.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -37,14 +38,6 @@ const char* kUsage =
     "  --quiet       no progress bar\n"
     "  A summary (particles, steps, wall time, steps/s, real-time factor, build time, threads,\n"
     "  CPU time of the steps summed over the threads) goes to stderr.\n";
-
-double parseNumber(const std::string& opt, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !std::isfinite(x))
-    throw core::InvalidArgument(opt + ": not a number: '" + v + "'");
-  return x;
-}
 
 void progressBar(double fraction, double t, double rtf) {
   const int width = 40;
