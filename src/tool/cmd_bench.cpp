@@ -21,6 +21,7 @@
 #include "particle_organ_model/core/engine/particle_ops.hpp"
 #include "particle_organ_model/lj_bench/lattice.hpp"
 #include "particle_organ_model/lj_bench/lj_fast.hpp"
+#include "tool_args.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -47,21 +48,6 @@ struct BenchArgs {
   std::uint64_t seed = 87287;
   std::string engine = "fast";
 };
-
-long long parseInt(const std::string& key, const std::string& v, long long lo, long long hi) {
-  std::size_t used = 0;
-  long long x = 0;
-  try {
-    x = std::stoll(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty() || x < lo || x > hi) {
-    throw core::InvalidArgument(key + " must be an integer in [" + std::to_string(lo) + ", " +
-                                std::to_string(hi) + "], got '" + v + "'");
-  }
-  return x;
-}
 
 void thermoHeader() { std::printf("%8s %12s %12s %12s\n", "Step", "Temp", "E_pair", "TotEng"); }
 void thermo(long long step, double temp, double pe_atom, double etot_atom) {
@@ -195,13 +181,13 @@ int runBench(const Args& args) {
       if (k + 1 >= args.size()) throw core::InvalidArgument(key + " needs a value");
       const std::string& v = args[++k];
       if (key == "--box") {
-        a.box = static_cast<int>(parseInt(key, v, 4, 400));  // 4: box edge >= 2 (cutoff + skin)
+        a.box = static_cast<int>(parseInteger(key, v, 4, 400));  // 4: box edge >= 2 (cutoff + skin)
       } else if (key == "--steps") {
-        a.steps = static_cast<int>(parseInt(key, v, 0, 100000000));
+        a.steps = static_cast<int>(parseInteger(key, v, 0, 100000000));
       } else if (key == "--threads") {
-        a.threads = static_cast<int>(parseInt(key, v, 1, 256));
+        a.threads = static_cast<int>(parseInteger(key, v, 1, 256));
       } else if (key == "--seed") {
-        a.seed = static_cast<std::uint64_t>(parseInt(key, v, 0, 9007199254740991LL));
+        a.seed = static_cast<std::uint64_t>(parseInteger(key, v, 0, 9007199254740991LL));
       } else if (key == "--engine") {
         if (v != "fast" && v != "general") {
           throw core::InvalidArgument("--engine must be fast or general, got '" + v + "'");

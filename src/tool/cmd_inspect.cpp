@@ -13,6 +13,7 @@
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
 #include "particle_organ_model/core/mesh/mesh_validation.hpp"
 #include "particle_organ_model/core/shapes/rtstruct.hpp"
+#include "tool_args.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -247,38 +248,31 @@ int runInspect(const Args& args) {
   double resolution = 0.0;
   std::string surface_out;
   core::MeshLoadOptions options;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto next = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw core::InvalidArgument(a + " needs a value");
-      return args[++i];
-    };
+  OptionReader opts(args, "inspect", kInspectUsage);
+  while (opts.next()) {
     try {
-      if (a == "--help" || a == "-h") {
-        std::cout << kInspectUsage;
-        return 0;
-      } else if (a == "--json") {
+      if (opts.isHelp()) return opts.help();
+      if (opts.is("--json")) {
         json = true;
-      } else if (a == "--units") {
-        options.read.units = core::parseLengthUnit(next());
-      } else if (a == "--roi") {
-        roi = next();
-      } else if (a == "--resolution") {
-        resolution = parsePositiveLength(a, next());
-      } else if (a == "--surface-out") {
-        surface_out = next();
+      } else if (opts.is("--units")) {
+        options.read.units = core::parseLengthUnit(opts.value());
+      } else if (opts.is("--roi")) {
+        roi = opts.value();
+      } else if (opts.is("--resolution")) {
+        resolution = parsePositiveLength("--resolution", opts.value());
+      } else if (opts.is("--surface-out")) {
+        surface_out = opts.value();
         core::meshFileFormatFromPath(surface_out);  // InvalidArgument for an unknown extension
-      } else if (a == "--max-triangles") {
-        options.read.max_triangles = parseCount(a, next());
-      } else if (a == "--max-bytes") {
-        options.read.max_file_bytes = parseCount(a, next());
-      } else if (!a.empty() && a[0] == '-') {
-        std::cerr << "organ_tool inspect: unknown option '" << a << "'\n" << kInspectUsage;
-        return 2;
+      } else if (opts.is("--max-triangles")) {
+        options.read.max_triangles = parseCount("--max-triangles", opts.value());
+      } else if (opts.is("--max-bytes")) {
+        options.read.max_file_bytes = parseCount("--max-bytes", opts.value());
+      } else if (opts.isOption()) {
+        return opts.unknown();
       } else if (file.empty()) {
-        file = a;
+        file = opts.arg();
       } else {
-        std::cerr << "organ_tool inspect: one FILE only ('" << a << "' is extra)\n";
+        std::cerr << "organ_tool inspect: one FILE only ('" << opts.arg() << "' is extra)\n";
         return 2;
       }
     } catch (const core::InvalidArgument& e) {

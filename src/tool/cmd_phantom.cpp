@@ -12,6 +12,7 @@
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
 #include "particle_organ_model/phantom/phantom.hpp"
+#include "tool_args.hpp"
 
 namespace particle_organ_model {
 namespace tool {
@@ -103,38 +104,31 @@ int runPhantom(const Args& args) {
   bool print = false, simulate = false, quiet = false;
   std::string out, config = "config/patients/phantom.yaml", csv, json;
   double cycles = 3.0;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--help" || a == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--print") {
+  OptionReader r(args, "phantom", kUsage);
+  while (r.next()) {
+    if (r.isHelp()) return r.help();
+    if (r.is("--print")) {
       print = true;
-    } else if (a == "--out" && i + 1 < args.size()) {
-      out = args[++i];
-    } else if (a == "--simulate") {
+    } else if (r.is("--out")) {
+      out = r.value();
+    } else if (r.is("--simulate")) {
       simulate = true;
-    } else if (a == "--quiet") {
+    } else if (r.is("--quiet")) {
       quiet = true;
-    } else if (a == "--config" && i + 1 < args.size()) {
-      config = args[++i];
-    } else if (a == "--csv" && i + 1 < args.size()) {
-      csv = args[++i];
-    } else if (a == "--json" && i + 1 < args.size()) {
-      json = args[++i];
-    } else if (a == "--cycles" && i + 1 < args.size()) {
-      try {
-        cycles = std::stod(args[++i]);
-      } catch (const std::exception&) {
-        cycles = -1.0;
-      }
+    } else if (r.is("--config")) {
+      config = r.value();
+    } else if (r.is("--csv")) {
+      csv = r.value();
+    } else if (r.is("--json")) {
+      json = r.value();
+    } else if (r.is("--cycles")) {
+      cycles = r.number();
       if (!(cycles >= 1.0 && cycles <= 100.0)) {
         std::cerr << "organ_tool phantom: --cycles must be in [1, 100]\n";
         return 2;
       }
     } else {
-      std::cerr << "organ_tool phantom: unknown option '" << a << "'\n" << kUsage;
-      return 2;
+      return r.unknown();
     }
   }
   if (!print && out.empty() && !simulate) {

@@ -64,40 +64,33 @@ int runPredict(const Args& args) {
   std::string scene_path, trace, target, csv_path;
   double horizon = 0.2, duration = 60.0, rate = 30.0, warmup = 12.0;
   bool json = false;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size()) throw core::InvalidArgument(a + ": missing value");
-      return args[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--trace") {
-      trace = value();
-    } else if (a == "--horizon") {
-      horizon = parseNumber(a, value());
-    } else if (a == "--duration") {
-      duration = parseNumber(a, value());
+  OptionReader r(args, "predict", kUsage);
+  while (r.next()) {
+    if (r.isHelp()) return r.help();
+    if (r.is("--trace")) {
+      trace = r.value();
+    } else if (r.is("--horizon")) {
+      horizon = r.number();
+    } else if (r.is("--duration")) {
+      duration = r.number();
       if (!(duration > 0)) throw core::InvalidArgument("--duration must be > 0");
-    } else if (a == "--rate") {
-      rate = parseNumber(a, value());
+    } else if (r.is("--rate")) {
+      rate = r.number();
       if (!(rate >= 1 && rate <= 1000)) throw core::InvalidArgument("--rate must be in [1, 1000]");
-    } else if (a == "--warmup") {
-      warmup = parseNumber(a, value());
+    } else if (r.is("--warmup")) {
+      warmup = r.number();
       if (warmup < 0) throw core::InvalidArgument("--warmup must be >= 0");
-    } else if (a == "--target") {
-      target = value();
-    } else if (a == "--csv") {
-      csv_path = value();
-    } else if (a == "--json") {
+    } else if (r.is("--target")) {
+      target = r.value();
+    } else if (r.is("--csv")) {
+      csv_path = r.value();
+    } else if (r.is("--json")) {
       json = true;
-    } else if (a == "--quiet") {
-    } else if (!a.empty() && a[0] == '-') {
-      std::cerr << "organ_tool predict: unknown option '" << a << "'\n" << kUsage;
-      return 2;
+    } else if (r.is("--quiet")) {
+    } else if (r.isOption()) {
+      return r.unknown();
     } else if (scene_path.empty()) {
-      scene_path = a;
+      scene_path = r.arg();
     } else {
       std::cerr << "organ_tool predict: one scene file only\n" << kUsage;
       return 2;

@@ -57,18 +57,6 @@ const char* kUsage =
     "  --json           print the report as one JSON object on stdout\n"
     "  --quiet          no progress on stderr\n";
 
-long long parseInteger(const std::string& opt, const std::string& v, long long lo, long long hi) {
-  try {
-    std::size_t used = 0;
-    const long long n = std::stoll(v, &used);
-    if (used != v.size() || n < lo || n > hi) throw std::out_of_range(v);
-    return n;
-  } catch (const std::exception&) {
-    throw core::InvalidArgument(opt + ": expected an integer in [" + std::to_string(lo) + ", " +
-                                std::to_string(hi) + "], got '" + v + "'");
-  }
-}
-
 }  // namespace
 
 /// Opens INPUT as a boundary: an existing file is a mesh (or, with --roi, an RTSTRUCT); anything
@@ -119,47 +107,40 @@ int runReconstruct(const Args& args) {
   std::string input, units, roi, layers_file, out, surface_out;
   bool json = false, quiet = false;
   core::ReconstructionOptions options;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto next = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw core::InvalidArgument(a + ": missing value");
-      return args[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--units") {
-      units = next();
+  OptionReader r(args, "reconstruct", kUsage);
+  while (r.next()) {
+    if (r.isHelp()) return r.help();
+    if (r.is("--units")) {
+      units = r.value();
       if (units != "mm" && units != "cm" && units != "m") {
         std::cerr << "organ_tool reconstruct: --units must be mm, cm or m (got '" << units
                   << "')\n";
         return 2;
       }
-    } else if (a == "--roi") {
-      roi = next();
-    } else if (a == "--layers") {
-      layers_file = next();
-    } else if (a == "--precision") {
-      options.precision = parseNumber(a, next());
-    } else if (a == "--seed") {
-      options.seed = static_cast<std::uint64_t>(parseInteger(a, next(), 0, (1LL << 62)));
-    } else if (a == "--threads") {
-      options.threads = static_cast<int>(parseInteger(a, next(), 1, 256));
-    } else if (a == "--out") {
-      out = next();
-    } else if (a == "--surface-out") {
-      surface_out = next();
-    } else if (a == "--json") {
+    } else if (r.is("--roi")) {
+      roi = r.value();
+    } else if (r.is("--layers")) {
+      layers_file = r.value();
+    } else if (r.is("--precision")) {
+      options.precision = r.number();
+    } else if (r.is("--seed")) {
+      options.seed = static_cast<std::uint64_t>(parseInteger("--seed", r.value(), 0, (1LL << 62)));
+    } else if (r.is("--threads")) {
+      options.threads = static_cast<int>(parseInteger("--threads", r.value(), 1, 256));
+    } else if (r.is("--out")) {
+      out = r.value();
+    } else if (r.is("--surface-out")) {
+      surface_out = r.value();
+    } else if (r.is("--json")) {
       json = true;
-    } else if (a == "--quiet") {
+    } else if (r.is("--quiet")) {
       quiet = true;
-    } else if (!a.empty() && a[0] == '-' && a.size() > 1) {
-      std::cerr << "organ_tool reconstruct: unknown option '" << a << "'\n" << kUsage;
-      return 2;
+    } else if (r.isOption()) {
+      return r.unknown();
     } else if (input.empty()) {
-      input = a;
+      input = r.arg();
     } else {
-      std::cerr << "organ_tool reconstruct: more than one INPUT ('" << input << "', '" << a
+      std::cerr << "organ_tool reconstruct: more than one INPUT ('" << input << "', '" << r.arg()
                 << "')\n";
       return 2;
     }

@@ -55,39 +55,32 @@ int runSimulate(const Args& args) {
   double duration = -1.0, scale = 1.0, dt = 0.0;
   int threads = 0;
   bool quiet = false;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size()) throw core::InvalidArgument(a + ": missing value");
-      return args[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--duration") {
-      duration = parseNumber(a, value());
+  OptionReader r(args, "simulate", kUsage);
+  while (r.next()) {
+    if (r.isHelp()) return r.help();
+    if (r.is("--duration")) {
+      duration = r.number();
       if (duration < 0) throw core::InvalidArgument("--duration must be >= 0");
-    } else if (a == "--threads") {
-      threads = static_cast<int>(parseNumber(a, value()));
+    } else if (r.is("--threads")) {
+      threads = static_cast<int>(r.number());
       if (threads < 1 || threads > 256)
         throw core::InvalidArgument("--threads must be in [1, 256]");
-    } else if (a == "--out") {
-      out_path = value();
-    } else if (a == "--scale") {
-      scale = parseNumber(a, value());
+    } else if (r.is("--out")) {
+      out_path = r.value();
+    } else if (r.is("--scale")) {
+      scale = r.number();
       if (!(scale > 0)) throw core::InvalidArgument("--scale must be > 0");
-    } else if (a == "--dt") {
-      dt = parseNumber(a, value());
+    } else if (r.is("--dt")) {
+      dt = r.number();
       if (!(dt > 0)) throw core::InvalidArgument("--dt must be > 0");
-    } else if (a == "--surface-out") {
-      surface_prefix = value();
-    } else if (a == "--quiet") {
+    } else if (r.is("--surface-out")) {
+      surface_prefix = r.value();
+    } else if (r.is("--quiet")) {
       quiet = true;
-    } else if (!a.empty() && a[0] == '-') {
-      std::cerr << "organ_tool simulate: unknown option '" << a << "'\n" << kUsage;
-      return 2;
+    } else if (r.isOption()) {
+      return r.unknown();
     } else if (scene_path.empty()) {
-      scene_path = a;
+      scene_path = r.arg();
     } else {
       std::cerr << "organ_tool simulate: one scene file only\n" << kUsage;
       return 2;

@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <iostream>
+#include <stdexcept>
+#include <utility>
 
 #include "particle_organ_model/core/common/errors.hpp"
 
@@ -36,6 +39,49 @@ double parseLength(const std::string& opt, const std::string& v, BareLength bare
   if (bare == BareLength::kMetres) return parseNumber(opt, v);
   throw core::InvalidArgument(opt + ": '" + v +
                               "' is not a length with a unit (mm, cm or m), e.g. 2.5mm");
+}
+
+long long parseInteger(const std::string& opt, const std::string& v, long long lo, long long hi) {
+  try {
+    std::size_t used = 0;
+    const long long n = std::stoll(v, &used);
+    if (used != v.size() || n < lo || n > hi) throw std::out_of_range(v);
+    return n;
+  } catch (const std::exception&) {
+    throw core::InvalidArgument(opt + ": expected an integer in [" + std::to_string(lo) + ", " +
+                                std::to_string(hi) + "], got '" + v + "'");
+  }
+}
+
+OptionReader::OptionReader(const std::vector<std::string>& args, std::string command,
+                           const char* usage)
+    : args_(args), command_(std::move(command)), usage_(usage) {}
+
+bool OptionReader::next() {
+  if (started_) ++i_;
+  started_ = true;
+  return i_ < args_.size();
+}
+
+std::string OptionReader::value() {
+  const std::string& opt = args_[i_];
+  if (i_ + 1 >= args_.size()) throw core::InvalidArgument(opt + ": missing value");
+  return args_[++i_];
+}
+
+double OptionReader::number() {
+  const std::string opt = arg();
+  return parseNumber(opt, value());
+}
+
+int OptionReader::help() const {
+  std::cout << usage_;
+  return 0;
+}
+
+int OptionReader::unknown() const {
+  std::cerr << "organ_tool " << command_ << ": unknown option '" << arg() << "'\n" << usage_;
+  return 2;
 }
 
 }  // namespace tool
