@@ -24,12 +24,14 @@ void requireFiniteOutput(double value, const std::string& what) {
 
 }  // namespace
 
+std::optional<core::LengthUnit> unitsField(const std::string& units) {
+  if (units.empty()) return std::nullopt;
+  return core::parseLengthUnit(units);
+}
+
 double unitScale(const std::string& units, double fallback) {
-  if (units.empty()) return fallback;
-  if (units == "m") return 1.0;
-  if (units == "cm") return 0.01;
-  if (units == "mm") return 0.001;
-  throw core::InvalidArgument("unknown units '" + units + "' (expected m, cm or mm)");
+  const std::optional<core::LengthUnit> u = unitsField(units);
+  return u ? core::metresPerUnit(*u) : fallback;
 }
 
 std::uint8_t toStatusCode(core::ErrorCode code) { return static_cast<std::uint8_t>(code); }

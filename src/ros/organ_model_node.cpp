@@ -711,7 +711,7 @@ void OrganModelNode::boundaryMeshCallback(const msgs::NamedMesh::ConstPtr& msg) 
     core::ReconstructRequest r;
     r.organ = msg->name;
     r.has_mesh = true;
-    r.units = msg->units;  // recorded in the model; the mesh is converted to m already
+    r.units = unitsField(msg->units);  // recorded in the model; the mesh is converted to m
     r.mesh = fromMessage(*msg).mesh;
     const msgs::ReconstructionReport report = reconstruct(r);
     ROS_INFO("POM_RECONSTRUCTED: %s from ~%s: %u particles in %.2f s", r.organ.c_str(),
@@ -870,9 +870,8 @@ bool OrganModelNode::reconstructService(msgs::Reconstruct::Request& req,
     }
     core::ReconstructRequest r;
     r.organ = req.organ;
-    organConfig(r.organ);  // NotFound before any work
-    r.units = req.units;
-    if (!r.units.empty()) unitScale(r.units);  // refuse unknown units early
+    organConfig(r.organ);             // NotFound before any work
+    r.units = unitsField(req.units);  // unknown units refused here, before any work
     r.precision = req.precision;
     r.layers_yaml = req.layers_yaml;
     r.roi = req.roi;
@@ -880,7 +879,8 @@ bool OrganModelNode::reconstructService(msgs::Reconstruct::Request& req,
     if (has_mesh) {
       checkMeshSize(req.mesh, options_);
       r.has_mesh = true;
-      r.mesh = fromMessage(req.mesh, unitScale(req.units, 1.0));
+      r.mesh =
+          fromMessage(req.mesh, core::metresPerUnit(r.units.value_or(core::LengthUnit::kMetre)));
     } else if (!req.mesh_uri.empty()) {
       r.file = resolveAllowedPath(req.mesh_uri, options_.allowed_mesh_dirs, PathUse::kRead,
                                   static_cast<std::uintmax_t>(options_.max_file_bytes));

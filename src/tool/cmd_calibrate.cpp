@@ -149,7 +149,7 @@ int synthesize(const core::SceneConfig& scene, int count, std::vector<double> ti
   std::string text = "# synthetic: organ_tool calibrate " + scene.source + " --synthesize " +
                      std::to_string(count) + ", noise " + core::formatNumber(noise_mm) +
                      " mm per axis, seed " + std::to_string(seed) + "\n";
-  text += core::formatObservations(set, "mm");
+  text += core::formatObservations(set, core::LengthUnit::kMillimetre);
   if (out.empty()) {
     std::cout << text;
   } else {

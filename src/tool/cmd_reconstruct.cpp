@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -61,8 +62,9 @@ const char* kUsage =
 
 /// Opens INPUT as a boundary: an existing file is a mesh (or, with --roi, an RTSTRUCT); anything
 /// else that looks like a shape spec (has ':' or '(') is an implicit shape in metres.
-core::BoundaryPtr openBoundary(const std::string& input, const std::string& units,
-                               const std::string& roi, std::string* source_units) {
+core::BoundaryPtr openBoundary(const std::string& input,
+                               const std::optional<core::LengthUnit>& units, const std::string& roi,
+                               core::LengthUnit* source_units) {
   struct stat st;
   const bool is_file = ::stat(input.c_str(), &st) == 0;
   if (is_file) {
@@ -81,20 +83,20 @@ core::BoundaryPtr openBoundary(const std::string& input, const std::string& unit
       const core::RtStructRoi r = core::readRtStructRoi(input, roi);
       core::ContourBoundaryOptions options;
       options.name = roi;
-      *source_units = "mm";  // DICOM patient coordinates
+      *source_units = core::LengthUnit::kMillimetre;  // DICOM patient coordinates
       return std::make_shared<core::ContourBoundary>(core::contourStackFromRoi(r), options);
     }
     core::MeshLoadOptions options;
-    if (!units.empty()) options.read.units = core::parseLengthUnit(units);
-    *source_units = core::lengthUnitName(options.read.units);
+    if (units) options.read.units = *units;
+    *source_units = options.read.units;
     return core::MeshBoundary::load(input, options);
   }
   if (input.find(':') != std::string::npos || input.find('(') != std::string::npos) {
-    if (!units.empty() && units != "m") {
-      throw core::InvalidArgument("--units " + units +
+    if (units && *units != core::LengthUnit::kMetre) {
+      throw core::InvalidArgument(std::string("--units ") + core::lengthUnitName(*units) +
                                   ": implicit shape specs are in metres (--units is for files)");
     }
-    *source_units = "m";
+    *source_units = core::LengthUnit::kMetre;
     return core::parseShape(input);
   }
   throw core::Error(core::ErrorCode::kFileNotFound,
@@ -104,19 +106,20 @@ core::BoundaryPtr openBoundary(const std::string& input, const std::string& unit
 }
 
 int runReconstruct(const Args& args) {
-  std::string input, units, roi, layers_file, out, surface_out;
+  std::string input, roi, layers_file, out, surface_out;
+  std::optional<core::LengthUnit> units;
   bool json = false, quiet = false;
   core::ReconstructionOptions options;
   OptionReader r(args, "reconstruct", kUsage);
   while (r.next()) {
     if (r.isHelp()) return r.help();
     if (r.is("--units")) {
-      units = r.value();
-      if (units != "mm" && units != "cm" && units != "m") {
-        std::cerr << "organ_tool reconstruct: --units must be mm, cm or m (got '" << units
-                  << "')\n";
+      const std::string u = r.value();
+      if (u != "mm" && u != "cm" && u != "m") {
+        std::cerr << "organ_tool reconstruct: --units must be mm, cm or m (got '" << u << "')\n";
         return 2;
       }
+      units = core::parseLengthUnit(u);
     } else if (r.is("--roi")) {
       roi = r.value();
     } else if (r.is("--layers")) {
@@ -152,7 +155,7 @@ int runReconstruct(const Args& args) {
   if (!layers_file.empty()) options.layers = core::loadLayersYaml(layers_file);
   options.validate();
 
-  std::string source_units = "m";
+  core::LengthUnit source_units = core::LengthUnit::kMetre;
   const core::BoundaryPtr boundary = openBoundary(input, units, roi, &source_units);
 
   const bool tty = isatty(STDERR_FILENO) != 0;
@@ -185,9 +188,7 @@ int runReconstruct(const Args& args) {
   rec.units = source_units;
   if (!out.empty()) core::writeModelFile(rec, out);
   if (!surface_out.empty()) {
-    core::writeMeshFile(
-        surface_out, rec.surface,
-        units.empty() ? core::LengthUnit::kMillimetre : core::parseLengthUnit(units));
+    core::writeMeshFile(surface_out, rec.surface, units.value_or(core::LengthUnit::kMillimetre));
   }
 
   const core::QualityReport& q = rec.report;
@@ -196,7 +197,7 @@ int runReconstruct(const Args& args) {
     j.beginObject();
     j.field("input", input);
     j.field("source", rec.source);
-    j.field("units", rec.units);
+    j.field("units", core::lengthUnitName(rec.units));
     j.key("layers").beginArray();
     for (std::size_t l = 0; l < q.layers.size(); ++l) {
       j.beginObject();

@@ -28,6 +28,7 @@
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/common/units.hpp"
 #include "particle_organ_model/core/engine/particle_set.hpp"
 #include "particle_organ_model/core/planning/envelope.hpp"
 #include "particle_organ_model/core/planning/target.hpp"
@@ -37,9 +38,12 @@ namespace particle_organ_model_ros {
 
 namespace core = ::particle_organ_model::core;
 
-/// Scale factor [m/unit] of a unit name: "m" -> 1, "cm" -> 0.01, "mm" -> 0.001; `fallback` when
-/// `units` is empty.
-/// @throw core::InvalidArgument for any other name.
+/// The `units` field of a message or request as the core's length unit (core::parseLengthUnit's
+/// words); none when the field is empty.
+/// @throw core::InvalidArgument "unknown units 'TEXT' (expected mm, cm or m)".
+std::optional<core::LengthUnit> unitsField(const std::string& units);
+/// Scale factor [m/unit] of the `units` field: "m" -> 1, "cm" -> 0.01, "mm" -> 0.001; `fallback`
+/// when it is empty. @throw as unitsField().
 double unitScale(const std::string& units, double fallback = 1.0);
 
 /// The service status code of a core error code (the numbers are the same, by design).

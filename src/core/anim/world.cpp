@@ -132,9 +132,7 @@ std::shared_ptr<const ObstacleShape> makeObstacleShape(const ObstacleConfig& c, 
   }
   if (c.type == ObstacleConfig::Type::kMesh) {
     MeshLoadOptions lo;
-    lo.read.units = c.mesh_units == 1.0    ? LengthUnit::kMetre
-                    : c.mesh_units == 0.01 ? LengthUnit::kCentimetre
-                                           : LengthUnit::kMillimetre;
+    lo.read.units = c.mesh_units;
     BoundaryPtr b = MeshBoundary::load(c.mesh_file, lo);
     const double h = cull ? cullSpacing(*b) : 0.0;
     return std::make_shared<BoundaryShape>(std::move(b), "mesh", 0.0, h);

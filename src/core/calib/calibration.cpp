@@ -489,7 +489,7 @@ ObservationSet synthesizeObservations(const SceneConfig& scene, int count,
   std::normal_distribution<double> gauss(0.0, 1.0);
   ObservationSet set;
   set.source = "synthetic";
-  set.units = 0.001;
+  set.units = LengthUnit::kMillimetre;
   for (int k = 0; k < count; ++k) {
     Vec3 p;
     int tries = 0;

@@ -61,13 +61,10 @@ ObservationSet parseObservations(const std::string& csv_text, const std::string&
     if (line[0] == '#') {
       const std::string body = trim(line.substr(1));
       if (lower(body.substr(0, 6)) == "units:") {
-        const std::string u = lower(trim(body.substr(6)));
-        if (u == "mm") {
-          set.units = 0.001;
-        } else if (u == "m") {
-          set.units = 1.0;
-        } else {
-          fail("unknown units '" + trim(body.substr(6)) + "' (mm or m)");
+        try {
+          set.units = parseLengthUnit(trim(body.substr(6)));
+        } catch (const InvalidArgument& e) {
+          fail(e.what());
         }
         have_units = true;
       }
@@ -118,7 +115,7 @@ ObservationSet parseObservations(const std::string& csv_text, const std::string&
     }
     Observation o;
     o.time = v[0];
-    o.position = Vec3(v[1], v[2], v[3]) * set.units;
+    o.position = Vec3(v[1], v[2], v[3]) * metresPerUnit(set.units);
     o.line = line_no;
     track.observations.push_back(o);
   }
@@ -146,12 +143,10 @@ ObservationSet loadObservations(const std::string& path) {
   return parseObservations(*text, path);
 }
 
-std::string formatObservations(const ObservationSet& set, const std::string& units) {
-  const double scale = units == "mm" ? 1000.0 : 1.0;
-  if (units != "mm" && units != "m")
-    throw InvalidArgument("formatObservations: units must be mm or m, not '" + units + "'");
-  std::string out =
-      "# units: " + units + "\nname," + (set.by_phase ? "phase" : "time") + ",x,y,z\n";
+std::string formatObservations(const ObservationSet& set, LengthUnit units) {
+  const double scale = 1.0 / metresPerUnit(units);
+  std::string out = std::string("# units: ") + lengthUnitName(units) + "\nname," +
+                    (set.by_phase ? "phase" : "time") + ",x,y,z\n";
   char buf[160];
   for (const auto& l : set.landmarks) {
     for (const auto& o : l.observations) {

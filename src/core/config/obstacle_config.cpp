@@ -39,7 +39,7 @@ ObstacleConfig readObstacle(Reader r, const std::string& base_dir) {
       r.failKey("half_extents", "every half extent must be > 0");
   } else if (c.type == ObstacleConfig::Type::kMesh) {
     c.mesh_file = resolvePath(base_dir, r.required("file").asString());
-    c.mesh_units = readUnits(r, "units", 0.001);
+    c.mesh_units = readUnits(r, "units", LengthUnit::kMillimetre);
   } else if (c.type == ObstacleConfig::Type::kShape) {
     c.shape = r.required("shape").asString();
   }

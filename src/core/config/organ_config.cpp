@@ -150,7 +150,7 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
     ++sources;
   }
   if (sources != 1) r.fail("needs exactly one boundary source: shape, mesh or model");
-  o.mesh_units = readUnits(r, "units", 0.001);
+  o.mesh_units = readUnits(r, "units", LengthUnit::kMillimetre);
   if (r.has("pose")) o.pose = readPose(r.child("pose"));
   o.fill = r.choice("fill", "lattice", {"lattice", "reconstruct"}) == "lattice"
                ? FillMode::kLattice
@@ -197,7 +197,7 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
         ++kinds;
       }
       if (kinds != 1) z.fail("needs exactly one of: layer, shape, surface");
-      zc.surface_units = readUnits(z, "units", 0.001);
+      zc.surface_units = readUnits(z, "units", LengthUnit::kMillimetre);
       if (z.has("pose")) zc.pose = readPose(z.child("pose"));
       zc.params = readZoneParams(z);
       z.finish();

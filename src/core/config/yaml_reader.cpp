@@ -75,14 +75,15 @@ Isometry3 readPose(Reader r) {
   return pose;
 }
 
-double readUnits(Reader& r, const std::string& key, double def) {
+LengthUnit readUnits(Reader& r, const std::string& key, LengthUnit def) {
   if (!r.has(key)) return def;
   Reader c = r.child(key);
   const std::string u = c.asString();
-  if (u == "m") return 1.0;
-  if (u == "cm") return 0.01;
-  if (u == "mm") return 0.001;
-  c.fail("unknown units '" + u + "' (expected m, cm or mm)");
+  try {
+    return parseLengthUnit(u);
+  } catch (const InvalidArgument& e) {
+    c.fail(e.what());
+  }
 }
 
 }  // namespace config_yaml

@@ -16,6 +16,7 @@
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/common/units.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -208,8 +209,8 @@ class Reader {
 
 /// `pose: {position, rpy | quaternion}` (metres, radians).
 Isometry3 readPose(Reader r);
-/// `units: m | cm | mm` -> metres per unit (def when absent).
-double readUnits(Reader& r, const std::string& key, double def);
+/// `units: mm | cm | m` (parseLengthUnit's words; def when absent).
+LengthUnit readUnits(Reader& r, const std::string& key, LengthUnit def);
 
 }  // namespace config_yaml
 

@@ -24,47 +24,6 @@
 namespace particle_organ_model {
 namespace core {
 
-double metresPerUnit(LengthUnit unit) {
-  switch (unit) {
-    case LengthUnit::kMillimetre:
-      return 1e-3;
-    case LengthUnit::kCentimetre:
-      return 1e-2;
-    case LengthUnit::kMetre:
-      return 1.0;
-  }
-  return 1.0;
-}
-
-const char* lengthUnitName(LengthUnit unit) {
-  switch (unit) {
-    case LengthUnit::kMillimetre:
-      return "mm";
-    case LengthUnit::kCentimetre:
-      return "cm";
-    case LengthUnit::kMetre:
-      return "m";
-  }
-  return "m";
-}
-
-LengthUnit parseLengthUnit(const std::string& text) {
-  std::string t = text;
-  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (t == "mm" || t == "millimetre" || t == "millimetres" || t == "millimeter" ||
-      t == "millimeters") {
-    return LengthUnit::kMillimetre;
-  }
-  if (t == "cm" || t == "centimetre" || t == "centimetres" || t == "centimeter" ||
-      t == "centimeters") {
-    return LengthUnit::kCentimetre;
-  }
-  if (t == "m" || t == "metre" || t == "metres" || t == "meter" || t == "meters") {
-    return LengthUnit::kMetre;
-  }
-  throw InvalidArgument("unknown length unit '" + text + "' (expected mm, cm or m)");
-}
-
 void MeshReadOptions::validate() const {
   if (max_file_bytes == 0) throw InvalidArgument("max_file_bytes must be > 0");
   if (max_triangles == 0) throw InvalidArgument("max_triangles must be > 0");

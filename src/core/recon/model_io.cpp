@@ -290,7 +290,7 @@ std::string encodeModel(const OrganReconstruction& m) {
   if (!hostIsLittleEndian()) throw InvalidArgument("model_io: big-endian hosts are not supported");
   Writer w;
   w.str(m.source);
-  w.str(m.units);
+  w.str(lengthUnitName(m.units));
   w.pod(static_cast<std::uint32_t>(m.layers.size()));
   for (const Layer& l : m.layers) {
     w.str(l.name);
@@ -366,7 +366,14 @@ OrganReconstruction decodeModel(const std::string& bytes, const std::string& nam
   Reader r(payload, length, kHeaderSize, name);
   OrganReconstruction m;
   m.source = r.str("source");
-  m.units = r.str("units");
+  {
+    const std::string units = r.str("units");
+    try {
+      m.units = parseLengthUnit(units);
+    } catch (const InvalidArgument&) {
+      r.fail("units '" + units + "' is not mm, cm or m");
+    }
+  }
   const std::uint32_t nl = r.pod<std::uint32_t>("layer count");
   if (nl == 0 || nl > 64) r.fail("layer count " + std::to_string(nl) + " out of [1, 64]");
   for (std::uint32_t k = 0; k < nl; ++k) {

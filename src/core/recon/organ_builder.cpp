@@ -16,17 +16,11 @@ namespace particle_organ_model {
 namespace core {
 namespace {
 
-LengthUnit unitOf(double metres_per_unit) {
-  if (metres_per_unit == 1.0) return LengthUnit::kMetre;
-  if (metres_per_unit == 0.01) return LengthUnit::kCentimetre;
-  return LengthUnit::kMillimetre;
-}
-
 bool isIdentity(const Isometry3& t) {
   return t.matrix().isApprox(Eigen::Matrix4d::Identity(), 0.0);
 }
 
-BoundaryPtr boundaryFrom(const std::string& shape, const std::string& mesh_file, double units,
+BoundaryPtr boundaryFrom(const std::string& shape, const std::string& mesh_file, LengthUnit units,
                          const Isometry3& pose) {
   if (!shape.empty()) {
     BoundaryPtr b = parseShape(shape);
@@ -34,7 +28,7 @@ BoundaryPtr boundaryFrom(const std::string& shape, const std::string& mesh_file,
     return std::make_shared<PosedBoundary>(b, pose);
   }
   MeshLoadOptions lo;
-  lo.read.units = unitOf(units);
+  lo.read.units = units;
   lo.transform = pose;
   return MeshBoundary::load(mesh_file, lo);
 }
@@ -204,10 +198,10 @@ OrganReconstruction buildOrganModel(const OrganConfig& organ, int threads,
     if (overrides.max_particles > 0) o.max_particles = overrides.max_particles;
     rec = reconstruct(boundary, o, progress);
   }
-  if (!overrides.units.empty()) {
-    rec.units = overrides.units;
+  if (overrides.units) {
+    rec.units = *overrides.units;
   } else {
-    rec.units = organ.mesh_file.empty() ? "m" : lengthUnitName(unitOf(organ.mesh_units));
+    rec.units = organ.mesh_file.empty() ? LengthUnit::kMetre : organ.mesh_units;
   }
   return rec;
 }

@@ -23,15 +23,10 @@ bool endsWith(const std::string& s, const std::string& suffix) {
   return tail == suffix;
 }
 
-std::string unitName(double metres_per_unit) {
-  if (metres_per_unit == 1.0) return "m";
-  if (metres_per_unit == 0.01) return "cm";
-  return "mm";
-}
-
 // The request's boundary (null when it names none) and the units its source was read in.
 core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfig& config,
-                             std::vector<std::string>* warnings, std::string* units) {
+                             std::vector<std::string>* warnings,
+                             std::optional<core::LengthUnit>* units) {
   if (r.has_mesh) {
     if (r.mesh.triangles.size() > r.max_triangles) {
       throw core::LimitExceeded("mesh has " + std::to_string(r.mesh.triangles.size()) +
@@ -40,7 +35,7 @@ core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfi
     }
     auto b = std::make_shared<core::MeshBoundary>(r.mesh, r.organ);
     *warnings = b->report().warnings;
-    *units = r.units.empty() ? "m" : r.units;
+    *units = r.units.value_or(core::LengthUnit::kMetre);
     return b;
   }
   if (!r.file.empty()) {
@@ -50,12 +45,12 @@ core::BoundaryPtr boundaryOf(const ReconstructRequest& r, const core::OrganConfi
         throw core::InvalidArgument("'" + r.file + "' is a DICOM file: give the ROI name ('roi')");
       }
       const core::RtStructRoi roi = core::readRtStructRoi(r.file, r.roi);
-      *units = "mm";  // DICOM patient coordinates
+      *units = core::LengthUnit::kMillimetre;  // DICOM patient coordinates
       return std::make_shared<core::ContourBoundary>(core::contourStackFromRoi(roi));
     }
-    *units = r.units.empty() ? unitName(config.mesh_units) : r.units;
+    *units = r.units.value_or(config.mesh_units);
     core::MeshLoadOptions lo;
-    lo.read.units = core::parseLengthUnit(*units);
+    lo.read.units = **units;
     lo.read.max_file_bytes = r.max_file_bytes;
     lo.read.max_triangles = r.max_triangles;
     lo.read.extra_formats = r.extra_mesh_formats;

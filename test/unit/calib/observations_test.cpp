@@ -27,7 +27,7 @@ TEST(Observations, MillimetresToMetresSortedByTime) {
       "A,0.25,0,0,12.5\n",
       "obs.csv");
   EXPECT_FALSE(s.by_phase);
-  EXPECT_DOUBLE_EQ(s.units, 0.001);
+  EXPECT_EQ(s.units, pom::LengthUnit::kMillimetre);
   ASSERT_EQ(s.landmarks.size(), 2u);
   EXPECT_EQ(s.landmarks[0].name, "B");  // order of first appearance
   ASSERT_EQ(s.landmarks[0].observations.size(), 2u);
@@ -42,7 +42,8 @@ TEST(Observations, RoundTripThroughFormat) {
   const pom::ObservationSet a = pom::parseObservations(
       "# units: m\nname,phase,x,y,z\nL1,0,0.01,0.02,0.03\nL1,0.5,0.011,0.02,0.035\n");
   EXPECT_TRUE(a.by_phase);
-  const pom::ObservationSet b = pom::parseObservations(pom::formatObservations(a, "mm"));
+  const pom::ObservationSet b =
+      pom::parseObservations(pom::formatObservations(a, pom::LengthUnit::kMillimetre));
   ASSERT_EQ(b.landmarks.size(), 1u);
   EXPECT_TRUE(b.by_phase);
   EXPECT_NEAR(b.landmarks[0].observations[1].position.z(), 0.035, 1e-12);
@@ -54,7 +55,7 @@ TEST(Observations, RefusalsNameTheLine) {
   EXPECT_EQ(parseError(head + "L1,0,0,0,0\nL1,0.1,nan,0,0\n"),
             "obs.csv:4: x is nan (must be finite)");
   EXPECT_EQ(parseError("# units: inch\nname,time,x,y,z\n"),
-            "obs.csv:1: unknown units 'inch' (mm or m)");
+            "obs.csv:1: unknown units 'inch' (expected mm, cm or m)");
   EXPECT_EQ(parseError("name,time,x,y,z\nL1,0,0,0,0\n"),
             "obs.csv:2: missing '# units: mm' or '# units: m' before the data");
   EXPECT_EQ(parseError(head + "L1,0,0,0,0\nname,phase,x,y,z\nL1,0.5,0,0,0\n"),

@@ -8,7 +8,7 @@
 ///   L1,0,0.0,0.0,10.0
 ///   L1,0.2,0.1,0.0,12.5
 ///
-/// Lines starting with '#' are comments (the `# units: mm|m` line is required, before the data).
+/// Lines starting with '#' are comments (the `# units: mm|cm|m` line is required, before the data).
 /// Each landmark needs an observation at time 0 (phase 0): that first observation binds it to the
 /// model as a tracked point is bound (calibration.hpp). Positions are converted to metres here.
 #pragma once
@@ -18,6 +18,7 @@
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/common/units.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -36,10 +37,10 @@ struct LandmarkTrack {
 };
 
 struct ObservationSet {
-  std::string source = "<string>";       ///< file name used in messages
-  bool by_phase = false;                 ///< the second column is `phase` (else `time`)
-  double units = 1.0;                    ///< metres per file unit (0.001 for mm)
-  std::vector<LandmarkTrack> landmarks;  ///< in order of first appearance
+  std::string source = "<string>";        ///< file name used in messages
+  bool by_phase = false;                  ///< the second column is `phase` (else `time`)
+  LengthUnit units = LengthUnit::kMetre;  ///< the file's `# units`
+  std::vector<LandmarkTrack> landmarks;   ///< in order of first appearance
   /// Number of observations after the binding ones (time > 0) over all landmarks.
   std::size_t fittedObservationCount() const;
 };
@@ -55,8 +56,9 @@ ObservationSet parseObservations(const std::string& csv_text,
 /// Read and parse an observation file. @throw Error(kFileNotFound), ParseError.
 ObservationSet loadObservations(const std::string& path);
 
-/// Write observations as CSV (the format parseObservations() reads) in `units` ("mm" or "m").
-std::string formatObservations(const ObservationSet& set, const std::string& units = "mm");
+/// Write observations as CSV (the format parseObservations() reads) in `units`.
+std::string formatObservations(const ObservationSet& set,
+                               LengthUnit units = LengthUnit::kMillimetre);
 
 }  // namespace core
 }  // namespace particle_organ_model

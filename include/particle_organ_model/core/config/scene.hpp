@@ -16,6 +16,7 @@
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/common/units.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -77,10 +78,10 @@ struct ObstacleConfig {
   double length = 0.0;               ///< [m] capsule segment length (along local z)
   Vec3 half_extents = Vec3::Zero();  ///< [m] box
   std::string mesh_file;             ///< mesh: resolved path of a closed triangle mesh
-  double mesh_units = 1.0;           ///< mesh: metres per file unit (mm -> 0.001)
-  std::string shape;                 ///< shape: implicit shape spec ("sphere:r=0.05")
-  double restitution = 0.0;          ///< [0, 1]
-  double friction = 0.0;             ///< k >= 0
+  LengthUnit mesh_units = LengthUnit::kMillimetre;  ///< mesh: unit of the file (`units`)
+  std::string shape;         ///< shape: implicit shape spec ("sphere:r=0.05")
+  double restitution = 0.0;  ///< [0, 1]
+  double friction = 0.0;     ///< k >= 0
   MotionConfig motion;
 };
 
@@ -113,11 +114,11 @@ struct ZoneConfig {
   std::string name;
   enum class Kind { kLayer, kShape, kSurface };
   Kind kind = Kind::kLayer;
-  std::string layer;                       ///< layer name or index
-  std::string shape;                       ///< implicit shape spec
-  Isometry3 pose = Isometry3::Identity();  ///< placement of the shape / surface
-  std::string surface_file;                ///< resolved path
-  double surface_units = 1.0;
+  std::string layer;                                   ///< layer name or index
+  std::string shape;                                   ///< implicit shape spec
+  Isometry3 pose = Isometry3::Identity();              ///< placement of the shape / surface
+  std::string surface_file;                            ///< resolved path
+  LengthUnit surface_units = LengthUnit::kMillimetre;  ///< unit of surface_file (`units`)
   ZoneParams params;
 };
 
@@ -170,11 +171,11 @@ enum class FillMode {
 struct OrganConfig {
   std::string name;
   // boundary source: exactly one of shape / mesh / model
-  std::string shape;                       ///< implicit shape spec
-  std::string mesh_file;                   ///< resolved path
-  double mesh_units = 0.001;               ///< metres per mesh unit (default mm)
-  std::string model_file;                  ///< saved reconstruction (recon's format)
-  Isometry3 pose = Isometry3::Identity();  ///< placement of the boundary
+  std::string shape;                                ///< implicit shape spec
+  std::string mesh_file;                            ///< resolved path
+  LengthUnit mesh_units = LengthUnit::kMillimetre;  ///< unit of mesh_file (`units`)
+  std::string model_file;                           ///< saved reconstruction (recon's format)
+  Isometry3 pose = Isometry3::Identity();           ///< placement of the boundary
   FillMode fill = FillMode::kLattice;
   double density = 1060.0;          ///< [kg/m^3] for layers without density/mass
   double precision = 0.0;           ///< [m] skin radius of the default layers (no layers)

@@ -2,9 +2,9 @@
 /// Reading triangle meshes from files (through assimp: STL ascii/binary, OBJ, PLY, OFF and every
 /// other format assimp reads) and writing them (own writers: STL binary/ascii, OBJ, PLY, OFF).
 ///
-/// Units: files carry no unit; the caller says which one (LengthUnit). The default for mesh files
-/// is millimetres, because medical exports (planning systems, segmentation tools) are in mm.
-/// Inside the core everything is metres.
+/// Units: files carry no unit; the caller says which one (LengthUnit, common/units.hpp). The
+/// default for mesh files is millimetres, because medical exports (planning systems, segmentation
+/// tools) are in mm. Inside the core everything is metres.
 #pragma once
 
 #include <cstdint>
@@ -12,20 +12,10 @@
 #include <vector>
 
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/common/units.hpp"
 
 namespace particle_organ_model {
 namespace core {
-
-/// The length unit a mesh file is written in.
-enum class LengthUnit { kMillimetre, kCentimetre, kMetre };
-
-/// Metres per unit: 0.001, 0.01, 1.
-double metresPerUnit(LengthUnit unit);
-/// "mm", "cm", "m".
-const char* lengthUnitName(LengthUnit unit);
-/// Parses "mm", "cm", "m" (also "millimetre(s)", "centimetre(s)", "metre(s)", "meter(s)").
-/// @throw InvalidArgument naming the text for anything else.
-LengthUnit parseLengthUnit(const std::string& text);
 
 /// Options of readMeshFile.
 struct MeshReadOptions {

@@ -16,6 +16,7 @@
 /// outside), with the skin radius as the coverage tolerance; `iterations` is 0.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -69,9 +70,9 @@ OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<L
 struct OrganOverrides {
   /// The boundary to fill, patient frame [m]; null: the organ's configured one.
   BoundaryPtr boundary;
-  /// Units the boundary's source was read in ("m", "cm", "mm"), recorded in the model;
-  /// "": the organ's configured units.
-  std::string units;
+  /// Units the boundary's source was read in, recorded in the model; none: the organ's
+  /// configured units.
+  std::optional<LengthUnit> units;
   /// [m] > 0: recon's default layers for this skin radius instead of the configured layers.
   double precision = 0.0;
   /// Non-empty: these layers (innermost first) instead of the configured layers or precision.

@@ -6,6 +6,7 @@
 /// the start-up model bitwise). No ROS calls, no World.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,8 +26,9 @@ struct ReconstructRequest {
   core::TriangleMesh mesh;  ///< [m], patient frame (when has_mesh)
   std::string file;         ///< canonical path of a mesh file or RTSTRUCT ("" = none)
   std::string roi;          ///< ROI name in an RTSTRUCT
-  std::string units;        ///< units of `file` or `mesh` ("" = for a file the organ's configured
-                            ///< units, mm by default; a mesh message is in m)
+  /// Units of `file` or `mesh` (none: for a file the organ's configured units, mm by default;
+  /// a mesh message is in m).
+  std::optional<core::LengthUnit> units;
   double precision = 0.0;   ///< [m] skin radius of the default layers; 0 = the organ's layers
   std::string layers_yaml;  ///< layer overrides (core/recon/layers.hpp format); "" = configured
   int threads = 1;          ///< worker threads of a reconstruction (the scene's integrator.threads)

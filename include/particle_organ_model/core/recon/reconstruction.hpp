@@ -41,6 +41,7 @@
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/types.hpp"
+#include "particle_organ_model/core/common/units.hpp"
 #include "particle_organ_model/core/engine/particle_set.hpp"
 #include "particle_organ_model/core/geometry/boundary.hpp"
 #include "particle_organ_model/core/recon/layers.hpp"
@@ -159,10 +160,10 @@ struct OrganReconstruction {
   std::vector<Layer> layers;      ///< innermost first
   ReconstructionOptions options;  ///< as used (layers resolved)
   QualityReport report;
-  TriangleMesh surface;     ///< boundary surface mesh [m]
-  std::string source;       ///< e.g. "sphere:r=0.05", "mesh liver.stl"
-  std::string units = "m";  ///< units of the source file ("mm", "cm", "m")
-  BoundaryPtr boundary;     ///< may be null after load: then `surface` is the boundary
+  TriangleMesh surface;                   ///< boundary surface mesh [m]
+  std::string source;                     ///< e.g. "sphere:r=0.05", "mesh liver.stl"
+  LengthUnit units = LengthUnit::kMetre;  ///< units of the source file (a shape spec: m)
+  BoundaryPtr boundary;  ///< may be null after load: then `surface` is the boundary
 };
 
 /// What the progress callback sees.
