@@ -3,7 +3,7 @@
 //                      [--holdout K|NAMES] [--max-evaluations N] [--out calibrated.yaml] [--json]
 // organ_tool calibrate SCENE.yaml --observations FILE --evaluate [--json]
 // organ_tool calibrate SCENE.yaml --synthesize N --times T1,T2,.. [--noise MM] [--seed S]
-//                      [--margin MM] [--out obs.csv]
+//                      [--margin MM] [--organs NAMES] [--out obs.csv]
 // Fits scene parameters to observed landmark trajectories (core/calib, docs/calibration.md).
 #include <cmath>
 #include <cstdlib>
@@ -32,7 +32,7 @@ const char* kUsage =
     "       organ_tool calibrate SCENE.yaml --observations FILE --evaluate [--fit-offsets]\n"
     "       organ_tool calibrate SCENE.yaml --synthesize N --times T1,T2,...|--phases P1,...\n"
     "                            [--noise MM]\n"
-    "                            [--seed S] [--margin MM] [--out obs.csv]\n"
+    "                            [--seed S] [--margin MM] [--organs NAMES] [--out obs.csv]\n"
     "  Fits scene parameters to observed landmark trajectories (docs/calibration.md) by a bounded\n"
     "  Levenberg-Marquardt with finite-difference Jacobians, then prints the fitted values with\n"
     "  their bounds, sensitivities and uncertainties, and the residual per landmark (mean, RMS,\n"
@@ -55,7 +55,8 @@ const char* kUsage =
     "                   scene at time 0 and --times [s] (or --phases of the respiration\n"
     "                   period, written as a phase file), plus --noise MM Gaussian noise per axis\n"
     "                   (default 0) with --seed S (default 1), at least --margin MM (default 2)\n"
-    "                   inside an organ\n"
+    "                   inside an organ; --organs A,B: only inside those organs, equally\n"
+    "                   many per organ\n"
     "  --json           the report as JSON on stdout\n"
     "  Progress goes to stderr.\n";
 
@@ -124,7 +125,7 @@ void jsonSummary(core::JsonWriter& w, const core::ResidualSummary& s) {
 
 int synthesize(const core::SceneConfig& scene, int count, std::vector<double> times,
                const std::vector<double>& phases, double noise_mm, std::uint64_t seed,
-               double margin_mm, const std::string& out) {
+               double margin_mm, const std::vector<std::string>& organs, const std::string& out) {
   if (!phases.empty()) {
     if (!times.empty()) throw core::InvalidArgument("--synthesize: --times or --phases, not both");
     if (scene.respiration.model != core::RespirationConfig::Model::kLujan &&
@@ -138,8 +139,8 @@ int synthesize(const core::SceneConfig& scene, int count, std::vector<double> ti
   }
   if (times.empty())
     throw core::InvalidArgument("--synthesize needs --times T1,... or --phases P1,...");
-  core::ObservationSet set =
-      core::synthesizeObservations(scene, count, times, noise_mm * 1e-3, seed, margin_mm * 1e-3);
+  core::ObservationSet set = core::synthesizeObservations(scene, count, times, noise_mm * 1e-3,
+                                                          seed, margin_mm * 1e-3, organs);
   if (!phases.empty()) {
     set.by_phase = true;
     for (auto& l : set.landmarks)
@@ -164,7 +165,7 @@ int synthesize(const core::SceneConfig& scene, int count, std::vector<double> ti
 
 int runCalibrate(const Args& args) {
   std::string scene_path, obs_path, out_path, holdout;
-  std::vector<std::string> param_specs, starts;
+  std::vector<std::string> param_specs, starts, organs;
   std::vector<double> times, phases;
   int threads = 1, synth = 0, max_evals = 120;
   double noise = 0.0, margin = 2.0, fd_step = core::CalibrationOptions().fd_step;
@@ -218,6 +219,8 @@ int runCalibrate(const Args& args) {
       seed = static_cast<std::uint64_t>(parseNumber(a, value()));
     } else if (a == "--margin") {
       margin = parseNumber(a, value());
+    } else if (a == "--organs") {
+      organs = splitList(value());
     } else if (!a.empty() && a[0] == '-') {
       std::cerr << "organ_tool calibrate: unknown option '" << a << "'\n" << kUsage;
       return 2;
@@ -234,7 +237,7 @@ int runCalibrate(const Args& args) {
   }
   core::SceneConfig scene = core::loadScene(scene_path);
   if (synth > 0) {
-    return synthesize(scene, synth, times, phases, noise, seed, margin, out_path);
+    return synthesize(scene, synth, times, phases, noise, seed, margin, organs, out_path);
   }
   if (obs_path.empty()) {
     std::cerr << "organ_tool calibrate: missing --observations FILE\n" << kUsage;

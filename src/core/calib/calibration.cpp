@@ -71,6 +71,7 @@ LandmarkResidual pool(const std::string& name, const std::vector<double>& d) {
 void CalibrationOptions::validate() const {
   if (threads < 1 || threads > 256)
     throw InvalidArgument("calibration: threads must be in [1, 256]");
+  if (trials < 1 || trials > 16) throw InvalidArgument("calibration: trials must be in [1, 16]");
   if (max_evaluations < 2) throw InvalidArgument("calibration: max_evaluations must be >= 2");
   if (!(ftol >= 0.0) || !std::isfinite(ftol))
     throw InvalidArgument("calibration: ftol must be >= 0");
@@ -301,7 +302,6 @@ class Evaluator {
 
   int count() const { return count_; }
   int left() const { return max_ - count_; }
-  int threads() const { return pool_.threads(); }
 
  private:
   const CalibrationProblem& problem_;
@@ -341,6 +341,21 @@ CalibrationResult calibrate(const CalibrationProblem& problem, const Calibration
   if (problem.parameters().empty())
     throw InvalidArgument(
         "calibration: no parameter to fit (--params or the scene's calibration block)");
+  // A point bound to particles that rearrange does not move smoothly with the parameters
+  // (docs/calibration.md, "The phantom"): finite differences of it are noise.
+  std::string lj;
+  for (const auto& b : problem.landmarks()) {
+    if (b.held_out) continue;
+    for (const auto& o : problem.scene().organs)
+      if (o.name == b.organ && o.links.mode == LinkMode::kLennardJones)
+        lj += (lj.empty() ? "" : ", ") + b.name + " (" + b.organ + ")";
+  }
+  if (!lj.empty())
+    throw InvalidArgument(
+        "calibration: landmarks in Lennard-Jones organs cannot be fitted: " + lj +
+        "; the particles of such an organ rearrange, so a point bound to them does not move "
+        "smoothly with the parameters and the finite differences are noise (docs/calibration.md)"
+        "; hold them out to report their error");
   const auto t0 = std::chrono::steady_clock::now();
   const auto& params = problem.parameters();
   const int P = static_cast<int>(params.size());
@@ -370,8 +385,8 @@ CalibrationResult calibrate(const CalibrationProblem& problem, const Calibration
     for (int i = 0; i < P; ++i) d[i] = std::max(d[i], 1e-9 * dmax);
     bool accepted = false, converged = false;
     while (!accepted && ev.left() >= 1) {
-      // Trial steps for several damping values at once (one per thread).
-      const int n = std::min(ev.threads(), ev.left());
+      // Trial steps for several damping values at once (options.trials, whatever the threads).
+      const int n = std::min(options.trials, ev.left());
       std::vector<Eigen::VectorXd> trials;
       std::vector<double> lambdas;
       for (int k = 0; k < n; ++k) {
@@ -463,7 +478,8 @@ CalibrationResult calibrate(const CalibrationProblem& problem, const Calibration
 
 ObservationSet synthesizeObservations(const SceneConfig& scene, int count,
                                       const std::vector<double>& times, double noise,
-                                      std::uint64_t seed, double margin) {
+                                      std::uint64_t seed, double margin,
+                                      const std::vector<std::string>& organs) {
   if (count < 1) throw InvalidArgument("synthesize: the landmark count must be >= 1");
   if (!(noise >= 0.0) || !std::isfinite(noise))
     throw InvalidArgument("synthesize: noise must be >= 0");
@@ -474,15 +490,30 @@ ObservationSet synthesizeObservations(const SceneConfig& scene, int count,
   SceneConfig base = scene;
   base.integrator.threads = 1;
   const World world(base);
-  Aabb box;
-  for (const auto& m : world.metrics()) {
-    const OrganReconstruction& rec = world.organReconstruction(m.name);
-    if (!rec.boundary) continue;
-    const Aabb b = rec.boundary->bounds();
-    box.extend(b.min);
-    box.extend(b.max);
+  std::string known;
+  for (const auto& m : world.metrics()) known += (known.empty() ? "" : ", ") + m.name;
+  for (const auto& name : organs) {
+    bool found = false;
+    for (const auto& m : world.metrics()) found = found || m.name == name;
+    if (!found)
+      throw InvalidArgument("synthesize: no organ '" + name + "' (organs: " + known + ")");
+    if (!world.organReconstruction(name).boundary)
+      throw InvalidArgument("synthesize: organ '" + name + "' has no boundary");
   }
-  if (!(box.min.x() <= box.max.x()))
+  // The box to draw landmark k from: that of every organ, or of its organ in `organs`.
+  auto boxOf = [&](const std::string& only) {
+    Aabb box;
+    for (const auto& m : world.metrics()) {
+      const OrganReconstruction& rec = world.organReconstruction(m.name);
+      if (!rec.boundary || (!only.empty() && m.name != only)) continue;
+      const Aabb b = rec.boundary->bounds();
+      box.extend(b.min);
+      box.extend(b.max);
+    }
+    return box;
+  };
+  const Aabb all = boxOf("");
+  if (!(all.min.x() <= all.max.x()))
     throw InvalidArgument("synthesize: the scene has no organ boundary");
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
@@ -491,12 +522,22 @@ ObservationSet synthesizeObservations(const SceneConfig& scene, int count,
   set.source = "synthetic";
   set.units = 0.001;
   for (int k = 0; k < count; ++k) {
+    // Equally many landmarks per listed organ (in turn), uniform inside it.
+    const std::string only = organs.empty() ? "" : organs[k % organs.size()];
+    const Aabb box = only.empty() ? all : boxOf(only);
     Vec3 p;
     int tries = 0;
+    auto accepted = [&]() {
+      const std::string o = innermostOrgan(world, p, margin);
+      return only.empty() ? !o.empty() : o == only;
+    };
     do {
-      if (++tries > 100000) throw InvalidArgument("synthesize: no point inside an organ found");
+      if (++tries > 100000)
+        throw InvalidArgument("synthesize: no point inside " +
+                              (only.empty() ? std::string("an organ") : "organ '" + only + "'") +
+                              " found");
       p = box.min + Vec3(uni(rng), uni(rng), uni(rng)).cwiseProduct(box.max - box.min);
-    } while (innermostOrgan(world, p, margin).empty());
+    } while (!accepted());
     LandmarkTrack track;
     track.name = "L" + std::to_string(k + 1);
     Observation o;

@@ -1,6 +1,7 @@
 // Calibration (core/calib/calibration.hpp): identifiability on synthetic observations of the model
-// itself, the refusals of observations the model cannot reach, and the calibrated scene
-// reproducing the reported residual.
+// itself, the refusals of observations the model cannot reach, the calibrated scene reproducing
+// the reported residual, landmarks in Lennard-Jones organs not fitted, and the same fit for 1 and
+// 2 threads.
 #include "particle_organ_model/core/calib/calibration.hpp"
 
 #include <gtest/gtest.h>
@@ -36,6 +37,35 @@ std::string problemError(const std::string& csv) {
     return e.what();
   }
   return "(no error)";
+}
+
+/// Two small balls side by side on a Lujan-driven plate under gravity: "soft" spring-linked,
+/// "foam" linked by Lennard-Jones forces (the phantom's lungs' law, m = 4, n = 2, cut at r0).
+pom::SceneConfig twoBalls() {
+  const std::string text = R"(name: two_balls
+duration: 1.0
+gravity: [0, 0, -9.81]
+integrator: {method: xpbd, dt: 0.0166666666666667, substeps: 10}
+respiration: {model: lujan, period: 1.0, amplitude: 1.0, n: 2, phi: 0.0}
+organs:
+  - name: soft
+    shape: "sphere:r=0.015,center=-0.025;0;0.0155"
+    fill: lattice
+    layers: [{name: skin, radius: 0.005, density: 1060}]
+    links: {mode: springs, drag: 2.0e-2, springs: {ks: 8.0, kd: 0.0, range: 1.5}}
+  - name: foam
+    shape: "sphere:r=0.015,center=0.025;0;0.0155"
+    fill: lattice
+    layers: [{name: skin, radius: 0.005, density: 600}]
+    links: {mode: lj, drag: 2.0e-2, lj: {m: 4, n: 2, e: 3.0e-4, cutoff: 1.0001}}
+obstacles:
+  - name: plate
+    type: plane
+    normal: [0, 0, 1]
+    pose: {position: [0, 0, 0.0]}
+    motion: {type: respiration, direction: [0, 0, -1], travel: 0.01}
+)";
+  return pom::parseScene(text, "two_balls.yaml");
 }
 
 }  // namespace
@@ -139,4 +169,77 @@ TEST(Calibration, EvaluationMatchesAWorldBuiltFromScratch) {
   EXPECT_LT((x[0][2] - m.tracked_points.at("landmark:A")).norm(), 1e-12);
   EXPECT_LT((x[1][1] - m.tracked_points.at("landmark:B")).norm(), 1e-12);
   EXPECT_GT((x[0][2] - x[0][0]).norm(), 1e-3);  // it moved
+}
+
+// Landmarks drawn per organ; a landmark in a Lennard-Jones organ is refused by the fit (its
+// particles rearrange: the phantom's stall, docs/calibration.md) unless it is held out, and then
+// it is simulated and reported apart.
+TEST(Calibration, LandmarksInLennardJonesOrgansAreNotFitted) {
+  const pom::SceneConfig scene = twoBalls();
+  const pom::ObservationSet obs =
+      pom::synthesizeObservations(scene, 4, {0.5, 1.0}, 0.0, 1, 2e-3, {"soft", "foam"});
+  ASSERT_EQ(obs.landmarks.size(), 4u);
+  std::vector<pom::ParameterSpec> params =
+      pom::parseParameterSpecs("obstacles.plate.travel=[0.002,0.04]");
+  const pom::CalibrationProblem all(scene, obs, params);
+  for (std::size_t k = 0; k < 4; ++k)
+    EXPECT_EQ(all.landmarks()[k].organ, k % 2 == 0 ? "soft" : "foam") << k;
+  pom::CalibrationOptions options;
+  options.max_evaluations = 4;
+  try {
+    pom::calibrate(all, options);
+    FAIL() << "fitted landmarks in an LJ organ";
+  } catch (const pom::InvalidArgument& e) {
+    EXPECT_STREQ(e.what(),
+                 "calibration: landmarks in Lennard-Jones organs cannot be fitted: L2 (foam), L4 "
+                 "(foam); the particles of such an organ rearrange, so a point bound to them does "
+                 "not move smoothly with the parameters and the finite differences are noise "
+                 "(docs/calibration.md); hold them out to report their error");
+  }
+  const pom::CalibrationProblem held(scene, obs, params, {"L2", "L4"});
+  const pom::CalibrationResult r = pom::calibrate(held, options);
+  EXPECT_EQ(r.after.held_out.count, 4);
+  EXPECT_EQ(r.after.fitted.count, 4);
+  try {
+    pom::synthesizeObservations(scene, 2, {0.5}, 0.0, 1, 0.0, {"soft", "lung"});
+    FAIL() << "unknown organ";
+  } catch (const pom::InvalidArgument& e) {
+    EXPECT_STREQ(e.what(), "synthesize: no organ 'lung' (organs: soft, foam)");
+  }
+}
+
+// The fit does not depend on the thread count: each evaluation is a World of its own on one
+// thread, and the batches (the Jacobian's columns, CalibrationOptions::trials damping values) are
+// the same for any count, so 1 and 2 threads give the same values, residual and evaluations
+// bitwise. A short fit of the three parameters of the calibration scene from 2x off.
+TEST(Calibration, SameResultOnOneAndTwoThreads) {
+  pom::SceneConfig start = scene();
+  const pom::ObservationSet obs =
+      pom::synthesizeObservations(start, 12, {0.5, 1.0, 1.5, 2.0}, 0.5e-3, 5, 2e-3);
+  const std::vector<pom::ParameterSpec> params = pom::calibrationBlockParameters(sceneText());
+  pom::setParameterValue(&start, params[0].path, 16.0);
+  pom::setParameterValue(&start, params[1].path, 2.0);
+  pom::setParameterValue(&start, params[2].path, 0.0075);
+  const pom::CalibrationProblem problem(start, obs, params, {"L3", "L9"}, true);
+  pom::CalibrationOptions options;
+  options.max_evaluations = 14;
+  pom::CalibrationResult r[2];
+  for (int t = 1; t <= 2; ++t) {
+    options.threads = t;
+    r[t - 1] = pom::calibrate(problem, options);
+  }
+  std::cout << r[0].evaluations << " evaluations, " << r[0].iterations << " iterations, RMS "
+            << r[0].before.fitted.rms_mm << " -> " << r[0].after.fitted.rms_mm << " mm\n";
+  EXPECT_LT(r[0].after.fitted.rms_mm, 0.5 * r[0].before.fitted.rms_mm);  // it did fit
+  EXPECT_EQ(r[0].evaluations, r[1].evaluations);
+  EXPECT_EQ(r[0].iterations, r[1].iterations);
+  EXPECT_EQ(r[0].stop_reason, r[1].stop_reason);
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    EXPECT_EQ(r[0].values[i], r[1].values[i]) << params[i].path;
+    EXPECT_EQ(r[0].params[i].std_error, r[1].params[i].std_error) << params[i].path;
+    EXPECT_EQ(r[0].params[i].sensitivity_mm, r[1].params[i].sensitivity_mm) << params[i].path;
+  }
+  EXPECT_EQ(r[0].after.fitted.rms_mm, r[1].after.fitted.rms_mm);
+  EXPECT_EQ(r[0].after.held_out.rms_mm, r[1].after.held_out.rms_mm);
+  EXPECT_EQ(r[0].after.fitted.max_mm, r[1].after.fitted.max_mm);
 }

@@ -80,6 +80,11 @@ TEST(CmdCalibrate, RefusesUnusableInput) {
   EXPECT_EQ(r.err,
             "organ_tool calibrate: INVALID_ARGUMENT: --params 'organs.liver.stiffness': bounds "
             "inverted [9, 2] (lower must be below upper)\n");
+  r = runTool("calibrate " + kScene + " --synthesize 2 --times 1 --organs liver,lung", dir);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_EQ(r.err,
+            "organ_tool calibrate: INVALID_ARGUMENT: synthesize: no organ 'lung' (organs: "
+            "liver)\n");
   r = runTool("calibrate " + kScene, dir);
   EXPECT_EQ(r.status, 2);
 }

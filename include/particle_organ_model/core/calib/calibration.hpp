@@ -15,7 +15,9 @@
 /// Nocedal & Wright, "Numerical Optimization", 2nd ed., 10.3) on scaled parameters
 /// u in [0, 1] (log-scaled for positive material constants, parameters.hpp), steps projected
 /// onto the bounds; the Jacobian comes from forward differences, its P evaluations (and the
-/// trial steps of several damping values) run in parallel on independent Worlds.
+/// trial steps of several damping values) run in parallel on independent Worlds. Each World runs
+/// on one thread and the batches do not depend on the thread count: the fit is bitwise the same
+/// for any number of threads.
 #pragma once
 
 #include <functional>
@@ -35,7 +37,11 @@ namespace core {
 struct OrganReconstruction;
 
 struct CalibrationOptions {
-  int threads = 1;            ///< model evaluations run at once (1..256)
+  int threads = 1;  ///< model evaluations run at once (1..256)
+  /// Damping values tried at once per trial batch of a Levenberg-Marquardt iteration (lambda,
+  /// 4 lambda, ...; 1..16). It does not depend on `threads`, so the fit (every value, the RMS,
+  /// the evaluation count) is the same bitwise for any thread count.
+  int trials = 2;
   int max_evaluations = 120;  ///< model evaluations of the whole fit (>= 2)
   double ftol = 1e-4;  ///< stop when an accepted step lowers the cost by less than this (relative)
   double xtol = 1e-4;  ///< stop when a step moves every scaled parameter by less than this
@@ -140,9 +146,11 @@ struct CalibrationResult {
 /// Progress after each iteration: iteration, evaluations so far, fitted RMS [mm], values.
 using CalibrationProgress = std::function<void(int, int, double, const std::vector<double>&)>;
 
-/// Fit the problem's parameters from the scene's values. @throw InvalidArgument (options, no
-/// parameter),
-/// NumericalError when the start point cannot be simulated.
+/// Fit the problem's parameters from the scene's values.
+/// @throw InvalidArgument (options, no parameter, a fitted landmark bound to an organ linked by
+///        Lennard-Jones forces: its particles rearrange, so the point does not move smoothly with
+///        the parameters; such landmarks can be held out), NumericalError when the start point
+///        cannot be simulated.
 CalibrationResult calibrate(const CalibrationProblem& problem, const CalibrationOptions& options,
                             const CalibrationProgress& progress = {});
 
@@ -150,10 +158,14 @@ CalibrationResult calibrate(const CalibrationProblem& problem, const Calibration
 /// `count` landmarks drawn uniformly inside the organs (at least `margin` [m] inside an organ's
 /// rest boundary), observed at time 0 and at `times` [s], plus Gaussian noise of `noise` [m] per
 /// axis on every observation (also time 0), fixed `seed`. Landmarks are named L1, L2, ...
-/// @throw InvalidArgument (count < 1, a time outside (0, duration], noise < 0).
+/// `organs` (optional): draw them only inside these organs (innermost), equally many per organ,
+/// landmark k inside organs[k % size].
+/// @throw InvalidArgument (count < 1, a time outside (0, duration], noise < 0, an unknown organ
+///        or one without a boundary).
 ObservationSet synthesizeObservations(const SceneConfig& scene, int count,
                                       const std::vector<double>& times, double noise,
-                                      std::uint64_t seed, double margin = 0.0);
+                                      std::uint64_t seed, double margin = 0.0,
+                                      const std::vector<std::string>& organs = {});
 
 }  // namespace core
 }  // namespace particle_organ_model
