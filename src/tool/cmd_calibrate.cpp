@@ -28,7 +28,8 @@ namespace {
 const char* kUsage =
     "usage: organ_tool calibrate SCENE.yaml --observations FILE [--params SPEC] [--start PATH=V]\n"
     "                            [--threads T] [--holdout K|NAMES] [--max-evaluations N]\n"
-    "                            [--fit-offsets] [--out calibrated.yaml] [--json] [--quiet]\n"
+    "                            [--fit-offsets] [--simulate-only ORGANS]\n"
+    "                            [--out calibrated.yaml] [--json] [--quiet]\n"
     "       organ_tool calibrate SCENE.yaml --observations FILE --evaluate [--fit-offsets]\n"
     "       organ_tool calibrate SCENE.yaml --synthesize N --times T1,T2,...|--phases P1,...\n"
     "                            [--noise MM]\n"
@@ -50,6 +51,8 @@ const char* kUsage =
     "                   (--synthesize; default stdout)\n"
     "  --fit-offsets    also fit a constant offset per landmark (the error of its binding\n"
     "                   observation); the residual then counts time 0 too\n"
+    "  --simulate-only A,B  simulate only these organs in the evaluations (checked at the\n"
+    "                   start values: the landmarks must move as in the whole scene)\n"
     "  --evaluate       no fit: report the residual of the scene as it is\n"
     "  --synthesize N   observations of N landmarks drawn inside the organs, simulated by the\n"
     "                   scene at time 0 and --times [s] (or --phases of the respiration\n"
@@ -165,7 +168,7 @@ int synthesize(const core::SceneConfig& scene, int count, std::vector<double> ti
 
 int runCalibrate(const Args& args) {
   std::string scene_path, obs_path, out_path, holdout;
-  std::vector<std::string> param_specs, starts, organs;
+  std::vector<std::string> param_specs, starts, organs, simulated;
   std::vector<double> times, phases;
   int threads = 1, synth = 0, max_evals = 120;
   double noise = 0.0, margin = 2.0, fd_step = core::CalibrationOptions().fd_step;
@@ -221,6 +224,8 @@ int runCalibrate(const Args& args) {
       margin = parseNumber(a, value());
     } else if (a == "--organs") {
       organs = splitList(value());
+    } else if (a == "--simulate-only") {
+      simulated = splitList(value());
     } else if (!a.empty() && a[0] == '-') {
       std::cerr << "organ_tool calibrate: unknown option '" << a << "'\n" << kUsage;
       return 2;
@@ -280,7 +285,7 @@ int runCalibrate(const Args& args) {
       held = splitList(holdout);
     }
   }
-  const core::CalibrationProblem problem(scene, obs, params, held, fit_offsets);
+  const core::CalibrationProblem problem(scene, obs, params, held, fit_offsets, simulated);
   if (!quiet)
     std::cerr << "calibrate: " << obs.landmarks.size() << " landmarks (" << held.size()
               << " held out), " << obs.fittedObservationCount() << " observations after t = 0, "

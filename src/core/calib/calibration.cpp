@@ -83,11 +83,13 @@ void CalibrationOptions::validate() const {
 
 CalibrationProblem::CalibrationProblem(const SceneConfig& scene, ObservationSet observations,
                                        std::vector<ParameterSpec> params,
-                                       const std::vector<std::string>& holdout, bool fit_offsets)
+                                       const std::vector<std::string>& holdout, bool fit_offsets,
+                                       const std::vector<std::string>& simulated_organs)
     : scene_(scene),
       obs_(std::move(observations)),
       params_(std::move(params)),
-      fit_offsets_(fit_offsets) {
+      fit_offsets_(fit_offsets),
+      simulated_(simulated_organs) {
   resolveParameters(scene_, &params_);
   const bool periodic = scene_.respiration.model == RespirationConfig::Model::kLujan ||
                         scene_.respiration.model == RespirationConfig::Model::kSinusoid;
@@ -147,6 +149,36 @@ CalibrationProblem::CalibrationProblem(const SceneConfig& scene, ObservationSet 
     throw InvalidArgument(
         "calibration: no fitted observation after time 0 (every landmark held "
         "out, or observed at time 0 only)");
+  if (simulated_.empty()) return;
+  std::string known, left_out;
+  for (const auto& o : scene_.organs) {
+    known += (known.empty() ? "" : ", ") + o.name;
+    if (std::find(simulated_.begin(), simulated_.end(), o.name) == simulated_.end())
+      left_out += (left_out.empty() ? "" : ", ") + o.name;
+  }
+  for (const auto& name : simulated_) {
+    bool found = false;
+    for (const auto& o : scene_.organs) found = found || o.name == name;
+    if (!found)
+      throw InvalidArgument("calibration: simulated organ '" + name + "' is not in the scene (" +
+                            known + ")");
+  }
+  for (const auto& b : bindings_)
+    if (std::find(simulated_.begin(), simulated_.end(), b.organ) == simulated_.end())
+      throw InvalidArgument("calibration: landmark '" + b.name + "' is in organ '" + b.organ +
+                            "', which is not simulated");
+  if (left_out.empty()) return;
+  // The left-out organs must not change the landmarks (checked at the start values).
+  const LandmarkTrajectories whole = run(startValues(), true), part = run(startValues(), false);
+  double worst = 0.0;
+  for (std::size_t k = 0; k < whole.size(); ++k)
+    for (std::size_t j = 0; j < whole[k].size(); ++j)
+      worst = std::max(worst, (whole[k][j] - part[k][j]).norm());
+  if (worst > 1e-9)
+    throw InvalidArgument("calibration: leaving out " + left_out +
+                          " changes the landmarks' trajectories at the start values by up to " +
+                          formatNumber(worst * 1e3) +
+                          " mm (they touch the simulated organs); simulate every organ");
 }
 
 double CalibrationProblem::observationTime(std::size_t k, std::size_t j) const {
@@ -180,11 +212,34 @@ SceneConfig CalibrationProblem::sceneWith(const std::vector<double>& values) con
 }
 
 LandmarkTrajectories CalibrationProblem::simulate(const std::vector<double>& values) const {
+  return run(values, simulated_.empty());
+}
+
+LandmarkTrajectories CalibrationProblem::run(const std::vector<double>& values,
+                                             bool all_organs) const {
   SceneConfig s = sceneWith(values);
   s.integrator.threads = 1;  // evaluations run in parallel instead
+  if (!all_organs) {
+    auto out = [&](const std::string& organ) {
+      return std::find(simulated_.begin(), simulated_.end(), organ) == simulated_.end();
+    };
+    s.organs.erase(std::remove_if(s.organs.begin(), s.organs.end(),
+                                  [&](const OrganConfig& o) { return out(o.name); }),
+                   s.organs.end());
+    s.targets.erase(std::remove_if(s.targets.begin(), s.targets.end(),
+                                   [&](const TargetConfig& t) { return out(t.organ); }),
+                    s.targets.end());
+    s.events.erase(std::remove_if(s.events.begin(), s.events.end(),
+                                  [&](const EventConfig& e) { return out(e.organ); }),
+                   s.events.end());
+    s.tracked_points.clear();  // the scene's own points: not needed, maybe in a left-out organ
+  }
   World world(s, /*reconstruct=*/false);
-  for (std::size_t k = 0; k < s.organs.size(); ++k)
-    world.replaceOrgan(s.organs[k].name, *fills_[k]);
+  for (const auto& o : s.organs) {
+    std::size_t k = 0;
+    while (scene_.organs[k].name != o.name) ++k;
+    world.replaceOrgan(o.name, *fills_[k]);
+  }
   // Observation times, ascending, with their (landmark, observation) indices.
   std::vector<std::pair<double, std::pair<std::size_t, std::size_t>>> order;
   for (std::size_t k = 0; k < obs_.landmarks.size(); ++k)

@@ -41,8 +41,9 @@ std::string problemError(const std::string& csv) {
 
 /// Two small balls side by side on a Lujan-driven plate under gravity: "soft" spring-linked,
 /// "foam" linked by Lennard-Jones forces (the phantom's lungs' law, m = 4, n = 2, cut at r0).
-pom::SceneConfig twoBalls() {
-  const std::string text = R"(name: two_balls
+/// `stacked`: the foam rests on the soft ball instead of beside it.
+pom::SceneConfig twoBalls(bool stacked = false) {
+  std::string text = R"(name: two_balls
 duration: 1.0
 gravity: [0, 0, -9.81]
 integrator: {method: xpbd, dt: 0.0166666666666667, substeps: 10}
@@ -65,6 +66,7 @@ obstacles:
     pose: {position: [0, 0, 0.0]}
     motion: {type: respiration, direction: [0, 0, -1], travel: 0.01}
 )";
+  if (stacked) text.replace(text.find("center=0.025;0;0.0155"), 21, "center=-0.025;0;0.0465");
   return pom::parseScene(text, "two_balls.yaml");
 }
 
@@ -242,4 +244,47 @@ TEST(Calibration, SameResultOnOneAndTwoThreads) {
   EXPECT_EQ(r[0].after.fitted.rms_mm, r[1].after.fitted.rms_mm);
   EXPECT_EQ(r[0].after.held_out.rms_mm, r[1].after.held_out.rms_mm);
   EXPECT_EQ(r[0].after.fitted.max_mm, r[1].after.fitted.max_mm);
+}
+
+// Evaluations of only some organs: the same landmark trajectories as the whole scene when the
+// left-out organ does not touch them (the balls side by side); refused, naming by how much, when
+// it does (the foam resting on the soft ball), and for a landmark in a left-out organ.
+TEST(Calibration, SimulatingOnlySomeOrgansIsChecked) {
+  const std::string csv = "# units: mm\nname,time,x,y,z\nA,0,-25,0,15\nA,0.5,-25,0,10\n";
+  const pom::ObservationSet obs = pom::parseObservations(csv, "obs.csv");
+  const auto params = pom::parseParameterSpecs("obstacles.plate.travel=[0.002,0.04]");
+  const pom::CalibrationProblem whole(twoBalls(), obs, params);
+  const pom::CalibrationProblem part(twoBalls(), obs, params, {}, false, {"soft"});
+  const std::vector<double> v = {0.02};  // not the start value
+  const pom::LandmarkTrajectories a = whole.simulate(v), b = part.simulate(v);
+  EXPECT_EQ(a[0][1], b[0][1]);
+  EXPECT_GT((a[0][1] - a[0][0]).norm(), 1e-3);  // it moved
+  try {
+    pom::CalibrationProblem p(twoBalls(true), obs, params, {}, false, {"soft"});
+    FAIL() << "the foam rests on the soft ball";
+  } catch (const pom::InvalidArgument& e) {
+    const std::string m = e.what();
+    EXPECT_EQ(m.rfind("calibration: leaving out foam changes the landmarks' trajectories at the "
+                      "start values by up to ",
+                      0),
+              0u)
+        << m;
+    EXPECT_NE(m.find(" mm (they touch the simulated organs); simulate every organ"),
+              std::string::npos)
+        << m;
+  }
+  const std::string in_foam = csv + "B,0,25,0,15\nB,0.5,25,0,10\n";
+  try {
+    pom::CalibrationProblem p(twoBalls(), pom::parseObservations(in_foam), params, {"B"}, false,
+                              {"soft"});
+    FAIL() << "a landmark in a left-out organ";
+  } catch (const pom::InvalidArgument& e) {
+    EXPECT_STREQ(e.what(), "calibration: landmark 'B' is in organ 'foam', which is not simulated");
+  }
+  try {
+    pom::CalibrationProblem p(twoBalls(), obs, params, {}, false, {"soft", "lung"});
+    FAIL() << "an unknown organ";
+  } catch (const pom::InvalidArgument& e) {
+    EXPECT_STREQ(e.what(), "calibration: simulated organ 'lung' is not in the scene (soft, foam)");
+  }
 }

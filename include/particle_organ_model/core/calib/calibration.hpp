@@ -84,9 +84,16 @@ class CalibrationProblem {
   ///        an observation outside the run or a landmark inside no organ; what resolveParameters()
   ///        and World() throw.
   /// `fit_offsets`: also fit a constant offset per landmark (its binding error, see residuals()).
+  /// `simulated_organs` (optional): the evaluations simulate only these organs (the others, their
+  /// targets and events are left out: they cost time and, when kinematic obstacles separate
+  /// them from these, do not change the landmarks). Checked here at the start values: the
+  /// landmarks' trajectories must be within 1e-9 m of those of the whole scene.
+  /// @throw InvalidArgument also for an unknown organ in `simulated_organs`, a landmark in an
+  ///        organ left out, and trajectories that the left-out organs change (naming by how much).
   CalibrationProblem(const SceneConfig& scene, ObservationSet observations,
                      std::vector<ParameterSpec> params,
-                     const std::vector<std::string>& holdout = {}, bool fit_offsets = false);
+                     const std::vector<std::string>& holdout = {}, bool fit_offsets = false,
+                     const std::vector<std::string>& simulated_organs = {});
 
   const SceneConfig& scene() const { return scene_; }
   const ObservationSet& observations() const { return obs_; }
@@ -98,8 +105,11 @@ class CalibrationProblem {
   std::vector<double> startValues() const;
   /// The scene with `values` set and the landmarks added as tracked points ("landmark:<name>").
   SceneConfig sceneWith(const std::vector<double>& values) const;
-  /// One model evaluation. @throw NumericalError when a step is refused for good.
+  /// One model evaluation (of the simulated organs only, when the problem names them).
+  /// @throw NumericalError when a step is refused for good.
   LandmarkTrajectories simulate(const std::vector<double>& values) const;
+  /// The organs the evaluations simulate (empty: all).
+  const std::vector<std::string>& simulatedOrgans() const { return simulated_; }
   /// The residual per landmark. Without fit_offsets: |x_k(t) - y_k(t)| over the observations
   /// after time 0 (x_k(0) = y_k(0) by the binding). With fit_offsets, over every observation
   /// including time 0: |x_k(t) + b_k - y_k(t)| with b_k = mean_t (y_k(t) - x_k(t)), the least-
@@ -117,7 +127,9 @@ class CalibrationProblem {
   std::vector<ParameterSpec> params_;
   std::vector<LandmarkBinding> bindings_;
   bool fit_offsets_ = false;
+  std::vector<std::string> simulated_;
   std::vector<std::shared_ptr<const OrganReconstruction>> fills_;  ///< per organ, built once
+  LandmarkTrajectories run(const std::vector<double>& values, bool all_organs) const;
   /// Residual vectors x + b - y [mm] of landmark k at each counted observation.
   std::vector<Vec3> landmarkResiduals(const LandmarkTrajectories& model, std::size_t k) const;
 };
