@@ -102,54 +102,60 @@ TEST(Calibration, UnreachableObservationsAreRefused) {
 // 2x off: each parameter within 5 %, the residual RMS within 20 % of the residual of the true
 // parameters (the noise level as this residual measures it), the held-out landmarks' residual
 // within 1.5x of the fitted ones'; then the calibrated scene, written as YAML and read back,
-// reproduces the reported residual.
+// reproduces the reported residual. With and without the landmarks' offsets (docs/calibration.md,
+// "With or without offsets": 320 landmarks make 5 % about 3 standard deviations of the least
+// seen parameter in either mode; with 80 it was about one).
 TEST(Calibration, RecoversKnownParametersFromNoisyObservations) {
   const pom::SceneConfig truth = scene();
   std::vector<double> times;
   for (int i = 1; i <= 20; ++i) times.push_back(0.1 * i);
-  const pom::ObservationSet obs = pom::synthesizeObservations(truth, 80, times, 0.5e-3, 7, 2e-3);
+  const pom::ObservationSet obs = pom::synthesizeObservations(truth, 320, times, 0.5e-3, 7, 2e-3);
   const std::vector<pom::ParameterSpec> params = pom::calibrationBlockParameters(sceneText());
   ASSERT_EQ(params.size(), 3u);
   std::vector<std::string> held;
-  for (int k = 0; k < 16; ++k) held.push_back(obs.landmarks[5 * k + 2].name);
-  const pom::CalibrationProblem at_truth(truth, obs, params, held, true);
-  const std::vector<double> true_values = at_truth.startValues();  // 8 N/m, 4 N/m, 15 mm
-  const double truth_rms = at_truth.residuals(at_truth.simulate(true_values)).fitted.rms_mm;
-  // sqrt(3 (1 - 1/21)) x 0.5 mm = 0.845 mm expected for the fitted offsets
-  EXPECT_NEAR(truth_rms, 0.845, 0.1);
+  for (int k = 0; k < 64; ++k) held.push_back(obs.landmarks[5 * k + 2].name);
+  for (const bool offsets : {true, false}) {
+    SCOPED_TRACE(offsets ? "with offsets" : "without offsets");
+    const pom::CalibrationProblem at_truth(truth, obs, params, held, offsets);
+    const std::vector<double> true_values = at_truth.startValues();  // 8 N/m, 4 N/m, 15 mm
+    const double truth_rms = at_truth.residuals(at_truth.simulate(true_values)).fitted.rms_mm;
+    // Expected: sqrt(3 (1 - 1/21)) x 0.5 mm = 0.845 mm with the fitted offsets; without them the
+    // binding noise adds to every later observation: sqrt(2) x sqrt(3) x 0.5 mm = 1.22 mm.
+    EXPECT_NEAR(truth_rms, offsets ? 0.845 : 1.22, 0.1);
 
-  pom::SceneConfig start = truth;
-  pom::setParameterValue(&start, params[0].path, 2.0 * true_values[0]);
-  pom::setParameterValue(&start, params[1].path, 0.5 * true_values[1]);
-  pom::setParameterValue(&start, params[2].path, 0.5 * true_values[2]);
-  const pom::CalibrationProblem problem(start, obs, params, held, true);
-  pom::CalibrationOptions options;
-  options.threads = 2;
-  const pom::CalibrationResult r = pom::calibrate(problem, options);
-  std::cout << "fit: " << r.evaluations << " evaluations, " << r.iterations << " iterations, "
-            << r.seconds << " s (" << r.stop_reason << "); RMS " << r.before.fitted.rms_mm << " -> "
-            << r.after.fitted.rms_mm << " mm (truth " << truth_rms << "), held out "
-            << r.after.held_out.rms_mm << " mm\n";
-  for (std::size_t i = 0; i < params.size(); ++i) {
-    std::cout << "  " << params[i].path << ": " << r.values[i] << " (true " << true_values[i]
-              << ", +- " << r.params[i].std_error << ", sensitivity " << r.params[i].sensitivity_mm
-              << " mm)\n";
-    EXPECT_NEAR(r.values[i], true_values[i], 0.05 * true_values[i]) << params[i].path;
+    pom::SceneConfig start = truth;
+    pom::setParameterValue(&start, params[0].path, 2.0 * true_values[0]);
+    pom::setParameterValue(&start, params[1].path, 0.5 * true_values[1]);
+    pom::setParameterValue(&start, params[2].path, 0.5 * true_values[2]);
+    const pom::CalibrationProblem problem(start, obs, params, held, offsets);
+    pom::CalibrationOptions options;
+    options.threads = 2;
+    const pom::CalibrationResult r = pom::calibrate(problem, options);
+    std::cout << (offsets ? "with" : "without") << " offsets: " << r.evaluations << " evaluations, "
+              << r.iterations << " iterations, " << r.seconds << " s (" << r.stop_reason
+              << "); RMS " << r.before.fitted.rms_mm << " -> " << r.after.fitted.rms_mm
+              << " mm (truth " << truth_rms << "), held out " << r.after.held_out.rms_mm << " mm\n";
+    for (std::size_t i = 0; i < params.size(); ++i) {
+      std::cout << "  " << params[i].path << ": " << r.values[i] << " (true " << true_values[i]
+                << ", +- " << r.params[i].std_error << ", sensitivity "
+                << r.params[i].sensitivity_mm << " mm)\n";
+      EXPECT_NEAR(r.values[i], true_values[i], 0.05 * true_values[i]) << params[i].path;
+    }
+    EXPECT_NEAR(r.after.fitted.rms_mm, truth_rms, 0.2 * truth_rms);
+    EXPECT_GT(r.before.fitted.rms_mm, 2.0 * truth_rms);  // the start was far
+    EXPECT_LT(r.after.held_out.rms_mm, 1.5 * r.after.fitted.rms_mm);
+    EXPECT_EQ(r.after.held_out.count, 64 * (offsets ? 21 : 20));
+
+    // The calibrated scene reproduces the reported residual.
+    const std::string yaml = pom::writeParameters(sceneText(), start, params, r.values);
+    const pom::SceneConfig calibrated =
+        pom::parseScene(yaml, "calibrated.yaml", std::string(POM_SOURCE_DIR) + "/config/scenarios");
+    const pom::CalibrationProblem again(calibrated, obs, params, held, offsets);
+    const pom::ResidualSummary s = again.residuals(again.simulate(again.startValues()));
+    EXPECT_NEAR(s.fitted.rms_mm, r.after.fitted.rms_mm, 1e-9);
+    EXPECT_NEAR(s.held_out.rms_mm, r.after.held_out.rms_mm, 1e-9);
+    EXPECT_NEAR(s.fitted.max_mm, r.after.fitted.max_mm, 1e-9);
   }
-  EXPECT_NEAR(r.after.fitted.rms_mm, truth_rms, 0.2 * truth_rms);
-  EXPECT_GT(r.before.fitted.rms_mm, 2.0 * truth_rms);  // the start was far
-  EXPECT_LT(r.after.held_out.rms_mm, 1.5 * r.after.fitted.rms_mm);
-  EXPECT_EQ(r.after.held_out.count, 16 * 21);
-
-  // The calibrated scene reproduces the reported residual.
-  const std::string yaml = pom::writeParameters(sceneText(), start, params, r.values);
-  const pom::SceneConfig calibrated =
-      pom::parseScene(yaml, "calibrated.yaml", std::string(POM_SOURCE_DIR) + "/config/scenarios");
-  const pom::CalibrationProblem again(calibrated, obs, params, held, true);
-  const pom::ResidualSummary s = again.residuals(again.simulate(again.startValues()));
-  EXPECT_NEAR(s.fitted.rms_mm, r.after.fitted.rms_mm, 1e-9);
-  EXPECT_NEAR(s.held_out.rms_mm, r.after.held_out.rms_mm, 1e-9);
-  EXPECT_NEAR(s.fitted.max_mm, r.after.fitted.max_mm, 1e-9);
 }
 
 // An evaluation reuses the fills built once with the problem: the same trajectories as a World
