@@ -225,7 +225,7 @@ inline std::size_t offsetAfterKey(const std::string& bytes, const std::string& k
 inline core::OrganReconstruction smallModel() {
   core::OrganReconstruction m;
   m.source = "corpus";
-  m.units = "m";
+  m.units = core::LengthUnit::kMetre;
   core::Layer skin;
   skin.name = "skin";
   skin.radius = 0.005;

@@ -28,7 +28,7 @@ OrganReconstruction smallModel() {
   o.precision = 0.004;
   o.seed = 3;
   OrganReconstruction rec = reconstruct(sphere, o);
-  rec.units = "mm";
+  rec.units = LengthUnit::kMillimetre;
   // Non-trivial values in every field so that the round trip is checked for all of them.
   for (std::size_t i = 0; i < rec.particles.size(); ++i) {
     rec.particles.velocity[i] = Vec3(1e-3 * i, -2.5, 0.125);

@@ -314,7 +314,7 @@ TEST(OrganBuilder, BuildOrganModelWithALatticeFillIsTheLatticeOfTheResolvedOrgan
   EXPECT_EQ(direct.particles.radius, built.particles.radius);
   EXPECT_EQ(direct.particles.layer, built.particles.layer);
   EXPECT_EQ(direct.particles.mass, built.particles.mass);
-  EXPECT_EQ("m", built.units);
+  EXPECT_EQ(LengthUnit::kMetre, built.units);
   for (const Vec3& p : built.particles.position) EXPECT_LE((p - Vec3(0, 0, 0.1)).norm(), 0.018);
   // The thread count does not change a lattice.
   EXPECT_EQ(built.particles.position, buildOrganModel(o, 2).particles.position);
@@ -327,7 +327,7 @@ TEST(OrganBuilder, BuildOrganModelReportsTheMeshUnits) {
                               "\n    units: cm\n    fill: lattice\n"
                               "    layers: [{name: skin, radius: 0.003}]\n");
   const OrganReconstruction rec = buildOrganModel(o, 1);
-  EXPECT_EQ("cm", rec.units);
+  EXPECT_EQ(LengthUnit::kCentimetre, rec.units);
   EXPECT_GT(rec.particles.size(), 50u);
   for (const Vec3& p : rec.particles.position) EXPECT_LE(p.norm(), 0.017 + 1e-12);
 }

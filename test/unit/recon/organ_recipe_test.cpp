@@ -139,15 +139,15 @@ TEST(OrganRecipe, ARequestFileWithoutUnitsIsReadInTheOrgansUnits) {
   r.file = file;
   const OrganReconstruction service = runReconstruction(r, scene.organs[0]);
   expectSameModel(world.organReconstruction("cube"), service, "file in cm");
-  EXPECT_EQ(service.units, "cm");
+  EXPECT_EQ(service.units, LengthUnit::kCentimetre);
   // Explicit units win; a mesh message without units is in metres.
-  r.units = "mm";
+  r.units = LengthUnit::kMillimetre;
   EXPECT_THROW(runReconstruction(r, scene.organs[0]), InvalidArgument);  // no 4 mm particle fits
   ReconstructRequest m;
   m.organ = "cube";
   m.has_mesh = true;
   m.mesh = makeBox(Vec3(-0.02, -0.02, -0.02), Vec3(0.02, 0.02, 0.02));
-  EXPECT_EQ(runReconstruction(m, scene.organs[0]).units, "m");
+  EXPECT_EQ(runReconstruction(m, scene.organs[0]).units, LengthUnit::kMetre);
   std::remove(file.c_str());
   rmdir(dir_template);
 }
