@@ -826,17 +826,16 @@ struct World::Impl {
     for (const auto& o : organs) nonempty += o.empty() ? 0 : 1;
     if (ns && (self_contact || nonempty > 1)) model.neighbors = &*ns;
     const bool lj_forces = ns && anyLennardJonesOrgan();
-    // The LJ forces over the full list: parallel and the same for any thread count.
-    auto ext = [&](ParticleSet& p, double /*t*/) {
-      double e = 0.0;
-      if (lj_forces) {
+    // Gravity is added by the solver's prediction; the LJ forces over the full list: parallel
+    // and the same for any thread count.
+    model.gravity = scene.gravity;
+    XpbdForces ext;
+    if (lj_forces)
+      ext = [&](ParticleSet& p, double /*t*/) {
         ns->update(p.position);
         lj_full.update(*ns);
-        e += lj->computeSymmetric(p, *ns, lj_full, pool.get());
-      }
-      if (scene.gravity.squaredNorm() > 0.0) e += applyGravity(p, scene.gravity);
-      return e;
-    };
+        return lj->computeSymmetric(p, *ns, lj_full, pool.get());
+      };
     XpbdResult r;
     try {
       r = xpbdStep(

@@ -37,29 +37,111 @@ double invMass(const ParticleSet& ps, std::size_t i) {
   return ps.isFixed(i) ? 0.0 : 1.0 / ps.mass[i];
 }
 
-/// A spring as the sub-steps use it: compliance and damping for the sub-step h precomputed.
+/// Pairs closer than l_min + kContactSkin * R_min are kept in the contact list (see the header).
+constexpr double kContactSkin = 0.2;
+
+/// A spring as the sub-steps use it: with D = (1 + gamma)(w_i + w_j) + alpha, alpha = 1 / (ks h^2)
+/// and gamma = kd / (ks h) for the sub-step h, the factors w_i / D, w_j / D precomputed (32 bytes;
+/// gamma, read only when some spring is damped, in an array of its own).
 struct PackedSpring {
   Index i, j;
-  double rest;   // l [m]
-  double alpha;  // 1 / (ks h^2)
-  double gamma;  // kd / (ks h)
+  double rest;  // l [m]
+  double ai;    // w_i / D
+  double aj;    // w_j / D
 };
 
-/// One distance-constraint projection (Macklin 2016, eq. 26 with its damping term).
-inline void projectSpring(const PackedSpring& s, const std::vector<double>& w,
-                          const std::vector<Vec3>& prev, std::vector<Vec3>& x) {
-  const double wi = w[s.i], wj = w[s.j];
+/// One distance-constraint projection (Macklin 2016, eq. 26 with its damping term; lambda reset
+/// per sub-step, one iteration): dlambda = (-C - gamma grad C . (x - x_prev)) / D.
+template <bool kDamped>
+inline void projectSpring(const PackedSpring& s, double gamma, const Vec3* prev, Vec3* x) {
   Vec3& xi = x[s.i];
   Vec3& xj = x[s.j];
   const Vec3 d = xj - xi;
   const double r = d.norm();
   if (!(r > 0.0)) return;
-  const Vec3 u = d / r;
-  const double c = r - s.rest;
-  const double rate = u.dot((xj - prev[s.j]) - (xi - prev[s.i]));
-  const double dl = (-c - s.gamma * rate) / ((1.0 + s.gamma) * (wi + wj) + s.alpha);
-  xi -= (wi * dl) * u;
-  xj += (wj * dl) * u;
+  const Vec3 u = d * (1.0 / r);
+  double num = s.rest - r;
+  if (kDamped) num -= gamma * u.dot((xj - prev[s.j]) - (xi - prev[s.i]));
+  xi -= (s.ai * num) * u;
+  xj += (s.aj * num) * u;
+}
+
+/// A candidate pair constraint: |x_j - x_i| >= lmin (w_i + w_j > 0).
+struct ContactPair {
+  Index i, j;
+  double lmin;  // [m]
+};
+
+/// The contact list: every neighbour-list pair (in its order) that has a pair constraint and is
+/// closer than lmin + skin at `x`; `ref` = x. Parallel over particles, chunks concatenated in
+/// order: the same list for any thread count.
+void filterPairs(const XpbdModel& model, const ParticleSet& ps, const std::vector<double>& w,
+                 double skin, ThreadPool* pool, std::vector<std::vector<ContactPair>>* parts,
+                 std::vector<ContactPair>* out, std::vector<Vec3>* ref) {
+  NeighborSearch& ns = *model.neighbors;
+  ns.update(ps.position);
+  const auto& off = ns.offsets();
+  const auto& nb = ns.neighbors();
+  const std::size_t n = ps.size();
+  const int nt = pool ? pool->threads() : 1;
+  parts->resize(static_cast<std::size_t>(nt));
+  parallelChunks(pool, n, kParallelMin, [&](std::size_t b, std::size_t e, int t) {
+    std::vector<ContactPair>& part = (*parts)[static_cast<std::size_t>(t)];
+    part.clear();
+    for (std::size_t i = b; i < e; ++i) {
+      for (Index k = off[i]; k < off[i + 1]; ++k) {
+        const std::size_t j = static_cast<std::size_t>(nb[k]);
+        double scale = 1.0;
+        if (ps.organ[i] == ps.organ[j]) {
+          const std::size_t o = static_cast<std::size_t>(ps.organ[i]);
+          scale = o < model.self_contact_scale.size() ? model.self_contact_scale[o] : 0.0;
+          if (!(scale > 0.0)) continue;
+        }
+        if (w[i] + w[j] == 0.0) continue;
+        const double lmin = scale * (ps.radius[i] + ps.radius[j]);
+        const double reach = lmin + skin;
+        if ((ps.position[j] - ps.position[i]).squaredNorm() < reach * reach)
+          part.push_back({static_cast<Index>(i), static_cast<Index>(j), lmin});
+      }
+    }
+  });
+  out->clear();
+  for (int t = 0; t < nt; ++t) {
+    const auto& part = (*parts)[static_cast<std::size_t>(t)];
+    out->insert(out->end(), part.begin(), part.end());
+  }
+  *ref = ps.position;
+}
+
+/// Scratch of the volume term, kept across the sub-steps of a step (no allocation per sub-step).
+struct VolumeWork {
+  std::vector<Vec3> q, gq;
+  std::vector<Index> bound;  // the particles bound to the mesh, ascending, once each
+};
+
+/// V of the bound mesh at `x` and, in grad (size n, zero outside `bound`), its gradient.
+double boundVolumeInto(const XpbdVolume& v, const std::vector<Vec3>& x, VolumeWork* wk,
+                       std::vector<Vec3>* grad) {
+  const SurfaceBinding& b = *v.binding;
+  b.deform(x, *v.rest, &wk->q);
+  const std::vector<Vec3>& q = wk->q;
+  const Vec3 r = v.reference;
+  double six_v = 0.0;
+  wk->gq.assign(q.size(), Vec3::Zero());
+  for (const Triangle& t : *v.triangles) {
+    const Vec3 a = q[t[0]] - r, bb = q[t[1]] - r, c = q[t[2]] - r;
+    six_v += a.dot(bb.cross(c));
+    wk->gq[t[0]] += bb.cross(c);
+    wk->gq[t[1]] += c.cross(a);
+    wk->gq[t[2]] += a.cross(bb);
+  }
+  for (Index p : wk->bound) (*grad)[p] = Vec3::Zero();
+  const auto& off = b.offsets();
+  const auto& parts = b.particles();
+  const auto& w = b.weights();
+  for (std::size_t i = 0; i < q.size(); ++i)
+    for (Index e = off[i]; e < off[i + 1]; ++e) (*grad)[parts[e]] += (w[e] / 6.0) * wk->gq[i];
+  return six_v / 6.0;
 }
 
 /// Obstacle contact of one particle: projection to distance R with Coulomb friction on the
@@ -177,169 +259,236 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
   options.validate();
   if (!(dt > 0.0) || !std::isfinite(dt))
     throw InvalidArgument("xpbd: dt must be finite and > 0, got " + std::to_string(dt));
+  if (!model.gravity.allFinite()) throw InvalidArgument("xpbd: gravity must be finite");
   XpbdResult res;
   const std::size_t n = ps.size();
   const int N = options.substeps;
   const double h = dt / N;
   const std::vector<Vec3> x0 = ps.position, v0 = ps.velocity, f0 = ps.force;
-  auto refuse = [&](const std::string& why) {
+  auto restore = [&] {
     ps.position = x0;
     ps.velocity = v0;
     ps.force = f0;
-    res.ok = false;
-    res.message = why;
-    return res;
   };
   std::vector<double> w(n);
   for (std::size_t i = 0; i < n; ++i) w[i] = invMass(ps, i);
-  std::vector<std::vector<PackedSpring>> colours;
+  // Springs of every colour in one array; colour c is packed[col_off[c] .. col_off[c + 1]).
+  std::vector<PackedSpring> packed;
+  std::vector<double> gammas;
+  std::vector<std::size_t> col_off{0};
+  bool damped = false;
   if (model.springs) {
     const auto& sp = model.springs->springs();
     std::vector<std::vector<std::size_t>> own;
     if (!model.spring_colours) own = colourSprings(*model.springs, n);
     for (const auto& col : model.spring_colours ? *model.spring_colours : own) {
-      colours.emplace_back();
       for (std::size_t k : col) {
         const Spring& s = sp[k];
         if (!(s.ks > 0.0) || w[s.i] + w[s.j] == 0.0) continue;
-        colours.back().push_back(
-            {s.i, s.j, s.rest_length, 1.0 / (s.ks * h * h), s.kd / (s.ks * h)});
+        const double alpha = 1.0 / (s.ks * h * h), gamma = s.kd / (s.ks * h);
+        const double inv = 1.0 / ((1.0 + gamma) * (w[s.i] + w[s.j]) + alpha);
+        packed.push_back({s.i, s.j, s.rest_length, w[s.i] * inv, w[s.j] * inv});
+        gammas.push_back(gamma);
+        damped = damped || gamma != 0.0;
       }
+      if (packed.size() > col_off.back()) col_off.push_back(packed.size());
     }
   }
-  std::vector<Vec3> prev(n), grad;
+  std::vector<Vec3> prev(n), grad(model.volumes.empty() ? 0 : n, Vec3::Zero());
+  std::vector<VolumeWork> vwork(model.volumes.size());
+  for (std::size_t k = 0; k < model.volumes.size(); ++k) {
+    std::vector<Index>& bound = vwork[k].bound;
+    bound = model.volumes[k].binding->particles();
+    std::sort(bound.begin(), bound.end());
+    bound.erase(std::unique(bound.begin(), bound.end()), bound.end());
+  }
   std::vector<std::uint8_t> contact(n, 0);
   std::vector<Vec3> cn(n), cv(n);
   std::vector<double> crest(n, 0.0), vn_before(n, 0.0), load(n, 0.0);
   std::vector<Vec3> vstart(n);
-  double r_max = 0.0;
-  for (std::size_t i = 0; i < n; ++i) r_max = std::max(r_max, ps.radius[i]);
+  double r_max = 0.0, r_min = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n; ++i) {
+    r_max = std::max(r_max, ps.radius[i]);
+    r_min = std::min(r_min, ps.radius[i]);
+  }
   // Inflated a little more than the largest radius: a contact at distance R exactly still counts.
-  r_max *= 1.0 + 1e-9;
+  const double r_box = r_max * (1.0 + 1e-9);
   std::vector<Aabb> boxes;
-  const bool pairs = model.neighbors != nullptr;
+  const bool pairs = model.neighbors != nullptr && n > 0;
   const double max_corr = options.max_depenetration_speed * h;
+  // The contact list is complete for pairs within the neighbour list's cutoff only.
+  const double skin = pairs
+                          ? std::max(0.0, std::min(kContactSkin * r_min,
+                                                   model.neighbors->options().cutoff - 2.0 * r_max))
+                          : 0.0;
+  const double half_skin2 = 0.25 * skin * skin;
+  std::vector<ContactPair> contacts;
+  std::vector<std::vector<ContactPair>> contact_parts;
+  std::vector<Vec3> contact_ref;
+  const int nt = pool ? pool->threads() : 1;
+  std::vector<std::uint8_t> flag(static_cast<std::size_t>(nt), 0);
+  auto anyFlag = [&] {
+    bool any = false;
+    for (std::uint8_t f : flag) any = any || f;
+    return any;
+  };
+  const bool gravity = model.gravity.squaredNorm() > 0.0;
   try {
+    if (pairs) filterPairs(model, ps, w, skin, pool, &contact_parts, &contacts, &contact_ref);
     for (int s = 0; s < N; ++s) {
       const double ts = t + s * h;
-      std::fill(ps.force.begin(), ps.force.end(), Vec3::Zero());
-      res.potential_energy = forces ? forces(ps, ts) : 0.0;
+      if (forces) {
+        std::fill(ps.force.begin(), ps.force.end(), Vec3::Zero());
+        res.potential_energy = forces(ps, ts);
+      }
+      if (gravity && s == N - 1) {
+        // -sum m g . x at the start of the last sub-step (in particle order, as applyGravity).
+        double e = 0.0;
+        for (std::size_t i = 0; i < n; ++i) e -= ps.mass[i] * model.gravity.dot(ps.position[i]);
+        res.potential_energy += e;
+      }
       if (move_obstacles) move_obstacles(ts + h);
-      // Prediction (drag implicit).
+      // Prediction (gravity added, drag implicit).
       forEach(pool, n, [&](std::size_t i) {
         prev[i] = ps.position[i];
         vstart[i] = ps.velocity[i];
         if (ps.isFixed(i)) return;
-        load[i] = h * ps.force[i].norm() / ps.mass[i];
+        Vec3 f = forces ? ps.force[i] : Vec3::Zero();
+        if (gravity) f += ps.mass[i] * model.gravity;
+        load[i] = h * f.norm() / ps.mass[i];
         const double c = model.drag ? (*model.drag)[i] : 0.0;
-        ps.velocity[i] =
-            (ps.velocity[i] + h * ps.force[i] / ps.mass[i]) / (1.0 + h * c / ps.mass[i]);
+        ps.velocity[i] = (ps.velocity[i] + h * f / ps.mass[i]) / (1.0 + h * c / ps.mass[i]);
         ps.position[i] += h * ps.velocity[i];
       });
       // Springs, colour by colour.
-      for (const auto& col : colours)
-        forEach(
-            pool, col.size(), [&](std::size_t k) { projectSpring(col[k], w, prev, ps.position); },
-            kParallelMinSprings);
-      // Pairs (contact between organs, anti-overlap in spring organs), serial in list order:
-      // Gauss-Seidel. (A Jacobi pass over the full list, parallel, splits the filling scenario's
-      // organ: an inserted particle's summed corrections push its neighbours out of contact.)
+      Vec3* x = ps.position.data();
+      const Vec3* xp = prev.data();
+      for (std::size_t c = 0; c + 1 < col_off.size(); ++c) {
+        const PackedSpring* col = packed.data() + col_off[c];
+        const double* gam = gammas.data() + col_off[c];
+        const std::size_t m = col_off[c + 1] - col_off[c];
+        if (damped)
+          forEach(
+              pool, m, [&](std::size_t k) { projectSpring<true>(col[k], gam[k], xp, x); },
+              kParallelMinSprings);
+        else
+          forEach(
+              pool, m, [&](std::size_t k) { projectSpring<false>(col[k], 0.0, xp, x); },
+              kParallelMinSprings);
+      }
+      // Pairs (contact between organs, anti-overlap in spring organs), serial in the neighbour
+      // list's order: Gauss-Seidel. (A Jacobi pass over the full list, parallel, splits the
+      // filling scenario's organ: an inserted particle's summed corrections push its neighbours
+      // out of contact.)
       if (pairs) {
-        model.neighbors->update(ps.position);
-        const auto& off = model.neighbors->offsets();
-        const auto& nb = model.neighbors->neighbors();
-        for (std::size_t i = 0; i < n; ++i) {
-          for (Index e = off[i]; e < off[i + 1]; ++e) {
-            const std::size_t j = static_cast<std::size_t>(nb[e]);
-            double scale = 1.0;
-            if (ps.organ[i] == ps.organ[j]) {
-              const std::size_t o = static_cast<std::size_t>(ps.organ[i]);
-              scale = o < model.self_contact_scale.size() ? model.self_contact_scale[o] : 0.0;
-              if (!(scale > 0.0)) continue;
+        std::fill(flag.begin(), flag.end(), 0);
+        parallelChunks(pool, n, kParallelMin, [&](std::size_t b, std::size_t e, int th) {
+          for (std::size_t i = b; i < e; ++i)
+            if ((ps.position[i] - contact_ref[i]).squaredNorm() > half_skin2) {
+              flag[static_cast<std::size_t>(th)] = 1;
+              break;
             }
-            const double wi = invMass(ps, i), wj = invMass(ps, j);
-            if (wi + wj == 0.0) continue;
-            const double lmin = scale * (ps.radius[i] + ps.radius[j]);
-            const Vec3 d = ps.position[j] - ps.position[i];
-            const double r2 = d.squaredNorm();
-            if (!(r2 < lmin * lmin) || !(r2 > 0.0)) continue;
-            const double r = std::sqrt(r2);
-            const Vec3 u = d / r;
-            const double dl = std::min(lmin - r, max_corr) / (wi + wj);
-            ps.position[i] -= wi * dl * u;
-            ps.position[j] += wj * dl * u;
-          }
+        });
+        if (anyFlag())
+          filterPairs(model, ps, w, skin, pool, &contact_parts, &contacts, &contact_ref);
+        for (const ContactPair& p : contacts) {
+          const double wi = w[p.i], wj = w[p.j];
+          const double lmin = p.lmin;
+          const Vec3 d = x[p.j] - x[p.i];
+          const double r2 = d.squaredNorm();
+          if (!(r2 < lmin * lmin) || !(r2 > 0.0)) continue;
+          const double r = std::sqrt(r2);
+          const Vec3 u = d / r;
+          const double dl = std::min(lmin - r, max_corr) / (wi + wj);
+          x[p.i] -= wi * dl * u;
+          x[p.j] += wj * dl * u;
         }
       }
-      // Volume of each organ (a global constraint, serial).
+      // Volume of each organ (a global constraint, serial over the bound particles).
       // Particles that touched an obstacle in the last sub-step do not take part (weight 0):
       // the obstacle would undo their share, and the volume would settle below its target.
-      for (const XpbdVolume& vol : model.volumes) {
-        const double V = boundVolume(vol, ps.position, &grad);
+      for (std::size_t k = 0; k < model.volumes.size(); ++k) {
+        const XpbdVolume& vol = model.volumes[k];
+        const std::vector<Index>& bound = vwork[k].bound;
+        const double V = boundVolumeInto(vol, ps.position, &vwork[k], &grad);
         const double c = V - vol.target_volume;
         double denom = vol.compliance / (h * h);
-        for (std::size_t i = 0; i < n; ++i)
-          if (!contact[i]) denom += invMass(ps, i) * grad[i].squaredNorm();
+        for (Index i : bound)
+          if (!contact[i]) denom += w[i] * grad[i].squaredNorm();
         if (!(denom > 0.0)) continue;
         const double dl = -c / denom;
-        for (std::size_t i = 0; i < n; ++i)
-          if (!contact[i]) ps.position[i] += invMass(ps, i) * dl * grad[i];
+        for (Index i : bound)
+          if (!contact[i]) x[i] += w[i] * dl * grad[i];
       }
-      // Obstacles, per particle; then velocities and restitution.
+      // Obstacles, per particle; then velocities, restitution and the refusal checks.
       if (model.obstacles) {
         boxes.resize(model.obstacles->size());
         for (std::size_t k = 0; k < boxes.size(); ++k)
-          boxes[k] = (*model.obstacles)[k].worldBounds(r_max);
+          boxes[k] = (*model.obstacles)[k].worldBounds(r_box);
       }
-      forEach(pool, n, [&](std::size_t i) {
-        if (ps.isFixed(i)) return;
-        const Vec3 v_pre = vstart[i];
-        contact[i] = 0;
-        if (model.obstacles && projectObstacles(*model.obstacles, boxes, i, h, prev[i], ps, &cn[i],
-                                                &cv[i], &crest[i])) {
-          contact[i] = 1;
-          vn_before[i] = (v_pre - cv[i]).dot(cn[i]);
+      std::fill(flag.begin(), flag.end(), 0);
+      parallelChunks(pool, n, kParallelMin, [&](std::size_t b, std::size_t e, int th) {
+        bool bad = false;
+        for (std::size_t i = b; i < e; ++i) {
+          if (!ps.isFixed(i)) {
+            const Vec3 v_pre = vstart[i];
+            contact[i] = 0;
+            if (model.obstacles && projectObstacles(*model.obstacles, boxes, i, h, prev[i], ps,
+                                                    &cn[i], &cv[i], &crest[i])) {
+              contact[i] = 1;
+              vn_before[i] = (v_pre - cv[i]).dot(cn[i]);
+            }
+            ps.velocity[i] = (ps.position[i] - prev[i]) / h;
+            if (contact[i]) {
+              // A penetration present at the start (a particle pressed into a wall at rest) is
+              // projected out at once but leaves at most max_depenetration_speed.
+              const double vn = (ps.velocity[i] - cv[i]).dot(cn[i]);
+              if (vn > options.max_depenetration_speed)
+                ps.velocity[i] -= (vn - options.max_depenetration_speed) * cn[i];
+            }
+            if (contact[i] && crest[i] > 0.0 && vn_before[i] < -2.0 * load[i]) {
+              // Restitution (Mueller et al. 2020, "Detailed rigid body simulation with XPBD"):
+              // the normal velocity after the solve becomes -r times the one at the start of the
+              // sub-step; approach speeds below what the external forces add in two sub-steps
+              // are left to the solve (resting contact does not bounce).
+              const Vec3 rel = ps.velocity[i] - cv[i];
+              const double vn = rel.dot(cn[i]);
+              const double want = -crest[i] * vn_before[i];
+              if (want > vn) ps.velocity[i] += (want - vn) * cn[i];
+            }
+          }
+          bad = bad || !ps.position[i].allFinite() || !ps.velocity[i].allFinite() ||
+                ps.velocity[i].norm() > options.max_speed;
         }
-        ps.velocity[i] = (ps.position[i] - prev[i]) / h;
-        if (contact[i]) {
-          // A penetration present at the start (a particle pressed into a wall at rest) is
-          // projected out at once but leaves at most max_depenetration_speed.
-          const double vn = (ps.velocity[i] - cv[i]).dot(cn[i]);
-          if (vn > options.max_depenetration_speed)
-            ps.velocity[i] -= (vn - options.max_depenetration_speed) * cn[i];
-        }
-        if (contact[i] && crest[i] > 0.0 && vn_before[i] < -2.0 * load[i]) {
-          // Restitution (Mueller et al. 2020, "Detailed rigid body simulation with XPBD"): the
-          // normal velocity after the solve becomes -r times the one at the start of the
-          // sub-step; approach speeds below what the external forces add in two sub-steps are
-          // left to the solve (resting contact does not bounce).
-          const Vec3 rel = ps.velocity[i] - cv[i];
-          const double vn = rel.dot(cn[i]);
-          const double want = -crest[i] * vn_before[i];
-          if (want > vn) ps.velocity[i] += (want - vn) * cn[i];
-        }
+        if (bad) flag[static_cast<std::size_t>(th)] = 1;
       });
-      // Refusal.
-      for (std::size_t i = 0; i < n; ++i) {
-        if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite()) {
-          std::ostringstream os;
-          os << "non-finite state of particle " << i << " at t = " << ts + h << " s";
-          return refuse(os.str());
-        }
-        const double sp = ps.velocity[i].norm();
-        if (sp > options.max_speed) {
-          std::ostringstream os;
-          os << "particle " << i << " at " << sp << " m/s exceeds max_speed " << options.max_speed
-             << " m/s at t = " << ts + h << " s";
-          return refuse(os.str());
+      // Refusal: the first particle (in index order) that is non-finite or too fast.
+      if (anyFlag()) {
+        for (std::size_t i = 0; i < n; ++i) {
+          if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite()) {
+            std::ostringstream os;
+            os << "non-finite state of particle " << i << " at t = " << ts + h << " s";
+            restore();
+            res.ok = false;
+            res.message = os.str();
+            return res;
+          }
+          const double sp = ps.velocity[i].norm();
+          if (sp > options.max_speed) {
+            std::ostringstream os;
+            os << "particle " << i << " at " << sp << " m/s exceeds max_speed " << options.max_speed
+               << " m/s at t = " << ts + h << " s";
+            restore();
+            res.ok = false;
+            res.message = os.str();
+            return res;
+          }
         }
       }
       res.substeps = s + 1;
     }
   } catch (...) {
-    ps.position = x0;
-    ps.velocity = v0;
-    ps.force = f0;
+    restore();
     throw;
   }
   std::fill(ps.force.begin(), ps.force.end(), Vec3::Zero());

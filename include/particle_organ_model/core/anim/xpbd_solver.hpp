@@ -20,6 +20,14 @@
 /// Springs are projected Gauss-Seidel in colours (no two springs of a colour share a particle), so
 /// that every colour runs in parallel and the result is the same for any thread count; pairs and
 /// the volume are projected in a fixed serial order, obstacles per particle.
+///
+/// Cost: per spring the factors w_i / D and w_j / D (D the denominator above) are computed once per
+/// step, and the damping term is skipped when kd = 0. The pair constraints walk a contact list
+/// filtered from the neighbour list once per step: the pairs closer than l_min + s (s a skin of
+/// kContactSkin times the smallest radius), refiltered in a sub-step only when some particle moved
+/// more than s / 2 since (so that every pair closer than l_min is in it, in the neighbour list's
+/// order: the same projections as over the whole list). Gravity (XpbdModel::gravity) is added
+/// in the prediction; the refusal checks run inside the velocity loop.
 #pragma once
 
 #include <functional>
@@ -74,6 +82,10 @@ struct XpbdModel {
   /// e.g. organs whose own LJ law keeps them apart).
   std::vector<double> self_contact_scale;
   const std::vector<double>* drag = nullptr;  ///< [N s/m] per particle (null: none)
+  /// [m/s^2] uniform acceleration, added to every particle's force (m g) by the solver's
+  /// prediction; its potential energy -sum m g . x at the last sub-step's start is added to
+  /// XpbdResult::potential_energy.
+  Vec3 gravity = Vec3::Zero();
 };
 
 /// External forces: on entry ps.force is zero; add the forces at (ps.position, ps.velocity, t);
@@ -91,7 +103,9 @@ struct XpbdResult {
 
 /// One step dt [s] from time t. On refusal (a non-finite state, a speed above options.max_speed)
 /// positions, velocities and forces are restored bitwise and the result says why.
-/// @throw InvalidArgument for bad options; whatever `forces` throws (state restored first).
+/// `forces` may be empty (no external force but model.gravity).
+/// @throw InvalidArgument for bad options or a non-finite model.gravity; whatever `forces` throws
+/// (state restored first).
 XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& options,
                     const XpbdModel& model, const XpbdForces& forces,
                     const XpbdMoveObstacles& move_obstacles, ThreadPool* pool = nullptr);
