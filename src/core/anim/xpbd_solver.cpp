@@ -73,13 +73,15 @@ struct ContactPair {
 };
 
 /// The contact list: every neighbour-list pair (in its order) that has a pair constraint and is
-/// closer than lmin + skin at `x`; `ref` = x. Parallel over particles, chunks concatenated in
-/// order: the same list for any thread count.
+/// closer than lmin + skin at `x`; `ref` = x. The neighbour list is rebuilt only when it may miss
+/// a pair closer than `reach` (>= every lmin + skin). Parallel over particles, chunks
+/// concatenated in order: the same list for any thread count.
 void filterPairs(const XpbdModel& model, const ParticleSet& ps, const std::vector<double>& w,
-                 double skin, ThreadPool* pool, std::vector<std::vector<ContactPair>>* parts,
-                 std::vector<ContactPair>* out, std::vector<Vec3>* ref) {
+                 double skin, double reach, ThreadPool* pool,
+                 std::vector<std::vector<ContactPair>>* parts, std::vector<ContactPair>* out,
+                 std::vector<Vec3>* ref) {
   NeighborSearch& ns = *model.neighbors;
-  ns.update(ps.position);
+  if (!ns.holdsPairsWithin(ps.position, reach)) ns.build(ps.position);
   const auto& off = ns.offsets();
   const auto& nb = ns.neighbors();
   const std::size_t n = ps.size();
@@ -304,7 +306,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
   }
   std::vector<std::uint8_t> contact(n, 0);
   std::vector<Vec3> cn(n), cv(n);
-  std::vector<double> crest(n, 0.0), vn_before(n, 0.0), load(n, 0.0);
+  std::vector<double> crest(n, 0.0), vn_before(n, 0.0);
   std::vector<Vec3> vstart(n);
   double r_max = 0.0, r_min = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n; ++i) {
@@ -316,11 +318,15 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
   std::vector<Aabb> boxes;
   const bool pairs = model.neighbors != nullptr && n > 0;
   const double max_corr = options.max_depenetration_speed * h;
-  // The contact list is complete for pairs within the neighbour list's cutoff only.
-  const double skin = pairs
-                          ? std::max(0.0, std::min(kContactSkin * r_min,
-                                                   model.neighbors->options().cutoff - 2.0 * r_max))
-                          : 0.0;
+  // The longest pair constraint; the contact list is complete within the neighbour list's cutoff.
+  double scale_max = 1.0;
+  for (double sc : model.self_contact_scale) scale_max = std::max(scale_max, sc);
+  const double lmax = 2.0 * r_max * scale_max;
+  const double skin =
+      pairs
+          ? std::max(0.0, std::min(kContactSkin * r_min, model.neighbors->options().cutoff - lmax))
+          : 0.0;
+  const double reach = lmax + skin;
   const double half_skin2 = 0.25 * skin * skin;
   std::vector<ContactPair> contacts;
   std::vector<std::vector<ContactPair>> contact_parts;
@@ -333,8 +339,16 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
     return any;
   };
   const bool gravity = model.gravity.squaredNorm() > 0.0;
+  const double inv_h = 1.0 / h;
+  // The external force on particle i in this sub-step [N].
+  auto force = [&](std::size_t i) {
+    Vec3 f = forces ? ps.force[i] : Vec3::Zero();
+    if (gravity) f += ps.mass[i] * model.gravity;
+    return f;
+  };
   try {
-    if (pairs) filterPairs(model, ps, w, skin, pool, &contact_parts, &contacts, &contact_ref);
+    if (pairs)
+      filterPairs(model, ps, w, skin, reach, pool, &contact_parts, &contacts, &contact_ref);
     for (int s = 0; s < N; ++s) {
       const double ts = t + s * h;
       if (forces) {
@@ -353,11 +367,9 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
         prev[i] = ps.position[i];
         vstart[i] = ps.velocity[i];
         if (ps.isFixed(i)) return;
-        Vec3 f = forces ? ps.force[i] : Vec3::Zero();
-        if (gravity) f += ps.mass[i] * model.gravity;
-        load[i] = h * f.norm() / ps.mass[i];
+        const double hw = h * w[i];
         const double c = model.drag ? (*model.drag)[i] : 0.0;
-        ps.velocity[i] = (ps.velocity[i] + h * f / ps.mass[i]) / (1.0 + h * c / ps.mass[i]);
+        ps.velocity[i] = (ps.velocity[i] + hw * force(i)) * (1.0 / (1.0 + hw * c));
         ps.position[i] += h * ps.velocity[i];
       });
       // Springs, colour by colour.
@@ -390,7 +402,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
             }
         });
         if (anyFlag())
-          filterPairs(model, ps, w, skin, pool, &contact_parts, &contacts, &contact_ref);
+          filterPairs(model, ps, w, skin, reach, pool, &contact_parts, &contacts, &contact_ref);
         for (const ContactPair& p : contacts) {
           const double wi = w[p.i], wj = w[p.j];
           const double lmin = p.lmin;
@@ -438,7 +450,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
               contact[i] = 1;
               vn_before[i] = (v_pre - cv[i]).dot(cn[i]);
             }
-            ps.velocity[i] = (ps.position[i] - prev[i]) / h;
+            ps.velocity[i] = (ps.position[i] - prev[i]) * inv_h;
             if (contact[i]) {
               // A penetration present at the start (a particle pressed into a wall at rest) is
               // projected out at once but leaves at most max_depenetration_speed.
@@ -446,7 +458,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
               if (vn > options.max_depenetration_speed)
                 ps.velocity[i] -= (vn - options.max_depenetration_speed) * cn[i];
             }
-            if (contact[i] && crest[i] > 0.0 && vn_before[i] < -2.0 * load[i]) {
+            if (contact[i] && crest[i] > 0.0 && vn_before[i] < -2.0 * h * w[i] * force(i).norm()) {
               // Restitution (Mueller et al. 2020, "Detailed rigid body simulation with XPBD"):
               // the normal velocity after the solve becomes -r times the one at the start of the
               // sub-step; approach speeds below what the external forces add in two sub-steps

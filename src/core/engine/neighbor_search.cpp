@@ -183,6 +183,15 @@ bool NeighborSearch::needsRebuild(const std::vector<Vec3>& positions) const {
   return false;
 }
 
+bool NeighborSearch::holdsPairsWithin(const std::vector<Vec3>& positions, double r) const {
+  if (!valid_ || positions.size() != reference_.size() || !(r <= listRadius())) return false;
+  const double half = 0.5 * (listRadius() - r);
+  const double limit2 = half * half;
+  for (std::size_t i = 0; i < positions.size(); ++i)
+    if (!((positions[i] - reference_[i]).squaredNorm() <= limit2)) return false;
+  return true;
+}
+
 bool NeighborSearch::update(const std::vector<Vec3>& positions) {
   if (!needsRebuild(positions)) return false;
   build(positions);

@@ -124,6 +124,44 @@ TEST(NeighborSearch, SmallMotionDoesNotRebuild) {
   EXPECT_EQ(ns.buildCount(), 2u);
 }
 
+// holdsPairsWithin(p, r): while it says true the list (built once, never updated) contains every
+// pair closer than r, brute force; it says true past update()'s skin / 2 for r < cutoff, false
+// once a particle moved more than (listRadius - r) / 2, and false after invalidate().
+TEST(NeighborSearch, HoldsPairsWithinAShorterRangeAfterMoreMotion) {
+  const Aabb box = makeBox(Vec3(0, 0, 0), Vec3(0.5, 0.5, 0.5));
+  auto p = randomPoints(600, box, 11);
+  NeighborSearchOptions o;
+  o.cutoff = 0.1;
+  o.skin = 0.02;
+  NeighborSearch ns(o);
+  ns.build(p);
+  const std::vector<Vec3> p0 = p;
+  const double r = 0.06;  // (listRadius - r) / 2 = 0.03 against skin / 2 = 0.01
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> g(0.0, 0.002);
+  int held = 0, past_skin = 0;
+  for (int step = 0; step < 40; ++step) {
+    for (auto& q : p) q += Vec3(g(rng), g(rng), g(rng));
+    double moved = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i) moved = std::max(moved, (p[i] - p0[i]).norm());
+    const bool holds = ns.holdsPairsWithin(p, r);
+    EXPECT_EQ(holds, moved <= 0.5 * (ns.listRadius() - r)) << "step " << step;
+    if (!holds) break;
+    ++held;
+    past_skin += ns.needsRebuild(p) ? 1 : 0;
+    EXPECT_EQ(ns.pairsWithin(p, r), NeighborSearch::bruteForcePairs(p, r, false, box))
+        << "step " << step;
+  }
+  EXPECT_GT(past_skin, 0);  // held beyond the skin criterion
+  EXPECT_LT(held, 40);      // and stopped holding
+  EXPECT_EQ(ns.buildCount(), 1u);
+  ns.build(p);
+  EXPECT_TRUE(ns.holdsPairsWithin(p, r));
+  EXPECT_FALSE(ns.holdsPairsWithin(p, ns.listRadius() * 1.01));
+  ns.invalidate();
+  EXPECT_FALSE(ns.holdsPairsWithin(p, r));
+}
+
 TEST(NeighborSearch, RejectsBadInput) {
   NeighborSearchOptions o;
   EXPECT_THROW(NeighborSearch{o}, InvalidArgument);  // cutoff 0

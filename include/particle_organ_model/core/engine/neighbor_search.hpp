@@ -77,6 +77,11 @@ class NeighborSearch {
   void build(const std::vector<Vec3>& positions);
   /// True when update() would rebuild.
   bool needsRebuild(const std::vector<Vec3>& positions) const;
+  /// True when the current lists still hold every pair closer than r [m] at `positions`: they
+  /// are valid for this particle count, r <= listRadius(), and no particle moved more than
+  /// (listRadius() - r) / 2 since the build (a pair closer than r now was closer than
+  /// listRadius() then). For r < cutoff this allows more motion than update()'s skin / 2.
+  bool holdsPairsWithin(const std::vector<Vec3>& positions, double r) const;
   /// Force a rebuild at the next update() (e.g. after particles were added, removed or moved by
   /// hand).
   void invalidate() { valid_ = false; }
