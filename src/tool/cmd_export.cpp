@@ -1,5 +1,5 @@
 // organ_tool export SCENE.yaml --out DIR [--phases N] [--slice L] [--dvf-voxel L] [--cycles N]
-//                   [--no-dvf] [--max-voxels N] [--quiet]
+//                   [--itv-voxel L] [--no-dvf] [--max-voxels N] [--quiet]
 // The 4D export (docs/export.md): per phase bin an RTSTRUCT and a DVF that plastimatch reads.
 #include <cmath>
 #include <iomanip>
@@ -19,20 +19,28 @@ namespace {
 
 const char* kUsage =
     "usage: organ_tool export SCENE.yaml --out DIR [--phases N] [--slice L] [--dvf-voxel L]\n"
-    "                         [--cycles N] [--no-dvf] [--max-voxels N] [--quiet]\n"
+    "                         [--cycles N] [--itv-voxel L] [--no-dvf] [--max-voxels N]\n"
+    "                         [--quiet]\n"
     "  Simulates the scene through N warm-up breathing cycles, then samples the next cycle in\n"
     "  phase bins (0 % = end-exhale, from the respiration driver's phase) and writes per bin\n"
     "  (kk = the bin's percentage) into DIR (docs/export.md):\n"
-    "    phase_kk_rtstruct.dcm  every organ's deformed surface and every zone with a surface,\n"
-    "                           sliced into closed axial contours (one frame of reference UID)\n"
+    "    phase_kk_rtstruct.dcm  every organ's deformed surface, every zone with a surface and\n"
+    "                           every target with a surface (the scene's `targets`), sliced\n"
+    "                           into closed axial contours (one frame of reference UID)\n"
     "    phase_kk_dvf.mha       the displacement field from phase 0 %: 3 floats [mm], patient\n"
     "                           frame (LPS), plastimatch's pull convention: I_k(y) = I_0(y + "
     "v(y))\n"
-    "    phases.csv             bin, percent, time, phase, amplitude, tracked points [mm]\n"
+    "    phases.csv             bin, percent, time, phase, amplitude, tracked points [mm],\n"
+    "                           every ROI's surface volume [mm^3]\n"
+    "    itv_rtstruct.dcm       per target with a surface, ROI ITV_<target>: the union of its\n"
+    "                           surfaces over the phases (same frame of reference and study)\n"
+    "    itv.csv                target, roi, itv_volume_mm3, voxels, voxel_mm,\n"
+    "                           target_volume_max_mm3\n"
     "  --phases N      phase bins (default 10, 2..100)\n"
     "  --slice L       axial contour spacing, with a unit: 2.5mm (default), 0.25cm, 0.0025m\n"
     "  --dvf-voxel L   DVF voxel size, with a unit (default 3mm)\n"
     "  --cycles N      warm-up cycles before the sampled one (default 1)\n"
+    "  --itv-voxel L   voxel edge of the ITVs, with a unit (default 1mm, at least 0.1mm)\n"
     "  --no-dvf        contours only\n"
     "  --max-voxels N  refuse a DVF grid of more voxels (default 8000000)\n"
     "  --quiet         no progress on stderr\n";
@@ -76,6 +84,8 @@ int runExport(const Args& args) {
       if (n != std::floor(n) || n < 0 || n > 1000)
         throw core::InvalidArgument("--cycles must be an integer in [0, 1000]");
       opt.warmup_cycles = static_cast<int>(n);
+    } else if (a == "--itv-voxel") {
+      opt.itv_voxel = positiveLength(a, value());
     } else if (a == "--no-dvf") {
       opt.write_dvf = false;
     } else if (a == "--max-voxels") {
@@ -119,6 +129,10 @@ int runExport(const Args& args) {
     std::cerr << ", DVF grid " << rep.dvf_grid.dims[0] << " x " << rep.dvf_grid.dims[1] << " x "
               << rep.dvf_grid.dims[2] << " at " << rep.dvf_grid.spacing.x() << " mm";
   std::cerr << ", frame of reference " << rep.frame_of_reference_uid << "\n";
+  for (const core::ExportItv& itv : rep.itvs)
+    std::cerr << "export: " << itv.roi << ": " << itv.volume * 1e6 << " cm^3 (" << itv.voxels
+              << " voxels of " << opt.itv_voxel * 1e3 << " mm; the target at most "
+              << itv.target_volume_max * 1e6 << " cm^3)\n";
   for (const std::string& f : rep.files) std::cout << f << "\n";
   return 0;
 }

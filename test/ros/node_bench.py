@@ -3,9 +3,10 @@
 
 Starts its own ROS master on a free port, the node on a patient config (default
 test/ros/bench_50k.yaml: about 50k particles), and node_bench_client (test/ros/node_bench_client.cpp),
-which subscribes to every output, publishes respiration samples and prints the achieved rates, the
-node's CPU use (per thread; the simulation thread is "pom_sim") and the latency from a respiration
-sample's stamp to the ~state publication that reflects it (median, p99).
+which subscribes to every output (and ~targets), publishes respiration samples and prints the
+achieved rates, the node's CPU use (per thread; the simulation thread is "pom_sim") and the latency
+from a respiration sample's stamp to the first ~targets and the first ~state publication that
+reflect it (median, p99).
 
   cmake --build build --target node_bench_client organ_model_node
   source build/devel/setup.bash

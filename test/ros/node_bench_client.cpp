@@ -1,9 +1,11 @@
 // The measuring side of the node publishing benchmark (test/ros/node_bench.py starts the master,
 // the node and this client). It subscribes to ~particles, ~markers, ~surfaces and ~state (and
-// deserialises them, as a consumer would), publishes ~respiration_signal samples, and prints, over
-// the window: the rate and size of each topic, the node's CPU use (from /proc/<pid>, per thread),
-// and the latency from a respiration sample's stamp to the ~state publication that reflects it
-// (OrganStateArray.respiration_stamp), at arrival and in the node (header.stamp).
+// deserialises them, as a consumer would) and ~targets, publishes ~respiration_signal samples, and
+// prints, over the window: the rate and size of each topic, the node's CPU use (from /proc/<pid>,
+// per thread), and the latency from a respiration sample's stamp to the first ~targets and the
+// first ~state publication that reflect it, at arrival and in the node (header.stamp). A ~state
+// names the sample it reflects (OrganStateArray.respiration_stamp); a ~targets message is of the
+// same snapshot as the ~state of the same header.stamp, which gives its sample.
 //   node_bench_client --pid PID [--seconds S] [--warmup S] [--sample-rate HZ] [--ns /organ_model]
 // Prints figures, asserts nothing.
 #include <dirent.h>
@@ -17,6 +19,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -27,6 +30,7 @@
 #include "particle_organ_model/OrganStateArray.h"
 #include "particle_organ_model/OrganSurfaceArray.h"
 #include "particle_organ_model/RespirationSample.h"
+#include "particle_organ_model/TargetArray.h"
 
 namespace {
 
@@ -99,11 +103,27 @@ int main(int argc, char** argv) {
   }
   ros::NodeHandle nh;
   std::atomic<bool> measuring{false};
-  Counter particles, markers, surfaces, state;
-  for (Counter* c : {&particles, &markers, &surfaces, &state}) c->measuring = &measuring;
+  Counter particles, markers, surfaces, state, targets;
+  for (Counter* c : {&particles, &markers, &surfaces, &state, &targets}) c->measuring = &measuring;
   std::mutex lat_mutex;
-  std::vector<double> lat_arrival, lat_node;
-  ros::Time last_stamp;
+  std::vector<double> lat_arrival, lat_node, tlat_arrival, tlat_node;
+  ros::Time last_stamp, last_target_sample;
+  // Joining ~targets to the ~state of the same snapshot (header.stamp), whichever comes first.
+  std::map<ros::Time, ros::Time> sample_of;       // state header.stamp -> respiration_stamp
+  std::map<ros::Time, ros::Time> target_arrival;  // targets header.stamp -> arrival time
+  auto join = [&](const ros::Time& stamp) {       // with lat_mutex held
+    const auto s = sample_of.find(stamp);
+    const auto t = target_arrival.find(stamp);
+    if (s == sample_of.end() || t == target_arrival.end()) return;
+    if (measuring && !s->second.isZero() && s->second != last_target_sample) {
+      last_target_sample = s->second;
+      tlat_arrival.push_back((t->second - s->second).toSec() * 1e3);
+      tlat_node.push_back((stamp - s->second).toSec() * 1e3);
+    }
+    // Older unmatched entries (a message dropped by a queue) are of no use any more.
+    sample_of.erase(sample_of.begin(), std::next(s));
+    target_arrival.erase(target_arrival.begin(), std::next(t));
+  };
   std::atomic<std::size_t> n_particles{0};
 
   const auto hints = ros::TransportHints().tcpNoDelay();
@@ -129,13 +149,25 @@ int main(int argc, char** argv) {
         for (const auto& o : m->organs) n += o.particles;
         n_particles = n;
         state.add(*m);
-        if (!measuring) return;
         std::lock_guard<std::mutex> lock(lat_mutex);
+        sample_of[m->header.stamp] = m->respiration_stamp;
+        join(m->header.stamp);
+        if (!measuring) return;
         if (!m->respiration_stamp.isZero() && m->respiration_stamp != last_stamp) {
           last_stamp = m->respiration_stamp;
           lat_arrival.push_back((now - m->respiration_stamp).toSec() * 1e3);
           lat_node.push_back((m->header.stamp - m->respiration_stamp).toSec() * 1e3);
         }
+      },
+      ros::VoidConstPtr(), hints);
+  auto s5 = nh.subscribe<particle_organ_model::TargetArray>(
+      ns + "/targets", 20,
+      [&](const particle_organ_model::TargetArray::ConstPtr& m) {
+        const ros::Time now = ros::Time::now();
+        targets.add(*m);
+        std::lock_guard<std::mutex> lock(lat_mutex);
+        target_arrival[m->header.stamp] = now;
+        join(m->header.stamp);
       },
       ros::VoidConstPtr(), hints);
   ros::Publisher pub =
@@ -178,8 +210,11 @@ int main(int argc, char** argv) {
   const double hz = static_cast<double>(sysconf(_SC_CLK_TCK));
 
   std::printf("%zu particles, window %.1f s\n", static_cast<std::size_t>(n_particles), wall);
-  const std::pair<const char*, Counter*> topics[] = {
-      {"particles", &particles}, {"markers", &markers}, {"surfaces", &surfaces}, {"state", &state}};
+  const std::pair<const char*, Counter*> topics[] = {{"particles", &particles},
+                                                     {"markers", &markers},
+                                                     {"surfaces", &surfaces},
+                                                     {"state", &state},
+                                                     {"targets", &targets}};
   for (const auto& [name, c] : topics) {
     std::printf("  %-10s %6.1f Hz  %7.2f MB/msg  %7.1f MB/s\n", name, c->count / wall,
                 c->count ? c->bytes / c->count / 1e6 : 0.0, c->bytes / 1e6 / wall);
@@ -191,6 +226,12 @@ int main(int argc, char** argv) {
       if (d > 0) std::printf("    thread %-16s %6.1f %%\n", name.c_str(), 100.0 * d / hz / wall);
     }
   }
+  std::printf("  respiration sample -> ~targets reflecting it (%zu samples):\n",
+              tlat_arrival.size());
+  std::printf("    at arrival: median %.1f ms, p99 %.1f ms\n", percentile(tlat_arrival, 50),
+              percentile(tlat_arrival, 99));
+  std::printf("    in the node (header.stamp): median %.1f ms, p99 %.1f ms\n",
+              percentile(tlat_node, 50), percentile(tlat_node, 99));
   std::printf("  respiration sample -> ~state reflecting it (%zu samples):\n", lat_arrival.size());
   std::printf("    at arrival: median %.1f ms, p99 %.1f ms\n", percentile(lat_arrival, 50),
               percentile(lat_arrival, 99));

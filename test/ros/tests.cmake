@@ -89,3 +89,11 @@ if(TARGET gating_node)
   target_link_libraries(gating_test ${catkin_LIBRARIES} ${GTEST_LIBRARIES})
   add_dependencies(gating_test gating_node ${PROJECT_NAME}_generate_messages_cpp)
 endif()
+# The gating example on the real node's ~targets (a target carried by Lujan-driven planes).
+if(TARGET gating_node AND TARGET organ_model_node)
+  add_rostest_gtest(gating_real_test ${PROJECT_SOURCE_DIR}/test/ros/gating_real.test
+    ${PROJECT_SOURCE_DIR}/test/ros/gating_real_test.cpp)
+  target_link_libraries(gating_real_test ${catkin_LIBRARIES} ${GTEST_LIBRARIES})
+  add_dependencies(gating_real_test gating_node organ_model_node
+    ${PROJECT_NAME}_generate_messages_cpp)
+endif()

@@ -1,4 +1,5 @@
-// The 4D export: phase sampling, axial slicing of the deformed surfaces, the pull DVF.
+// The 4D export: phase sampling, axial slicing of the deformed surfaces, the targets' ITVs, the
+// pull DVF.
 #include "particle_organ_model/core/planning/export.hpp"
 
 #include <algorithm>
@@ -16,6 +17,8 @@
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/geometry/boundary.hpp"
 #include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
+#include "particle_organ_model/core/planning/envelope.hpp"
+#include "particle_organ_model/core/planning/target.hpp"
 #include "particle_organ_model/core/recon/organ_builder.hpp"
 
 namespace particle_organ_model {
@@ -109,6 +112,8 @@ void ExportOptions::validate() const {
   if (max_voxels < 1) throw InvalidArgument("export: max_voxels must be >= 1");
   if (!std::isfinite(max_time) || max_time <= 0.0)
     throw InvalidArgument("export: max_time must be > 0");
+  if (!std::isfinite(itv_voxel) || itv_voxel < 1e-4)
+    throw InvalidArgument("export: itv_voxel must be >= 0.1 mm");
 }
 
 std::vector<std::vector<Vec3>> sliceMeshAxial(const TriangleMesh& mesh, double spacing,
@@ -301,8 +306,8 @@ std::vector<ZoneSurface> zoneSurfaces(const World& world, double resolution) {
   return out;
 }
 
-PhaseSample takeSample(const World& world, const std::vector<ZoneSurface>& zones, int bin,
-                       double support) {
+PhaseSample takeSample(const World& world, const std::vector<ZoneSurface>& zones,
+                       TargetTracker* tracker, int bin, double support) {
   PhaseSample s;
   s.bin = bin;
   s.time = world.time();
@@ -330,6 +335,17 @@ PhaseSample takeSample(const World& world, const std::vector<ZoneSurface>& zones
     s.surfaces.push_back(std::move(m));
     s.kinds.push_back("zone");
   }
+  // Targets with a surface, as ~targets gives them (the tracker's binding, not the zone's).
+  tracker->sync(world);
+  for (TargetState& t : tracker->states(world, true)) {
+    if (!t.has_surface) continue;
+    if (!t.finite())
+      throw Error(ErrorCode::kNumericalError,
+                  "export: target '" + t.name +
+                      "' is not finite at t = " + formatNumber(world.time()) + " s");
+    s.surfaces.push_back(NamedMesh{t.name, std::move(t.surface)});
+    s.kinds.push_back("target");
+  }
   for (const OrganMetrics& m : world.metrics())
     for (const auto& t : m.tracked_points) s.tracked[m.name + "." + t.first] = t.second;
   return s;
@@ -349,6 +365,7 @@ std::vector<PhaseSample> samplePhases(
                       "or trace)");
   }
   const std::vector<ZoneSurface> zones = zoneSurfaces(*world, 0.5 * options.slice);
+  TargetTracker tracker(*world);
   std::vector<PhaseSample> out;
   int crossings = 0;  // of phase 0
   int next_bin = -1;  // -1: warming up
@@ -383,7 +400,7 @@ std::vector<PhaseSample> samplePhases(
     while (next_bin >= 0 && next_bin < options.phases &&
            (next_bin == static_cast<int>(out.size())) &&
            (next_bin == 0 ? true : crossed(static_cast<double>(next_bin) / options.phases))) {
-      out.push_back(takeSample(*world, zones, next_bin, options.support));
+      out.push_back(takeSample(*world, zones, &tracker, next_bin, options.support));
       if (progress)
         progress(static_cast<double>(out.size()) / options.phases,
                  "phase " + percentTag(next_bin, options.phases) +
@@ -393,6 +410,42 @@ std::vector<PhaseSample> samplePhases(
     if (next_bin < 0 && progress && world->stepCount() % 200 == 0)
       progress(0.0, "warm-up: t = " + formatNumber(world->time()) + " s, phase " + formatNumber(p));
     prev = p;
+  }
+  return out;
+}
+
+std::vector<ExportItv> phaseItvs(const std::vector<PhaseSample>& samples,
+                                 const ExportOptions& options) {
+  options.validate();
+  std::vector<ExportItv> out;
+  if (samples.empty()) return out;
+  EnvelopeOptions eo;
+  eo.voxel = options.itv_voxel;
+  const PhaseSample& first = samples.front();
+  for (std::size_t m = 0; m < first.surfaces.size(); ++m) {
+    if (first.kinds[m] != "target") continue;
+    std::vector<EnvelopeSample> es;
+    ExportItv itv;
+    itv.target = first.surfaces[m].name;
+    itv.roi = "ITV_" + itv.target;
+    for (const PhaseSample& s : samples) {
+      if (s.surfaces.size() != first.surfaces.size() || s.surfaces[m].name != itv.target)
+        throw Error(ErrorCode::kInternal, "export: the phases' surfaces differ");
+      EnvelopeSample e;
+      e.time = s.time;
+      e.phase = s.phase;
+      const MeshMoments mm = meshMoments(s.surfaces[m].mesh);
+      e.centroid = mm.centroid;
+      e.volume = mm.volume;
+      e.vertices = s.surfaces[m].mesh.vertices;
+      es.push_back(std::move(e));
+    }
+    MotionEnvelope env = envelopeFromSamples(es, first.surfaces[m].mesh.triangles, eo);
+    itv.mesh = std::move(env.itv);
+    itv.volume = env.itv_volume;
+    itv.voxels = env.itv_voxels;
+    itv.target_volume_max = env.volume_max;
+    out.push_back(std::move(itv));
   }
   return out;
 }
@@ -486,6 +539,35 @@ ExportReport export4d(World* world, const std::string& dir, const ExportOptions&
     const std::string path = dir + "/phase_" + tag + "_rtstruct.dcm";
     writeRtStruct(path, rt);
     rep.files.push_back(path);
+  }
+  // The ITVs: one structure set of the same frame of reference and study.
+  rep.itvs = phaseItvs(rep.samples, options);
+  if (!rep.itvs.empty()) {
+    RtStructureSet rt;
+    rt.label = "POM 4D ITV";
+    if (!scene.name.empty()) rt.patient_name = scene.name.substr(0, 64);
+    rt.frame_of_reference_uid = rep.frame_of_reference_uid;
+    rt.study_instance_uid = study_uid;
+    for (std::size_t q = 0; q < rep.itvs.size(); ++q) {
+      RtStructRoi r;
+      r.number = static_cast<int>(q) + 1;
+      r.name = rep.itvs[q].roi;
+      r.color = palette[(q + 2) % palette.size()];
+      r.contours = sliceMeshAxial(rep.itvs[q].mesh, options.slice);
+      rt.rois.push_back(std::move(r));
+    }
+    const std::string path = dir + "/itv_rtstruct.dcm";
+    writeRtStruct(path, rt);
+    rep.files.push_back(path);
+    const std::string itv_csv = dir + "/itv.csv";
+    std::ofstream f(itv_csv);
+    if (!f) throw Error(ErrorCode::kAccessDenied, "export: cannot write " + itv_csv);
+    f << "target,roi,itv_volume_mm3,voxels,voxel_mm,target_volume_max_mm3\n";
+    f.precision(9);
+    for (const ExportItv& i : rep.itvs)
+      f << i.target << "," << i.roi << "," << 1e9 * i.volume << "," << i.voxels << ","
+        << 1e3 * options.itv_voxel << "," << 1e9 * i.target_volume_max << "\n";
+    rep.files.push_back(itv_csv);
   }
   if (options.write_dvf) {
     Aabb b;

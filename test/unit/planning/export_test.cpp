@@ -1,11 +1,13 @@
 // The 4D export's pieces: axial slicing of closed meshes (closed forms), the Shepard pull field
 // (exact for a translation, zero out of reach), the MetaImage round trip, the grid refusal, and
-// the phase sampling of a World (bins in order, at their phases, after the warm-up).
+// the phase sampling of a World (bins in order, at their phases, after the warm-up, with the
+// targets' surfaces), and the ITV over the phases (a union of spheres, a closed form).
 #include "particle_organ_model/core/planning/export.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -14,6 +16,8 @@
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/geometry/marching_cubes.hpp"
+#include "particle_organ_model/core/geometry/mesh_generators.hpp"
 #include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
 #include "particle_organ_model/core/planning/meta_image.hpp"
 #include "particle_organ_model/core/shapes/implicit_spec.hpp"
@@ -224,10 +228,14 @@ const char* kBreathingBall =
     "    zones:\n"
     "      - {name: core, shape: \"sphere:r=0.006\"}\n";
 
+const char* kBallTargets =
+    "targets:\n"
+    "  - {name: T, organ: ball, zone: core}\n";
+
 }  // namespace
 
 TEST(SamplePhases, BinsInOrderAtTheirPhasesAfterTheWarmUp) {
-  World w(parseScene(kBreathingBall), true);
+  World w(parseScene(std::string(kBreathingBall) + kBallTargets), true);
   ExportOptions o;
   o.warmup_cycles = 1;
   const std::vector<PhaseSample> s = samplePhases(&w, o);
@@ -239,14 +247,62 @@ TEST(SamplePhases, BinsInOrderAtTheirPhasesAfterTheWarmUp) {
     EXPECT_GE(s[k].time, 1.0 + 0.05 * k - 1e-9);
     EXPECT_LT(s[k].time, 1.0 + 0.05 * k + 5.0e-4 + 1e-9);
     EXPECT_NEAR(s[k].phase, 0.1 * k, 1e-3 + 1e-9);
-    // organ then zone
-    ASSERT_EQ(s[k].surfaces.size(), 2u);
+    // organ, zone, then the target with a surface
+    ASSERT_EQ(s[k].surfaces.size(), 3u);
+    EXPECT_EQ(s[k].kinds[0], "organ");
     EXPECT_EQ(s[k].surfaces[1].name, "core");
     EXPECT_EQ(s[k].kinds[1], "zone");
+    EXPECT_EQ(s[k].surfaces[2].name, "T");
+    EXPECT_EQ(s[k].kinds[2], "target");
   }
-  // The zone's surface is its rest sphere (no obstacle, no gravity: the ball stays at rest).
-  EXPECT_NEAR(signedVolume(s[5].surfaces[1].mesh), 4.0 / 3.0 * M_PI * std::pow(0.006, 3),
-              0.03 * 4.0 / 3.0 * M_PI * std::pow(0.006, 3));
+  // The zone's and the target's surfaces are the rest sphere (no obstacle, no gravity: the ball
+  // stays at rest).
+  const double v = 4.0 / 3.0 * M_PI * std::pow(0.006, 3);
+  EXPECT_NEAR(signedVolume(s[5].surfaces[1].mesh), v, 0.03 * v);
+  EXPECT_NEAR(signedVolume(s[5].surfaces[2].mesh), v, 0.03 * v);
+  // Its ITV over the phases of a target at rest is the target itself, within a voxel layer.
+  const std::vector<ExportItv> itv = phaseItvs(s, o);
+  ASSERT_EQ(itv.size(), 1u);
+  EXPECT_EQ(itv[0].roi, "ITV_T");
+  EXPECT_NEAR(itv[0].volume, v, 4.0 * M_PI * 0.006 * 0.006 * o.itv_voxel);
+}
+
+TEST(PhaseItvs, TheUnionOfASphereAtEveryPhaseIsTheClosedForm) {
+  // A sphere (r = 8 mm) moved by d = 2 mm along x from phase to phase (10 phases): the union of
+  // 10 spheres whose neighbours overlap in lenses of volume pi (4 r + d) (2 r - d)^2 / 12.
+  const double r = 0.008, d = 0.002;
+  const TriangleMesh sphere = makeIcosphere(r, 5);
+  std::vector<PhaseSample> samples;
+  for (int k = 0; k < 10; ++k) {
+    PhaseSample p;
+    p.bin = k;
+    p.phase = 0.1 * k;
+    p.time = 0.1 * k;
+    NamedMesh organ{"organ", box(0.01, 0.01, 0.01)};  // not a target: no ITV
+    p.surfaces.push_back(organ);
+    p.kinds.push_back("organ");
+    NamedMesh t{"GTV", sphere};
+    for (Vec3& q : t.mesh.vertices) q.x() += k * d;
+    p.surfaces.push_back(t);
+    p.kinds.push_back("target");
+    samples.push_back(p);
+  }
+  ExportOptions o;
+  o.itv_voxel = 0.0005;
+  const std::vector<ExportItv> itv = phaseItvs(samples, o);
+  ASSERT_EQ(itv.size(), 1u);
+  EXPECT_EQ(itv[0].target, "GTV");
+  EXPECT_EQ(itv[0].roi, "ITV_GTV");
+  const double ball = signedVolume(sphere);  // the icosphere, within 0.1 % of 4/3 pi r^3
+  const double lens = M_PI * (4 * r + d) * (2 * r - d) * (2 * r - d) / 12.0;
+  const double expected = 10 * ball - 9 * lens;
+  // Within a tenth of a voxel layer over the union's area (about a capsule's).
+  const double layer = (4 * M_PI * r * r + 2 * M_PI * r * 9 * d) * o.itv_voxel;
+  EXPECT_NEAR(itv[0].volume, expected, 0.1 * layer);
+  EXPECT_NEAR(polygonisedVolume(itv[0].mesh), itv[0].volume, 1e-15);
+  EXPECT_NEAR(itv[0].target_volume_max, ball, 1e-12 * ball);
+  std::printf("ITV %.6g m^3, closed form %.6g m^3 (%.3f %%)\n", itv[0].volume, expected,
+              100.0 * (itv[0].volume / expected - 1.0));
 }
 
 TEST(SamplePhases, RefusesASceneWithoutBreathing) {

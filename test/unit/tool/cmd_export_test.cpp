@@ -1,10 +1,14 @@
 // organ_tool export with plastimatch as a real client (docs/export.md): plastimatch reads every
-// exported RTSTRUCT with the ROI names and rasterises each ROI to within 3 % of the deformed
-// surface's volume; `plastimatch warp` of a bright sphere at the tumour's end-exhale position with
-// the exported DVF of a phase moves its centre to the model's tumour position in that phase
-// within 1 mm. Plus the tool's refusals (a DVF grid too large, a length without a unit).
+// exported RTSTRUCT with the ROI names (organ, zone, target) and rasterises each ROI to within
+// 3 % of the deformed surface's volume; it reads the ITV structure set (same frame of reference
+// and study) and rasterises the target's ITV to within 3 % of the ITV mesh's volume, which holds
+// every phase's target volume; `plastimatch warp` of a bright sphere at the tumour's end-exhale
+// position with the exported DVF of a phase moves its centre to the model's tumour position in
+// that phase within 1 mm. Plus the tool's refusals (a DVF grid too large, a length without a
+// unit).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -12,6 +16,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mesh_test_util.hpp"
@@ -27,7 +32,9 @@ using pom_test::runTool;
 using pom_test::ToolRun;
 
 // A spring "liver" under a Lujan diaphragm (config/scenarios/breathing.yaml with a 2 s period),
-// with a tumour zone (a sphere) around a tracked point: the zone is exported as its own ROI.
+// with a tumour zone (a sphere) around a tracked point: the zone is exported as its own ROI, and
+// the planning target GTV on that zone as another (its surface as ~targets gives it), with its
+// ITV in itv_rtstruct.dcm. The point target is not a ROI.
 const char* kScene =
     "name: export_client\n"
     "gravity: [0, 0, -9.81]\n"
@@ -44,6 +51,9 @@ const char* kScene =
     "      - {name: tumour, shape: \"sphere:r=0.008,center=0.01;0;0.02\"}\n"
     "    tracked_points:\n"
     "      - {name: tumour, position: [0.01, 0, 0.02]}\n"
+    "targets:\n"
+    "  - {name: GTV, organ: liver, zone: tumour}\n"
+    "  - {name: GTV_centre, organ: liver, tracked_points: [tumour]}\n"
     "obstacles:\n"
     "  - {name: diaphragm, type: plane, normal: [0, 0, 1], friction: 0.3,\n"
     "     pose: {position: [0, 0, 0.0]},\n"
@@ -84,6 +94,34 @@ std::string slurp(const std::string& path) {
   std::stringstream s;
   s << f.rdbuf();
   return s.str();
+}
+
+/// plastimatch convert of one structure set: the ROI names in order and each ROI's rasterised
+/// volume [mm^3] (voxel count times voxel volume).
+/// `geometry`: plastimatch's output grid options (empty: its own choice from the contours).
+std::vector<std::pair<std::string, double>> rasterise(const std::string& rt,
+                                                      const std::string& masks,
+                                                      const std::string& geometry = "") {
+  std::vector<std::pair<std::string, double>> out;
+  if (!plastimatch("convert --input " + rt + " --output-prefix " + masks +
+                       " --prefix-format mha --xor-contours --output-ss-list " + masks + ".txt " +
+                       geometry,
+                   masks + ".log")) {
+    ADD_FAILURE() << slurp(masks + ".log");
+    return out;
+  }
+  // The ROI list: index|colour|name, in the exported order.
+  std::stringstream list(slurp(masks + ".txt"));
+  std::string line;
+  while (std::getline(list, line)) {
+    if (line.empty()) continue;
+    const std::string roi = line.substr(line.rfind('|') + 1);
+    const MetaImage m = readMetaImage(masks + "/" + roi + ".mha");
+    std::size_t on = 0;
+    for (float v : m.data) on += v > 0.0f ? 1 : 0;
+    out.emplace_back(roi, static_cast<double>(on) * m.grid.spacing.prod());
+  }
+  return out;
 }
 
 Vec3 tumourAt(const std::map<std::string, std::string>& row) {
@@ -136,25 +174,11 @@ TEST_F(CmdExport, PlastimatchReadsEveryRtstructWithTheSurfacesVolumes) {
     EXPECT_EQ(set.frame_of_reference_uid, frame) << rt;
     EXPECT_EQ(set.study_instance_uid, study) << rt;
     EXPECT_FALSE(frame.empty());
-    const std::string masks = dir_->file("masks_" + tag);
-    ASSERT_TRUE(plastimatch("convert --input " + rt + " --output-prefix " + masks +
-                                " --prefix-format mha --xor-contours --output-ss-list " + masks +
-                                ".txt",
-                            masks + ".log"))
-        << slurp(masks + ".log");
-    // The ROI list: index|colour|name, in the exported order.
-    std::stringstream list(slurp(masks + ".txt"));
+    const auto rois = rasterise(rt, dir_->file("masks_" + tag));
     std::vector<std::string> names;
-    std::string line;
-    while (std::getline(list, line))
-      if (!line.empty()) names.push_back(line.substr(line.rfind('|') + 1));
-    ASSERT_EQ(names, (std::vector<std::string>{"liver", "tumour"})) << slurp(masks + ".txt");
-    for (const std::string& roi : names) {
-      const MetaImage m = readMetaImage(masks + "/" + roi + ".mha");
-      std::size_t on = 0;
-      for (float v : m.data) on += v > 0.0f ? 1 : 0;
-      const double voxel_volume = m.grid.spacing.prod();  // [mm^3]
-      const double volume = static_cast<double>(on) * voxel_volume;
+    for (const auto& r : rois) names.push_back(r.first);
+    ASSERT_EQ(names, (std::vector<std::string>{"liver", "tumour", "GTV"}));
+    for (const auto& [roi, volume] : rois) {
       const double surface = std::stod(row.at(roi + "_volume_mm3"));
       EXPECT_NEAR(volume, surface, 0.03 * surface) << roi << " at phase " << tag << " %";
       std::cout << "phase " << tag << " % " << roi << ": plastimatch " << volume
@@ -162,6 +186,54 @@ TEST_F(CmdExport, PlastimatchReadsEveryRtstructWithTheSurfacesVolumes) {
                 << " %)\n";
     }
   }
+}
+
+TEST_F(CmdExport, PlastimatchReadsTheItvOfTheTargetOverThePhases) {
+  const auto rows = readCsv(out("phases.csv"));
+  ASSERT_EQ(rows.size(), 10u);
+  const auto itvs = readCsv(out("itv.csv"));
+  ASSERT_EQ(itvs.size(), 1u);  // GTV only: the point target has no volume
+  const auto& itv = itvs.front();
+  EXPECT_EQ(itv.at("target"), "GTV");
+  EXPECT_EQ(itv.at("roi"), "ITV_GTV");
+  EXPECT_EQ(std::stod(itv.at("voxel_mm")), 1.0);
+  const double mesh_volume = std::stod(itv.at("itv_volume_mm3"));
+  // The union holds every phase's target, and the target moves: the ITV is larger than any.
+  double largest = 0.0;
+  for (const auto& row : rows) largest = std::max(largest, std::stod(row.at("GTV_volume_mm3")));
+  EXPECT_NEAR(std::stod(itv.at("target_volume_max_mm3")), largest, 1e-6 * largest);
+  EXPECT_GT(mesh_volume, 1.2 * largest);
+  // The same frame of reference and study as the phases.
+  const RtStructureSet set = readRtStruct(out("itv_rtstruct.dcm"));
+  const RtStructureSet phase0 = readRtStruct(out("phase_00_rtstruct.dcm"));
+  EXPECT_EQ(set.frame_of_reference_uid, phase0.frame_of_reference_uid);
+  EXPECT_EQ(set.study_instance_uid, phase0.study_instance_uid);
+  // plastimatch's own grid for a structure set spans its first to its last contour slice less
+  // one slice (measured: 10 slices for the ITV's 11, -4.4 %); with several ROIs of different
+  // extents, as in the phases, the target is inside that span. So the grid is given here: the
+  // contours' extent plus 2 mm in x and y at 0.1 mm, and one empty slice below and above at the
+  // contour spacing (2.5 mm, on the contours' planes).
+  Vec3 lo = Vec3::Constant(1e9), hi = -lo;
+  for (const RtStructRoi& r : set.rois)
+    for (const auto& c : r.contours)
+      for (const Vec3& p : c) {
+        lo = lo.cwiseMin(1e3 * p);
+        hi = hi.cwiseMax(1e3 * p);
+      }
+  ASSERT_LT(lo.z(), hi.z());
+  const int nx = static_cast<int>(std::ceil((hi.x() - lo.x() + 4.0) / 0.1)) + 1;
+  const int ny = static_cast<int>(std::ceil((hi.y() - lo.y() + 4.0) / 0.1)) + 1;
+  const int nz = static_cast<int>(std::lround((hi.z() - lo.z()) / 2.5)) + 3;
+  std::ostringstream geometry;
+  geometry << "--origin \"" << lo.x() - 2.0 << " " << lo.y() - 2.0 << " " << lo.z() - 2.5
+           << "\" --spacing \"0.1 0.1 2.5\" --dim \"" << nx << " " << ny << " " << nz << "\"";
+  const auto rois = rasterise(out("itv_rtstruct.dcm"), dir_->file("masks_itv"), geometry.str());
+  ASSERT_EQ(rois.size(), 1u);
+  EXPECT_EQ(rois[0].first, "ITV_GTV");
+  EXPECT_NEAR(rois[0].second, mesh_volume, 0.03 * mesh_volume);
+  std::cout << "ITV_GTV: plastimatch " << rois[0].second << " mm^3, mesh " << mesh_volume
+            << " mm^3 (" << 100.0 * (rois[0].second / mesh_volume - 1.0)
+            << " %), the target at most " << largest << " mm^3\n";
 }
 
 TEST_F(CmdExport, PlastimatchWarpMovesASphereToTheTumoursPositionInThePhase) {

@@ -1,9 +1,12 @@
 /// @file export.hpp
 /// The 4D export a planning system reads (docs/export.md): the scene simulated over a breathing
 /// cycle, sampled in phase bins (0 % = end-exhale, as a 4D CT is binned), and per phase
-///  - an RTSTRUCT of every organ's deformed surface, and of every zone that has a surface
-///    (shape or mesh zones), sliced into closed axial contours (one frame of reference UID for
-///    all phases);
+///  - an RTSTRUCT of every organ's deformed surface, of every zone that has a surface (shape or
+///    mesh zones), and of every planning target with a surface (core/planning/target.hpp: the
+///    target's surface as ~targets gives it), sliced into closed axial contours (one frame of
+///    reference UID for all phases);
+///  - one RTSTRUCT with each surfaced target's ITV: the union of its surfaces over the sampled
+///    phases, voxelised and polygonised by the motion envelope's code (envelope.hpp);
 ///  - a displacement vector field from the reference phase (0 %) as a MetaImage of 3 float
 ///    components in mm, patient frame (DICOM LPS), in plastimatch's convention: for each voxel y
 ///    of the warped image (phase k), the offset v(y) at which the input image (phase 0) is sampled,
@@ -38,8 +41,9 @@ struct ExportOptions {
   double support = 2.0;               ///< DVF kernel support h_i [particle radii], in [1, 10]
   double margin = 0.01;               ///< [m] DVF grid margin around the organs' surfaces, >= 0
   std::size_t max_voxels = 16000000;  ///< refuse a DVF grid larger than this, >= 1
-  double max_time = 600.0;  ///< [s] simulated time allowed to reach the sampled cycle, > 0
-  bool write_dvf = true;    ///< false: contours only
+  double max_time = 600.0;   ///< [s] simulated time allowed to reach the sampled cycle, > 0
+  double itv_voxel = 0.001;  ///< [m] voxel edge of the targets' ITVs, >= 0.1 mm
+  bool write_dvf = true;     ///< false: contours only
   /// @throw InvalidArgument naming the field out of range.
   void validate() const;
 };
@@ -74,12 +78,13 @@ std::vector<Vec3> displacePoints(const std::vector<Vec3>& points, const std::vec
 
 /// One sampled phase.
 struct PhaseSample {
-  int bin = 0;                          ///< 0 .. phases - 1
-  double phase = 0.0;                   ///< driver's phase at the sample [cycles, 0..1)
-  double time = 0.0;                    ///< [s] simulated time
-  double amplitude = 0.0;               ///< respiration amplitude [-]
-  std::vector<NamedMesh> surfaces;      ///< organs, then zones with a surface [m]
-  std::vector<std::string> kinds;       ///< "organ" or "zone", per surface
+  int bin = 0;             ///< 0 .. phases - 1
+  double phase = 0.0;      ///< driver's phase at the sample [cycles, 0..1)
+  double time = 0.0;       ///< [s] simulated time
+  double amplitude = 0.0;  ///< respiration amplitude [-]
+  /// organs, then zones with a surface, then targets with a surface [m]
+  std::vector<NamedMesh> surfaces;
+  std::vector<std::string> kinds;       ///< "organ", "zone" or "target", per surface
   std::vector<Vec3> positions;          ///< every particle [m]
   std::map<std::string, Vec3> tracked;  ///< "organ.point" -> position [m]
 };
@@ -101,9 +106,27 @@ std::vector<PhaseSample> samplePhases(
 ///        memory and the voxel size that would fit).
 VoxelGrid dvfGrid(const Aabb& bounds, const ExportOptions& options);
 
+/// The ITV of one surfaced target over the sampled phases.
+struct ExportItv {
+  std::string target;              ///< target name
+  std::string roi;                 ///< ROI name in itv_rtstruct.dcm: ITV_<target>
+  TriangleMesh mesh;               ///< [m] closed surface of the union
+  double volume = 0.0;             ///< [m^3] enclosed by `mesh`
+  std::size_t voxels = 0;          ///< occupied voxels of the union
+  double target_volume_max = 0.0;  ///< [m^3] largest target volume over the phases
+};
+
+/// The ITV of every surfaced target (in config order) over the phase samples: the union of the
+/// target's surfaces (PhaseSample::surfaces of kind "target") at options.itv_voxel, by
+/// envelopeFromSamples (envelope.hpp, the code of `organ_tool envelope`).
+/// @throw InvalidArgument fewer than 2 samples; LimitExceeded a grid above 16.8 M voxels.
+std::vector<ExportItv> phaseItvs(const std::vector<PhaseSample>& samples,
+                                 const ExportOptions& options);
+
 /// Files written by export4d.
 struct ExportReport {
   std::vector<std::string> files;
+  std::vector<ExportItv> itvs;  ///< one per surfaced target
   std::string frame_of_reference_uid;
   VoxelGrid dvf_grid;  ///< [mm]
   std::vector<PhaseSample> samples;
@@ -112,7 +135,9 @@ struct ExportReport {
 /// The whole export into `dir` (created): per phase bin k (two digits, `kk` = 10 k / phases as
 /// a percentage for 10 bins) `phase_kk_rtstruct.dcm` and `phase_kk_dvf.mha`, and `phases.csv`
 /// (bin, percent, time, phase, amplitude, every tracked point's x, y, z [mm], then every ROI's
-/// deformed surface volume [mm^3], in the RTSTRUCT's ROI order).
+/// deformed surface volume [mm^3], in the RTSTRUCT's ROI order); with surfaced targets,
+/// `itv_rtstruct.dcm` (ROI `ITV_<target>` per target, the same frame of reference and study)
+/// and `itv.csv` (target, roi, itv_volume_mm3, voxels, voxel_mm, target_volume_max_mm3).
 /// @throw as samplePhases and dvfGrid (the grid of the rest surfaces is checked before
 ///        simulating); Error(kAccessDenied) a directory or file that cannot be written.
 ExportReport export4d(World* world, const std::string& dir, const ExportOptions& options,

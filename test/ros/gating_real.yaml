@@ -1,0 +1,33 @@
+# gating_real.test: a target carried rigidly by a Lujan driver through the real node. A slab one
+# particle thick (particles of radius 4 mm in the plane z = 0, no gravity) lies between two
+# parallel planes 8 mm apart that the respiration driver moves together by
+# travel * cos^(2n)(pi t / tau - phi) along +z (tau = 2 s, travel 15 mm, n = 2, phi = 0.3): every
+# particle touches both planes, so the contact projection puts it exactly on the mid-plane, and
+# the tumour zone (a sphere of 3 mm in the slab) moves rigidly with the planes, 0 at end-exhale.
+name: gating_real
+duration: 1000.0
+gravity: [0, 0, 0]
+integrator: {method: semi_implicit_euler, dt: 1.0e-3}
+respiration: {model: lujan, period: 2.0, amplitude: 1.0, n: 2, phi: 0.3}
+organs:
+  - name: slab
+    shape: "box:x=0.024,y=0.024,z=0.008"
+    layers:
+      - {name: skin, radius: 0.004, density: 1060}
+    links: {mode: springs, springs: {ks: 5.0}}
+    surface: {resolution: 0.001}
+    zones:
+      - {name: tumour, shape: "sphere:r=0.003"}
+targets:
+  - {name: gtv, organ: slab, zone: tumour}
+obstacles:
+  - name: floor
+    type: plane
+    normal: [0, 0, 1]
+    pose: {position: [0, 0, -0.004]}
+    motion: {type: respiration, direction: [0, 0, 1], travel: 0.015}
+  - name: lid
+    type: plane
+    normal: [0, 0, -1]
+    pose: {position: [0, 0, 0.004]}
+    motion: {type: respiration, direction: [0, 0, 1], travel: 0.015}
