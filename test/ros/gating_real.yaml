@@ -11,7 +11,8 @@ integrator: {method: semi_implicit_euler, dt: 1.0e-3}
 respiration: {model: lujan, period: 2.0, amplitude: 1.0, n: 2, phi: 0.3}
 organs:
   - name: slab
-    shape: "box:x=0.024,y=0.024,z=0.008"
+    shape: "box:x=0.03,y=0.03,z=0.0095"
+    seed: 2  # the lattice's random offset: one level of 6 particles at z = -0.18 mm fits the box
     layers:
       - {name: skin, radius: 0.004, density: 1060}
     links: {mode: springs, springs: {ks: 5.0}}
