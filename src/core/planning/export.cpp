@@ -114,6 +114,7 @@ void ExportOptions::validate() const {
     throw InvalidArgument("export: max_time must be > 0");
   if (!std::isfinite(itv_voxel) || itv_voxel < 1e-4)
     throw InvalidArgument("export: itv_voxel must be >= 0.1 mm");
+  if (max_itv_voxels < 1) throw InvalidArgument("export: max_itv_voxels must be >= 1");
 }
 
 std::vector<std::vector<Vec3>> sliceMeshAxial(const TriangleMesh& mesh, double spacing,
@@ -421,6 +422,7 @@ std::vector<ExportItv> phaseItvs(const std::vector<PhaseSample>& samples,
   if (samples.empty()) return out;
   EnvelopeOptions eo;
   eo.voxel = options.itv_voxel;
+  eo.max_voxels = options.max_itv_voxels;
   const PhaseSample& first = samples.front();
   for (std::size_t m = 0; m < first.surfaces.size(); ++m) {
     if (first.kinds[m] != "target") continue;
@@ -497,6 +499,25 @@ ExportReport export4d(World* world, const std::string& dir, const ExportOptions&
   };
   // Refuse a grid that is too large before simulating (the rest surfaces' bounds).
   if (options.write_dvf) dvfGrid(boundsOf(world->surfaces()), options);
+  // ... and an ITV grid too large for a target's rest surface alone (the union only grows it;
+  // envelopeFromSamples pads the box by two voxels a side).
+  {
+    const TargetTracker tracker(*world);
+    for (std::size_t i = 0; i < tracker.size(); ++i) {
+      const TriangleMesh& rest = tracker.restSurface(i);
+      if (rest.vertices.empty()) continue;
+      Aabb b;
+      for (const Vec3& p : rest.vertices) b.extend(p);
+      double voxels = 1.0;
+      for (int a = 0; a < 3; ++a)
+        voxels *= std::ceil((b.max[a] - b.min[a]) / options.itv_voxel) + 4;
+      if (voxels > static_cast<double>(options.max_itv_voxels))
+        throw LimitExceeded("export: the ITV grid of target '" + tracker.config(i).name +
+                            "' would have at least " + formatNumber(voxels) + " voxels at " +
+                            formatNumber(options.itv_voxel * 1e3) + " mm, more than " +
+                            std::to_string(options.max_itv_voxels) + " (use a larger --itv-voxel)");
+    }
+  }
 
   ExportReport rep;
   rep.samples = samplePhases(world, options, progress);

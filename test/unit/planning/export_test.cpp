@@ -267,6 +267,27 @@ TEST(SamplePhases, BinsInOrderAtTheirPhasesAfterTheWarmUp) {
   EXPECT_NEAR(itv[0].volume, v, 4.0 * M_PI * 0.006 * 0.006 * o.itv_voxel);
 }
 
+TEST(Export4d, RefusesAnItvGridTooLargeBeforeSimulating) {
+  World w(parseScene(std::string(kBreathingBall) + kBallTargets), true);
+  pom_test::TempDir dir;
+  ExportOptions o;
+  o.write_dvf = false;
+  o.itv_voxel = 0.001;
+  o.max_itv_voxels = 100;  // the 12 mm sphere at 1 mm needs (12 + 4)^3 voxels
+  try {
+    export4d(&w, dir.file("out"), o);
+    FAIL() << "no refusal";
+  } catch (const LimitExceeded& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "export: the ITV grid of target 'T' would have at least 4096 voxels at 1 mm, more "
+              "than 100 (use a larger --itv-voxel)");
+  }
+  EXPECT_EQ(w.time(), 0.0);
+  EXPECT_EQ(w.stepCount(), 0u);
+  o.max_itv_voxels = 0;
+  EXPECT_THROW(o.validate(), InvalidArgument);
+}
+
 TEST(PhaseItvs, TheUnionOfASphereAtEveryPhaseIsTheClosedForm) {
   // A sphere (r = 8 mm) moved by d = 2 mm along x from phase to phase (10 phases): the union of
   // 10 spheres whose neighbours overlap in lenses of volume pi (4 r + d) (2 r - d)^2 / 12.

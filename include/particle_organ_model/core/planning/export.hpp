@@ -43,7 +43,8 @@ struct ExportOptions {
   std::size_t max_voxels = 16000000;  ///< refuse a DVF grid larger than this, >= 1
   double max_time = 600.0;   ///< [s] simulated time allowed to reach the sampled cycle, > 0
   double itv_voxel = 0.001;  ///< [m] voxel edge of the targets' ITVs, >= 0.1 mm
-  bool write_dvf = true;     ///< false: contours only
+  std::size_t max_itv_voxels = std::size_t{1} << 24;  ///< refuse a larger ITV grid, >= 1
+  bool write_dvf = true;                              ///< false: contours only
   /// @throw InvalidArgument naming the field out of range.
   void validate() const;
 };
@@ -119,7 +120,7 @@ struct ExportItv {
 /// The ITV of every surfaced target (in config order) over the phase samples: the union of the
 /// target's surfaces (PhaseSample::surfaces of kind "target") at options.itv_voxel, by
 /// envelopeFromSamples (envelope.hpp, the code of `organ_tool envelope`).
-/// @throw InvalidArgument fewer than 2 samples; LimitExceeded a grid above 16.8 M voxels.
+/// @throw InvalidArgument fewer than 2 samples; LimitExceeded a grid above options.max_itv_voxels.
 std::vector<ExportItv> phaseItvs(const std::vector<PhaseSample>& samples,
                                  const ExportOptions& options);
 
@@ -139,7 +140,9 @@ struct ExportReport {
 /// `itv_rtstruct.dcm` (ROI `ITV_<target>` per target, the same frame of reference and study)
 /// and `itv.csv` (target, roi, itv_volume_mm3, voxels, voxel_mm, target_volume_max_mm3).
 /// @throw as samplePhases and dvfGrid (the grid of the rest surfaces is checked before
-///        simulating); Error(kAccessDenied) a directory or file that cannot be written.
+///        simulating); LimitExceeded when a target's rest surface alone needs an ITV grid of more
+///        than options.max_itv_voxels (checked before simulating, names the target);
+///        Error(kAccessDenied) a directory or file that cannot be written.
 ExportReport export4d(World* world, const std::string& dir, const ExportOptions& options,
                       const std::function<void(double, const std::string&)>& progress = {});
 
