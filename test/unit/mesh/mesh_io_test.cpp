@@ -21,7 +21,18 @@ TEST(MeshIo, LengthUnits) {
   EXPECT_EQ(parseLengthUnit("CM"), LengthUnit::kCentimetre);
   EXPECT_EQ(parseLengthUnit("metres"), LengthUnit::kMetre);
   EXPECT_THROW(parseLengthUnit("inch"), InvalidArgument);
+  // The one message every reader of a `units` field gives (scene keys, ~reconstruct, NamedMesh,
+  // observation files).
+  try {
+    parseLengthUnit("inch");
+  } catch (const InvalidArgument& e) {
+    EXPECT_STREQ(e.what(), "unknown units 'inch' (expected mm, cm or m)");
+  }
+  for (LengthUnit u : {LengthUnit::kMillimetre, LengthUnit::kCentimetre, LengthUnit::kMetre})
+    EXPECT_EQ(parseLengthUnit(lengthUnitName(u)), u);
   EXPECT_DOUBLE_EQ(metresPerUnit(LengthUnit::kMillimetre), 1e-3);
+  EXPECT_DOUBLE_EQ(metresPerUnit(LengthUnit::kCentimetre), 1e-2);
+  EXPECT_DOUBLE_EQ(metresPerUnit(LengthUnit::kMetre), 1.0);
   EXPECT_STREQ(lengthUnitName(LengthUnit::kCentimetre), "cm");
 }
 
