@@ -156,6 +156,11 @@ void NodeOptions::validate() const {
   requireRange(static_cast<double>(recover_after_refused_steps), 0.0, 1e9,
                "recover_after_refused_steps", "(0 = never)");
   requireRange(max_respiration_rate, 0.0, 1e6, "max_respiration_rate", "1/s (0 = no limit)");
+  requireRange(static_cast<double>(new_organ_relax_sweeps), 0.0, 100000.0, "new_organ_relax_sweeps",
+               "(0 = refuse any overlap)");
+  requireRange(new_organ_overlap_tolerance, 0.0, 1.0, "new_organ_overlap_tolerance",
+               "particle radii");
+  requireRange(new_organ_max_shift, 0.0, 100.0, "new_organ_max_shift", "particle radii");
   for (const auto& d : allowed_mesh_dirs) {
     if (d.empty() || d[0] != '/') {
       throw core::ConfigError("parameter 'allowed_mesh_dirs': '" + d + "' is not an absolute path");
@@ -217,8 +222,21 @@ const std::vector<std::string>& knownParameterNames() {
                                                   "max_respiration_rate",
                                                   "max_reconstruction_seconds",
                                                   "max_volume_change_factor",
-                                                  "recover_after_refused_steps"};
+                                                  "recover_after_refused_steps",
+                                                  "new_organ_overlap_check",
+                                                  "new_organ_relax_sweeps",
+                                                  "new_organ_overlap_tolerance",
+                                                  "new_organ_max_shift"};
   return kNames;
+}
+
+core::OrganPlacementOptions NodeOptions::placement() const {
+  core::OrganPlacementOptions p;
+  p.check = new_organ_overlap_check;
+  p.relax_sweeps = static_cast<int>(new_organ_relax_sweeps);
+  p.tolerance = new_organ_overlap_tolerance;
+  p.max_shift = new_organ_max_shift;
+  return p;
 }
 
 NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
@@ -280,6 +298,10 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("max_reconstruction_seconds", &o.max_reconstruction_seconds);
   r.get("max_volume_change_factor", &o.max_volume_change_factor);
   r.get("recover_after_refused_steps", &o.recover_after_refused_steps);
+  r.get("new_organ_overlap_check", &o.new_organ_overlap_check);
+  r.get("new_organ_relax_sweeps", &o.new_organ_relax_sweeps);
+  r.get("new_organ_overlap_tolerance", &o.new_organ_overlap_tolerance);
+  r.get("new_organ_max_shift", &o.new_organ_max_shift);
   try {
     o.validate();
   } catch (const core::ConfigError& e) {

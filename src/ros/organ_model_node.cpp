@@ -140,6 +140,7 @@ OrganModelNode::OrganModelNode(const ::ros::NodeHandle& nh, const ::ros::NodeHan
   };
   world_ = std::make_unique<core::World>(scene_, options_.reconstruct_on_start, progress);
   world_->setRespirationRateLimit(options_.max_respiration_rate);
+  world_->setPlacementOptions(options_.placement());
   // Targets bind now when the organs have particles (a bad target config stops the start).
   if (!scene_.targets.empty() && options_.reconstruct_on_start)
     targets_ = std::make_unique<core::TargetTracker>(*world_);
@@ -611,6 +612,11 @@ std::string OrganModelNode::recoverWorld(const std::string& last_refusal) {
   const std::string why = std::to_string(options_.recover_after_refused_steps) +
                           " steps refused in a row (last: " + last_refusal + ")";
   std::string done;
+  // Models that were live before are restored as they are, not placed again.
+  const core::OrganPlacementOptions placement = world_->placementOptions();
+  core::OrganPlacementOptions unchecked = placement;
+  unchecked.check = false;
+  world_->setPlacementOptions(unchecked);
   if (previous_model_ && !last_replaced_organ_.empty()) {
     try {
       world_->replaceOrgan(last_replaced_organ_, *previous_model_);
@@ -640,6 +646,7 @@ std::string OrganModelNode::recoverWorld(const std::string& last_refusal) {
     done = failed == 0 ? "every organ set back to rest"
                        : "every organ set back to rest but " + std::to_string(failed);
   }
+  world_->setPlacementOptions(placement);
   markers_need_reset_ = true;
   ROS_ERROR("POM_WORLD_RECOVERED: %s: %s; the simulation goes on at t = %.4f s", why.c_str(),
             done.c_str(), world_->time());
@@ -848,6 +855,14 @@ msgs::ReconstructionReport OrganModelNode::reconstruct(const core::ReconstructRe
     auto previous =
         std::make_unique<core::OrganReconstruction>(world_->organReconstruction(request.organ));
     world_->replaceOrgan(request.organ, rec);  // unchanged on throw
+    const core::PlacementResult& placed = world_->lastPlacement();
+    if (placed.moved > 0 && warnings) {
+      std::ostringstream os;
+      os << "relaxed against " << core::overlapText(placed.before) << ": " << placed.moved
+         << " particles moved, at most " << placed.max_displacement * 1e3 << " mm, in "
+         << placed.sweeps << " sweeps";
+      warnings->push_back(os.str());
+    }
     previous_model_ = std::move(previous);
     last_replaced_organ_ = request.organ;
     steps_since_replace_ = 0;

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Log.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -29,6 +31,7 @@ namespace {
 
 const std::string kNode = "/organ_model";
 const std::string kBounded = "/organ_model_bounded";
+const std::string kUnchecked = "/organ_model_unchecked";  // ~new_organ_overlap_check false
 
 std::size_t blobParticles(const std::string& node) {
   pom::GetModelInfo info;
@@ -37,6 +40,9 @@ std::size_t blobParticles(const std::string& node) {
   EXPECT_EQ(pom::StatusCode::OK, info.response.code) << info.response.message;
   return info.response.states.empty() ? 0 : info.response.states[0].particles;
 }
+
+/// The refusal of blob reconstructed inside kidney (the fill is seeded: the same every run).
+const std::string kInsideKidney = "TODO";
 
 pom::Reconstruct::Response reconstruct(const std::string& node, pom::Reconstruct r) {
   r.request.organ = "blob";
@@ -251,19 +257,71 @@ TEST(NodeReliability, SigtermDuringAFillExitsWithinTwoSeconds) {
   std::remove(log_path.c_str());
 }
 
-TEST(NodeReliability, OrganInsideAnotherIsRolledBackAndTimeGoesOn) {
+TEST(NodeReliability, OrganInsideAnotherIsRefusedNamingTheOverlap) {
+  const std::size_t before = blobParticles(kNode);
+  // blob reconstructed exactly where kidney is (same centre and size): their particles overlap
+  // by up to a particle diameter; moving each by at most 2 radii cannot free it.
+  pom::Reconstruct inside;
+  inside.request.mesh = node_probe::icosphere(0.015, Eigen::Vector3d(0.1, 0, 0.25), 3);
+  inside.request.units = "m";
+  const ros::WallTime t0 = ros::WallTime::now();
+  const auto res = reconstruct(kNode, inside);
+  std::cout << "refused in " << (ros::WallTime::now() - t0).toSec() << " s: " << res.message
+            << "\n";
+  EXPECT_EQ(pom::StatusCode::INVALID_ARGUMENT, res.code) << res.message;
+  EXPECT_EQ(kInsideKidney, res.message);
+  EXPECT_EQ(before, blobParticles(kNode));
+}
+
+TEST(NodeReliability, BoundaryPressedIntoAnObstacleIsRelaxedAndTimeGoesOn) {
   ros::NodeHandle nh;
   Latest<pom::OrganStateArray> state(nh, kNode + "/state");
+  Latest<sensor_msgs::PointCloud2> cloud(nh, kNode + "/particles");
+  // blob's sphere (r = 2 cm) with its centre 1.5 cm above the plate (the plane z = -0.2 m):
+  // its lowest particles lie within the plate's contact distance by more than half a radius.
+  pom::Reconstruct pressed;
+  pressed.request.mesh = node_probe::icosphere(0.02, Eigen::Vector3d(0, 0, -0.185), 3);
+  pressed.request.units = "m";
+  const auto res = reconstruct(kNode, pressed);
+  ASSERT_EQ(pom::StatusCode::OK, res.code) << res.message;
+  std::cout << res.message << "\n";
+  EXPECT_NE(std::string::npos, res.message.find("relaxed against obstacle 'plate' ("))
+      << res.message;
+  auto a = state.waitFor(ros::Time::now(), 30.0);
+  ASSERT_TRUE(a);
+  auto c = cloud.waitFor(a->header.stamp, 30.0);
+  ASSERT_TRUE(c);
+  std::size_t blob = 0;
+  sensor_msgs::PointCloud2ConstIterator<float> z(*c, "z"), radius(*c, "radius");
+  sensor_msgs::PointCloud2ConstIterator<std::int32_t> organ(*c, "organ");
+  for (std::size_t i = 0; i < c->width; ++i, ++z, ++radius, ++organ) {
+    if (*organ != 0) continue;
+    ++blob;
+    EXPECT_GT(*z, -0.2f) << "a particle centre inside the plate";
+    EXPECT_GE(*z + 0.2f, 0.5f * *radius - 1e-6f) << "a particle deeper than half its radius";
+  }
+  EXPECT_GT(blob, 0u);
+  auto b = state.waitFor(a->header.stamp, 30.0,
+                         [&](const pom::OrganStateArray& s) { return s.sim_time > a->sim_time; });
+  ASSERT_TRUE(b) << "the simulated time stopped at " << a->sim_time << " s";
+}
+
+TEST(NodeReliability, OrganInsideAnotherIsRolledBackAndTimeGoesOn) {
+  // Without the overlap check (~new_organ_overlap_check false), the same model is taken; the
+  // World refuses its steps and the node recovers by itself.
+  ros::NodeHandle nh;
+  const std::string node = kUnchecked;
+  Latest<pom::OrganStateArray> state(nh, node + "/state");
   Latest<diagnostic_msgs::DiagnosticArray> diagnostics(nh, "/diagnostics");
   Latest<rosgraph_msgs::Log> log(nh, "/rosout");
   auto s0 = state.waitFor(ros::Time(0), 60.0);
   ASSERT_TRUE(s0);
-  const std::size_t before = blobParticles(kNode);
+  const std::size_t before = blobParticles(node);
   // blob reconstructed exactly where kidney is (same centre and size): their particles overlap.
   pom::Reconstruct inside;
   inside.request.mesh = node_probe::icosphere(0.015, Eigen::Vector3d(0.1, 0, 0.25), 3);
   inside.request.units = "m";
-  const auto res = reconstruct(kNode, inside);
+  const auto res = reconstruct(node, inside);
   ASSERT_EQ(pom::StatusCode::OK, res.code) << res.message;
   // The World refuses its steps, then recovers: blob rolled back, reported on /diagnostics as
   // ERROR and in the log, and the simulated time goes on.
@@ -288,7 +346,7 @@ TEST(NodeReliability, OrganInsideAnotherIsRolledBackAndTimeGoesOn) {
   EXPECT_TRUE(log.waitFor(ros::Time(0), 10.0, [](const rosgraph_msgs::Log& l) {
     return l.level == rosgraph_msgs::Log::ERROR && l.msg.rfind("POM_WORLD_RECOVERED: ", 0) == 0;
   })) << "no POM_WORLD_RECOVERED log line";
-  EXPECT_EQ(before, blobParticles(kNode));
+  EXPECT_EQ(before, blobParticles(node));
   auto a = state.waitFor(error->header.stamp, 30.0);
   ASSERT_TRUE(a);
   auto b = state.waitFor(a->header.stamp, 30.0,

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/geometry/mesh_generators.hpp"
 #include "particle_organ_model/core/recon/model_io.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
 
@@ -275,6 +276,19 @@ inline const std::map<std::string, Generator>& generators() {
        [] {
          const core::Vec3 a(0, 0, 0), b(60, 0, 0), c(0, 60, 0), d(0, 0, 60);
          return binaryStl({{a, c, b}, {a, b, d}, {a, d, c}});
+       }},
+      // A sphere of 50 mm (5120 triangles) with its upper half cut away: 96 of 3840 edges open
+      // (2.5 %), but the winding-number volume is 34 % above the closed-hull volume.
+      {"open_bowl.stl",
+       [] {
+         const core::TriangleMesh m = core::makeIcosphere(50.0, 4);
+         std::vector<std::array<core::Vec3, 3>> tris;
+         for (const core::Triangle& t : m.triangles) {
+           const std::array<core::Vec3, 3> tri = {m.vertices[t[0]], m.vertices[t[1]],
+                                                  m.vertices[t[2]]};
+           if (tri[0].z() + tri[1].z() + tri[2].z() < 0.0) tris.push_back(tri);
+         }
+         return binaryStl(tris);
        }},
       // A closed 768-triangle box with one triangle missing: 3 of 1152 edges open, usable.
       {"box_one_hole.stl",

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "particle_organ_model/core/anim/organ_placement.hpp"
 #include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/ros/markers.hpp"
 
@@ -64,6 +65,19 @@ struct NodeOptions {
   /// to rest (every organ when none is named), logged as POM_WORLD_RECOVERED and reported ERROR
   /// on /diagnostics; the simulation then goes on. 0 = never.
   std::int64_t recover_after_refused_steps = 10;
+  /// A new model (~reconstruct, ~boundary_mesh) whose particles penetrate another organ's or an
+  /// obstacle by more than new_organ_overlap_tolerance of their radius (at their current
+  /// positions) is relaxed against them (at most new_organ_relax_sweeps projection sweeps, the
+  /// others fixed, no particle moving more than new_organ_max_shift radii) or refused with
+  /// INVALID_ARGUMENT naming the overlap, the previous model kept (core/anim/organ_placement.hpp).
+  /// false: taken as it is (a model inside another organ then freezes the World until the
+  /// recovery above).
+  bool new_organ_overlap_check = true;
+  std::int64_t new_organ_relax_sweeps = 100;
+  double new_organ_overlap_tolerance = 0.5;
+  double new_organ_max_shift = 2.0;
+  /// The four new_organ_* parameters as the World takes them.
+  core::OrganPlacementOptions placement() const;
   /// [1/s] largest change of the live respiration amplitude per simulated second: the amplitude
   /// given to the World approaches the newest ~respiration_signal sample at this rate (4: a full
   /// breath 0 -> 1 in 0.25 s at the least, faster than any breathing). A jump in the signal, or a

@@ -179,6 +179,8 @@ struct World::Impl {
   double h_current = 0.0;  // step of the running integrator step (friction cap)
   std::size_t steps = 0;
   std::size_t next_event = 0;
+  OrganPlacementOptions placement;  // how replaceOrgan places a new model
+  PlacementResult last_placement;
   // Stability limit of the springs (stableTimeStep) and the organ of the stiffest particle;
   // negative = to be recomputed (after the springs or the particles changed).
   mutable double spring_dt_limit = -1.0;
@@ -1157,12 +1159,47 @@ struct World::Impl {
     copy.organs[k].rest_surface = TriangleMesh();
     copy.organs[k].broken = 0;
     copy.appendOrgan(k);
+    copy.last_placement = PlacementResult();
+    if (placement.check) copy.placeNewOrgan(k);
     copy.requireParticleLimit(copy.ps.size(), "the new model of '" + organs[k].config.name + "'");
     std::string why;
     if (copy.firstSubsteps(&why) > scene.integrator.max_substeps)
       throw InvalidArgument("replaceOrgan(" + organs[k].config.name + "): " + why);
     copy.rebuildLennardJones();
     *this = std::move(copy);
+  }
+
+  /// The new model of organ k (just appended) against the other organs and the obstacles at their
+  /// current placement: relaxed (the relaxed positions become its model and rest state) or
+  /// refused (organ_placement.hpp).
+  void placeNewOrgan(int k) {
+    std::vector<std::string> names;
+    for (const auto& o : organs) names.push_back(o.config.name);
+    std::vector<bool> fixed(ps.size());
+    for (std::size_t i = 0; i < ps.size(); ++i) fixed[i] = ps.isFixed(i);
+    std::vector<Vec3> pos = ps.position;
+    last_placement = placeOrgan(&pos, ps.radius, ps.organ, fixed, k, names, obstacles, placement);
+    const PlacementResult& pr = last_placement;
+    if (!pr.placed()) {
+      throw InvalidArgument("the new model of '" + names[k] + "' overlaps " +
+                            overlapText(pr.before) + "; " + std::to_string(pr.sweeps) +
+                            " relaxation sweeps with the other organs and the obstacles fixed " +
+                            "(a particle moving at most " + formatNumber(placement.max_shift) +
+                            " radii) leave " + overlapText(pr.after) +
+                            ": the model is refused, the previous one is kept");
+    }
+    if (pr.moved == 0) return;
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      if (ps.organ[i] == k) organs[k].rec.particles.position[j++] = pos[i];
+    // Rebuilt from the relaxed model: springs, bindings and rest state follow it.
+    std::vector<bool> keep(ps.size(), true);
+    for (std::size_t i = 0; i < ps.size(); ++i) keep[i] = ps.organ[i] != k;
+    organs[k].surface = SurfaceBinding();
+    organs[k].tracked = SurfaceBinding();
+    compact(keep);
+    organs[k].rest_surface = TriangleMesh();
+    appendOrgan(k);
   }
 
   Impl(const Impl&) = default;
@@ -1259,6 +1296,13 @@ std::vector<ObstacleView> World::obstacles() const {
 void World::replaceOrgan(const std::string& organ, const OrganReconstruction& rec) {
   impl_->replaceOrgan(impl_->organIndex(organ), rec);
 }
+
+void World::setPlacementOptions(const OrganPlacementOptions& options) {
+  options.validate();
+  impl_->placement = options;
+}
+const OrganPlacementOptions& World::placementOptions() const { return impl_->placement; }
+const PlacementResult& World::lastPlacement() const { return impl_->last_placement; }
 
 const OrganReconstruction& World::organReconstruction(const std::string& organ) const {
   return impl_->organs[impl_->organIndex(organ)].rec;
@@ -1395,7 +1439,9 @@ void World::load(const std::string& path) {
   }
   if (at != in.size()) throw ParseError(path + ": trailing bytes");
   Impl copy(*impl_);
+  copy.placement.check = false;  // the saved models are placed together, not one by one
   for (auto& m : models) copy.replaceOrgan(copy.organIndex(m.first), m.second);
+  copy.placement = impl_->placement;
   *impl_ = std::move(copy);
 }
 

@@ -8,6 +8,7 @@
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/json_writer.hpp"
+#include "particle_organ_model/core/geometry/bvh.hpp"
 #include "particle_organ_model/core/geometry/triangle_mesh_ops.hpp"
 
 namespace particle_organ_model {
@@ -25,6 +26,14 @@ void MeshValidationOptions::validate() const {
   if (!(max_boundary_edge_fraction >= 0.0 && max_boundary_edge_fraction <= 1.0)) {
     throw InvalidArgument("max_boundary_edge_fraction must be in [0, 1], got " +
                           std::to_string(max_boundary_edge_fraction));
+  }
+  if (!(max_winding_volume_difference >= 0.0 && max_winding_volume_difference <= 10.0)) {
+    throw InvalidArgument("max_winding_volume_difference must be in [0, 10], got " +
+                          std::to_string(max_winding_volume_difference));
+  }
+  if (!(winding_volume_grid >= 4 && winding_volume_grid <= 256)) {
+    throw InvalidArgument("winding_volume_grid must be in [4, 256], got " +
+                          std::to_string(winding_volume_grid));
   }
   if (!(display_metres_per_unit > 0.0) || !std::isfinite(display_metres_per_unit)) {
     throw InvalidArgument("display_metres_per_unit must be > 0, got " +
@@ -52,6 +61,23 @@ std::string where(const TriangleMesh& mesh, Index v, const MeshValidationOptions
 std::string pointText(const Vec3& p_m, const MeshValidationOptions& o) {
   const Vec3 p = p_m / o.display_metres_per_unit;
   return "(" + fmt(p.x()) + ", " + fmt(p.y()) + ", " + fmt(p.z()) + " in " + o.display_unit + ")";
+}
+
+/// Volume [m^3] of the region where the generalized winding number is above 1/2: the cell
+/// centres of an n^3 grid over the bounding box, counted.
+double windingVolume(const TriangleMesh& mesh, int n) {
+  const TriangleBvh bvh(mesh);
+  const Aabb box = boundingBox(mesh);
+  const Vec3 cell = (box.max - box.min) / n;
+  std::size_t inside = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        const Vec3 p =
+            box.min + Vec3((i + 0.5) * cell.x(), (j + 0.5) * cell.y(), (k + 0.5) * cell.z());
+        if (bvh.windingNumber(p) > 0.5) ++inside;
+      }
+  return static_cast<double>(inside) * cell.x() * cell.y() * cell.z();
 }
 
 Index findRoot(std::vector<Index>& parent, Index x) {
@@ -503,6 +529,19 @@ MeshReport validateAndRepairMesh(TriangleMesh* mesh, const std::string& name,
         " %, above the " + fmt(100.0 * o.max_boundary_edge_fraction) +
         " % allowed): it does not bound an organ");
   }
+  if (r.errors.empty() && (!r.closed || !r.manifold)) {
+    r.winding_volume_m3 = windingVolume(*mesh, o.winding_volume_grid);
+    const double hull = std::abs(r.volume_m3);
+    const double diff = std::abs(r.winding_volume_m3 - hull) / hull;
+    if (diff > o.max_winding_volume_difference) {
+      r.errors.push_back(name + " does not bound a solid: its winding-number volume " +
+                         fmt(r.winding_volume_m3) + " m^3 differs from its closed-hull volume " +
+                         fmt(hull) + " m^3 by " + fmt(100.0 * diff) + " % (above the " +
+                         fmt(100.0 * o.max_winding_volume_difference) +
+                         " % allowed): its holes or overlapping sheets leave what is inside "
+                         "undefined");
+    }
+  }
   finishReport(&r, *mesh);
   return r;
 }
@@ -541,6 +580,11 @@ void writeMeshReportFields(const MeshReport& r, JsonWriter* json) {
   w.field("components", r.components).field("closed_components", r.closed_components);
   w.field("euler_characteristic", r.euler_characteristic).field("genus", r.genus);
   w.field("volume_m3", r.volume_m3).field("area_m2", r.area_m2);
+  if (std::isnan(r.winding_volume_m3)) {
+    w.key("winding_volume_m3").null();
+  } else {
+    w.field("winding_volume_m3", r.winding_volume_m3);
+  }
   if (r.bbox_m.empty()) {
     w.key("bbox_min_m").null().key("bbox_max_m").null();
   } else {
@@ -579,6 +623,9 @@ std::string MeshReport::text() const {
   os << "  genus           " << genus << "\n";
   os << "  area            " << fmt(area_m2) << " m^2\n";
   os << "  volume          " << fmt(volume_m3) << " m^3 (" << fmt(volume_m3 * 1e6) << " cm^3)\n";
+  if (!std::isnan(winding_volume_m3)) {
+    os << "  winding volume  " << fmt(winding_volume_m3) << " m^3 (winding number > 1/2)\n";
+  }
   if (!bbox_m.empty()) {
     os << "  bounding box    [" << fmt(bbox_m.min.x()) << ", " << fmt(bbox_m.min.y()) << ", "
        << fmt(bbox_m.min.z()) << "] .. [" << fmt(bbox_m.max.x()) << ", " << fmt(bbox_m.max.y())

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/geometry/mesh_generators.hpp"
@@ -24,6 +25,24 @@ TriangleMesh merged(const TriangleMesh& a, const TriangleMesh& b) {
   const Index base = static_cast<Index>(m.vertices.size());
   for (const Vec3& v : b.vertices) m.vertices.push_back(v);
   for (Triangle t : b.triangles) m.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  return m;
+}
+
+/// The refusal of the cup of OpenMeshWhoseWindingVolumeIsFarFromItsHullIsAnError.
+const char* kCupError =
+    "cup.stl does not bound a solid: its winding-number volume 0.000258536 m^3 differs from its "
+    "closed-hull volume 0.000192397 m^3 by 34.376 % (above the 20 % allowed): its holes or "
+    "overlapping sheets leave what is inside undefined";
+
+/// A sphere of 5 cm at `level` without the triangles whose centroid is above z = 0.
+TriangleMesh bowl(int level) {
+  TriangleMesh m = makeIcosphere(0.05, level);
+  std::vector<Triangle> kept;
+  for (const Triangle& t : m.triangles) {
+    const double zc = (m.vertices[t[0]].z() + m.vertices[t[1]].z() + m.vertices[t[2]].z()) / 3.0;
+    if (zc < 0.0) kept.push_back(t);
+  }
+  m.triangles = kept;
   return m;
 }
 
@@ -80,13 +99,93 @@ TEST(MeshValidation, MostlyOpenMeshIsAnError) {
                        "(50 %, above the 10 % allowed)"))
       << (r.errors.empty() ? "" : r.errors.front());
   EXPECT_THROW(requireUsable(r), MeshDefect);
-  // The bound is an option: at 50 % allowed the same mesh is only a warning.
+  // The bound is an option: at 50 % allowed the same mesh fails the next check, the
+  // winding-number volume (the missing face makes it a third of the closed hull's); with that one
+  // relaxed too it is only a warning.
   MeshValidationOptions o = mm();
   o.max_boundary_edge_fraction = 0.5;
+  copy = m;
+  MeshReport r2 = validateAndRepairMesh(&copy, "liver.stl", o);
+  ASSERT_EQ(1u, r2.errors.size());
+  EXPECT_NE(std::string::npos, r2.errors[0].find("liver.stl does not bound a solid"))
+      << r2.errors[0];
+  o.max_winding_volume_difference = 10.0;
   copy = m;
   EXPECT_TRUE(validateAndRepairMesh(&copy, "liver.stl", o).usable());
   o.max_boundary_edge_fraction = 1.5;
   EXPECT_THROW(o.validate(), InvalidArgument);
+}
+
+TEST(MeshValidation, OpenMeshWhoseWindingVolumeIsFarFromItsHullIsAnError) {
+  // A sphere of 5 cm (level 4: 5120 triangles) with the cap above z = 0 cut away (a bowl): few
+  // boundary edges (under the 10 % allowed), but half of the surface is missing, and where the
+  // winding number is above 1/2 is far from the volume closed by cones to the box's centre.
+  const TriangleMesh m = bowl(4);
+  TriangleMesh copy = m;
+  MeshReport r = validateAndRepairMesh(&copy, "cup.stl", mm());
+  std::cout << r.text();
+  EXPECT_LT(static_cast<double>(r.boundary_edges), 0.1 * static_cast<double>(r.edges));
+  ASSERT_EQ(1u, r.errors.size());
+  EXPECT_EQ(kCupError, r.errors[0]);
+  EXPECT_THROW(requireUsable(r), MeshDefect);
+  // Only that check refuses it: with the bound raised it is usable (open: a warning).
+  MeshValidationOptions o = mm();
+  o.max_winding_volume_difference = 10.0;
+  copy = m;
+  r = validateAndRepairMesh(&copy, "cup.stl", o);
+  EXPECT_TRUE(r.usable()) << r.errors.front();
+  EXPECT_TRUE(contains(r.warnings, "cup.stl is not closed"));
+  o.max_winding_volume_difference = -0.1;
+  EXPECT_THROW(o.validate(), InvalidArgument);
+  o = mm();
+  o.winding_volume_grid = 2;
+  EXPECT_THROW(o.validate(), InvalidArgument);
+}
+
+TEST(MeshValidation, WindingVolumeMatchesABruteForceCount) {
+  // The same grid (12^3 cell centres over the bounding box), counted with the exact winding
+  // number: the hierarchical one (error <= 0.023, TriangleBvh) must count every cell whose exact
+  // value is above 1/2 + 0.023 and none below 1/2 - 0.023.
+  TriangleMesh m = bowl(3);
+  MeshValidationOptions o;
+  o.winding_volume_grid = 12;
+  o.max_winding_volume_difference = 10.0;
+  const MeshReport r = validateAndRepairMesh(&m, "bowl.stl", o);
+  const Aabb box = r.bbox_m;
+  const Vec3 cell = (box.max - box.min) / 12.0;
+  std::size_t surely_in = 0, unsure = 0;
+  for (int i = 0; i < 12; ++i)
+    for (int j = 0; j < 12; ++j)
+      for (int k = 0; k < 12; ++k) {
+        const Vec3 p =
+            box.min + Vec3((i + 0.5) * cell.x(), (j + 0.5) * cell.y(), (k + 0.5) * cell.z());
+        const double w = windingNumberBruteForce(m, p);
+        if (w > 0.5 + 0.023) {
+          ++surely_in;
+        } else if (w > 0.5 - 0.023) {
+          ++unsure;
+        }
+      }
+  const double cell_volume = cell.x() * cell.y() * cell.z();
+  const double counted = r.winding_volume_m3 / cell_volume;
+  std::cout << "cells surely inside " << surely_in << ", near 1/2 " << unsure << ", counted "
+            << counted << "\n";
+  EXPECT_GT(surely_in, 0u);
+  EXPECT_GE(counted, static_cast<double>(surely_in) - 1e-6);
+  EXPECT_LE(counted, static_cast<double>(surely_in + unsure) + 1e-6);
+}
+
+TEST(MeshValidation, WindingVolumeOfAnAlmostClosedMeshMatchesItsHull) {
+  // One triangle missing of 1280: the winding volume is within the grid's error of the hull's.
+  TriangleMesh m = makeIcosphere(0.05, 3);
+  m.triangles.erase(m.triangles.begin() + 4);
+  const MeshReport r = validateAndRepairMesh(&m, "ball.stl", mm());
+  EXPECT_TRUE(r.usable());
+  ASSERT_FALSE(std::isnan(r.winding_volume_m3));
+  EXPECT_NEAR(r.volume_m3, r.winding_volume_m3, 0.05 * r.volume_m3);
+  // A closed mesh: not measured (its inside test is the exact sign, the volumes agree).
+  TriangleMesh closed = makeIcosphere(0.05, 3);
+  EXPECT_TRUE(std::isnan(validateAndRepairMesh(&closed, "ball.stl").winding_volume_m3));
 }
 
 TEST(MeshValidation, OpenMeshIsReportedWithLocation) {

@@ -200,3 +200,36 @@ TEST(Plausibility, ABoundaryIsCheckedByItsBoundsAndVolume) {
 }
 
 }  // namespace
+
+TEST(Plausibility, ABoundaryFarFromTheConfiguredVolumeIsRefusedUnlessWithinTheFactor) {
+  // Issue 18's open tetrahedron had 1/80 of the configured liver's volume.
+  const std::string name = "mesh of organ 'liver'", ref = "the configured boundary of 'liver'";
+  try {
+    requireSimilarVolume(kLiverVolume / 80.0, kLiverVolume, 5.0, name, ref);
+    FAIL() << "80 times too small was taken";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(
+        "mesh of organ 'liver' encloses 1.8e-06 m^3, 80 times less than the configured boundary "
+        "of 'liver' (0.000144 m^3), beyond the factor 5 allowed; set volume_change_intended if "
+        "that is meant",
+        std::string(e.what()));
+  }
+  try {
+    requireSimilarVolume(kLiverVolume * 80.0, kLiverVolume, 5.0, name, ref);
+    FAIL() << "80 times too big was taken";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(
+        "mesh of organ 'liver' encloses 0.01152 m^3, 80 times more than the configured boundary "
+        "of 'liver' (0.000144 m^3), beyond the factor 5 allowed; set volume_change_intended if "
+        "that is meant",
+        std::string(e.what()));
+  }
+  // Within the factor either way: taken; a larger factor takes the 80 times.
+  EXPECT_NO_THROW(requireSimilarVolume(kLiverVolume / 4.99, kLiverVolume, 5.0, name, ref));
+  EXPECT_NO_THROW(requireSimilarVolume(kLiverVolume * 4.99, kLiverVolume, 5.0, name, ref));
+  EXPECT_THROW(requireSimilarVolume(kLiverVolume / 5.01, kLiverVolume, 5.0, name, ref),
+               InvalidArgument);
+  EXPECT_NO_THROW(requireSimilarVolume(kLiverVolume / 80.0, kLiverVolume, 100.0, name, ref));
+  EXPECT_THROW(requireSimilarVolume(0.0, kLiverVolume, 5.0, name, ref), InvalidArgument);
+  EXPECT_THROW(requireSimilarVolume(kLiverVolume, kLiverVolume, 0.5, name, ref), ConfigError);
+}

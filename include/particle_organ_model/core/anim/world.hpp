@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "particle_organ_model/core/anim/organ_placement.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/core/engine/particle_set.hpp"
@@ -81,7 +82,18 @@ class World {
   std::vector<ObstacleView> obstacles() const;
 
   /// Replace one organ's model by a new reconstruction (only on success: on throw, unchanged).
+  /// With placementOptions().check, a model overlapping another organ or an obstacle (at their
+  /// current positions) is relaxed against them first, the relaxed positions becoming its rest
+  /// state, or refused when the relaxation cannot free it (organ_placement.hpp).
+  /// @throw InvalidArgument naming the overlap (organ / obstacle, particles, depth in mm), or
+  /// for an empty or invalid model; LimitExceeded above max_particles.
   void replaceOrgan(const std::string& organ, const OrganReconstruction& rec);
+  /// How replaceOrgan places a new model (default: checked, relaxed or refused).
+  /// @throw InvalidArgument for bad options
+  void setPlacementOptions(const OrganPlacementOptions& options);
+  const OrganPlacementOptions& placementOptions() const;
+  /// What the placement of the last accepted replaceOrgan found and did (empty when none ran).
+  const PlacementResult& lastPlacement() const;
   /// The current reconstruction of an organ (rest state).
   const OrganReconstruction& organReconstruction(const std::string& organ) const;
 
@@ -120,7 +132,9 @@ class World {
   void reset();
 
   void save(const std::string& path) const;  ///< every organ's model (native format)
-  void load(const std::string& path);        ///< replace the models (validated like any input)
+  /// Replace the models (validated like any input; the saved rest models are taken together, with
+  /// no placement check).
+  void load(const std::string& path);
 
   /// The scene this world was built from.
   const SceneConfig& scene() const;

@@ -14,11 +14,14 @@
 /// What is only reported (warnings): open (boundary edges, up to max_boundary_edge_fraction of the
 /// edges), non-manifold edges.
 /// What makes the mesh unusable (errors): empty, NaN/Inf coordinates, a non-orientable component,
-/// zero enclosed volume, more boundary edges than max_boundary_edge_fraction of all edges. Nothing
-/// is ever fixed silently.
+/// zero enclosed volume, more boundary edges than max_boundary_edge_fraction of all edges, and (for
+/// a mesh that is open or not manifold, where inside tests use the generalized winding number) a
+/// winding-number volume that differs from the closed-hull volume by more than
+/// max_winding_volume_difference. Nothing is ever fixed silently.
 #pragma once
 
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -37,6 +40,16 @@ struct MeshValidationOptions {
   /// surface is mostly open and does not bound an organ (3 faces of a tetrahedron: 3 of 6 edges;
   /// a closed mesh with one missing triangle: 3 of ~1.5 n). In [0, 1]; 1 = never an error.
   double max_boundary_edge_fraction = 0.1;
+  /// Open or non-manifold meshes (checked only when no other error was found): the volume where
+  /// the generalized winding number is above 1/2 (what the fill's inside test takes as the organ,
+  /// measured on a winding_volume_grid^3 grid of cell centres over the bounding box) and the
+  /// closed-hull volume (the divergence-theorem volume, holes closed by cones to the bounding
+  /// box's centre: the exact volume of a closed mesh) may differ by this fraction of the latter;
+  /// more is an error: the holes or the overlapping sheets leave what is inside undefined (a
+  /// sphere of 5 cm with its upper half cut away, a bowl: 0.34, mesh_validation_test). In [0, 10];
+  /// 10 = never an error in practice.
+  double max_winding_volume_difference = 0.2;
+  int winding_volume_grid = 24;  ///< cells per axis of that grid, in [4, 256]
   /// Unit used to print coordinates in messages (the file's unit) and metres per that unit; the
   /// mesh itself is always in metres.
   std::string display_unit = "m";
@@ -84,8 +97,11 @@ struct MeshReport {
   long euler_characteristic = 0;  ///< V - E + F
   long genus = 0;                 ///< sum over components
   double area_m2 = 0.0;
-  double volume_m3 = 0.0;  ///< signed enclosed volume after repair
-  Aabb bbox_m;             ///< bounding box of the repaired mesh [m]
+  double volume_m3 = 0.0;  ///< signed enclosed volume after repair (the closed-hull volume)
+  /// [m^3] volume where the winding number is above 1/2 (grid estimate), measured for open or
+  /// non-manifold meshes without another error; NaN when not measured.
+  double winding_volume_m3 = std::numeric_limits<double>::quiet_NaN();
+  Aabb bbox_m;  ///< bounding box of the repaired mesh [m]
   std::vector<MeshComponent> component_list;
   std::vector<std::string> warnings;  ///< usable, but repaired or imperfect
   std::vector<std::string> errors;    ///< unusable
