@@ -161,6 +161,7 @@ void NodeOptions::validate() const {
   requireRange(new_organ_overlap_tolerance, 0.0, 1.0, "new_organ_overlap_tolerance",
                "particle radii");
   requireRange(new_organ_max_shift, 0.0, 100.0, "new_organ_max_shift", "particle radii");
+  requireRange(new_organ_max_overlap_fraction, 0.0, 1.0, "new_organ_max_overlap_fraction", "");
   for (const auto& d : allowed_mesh_dirs) {
     if (d.empty() || d[0] != '/') {
       throw core::ConfigError("parameter 'allowed_mesh_dirs': '" + d + "' is not an absolute path");
@@ -226,7 +227,8 @@ const std::vector<std::string>& knownParameterNames() {
                                                   "new_organ_overlap_check",
                                                   "new_organ_relax_sweeps",
                                                   "new_organ_overlap_tolerance",
-                                                  "new_organ_max_shift"};
+                                                  "new_organ_max_shift",
+                                                  "new_organ_max_overlap_fraction"};
   return kNames;
 }
 
@@ -236,6 +238,7 @@ core::OrganPlacementOptions NodeOptions::placement() const {
   p.relax_sweeps = static_cast<int>(new_organ_relax_sweeps);
   p.tolerance = new_organ_overlap_tolerance;
   p.max_shift = new_organ_max_shift;
+  p.max_overlap_fraction = new_organ_max_overlap_fraction;
   return p;
 }
 
@@ -302,6 +305,7 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("new_organ_relax_sweeps", &o.new_organ_relax_sweeps);
   r.get("new_organ_overlap_tolerance", &o.new_organ_overlap_tolerance);
   r.get("new_organ_max_shift", &o.new_organ_max_shift);
+  r.get("new_organ_max_overlap_fraction", &o.new_organ_max_overlap_fraction);
   try {
     o.validate();
   } catch (const core::ConfigError& e) {

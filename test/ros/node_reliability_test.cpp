@@ -42,7 +42,10 @@ std::size_t blobParticles(const std::string& node) {
 }
 
 /// The refusal of blob reconstructed inside kidney (the fill is seeded: the same every run).
-const std::string kInsideKidney = "TODO";
+const std::string kInsideKidney =
+    "the new model of 'blob' overlaps organ 'kidney' (5 particles, up to 7.5 mm deep): 5 of its 7 "
+    "particles (71.4286 %), above the 25 % a relaxation may move: it lies inside, not against: "
+    "the model is refused, the previous one is kept";
 
 pom::Reconstruct::Response reconstruct(const std::string& node, pom::Reconstruct r) {
   r.request.organ = "blob";

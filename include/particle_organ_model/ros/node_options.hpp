@@ -68,7 +68,8 @@ struct NodeOptions {
   /// A new model (~reconstruct, ~boundary_mesh) whose particles penetrate another organ's or an
   /// obstacle by more than new_organ_overlap_tolerance of their radius (at their current
   /// positions) is relaxed against them (at most new_organ_relax_sweeps projection sweeps, the
-  /// others fixed, no particle moving more than new_organ_max_shift radii) or refused with
+  /// others fixed, no particle moving more than new_organ_max_shift radii; not when more than
+  /// new_organ_max_overlap_fraction of its particles overlap) or refused with
   /// INVALID_ARGUMENT naming the overlap, the previous model kept (core/anim/organ_placement.hpp).
   /// false: taken as it is (a model inside another organ then freezes the World until the
   /// recovery above).
@@ -76,7 +77,10 @@ struct NodeOptions {
   std::int64_t new_organ_relax_sweeps = 100;
   double new_organ_overlap_tolerance = 0.5;
   double new_organ_max_shift = 2.0;
-  /// The four new_organ_* parameters as the World takes them.
+  /// A model of which more than this fraction of the particles overlap lies inside the others:
+  /// refused without relaxing.
+  double new_organ_max_overlap_fraction = 0.25;
+  /// The five new_organ_* parameters as the World takes them.
   core::OrganPlacementOptions placement() const;
   /// [1/s] largest change of the live respiration amplitude per simulated second: the amplitude
   /// given to the World approaches the newest ~respiration_signal sample at this rate (4: a full

@@ -34,6 +34,10 @@ void OrganPlacementOptions::validate() const {
     throw InvalidArgument("placement tolerance must be in [0, 1], got " +
                           std::to_string(tolerance));
   }
+  if (!(max_overlap_fraction >= 0.0 && max_overlap_fraction <= 1.0)) {
+    throw InvalidArgument("placement max_overlap_fraction must be in [0, 1], got " +
+                          std::to_string(max_overlap_fraction));
+  }
   if (!(max_shift >= 0.0 && max_shift <= 100.0)) {
     throw InvalidArgument("placement max_shift must be in [0, 100], got " +
                           std::to_string(max_shift));
@@ -83,7 +87,7 @@ PlacementResult placeOrgan(std::vector<Vec3>* position, const std::vector<double
   // Overlaps per organ (index k) and obstacle (organ_names.size() + index).
   const std::size_t n_with = organ_names.size() + obstacles.size();
   std::vector<double> pen(n_with);
-  auto measure = [&]() {
+  auto measure = [&](std::size_t* overlapping) {
     std::vector<PlacementOverlap> found(n_with);
     for (Index i : mine) {
       std::fill(pen.begin(), pen.end(), 0.0);
@@ -102,11 +106,14 @@ PlacementResult placeOrgan(std::vector<Vec3>* position, const std::vector<double
         double& q = pen[organ_names.size() + o];
         q = std::max(q, p);
       }
+      bool any = false;
       for (std::size_t w = 0; w < n_with; ++w) {
         if (!(pen[w] > options.tolerance * ri)) continue;
         ++found[w].particles;
         found[w].depth = std::max(found[w].depth, pen[w]);
+        any = true;
       }
+      if (any && overlapping) ++*overlapping;
     }
     std::vector<PlacementOverlap> out;
     for (std::size_t w = 0; w < n_with; ++w) {
@@ -118,9 +125,13 @@ PlacementResult placeOrgan(std::vector<Vec3>* position, const std::vector<double
     return out;
   };
 
-  result.before = measure();
+  result.particles = mine.size();
+  result.before = measure(&result.overlapping);
   result.after = result.before;
   if (result.before.empty()) return result;
+  if (static_cast<double>(result.overlapping) >
+      options.max_overlap_fraction * static_cast<double>(mine.size()))
+    return result;  // inside, not against: not relaxed
 
   std::vector<Vec3> start(mine.size());
   for (std::size_t a = 0; a < mine.size(); ++a) start[a] = pos[mine[a]];
@@ -162,7 +173,7 @@ PlacementResult placeOrgan(std::vector<Vec3>* position, const std::vector<double
       pos[i] = shift.norm() > limit ? Vec3(start[a] + shift * (limit / shift.norm())) : x;
     }
     result.sweeps = s + 1;
-    result.after = measure();
+    result.after = measure(nullptr);
   }
   for (std::size_t a = 0; a < mine.size(); ++a) {
     const double d = (pos[mine[a]] - start[a]).norm();

@@ -1181,12 +1181,22 @@ struct World::Impl {
     last_placement = placeOrgan(&pos, ps.radius, ps.organ, fixed, k, names, obstacles, placement);
     const PlacementResult& pr = last_placement;
     if (!pr.placed()) {
-      throw InvalidArgument("the new model of '" + names[k] + "' overlaps " +
-                            overlapText(pr.before) + "; " + std::to_string(pr.sweeps) +
+      const std::string what =
+          "the new model of '" + names[k] + "' overlaps " + overlapText(pr.before) + ": ";
+      const std::string refused = ": the model is refused, the previous one is kept";
+      if (pr.sweeps == 0 && placement.relax_sweeps > 0) {
+        throw InvalidArgument(what + std::to_string(pr.overlapping) + " of its " +
+                              std::to_string(pr.particles) + " particles (" +
+                              formatNumber(100.0 * static_cast<double>(pr.overlapping) /
+                                           static_cast<double>(pr.particles)) +
+                              " %), above the " +
+                              formatNumber(100.0 * placement.max_overlap_fraction) +
+                              " % a relaxation may move: it lies inside, not against" + refused);
+      }
+      throw InvalidArgument(what + std::to_string(pr.sweeps) +
                             " relaxation sweeps with the other organs and the obstacles fixed " +
                             "(a particle moving at most " + formatNumber(placement.max_shift) +
-                            " radii) leave " + overlapText(pr.after) +
-                            ": the model is refused, the previous one is kept");
+                            " radii) leave " + overlapText(pr.after) + refused);
     }
     if (pr.moved == 0) return;
     std::size_t j = 0;

@@ -22,12 +22,12 @@ namespace {
 
 constexpr double kR = 0.003;  // particle radius [m]
 
-/// An n x n x n lattice of touching particles (spacing 2 R) whose lowest corner is `corner`.
+/// An n x n x nz lattice of touching particles (spacing 2 R) whose lowest corner is `corner`.
 void addLattice(int n, const Vec3& corner, int organ, std::vector<Vec3>* pos,
-                std::vector<std::int32_t>* organ_of) {
+                std::vector<std::int32_t>* organ_of, int nz = 0) {
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
-      for (int k = 0; k < n; ++k) {
+      for (int k = 0; k < (nz > 0 ? nz : n); ++k) {
         pos->push_back(corner + 2.0 * kR * Vec3(i, j, k));
         organ_of->push_back(organ);
       }
@@ -56,11 +56,12 @@ std::string mm(double m) {
 }  // namespace
 
 TEST(OrganPlacement, ShallowOverlapWithAnObstacleIsRelaxedOut) {
-  // A 3 x 3 x 3 lattice whose lowest layer is 1 mm above the floor: 9 particles penetrate it by
-  // R - 1 mm = 2 mm (0.67 R, above the tolerance 0.5 R).
+  // A 3 x 3 x 5 lattice whose lowest layer is 1 mm above the floor: 9 particles of 45 (20 %,
+  // under the 25 % relaxed at most) penetrate it by R - 1 mm = 2 mm (0.67 R, above the tolerance
+  // 0.5 R).
   std::vector<Vec3> pos;
   std::vector<std::int32_t> organ_of;
-  addLattice(3, Vec3(0, 0, 0.001), 0, &pos, &organ_of);
+  addLattice(3, Vec3(0, 0, 0.001), 0, &pos, &organ_of, 5);
   const std::vector<double> radius(pos.size(), kR);
   const std::vector<bool> fixed(pos.size(), false);
   const std::vector<Obstacle> obstacles = {plane("floor")};
@@ -80,12 +81,12 @@ TEST(OrganPlacement, ShallowOverlapWithAnObstacleIsRelaxedOut) {
 }
 
 TEST(OrganPlacement, ShallowOverlapWithAnotherOrganMovesOnlyTheNewOne) {
-  // kidney: a 3 x 3 x 3 lattice; blob: a 2 x 2 x 2 lattice on top of it, 2.1 mm too low (its
-  // lower layer penetrates kidney's upper layer by 2.1 mm = 0.7 R).
+  // kidney: a 3 x 3 x 3 lattice; blob: a 2 x 2 x 5 lattice on top of it, 2.1 mm too low (its
+  // lower layer, 4 of 20 particles, penetrates kidney's upper layer by 2.1 mm = 0.7 R).
   std::vector<Vec3> pos;
   std::vector<std::int32_t> organ_of;
   addLattice(3, Vec3(0, 0, 0), 0, &pos, &organ_of);
-  addLattice(2, Vec3(0, 0, 6.0 * kR - 0.0021), 1, &pos, &organ_of);
+  addLattice(2, Vec3(0, 0, 6.0 * kR - 0.0021), 1, &pos, &organ_of, 5);
   const std::vector<Vec3> kidney(pos.begin(), pos.begin() + 27);
   const std::vector<double> radius(pos.size(), kR);
   const std::vector<bool> fixed(pos.size(), false);
@@ -124,8 +125,20 @@ TEST(OrganPlacement, ModelInsideAnObstacleIsNotPlaced) {
   const std::vector<double> radius(pos.size(), kR);
   const std::vector<bool> fixed(pos.size(), false);
   const std::vector<Obstacle> obstacles = {box("rib", Vec3::Constant(0.03))};
-  const PlacementResult r =
+  // By default, all 8 overlapping (more than 25 %): inside, not against; nothing is moved.
+  const std::vector<Vec3> given = pos;
+  PlacementResult inside =
       placeOrgan(&pos, radius, organ_of, fixed, 0, {"blob"}, obstacles, OrganPlacementOptions());
+  EXPECT_FALSE(inside.placed());
+  EXPECT_EQ(8u, inside.overlapping);
+  EXPECT_EQ(8u, inside.particles);
+  EXPECT_EQ(0, inside.sweeps);
+  EXPECT_EQ(given, pos);
+  // Allowed to relax it anyway, moving at most 2 R cannot free it.
+  OrganPlacementOptions anyway;
+  anyway.max_overlap_fraction = 1.0;
+  const PlacementResult r =
+      placeOrgan(&pos, radius, organ_of, fixed, 0, {"blob"}, obstacles, anyway);
   EXPECT_FALSE(r.placed());
   EXPECT_EQ("obstacle 'rib' (8 particles, up to 30 mm deep)", overlapText(r.before));
   EXPECT_EQ(100, r.sweeps);
@@ -220,18 +233,35 @@ TEST(OrganPlacement, WorldRefusesAModelInsideAnObstacleAndKeepsThePreviousOne) {
     depth =
         std::max(depth, 0.0025 - rib.distance(rec.particles.position[i] - Vec3(0.2, 0, 0.05), &n));
   }
-  const std::string expected_start = "the new model of 'ball' overlaps obstacle 'rib' (" +
-                                     std::to_string(rec.particles.size()) + " particles, up to " +
-                                     mm(depth) +
-                                     " mm deep); 100 relaxation sweeps with the other "
-                                     "organs and the obstacles fixed (a particle moving at most 2 "
-                                     "radii) leave obstacle 'rib' (";
+  const std::size_t n = rec.particles.size();
+  const std::string expected = "the new model of 'ball' overlaps obstacle 'rib' (" +
+                               std::to_string(n) + " particles, up to " + mm(depth) +
+                               " mm deep): " + std::to_string(n) + " of its " + std::to_string(n) +
+                               " particles (100 %), above the 25 % a relaxation may move: it lies "
+                               "inside, not against: the model is refused, the previous one is "
+                               "kept";
+  try {
+    w.replaceOrgan("ball", rec);
+    FAIL() << "a model inside an obstacle was taken";
+  } catch (const InvalidArgument& e) {
+    EXPECT_EQ(expected, std::string(e.what()));
+  }
+  EXPECT_EQ(before, w.particles().position);
+  // Relaxing it anyway: 100 sweeps cannot free it, and the message says what is left.
+  OrganPlacementOptions anyway;
+  anyway.max_overlap_fraction = 1.0;
+  w.setPlacementOptions(anyway);
+  const std::string start = "the new model of 'ball' overlaps obstacle 'rib' (" +
+                            std::to_string(n) + " particles, up to " + mm(depth) +
+                            " mm deep): 100 relaxation sweeps with the other organs and the "
+                            "obstacles fixed (a particle moving at most 2 radii) leave obstacle "
+                            "'rib' (";
   try {
     w.replaceOrgan("ball", rec);
     FAIL() << "a model inside an obstacle was taken";
   } catch (const InvalidArgument& e) {
     const std::string m = e.what();
-    EXPECT_EQ(expected_start, m.substr(0, expected_start.size())) << m;
+    EXPECT_EQ(start, m.substr(0, start.size())) << m;
     const std::string end = ": the model is refused, the previous one is kept";
     EXPECT_EQ(end, m.substr(m.size() - std::min(m.size(), end.size()))) << m;
   }

@@ -10,6 +10,8 @@
 /// obstacle's surface, > 0 on the free side). It counts as an overlap when p > tolerance * R_i
 /// (below that it is contact: the phantom's lungs press on their walls by 0.2 R by design).
 ///
+/// A model of which more than max_overlap_fraction of the particles overlap is not relaxed (it
+/// lies inside the others, and pushing it out would make another shape of it).
 /// Relaxation: Gauss-Seidel position projection (the non-penetration constraints of position-based
 /// dynamics, Mueller et al. 2007, "Position based dynamics", sec. 3.3) of the new organ's particles
 /// only, the other organs' particles and the obstacles fixed: each sweep moves every penetrating
@@ -41,6 +43,9 @@ struct OrganPlacementOptions {
   /// that can only be freed by moving particles farther is refused (it lies inside another organ
   /// or an obstacle, not against it).
   double max_shift = 2.0;
+  /// [1] a model of which more than this fraction of the particles overlap lies inside the
+  /// others, not against them: refused without relaxing, in [0, 1].
+  double max_overlap_fraction = 0.25;
   /// @throw InvalidArgument naming the bad field
   void validate() const;
 };
@@ -57,6 +62,8 @@ struct PlacementOverlap {
 struct PlacementResult {
   std::vector<PlacementOverlap> before;  ///< overlaps of the model as given
   std::vector<PlacementOverlap> after;   ///< left after the relaxation (empty: placed)
+  std::size_t particles = 0;             ///< particles of the new organ
+  std::size_t overlapping = 0;           ///< of them, overlapping anything as given
   int sweeps = 0;                        ///< projection sweeps run
   std::size_t moved = 0;                 ///< particles of the new organ displaced
   double max_displacement = 0.0;         ///< [m]
