@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -41,9 +42,18 @@ std::size_t blobParticles(const std::string& node) {
   return info.response.states.empty() ? 0 : info.response.states[0].particles;
 }
 
+/// The refusals of SurfaceFarFromTheOrganOrMostlyOpenIsRefused.
+const std::string kEightyTimesSmaller =
+    "INVALID_ARGUMENT: mesh of organ 'blob' encloses 4.04704e-07 m^3, 82.802 times less than the "
+    "configured boundary of 'blob' (3.35103e-05 m^3), beyond the factor 5 allowed; set "
+    "volume_change_intended if that is meant";
+const std::string kMostlyOpen =
+    "MESH_DEFECT: blob is mostly open: 3 of its 6 edges are boundary edges (50 %, above the 10 % "
+    "allowed): it does not bound an organ";
 /// The refusal of blob reconstructed inside kidney (the fill is seeded: the same every run).
 const std::string kInsideKidney =
-    "the new model of 'blob' overlaps organ 'kidney' (5 particles, up to 7.5 mm deep): 5 of its 7 "
+    "INVALID_ARGUMENT: the new model of 'blob' overlaps organ 'kidney' (5 particles, up to 7.5 "
+    "mm deep): 5 of its 7 "
     "particles (71.4286 %), above the 25 % a relaxation may move: it lies inside, not against: "
     "the model is refused, the previous one is kept";
 
@@ -87,16 +97,14 @@ TEST(NodeReliability, FillLongerThanTheBoundIsAbandoned) {
 
 TEST(NodeReliability, SurfaceFarFromTheOrganOrMostlyOpenIsRefused) {
   const std::size_t before = blobParticles(kNode);
-  // A sphere of 4 mm for the 2 cm blob: 1/125 of its volume.
+  // A sphere of 2 cm / 80^(1/3) for the 2 cm blob: 1/80 of its volume (an icosphere: a little
+  // less), as the open tetrahedron of issue 18 had of the liver.
   pom::Reconstruct small;
-  small.request.mesh = node_probe::icosphere(0.004, Eigen::Vector3d(0, 0, 0.25));
+  small.request.mesh = node_probe::icosphere(0.02 / std::cbrt(80.0), Eigen::Vector3d(0, 0, 0.25));
   small.request.units = "m";
   auto res = reconstruct(kNode, small);
   EXPECT_EQ(pom::StatusCode::INVALID_ARGUMENT, res.code) << res.message;
-  EXPECT_NE(std::string::npos, res.message.find("times less than the configured boundary of "
-                                                "'blob'"))
-      << res.message;
-  EXPECT_NE(std::string::npos, res.message.find("set volume_change_intended")) << res.message;
+  EXPECT_EQ(kEightyTimesSmaller, res.message);
   // Said to be intended, the volume is not what refuses it (the precision does not fit).
   small.request.volume_change_intended = true;
   res = reconstruct(kNode, small);
@@ -121,7 +129,7 @@ TEST(NodeReliability, SurfaceFarFromTheOrganOrMostlyOpenIsRefused) {
   }
   res = reconstruct(kNode, open);
   EXPECT_EQ(pom::StatusCode::MESH_DEFECT, res.code) << res.message;
-  EXPECT_NE(std::string::npos, res.message.find("is mostly open: 3 of its 6 edges")) << res.message;
+  EXPECT_EQ(kMostlyOpen, res.message);
   EXPECT_EQ(before, blobParticles(kNode));
 }
 
