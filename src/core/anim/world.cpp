@@ -232,6 +232,12 @@ struct World::Impl {
       }
     }
     relax();
+    // Each organ as built against the others and the obstacles at t = 0: refused when inside.
+    if (placement.check) {
+      for (std::size_t k = 0; k < organs.size(); ++k)
+        if (!organs[k].empty()) placeNewOrgan(static_cast<int>(k), true);
+    }
+    last_placement = PlacementResult();
     requireParticleLimit(ps.size(), "the scene's organs");
     std::string why;
     if (firstSubsteps(&why) > scene.integrator.max_substeps) throw ConfigError(why);
@@ -1170,35 +1176,50 @@ struct World::Impl {
   }
 
   /// The new model of organ k (just appended) against the other organs and the obstacles at their
-  /// current placement: relaxed (the relaxed positions become its model and rest state) or
-  /// refused (organ_placement.hpp).
-  void placeNewOrgan(int k) {
+  /// current placement (organ_placement.hpp): by replaceOrgan, relaxed (the relaxed positions
+  /// become its model and rest state) or refused (InvalidArgument). At the start (`at_start`),
+  /// only a model that lies inside (more than max_overlap_fraction of its particles overlap) is
+  /// refused (ConfigError); a shallower overlap is left to the contacts as before, since a driven
+  /// obstacle's start position may be a parameter (a calibration's travel) that a relaxation would
+  /// bake into the rest state. @return true when it was relaxed.
+  bool placeNewOrgan(int k, bool at_start = false) {
     std::vector<std::string> names;
     for (const auto& o : organs) names.push_back(o.config.name);
     std::vector<bool> fixed(ps.size());
     for (std::size_t i = 0; i < ps.size(); ++i) fixed[i] = ps.isFixed(i);
     std::vector<Vec3> pos = ps.position;
-    last_placement = placeOrgan(&pos, ps.radius, ps.organ, fixed, k, names, obstacles, placement);
+    OrganPlacementOptions opt = placement;
+    if (at_start) opt.relax_sweeps = 0;  // measure only
+    last_placement = placeOrgan(&pos, ps.radius, ps.organ, fixed, k, names, obstacles, opt);
     const PlacementResult& pr = last_placement;
+    const bool inside = static_cast<double>(pr.overlapping) >
+                        placement.max_overlap_fraction * static_cast<double>(pr.particles);
+    if (at_start && !inside) return false;
     if (!pr.placed()) {
       const std::string what =
-          "the new model of '" + names[k] + "' overlaps " + overlapText(pr.before) + ": ";
-      const std::string refused = ": the model is refused, the previous one is kept";
-      if (pr.sweeps == 0 && placement.relax_sweeps > 0) {
-        throw InvalidArgument(what + std::to_string(pr.overlapping) + " of its " +
-                              std::to_string(pr.particles) + " particles (" +
-                              formatNumber(100.0 * static_cast<double>(pr.overlapping) /
-                                           static_cast<double>(pr.particles)) +
-                              " %), above the " +
-                              formatNumber(100.0 * placement.max_overlap_fraction) +
-                              " % a relaxation may move: it lies inside, not against" + refused);
+          (at_start ? scene.source + ": the model of organ '" : "the new model of '") + names[k] +
+          "' overlaps " + overlapText(pr.before) + ": ";
+      const std::string refused = at_start
+                                      ? ": the scene is refused (move the organ or the obstacle)"
+                                      : ": the model is refused, the previous one is kept";
+      std::string why;
+      if (inside) {
+        why = what + std::to_string(pr.overlapping) + " of its " + std::to_string(pr.particles) +
+              " particles (" +
+              formatNumber(100.0 * static_cast<double>(pr.overlapping) /
+                           static_cast<double>(pr.particles)) +
+              " %), above the " + formatNumber(100.0 * placement.max_overlap_fraction) +
+              " % a relaxation may move: it lies inside, not against" + refused;
+      } else {
+        why = what + std::to_string(pr.sweeps) +
+              " relaxation sweeps with the other organs and the obstacles fixed (a particle " +
+              "moving at most " + formatNumber(placement.max_shift) + " radii) leave " +
+              overlapText(pr.after) + refused;
       }
-      throw InvalidArgument(what + std::to_string(pr.sweeps) +
-                            " relaxation sweeps with the other organs and the obstacles fixed " +
-                            "(a particle moving at most " + formatNumber(placement.max_shift) +
-                            " radii) leave " + overlapText(pr.after) + refused);
+      if (at_start) throw ConfigError(why);
+      throw InvalidArgument(why);
     }
-    if (pr.moved == 0) return;
+    if (pr.moved == 0) return false;
     std::size_t j = 0;
     for (std::size_t i = 0; i < ps.size(); ++i)
       if (ps.organ[i] == k) organs[k].rec.particles.position[j++] = pos[i];
@@ -1210,6 +1231,7 @@ struct World::Impl {
     compact(keep);
     organs[k].rest_surface = TriangleMesh();
     appendOrgan(k);
+    return true;
   }
 
   Impl(const Impl&) = default;

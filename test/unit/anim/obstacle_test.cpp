@@ -158,8 +158,9 @@ TEST(BoundaryShape, CullGridIsExactNearTheSurfaceAndALowerBoundFarFromIt) {
         if (dc != d) {
           ++culled_by_grid;
           double v;
-          if (culled.cullGrid()->gridValue(x, &v))  // the grid answered: within 2 e below
+          if (culled.cullGrid()->gridValue(x, &v)) {  // the grid answered: within 2 e below
             EXPECT_GE(dc, std::min(d, culled.cullGrid()->band()) - 2.0 * e - 1e-12);
+          }
         }
       }
     }

@@ -274,3 +274,49 @@ TEST(OrganPlacement, WorldRefusesAModelInsideAnObstacleAndKeepsThePreviousOne) {
   EXPECT_NO_THROW(w.replaceOrgan("ball", rec));
   EXPECT_TRUE(w.lastPlacement().before.empty());
 }
+
+namespace {
+
+std::string sceneWith(const std::string& ball_centre, const std::string& rib_position,
+                      const std::string& floor_z = "0") {
+  std::string s = kScene;
+  s.replace(s.find("0;0;0.03"), 8, ball_centre);
+  s.replace(s.find("[0.2, 0, 0.05]"), 14, rib_position);
+  s.replace(s.find("normal: [0, 0, 1]}"), 18,
+            "normal: [0, 0, 1], pose: {position: [0, 0, " + floor_z + "]}}");
+  return s;
+}
+
+}  // namespace
+
+TEST(OrganPlacement, AtStartAnOrganInsideAnObstacleIsRefusedAndAShallowOneTakenAsItIs) {
+  // The same fill with the rib far away gives the particles the message must count.
+  const World away(parseScene(sceneWith("0.2;0;0.05", "[1.0, 0, 0.05]"), "t.yaml"));
+  const ParticleSet& p = away.particles();
+  BoxShape rib(Vec3::Constant(0.04));
+  double depth = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    Vec3 n;
+    depth = std::max(depth, p.radius[i] - rib.distance(p.position[i] - Vec3(0.2, 0, 0.05), &n));
+  }
+  const std::string n = std::to_string(p.size());
+  try {
+    World w(parseScene(sceneWith("0.2;0;0.05", "[0.2, 0, 0.05]"), "t.yaml"));
+    FAIL() << "a scene with an organ inside an obstacle was taken";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ("t.yaml: the model of organ 'ball' overlaps obstacle 'rib' (" + n +
+                  " particles, up to " + mm(depth) + " mm deep): " + n + " of its " + n +
+                  " particles (100 %), above the 25 % a relaxation may move: it lies inside, not "
+                  "against: the scene is refused (move the organ or the obstacle)",
+              std::string(e.what()));
+  }
+  // The ball's sphere 4 mm through the floor: its lowest particles overlap it, far fewer than
+  // 25 %; taken as it is (no relaxation at the start: the contacts resolve it), bitwise the model
+  // of the same scene with the floor out of the way.
+  const World pressed(parseScene(sceneWith("0;0;0.008", "[1.0, 0, 0.05]"), "t.yaml"));
+  const World free(parseScene(sceneWith("0;0;0.008", "[1.0, 0, 0.05]", "-1"), "t.yaml"));
+  EXPECT_EQ(free.particles().position, pressed.particles().position);
+  double zmin = 1.0;
+  for (const Vec3& x : pressed.particles().position) zmin = std::min(zmin, x.z());
+  EXPECT_LT(zmin, 0.5 * 0.0025) << "the test needs particles overlapping the floor";
+}

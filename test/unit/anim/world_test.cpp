@@ -305,6 +305,9 @@ TEST(World, TooLargeAStepIsRefusedWithoutChangingTheState) {
       parseScene(ballScene("{mode: lj, drag: 0.0}", "    velocity: [0, 0, -2]"), "t.yaml");
   sc.integrator.dt = 2e-3;
   sc.integrator.max_substeps = 1;
+  // No quench: at dt = 2 ms it throws the ball about 3e11 m away, through the floor (which the
+  // World's start-up check then refuses: 42 % of the particles inside the floor).
+  sc.organs[0].relax_steps = 0;
   World w(sc);
   const std::vector<Vec3> before = w.particles().position;
   const std::vector<Vec3> before_v = w.particles().velocity;

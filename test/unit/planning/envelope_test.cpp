@@ -97,8 +97,12 @@ TEST(Envelope, SphereOnAKeyframedPathGivesTheSweptVolume) {
     const double x =
         tm < 0.5 * period ? length * tm / (0.5 * period) : length * (period - tm) / (0.5 * period);
     EXPECT_NEAR(pb.centroid.x(), x, 0.5e-3) << b;
-    if (b > 0 && b < 5) EXPECT_GT(pb.centroid.x(), env.phase_bins[b - 1].centroid.x()) << b;
-    if (b > 5) EXPECT_LT(pb.centroid.x(), env.phase_bins[b - 1].centroid.x()) << b;
+    if (b > 0 && b < 5) {
+      EXPECT_GT(pb.centroid.x(), env.phase_bins[b - 1].centroid.x()) << b;
+    }
+    if (b > 5) {
+      EXPECT_LT(pb.centroid.x(), env.phase_bins[b - 1].centroid.x()) << b;
+    }
   }
   // Histograms: a uniform speed gives a uniform density 1 / L on x (bins of L / 20).
   const PositionHistogram& hx = env.histograms[0];

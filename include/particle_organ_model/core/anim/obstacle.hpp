@@ -36,7 +36,7 @@ class ObstacleShape {
   /// distance() where it is at most `limit` [m]; where the distance is certainly larger, any
   /// value > limit (a lower bound, normal untouched) found without the exact query. The default
   /// is distance().
-  virtual double distanceWithin(const Vec3& x, double limit, Vec3* normal) const {
+  virtual double distanceWithin(const Vec3& x, double /*limit*/, Vec3* normal) const {
     return distance(x, normal);
   }
 
