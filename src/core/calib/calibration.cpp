@@ -71,6 +71,7 @@ LandmarkResidual pool(const std::string& name, const std::vector<double>& d) {
 void CalibrationOptions::validate() const {
   if (threads < 1 || threads > 256)
     throw InvalidArgument("calibration: threads must be in [1, 256]");
+  if (trials < 1 || trials > 16) throw InvalidArgument("calibration: trials must be in [1, 16]");
   if (max_evaluations < 2) throw InvalidArgument("calibration: max_evaluations must be >= 2");
   if (!(ftol >= 0.0) || !std::isfinite(ftol))
     throw InvalidArgument("calibration: ftol must be >= 0");
@@ -82,11 +83,13 @@ void CalibrationOptions::validate() const {
 
 CalibrationProblem::CalibrationProblem(const SceneConfig& scene, ObservationSet observations,
                                        std::vector<ParameterSpec> params,
-                                       const std::vector<std::string>& holdout, bool fit_offsets)
+                                       const std::vector<std::string>& holdout, bool fit_offsets,
+                                       const std::vector<std::string>& simulated_organs)
     : scene_(scene),
       obs_(std::move(observations)),
       params_(std::move(params)),
-      fit_offsets_(fit_offsets) {
+      fit_offsets_(fit_offsets),
+      simulated_(simulated_organs) {
   resolveParameters(scene_, &params_);
   const bool periodic = scene_.respiration.model == RespirationConfig::Model::kLujan ||
                         scene_.respiration.model == RespirationConfig::Model::kSinusoid;
@@ -146,6 +149,36 @@ CalibrationProblem::CalibrationProblem(const SceneConfig& scene, ObservationSet 
     throw InvalidArgument(
         "calibration: no fitted observation after time 0 (every landmark held "
         "out, or observed at time 0 only)");
+  if (simulated_.empty()) return;
+  std::string known, left_out;
+  for (const auto& o : scene_.organs) {
+    known += (known.empty() ? "" : ", ") + o.name;
+    if (std::find(simulated_.begin(), simulated_.end(), o.name) == simulated_.end())
+      left_out += (left_out.empty() ? "" : ", ") + o.name;
+  }
+  for (const auto& name : simulated_) {
+    bool found = false;
+    for (const auto& o : scene_.organs) found = found || o.name == name;
+    if (!found)
+      throw InvalidArgument("calibration: simulated organ '" + name + "' is not in the scene (" +
+                            known + ")");
+  }
+  for (const auto& b : bindings_)
+    if (std::find(simulated_.begin(), simulated_.end(), b.organ) == simulated_.end())
+      throw InvalidArgument("calibration: landmark '" + b.name + "' is in organ '" + b.organ +
+                            "', which is not simulated");
+  if (left_out.empty()) return;
+  // The left-out organs must not change the landmarks (checked at the start values).
+  const LandmarkTrajectories whole = run(startValues(), true), part = run(startValues(), false);
+  double worst = 0.0;
+  for (std::size_t k = 0; k < whole.size(); ++k)
+    for (std::size_t j = 0; j < whole[k].size(); ++j)
+      worst = std::max(worst, (whole[k][j] - part[k][j]).norm());
+  if (worst > 1e-9)
+    throw InvalidArgument("calibration: leaving out " + left_out +
+                          " changes the landmarks' trajectories at the start values by up to " +
+                          formatNumber(worst * 1e3) +
+                          " mm (they touch the simulated organs); simulate every organ");
 }
 
 double CalibrationProblem::observationTime(std::size_t k, std::size_t j) const {
@@ -179,11 +212,34 @@ SceneConfig CalibrationProblem::sceneWith(const std::vector<double>& values) con
 }
 
 LandmarkTrajectories CalibrationProblem::simulate(const std::vector<double>& values) const {
+  return run(values, simulated_.empty());
+}
+
+LandmarkTrajectories CalibrationProblem::run(const std::vector<double>& values,
+                                             bool all_organs) const {
   SceneConfig s = sceneWith(values);
   s.integrator.threads = 1;  // evaluations run in parallel instead
+  if (!all_organs) {
+    auto out = [&](const std::string& organ) {
+      return std::find(simulated_.begin(), simulated_.end(), organ) == simulated_.end();
+    };
+    s.organs.erase(std::remove_if(s.organs.begin(), s.organs.end(),
+                                  [&](const OrganConfig& o) { return out(o.name); }),
+                   s.organs.end());
+    s.targets.erase(std::remove_if(s.targets.begin(), s.targets.end(),
+                                   [&](const TargetConfig& t) { return out(t.organ); }),
+                    s.targets.end());
+    s.events.erase(std::remove_if(s.events.begin(), s.events.end(),
+                                  [&](const EventConfig& e) { return out(e.organ); }),
+                   s.events.end());
+    s.tracked_points.clear();  // the scene's own points: not needed, maybe in a left-out organ
+  }
   World world(s, /*reconstruct=*/false);
-  for (std::size_t k = 0; k < s.organs.size(); ++k)
-    world.replaceOrgan(s.organs[k].name, *fills_[k]);
+  for (const auto& o : s.organs) {
+    std::size_t k = 0;
+    while (scene_.organs[k].name != o.name) ++k;
+    world.replaceOrgan(o.name, *fills_[k]);
+  }
   // Observation times, ascending, with their (landmark, observation) indices.
   std::vector<std::pair<double, std::pair<std::size_t, std::size_t>>> order;
   for (std::size_t k = 0; k < obs_.landmarks.size(); ++k)
@@ -301,7 +357,6 @@ class Evaluator {
 
   int count() const { return count_; }
   int left() const { return max_ - count_; }
-  int threads() const { return pool_.threads(); }
 
  private:
   const CalibrationProblem& problem_;
@@ -341,6 +396,21 @@ CalibrationResult calibrate(const CalibrationProblem& problem, const Calibration
   if (problem.parameters().empty())
     throw InvalidArgument(
         "calibration: no parameter to fit (--params or the scene's calibration block)");
+  // A point bound to particles that rearrange does not move smoothly with the parameters
+  // (docs/calibration.md, "The phantom"): finite differences of it are noise.
+  std::string lj;
+  for (const auto& b : problem.landmarks()) {
+    if (b.held_out) continue;
+    for (const auto& o : problem.scene().organs)
+      if (o.name == b.organ && o.links.mode == LinkMode::kLennardJones)
+        lj += (lj.empty() ? "" : ", ") + b.name + " (" + b.organ + ")";
+  }
+  if (!lj.empty())
+    throw InvalidArgument(
+        "calibration: landmarks in Lennard-Jones organs cannot be fitted: " + lj +
+        "; the particles of such an organ rearrange, so a point bound to them does not move "
+        "smoothly with the parameters and the finite differences are noise (docs/calibration.md)"
+        "; hold them out to report their error");
   const auto t0 = std::chrono::steady_clock::now();
   const auto& params = problem.parameters();
   const int P = static_cast<int>(params.size());
@@ -370,8 +440,8 @@ CalibrationResult calibrate(const CalibrationProblem& problem, const Calibration
     for (int i = 0; i < P; ++i) d[i] = std::max(d[i], 1e-9 * dmax);
     bool accepted = false, converged = false;
     while (!accepted && ev.left() >= 1) {
-      // Trial steps for several damping values at once (one per thread).
-      const int n = std::min(ev.threads(), ev.left());
+      // Trial steps for several damping values at once (options.trials, whatever the threads).
+      const int n = std::min(options.trials, ev.left());
       std::vector<Eigen::VectorXd> trials;
       std::vector<double> lambdas;
       for (int k = 0; k < n; ++k) {
@@ -463,7 +533,8 @@ CalibrationResult calibrate(const CalibrationProblem& problem, const Calibration
 
 ObservationSet synthesizeObservations(const SceneConfig& scene, int count,
                                       const std::vector<double>& times, double noise,
-                                      std::uint64_t seed, double margin) {
+                                      std::uint64_t seed, double margin,
+                                      const std::vector<std::string>& organs) {
   if (count < 1) throw InvalidArgument("synthesize: the landmark count must be >= 1");
   if (!(noise >= 0.0) || !std::isfinite(noise))
     throw InvalidArgument("synthesize: noise must be >= 0");
@@ -474,15 +545,30 @@ ObservationSet synthesizeObservations(const SceneConfig& scene, int count,
   SceneConfig base = scene;
   base.integrator.threads = 1;
   const World world(base);
-  Aabb box;
-  for (const auto& m : world.metrics()) {
-    const OrganReconstruction& rec = world.organReconstruction(m.name);
-    if (!rec.boundary) continue;
-    const Aabb b = rec.boundary->bounds();
-    box.extend(b.min);
-    box.extend(b.max);
+  std::string known;
+  for (const auto& m : world.metrics()) known += (known.empty() ? "" : ", ") + m.name;
+  for (const auto& name : organs) {
+    bool found = false;
+    for (const auto& m : world.metrics()) found = found || m.name == name;
+    if (!found)
+      throw InvalidArgument("synthesize: no organ '" + name + "' (organs: " + known + ")");
+    if (!world.organReconstruction(name).boundary)
+      throw InvalidArgument("synthesize: organ '" + name + "' has no boundary");
   }
-  if (!(box.min.x() <= box.max.x()))
+  // The box to draw landmark k from: that of every organ, or of its organ in `organs`.
+  auto boxOf = [&](const std::string& only) {
+    Aabb box;
+    for (const auto& m : world.metrics()) {
+      const OrganReconstruction& rec = world.organReconstruction(m.name);
+      if (!rec.boundary || (!only.empty() && m.name != only)) continue;
+      const Aabb b = rec.boundary->bounds();
+      box.extend(b.min);
+      box.extend(b.max);
+    }
+    return box;
+  };
+  const Aabb all = boxOf("");
+  if (!(all.min.x() <= all.max.x()))
     throw InvalidArgument("synthesize: the scene has no organ boundary");
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
@@ -491,12 +577,22 @@ ObservationSet synthesizeObservations(const SceneConfig& scene, int count,
   set.source = "synthetic";
   set.units = 0.001;
   for (int k = 0; k < count; ++k) {
+    // Equally many landmarks per listed organ (in turn), uniform inside it.
+    const std::string only = organs.empty() ? "" : organs[k % organs.size()];
+    const Aabb box = only.empty() ? all : boxOf(only);
     Vec3 p;
     int tries = 0;
+    auto accepted = [&]() {
+      const std::string o = innermostOrgan(world, p, margin);
+      return only.empty() ? !o.empty() : o == only;
+    };
     do {
-      if (++tries > 100000) throw InvalidArgument("synthesize: no point inside an organ found");
+      if (++tries > 100000)
+        throw InvalidArgument("synthesize: no point inside " +
+                              (only.empty() ? std::string("an organ") : "organ '" + only + "'") +
+                              " found");
       p = box.min + Vec3(uni(rng), uni(rng), uni(rng)).cwiseProduct(box.max - box.min);
-    } while (innermostOrgan(world, p, margin).empty());
+    } while (!accepted());
     LandmarkTrack track;
     track.name = "L" + std::to_string(k + 1);
     Observation o;

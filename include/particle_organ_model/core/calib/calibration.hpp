@@ -15,7 +15,9 @@
 /// Nocedal & Wright, "Numerical Optimization", 2nd ed., 10.3) on scaled parameters
 /// u in [0, 1] (log-scaled for positive material constants, parameters.hpp), steps projected
 /// onto the bounds; the Jacobian comes from forward differences, its P evaluations (and the
-/// trial steps of several damping values) run in parallel on independent Worlds.
+/// trial steps of several damping values) run in parallel on independent Worlds. Each World runs
+/// on one thread and the batches do not depend on the thread count: the fit is bitwise the same
+/// for any number of threads.
 #pragma once
 
 #include <functional>
@@ -35,7 +37,11 @@ namespace core {
 struct OrganReconstruction;
 
 struct CalibrationOptions {
-  int threads = 1;            ///< model evaluations run at once (1..256)
+  int threads = 1;  ///< model evaluations run at once (1..256)
+  /// Damping values tried at once per trial batch of a Levenberg-Marquardt iteration (lambda,
+  /// 4 lambda, ...; 1..16). It does not depend on `threads`, so the fit (every value, the RMS,
+  /// the evaluation count) is the same bitwise for any thread count.
+  int trials = 2;
   int max_evaluations = 120;  ///< model evaluations of the whole fit (>= 2)
   double ftol = 1e-4;  ///< stop when an accepted step lowers the cost by less than this (relative)
   double xtol = 1e-4;  ///< stop when a step moves every scaled parameter by less than this
@@ -78,9 +84,16 @@ class CalibrationProblem {
   ///        an observation outside the run or a landmark inside no organ; what resolveParameters()
   ///        and World() throw.
   /// `fit_offsets`: also fit a constant offset per landmark (its binding error, see residuals()).
+  /// `simulated_organs` (optional): the evaluations simulate only these organs (the others, their
+  /// targets and events are left out: they cost time and, when kinematic obstacles separate
+  /// them from these, do not change the landmarks). Checked here at the start values: the
+  /// landmarks' trajectories must be within 1e-9 m of those of the whole scene.
+  /// @throw InvalidArgument also for an unknown organ in `simulated_organs`, a landmark in an
+  ///        organ left out, and trajectories that the left-out organs change (naming by how much).
   CalibrationProblem(const SceneConfig& scene, ObservationSet observations,
                      std::vector<ParameterSpec> params,
-                     const std::vector<std::string>& holdout = {}, bool fit_offsets = false);
+                     const std::vector<std::string>& holdout = {}, bool fit_offsets = false,
+                     const std::vector<std::string>& simulated_organs = {});
 
   const SceneConfig& scene() const { return scene_; }
   const ObservationSet& observations() const { return obs_; }
@@ -92,8 +105,11 @@ class CalibrationProblem {
   std::vector<double> startValues() const;
   /// The scene with `values` set and the landmarks added as tracked points ("landmark:<name>").
   SceneConfig sceneWith(const std::vector<double>& values) const;
-  /// One model evaluation. @throw NumericalError when a step is refused for good.
+  /// One model evaluation (of the simulated organs only, when the problem names them).
+  /// @throw NumericalError when a step is refused for good.
   LandmarkTrajectories simulate(const std::vector<double>& values) const;
+  /// The organs the evaluations simulate (empty: all).
+  const std::vector<std::string>& simulatedOrgans() const { return simulated_; }
   /// The residual per landmark. Without fit_offsets: |x_k(t) - y_k(t)| over the observations
   /// after time 0 (x_k(0) = y_k(0) by the binding). With fit_offsets, over every observation
   /// including time 0: |x_k(t) + b_k - y_k(t)| with b_k = mean_t (y_k(t) - x_k(t)), the least-
@@ -111,7 +127,9 @@ class CalibrationProblem {
   std::vector<ParameterSpec> params_;
   std::vector<LandmarkBinding> bindings_;
   bool fit_offsets_ = false;
+  std::vector<std::string> simulated_;
   std::vector<std::shared_ptr<const OrganReconstruction>> fills_;  ///< per organ, built once
+  LandmarkTrajectories run(const std::vector<double>& values, bool all_organs) const;
   /// Residual vectors x + b - y [mm] of landmark k at each counted observation.
   std::vector<Vec3> landmarkResiduals(const LandmarkTrajectories& model, std::size_t k) const;
 };
@@ -140,9 +158,11 @@ struct CalibrationResult {
 /// Progress after each iteration: iteration, evaluations so far, fitted RMS [mm], values.
 using CalibrationProgress = std::function<void(int, int, double, const std::vector<double>&)>;
 
-/// Fit the problem's parameters from the scene's values. @throw InvalidArgument (options, no
-/// parameter),
-/// NumericalError when the start point cannot be simulated.
+/// Fit the problem's parameters from the scene's values.
+/// @throw InvalidArgument (options, no parameter, a fitted landmark bound to an organ linked by
+///        Lennard-Jones forces: its particles rearrange, so the point does not move smoothly with
+///        the parameters; such landmarks can be held out), NumericalError when the start point
+///        cannot be simulated.
 CalibrationResult calibrate(const CalibrationProblem& problem, const CalibrationOptions& options,
                             const CalibrationProgress& progress = {});
 
@@ -150,10 +170,14 @@ CalibrationResult calibrate(const CalibrationProblem& problem, const Calibration
 /// `count` landmarks drawn uniformly inside the organs (at least `margin` [m] inside an organ's
 /// rest boundary), observed at time 0 and at `times` [s], plus Gaussian noise of `noise` [m] per
 /// axis on every observation (also time 0), fixed `seed`. Landmarks are named L1, L2, ...
-/// @throw InvalidArgument (count < 1, a time outside (0, duration], noise < 0).
+/// `organs` (optional): draw them only inside these organs (innermost), equally many per organ,
+/// landmark k inside organs[k % size].
+/// @throw InvalidArgument (count < 1, a time outside (0, duration], noise < 0, an unknown organ
+///        or one without a boundary).
 ObservationSet synthesizeObservations(const SceneConfig& scene, int count,
                                       const std::vector<double>& times, double noise,
-                                      std::uint64_t seed, double margin = 0.0);
+                                      std::uint64_t seed, double margin = 0.0,
+                                      const std::vector<std::string>& organs = {});
 
 }  // namespace core
 }  // namespace particle_organ_model
