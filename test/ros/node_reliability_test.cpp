@@ -3,11 +3,14 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Log.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -29,6 +32,7 @@ namespace {
 
 const std::string kNode = "/organ_model";
 const std::string kBounded = "/organ_model_bounded";
+const std::string kUnchecked = "/organ_model_unchecked";  // ~new_organ_overlap_check false
 
 std::size_t blobParticles(const std::string& node) {
   pom::GetModelInfo info;
@@ -37,6 +41,21 @@ std::size_t blobParticles(const std::string& node) {
   EXPECT_EQ(pom::StatusCode::OK, info.response.code) << info.response.message;
   return info.response.states.empty() ? 0 : info.response.states[0].particles;
 }
+
+/// The refusals of SurfaceFarFromTheOrganOrMostlyOpenIsRefused.
+const std::string kEightyTimesSmaller =
+    "INVALID_ARGUMENT: mesh of organ 'blob' encloses 4.04704e-07 m^3, 82.802 times less than the "
+    "configured boundary of 'blob' (3.35103e-05 m^3), beyond the factor 5 allowed; set "
+    "volume_change_intended if that is meant";
+const std::string kMostlyOpen =
+    "MESH_DEFECT: blob is mostly open: 3 of its 6 edges are boundary edges (50 %, above the 10 % "
+    "allowed): it does not bound an organ";
+/// The refusal of blob reconstructed inside kidney (the fill is seeded: the same every run).
+const std::string kInsideKidney =
+    "INVALID_ARGUMENT: the new model of 'blob' overlaps organ 'kidney' (5 particles, up to 7.5 "
+    "mm deep): 5 of its 7 "
+    "particles (71.4286 %), above the 25 % a relaxation may move: it lies inside, not against: "
+    "the model is refused, the previous one is kept";
 
 pom::Reconstruct::Response reconstruct(const std::string& node, pom::Reconstruct r) {
   r.request.organ = "blob";
@@ -78,16 +97,14 @@ TEST(NodeReliability, FillLongerThanTheBoundIsAbandoned) {
 
 TEST(NodeReliability, SurfaceFarFromTheOrganOrMostlyOpenIsRefused) {
   const std::size_t before = blobParticles(kNode);
-  // A sphere of 4 mm for the 2 cm blob: 1/125 of its volume.
+  // A sphere of 2 cm / 80^(1/3) for the 2 cm blob: 1/80 of its volume (an icosphere: a little
+  // less), as the open tetrahedron of issue 18 had of the liver.
   pom::Reconstruct small;
-  small.request.mesh = node_probe::icosphere(0.004, Eigen::Vector3d(0, 0, 0.25));
+  small.request.mesh = node_probe::icosphere(0.02 / std::cbrt(80.0), Eigen::Vector3d(0, 0, 0.25));
   small.request.units = "m";
   auto res = reconstruct(kNode, small);
   EXPECT_EQ(pom::StatusCode::INVALID_ARGUMENT, res.code) << res.message;
-  EXPECT_NE(std::string::npos, res.message.find("times less than the configured boundary of "
-                                                "'blob'"))
-      << res.message;
-  EXPECT_NE(std::string::npos, res.message.find("set volume_change_intended")) << res.message;
+  EXPECT_EQ(kEightyTimesSmaller, res.message);
   // Said to be intended, the volume is not what refuses it (the precision does not fit).
   small.request.volume_change_intended = true;
   res = reconstruct(kNode, small);
@@ -112,7 +129,7 @@ TEST(NodeReliability, SurfaceFarFromTheOrganOrMostlyOpenIsRefused) {
   }
   res = reconstruct(kNode, open);
   EXPECT_EQ(pom::StatusCode::MESH_DEFECT, res.code) << res.message;
-  EXPECT_NE(std::string::npos, res.message.find("is mostly open: 3 of its 6 edges")) << res.message;
+  EXPECT_EQ(kMostlyOpen, res.message);
   EXPECT_EQ(before, blobParticles(kNode));
 }
 
@@ -251,19 +268,71 @@ TEST(NodeReliability, SigtermDuringAFillExitsWithinTwoSeconds) {
   std::remove(log_path.c_str());
 }
 
-TEST(NodeReliability, OrganInsideAnotherIsRolledBackAndTimeGoesOn) {
+TEST(NodeReliability, OrganInsideAnotherIsRefusedNamingTheOverlap) {
+  const std::size_t before = blobParticles(kNode);
+  // blob reconstructed exactly where kidney is (same centre and size): their particles overlap
+  // by up to a particle diameter; moving each by at most 2 radii cannot free it.
+  pom::Reconstruct inside;
+  inside.request.mesh = node_probe::icosphere(0.015, Eigen::Vector3d(0.1, 0, 0.25), 3);
+  inside.request.units = "m";
+  const ros::WallTime t0 = ros::WallTime::now();
+  const auto res = reconstruct(kNode, inside);
+  std::cout << "refused in " << (ros::WallTime::now() - t0).toSec() << " s: " << res.message
+            << "\n";
+  EXPECT_EQ(pom::StatusCode::INVALID_ARGUMENT, res.code) << res.message;
+  EXPECT_EQ(kInsideKidney, res.message);
+  EXPECT_EQ(before, blobParticles(kNode));
+}
+
+TEST(NodeReliability, BoundaryPressedIntoAnObstacleIsRelaxedAndTimeGoesOn) {
   ros::NodeHandle nh;
   Latest<pom::OrganStateArray> state(nh, kNode + "/state");
+  Latest<sensor_msgs::PointCloud2> cloud(nh, kNode + "/particles");
+  // blob's sphere (r = 2 cm) with its centre 1.5 cm above the plate (the plane z = -0.2 m):
+  // its lowest particles lie within the plate's contact distance by more than half a radius.
+  pom::Reconstruct pressed;
+  pressed.request.mesh = node_probe::icosphere(0.02, Eigen::Vector3d(0, 0, -0.185), 3);
+  pressed.request.units = "m";
+  const auto res = reconstruct(kNode, pressed);
+  ASSERT_EQ(pom::StatusCode::OK, res.code) << res.message;
+  std::cout << res.message << "\n";
+  EXPECT_NE(std::string::npos, res.message.find("relaxed against obstacle 'plate' ("))
+      << res.message;
+  auto a = state.waitFor(ros::Time::now(), 30.0);
+  ASSERT_TRUE(a);
+  auto c = cloud.waitFor(a->header.stamp, 30.0);
+  ASSERT_TRUE(c);
+  std::size_t blob = 0;
+  sensor_msgs::PointCloud2ConstIterator<float> z(*c, "z"), radius(*c, "radius");
+  sensor_msgs::PointCloud2ConstIterator<std::int32_t> organ(*c, "organ");
+  for (std::size_t i = 0; i < c->width; ++i, ++z, ++radius, ++organ) {
+    if (*organ != 0) continue;
+    ++blob;
+    EXPECT_GT(*z, -0.2f) << "a particle centre inside the plate";
+    EXPECT_GE(*z + 0.2f, 0.5f * *radius - 1e-6f) << "a particle deeper than half its radius";
+  }
+  EXPECT_GT(blob, 0u);
+  auto b = state.waitFor(a->header.stamp, 30.0,
+                         [&](const pom::OrganStateArray& s) { return s.sim_time > a->sim_time; });
+  ASSERT_TRUE(b) << "the simulated time stopped at " << a->sim_time << " s";
+}
+
+TEST(NodeReliability, OrganInsideAnotherIsRolledBackAndTimeGoesOn) {
+  // Without the overlap check (~new_organ_overlap_check false), the same model is taken; the
+  // World refuses its steps and the node recovers by itself.
+  ros::NodeHandle nh;
+  const std::string node = kUnchecked;
+  Latest<pom::OrganStateArray> state(nh, node + "/state");
   Latest<diagnostic_msgs::DiagnosticArray> diagnostics(nh, "/diagnostics");
   Latest<rosgraph_msgs::Log> log(nh, "/rosout");
   auto s0 = state.waitFor(ros::Time(0), 60.0);
   ASSERT_TRUE(s0);
-  const std::size_t before = blobParticles(kNode);
+  const std::size_t before = blobParticles(node);
   // blob reconstructed exactly where kidney is (same centre and size): their particles overlap.
   pom::Reconstruct inside;
   inside.request.mesh = node_probe::icosphere(0.015, Eigen::Vector3d(0.1, 0, 0.25), 3);
   inside.request.units = "m";
-  const auto res = reconstruct(kNode, inside);
+  const auto res = reconstruct(node, inside);
   ASSERT_EQ(pom::StatusCode::OK, res.code) << res.message;
   // The World refuses its steps, then recovers: blob rolled back, reported on /diagnostics as
   // ERROR and in the log, and the simulated time goes on.
@@ -288,7 +357,7 @@ TEST(NodeReliability, OrganInsideAnotherIsRolledBackAndTimeGoesOn) {
   EXPECT_TRUE(log.waitFor(ros::Time(0), 10.0, [](const rosgraph_msgs::Log& l) {
     return l.level == rosgraph_msgs::Log::ERROR && l.msg.rfind("POM_WORLD_RECOVERED: ", 0) == 0;
   })) << "no POM_WORLD_RECOVERED log line";
-  EXPECT_EQ(before, blobParticles(kNode));
+  EXPECT_EQ(before, blobParticles(node));
   auto a = state.waitFor(error->header.stamp, 30.0);
   ASSERT_TRUE(a);
   auto b = state.waitFor(a->header.stamp, 30.0,
