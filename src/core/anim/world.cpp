@@ -177,6 +177,8 @@ struct World::Impl {
   double h_current = 0.0;  // step of the running integrator step (friction cap)
   std::size_t steps = 0;
   std::size_t next_event = 0;
+  OrganPlacementOptions placement;  // how replaceOrgan places a new model
+  PlacementResult last_placement;
   // Stability limit of the springs (stableTimeStep) and the organ of the stiffest particle;
   // negative = to be recomputed (after the springs or the particles changed).
   mutable double spring_dt_limit = -1.0;
@@ -228,6 +230,12 @@ struct World::Impl {
       }
     }
     relax();
+    // Each organ as built against the others and the obstacles at t = 0: refused when inside.
+    if (placement.check) {
+      for (std::size_t k = 0; k < organs.size(); ++k)
+        if (!organs[k].empty()) placeNewOrgan(static_cast<int>(k), true);
+    }
+    last_placement = PlacementResult();
     requireParticleLimit(ps.size(), "the scene's organs");
     std::string why;
     if (firstSubsteps(&why) > scene.integrator.max_substeps) throw ConfigError(why);
@@ -1154,12 +1162,73 @@ struct World::Impl {
     copy.organs[k].rest_surface = TriangleMesh();
     copy.organs[k].broken = 0;
     copy.appendOrgan(k);
+    copy.last_placement = PlacementResult();
+    if (placement.check) copy.placeNewOrgan(k);
     copy.requireParticleLimit(copy.ps.size(), "the new model of '" + organs[k].config.name + "'");
     std::string why;
     if (copy.firstSubsteps(&why) > scene.integrator.max_substeps)
       throw InvalidArgument("replaceOrgan(" + organs[k].config.name + "): " + why);
     copy.rebuildLennardJones();
     *this = std::move(copy);
+  }
+
+  /// The new model of organ k (just appended) against the other organs and the obstacles at their
+  /// current placement (organ_placement.hpp): by replaceOrgan, relaxed (the relaxed positions
+  /// become its model and rest state) or refused (InvalidArgument). At the start (`at_start`),
+  /// only a model that lies inside (more than max_overlap_fraction of its particles overlap) is
+  /// refused (ConfigError); a shallower overlap is left to the contacts as before, since a driven
+  /// obstacle's start position may be a parameter (a calibration's travel) that a relaxation would
+  /// bake into the rest state. @return true when it was relaxed.
+  bool placeNewOrgan(int k, bool at_start = false) {
+    std::vector<std::string> names;
+    for (const auto& o : organs) names.push_back(o.config.name);
+    std::vector<bool> fixed(ps.size());
+    for (std::size_t i = 0; i < ps.size(); ++i) fixed[i] = ps.isFixed(i);
+    std::vector<Vec3> pos = ps.position;
+    OrganPlacementOptions opt = placement;
+    if (at_start) opt.relax_sweeps = 0;  // measure only
+    last_placement = placeOrgan(&pos, ps.radius, ps.organ, fixed, k, names, obstacles, opt);
+    const PlacementResult& pr = last_placement;
+    const bool inside = static_cast<double>(pr.overlapping) >
+                        placement.max_overlap_fraction * static_cast<double>(pr.particles);
+    if (at_start && !inside) return false;
+    if (!pr.placed()) {
+      const std::string what =
+          (at_start ? scene.source + ": the model of organ '" : "the new model of '") + names[k] +
+          "' overlaps " + overlapText(pr.before) + ": ";
+      const std::string refused = at_start
+                                      ? ": the scene is refused (move the organ or the obstacle)"
+                                      : ": the model is refused, the previous one is kept";
+      std::string why;
+      if (inside) {
+        why = what + std::to_string(pr.overlapping) + " of its " + std::to_string(pr.particles) +
+              " particles (" +
+              formatNumber(100.0 * static_cast<double>(pr.overlapping) /
+                           static_cast<double>(pr.particles)) +
+              " %), above the " + formatNumber(100.0 * placement.max_overlap_fraction) +
+              " % a relaxation may move: it lies inside, not against" + refused;
+      } else {
+        why = what + std::to_string(pr.sweeps) +
+              " relaxation sweeps with the other organs and the obstacles fixed (a particle " +
+              "moving at most " + formatNumber(placement.max_shift) + " radii) leave " +
+              overlapText(pr.after) + refused;
+      }
+      if (at_start) throw ConfigError(why);
+      throw InvalidArgument(why);
+    }
+    if (pr.moved == 0) return false;
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      if (ps.organ[i] == k) organs[k].rec.particles.position[j++] = pos[i];
+    // Rebuilt from the relaxed model: springs, bindings and rest state follow it.
+    std::vector<bool> keep(ps.size(), true);
+    for (std::size_t i = 0; i < ps.size(); ++i) keep[i] = ps.organ[i] != k;
+    organs[k].surface = SurfaceBinding();
+    organs[k].tracked = SurfaceBinding();
+    compact(keep);
+    organs[k].rest_surface = TriangleMesh();
+    appendOrgan(k);
+    return true;
   }
 
   Impl(const Impl&) = default;
@@ -1256,6 +1325,13 @@ std::vector<ObstacleView> World::obstacles() const {
 void World::replaceOrgan(const std::string& organ, const OrganReconstruction& rec) {
   impl_->replaceOrgan(impl_->organIndex(organ), rec);
 }
+
+void World::setPlacementOptions(const OrganPlacementOptions& options) {
+  options.validate();
+  impl_->placement = options;
+}
+const OrganPlacementOptions& World::placementOptions() const { return impl_->placement; }
+const PlacementResult& World::lastPlacement() const { return impl_->last_placement; }
 
 const OrganReconstruction& World::organReconstruction(const std::string& organ) const {
   return impl_->organs[impl_->organIndex(organ)].rec;
@@ -1392,7 +1468,9 @@ void World::load(const std::string& path) {
   }
   if (at != in.size()) throw ParseError(path + ": trailing bytes");
   Impl copy(*impl_);
+  copy.placement.check = false;  // the saved models are placed together, not one by one
   for (auto& m : models) copy.replaceOrgan(copy.organIndex(m.first), m.second);
+  copy.placement = impl_->placement;
   *impl_ = std::move(copy);
 }
 
