@@ -22,11 +22,11 @@
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kTau = 2.0;       // [s] period (gating_real.yaml)
-constexpr double kTravel = 0.015;  // [m]
-constexpr int kN = 2;              // cos^(2n)
-constexpr double kPhi = 0.3;       // [rad]
-constexpr double kWindow = 3.0;    // [mm], as in gating_real.test
+constexpr double kTau = 2.0;                 // [s] period (gating_real.yaml)
+constexpr double kTravel = 0.015;            // [m]
+constexpr int kN = 2;                        // cos^(2n)
+constexpr double kPhi = 1.5707963267948966;  // [rad] pi / 2: the planes start at end-exhale
+constexpr double kWindow = 3.0;              // [mm], as in gating_real.test
 
 double lujan(double t) { return std::pow(std::cos(kPi * t / kTau - kPhi), 2 * kN); }
 
