@@ -174,33 +174,28 @@ int runCalibrate(const Args& args) {
   double noise = 0.0, margin = 2.0, fd_step = core::CalibrationOptions().fd_step;
   std::uint64_t seed = 1;
   bool json = false, quiet = false, evaluate = false, fit_offsets = false;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size()) throw core::InvalidArgument(a + ": missing value");
-      return args[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--observations") {
-      obs_path = value();
+  OptionReader opts(args, "calibrate", kUsage);
+  while (opts.next()) {
+    const std::string a = opts.arg();
+    if (opts.isHelp()) return opts.help();
+    if (a == "--observations") {
+      obs_path = opts.value();
     } else if (a == "--params") {
-      param_specs.push_back(value());
+      param_specs.push_back(opts.value());
     } else if (a == "--start") {
-      starts.push_back(value());
+      starts.push_back(opts.value());
     } else if (a == "--threads") {
-      threads = static_cast<int>(parseNumber(a, value()));
+      threads = static_cast<int>(parseNumber(a, opts.value()));
       if (threads < 1 || threads > 256)
         throw core::InvalidArgument("--threads must be in [1, 256]");
     } else if (a == "--holdout") {
-      holdout = value();
+      holdout = opts.value();
     } else if (a == "--fd-step") {
-      fd_step = parseNumber(a, value());
+      fd_step = parseNumber(a, opts.value());
     } else if (a == "--max-evaluations") {
-      max_evals = static_cast<int>(parseNumber(a, value()));
+      max_evals = static_cast<int>(parseNumber(a, opts.value()));
     } else if (a == "--out") {
-      out_path = value();
+      out_path = opts.value();
     } else if (a == "--json") {
       json = true;
     } else if (a == "--quiet") {
@@ -210,25 +205,24 @@ int runCalibrate(const Args& args) {
     } else if (a == "--evaluate") {
       evaluate = true;
     } else if (a == "--synthesize") {
-      synth = static_cast<int>(parseNumber(a, value()));
+      synth = static_cast<int>(parseNumber(a, opts.value()));
       if (synth < 1) throw core::InvalidArgument("--synthesize must be >= 1");
     } else if (a == "--times") {
-      for (const auto& t : splitList(value())) times.push_back(parseNumber(a, t));
+      for (const auto& t : splitList(opts.value())) times.push_back(parseNumber(a, t));
     } else if (a == "--phases") {
-      for (const auto& t : splitList(value())) phases.push_back(parseNumber(a, t));
+      for (const auto& t : splitList(opts.value())) phases.push_back(parseNumber(a, t));
     } else if (a == "--noise") {
-      noise = parseNumber(a, value());
+      noise = parseNumber(a, opts.value());
     } else if (a == "--seed") {
-      seed = static_cast<std::uint64_t>(parseNumber(a, value()));
+      seed = static_cast<std::uint64_t>(parseNumber(a, opts.value()));
     } else if (a == "--margin") {
-      margin = parseNumber(a, value());
+      margin = parseNumber(a, opts.value());
     } else if (a == "--organs") {
-      organs = splitList(value());
+      organs = splitList(opts.value());
     } else if (a == "--simulate-only") {
-      simulated = splitList(value());
-    } else if (!a.empty() && a[0] == '-') {
-      std::cerr << "organ_tool calibrate: unknown option '" << a << "'\n" << kUsage;
-      return 2;
+      simulated = splitList(opts.value());
+    } else if (opts.isOption()) {
+      return opts.unknown();
     } else if (scene_path.empty()) {
       scene_path = a;
     } else {

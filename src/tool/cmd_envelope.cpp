@@ -134,40 +134,34 @@ int runEnvelope(const Args& args) {
   bool json = false, have_cycles = false;
   double warmup = 0.0;
   core::EnvelopeOptions o;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size()) throw core::InvalidArgument(a + ": missing value");
-      return args[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--target") {
-      target = value();
+  OptionReader opts(args, "envelope", kUsage);
+  while (opts.next()) {
+    const std::string a = opts.arg();
+    if (opts.isHelp()) return opts.help();
+    if (a == "--target") {
+      target = opts.value();
     } else if (a == "--cycles") {
-      const double c = parseNumber(a, value());
+      const double c = parseNumber(a, opts.value());
       if (c < 1 || c > 1000 || c != std::floor(c))
         throw core::InvalidArgument("--cycles must be an integer in [1, 1000]");
       o.cycles = static_cast<int>(c);
       have_cycles = true;
     } else if (a == "--window") {
-      o.window = parseNumber(a, value());
+      o.window = parseNumber(a, opts.value());
       if (!(o.window > 0)) throw core::InvalidArgument("--window must be > 0 s");
     } else if (a == "--interval") {
-      o.sample_interval = parseNumber(a, value());
+      o.sample_interval = parseNumber(a, opts.value());
     } else if (a == "--voxel") {
-      o.voxel = parseLength(a, value(), BareLength::kMetres);
+      o.voxel = parseLength(a, opts.value(), BareLength::kMetres);
     } else if (a == "--warmup") {
-      warmup = parseNumber(a, value());
+      warmup = parseNumber(a, opts.value());
       if (!(warmup >= 0)) throw core::InvalidArgument("--warmup must be >= 0 s");
     } else if (a == "--out") {
-      out = value();
+      out = opts.value();
     } else if (a == "--json") {
       json = true;
-    } else if (!a.empty() && a[0] == '-') {
-      std::cerr << "organ_tool envelope: unknown option '" << a << "'\n" << kUsage;
-      return 2;
+    } else if (opts.isOption()) {
+      return opts.unknown();
     } else if (scene_path.empty()) {
       scene_path = a;
     } else {

@@ -59,45 +59,39 @@ int runExport(const Args& args) {
   core::ExportOptions opt;
   opt.max_voxels = 8000000;
   bool quiet = false;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size()) throw core::InvalidArgument(a + ": missing value");
-      return args[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--out") {
-      out_dir = value();
+  OptionReader opts(args, "export", kUsage);
+  while (opts.next()) {
+    const std::string a = opts.arg();
+    if (opts.isHelp()) return opts.help();
+    if (a == "--out") {
+      out_dir = opts.value();
     } else if (a == "--phases") {
-      const double n = parseNumber(a, value());
+      const double n = parseNumber(a, opts.value());
       if (n != std::floor(n) || n < 2 || n > 100)
         throw core::InvalidArgument("--phases must be an integer in [2, 100]");
       opt.phases = static_cast<int>(n);
     } else if (a == "--slice") {
-      opt.slice = positiveLength(a, value());
+      opt.slice = positiveLength(a, opts.value());
     } else if (a == "--dvf-voxel") {
-      opt.dvf_voxel = positiveLength(a, value());
+      opt.dvf_voxel = positiveLength(a, opts.value());
     } else if (a == "--cycles") {
-      const double n = parseNumber(a, value());
+      const double n = parseNumber(a, opts.value());
       if (n != std::floor(n) || n < 0 || n > 1000)
         throw core::InvalidArgument("--cycles must be an integer in [0, 1000]");
       opt.warmup_cycles = static_cast<int>(n);
     } else if (a == "--itv-voxel") {
-      opt.itv_voxel = positiveLength(a, value());
+      opt.itv_voxel = positiveLength(a, opts.value());
     } else if (a == "--no-dvf") {
       opt.write_dvf = false;
     } else if (a == "--max-voxels") {
-      const double n = parseNumber(a, value());
+      const double n = parseNumber(a, opts.value());
       if (n != std::floor(n) || n < 1 || n > 1e9)
         throw core::InvalidArgument("--max-voxels must be an integer in [1, 1e9]");
       opt.max_voxels = static_cast<std::size_t>(n);
     } else if (a == "--quiet") {
       quiet = true;
-    } else if (!a.empty() && a[0] == '-') {
-      std::cerr << "organ_tool export: unknown option '" << a << "'\n" << kUsage;
-      return 2;
+    } else if (opts.isOption()) {
+      return opts.unknown();
     } else if (scene_path.empty()) {
       scene_path = a;
     } else {

@@ -14,7 +14,8 @@ namespace {
 using pom_test::runTool;
 using pom_test::ToolRun;
 
-const char* const kCommands[] = {"simulate", "predict", "reconstruct", "inspect", "phantom"};
+const char* const kCommands[] = {"simulate", "predict", "reconstruct", "inspect",
+                                 "phantom",  "export",  "envelope",    "calibrate"};
 
 TEST(ToolOptions, HelpPrintsTheUsageOnStdoutAndExitsZero) {
   pom_test::TempDir dir;
@@ -45,7 +46,8 @@ TEST(ToolOptions, AnOptionWithoutItsValueIsNamed) {
   pom_test::TempDir dir;
   // The error reaches organ_tool's main: INVALID_ARGUMENT, exit 1.
   const std::pair<const char*, const char*> kValued[] = {
-      {"simulate", "--out"}, {"predict", "--csv"}, {"reconstruct", "--out"}, {"phantom", "--out"}};
+      {"simulate", "--out"}, {"predict", "--csv"},  {"reconstruct", "--out"}, {"phantom", "--out"},
+      {"export", "--out"},   {"envelope", "--out"}, {"calibrate", "--out"}};
   for (const auto& [c, opt] : kValued) {
     const ToolRun r = runTool(std::string(c) + " " + opt, dir);
     EXPECT_EQ(r.status, 1) << c;
