@@ -168,6 +168,8 @@ struct World::Impl {
   /// The xpbd step's spring colouring, kept while the network is unchanged (springKey()).
   std::vector<std::vector<std::size_t>> spring_colours;
   std::uint64_t spring_colours_key = 0;
+  /// The xpbd step's scratch buffers, kept across steps.
+  XpbdWorkspace xpbd_work;
   std::vector<Growing> growing;
   std::optional<Integrator> integ;
   PoolHolder pool;
@@ -845,7 +847,8 @@ struct World::Impl {
     XpbdResult r;
     try {
       r = xpbdStep(
-          ps, time, h, xo, model, ext, [this](double t) { updateObstacles(t); }, pool.get());
+          ps, time, h, xo, model, ext, [this](double t) { updateObstacles(t); }, pool.get(),
+          &xpbd_work);
     } catch (const Error& e) {
       *why = std::string("force evaluation failed: ") + e.what();
       obstacle_time = -1.0;

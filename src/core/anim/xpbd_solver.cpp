@@ -255,9 +255,37 @@ double boundVolume(const XpbdVolume& v, const std::vector<Vec3>& positions,
   return six_v / 6.0;
 }
 
+/// Every buffer of a step; sizes are set per step, capacities kept.
+struct XpbdWorkspace::Data {
+  std::vector<Vec3> x0, v0, f0;  // the state at the step's start (restored on refusal)
+  std::vector<double> w;         // inverse masses
+  std::vector<PackedSpring> packed;
+  std::vector<double> gammas;
+  std::vector<std::size_t> col_off;
+  std::vector<Vec3> prev, grad, vstart, cn, cv;
+  std::vector<VolumeWork> vwork;
+  std::vector<std::uint8_t> contact;
+  std::vector<double> crest, vn_before;
+  std::vector<Aabb> boxes;
+  std::vector<ContactPair> contacts;
+  std::vector<std::vector<ContactPair>> contact_parts;
+  std::vector<Vec3> contact_ref;
+};
+
+XpbdWorkspace::XpbdWorkspace() : d_(std::make_unique<Data>()) {}
+XpbdWorkspace::~XpbdWorkspace() = default;
+XpbdWorkspace::XpbdWorkspace(const XpbdWorkspace&) : d_(std::make_unique<Data>()) {}
+XpbdWorkspace& XpbdWorkspace::operator=(const XpbdWorkspace&) {
+  d_ = std::make_unique<Data>();
+  return *this;
+}
+XpbdWorkspace::XpbdWorkspace(XpbdWorkspace&&) noexcept = default;
+XpbdWorkspace& XpbdWorkspace::operator=(XpbdWorkspace&&) noexcept = default;
+
 XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& options,
                     const XpbdModel& model, const XpbdForces& forces,
-                    const XpbdMoveObstacles& move_obstacles, ThreadPool* pool) {
+                    const XpbdMoveObstacles& move_obstacles, ThreadPool* pool,
+                    XpbdWorkspace* work) {
   options.validate();
   if (!(dt > 0.0) || !std::isfinite(dt))
     throw InvalidArgument("xpbd: dt must be finite and > 0, got " + std::to_string(dt));
@@ -266,18 +294,27 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
   const std::size_t n = ps.size();
   const int N = options.substeps;
   const double h = dt / N;
-  const std::vector<Vec3> x0 = ps.position, v0 = ps.velocity, f0 = ps.force;
+  XpbdWorkspace own_work;
+  XpbdWorkspace::Data& wd = (work ? work : &own_work)->data();
+  std::vector<Vec3>&x0 = wd.x0, &v0 = wd.v0, &f0 = wd.f0;
+  x0 = ps.position;
+  v0 = ps.velocity;
+  f0 = ps.force;
   auto restore = [&] {
     ps.position = x0;
     ps.velocity = v0;
     ps.force = f0;
   };
-  std::vector<double> w(n);
+  std::vector<double>& w = wd.w;
+  w.resize(n);
   for (std::size_t i = 0; i < n; ++i) w[i] = invMass(ps, i);
   // Springs of every colour in one array; colour c is packed[col_off[c] .. col_off[c + 1]).
-  std::vector<PackedSpring> packed;
-  std::vector<double> gammas;
-  std::vector<std::size_t> col_off{0};
+  std::vector<PackedSpring>& packed = wd.packed;
+  std::vector<double>& gammas = wd.gammas;
+  std::vector<std::size_t>& col_off = wd.col_off;
+  packed.clear();
+  gammas.clear();
+  col_off.assign(1, 0);
   bool damped = false;
   if (model.springs) {
     const auto& sp = model.springs->springs();
@@ -296,18 +333,27 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
       if (packed.size() > col_off.back()) col_off.push_back(packed.size());
     }
   }
-  std::vector<Vec3> prev(n), grad(model.volumes.empty() ? 0 : n, Vec3::Zero());
-  std::vector<VolumeWork> vwork(model.volumes.size());
+  std::vector<Vec3>& prev = wd.prev;
+  std::vector<Vec3>& grad = wd.grad;
+  prev.resize(n);
+  grad.assign(model.volumes.empty() ? 0 : n, Vec3::Zero());
+  std::vector<VolumeWork>& vwork = wd.vwork;
+  vwork.resize(model.volumes.size());
   for (std::size_t k = 0; k < model.volumes.size(); ++k) {
     std::vector<Index>& bound = vwork[k].bound;
     bound = model.volumes[k].binding->particles();
     std::sort(bound.begin(), bound.end());
     bound.erase(std::unique(bound.begin(), bound.end()), bound.end());
   }
-  std::vector<std::uint8_t> contact(n, 0);
-  std::vector<Vec3> cn(n), cv(n);
-  std::vector<double> crest(n, 0.0), vn_before(n, 0.0);
-  std::vector<Vec3> vstart(n);
+  std::vector<std::uint8_t>& contact = wd.contact;
+  contact.assign(n, 0);
+  std::vector<Vec3>&cn = wd.cn, &cv = wd.cv, &vstart = wd.vstart;
+  cn.resize(n);
+  cv.resize(n);
+  vstart.resize(n);
+  std::vector<double>&crest = wd.crest, &vn_before = wd.vn_before;
+  crest.assign(n, 0.0);
+  vn_before.assign(n, 0.0);
   double r_max = 0.0, r_min = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n; ++i) {
     r_max = std::max(r_max, ps.radius[i]);
@@ -315,7 +361,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
   }
   // Inflated a little more than the largest radius: a contact at distance R exactly still counts.
   const double r_box = r_max * (1.0 + 1e-9);
-  std::vector<Aabb> boxes;
+  std::vector<Aabb>& boxes = wd.boxes;
   const bool pairs = model.neighbors != nullptr && n > 0;
   const double max_corr = options.max_depenetration_speed * h;
   // The longest pair constraint; the contact list is complete within the neighbour list's cutoff.
@@ -328,9 +374,10 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
           : 0.0;
   const double reach = lmax + skin;
   const double half_skin2 = 0.25 * skin * skin;
-  std::vector<ContactPair> contacts;
-  std::vector<std::vector<ContactPair>> contact_parts;
-  std::vector<Vec3> contact_ref;
+  std::vector<ContactPair>& contacts = wd.contacts;
+  std::vector<std::vector<ContactPair>>& contact_parts = wd.contact_parts;
+  std::vector<Vec3>& contact_ref = wd.contact_ref;
+  contacts.clear();
   const int nt = pool ? pool->threads() : 1;
   std::vector<std::uint8_t> flag(static_cast<std::size_t>(nt), 0);
   auto anyFlag = [&] {

@@ -32,6 +32,7 @@
 
 #include <functional>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -101,14 +102,35 @@ struct XpbdResult {
   int substeps = 0;
 };
 
+/// Scratch memory of xpbdStep (per-particle buffers, the packed springs, the contact list), kept
+/// by a caller across steps so that a step allocates nothing once the sizes have settled (a fresh
+/// buffer of a few hundred kB per step costs its page faults again). Holds no state that changes
+/// a result: a step with a used workspace gives the same bits as with a new one.
+class XpbdWorkspace {
+ public:
+  XpbdWorkspace();
+  ~XpbdWorkspace();
+  /// A copy starts empty (the buffers are scratch).
+  XpbdWorkspace(const XpbdWorkspace&);
+  XpbdWorkspace& operator=(const XpbdWorkspace&);
+  XpbdWorkspace(XpbdWorkspace&&) noexcept;
+  XpbdWorkspace& operator=(XpbdWorkspace&&) noexcept;
+  struct Data;
+  Data& data() { return *d_; }
+
+ private:
+  std::unique_ptr<Data> d_;
+};
+
 /// One step dt [s] from time t. On refusal (a non-finite state, a speed above options.max_speed)
 /// positions, velocities and forces are restored bitwise and the result says why.
 /// `forces` may be empty (no external force but model.gravity).
 /// @throw InvalidArgument for bad options or a non-finite model.gravity; whatever `forces` throws
-/// (state restored first).
+/// (state restored first). `work` may be null (a workspace of the call's own).
 XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& options,
                     const XpbdModel& model, const XpbdForces& forces,
-                    const XpbdMoveObstacles& move_obstacles, ThreadPool* pool = nullptr);
+                    const XpbdMoveObstacles& move_obstacles, ThreadPool* pool = nullptr,
+                    XpbdWorkspace* work = nullptr);
 
 /// Greedy edge colouring of the intact springs: colours[c] lists spring indices (ascending) of
 /// which no two share a particle.
