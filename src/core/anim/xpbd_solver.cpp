@@ -259,6 +259,8 @@ double boundVolume(const XpbdVolume& v, const std::vector<Vec3>& positions,
 struct XpbdWorkspace::Data {
   std::vector<Vec3> x0, v0, f0;  // the state at the step's start (restored on refusal)
   std::vector<double> w;         // inverse masses
+  std::vector<double> damp;      // 1 / (1 + h w c): the implicit drag of the prediction
+  std::vector<Vec3> dv;          // h w m g: the prediction's velocity change (no `forces` only)
   std::vector<PackedSpring> packed;
   std::vector<double> gammas;
   std::vector<std::size_t> col_off;
@@ -393,6 +395,18 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
     if (gravity) f += ps.mass[i] * model.gravity;
     return f;
   };
+  std::vector<double>& damp = wd.damp;
+  std::vector<Vec3>& dv = wd.dv;
+  damp.resize(n);
+  dv.resize(forces ? 0 : n);
+  forEach(pool, n, [&](std::size_t i) {
+    const double hw = h * w[i];
+    const double c = model.drag ? (*model.drag)[i] : 0.0;
+    damp[i] = 1.0 / (1.0 + hw * c);
+    if (!forces) dv[i] = hw * force(i);
+  });
+  // A speed above max_speed has a squared norm above this (a prefilter before the exact test).
+  const double max_speed2 = options.max_speed * options.max_speed * (1.0 - 1e-12);
   try {
     if (pairs)
       filterPairs(model, ps, w, skin, reach, pool, &contact_parts, &contacts, &contact_ref);
@@ -409,16 +423,23 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
         res.potential_energy += e;
       }
       if (move_obstacles) move_obstacles(ts + h);
-      // Prediction (gravity added, drag implicit).
-      forEach(pool, n, [&](std::size_t i) {
-        prev[i] = ps.position[i];
-        vstart[i] = ps.velocity[i];
-        if (ps.isFixed(i)) return;
-        const double hw = h * w[i];
-        const double c = model.drag ? (*model.drag)[i] : 0.0;
-        ps.velocity[i] = (ps.velocity[i] + hw * force(i)) * (1.0 / (1.0 + hw * c));
-        ps.position[i] += h * ps.velocity[i];
-      });
+      // Prediction (gravity added, drag implicit), with the factors computed once per step.
+      if (forces)
+        forEach(pool, n, [&](std::size_t i) {
+          prev[i] = ps.position[i];
+          vstart[i] = ps.velocity[i];
+          if (ps.isFixed(i)) return;
+          ps.velocity[i] = (ps.velocity[i] + (h * w[i]) * force(i)) * damp[i];
+          ps.position[i] += h * ps.velocity[i];
+        });
+      else
+        forEach(pool, n, [&](std::size_t i) {
+          prev[i] = ps.position[i];
+          vstart[i] = ps.velocity[i];
+          if (ps.isFixed(i)) return;
+          ps.velocity[i] = (ps.velocity[i] + dv[i]) * damp[i];
+          ps.position[i] += h * ps.velocity[i];
+        });
       // Springs, colour by colour.
       Vec3* x = ps.position.data();
       const Vec3* xp = prev.data();
@@ -517,7 +538,8 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
             }
           }
           bad = bad || !ps.position[i].allFinite() || !ps.velocity[i].allFinite() ||
-                ps.velocity[i].norm() > options.max_speed;
+                (ps.velocity[i].squaredNorm() > max_speed2 &&
+                 ps.velocity[i].norm() > options.max_speed);
         }
         if (bad) flag[static_cast<std::size_t>(th)] = 1;
       });
