@@ -15,6 +15,7 @@
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/anim/xpbd_solver.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/engine/neighbor_search.hpp"
 #include "particle_organ_model/core/engine/spring.hpp"
 
 using namespace particle_organ_model::core;
@@ -127,6 +128,86 @@ TEST(Xpbd, RefusedStepRestoresTheState) {
   EXPECT_NE(r.message.find("exceeds max_speed"), std::string::npos) << r.message;
   EXPECT_EQ(ps.position[0], before.position[0]);
   EXPECT_EQ(ps.velocity[0], before.velocity[0]);
+}
+
+namespace {
+
+/// A block of nx^3 particles (R = 2.5 mm, 5 mm apart) 1 mm above a floor z = 0, with springs
+/// to every neighbour within 1.5 spacings.
+void springBlock(int nx, ParticleSet* ps, SpringNetwork* net) {
+  const double a = 0.005;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < nx; ++j)
+      for (int k = 0; k < nx; ++k)
+        ps->add(Vec3(a * i, a * j, 0.0035 + a * k), 0.0025, 6.9e-5, 0, 0, 0, kFlagNone);
+  for (std::size_t p = 0; p < ps->size(); ++p)
+    for (std::size_t q = p + 1; q < ps->size(); ++q) {
+      const double l = (ps->position[q] - ps->position[p]).norm();
+      if (l < 1.5 * a) net->add(static_cast<Index>(p), static_cast<Index>(q), l, 20.0, 0.0);
+    }
+}
+
+bool sameBits(const ParticleSet& a, const ParticleSet& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (std::memcmp(a.position[i].data(), b.position[i].data(), 3 * sizeof(double)) != 0 ||
+        std::memcmp(a.velocity[i].data(), b.velocity[i].data(), 3 * sizeof(double)) != 0)
+      return false;
+  return true;
+}
+
+}  // namespace
+
+// The scratch buffers a caller keeps across steps (the World does) change no bit of the result:
+// a block dropping on a floor with friction and restitution, stepped with one workspace reused
+// across steps, across a refused step and across a change of particle count, against a new
+// workspace for every step.
+TEST(Xpbd, AKeptWorkspaceGivesTheSameBitsAsANewOne) {
+  ObstacleConfig c;
+  c.name = "floor";
+  c.type = ObstacleConfig::Type::kPlane;
+  c.friction = 0.3;
+  c.restitution = 0.2;
+  const std::vector<Obstacle> obstacles{Obstacle(c, std::make_shared<PlaneShape>(Vec3(0, 0, 1), 0.1))};
+  XpbdWorkspace kept;
+  for (int nx : {6, 4}) {  // 216 particles, then 64 with the same workspace
+    ParticleSet a, b;
+    SpringNetwork net, net_b;
+    springBlock(nx, &a, &net);
+    springBlock(nx, &b, &net_b);
+    const std::vector<double> drag(a.size(), 1e-4);
+    XpbdModel model;
+    model.springs = &net;
+    model.obstacles = &obstacles;
+    model.drag = &drag;
+    model.gravity = Vec3(0, 0, -9.81);
+    // Anti-overlap pairs (the contact list) between particles closer than 0.95 (R_i + R_j).
+    NeighborSearchOptions no;
+    no.cutoff = 0.0065;
+    no.skin = 0.001;
+    NeighborSearch ns_a(no), ns_b(no);
+    model.self_contact_scale = {0.95};
+    XpbdModel model_b = model;
+    model_b.springs = &net_b;
+    model.neighbors = &ns_a;
+    model_b.neighbors = &ns_b;
+    XpbdOptions o;
+    o.substeps = 8;
+    for (int k = 0; k < 20; ++k) {
+      if (k == 5) {  // a refused step (max_speed) on both, then the same steps again
+        XpbdOptions slow = o;
+        slow.max_speed = 1e-6;
+        ASSERT_FALSE(xpbdStep(a, k * kFrame, kFrame, slow, model, {}, {}, nullptr, &kept).ok);
+        ASSERT_FALSE(xpbdStep(b, k * kFrame, kFrame, slow, model_b, {}, {}).ok);
+      }
+      ASSERT_TRUE(xpbdStep(a, k * kFrame, kFrame, o, model, {}, {}, nullptr, &kept).ok);
+      ASSERT_TRUE(xpbdStep(b, k * kFrame, kFrame, o, model_b, {}, {}).ok);
+      ASSERT_TRUE(sameBits(a, b)) << nx << "^3 particles, step " << k;
+    }
+    double zmin = 1.0;
+    for (const Vec3& p : a.position) zmin = std::min(zmin, p.z());
+    EXPECT_LT(zmin, 0.0030);  // it did fall onto the floor (from 3.5 mm)
+  }
 }
 
 // Frictionless obstacles: the explicit contact law's friction (MODEL.md) is viscous (zero at rest),
