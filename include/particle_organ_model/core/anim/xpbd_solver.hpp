@@ -27,7 +27,9 @@
 /// kContactSkin times the smallest radius), refiltered in a sub-step only when some particle moved
 /// more than s / 2 since (so that every pair closer than l_min is in it, in the neighbour list's
 /// order: the same projections as over the whole list). Gravity (XpbdModel::gravity) is added
-/// in the prediction; the refusal checks run inside the velocity loop.
+/// in the prediction, whose factors (implicit drag, h w m g) are computed once per step; the
+/// refusal checks run inside the velocity loop. A caller that keeps an XpbdWorkspace across
+/// steps allocates nothing per step.
 #pragma once
 
 #include <functional>
