@@ -537,9 +537,12 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
               if (want > vn) ps.velocity[i] += (want - vn) * cn[i];
             }
           }
-          bad = bad || !ps.position[i].allFinite() || !ps.velocity[i].allFinite() ||
-                (ps.velocity[i].squaredNorm() > max_speed2 &&
-                 ps.velocity[i].norm() > options.max_speed);
+          if (!bad) {
+            const double v2 = ps.velocity[i].squaredNorm();  // inf for a finite |v| > 1e154
+            bad = !ps.position[i].allFinite() || !ps.velocity[i].allFinite() ||
+                  ((v2 > max_speed2 || std::isinf(v2)) &&
+                   ps.velocity[i].norm() > options.max_speed);
+          }
         }
         if (bad) flag[static_cast<std::size_t>(th)] = 1;
       });

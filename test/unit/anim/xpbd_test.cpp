@@ -210,6 +210,22 @@ TEST(Xpbd, AKeptWorkspaceGivesTheSameBitsAsANewOne) {
   }
 }
 
+// The speed test compares squared speeds first; a finite speed whose square overflows (1e200 m/s)
+// against a max_speed whose square overflows too (1e160 m/s) is still refused.
+TEST(Xpbd, ASpeedWhoseSquareOverflowsIsStillRefused) {
+  ParticleSet ps;
+  ps.add(Vec3(0, 0, 0), 0.001, 1e-3, 0, 0, 0, kFlagNone);
+  ps.velocity[0] = Vec3(1e200, 0, 0);
+  XpbdModel model;
+  XpbdOptions o;
+  o.substeps = 1;
+  o.max_speed = 1e160;
+  const XpbdResult r = xpbdStep(ps, 0.0, 1e-6, o, model, {}, {});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.message.find("exceeds max_speed"), std::string::npos) << r.message;
+  EXPECT_EQ(ps.velocity[0], Vec3(1e200, 0, 0));
+}
+
 // Frictionless obstacles: the explicit contact law's friction (MODEL.md) is viscous (zero at rest),
 // xpbd's is Coulomb (static): with friction the two equilibria differ by design.
 TEST(Xpbd, FloorEquilibriumMatchesExplicit) {
