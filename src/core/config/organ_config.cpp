@@ -58,6 +58,27 @@ LinkConfig readLinks(Reader r) {
   return l;
 }
 
+/// `rtstruct: FILE` + `roi: NAME` of an organ or a zone: the file resolved against the config's
+/// directory, read now so that a missing file, an unknown ROI (the message lists the ROIs
+/// present) or an ROI without closed contours (only markers or open contours) is a config error
+/// at that key. DICOM contours are in millimetres: `units` does not apply.
+void readRtStructSource(Reader& r, const std::string& base_dir, std::string* file,
+                        std::string* roi) {
+  *file = resolvePath(base_dir, r.child("rtstruct").asString());
+  if (!r.has("roi")) r.failKey("roi", "required with 'rtstruct' (the ROI name)");
+  *roi = r.child("roi").asString();
+  if (roi->empty()) r.failKey("roi", "must not be empty");
+  if (r.has("units"))
+    r.failKey("units", "not used with 'rtstruct' (DICOM contours are in millimetres)");
+  try {
+    contourStackFromRoi(readRtStructRoi(*file, *roi));
+  } catch (const Error& e) {
+    const bool file_error =
+        e.code() == ErrorCode::kFileNotFound || e.code() == ErrorCode::kParseError;
+    r.failKey(file_error ? "rtstruct" : "roi", e.what());
+  }
+}
+
 }  // namespace
 
 /// `tracked_points`: a list of `{name, position: [x, y, z]}` or `{rtstruct: FILE, roi: NAME}`
@@ -149,7 +170,14 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
     o.model_file = resolvePath(base_dir, r.child("model").asString());
     ++sources;
   }
-  if (sources != 1) r.fail("needs exactly one boundary source: shape, mesh or model");
+  const bool rtstruct = r.has("rtstruct");
+  if (rtstruct) ++sources;
+  if (sources != 1) r.fail("needs exactly one boundary source: shape, mesh, rtstruct or model");
+  if (rtstruct) {
+    readRtStructSource(r, base_dir, &o.rtstruct_file, &o.roi);
+  } else if (r.has("roi")) {
+    r.failKey("roi", "only with 'rtstruct' (the RTSTRUCT file it names an ROI of)");
+  }
   o.mesh_units = readUnits(r, "units", LengthUnit::kMillimetre);
   if (r.has("pose")) o.pose = readPose(r.child("pose"));
   o.fill = r.choice("fill", "lattice", {"lattice", "reconstruct"}) == "lattice"
@@ -196,7 +224,17 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
         zc.surface_file = resolvePath(base_dir, z.child("surface").asString());
         ++kinds;
       }
-      if (kinds != 1) z.fail("needs exactly one of: layer, shape, surface");
+      const bool rtstruct = z.has("rtstruct");
+      if (rtstruct) {
+        zc.kind = ZoneConfig::Kind::kSurface;
+        ++kinds;
+      }
+      if (kinds != 1) z.fail("needs exactly one of: layer, shape, surface, rtstruct");
+      if (rtstruct) {
+        readRtStructSource(z, base_dir, &zc.rtstruct_file, &zc.roi);
+      } else if (z.has("roi")) {
+        z.failKey("roi", "only with 'rtstruct' (the RTSTRUCT file it names an ROI of)");
+      }
       zc.surface_units = readUnits(z, "units", LengthUnit::kMillimetre);
       if (z.has("pose")) zc.pose = readPose(z.child("pose"));
       zc.params = readZoneParams(z);

@@ -11,6 +11,7 @@
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
 #include "particle_organ_model/core/recon/model_io.hpp"
 #include "particle_organ_model/core/shapes/implicit_spec.hpp"
+#include "particle_organ_model/core/shapes/rtstruct.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -20,12 +21,23 @@ bool isIdentity(const Isometry3& t) {
   return t.matrix().isApprox(Eigen::Matrix4d::Identity(), 0.0);
 }
 
+BoundaryPtr posed(BoundaryPtr b, const Isometry3& pose) {
+  if (isIdentity(pose)) return b;
+  return std::make_shared<PosedBoundary>(std::move(b), pose);
+}
+
 BoundaryPtr boundaryFrom(const std::string& shape, const std::string& mesh_file, LengthUnit units,
-                         const Isometry3& pose) {
-  if (!shape.empty()) {
-    BoundaryPtr b = parseShape(shape);
-    if (isIdentity(pose)) return b;
-    return std::make_shared<PosedBoundary>(b, pose);
+                         const Isometry3& pose, const std::string& rtstruct_file = std::string(),
+                         const std::string& roi = std::string()) {
+  if (!shape.empty()) return posed(parseShape(shape), pose);
+  if (!rtstruct_file.empty()) {
+    // The ROI's closed contours (mm in the file, metres here), closed by shape-based
+    // interpolation: the path of the node's ~reconstruct and `organ_tool reconstruct --roi`.
+    ContourBoundaryOptions co;
+    co.name = roi;
+    return posed(std::make_shared<ContourBoundary>(
+                     contourStackFromRoi(readRtStructRoi(rtstruct_file, roi)), co),
+                 pose);
   }
   MeshLoadOptions lo;
   lo.read.units = units;
@@ -71,13 +83,15 @@ TriangleMesh PosedBoundary::toMesh(double resolution) const {
 std::string PosedBoundary::describe() const { return inner_->describe() + " (posed)"; }
 
 BoundaryPtr makeOrganBoundary(const OrganConfig& organ) {
-  if (organ.shape.empty() && organ.mesh_file.empty())
-    throw ConfigError("organ '" + organ.name + "': no shape or mesh boundary");
-  return boundaryFrom(organ.shape, organ.mesh_file, organ.mesh_units, organ.pose);
+  if (organ.shape.empty() && organ.mesh_file.empty() && organ.rtstruct_file.empty())
+    throw ConfigError("organ '" + organ.name + "': no shape, mesh or rtstruct boundary");
+  return boundaryFrom(organ.shape, organ.mesh_file, organ.mesh_units, organ.pose,
+                      organ.rtstruct_file, organ.roi);
 }
 
 BoundaryPtr makeZoneBoundary(const ZoneConfig& zone) {
-  return boundaryFrom(zone.shape, zone.surface_file, zone.surface_units, zone.pose);
+  return boundaryFrom(zone.shape, zone.surface_file, zone.surface_units, zone.pose,
+                      zone.rtstruct_file, zone.roi);
 }
 
 std::vector<Layer> organLayers(const OrganConfig& organ, const Boundary& boundary) {
@@ -201,7 +215,11 @@ OrganReconstruction buildOrganModel(const OrganConfig& organ, int threads,
   if (overrides.units) {
     rec.units = *overrides.units;
   } else {
-    rec.units = organ.mesh_file.empty() ? LengthUnit::kMetre : organ.mesh_units;
+    if (!organ.rtstruct_file.empty()) {
+      rec.units = LengthUnit::kMillimetre;  // DICOM patient coordinates
+    } else {
+      rec.units = organ.mesh_file.empty() ? LengthUnit::kMetre : organ.mesh_units;
+    }
   }
   return rec;
 }

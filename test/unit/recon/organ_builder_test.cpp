@@ -144,7 +144,7 @@ TEST(OrganBuilder, BadLayersNameTheOrganAndTheKey) {
       messageOf<ConfigError>([&] { organLayers(o, *makeOrganBoundary(o)); }));
   OrganConfig none;
   none.name = "ghost";
-  EXPECT_EQ("organ 'ghost': no shape or mesh boundary",
+  EXPECT_EQ("organ 'ghost': no shape, mesh or rtstruct boundary",
             messageOf<ConfigError>([&] { makeOrganBoundary(none); }));
 }
 

@@ -109,7 +109,8 @@ struct ZoneParams {
 };
 
 /// A material zone of an organ: a layer, a region given by an implicit shape, or the inside of a
-/// sub-surface mesh (a tumour in a lung). Later zones override earlier ones.
+/// sub-surface: a mesh (`surface`) or the closed contours of an RTSTRUCT ROI (`rtstruct` + `roi`;
+/// a tumour in a lung). Later zones override earlier ones.
 struct ZoneConfig {
   std::string name;
   enum class Kind { kLayer, kShape, kSurface };
@@ -119,6 +120,10 @@ struct ZoneConfig {
   Isometry3 pose = Isometry3::Identity();              ///< placement of the shape / surface
   std::string surface_file;                            ///< resolved path
   LengthUnit surface_units = LengthUnit::kMillimetre;  ///< unit of surface_file (`units`)
+  /// kSurface from an RTSTRUCT: the resolved path of the file and the ROI (its CLOSED_PLANAR
+  /// contours, closed by ContourBoundary); empty surface_file then.
+  std::string rtstruct_file;
+  std::string roi;
   ZoneParams params;
 };
 
@@ -170,10 +175,14 @@ enum class FillMode {
 /// One organ.
 struct OrganConfig {
   std::string name;
-  // boundary source: exactly one of shape / mesh / model
+  // boundary source: exactly one of shape / mesh / rtstruct (+ roi) / model
   std::string shape;                                ///< implicit shape spec
   std::string mesh_file;                            ///< resolved path
   LengthUnit mesh_units = LengthUnit::kMillimetre;  ///< unit of mesh_file (`units`)
+  /// A DICOM RTSTRUCT (resolved path) and the ROI whose CLOSED_PLANAR contours (mm, patient
+  /// frame) are the boundary, closed by shape-based interpolation (ContourBoundary).
+  std::string rtstruct_file;
+  std::string roi;
   std::string model_file;                           ///< saved reconstruction (recon's format)
   Isometry3 pose = Isometry3::Identity();           ///< placement of the boundary
   FillMode fill = FillMode::kLattice;
