@@ -3,11 +3,11 @@
 # Rest state = end-exhale; z = 0 is the top of the right hemidiaphragm.
 #
 # Geometry: the design numbers of phantom/phantom.hpp (PhantomDesign). The boundary files under
-# phantom/ were written by `organ_tool phantom --out config/patients/phantom`; the shape specs and
-# the obstacle boxes below are copies of `organ_tool phantom --print` (test/unit/phantom/phantom_test.cpp
-# checks that they match the generator). Input paths exercised: implicit shape (right lung and
-# the tumour zone), mesh files (liver STL in mm, body OBJ in mm), DICOM RTSTRUCT contour stack
-# (left lung).
+# phantom/ were written by `organ_tool phantom --out config/patients/phantom`; the obstacle boxes
+# below are copies of `organ_tool phantom --print` (test/unit/phantom/phantom_test.cpp checks that
+# they match the generator). Input paths exercised: DICOM RTSTRUCT ROIs (`rtstruct` + `roi`: the
+# lungs, the liver and the tumour zone, the path a user's planning data takes) and a mesh file
+# (body OBJ in mm).
 #
 # Breathing: a Lujan cos^4 signal (period 4 s, a(0) = 0: phi = pi/2, peak inhale at t = 2 s)
 # drives the hemidiaphragms and the abdomen 15 mm inferiorly and expands the five chest-wall boxes
@@ -27,8 +27,10 @@ contact: {e: 2.0e-4, m: 12, n: 6}
 output: {interval: 0.02}
 organs:
   - name: right_lung
-    # implicit shape: cavity above the right hemidiaphragm, right of the midline, minus the heart
-    shape: "difference(intersection(box:x=0.22,y=0.15,z=0.33,center=0;0.01;0.005 | box:x=1,y=1,z=1,center=-0.053;0.0968241;0.492404,axis=1;0;0,angle_deg=-10 | box:x=1,y=1,z=1,center=-0.5;0;0) | sphere:r=0.055,center=0.03;-0.02;0.02)"
+    # ROI right_lung of the structure set: the cavity above the right hemidiaphragm, right of
+    # the midline, minus the heart (traced on 5 mm slices, closed by shape-based interpolation)
+    rtstruct: phantom/thorax_rtstruct.dcm
+    roi: right_lung
     fill: reconstruct
     seed: 1
     density: 600
@@ -39,16 +41,14 @@ organs:
     zones:
       - {name: inflated_nucleus, layer: nucleus, radius: 0.01375}
       - {name: inflated_skin, layer: skin, radius: 0.01375}
-      - {name: tumour, shape: "sphere:r=0.0125,center=-0.075;0.035;0.035", radius: 0.01375, lj: {e: 3.0e-3}}
+      - {name: tumour, rtstruct: phantom/thorax_rtstruct.dcm, roi: tumour_gtv, radius: 0.01375, lj: {e: 3.0e-3}}
     tracked_points:
       - {name: tumour, position: [-0.075, 0.035, 0.035]}
       - {name: upper_lobe, position: [-0.06, -0.01, 0.14]}
   - name: left_lung
-    # contour stack: ROI left_lung of phantom/thorax_rtstruct.dcm (traced on 5 mm slices), closed by
-    # shape-based interpolation and polygonised by the generator (the scene format reads meshes
-    # and shapes; with an RTSTRUCT source it can point at the .dcm directly)
-    mesh: phantom/left_lung_contours.stl
-    units: mm
+    # ROI left_lung of the structure set
+    rtstruct: phantom/thorax_rtstruct.dcm
+    roi: left_lung
     fill: reconstruct
     seed: 2
     density: 600
@@ -60,8 +60,10 @@ organs:
       - {name: inflated_nucleus, layer: nucleus, radius: 0.01375}
       - {name: inflated_skin, layer: skin, radius: 0.01375}
   - name: liver
-    mesh: phantom/liver.stl
-    units: mm
+    # ROI liver of the structure set (phantom/liver.stl is the same shape as a mesh, an example
+    # input of `organ_tool inspect` / `reconstruct`)
+    rtstruct: phantom/thorax_rtstruct.dcm
+    roi: liver
     fill: reconstruct
     seed: 3
     density: 1060

@@ -186,8 +186,7 @@ std::vector<PhantomFile> writePhantomFiles(const std::string& dir, const Phantom
   writeMesh("body", s.body, "body.obj", d.body_mesh_resolution);
 
   // The structure set, as a planning system would export it: every organ of the thorax traced on
-  // CT-like slices (the config reads the left lung from it; the other ROIs make it a realistic
-  // multi-ROI file from which a ROI is picked by name).
+  // CT-like slices; the config reads the lungs, the liver and the tumour zone from it by ROI name.
   RtStructureSet rt;
   rt.label = "POM PHANTOM";
   rt.patient_name = "PHANTOM^THORAX";
@@ -212,30 +211,18 @@ std::vector<PhantomFile> writePhantomFiles(const std::string& dir, const Phantom
   }
   const std::string rt_path = dir + "/thorax_rtstruct.dcm";
   writeRtStruct(rt_path, rt);
-  // The left lung's boundary for the scene: its contour stack read back from the file, closed
-  // by shape-based interpolation (ContourBoundary), polygonised and written as a mesh.
-  const RtStructRoi left = readRtStructRoi(rt_path, "left_lung");
-  const ContourStack stack = contourStackFromRoi(left);
-  PhantomFile rf;
-  rf.organ = "left_lung";
-  rf.path = rt_path;
-  rf.kind = "rtstruct";
-  rf.volume_m3 = stack.planimetricVolume();
-  rf.elements = stack.totalPolygons();
-  files.push_back(rf);
-  ContourBoundaryOptions co;
-  co.name = "left_lung";
-  const ContourBoundary left_boundary(stack, co);
-  const TriangleMesh left_mesh = left_boundary.toMesh(d.mesh_resolution);
-  const std::string left_path = dir + "/left_lung_contours.stl";
-  writeMeshFile(left_path, left_mesh, LengthUnit::kMillimetre);
-  PhantomFile lf;
-  lf.organ = "left_lung";
-  lf.path = left_path;
-  lf.kind = "stl-mm";
-  lf.volume_m3 = polygonisedVolume(left_mesh);
-  lf.elements = left_mesh.triangles.size();
-  files.push_back(lf);
+  // The config reads the lungs, the liver and the tumour zone from this file (`rtstruct` +
+  // `roi`: the ROI's contours closed by ContourBoundary). One entry per ROI, read back.
+  for (const auto& roi : rois) {
+    const ContourStack stack = contourStackFromRoi(readRtStructRoi(rt_path, roi.first));
+    PhantomFile rf;
+    rf.organ = roi.first;
+    rf.path = rt_path;
+    rf.kind = "rtstruct";
+    rf.volume_m3 = stack.planimetricVolume();
+    rf.elements = stack.totalPolygons();
+    files.push_back(rf);
+  }
   return files;
 }
 

@@ -6,9 +6,11 @@
 /// the package (docs/phantom.md):
 ///
 ///   organ        source in config/patients/phantom.yaml          written by writePhantomFiles()
-///   right_lung   implicit shape spec (+ the tumour as a zone)    -
-///   left_lung    DICOM RTSTRUCT contour stack, ROI "left_lung"   phantom/thorax_rtstruct.dcm
-///   liver        STL mesh in millimetres                         phantom/liver.stl
+///   right_lung   RTSTRUCT ROI "right_lung" (tumour zone: ROI      phantom/thorax_rtstruct.dcm
+///                "tumour_gtv")
+///   left_lung    RTSTRUCT ROI "left_lung"                        phantom/thorax_rtstruct.dcm
+///   liver        RTSTRUCT ROI "liver" (the same shape as an STL  phantom/thorax_rtstruct.dcm,
+///                mesh in mm, an example input)                   phantom/liver.stl
 ///   body         OBJ mesh in millimetres (external surface)      phantom/body.obj
 ///   obstacles    diaphragm, chest wall, mediastinum: shape specs (and STL copies for display)
 ///

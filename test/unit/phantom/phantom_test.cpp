@@ -7,11 +7,14 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 #include <sstream>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
+#include "particle_organ_model/core/recon/organ_builder.hpp"
 #include "particle_organ_model/core/shapes/contour_stack.hpp"
 #include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "particle_organ_model/core/shapes/rtstruct.hpp"
@@ -86,13 +89,28 @@ TEST(PhantomDesign, BadValuesAreNamed) {
   expectNamed(d, "chest_wall_expansion");
 }
 
-// The shipped config holds verbatim copies of the generator's specs and obstacles.
+// The shipped config holds a verbatim copy of the generator's obstacles, and reads the lungs,
+// the liver and the tumour zone from the generator's structure set by ROI name.
 TEST(PhantomConfig, MatchesTheGenerator) {
   const std::string yaml = readFile(kConfig);
   ASSERT_FALSE(yaml.empty()) << kConfig;
-  const pom::PhantomSpecs s = pom::phantomSpecs();
-  EXPECT_NE(yaml.find("shape: \"" + s.right_lung + "\""), std::string::npos) << s.right_lung;
-  EXPECT_NE(yaml.find("shape: \"" + s.tumour + "\""), std::string::npos) << s.tumour;
+  const pom::SceneConfig scene = pom::loadScene(kConfig);
+  std::map<std::string, std::string> roi_of;
+  std::string tumour_roi;
+  for (const auto& o : scene.organs) {
+    if (!o.rtstruct_file.empty()) {
+      EXPECT_EQ(o.rtstruct_file, kDataDir + "/thorax_rtstruct.dcm") << o.name;
+      roi_of[o.name] = o.roi;
+    }
+    for (const auto& z : o.zones)
+      if (z.name == "tumour") {
+        EXPECT_EQ(z.rtstruct_file, kDataDir + "/thorax_rtstruct.dcm");
+        tumour_roi = o.name + "/" + z.roi;
+      }
+  }
+  EXPECT_EQ(roi_of, (std::map<std::string, std::string>{
+                        {"left_lung", "left_lung"}, {"right_lung", "right_lung"}, {"liver", "liver"}}));
+  EXPECT_EQ(tumour_roi, "right_lung/tumour_gtv");
   EXPECT_NE(yaml.find(pom::phantomObstaclesYaml()), std::string::npos)
       << "config/patients/phantom.yaml: the obstacles block differs from "
          "`organ_tool phantom --print`:\n"
@@ -147,8 +165,9 @@ TEST(PhantomFiles, ShippedFilesAreRegenerated) {
   }
 }
 
-// The structure set holds the organs as a planning system exports them; the left lung's ROI,
-// read back, encloses the same volume as the shape it was traced from.
+// The structure set holds the organs as a planning system exports them; each ROI the config
+// reads, closed by the config's path (ContourBoundary), encloses the volume of the shape it was
+// traced from.
 TEST(PhantomFiles, RtStructHasTheThoraxRois) {
   const std::string path = kDataDir + "/thorax_rtstruct.dcm";
   const std::vector<pom::RtStructRoiInfo> rois = pom::listRtStructRois(path);
@@ -161,9 +180,26 @@ TEST(PhantomFiles, RtStructHasTheThoraxRois) {
   const double v = mc.volume(thoraxBox(), [&](const Vec3& p) { return shape->inside(p); });
   EXPECT_NEAR(stack.planimetricVolume(), v, 0.04 * v);
   EXPECT_NEAR(stack.sliceSpacing(), pom::PhantomDesign().contour_spacing, 1e-6);
-  // The mesh the config reads for the left lung is that stack's surface.
-  const auto mesh = pom::MeshBoundary::load(kDataDir + "/left_lung_contours.stl");
-  EXPECT_NEAR(mesh->volume(), v, 0.04 * v);
+  const pom::SceneConfig scene = pom::loadScene(kConfig);
+  const pom::PhantomSpecs specs = pom::phantomSpecs();
+  const std::map<std::string, std::string> spec_of = {
+      {"left_lung", specs.left_lung}, {"right_lung", specs.right_lung}, {"liver", specs.liver}};
+  for (const auto& o : scene.organs) {
+    const auto it = spec_of.find(o.name);
+    if (it == spec_of.end()) continue;
+    const auto traced = pom::parseShape(it->second);
+    const double vt = mc.volume(thoraxBox(), [&](const Vec3& p) { return traced->inside(p); });
+    const pom::BoundaryPtr b = pom::makeOrganBoundary(o);
+    EXPECT_NEAR(b->volume(), vt, 0.04 * vt) << o.name;
+  }
+  for (const auto& z : scene.organs[0].zones) {
+    if (z.name != "tumour") continue;
+    const double r = pom::PhantomDesign().tumour_radius;
+    const double vt = 4.0 / 3.0 * 3.14159265358979 * r * r * r;
+    EXPECT_NEAR(pom::makeZoneBoundary(z)->volume(), vt, 0.08 * vt);
+    EXPECT_LT(pom::makeZoneBoundary(z)->signedDistance(pom::PhantomDesign().tumour_center),
+              -0.8 * r);
+  }
 }
 
 // Adult sizes: lungs 2-3 L each, liver about 1.5 L, tumour 2-3 cm in the right lower lobe.
