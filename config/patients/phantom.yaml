@@ -2,22 +2,28 @@
 # (DICOM patient coordinates, metres: +x the patient's left, +y posterior, +z superior).
 # Rest state = end-exhale; z = 0 is the top of the right hemidiaphragm.
 #
-# Geometry: the design numbers of phantom/phantom.hpp (PhantomDesign). The boundary files under
-# phantom/ were written by `organ_tool phantom --out config/patients/phantom`; the obstacle boxes
-# below are copies of `organ_tool phantom --print` (test/unit/phantom/phantom_test.cpp checks that
-# they match the generator). Input paths exercised: DICOM RTSTRUCT ROIs (`rtstruct` + `roi`: the
-# lungs, the liver and the tumour zone, the path a user's planning data takes) and a mesh file
-# (body OBJ in mm).
+# Geometry: the design numbers of phantom/phantom.hpp (PhantomDesign), smooth implicit shapes: a
+# rounded rib cage (rounded apices and costal corners), two hemidiaphragm domes (spherical shells,
+# the right crest 15 mm higher), the heart, the mediastinum and the spine between and behind the
+# lungs, the liver under the right dome with its domed top, the stomach under the left dome, the
+# abdominal contents under the liver, the body (chest and abdomen). The boundary files under
+# phantom/ were written by `organ_tool phantom --out config/patients/phantom`; the obstacles below
+# are copies of `organ_tool phantom --print` (test/unit/phantom/phantom_test.cpp checks that they
+# match the generator). Input paths exercised: DICOM RTSTRUCT ROIs (`rtstruct` + `roi`: the lungs,
+# the liver and the tumour zone, the path a user's planning data takes) and a mesh file (body OBJ
+# in mm).
 #
 # Breathing: a Lujan cos^4 signal (period 4 s, a(0) = 0: phi = pi/2, peak inhale at t = 2 s)
-# drives the hemidiaphragms and the abdomen 15 mm inferiorly and expands the five chest-wall boxes
-# by 1.5 % about a point in front of the spine at the apex level. The lungs are soft, repulsive-only
-# Lennard-Jones organs (m = 4, n = 2, cut at r0: a compressible foam) whose particles are inflated by
-# 25 % (zone radii 1.25 x the reconstructed 11 mm): they press on the walls at rest, so when the
-# diaphragm descends and the chest wall expands they FILL the space (the pleural coupling), the
-# lower lobe following the diaphragm more than the upper lobe. The tumour zone is ten times stiffer.
-# The liver (springs) is pushed down by the right hemidiaphragm and back up by the abdomen block;
-# the body (springs, coarse) is pushed anteriorly by the chest wall.
+# drives the hemidiaphragms, the stomach and the abdomen block 15 mm inferiorly, expands the
+# abdominal contents (the abdominal wall moves out) and, 0.3 s later, the chest wall by 1.5 %
+# about a point in front of the spine at the apex level (pump handle: the anterior wall moves
+# most; bucket handle: the lateral walls move out). The lungs are soft, repulsive-only
+# Lennard-Jones organs (m = 4, n = 2, cut at r0: a compressible foam) whose particles are inflated
+# by 25 % (zone radii 1.25 x the reconstructed 11 mm): they press on the walls at rest, so when the
+# diaphragm descends and the chest wall expands they FILL the space, the lower lobe following the
+# diaphragm more than the upper lobe. The tumour zone is ten times stiffer. The liver (springs) is
+# pushed down by the right dome and back up by the abdomen block; the body (springs, coarse) is
+# pushed out by the chest wall and the abdominal contents.
 name: phantom
 duration: 16.0
 gravity: [0, 0, 0]
@@ -87,60 +93,59 @@ organs:
     surface: {color: [0.93, 0.80, 0.70], alpha: 0.12, particle_markers: false}
     tracked_points:
       - {name: anterior_surface, position: [0, -0.096, 0.05]}
-# Obstacles (copied verbatim from `organ_tool phantom --print`): the chest wall's five 12 mm
-# boxes expand 1.5 % about a point in front of the spine at the apex level; the hemidiaphragms
-# (2 cm slabs, posterior side 10 degrees lower) and the abdomen block under the liver move 15 mm
-# inferiorly on inhale; the heart is a static sphere; the couch is a plane under the back.
+      - {name: abdomen_surface, position: [0, -0.1, -0.28]}
+# Obstacles (copied verbatim from `organ_tool phantom --print`): the chest wall, a smooth 12 mm
+# shell round the rib cage (open at the bottom), expands 1.5 % about a point in front of the spine
+# at the apex level, 0.3 s behind the diaphragm (pump and bucket handle, with a phase lag); the
+# hemidiaphragms (upper halves of 2 cm ellipsoid shells, the right crest 15 mm higher), the
+# abdomen block under the liver and the stomach move 15 mm inferiorly on inhale; the abdominal
+# contents expand anteriorly and laterally with them; the heart, the mediastinum and the spine
+# are static; the couch is a plane under the back.
 obstacles:
-  - name: chest_wall_right
-    type: box
-    half_extents: [0.006, 0.087, 0.177]
-    pose: {position: [-0.116, 0.01, 0.005]}
-    motion: {type: respiration, travel: 0, expansion: 0.015, center: [0, 0.05, 0.17]}
-  - name: chest_wall_left
-    type: box
-    half_extents: [0.006, 0.087, 0.177]
-    pose: {position: [0.116, 0.01, 0.005]}
-    motion: {type: respiration, travel: 0, expansion: 0.015, center: [0, 0.05, 0.17]}
-  - name: chest_wall_anterior
-    type: box
-    half_extents: [0.122, 0.006, 0.177]
-    pose: {position: [0, -0.071, 0.005]}
-    motion: {type: respiration, travel: 0, expansion: 0.015, center: [0, 0.05, 0.17]}
-  - name: chest_wall_posterior
-    type: box
-    half_extents: [0.122, 0.006, 0.177]
-    pose: {position: [0, 0.091, 0.005]}
-    motion: {type: respiration, travel: 0, expansion: 0.015, center: [0, 0.05, 0.17]}
-  - name: chest_wall_top
-    type: box
-    half_extents: [0.122, 0.087, 0.006]
-    pose: {position: [0, 0.01, 0.176]}
-    motion: {type: respiration, travel: 0, expansion: 0.015, center: [0, 0.05, 0.17]}
+  - name: chest_wall
+    type: shape
+    shape: "difference(box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005 | box:x=0.22,y=0.15,z=0.63,round=0.045,center=0;0.01;-0.145)"
+    motion: {type: respiration, travel: 0, expansion: 0.015, center: [0, 0.05, 0.17], lag: 0.3}
   - name: diaphragm_right
-    type: box
-    half_extents: [0.063, 0.0804863, 0.01]
-    pose: {position: [-0.053, 0.00826352, -0.00984808], rpy: [-0.174533, 0, 0]}
+    type: shape
+    shape: "intersection(difference(sphere:r=0.105,center=-0.055;0;-0.105 | sphere:r=0.085,center=-0.055;0;-0.105) | box:x=1,y=1,z=1,center=0;0;0.395 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005)"
     motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
   - name: diaphragm_left
-    type: box
-    half_extents: [0.063, 0.0804863, 0.01]
-    pose: {position: [0.053, 0.00826352, -0.0248481], rpy: [-0.174533, 0, 0]}
+    type: shape
+    shape: "intersection(difference(sphere:r=0.105,center=0.055;0;-0.12 | sphere:r=0.085,center=0.055;0;-0.12) | box:x=1,y=1,z=1,center=0;0;0.38 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005)"
     motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
   - name: abdomen
     type: box
-    half_extents: [0.046, 0.069, 0.005]
-    pose: {position: [-0.058, 0.01, -0.16]}
+    half_extents: [0.052, 0.069, 0.005]
+    pose: {position: [-0.052, 0.01, -0.195]}
     motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
+  - name: stomach
+    type: shape
+    shape: "ellipsoid:a=0.045,b=0.06,c=0.045,center=0.06;0;-0.1"
+    motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
+  - name: abdominal_contents
+    type: shape
+    shape: "ellipsoid:a=0.115,b=0.085,c=0.055,center=0;0.01;-0.285"
+    motion: {type: respiration, travel: 0, expansion: 0.06, center: [0, 0.095, -0.285]}
   - name: heart
     type: sphere
     radius: 0.055
     pose: {position: [0.03, -0.02, 0.02]}
+  - name: mediastinum
+    type: capsule
+    radius: 0.02
+    length: 0.08
+    pose: {position: [0, 0.005, 0.09]}
+  - name: spine
+    type: capsule
+    radius: 0.017
+    length: 0.26
+    pose: {position: [0, 0.08, -0.05]}
   - name: couch
     type: plane
     normal: [0, -1, 0]
     size: 0.3
-    pose: {position: [0, 0.135, 0.02]}
+    pose: {position: [0, 0.135, -0.05]}
 # Planning targets (docs/planning.md): the tumour zone's deformed surface, and its centre point.
 targets:
   - {name: GTV, organ: right_lung, zone: tumour}

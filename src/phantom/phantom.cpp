@@ -41,10 +41,15 @@ std::string csg(const std::string& op, const std::vector<std::string>& children)
   return s + ")";
 }
 
-std::string boxSpec(const PhantomBox& b) {
-  std::string s = box(b.size, b.center);
-  if (b.tilt_deg != 0.0) s += ",axis=1;0;0,angle_deg=" + num(b.tilt_deg);
-  return s;
+std::string ellipsoid(const Vec3& semi, const Vec3& c) {
+  return "ellipsoid:a=" + num(semi.x()) + ",b=" + num(semi.y()) + ",c=" + num(semi.z()) +
+         ",center=" + vec(c);
+}
+std::string capsule(double r, double length, const Vec3& c) {
+  return "capsule:r=" + num(r) + ",length=" + num(length) + ",center=" + vec(c);
+}
+std::string v3(const Vec3& v) {
+  return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]";
 }
 
 void requireFinite(const Vec3& v, const char* name) {
@@ -69,61 +74,144 @@ void requirePositive(const Vec3& v, const char* name) {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+/// The shapes every spec is built from.
+struct Parts {
+  std::string cavity;      // rib cage inside
+  std::string cavity_ext;  // the same, continued downwards (the chest wall is open there)
+  std::string outer;       // chest wall outer surface
+  std::string hole;        // the outer surface continued downwards (the body's inside)
+  std::string dome_outer[2], dome_inner[2], dome_upper[2], dome_lower[2];  // right, left
+  std::string heart, mediastinum, spine;
+};
+
+Parts parts(const PhantomDesign& d) {
+  const Vec3 c = d.cavity_center;
+  const double w = d.chest_wall_thickness;
+  const double top = c.z() + 0.5 * d.cavity_size.z();
+  const double low = c.z() - 0.5 * d.cavity_size.z() - 0.30;  // far below the body
+  Parts p;
+  p.cavity = roundedBox(d.cavity_size, d.cavity_round, c);
+  p.outer = roundedBox(d.cavity_size + Vec3::Constant(2.0 * w), d.cavity_round + w, c);
+  const Vec3 ext(d.cavity_size.x(), d.cavity_size.y(), top - low);
+  p.cavity_ext = roundedBox(ext, d.cavity_round, Vec3(c.x(), c.y(), 0.5 * (top + low)));
+  const double ov = d.body_wall_overlap;
+  p.hole = roundedBox(ext + Vec3(2.0 * (w - ov), 2.0 * (w - ov), w - ov), d.cavity_round + w - ov,
+                      Vec3(c.x(), c.y(), 0.5 * (top + w - ov + low)));
+  const double tops[2] = {d.right_diaphragm_top_z, d.left_diaphragm_top_z};
+  for (int k = 0; k < 2; ++k) {
+    const double sign = k == 0 ? -1.0 : 1.0;
+    const double rim = tops[k] - d.dome_radius;
+    const Vec3 centre(sign * d.dome_offset_x, d.dome_center_y, rim);
+    p.dome_outer[k] = sphere(d.dome_radius, centre);
+    p.dome_inner[k] = sphere(d.dome_radius - d.diaphragm_thickness, centre);
+    p.dome_upper[k] = box(Vec3::Constant(1.0), Vec3(0.0, 0.0, rim + 0.5));
+    p.dome_lower[k] = box(Vec3::Constant(1.0), Vec3(0.0, 0.0, rim - 0.5));
+  }
+  p.heart = sphere(d.heart_radius, d.heart_center);
+  p.mediastinum = capsule(d.mediastinum_radius, d.mediastinum_length, d.mediastinum_center);
+  p.spine = capsule(d.spine_radius, d.spine_length, d.spine_center);
+  return p;
+}
+
 }  // namespace
 
 void PhantomDesign::validate() const {
   requireFinite(cavity_center, "cavity_center");
   requirePositive(cavity_size, "cavity_size");
+  requirePositive(cavity_round, "cavity_round");
+  if (cavity_round > 0.4 * cavity_size.minCoeff()) {
+    throw InvalidArgument("phantom design: cavity_round must be <= 0.4 x min(cavity_size)");
+  }
   requirePositive(chest_wall_thickness, "chest_wall_thickness");
   requireFinite(right_diaphragm_top_z, "right_diaphragm_top_z");
   requireFinite(left_diaphragm_top_z, "left_diaphragm_top_z");
-  requirePositive(diaphragm_thickness, "diaphragm_thickness");
-  requireFinite(diaphragm_tilt_deg, "diaphragm_tilt_deg");
-  if (std::abs(diaphragm_tilt_deg) > 30.0) {
-    throw InvalidArgument("phantom design: |diaphragm_tilt_deg| must be <= 30");
+  const double dz = right_diaphragm_top_z - left_diaphragm_top_z;
+  if (!(dz >= 0.0 && dz <= 0.03)) {
+    throw InvalidArgument(
+        "phantom design: left_diaphragm_top_z must be 0 to 3 cm below right_diaphragm_top_z "
+        "(the right dome is the higher one)");
   }
-  requirePositive(diaphragm_midline_overlap, "diaphragm_midline_overlap");
+  requirePositive(dome_offset_x, "dome_offset_x");
+  requireFinite(dome_center_y, "dome_center_y");
+  requirePositive(dome_radius, "dome_radius");
+  requirePositive(diaphragm_thickness, "diaphragm_thickness");
+  if (diaphragm_thickness >= 0.5 * dome_radius) {
+    throw InvalidArgument("phantom design: diaphragm_thickness must be < dome_radius / 2");
+  }
+  // Each dome reaches the chest wall all round at its rim: the rib cage's half (its corners
+  // taken as square) lies inside the dome's circle, which stays within 6 cm of the rib cage.
+  {
+    const Vec3 h = 0.5 * cavity_size;
+    const double far_x = std::max(std::abs(cavity_center.x() - h.x() + dome_offset_x),
+                                  std::abs(cavity_center.x() + dome_offset_x));
+    const double far_y = std::max(std::abs(cavity_center.y() - h.y() - dome_center_y),
+                                  std::abs(cavity_center.y() + h.y() - dome_center_y));
+    if (!(std::hypot(far_x, far_y) < dome_radius)) {
+      throw InvalidArgument(
+          "phantom design: dome_radius too small: a dome's rim must reach the chest wall all "
+          "round its half of the rib cage");
+    }
+    if (dome_radius > std::min(h.x(), h.y()) + 0.06 + dome_offset_x) {
+      throw InvalidArgument("phantom design: dome_radius reaches too far beyond the rib cage");
+    }
+  }
   const double cav_bottom = cavity_center.z() - 0.5 * cavity_size.z();
   const double cav_top = cavity_center.z() + 0.5 * cavity_size.z();
   for (double z : {right_diaphragm_top_z, left_diaphragm_top_z}) {
-    if (z <= cav_bottom + 0.08 || z >= cav_top - 0.10) {
+    if (z - dome_radius <= cav_bottom || z >= cav_top - 0.10) {
       throw InvalidArgument(
-          "phantom design: a diaphragm top must lie at least 8 cm above the "
-          "cavity bottom and 10 cm below its top");
+          "phantom design: a dome's rim must lie above the rib cage's bottom and its crest 10 cm "
+          "below the top");
     }
-  }
-  // The two slabs must overlap in z at the midline, or the left lung leaks under the right slab.
-  if (std::abs(right_diaphragm_top_z - left_diaphragm_top_z) >= diaphragm_thickness) {
-    throw InvalidArgument(
-        "phantom design: the hemidiaphragm heights must differ by less than "
-        "diaphragm_thickness (the slabs seal each other at the midline)");
   }
   requireFinite(heart_center, "heart_center");
   requirePositive(heart_radius, "heart_radius");
+  requireFinite(mediastinum_center, "mediastinum_center");
+  requirePositive(mediastinum_radius, "mediastinum_radius");
+  requirePositive(mediastinum_length, "mediastinum_length");
+  requireFinite(spine_center, "spine_center");
+  requirePositive(spine_radius, "spine_radius");
+  requirePositive(spine_length, "spine_length");
   const Vec3 cav_min = cavity_center - 0.5 * cavity_size;
   const Vec3 cav_max = cavity_center + 0.5 * cavity_size;
   if ((heart_center.array() - heart_radius < cav_min.array() - chest_wall_thickness).any() ||
       (heart_center.array() + heart_radius > cav_max.array() + chest_wall_thickness).any()) {
     throw InvalidArgument("phantom design: the heart must stay inside the chest wall's outer box");
   }
+  if (spine_center.y() + spine_radius > cav_max.y() + chest_wall_thickness + 1e-12) {
+    throw InvalidArgument("phantom design: the spine must stay inside the chest wall's outer box");
+  }
   requireFinite(liver_bottom_z, "liver_bottom_z");
   requireFinite(liver_medial_x, "liver_medial_x");
-  if (liver_medial_x >= -diaphragm_midline_overlap) {
-    throw InvalidArgument(
-        "phantom design: liver_medial_x must be left of the left slab's reach "
-        "(< -diaphragm_midline_overlap)");
+  if (liver_medial_x > 0.0) {
+    throw InvalidArgument("phantom design: liver_medial_x must not be left of the midline (> 0)");
   }
   requirePositive(liver_wall_gap, "liver_wall_gap");
   requirePositive(liver_round, "liver_round");
   requirePositive(abdomen_height, "abdomen_height");
-  if (liver_bottom_z - abdomen_height <= cav_bottom - 0.05) {
-    throw InvalidArgument("phantom design: the abdomen block must end above the chest wall bottom");
+  if (liver_bottom_z >= right_diaphragm_top_z - dome_radius - 0.02) {
+    throw InvalidArgument("phantom design: liver_bottom_z must be 2 cm below the right dome's rim");
+  }
+  requireFinite(stomach_center, "stomach_center");
+  requirePositive(stomach_semi_axes, "stomach_semi_axes");
+  requireFinite(abdomen_center, "abdomen_center");
+  requirePositive(abdomen_semi_axes, "abdomen_semi_axes");
+  requireFinite(abdomen_expansion_center, "abdomen_expansion_center");
+  if (!std::isfinite(abdomen_expansion) || abdomen_expansion < 0.0 || abdomen_expansion > 0.2) {
+    throw InvalidArgument("phantom design: abdomen_expansion must be in [0, 0.2]");
+  }
+  if (abdomen_center.z() + abdomen_semi_axes.z() * (1.0 + abdomen_expansion) >=
+      liver_bottom_z - abdomen_height - diaphragm_travel) {
+    throw InvalidArgument(
+        "phantom design: the abdominal contents must stay below the abdomen block at full inhale "
+        "(abdomen_center, abdomen_semi_axes)");
   }
   requireFinite(tumour_center, "tumour_center");
   requirePositive(tumour_radius, "tumour_radius");
   requireFinite(upper_lobe_point, "upper_lobe_point");
   requireFinite(liver_point, "liver_point");
   requireFinite(body_anterior_point, "body_anterior_point");
+  requireFinite(body_abdomen_point, "body_abdomen_point");
   requireFinite(body_center, "body_center");
   requirePositive(body_size, "body_size");
   requirePositive(body_round, "body_round");
@@ -149,139 +237,125 @@ void PhantomDesign::validate() const {
     throw InvalidArgument("phantom design: chest_wall_expansion must be in [0, 0.1]");
   }
   requireFinite(chest_wall_center, "chest_wall_center");
+  if (!std::isfinite(chest_wall_lag) || chest_wall_lag < 0.0 || chest_wall_lag > 2.0) {
+    throw InvalidArgument("phantom design: chest_wall_lag must be in [0, 2] s");
+  }
   requirePositive(contour_spacing, "contour_spacing");
   requirePositive(contour_pixel, "contour_pixel");
   requirePositive(mesh_resolution, "mesh_resolution");
   requirePositive(body_mesh_resolution, "body_mesh_resolution");
 }
 
-std::vector<PhantomBox> phantomBoxes(const PhantomDesign& d) {
+std::vector<PhantomObstacle> phantomObstacles(const PhantomDesign& d) {
   d.validate();
-  const double w = d.chest_wall_thickness;
+  const Parts p = parts(d);
+  std::vector<PhantomObstacle> out;
+  const std::string down =
+      "    motion: {type: respiration, direction: [0, 0, -1], travel: " + num(d.diaphragm_travel) +
+      "}\n";
+  auto shape = [&](const std::string& name, const std::string& spec, const std::string& motion) {
+    out.push_back({name, spec,
+                   "  - name: " + name + "\n    type: shape\n    shape: \"" + spec + "\"\n" +
+                       motion});
+  };
+  // Chest wall: the shell between the rib cage and its outer surface, open at the bottom; it
+  // expands about a point in front of the spine at the apex level, behind the diaphragm.
+  shape("chest_wall", csg("difference", {p.outer, p.cavity_ext}),
+        "    motion: {type: respiration, travel: 0, expansion: " + num(d.chest_wall_expansion) +
+            ", center: " + v3(d.chest_wall_center) + ", lag: " + num(d.chest_wall_lag) + "}\n");
+  // Hemidiaphragms: the upper half of each spherical shell, inside the chest wall's outer surface.
+  const char* names[2] = {"diaphragm_right", "diaphragm_left"};
+  for (int k = 0; k < 2; ++k) {
+    shape(names[k],
+          csg("intersection", {csg("difference", {p.dome_outer[k], p.dome_inner[k]}),
+                               p.dome_upper[k], p.outer}),
+          down);
+  }
+  // Abdomen block under the liver (moves with the diaphragm: brings the liver back up).
   const Vec3 c = d.cavity_center;
   const Vec3 h = 0.5 * d.cavity_size;
-  const Vec3 outer = d.cavity_size + Vec3::Constant(2.0 * w);
-  std::vector<PhantomBox> out;
-  // Walls: the lateral ones span the full outer box in y and z, the anterior/posterior ones the
-  // full outer box in x and z, the top one everything: they overlap at every edge.
-  out.push_back(
-      {"chest_wall_right", c - Vec3(h.x() + 0.5 * w, 0, 0), Vec3(w, outer.y(), outer.z())});
-  out.push_back(
-      {"chest_wall_left", c + Vec3(h.x() + 0.5 * w, 0, 0), Vec3(w, outer.y(), outer.z())});
-  out.push_back(
-      {"chest_wall_anterior", c - Vec3(0, h.y() + 0.5 * w, 0), Vec3(outer.x(), w, outer.z())});
-  out.push_back(
-      {"chest_wall_posterior", c + Vec3(0, h.y() + 0.5 * w, 0), Vec3(outer.x(), w, outer.z())});
-  out.push_back({"chest_wall_top", c + Vec3(0, 0, h.z() + 0.5 * w), Vec3(outer.x(), outer.y(), w)});
-  // Hemidiaphragms: from the wall's middle to past the midline, through the whole AP depth. The
-  // length along y is chosen so that the tilted slab's corners stay inside the walls.
-  const double t = d.diaphragm_thickness;
-  const double tilt = d.diaphragm_tilt_deg * kPi / 180.0;
-  const double len_y = (outer.y() - w - t * std::abs(std::sin(tilt))) / std::cos(tilt);
-  const double x_wall = h.x() + 0.5 * w;
-  const double x_mid = d.diaphragm_midline_overlap;
-  auto slab = [&](const std::string& name, double top_z, double sign) {
-    // top face centre at (x, c.y, top_z): the slab centre is t/2 below along the tilted normal.
-    const double x0 = c.x() + sign * 0.5 * (x_wall - x_mid);
-    const Vec3 normal(0.0, -std::sin(tilt), std::cos(tilt));  // local +z after rotation about x
-    const Vec3 centre = Vec3(x0, c.y(), top_z) - 0.5 * t * normal;
-    return PhantomBox{name, centre, Vec3(x_wall + x_mid, len_y, t), d.diaphragm_tilt_deg};
-  };
-  out.push_back(slab("diaphragm_right", d.right_diaphragm_top_z, -1.0));
-  out.push_back(slab("diaphragm_left", d.left_diaphragm_top_z, +1.0));
-  // Abdomen: right below the liver, the liver's footprint.
   const double lx0 = c.x() - h.x() + d.liver_wall_gap, lx1 = d.liver_medial_x;
   const double ly0 = c.y() - h.y() + d.liver_wall_gap, ly1 = c.y() + h.y() - d.liver_wall_gap;
-  out.push_back(
-      {"abdomen",
-       Vec3(0.5 * (lx0 + lx1), 0.5 * (ly0 + ly1), d.liver_bottom_z - 0.5 * d.abdomen_height),
-       Vec3(lx1 - lx0, ly1 - ly0, d.abdomen_height)});
+  const Vec3 ab_size(lx1 - lx0, ly1 - ly0, d.abdomen_height);
+  const Vec3 ab_centre(0.5 * (lx0 + lx1), 0.5 * (ly0 + ly1),
+                       d.liver_bottom_z - 0.5 * d.abdomen_height);
+  out.push_back({"abdomen", box(ab_size, ab_centre),
+                 "  - name: abdomen\n    type: box\n    half_extents: " + v3(0.5 * ab_size) +
+                     "\n    pose: {position: " + v3(ab_centre) + "}\n" + down});
+  shape("stomach", ellipsoid(d.stomach_semi_axes, d.stomach_center), down);
+  shape("abdominal_contents", ellipsoid(d.abdomen_semi_axes, d.abdomen_center),
+        "    motion: {type: respiration, travel: 0, expansion: " + num(d.abdomen_expansion) +
+            ", center: " + v3(d.abdomen_expansion_center) + "}\n");
+  out.push_back({"heart", p.heart,
+                 "  - name: heart\n    type: sphere\n    radius: " + num(d.heart_radius) +
+                     "\n    pose: {position: " + v3(d.heart_center) + "}\n"});
+  auto capsuleYaml = [&](const std::string& name, double r, double len, const Vec3& at) {
+    return "  - name: " + name + "\n    type: capsule\n    radius: " + num(r) +
+           "\n    length: " + num(len) + "\n    pose: {position: " + v3(at) + "}\n";
+  };
+  out.push_back({"mediastinum", p.mediastinum,
+                 capsuleYaml("mediastinum", d.mediastinum_radius, d.mediastinum_length,
+                             d.mediastinum_center)});
+  out.push_back({"spine", p.spine,
+                 capsuleYaml("spine", d.spine_radius, d.spine_length, d.spine_center)});
+  const double couch_y = d.body_center.y() + 0.5 * d.body_size.y();
+  out.push_back({"couch", "",
+                 "  - name: couch\n    type: plane\n    normal: [0, -1, 0]\n    size: 0.3\n"
+                 "    pose: {position: " +
+                     v3(Vec3(0.0, couch_y, d.body_center.z())) + "}\n"});
   return out;
 }
 
 std::string phantomObstaclesYaml(const PhantomDesign& d) {
-  const std::vector<PhantomBox> boxes = phantomBoxes(d);
-  auto v3 = [](const Vec3& v) {
-    return "[" + num(v.x()) + ", " + num(v.y()) + ", " + num(v.z()) + "]";
-  };
-  std::ostringstream os;
-  os << "obstacles:\n";
-  for (const auto& b : boxes) {
-    os << "  - name: " << b.name << "\n    type: box\n    half_extents: " << v3(0.5 * b.size)
-       << "\n    pose: {position: " << v3(b.center);
-    if (b.tilt_deg != 0.0) os << ", rpy: [" << num(b.tilt_deg * kPi / 180.0) << ", 0, 0]";
-    os << "}\n    motion: {type: respiration, ";
-    if (b.name.rfind("chest_wall", 0) == 0) {
-      os << "travel: 0, expansion: " << num(d.chest_wall_expansion)
-         << ", center: " << v3(d.chest_wall_center) << "}\n";
-    } else {
-      os << "direction: [0, 0, -1], travel: " << num(d.diaphragm_travel) << "}\n";
-    }
-  }
-  os << "  - name: heart\n    type: sphere\n    radius: " << num(d.heart_radius)
-     << "\n    pose: {position: " << v3(d.heart_center) << "}\n";
-  const double couch_y = d.body_center.y() + 0.5 * d.body_size.y();
-  os << "  - name: couch\n    type: plane\n    normal: [0, -1, 0]\n    size: 0.3\n"
-     << "    pose: {position: " << v3(Vec3(0.0, couch_y, d.body_center.z())) << "}\n";
-  return os.str();
+  std::string s = "obstacles:\n";
+  for (const auto& o : phantomObstacles(d)) s += o.yaml;
+  return s;
 }
 
 PhantomSpecs phantomSpecs(const PhantomDesign& d) {
-  const std::vector<PhantomBox> boxes = phantomBoxes(d);  // validates
-  auto find = [&](const std::string& n) -> const PhantomBox& {
-    for (const auto& b : boxes)
-      if (b.name == n) return b;
-    throw InvalidArgument("phantom: no box " + n);
-  };
-  const Vec3 c = d.cavity_center;
-  const Vec3 h = 0.5 * d.cavity_size;
+  const std::vector<PhantomObstacle> obstacles = phantomObstacles(d);  // validates
+  const Parts p = parts(d);
   const double big = 1.0;
   PhantomSpecs s;
-  s.cavity = box(d.cavity_size, c);
-  const std::string heart = sphere(d.heart_radius, d.heart_center);
-  // Half-space above a slab's top face: a big box, same tilt, whose bottom face is that top face.
-  auto above = [&](const PhantomBox& slab) {
-    const double tilt = slab.tilt_deg * kPi / 180.0;
-    const Vec3 normal(0.0, -std::sin(tilt), std::cos(tilt));
-    PhantomBox b{"", slab.center + (0.5 * slab.size.z() + 0.5 * big) * normal, Vec3::Constant(big),
-                 slab.tilt_deg};
-    return boxSpec(b);
-  };
-  auto below = [&](const PhantomBox& slab) {
-    const double tilt = slab.tilt_deg * kPi / 180.0;
-    const Vec3 normal(0.0, -std::sin(tilt), std::cos(tilt));
-    PhantomBox b{"", slab.center - (0.5 * slab.size.z() + 0.5 * big) * normal, Vec3::Constant(big),
-                 slab.tilt_deg};
-    return boxSpec(b);
-  };
-  const PhantomBox& dr = find("diaphragm_right");
-  const PhantomBox& dl = find("diaphragm_left");
+  s.cavity = p.cavity;
   const std::string right_side = box(Vec3::Constant(big), Vec3(-0.5 * big, 0.0, 0.0));
   const std::string left_side = box(Vec3::Constant(big), Vec3(0.5 * big, 0.0, 0.0));
-  s.right_lung = csg("difference", {csg("intersection", {s.cavity, above(dr), right_side}), heart});
-  s.left_lung = csg("difference",
-                    {csg("intersection", {s.cavity, above(dl), left_side}), heart, boxSpec(dr)});
-  // Liver: a rounded block (vertical edges rounded) between the right slab and the abdomen.
-  const double lx0 = c.x() - h.x() + d.liver_wall_gap, lx1 = d.liver_medial_x;
-  const double ly0 = c.y() - h.y() + d.liver_wall_gap, ly1 = c.y() + h.y() - d.liver_wall_gap;
-  const double top = d.right_diaphragm_top_z + 0.1;  // above the slab: cut by below(dr)
+  // Lungs: the rib cage above each dome, on its side of the midline, minus both domes' solids,
+  // the heart, the mediastinum and the spine.
+  s.right_lung = csg("difference", {csg("intersection", {p.cavity, right_side, p.dome_upper[0]}),
+                                    p.dome_outer[0], p.dome_outer[1], p.heart, p.mediastinum,
+                                    p.spine});
+  s.left_lung = csg("difference", {csg("intersection", {p.cavity, left_side, p.dome_upper[1]}),
+                                   p.dome_outer[1], p.dome_outer[0], p.heart, p.mediastinum,
+                                   p.spine});
+  // Liver: under the right dome (its top the dome's underside; below the dome's rim the rib cage
+  // alone bounds it), liver_wall_gap inside the rib
+  // cage (continued downwards), right of liver_medial_x, down to liver_bottom_z, minus the left
+  // dome (it crosses the midline) and the spine.
+  const Vec3 c = d.cavity_center;
+  const Vec3 h = 0.5 * d.cavity_size;
+  const double g = d.liver_wall_gap;
+  const double lx0 = c.x() - h.x() + g, lx1 = d.liver_medial_x;
+  const double ly0 = c.y() - h.y() + g, ly1 = c.y() + h.y() - g;
+  const double top = d.right_diaphragm_top_z + 0.1;  // above the dome: cut by its underside
   const std::string block =
       roundedBox(Vec3(lx1 - lx0, ly1 - ly0, top - d.liver_bottom_z), d.liver_round,
                  Vec3(0.5 * (lx0 + lx1), 0.5 * (ly0 + ly1), 0.5 * (top + d.liver_bottom_z)));
-  s.liver = csg("intersection", {block, below(dr)});
+  const double low = c.z() - h.z() - 0.30;
+  const std::string inner_ext =
+      roundedBox(Vec3(d.cavity_size.x() - 2.0 * g, d.cavity_size.y() - 2.0 * g, c.z() + h.z() - low),
+                 d.cavity_round - g, Vec3(c.x(), c.y(), 0.5 * (c.z() + h.z() + low)));
+  s.liver = csg("difference",
+                {csg("intersection", {csg("union", {p.dome_inner[0], p.dome_lower[0]}), block,
+                                      inner_ext}),
+                 p.dome_outer[1],
+                 capsule(d.spine_radius + g, d.spine_length, d.spine_center)});
   s.tumour = sphere(d.tumour_radius, d.tumour_center);
-  // Body: outer rounded box minus the chest wall's outer box extended to below the body.
-  const Vec3 outer = d.cavity_size + Vec3::Constant(2.0 * d.chest_wall_thickness);
-  const double ov = d.body_wall_overlap;
-  const double hole_top = c.z() + 0.5 * outer.z() - ov;
-  const double hole_bottom = d.body_center.z() - 0.5 * d.body_size.z() - 0.1;
-  const std::string hole =
-      box(Vec3(outer.x() - 2.0 * ov, outer.y() - 2.0 * ov, hole_top - hole_bottom),
-          Vec3(c.x(), c.y(), 0.5 * (hole_top + hole_bottom)));
-  s.body = csg("difference", {roundedBox(d.body_size, d.body_round, d.body_center), hole});
+  // Body: outer rounded box minus the chest wall's outer surface continued downwards.
+  s.body = csg("difference", {roundedBox(d.body_size, d.body_round, d.body_center), p.hole});
   std::vector<std::string> all;
-  for (const auto& b : boxes) all.push_back(boxSpec(b));
-  all.push_back(heart);
+  for (const auto& o : obstacles)
+    if (!o.spec.empty()) all.push_back(o.spec);
   s.obstacles = csg("union", all);
   return s;
 }

@@ -14,26 +14,31 @@
 ///   body         OBJ mesh in millimetres (external surface)      phantom/body.obj
 ///   obstacles    diaphragm, chest wall, mediastinum: shape specs (and STL copies for display)
 ///
-/// Anatomy (end-exhale, the rest state; z = 0 is the top of the right hemidiaphragm):
-///  - thoracic cavity: the inside of the chest wall, 24 x 16.5 x 36 cm (LR x AP x SI);
-///  - chest wall: five 12 mm box walls around the cavity (right, left, anterior, posterior, top),
-///    overlapping at the corners; they expand on inhale, scaled about a point behind the spine
-///    (so the anterior wall moves most and the posterior wall least);
-///  - diaphragm: two 2 cm slabs (right and left hemidiaphragm, the right 15 mm higher, both lower
-///    posteriorly: the posterior costophrenic recess) that reach into the walls so the lungs stay
-///    sealed, moving inferiorly on inhale;
-///  - abdomen: a block under the liver that moves with the diaphragm, so that the liver is pushed
-///    down on inhale and back up on exhale;
-///  - heart: a static sphere between the lungs, anterior and left;
-///  - lungs: the cavity above the slabs, on each side of the midline (they touch there), minus the
-///    heart (about 2.5 L each; the left one smaller);
-///  - liver: between the right slab and the abdomen, rounded edges, 1 cm from the walls (~1.5 L);
-///  - tumour: a 25 mm sphere in the posterior right lower lobe, 4 cm above the diaphragm;
-///  - body: the external surface, a rounded box 35 x 26 x 44 cm, as a 2.5 to 4.5 cm shell around
-///    the chest wall, open at the bottom (the abdomen continues).
-/// Every obstacle is a plain box or sphere (the particle contact queries them for every particle
-/// at every step; CSG would cost microseconds per query). Sizes follow adult reference values
-/// (ICRP 89: lungs 2-3 L each at FRC, liver 1.4-1.8 L; quiet-breathing diaphragm travel 10-20 mm).
+/// Anatomy (end-exhale, the rest state; z = 0 is the top of the right hemidiaphragm), all smooth
+/// implicit shapes (rounded boxes, ellipsoids, spheres, capsules and their CSG):
+///  - rib cage (inner surface of the chest wall): a rounded box 22 x 15 x 33 cm (LR x AP x SI),
+///    edges rounded by 4.5 cm (rounded apices, costal surfaces turning round the corners); the
+///    chest wall is the 12 mm shell outside it, open at the bottom (the abdomen continues);
+///  - diaphragm: two hemidiaphragm domes, the upper halves of spherical shells (2 cm thick,
+///    radius 10.5 cm) whose crests are at right_diaphragm_top_z and left_diaphragm_top_z (the right
+///    1.5 cm higher), reaching into the chest wall all round; they slope 1.5 cm (laterally),
+///    2.3 cm (anteriorly) and 4.3 cm (posteriorly) down to the chest wall (the costophrenic
+///    recesses);
+///  - lungs: the rib cage above each dome, on each side of the midline, minus the heart, the
+///    mediastinum and the spine (2-3 L each, the left one smaller);
+///  - heart: a sphere on the left dome, anterior; mediastinum: a vertical capsule above it
+///    (great vessels, trachea) between the lungs; spine: a vertical capsule at the posterior
+///    wall;
+///  - liver: under the right dome, its domed top the dome's underside, 6 mm from the rib cage;
+///    an abdomen block under it moves with the diaphragm (it brings the liver back up);
+///  - stomach: an ellipsoid under the left dome that moves with it;
+///  - abdominal contents: an ellipsoid under the liver inside the body that expands anteriorly
+///    and laterally with the diaphragm's descent (the abdominal wall moves out);
+///  - tumour: a 25 mm sphere in the posterior right lower lobe, about 3 cm above the dome;
+///  - body: the external surface, a rounded box 34 x 25 x 56 cm (chest and abdomen), a shell
+///    around the chest wall and the abdominal contents, open at the bottom.
+/// Sizes follow adult reference values (ICRP 89: lungs 2-3 L each at FRC, liver 1.4-1.8 L;
+/// quiet-breathing diaphragm travel 10-20 mm).
 #pragma once
 
 #include <functional>
@@ -47,46 +52,59 @@
 namespace particle_organ_model {
 namespace core {
 
-/// A box obstacle of the phantom: centre, full size, rotation about the x axis.
-struct PhantomBox {
-  std::string name;
-  Vec3 center = Vec3::Zero();  ///< [m]
-  Vec3 size = Vec3::Ones();    ///< [m] full edge lengths
-  double tilt_deg = 0.0;       ///< rotation about +x [deg] (negative: the posterior side lower)
-};
-
 /// Design numbers of the phantom [m]. Defaults are the shipped phantom.
 struct PhantomDesign {
-  // Thoracic cavity (inner surface of the chest wall): an axis-aligned box.
+  // Rib cage (inner surface of the chest wall): a rounded box.
   Vec3 cavity_center = Vec3(0.0, 0.010, 0.005);
   Vec3 cavity_size = Vec3(0.220, 0.150, 0.330);
+  double cavity_round = 0.045;  ///< edge radius of the rib cage (apices, costal corners)
   double chest_wall_thickness = 0.012;
-  // Hemidiaphragms: slabs across each half of the cavity, reaching `seal` into the walls and
-  // past the midline, tilted about x; z of the top face at the slab's centre.
+  // Hemidiaphragms: upper halves of spherical shells centred at x = -/+ dome_offset_x (right /
+  // left), y = dome_center_y (anterior of the rib cage's centre: the posterior recess is the
+  // deepest), outer radius dome_radius, the crest at the given z.
   double right_diaphragm_top_z = 0.0;
   double left_diaphragm_top_z = -0.015;
+  double dome_offset_x = 0.055;
+  double dome_center_y = 0.0;
+  double dome_radius = 0.105;
   double diaphragm_thickness = 0.020;
-  double diaphragm_tilt_deg = -10.0;
-  double diaphragm_midline_overlap = 0.010;  ///< each slab reaches this far past x = 0
-  // Heart (static sphere).
+  // Heart (static sphere), mediastinum and spine (static vertical capsules: centre, radius and
+  // the length of the cylindrical part).
   Vec3 heart_center = Vec3(0.030, -0.020, 0.020);
   double heart_radius = 0.055;
-  // Liver: rounded block under the right slab, down to liver_bottom_z, medial edge at
-  // liver_medial_x, liver_wall_gap from the walls; the abdomen block is right below it.
-  double liver_bottom_z = -0.155;
-  double liver_medial_x = -0.012;
+  Vec3 mediastinum_center = Vec3(0.0, 0.005, 0.090);
+  double mediastinum_radius = 0.020;
+  double mediastinum_length = 0.080;
+  Vec3 spine_center = Vec3(0.0, 0.080, -0.050);
+  double spine_radius = 0.017;
+  double spine_length = 0.260;
+  // Liver: under the right dome (its top is the dome's underside), down to liver_bottom_z,
+  // medial edge at liver_medial_x, liver_wall_gap from the rib cage; the abdomen block is right
+  // below it.
+  double liver_bottom_z = -0.190;
+  double liver_medial_x = 0.0;
   double liver_wall_gap = 0.006;
   double liver_round = 0.020;
   double abdomen_height = 0.010;
+  // Stomach (an ellipsoid under the left dome, moving with it).
+  Vec3 stomach_center = Vec3(0.060, 0.0, -0.100);
+  Vec3 stomach_semi_axes = Vec3(0.045, 0.060, 0.045);
+  // Abdominal contents: an ellipsoid under the liver that expands by abdomen_expansion x a(t)
+  // about abdomen_expansion_center (posterior: the anterior wall moves most).
+  Vec3 abdomen_center = Vec3(0.0, 0.010, -0.285);
+  Vec3 abdomen_semi_axes = Vec3(0.115, 0.085, 0.055);
+  double abdomen_expansion = 0.060;
+  Vec3 abdomen_expansion_center = Vec3(0.0, 0.095, -0.285);
   // Tumour (a zone of the right lung) and tracked points.
   Vec3 tumour_center = Vec3(-0.075, 0.035, 0.035);
   double tumour_radius = 0.0125;
   Vec3 upper_lobe_point = Vec3(-0.060, -0.010, 0.140);
   Vec3 liver_point = Vec3(-0.060, 0.010, -0.070);
   Vec3 body_anterior_point = Vec3(0.0, -0.096, 0.050);
-  // Body: outer rounded box; the hole is the chest wall's outer box, open at the bottom.
-  Vec3 body_center = Vec3(0.0, 0.010, 0.020);
-  Vec3 body_size = Vec3(0.340, 0.250, 0.420);
+  Vec3 body_abdomen_point = Vec3(0.0, -0.100, -0.280);
+  // Body: outer rounded box; the hole is the chest wall's outer surface extended downwards.
+  Vec3 body_center = Vec3(0.0, 0.010, -0.050);
+  Vec3 body_size = Vec3(0.340, 0.250, 0.560);
   double body_round = 0.050;
   double body_wall_overlap = 0.0;  ///< the body's hole is this much inside the chest wall, so
                                    ///< the body is pressed onto the wall at rest
@@ -94,8 +112,10 @@ struct PhantomDesign {
   double diaphragm_travel = 0.015;      ///< [m] inferior motion of diaphragm and abdomen at a = 1
   double chest_wall_expansion = 0.015;  ///< relative scaling of the chest wall at a = 1
   /// Scaling centre of the chest wall: in front of the spine, at the level of the apex (so the
-  /// top wall does not move and the anterior wall moves most).
+  /// top wall does not move and the anterior wall moves most: pump handle; the lateral walls
+  /// move out too: bucket handle).
   Vec3 chest_wall_center = Vec3(0.0, 0.050, 0.170);
+  double chest_wall_lag = 0.3;  ///< [s] the rib cage follows a(t - lag): behind the diaphragm
   // Files.
   double contour_spacing = 0.005;       ///< [m] slice spacing of the RTSTRUCT (CT-like)
   double contour_pixel = 0.002;         ///< [m] in-plane grid of the contour tracing
@@ -106,25 +126,32 @@ struct PhantomDesign {
   void validate() const;
 };
 
-/// The obstacles of the design, in the order of config/patients/phantom.yaml: the five chest
-/// wall boxes (chest_wall_right, _left, _anterior, _posterior, _top), diaphragm_right,
-/// diaphragm_left, abdomen. (The heart is a sphere: heart_center, heart_radius; the couch is a
-/// plane under the patient's back, at the body's posterior surface.)
-std::vector<PhantomBox> phantomBoxes(const PhantomDesign& design = PhantomDesign());
+/// One obstacle of the phantom: its name, its solid as an implicit shape spec (for the overlap
+/// checks and display) and its `obstacles:` entry in config/patients/phantom.yaml.
+struct PhantomObstacle {
+  std::string name;
+  std::string spec;  ///< the solid, implicit_spec grammar, patient frame [m]
+  std::string yaml;  ///< the config entry ("  - name: ...\n    type: ...\n...")
+};
 
-/// The `obstacles:` list of config/patients/phantom.yaml for this design (boxes with their
-/// respiration drivers, and the heart), exactly as the shipped config holds it.
+/// The obstacles of the design, in the order of config/patients/phantom.yaml: chest_wall,
+/// diaphragm_right, diaphragm_left, abdomen (block under the liver), stomach,
+/// abdominal_contents, heart, mediastinum, spine, couch (a plane under the patient's back).
+std::vector<PhantomObstacle> phantomObstacles(const PhantomDesign& design = PhantomDesign());
+
+/// The `obstacles:` list of config/patients/phantom.yaml for this design (the obstacles with their
+/// respiration drivers), exactly as the shipped config holds it.
 std::string phantomObstaclesYaml(const PhantomDesign& design = PhantomDesign());
 
 /// The anatomy as implicit shape specs (implicit_spec.hpp grammar), patient frame [m].
 struct PhantomSpecs {
-  std::string cavity;  ///< inside of the chest wall (not an organ; used to build others)
+  std::string cavity;  ///< inside of the rib cage (not an organ; used to build others)
   std::string right_lung;
   std::string left_lung;
   std::string liver;
   std::string tumour;  ///< zone of the right lung
   std::string body;
-  std::string obstacles;  ///< union of every obstacle (for display and overlap checks)
+  std::string obstacles;  ///< union of every obstacle but the couch (overlap checks)
 };
 
 /// Build the specs from the design. Numbers are printed with 6 significant digits, so the specs

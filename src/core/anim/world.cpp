@@ -117,8 +117,8 @@ double cullSpacing(const Boundary& b) {
   return std::max(size.maxCoeff() / 48.0, 1e-3);
 }
 
-/// @param cull with a cull grid for mesh and shape obstacles (the xpbd contact asks
-///        distanceWithin(), the explicit contact the exact distance()).
+/// @param cull with a cull grid for mesh and shape obstacles (both contact paths ask
+///        distanceWithin(x, R): exact within R, a cheap lower bound beyond).
 std::shared_ptr<const ObstacleShape> makeObstacleShape(const ObstacleConfig& c, bool cull) {
   if (c.type == ObstacleConfig::Type::kPlane) return std::make_shared<PlaneShape>(c.normal, c.size);
   if (c.type == ObstacleConfig::Type::kSphere) return std::make_shared<SphereShape>(c.radius);
@@ -190,7 +190,7 @@ struct World::Impl {
     scene.validate();
     pool.threads = scene.integrator.threads;
     for (const auto& oc : scene.obstacles)
-      obstacles.emplace_back(oc, makeObstacleShape(oc, xpbd()));
+      obstacles.emplace_back(oc, makeObstacleShape(oc, true));
     for (std::size_t k = 0; k < scene.organs.size(); ++k) {
       OrganRuntime o;
       o.config = scene.organs[k];
@@ -750,7 +750,7 @@ struct World::Impl {
       if (drag[i] > 0.0) f -= drag[i] * p.velocity[i];
       for (const Obstacle& ob : obstacles) {
         Vec3 n;
-        const double d = ob.distance(p.position[i], &n);
+        const double d = ob.distanceWithin(p.position[i], p.radius[i] * (1.0 + 1e-9), &n);
         if (d > p.radius[i] * (1.0 + 1e-9)) continue;
         const Vec3 vrel = p.velocity[i] - ob.velocityAt(p.position[i]);
         const double vt = (vrel - vrel.dot(n) * n).norm();
@@ -768,8 +768,8 @@ struct World::Impl {
         bool moved = false;
         for (const Obstacle& ob : obstacles) {
           Vec3 n;
-          const double d = ob.distance(ps.position[i], &n);
           const double R = ps.radius[i];
+          const double d = ob.distanceWithin(ps.position[i], R, &n);
           if (d >= R) continue;
           ps.position[i] += (R - d) * n;
           applyRestitution(n, ob.velocityAt(ps.position[i]), ob.restitution(), &ps.velocity[i]);
