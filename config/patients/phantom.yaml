@@ -51,6 +51,12 @@ organs:
     tracked_points:
       - {name: tumour, position: [-0.075, 0.035, 0.035]}
       - {name: upper_lobe, position: [-0.06, -0.01, 0.14]}
+      # SI profile from apex to base (the validation table's row)
+      - {name: si_1, position: [-0.06, 0.02, 0.14]}
+      - {name: si_2, position: [-0.06, 0.02, 0.11]}
+      - {name: si_3, position: [-0.06, 0.02, 0.08]}
+      - {name: si_4, position: [-0.06, 0.02, 0.05]}
+      - {name: si_5, position: [-0.06, 0.02, 0.02]}
   - name: left_lung
     # ROI left_lung of the structure set
     rtstruct: phantom/thorax_rtstruct.dcm
@@ -80,6 +86,7 @@ organs:
     surface: {color: [0.55, 0.22, 0.18], alpha: 0.85}
     tracked_points:
       - {name: liver_centre, position: [-0.06, 0.01, -0.07]}
+      - {name: liver_dome, position: [-0.055, 0, -0.035]}
   - name: body
     mesh: phantom/body.obj
     units: mm
@@ -126,7 +133,7 @@ obstacles:
   - name: abdominal_contents
     type: shape
     shape: "ellipsoid:a=0.115,b=0.085,c=0.055,center=0;0.01;-0.285"
-    motion: {type: respiration, travel: 0, expansion: 0.06, center: [0, 0.095, -0.285]}
+    motion: {type: respiration, travel: 0, expansion: 0.12, center: [0, 0.095, -0.285]}
   - name: heart
     type: sphere
     radius: 0.055

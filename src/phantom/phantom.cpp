@@ -414,7 +414,10 @@ void BreathingMonitor::add(double time, double amplitude, const std::vector<Orga
   s.body_point = point(organ(o.body_organ), o.body_point);
   s.lung_volume = 0.0;
   for (const auto& l : o.lung_organs) s.lung_volume += organ(l).volume;
-  for (const auto& m : metrics) s.volume_ratio[m.name] = m.volume_ratio;
+  for (const auto& m : metrics) {
+    s.volume_ratio[m.name] = m.volume_ratio;
+    for (const auto& tp : m.tracked_points) s.points[m.name + "/" + tp.first] = tp.second;
+  }
   const ObstacleView* dia = nullptr;
   for (const auto& v : obstacles)
     if (v.name == o.diaphragm_obstacle) dia = &v;
@@ -587,6 +590,189 @@ void BreathingMonitor::writeCsv(const std::string& path) const {
       << "," << (s.lung_volume - v0) << "\n";
   }
   if (!f) throw Error(ErrorCode::kAccessDenied, "breathing monitor: write failed: " + path);
+}
+
+std::vector<ValidationRow> phantomValidation(const BreathingMonitor& monitor,
+                                             const PhantomValidationInputs& in) {
+  const BreathingMonitorOptions& o = monitor.options();
+  const BreathingSummary sum = monitor.summary();  // throws when the window is empty
+  if (sum.cycles < 1) throw InvalidArgument("phantom validation: no complete breathing cycle");
+  std::vector<const BreathingSample*> w;
+  for (const auto& s : monitor.samples())
+    if (s.time >= o.settle) w.push_back(&s);
+  const double t0 = w.front()->time;
+  auto point = [&](const BreathingSample& s, const std::string& name) {
+    const auto it = s.points.find(name);
+    if (it == s.points.end()) throw NotFound("phantom validation: no tracked point '" + name + "'");
+    return it->second;
+  };
+  auto peakToPeak = [&](const std::string& name) {
+    Vec3 lo = Vec3::Constant(kInf), hi = Vec3::Constant(-kInf);
+    for (const auto* s : w) {
+      lo = lo.cwiseMin(point(*s, name));
+      hi = hi.cwiseMax(point(*s, name));
+    }
+    return Vec3(hi - lo);
+  };
+  // Mean over the complete cycles of the per-cycle peak-to-peak of one coordinate.
+  auto perCycle = [&](const std::string& name, int axis) {
+    double total = 0.0;
+    for (int c = 0; c < sum.cycles; ++c) {
+      double lo = kInf, hi = -kInf;
+      for (const auto* s : w) {
+        if (s->time < t0 + c * o.period - 1e-9 || s->time > t0 + (c + 1) * o.period + 1e-9)
+          continue;
+        lo = std::min(lo, point(*s, name)[axis]);
+        hi = std::max(hi, point(*s, name)[axis]);
+      }
+      total += hi - lo;
+    }
+    return total / sum.cycles;
+  };
+  std::vector<ValidationRow> rows;
+  auto row = [&](const std::string& name, double v, double lo, double hi, const std::string& unit,
+                 const std::string& source, const std::string& detail = std::string()) {
+    ValidationRow r;
+    r.name = name;
+    r.value = v;
+    r.lo = lo;
+    r.hi = hi;
+    r.unit = unit;
+    r.source = source;
+    r.met = v >= lo && v <= hi;
+    r.detail = detail;
+    rows.push_back(r);
+  };
+  const std::string seppen = "Seppenwoolde et al. 2002";
+  const Vec3 t = 1e3 * sum.tumour_amplitude;
+  row("tumour SI (lower lobe)", t.z(), 8.0, 16.0, "mm", seppen);
+  row("tumour LR", t.x(), 0.0, 4.0, "mm", seppen);
+  row("tumour AP", t.y(), 0.0, 4.0, "mm", seppen);
+  // SI profile, apex to base.
+  std::string detail;
+  bool rising = true;
+  double prev = -kInf;
+  for (const auto& name : in.profile_points) {
+    const double a = 1e3 * peakToPeak(name).z();
+    detail += (detail.empty() ? "" : ", ") + num(std::round(a * 10.0) / 10.0);
+    rising = rising && a > prev;
+    prev = a;
+  }
+  ValidationRow prof;
+  prof.name = "SI amplitude rising apex -> base (" + std::to_string(in.profile_points.size()) +
+              " points)";
+  prof.value = rising ? 1.0 : 0.0;
+  prof.lo = 1.0;
+  prof.hi = 1.0;
+  prof.unit = "(1 = rising)";
+  prof.source = seppen;
+  prof.met = rising && in.profile_points.size() >= 5;
+  prof.detail = detail + " mm";
+  rows.push_back(prof);
+  row("upper-lobe point SI", 1e3 * sum.upper_amplitude.z(), 0.0, 5.0, "mm", seppen);
+  // Hysteresis over the last complete cycle.
+  {
+    const double c0 = t0 + (sum.cycles - 1) * o.period;
+    std::vector<const BreathingSample*> cyc;
+    for (const auto* s : w)
+      if (s->time >= c0 - 1e-9 && s->time <= c0 + o.period + 1e-9) cyc.push_back(s);
+    std::size_t peak = 0;
+    for (std::size_t k = 0; k < cyc.size(); ++k)
+      if (cyc[k]->tumour.z() < cyc[peak]->tumour.z()) peak = k;  // inhale: the tumour is lowest
+    double zlo = kInf, zhi = -kInf;
+    for (const auto* s : cyc) {
+      zlo = std::min(zlo, s->tumour.z());
+      zhi = std::max(zhi, s->tumour.z());
+    }
+    // (x, y) of a branch (samples [a, b) in time order) where it first crosses z.
+    auto at = [&](std::size_t a, std::size_t b, double z, Vec3* out) {
+      for (std::size_t k = a; k + 1 < b; ++k) {
+        const double z0 = cyc[k]->tumour.z(), z1 = cyc[k + 1]->tumour.z();
+        if ((z0 - z) * (z1 - z) <= 0.0 && z0 != z1) {
+          const double f = (z - z0) / (z1 - z0);
+          *out = cyc[k]->tumour + f * (cyc[k + 1]->tumour - cyc[k]->tumour);
+          return true;
+        }
+      }
+      return false;
+    };
+    double hyst = 0.0;
+    for (int q = 0; q <= 12; ++q) {
+      const double z = zlo + (0.2 + 0.6 * q / 12.0) * (zhi - zlo);
+      Vec3 pi, pe;
+      if (at(0, peak + 1, z, &pi) && at(peak, cyc.size(), z, &pe))
+        hyst = std::max(hyst, (pi - pe).head<2>().norm());
+    }
+    row("hysteresis (tumour inhale/exhale paths)", 1e3 * hyst, 1.0, 3.0, "mm", seppen);
+  }
+  row("tidal volume", 1e3 * sum.lung_volume_change, 0.4, 0.7, "L",
+      "quiet breathing of an adult, ~0.5 L (ICRP 66 reference values)");
+  {
+    double v = 0.0;
+    int n = 0;
+    for (const auto* s : w)
+      if (s->amplitude < 0.01) {
+        v += s->lung_volume;
+        ++n;
+      }
+    const double rel =
+        n > 0 && in.lung_boundary_volume > 0.0 ? 100.0 * (v / n / in.lung_boundary_volume - 1.0)
+                                               : kInf;
+    row("lung volume at end-exhale vs its boundary", rel, -2.0, 2.0, "%",
+        "model consistency with the planning contours (issue #14)");
+  }
+  row("anterior chest AP", 1e3 * sum.body_anterior_rise, 2.0, 6.0, "mm",
+      "chest wall A-P 4.2-5.4 mm between breath holds (Lowanichkiattikul et al. 2016)");
+  row("abdomen AP", 1e3 * perCycle(in.abdomen_point, 1), 5.0, 15.0, "mm",
+      "issue #14 band (source not verified here)");
+  row("liver dome SI", 1e3 * peakToPeak(in.liver_dome_point).z(), 10.0, 20.0, "mm",
+      "diaphragm / liver dome motion in quiet breathing, ~10-20 mm (Balter et al. 1996)");
+  {
+    double drift = 0.0;
+    for (const auto* s : w) {
+      const auto it = s->volume_ratio.find(in.liver_organ);
+      if (it != s->volume_ratio.end()) drift = std::max(drift, std::abs(it->second - 1.0));
+    }
+    row("liver volume change", 100.0 * drift, 0.0, 1.0, "%",
+        "soft tissue is nearly incompressible (Poisson ratio 0.45-0.49)");
+  }
+  {
+    double worst = 0.0;
+    const auto& all = monitor.samples();
+    const double last0 = t0 + (sum.cycles - 1) * o.period;
+    for (std::size_t k = 0; k < all.size(); ++k) {
+      if (all[k].time < last0 - 1e-9 || all[k].time - o.period < t0 - 1e-9) continue;
+      for (std::size_t j = k; j-- > 0;) {
+        if (std::abs(all[j].time - (all[k].time - o.period)) < 1e-6) {
+          worst = std::max(worst, (all[k].tumour - all[j].tumour).norm());
+          break;
+        }
+        if (all[j].time < all[k].time - o.period - 1e-3) break;
+      }
+    }
+    row("cycle-to-cycle (tumour, after the first cycle)", 1e3 * worst, 0.0, 0.2, "mm",
+        "model repeatability (issue #14)");
+  }
+  return rows;
+}
+
+std::string validationText(const std::vector<ValidationRow>& rows) {
+  std::ostringstream os;
+  os << "validation (docs/phantom.md):\n";
+  for (const auto& r : rows) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%.2f", r.value);
+    os << "  " << r.name << ": " << buf << " " << r.unit << "  (band ";
+    if (std::isinf(r.lo) && r.lo < 0) {
+      os << "<= " << num(r.hi);
+    } else {
+      os << num(r.lo) << " to " << num(r.hi);
+    }
+    os << ")  " << (r.met ? "met" : "NOT MET");
+    if (!r.detail.empty()) os << "  [" << r.detail << "]";
+    os << "\n";
+  }
+  return os.str();
 }
 
 double breathe(World& world, double duration, double sample_interval, BreathingMonitor* monitor,

@@ -10,6 +10,7 @@
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
+#include "particle_organ_model/core/recon/organ_builder.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
 #include "particle_organ_model/phantom/phantom.hpp"
 #include "tool_args.hpp"
@@ -86,6 +87,16 @@ int simulatePhantom(const std::string& config, double cycles, const std::string&
   std::cout << sum.toText();
   const double rtf = wall > 0.0 ? duration / wall : 0.0;
   std::cout << "  real-time factor (simulated s per wall s): " << rtf << "\n";
+  // The validation table (docs/phantom.md), when the config has the phantom's tracked points.
+  core::PhantomValidationInputs vin;
+  for (const auto& organ : scene.organs)
+    for (const auto& lung : mo.lung_organs)
+      if (organ.name == lung) vin.lung_boundary_volume += core::makeOrganBoundary(organ)->volume();
+  try {
+    std::cout << core::validationText(core::phantomValidation(monitor, vin));
+  } catch (const core::NotFound& e) {
+    std::cout << "validation table not computed: " << e.what() << "\n";
+  }
   if (!csv.empty()) monitor.writeCsv(csv);
   if (!json.empty()) {
     std::ofstream f(json);

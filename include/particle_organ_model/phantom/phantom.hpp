@@ -93,7 +93,7 @@ struct PhantomDesign {
   // about abdomen_expansion_center (posterior: the anterior wall moves most).
   Vec3 abdomen_center = Vec3(0.0, 0.010, -0.285);
   Vec3 abdomen_semi_axes = Vec3(0.115, 0.085, 0.055);
-  double abdomen_expansion = 0.060;
+  double abdomen_expansion = 0.120;
   Vec3 abdomen_expansion_center = Vec3(0.0, 0.095, -0.285);
   // Tumour (a zone of the right lung) and tracked points.
   Vec3 tumour_center = Vec3(-0.075, 0.035, 0.035);
@@ -220,6 +220,8 @@ struct BreathingSample {
   double diaphragm_z = 0.0;                    ///< [m]
   double lung_volume = 0.0;                    ///< [m^3] sum over lung_organs
   std::map<std::string, double> volume_ratio;  ///< per organ: volume / rest volume
+  /// Every tracked point, "organ/point" -> position [m] (filled by the metrics overload of add).
+  std::map<std::string, Vec3> points;
 };
 
 /// The summary (peak-to-peak over the analysed window [settle, last sample]).
@@ -256,6 +258,7 @@ class BreathingMonitor {
   void add(const BreathingSample& sample);
 
   const std::vector<BreathingSample>& samples() const { return samples_; }
+  const BreathingMonitorOptions& options() const { return options_; }
   /// @throw InvalidArgument when there is no sample in the analysed window.
   BreathingSummary summary() const;
   /// CSV with a header row: time, amplitude, diaphragm_z, tumour_x, tumour_y, tumour_z, upper_z,
@@ -269,6 +272,47 @@ class BreathingMonitor {
   double diaphragm_ref_ = 0.0;
   bool have_ref_ = false;
 };
+
+/// One row of the phantom's validation table (docs/phantom.md): a figure computed from the
+/// recorded breathing, its published band and whether it lies in it.
+struct ValidationRow {
+  std::string name;    ///< what is measured
+  double value = 0.0;  ///< in `unit`
+  double lo = 0.0;     ///< band [lo, hi] in `unit` (-inf / inf: one-sided)
+  double hi = 0.0;
+  std::string unit;
+  std::string source;  ///< where the band comes from
+  bool met = false;
+  std::string detail;  ///< extra values (e.g. the SI profile), may be empty
+};
+
+/// What phantomValidation() needs besides the samples.
+struct PhantomValidationInputs {
+  double lung_boundary_volume = 0.0;  ///< [m^3] sum of the lungs' boundary (contour) volumes
+  /// Tracked points from apex to base ("organ/point") for the SI profile row.
+  std::vector<std::string> profile_points = {"right_lung/si_1", "right_lung/si_2",
+                                             "right_lung/si_3", "right_lung/si_4",
+                                             "right_lung/si_5"};
+  std::string abdomen_point = "body/abdomen_surface";
+  std::string liver_dome_point = "liver/liver_dome";
+  std::string liver_organ = "liver";
+};
+
+/// The validation table's rows from the monitor's samples (the analysed window: after
+/// `settle`; per-cycle figures over its complete cycles). Definitions (docs/phantom.md):
+/// tumour LR / AP / SI peak-to-peak; SI peak-to-peak of each profile point (met when strictly
+/// rising from apex to base); upper-lobe point SI; hysteresis: the largest LR-AP distance between
+/// the tumour's inhale and exhale paths at the same SI position (20-80 % of its SI range, last
+/// complete cycle); tidal volume (mean per-cycle peak-to-peak of the lungs' volume); lung volume at
+/// end-exhale (samples with a(t) < 0.01) against `lung_boundary_volume` [%]; anterior chest and
+/// abdomen AP (mean per-cycle peak-to-peak of y); liver dome SI peak-to-peak; liver volume (max
+/// |volume ratio - 1| [%]); cycle-to-cycle: the largest |p(t) - p(t - period)| of the tumour in
+/// the last cycle.
+/// @throw InvalidArgument no sample in the window or no complete cycle; NotFound a missing point.
+std::vector<ValidationRow> phantomValidation(const BreathingMonitor& monitor,
+                                             const PhantomValidationInputs& inputs);
+/// The rows as text, one per line: "name: value unit (band lo-hi) met|NOT MET".
+std::string validationText(const std::vector<ValidationRow>& rows);
 
 /// Advance `world` by `duration` [s] of simulated time, recording into `monitor` after every
 /// `sample_interval` [s] of simulated time (and at the start). This is the breathing loop of

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <random>
 #include <sstream>
@@ -395,6 +396,84 @@ TEST(BreathingMonitor, SummaryOfKnownMotion) {
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1 + 1201);
 }
 
+// The validation rows' definitions on motion whose figures are known in closed form: a tumour
+// whose AP position runs h sin(pi t / 2) (inhale and exhale paths 2h apart at a = 0.25, the
+// middle of the analysed SI range) and drifts 0.1 mm per cycle in LR; profile amplitudes 1-5 mm;
+// abdomen 8 mm AP; liver dome 15 mm SI, liver volume +0.5 %; lungs 1 % below their boundary.
+TEST(PhantomValidation, RowsOfKnownMotion) {
+  pom::BreathingMonitorOptions o;
+  o.settle = 4.0;
+  auto run = [&](bool rising) {
+    pom::BreathingMonitor mon(o);
+    for (int i = 0; i <= 1200; ++i) {
+      const double t = 0.01 * i;
+      const double c = std::cos(pom::kPi * t / 4.0 - pom::kPi / 2.0);
+      const double a = c * c * c * c;
+      std::vector<pom::OrganMetrics> m = syntheticMetrics(t, a);
+      m[0].tracked_points["tumour"] =
+          Vec3(-0.075 + 1e-4 * t / 4.0, 0.035 + 0.001 * std::sin(pom::kPi * t / 2.0),
+               0.035 - 0.012 * a);
+      for (int k = 1; k <= 5; ++k) {
+        const double amp = 0.001 * (rising ? k : 6 - k);
+        m[0].tracked_points["si_" + std::to_string(k)] = Vec3(-0.06, 0.02, 0.17 - 0.03 * k - amp * a);
+      }
+      m[2].tracked_points["liver_dome"] = Vec3(-0.055, 0.0, -0.035 - 0.015 * a);
+      m[2].volume_ratio = 1.0 + 0.005 * a;
+      m[3].tracked_points["abdomen_surface"] = Vec3(0.0, -0.1 - 0.008 * a, -0.28);
+      mon.add(t, a, m, syntheticObstacles(a));
+    }
+    pom::PhantomValidationInputs in;
+    in.lung_boundary_volume = (2.5e-3 + 2.2e-3) / 0.99;
+    return pom::phantomValidation(mon, in);
+  };
+  const std::vector<pom::ValidationRow> rows = run(true);
+  std::map<std::string, pom::ValidationRow> by;
+  for (const auto& r : rows) by[r.name] = r;
+  ASSERT_EQ(rows.size(), 13u);
+  EXPECT_NEAR(by["tumour SI (lower lobe)"].value, 12.0, 1e-6);
+  EXPECT_TRUE(by["tumour SI (lower lobe)"].met);
+  EXPECT_NEAR(by["tumour AP"].value, 2.0, 1e-3);
+  EXPECT_TRUE(by["SI amplitude rising apex -> base (5 points)"].met);
+  EXPECT_EQ(by["SI amplitude rising apex -> base (5 points)"].detail, "1, 2, 3, 4, 5 mm");
+  EXPECT_NEAR(by["upper-lobe point SI"].value, 3.0, 1e-6);
+  EXPECT_NEAR(by["hysteresis (tumour inhale/exhale paths)"].value, 2.0, 0.01);
+  EXPECT_TRUE(by["hysteresis (tumour inhale/exhale paths)"].met);
+  EXPECT_NEAR(by["tidal volume"].value, 0.5, 1e-6);
+  EXPECT_NEAR(by["lung volume at end-exhale vs its boundary"].value, -1.0, 0.03);  // a < 0.01
+  EXPECT_TRUE(by["lung volume at end-exhale vs its boundary"].met);
+  EXPECT_NEAR(by["anterior chest AP"].value, 2.0, 1e-6);
+  EXPECT_NEAR(by["abdomen AP"].value, 8.0, 1e-6);
+  EXPECT_TRUE(by["abdomen AP"].met);
+  EXPECT_NEAR(by["liver dome SI"].value, 15.0, 1e-6);
+  EXPECT_NEAR(by["liver volume change"].value, 0.5, 1e-6);
+  EXPECT_TRUE(by["liver volume change"].met);
+  EXPECT_NEAR(by["cycle-to-cycle (tumour, after the first cycle)"].value, 0.1, 1e-6);
+  EXPECT_TRUE(by["cycle-to-cycle (tumour, after the first cycle)"].met);
+  // A profile falling towards the base is not met; the text names every row with its band.
+  std::map<std::string, pom::ValidationRow> falling;
+  for (const auto& r : run(false)) falling[r.name] = r;
+  EXPECT_FALSE(falling["SI amplitude rising apex -> base (5 points)"].met);
+  const std::string text = pom::validationText(rows);
+  EXPECT_NE(text.find("  tumour SI (lower lobe): 12.00 mm  (band 8 to 16)  met\n"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("  hysteresis (tumour inhale/exhale paths): 2.00 mm  (band 1 to 3)  met"),
+            std::string::npos)
+      << text;
+  // A missing tracked point is named.
+  pom::BreathingMonitor bare(o);
+  for (int i = 0; i <= 800; ++i) {
+    const double t = 0.01 * i;
+    bare.add(t, 0.0, syntheticMetrics(t, 0.0), syntheticObstacles(0.0));
+  }
+  try {
+    pom::phantomValidation(bare, pom::PhantomValidationInputs());
+    FAIL() << "no error";
+  } catch (const pom::NotFound& e) {
+    EXPECT_NE(std::string(e.what()).find("right_lung/si_1"), std::string::npos) << e.what();
+  }
+}
+
 TEST(BreathingMonitor, RefusesMissingNamesAndNaN) {
   pom::BreathingMonitor mon;
   auto m = syntheticMetrics(0.0, 0.0);
@@ -468,4 +547,64 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
   EXPECT_NEAR(z8, z12, 1e-3);
   // What the demo prints is this summary.
   EXPECT_NE(s.toText().find("tumour motion amplitude"), std::string::npos);
+  // The validation table (docs/phantom.md) on this coarse phantom: each row's state as the doc
+  // states it. A row that starts to hold (or stops) fails here: update docs/phantom.md.
+  pom::PhantomValidationInputs vin;
+  for (const auto& o : scene.organs)
+    if (o.name == "right_lung" || o.name == "left_lung")
+      vin.lung_boundary_volume += pom::makeOrganBoundary(o)->volume();
+  const std::vector<pom::ValidationRow> rows = pom::phantomValidation(monitor, vin);
+  const std::map<std::string, bool> expected = {
+      {"tumour SI (lower lobe)", true},
+      {"tumour LR", true},
+      {"tumour AP", true},
+      {"SI amplitude rising apex -> base (5 points)", true},
+      {"upper-lobe point SI", false},                        // 6.9 mm
+      {"hysteresis (tumour inhale/exhale paths)", true},
+      {"tidal volume", true},
+      {"lung volume at end-exhale vs its boundary", false},  // -10.6 %: the foam settles
+      {"anterior chest AP", false},                          // 0.7 mm
+      {"abdomen AP", true},
+      {"liver dome SI", true},
+      {"liver volume change", false},                        // 1.6 %
+      {"cycle-to-cycle (tumour, after the first cycle)", false},  // 0.57 mm
+  };
+  ASSERT_EQ(rows.size(), expected.size());
+  for (const auto& r : rows) {
+    ASSERT_TRUE(expected.count(r.name)) << r.name;
+    EXPECT_EQ(r.met, expected.at(r.name)) << r.name << ": " << r.value << " " << r.unit;
+  }
+  std::cout << pom::validationText(rows);
+}
+
+// The tumour's motion comes from the tissue around it, not from its placement: the same zone
+// moved from the right lower lobe to the upper lobe (config: the zone's pose and the tracked
+// point) moves much less in SI, as the validation table's rows say (lower lobe 8-16 mm, upper
+// lobe below 5 mm; this coarse foam gives the upper-lobe tumour more, see docs/phantom.md).
+TEST(PhantomBreathing, UpperLobeTumourMovesLessThanTheLowerLobeOne) {
+  pom::SceneConfig scene = pom::loadScene(kConfig);
+  const pom::PhantomDesign d;
+  const Vec3 upper(-0.06, 0.0, 0.12);
+  ASSERT_EQ(scene.organs[0].name, "right_lung");
+  bool moved = false;
+  for (auto& z : scene.organs[0].zones)
+    if (z.name == "tumour") {
+      z.pose.translation() = upper - d.tumour_center;
+      moved = true;
+    }
+  ASSERT_TRUE(moved);
+  for (auto& tp : scene.organs[0].tracked_points)
+    if (tp.name == "tumour") tp.position = upper;
+  scene.validate();
+  pom::World world(scene, true);
+  pom::BreathingMonitorOptions mo;
+  mo.period = scene.respiration.period;
+  mo.settle = mo.period;
+  pom::BreathingMonitor monitor(mo);
+  pom::breathe(world, 3.0 * mo.period, 0.02, &monitor);
+  const pom::BreathingSummary s = monitor.summary();
+  std::cout << "upper-lobe tumour: " << s.toText();
+  // The lower-lobe tumour of the shipped phantom moves 13.4 mm SI (the row above).
+  EXPECT_LT(s.tumour_amplitude.z(), 0.6 * 0.0134) << s.toText();
+  EXPECT_GT(s.tumour_amplitude.z(), 0.0) << s.toText();
 }
