@@ -20,4 +20,6 @@
     <arg name="patient_frame" value="$(arg patient_frame)"/>
     <arg name="output" value="$(arg output)"/>
   </include>
+  <!-- The walls, domes and other obstacles drawn faintly, so that the organs read as a thorax. -->
+  <param name="organ_model/marker_obstacle_alpha" value="0.08"/>
 </launch>

@@ -93,6 +93,8 @@ class Recorder:
                 "lung_volume": sum(organs[l].volume for l in LUNGS),
                 "ratio": {o.name: o.volume_ratio for o in msg.organs},
                 "particles": {o.name: o.particles for o in msg.organs},
+                "points": {"%s/%s" % k: v for k, v in pts.items()},
+                "lung_rest_volume": sum(organs[l].rest_volume for l in LUNGS),
             }
         except KeyError as e:
             rospy.logerr_throttle(5.0, "demo_client: missing organ or tracked point %s" % (e,))
@@ -148,6 +150,91 @@ def summarise(samples, period, settle):
                 drift, organ = abs(ratio - 1.0), name
     out["max_drift"], out["max_drift_organ"] = drift, organ
     return out
+
+
+SEPPENWOOLDE = "Seppenwoolde et al. 2002"
+
+
+def validation_rows(samples, period, settle):
+    """The validation table of docs/phantom.md, with the definitions of core::phantomValidation
+    (the lungs' boundary volume: their rest-surface volume from ~state). Returns a list of
+    (name, value, lo, hi, unit, met, detail)."""
+    w = [s for s in samples if s["time"] >= settle]
+    t0 = w[0]["time"]
+    cycles = int(math.floor((w[-1]["time"] - t0) / period + 1e-9))
+    if cycles < 1:
+        raise RuntimeError("no complete breathing cycle after %.1f s" % settle)
+    rows = []
+
+    def row(name, v, lo, hi, unit, detail=""):
+        rows.append((name, v, lo, hi, unit, lo <= v <= hi, detail))
+
+    def p2p(name, axis):
+        return peak_to_peak([getattr(s["points"][name], axis) for s in w])
+
+    def per_cycle(name, axis):
+        total = 0.0
+        for c in range(cycles):
+            cyc = [s for s in w if t0 + c * period - 1e-9 <= s["time"] <= t0 + (c + 1) * period + 1e-9]
+            total += peak_to_peak([getattr(s["points"][name], axis) for s in cyc])
+        return total / cycles
+
+    tum = "right_lung/tumour"
+    row("tumour SI (lower lobe)", 1e3 * p2p(tum, "z"), 8.0, 16.0, "mm")
+    row("tumour LR", 1e3 * p2p(tum, "x"), 0.0, 4.0, "mm")
+    row("tumour AP", 1e3 * p2p(tum, "y"), 0.0, 4.0, "mm")
+    amps = [1e3 * p2p("right_lung/si_%d" % k, "z") for k in range(1, 6)]
+    rising = all(b > a for a, b in zip(amps, amps[1:]))
+    rows.append(("SI amplitude rising apex -> base (5 points)", 1.0 if rising else 0.0, 1.0, 1.0,
+                 "(1 = rising)", rising, ", ".join("%.1f" % a for a in amps) + " mm"))
+    row("upper-lobe point SI", 1e3 * p2p("right_lung/upper_lobe", "z"), 0.0, 5.0, "mm")
+    c0 = t0 + (cycles - 1) * period
+    cyc = [s for s in w if c0 - 1e-9 <= s["time"] <= c0 + period + 1e-9]
+    zs = [s["points"][tum].z for s in cyc]
+    peak = zs.index(min(zs))
+    zlo, zhi = min(zs), max(zs)
+
+    def at(a, b, z):
+        for k in range(a, b - 1):
+            z0, z1 = zs[k], zs[k + 1]
+            if (z0 - z) * (z1 - z) <= 0.0 and z0 != z1:
+                f = (z - z0) / (z1 - z0)
+                p0, p1 = cyc[k]["points"][tum], cyc[k + 1]["points"][tum]
+                return (p0.x + f * (p1.x - p0.x), p0.y + f * (p1.y - p0.y))
+        return None
+
+    hyst = 0.0
+    for q in range(13):
+        z = zlo + (0.2 + 0.6 * q / 12.0) * (zhi - zlo)
+        pi, pe = at(0, peak + 1, z), at(peak, len(cyc), z)
+        if pi and pe:
+            hyst = max(hyst, math.hypot(pi[0] - pe[0], pi[1] - pe[1]))
+    row("hysteresis (tumour inhale/exhale paths)", 1e3 * hyst, 1.0, 3.0, "mm")
+    changes = []
+    for c in range(cycles):
+        cc = [s for s in w if t0 + c * period - 1e-9 <= s["time"] <= t0 + (c + 1) * period + 1e-9]
+        changes.append(peak_to_peak([s["lung_volume"] for s in cc]))
+    row("tidal volume", 1e3 * sum(changes) / len(changes), 0.4, 0.7, "L")
+    ex = [s["lung_volume"] for s in w if s["amplitude"] < 0.01]
+    ref = w[0]["lung_rest_volume"]
+    rel = 100.0 * (sum(ex) / len(ex) / ref - 1.0) if ex and ref > 0 else float("inf")
+    row("lung volume at end-exhale vs its boundary", rel, -2.0, 2.0, "%")
+    row("anterior chest AP", 1e3 * per_cycle("body/anterior_surface", "y"), 2.0, 6.0, "mm")
+    row("abdomen AP", 1e3 * per_cycle("body/abdomen_surface", "y"), 5.0, 15.0, "mm")
+    row("liver dome SI", 1e3 * p2p("liver/liver_dome", "z"), 10.0, 20.0, "mm")
+    row("liver volume change", 100.0 * max(abs(s["ratio"]["liver"] - 1.0) for s in w), 0.0, 1.0,
+        "%")
+    worst = 0.0
+    by_time = {round(s["time"], 3): s for s in samples}
+    for s in w:
+        if s["time"] < c0 - 1e-9 or s["time"] - period < t0 - 1e-9:
+            continue
+        prev = by_time.get(round(s["time"] - period, 3))
+        if prev:
+            a, b = s["points"][tum], prev["points"][tum]
+            worst = max(worst, math.sqrt((a.x - b.x) ** 2 + (a.y - b.y) ** 2 + (a.z - b.z) ** 2))
+    row("cycle-to-cycle (tumour, after the first cycle)", 1e3 * worst, 0.0, 0.2, "mm")
+    return rows
 
 
 def write_csv(path, samples):
@@ -237,6 +324,10 @@ def main(argv):
                "coverage_p95_mm": 1e3 * r.coverage_p95, "outside": r.outside,
                "filled_fraction": r.filled_fraction, "seconds": r.seconds}
         for name, r in rec.reports.items()}
+    try:
+        summary["validation"] = validation_rows(rec.samples, a.period, a.settle)
+    except (KeyError, RuntimeError, ValueError) as e:
+        summary["validation_error"] = "missing %s" % (e,) if isinstance(e, KeyError) else str(e)
     print_summary(summary)
     if a.csv:
         write_csv(a.csv, rec.samples)
@@ -270,6 +361,14 @@ def print_summary(s):
     log("real-time factor (simulated s per wall s): %.2f" % s["real_time_factor"])
     log("cycles analysed: %d (%.1f s after the first %s)" % (
         s["cycles"], s["analysed_seconds"], "cycle"))
+    if s.get("validation"):
+        log("validation (docs/phantom.md):")
+        for name, v, lo, hi, unit, met, detail in s["validation"]:
+            log("  %s: %.2f %s  (band %g to %g)  %s%s" % (
+                name, v, unit, lo, hi, "met" if met else "NOT MET",
+                "  [%s]" % detail if detail else ""))
+    elif s.get("validation_error"):
+        log("validation table not computed: %s" % s["validation_error"])
 
 
 if __name__ == "__main__":
