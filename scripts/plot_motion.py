@@ -7,6 +7,8 @@
 Top: superior-inferior position [mm, patient frame +z superior] against time of the diaphragm dome
 (top of the right dome), the tumour centre (right lower lobe) and the upper-lobe tracked point.
 Bottom: total lung volume change [L] and the anterior rise of the body surface [mm].
+Right: the tumour's trajectory in the sagittal plane (AP against SI; inhale and exhale paths
+apart where there is hysteresis), from the second cycle on (the first settles the lungs).
 Every value in the CSV was computed by the model; this script only draws it.
 """
 import argparse
@@ -48,8 +50,25 @@ def main(argv):
     t = c["time"]
     mm = lambda v: [1000.0 * x for x in v]  # noqa: E731
 
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True,
-                                   gridspec_kw={"height_ratios": [2, 1]})
+    fig = plt.figure(figsize=(13, 6.5))
+    grid = fig.add_gridspec(2, 2, width_ratios=[2.2, 1], height_ratios=[2, 1])
+    ax1 = fig.add_subplot(grid[0, 0])
+    ax2 = fig.add_subplot(grid[1, 0], sharex=ax1)
+    if "tumour_y" in c:
+        ax4 = fig.add_subplot(grid[:, 1])
+        period = 4.0
+        keep = [i for i, x in enumerate(t) if x >= period]
+        if len(keep) < 2:
+            keep = list(range(len(t)))
+        ys = [1000.0 * c["tumour_y"][i] for i in keep]
+        zs = [1000.0 * c["tumour_z"][i] for i in keep]
+        ax4.plot(ys, zs, color="tab:red", lw=1.5)
+        ax4.plot(ys[:1], zs[:1], "o", color="tab:red", ms=4, label="end-exhale (start)")
+        ax4.set_xlabel("tumour AP position y [mm] (+ posterior)")
+        ax4.set_ylabel("tumour SI position z [mm]")
+        ax4.set_title("tumour trajectory (SI against AP)", fontsize=10)
+        ax4.grid(True, alpha=0.3)
+        ax4.legend(loc="best", fontsize=8)
     ax1.plot(t, mm(c["diaphragm_z"]), color="tab:brown", lw=2, label="diaphragm dome (right)")
     ax1.plot(t, mm(c["tumour_z"]), color="tab:red", lw=2, label="tumour centre (right lower lobe)")
     if "upper_z" in c:
