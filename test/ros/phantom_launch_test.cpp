@@ -31,17 +31,13 @@ namespace {
 const std::string kNode = "/organ_model";
 // config/patients/phantom.yaml, in its order.
 const std::vector<std::string> kOrgans = {"right_lung", "left_lung", "liver", "body"};
-const std::vector<std::string> kObstacles = {"chest_wall_right",
-                                             "chest_wall_left",
-                                             "chest_wall_anterior",
-                                             "chest_wall_posterior",
-                                             "chest_wall_top",
-                                             "diaphragm_right",
-                                             "diaphragm_left",
-                                             "abdomen",
-                                             "heart",
+const std::vector<std::string> kObstacles = {"chest_wall",  "diaphragm_right",    "diaphragm_left",
+                                             "abdomen",     "stomach",            "abdominal_contents",
+                                             "heart",       "mediastinum",        "spine",
                                              "couch"};
-const double kDiaphragmRestZ = -0.00984808;  // [m] diaphragm_right's pose, end-exhale
+// [m] diaphragm_right's pose at end-exhale: a shape obstacle whose spec is in the patient frame,
+// posed at the origin; its respiration driver moves it by -travel x a(t) along z.
+const double kDiaphragmRestZ = 0.0;
 const double kDiaphragmTravel = 0.015;       // [m] inferior travel at amplitude 1
 
 /// z of the label of obstacle `name` (its pose's translation), NaN when not drawn.
