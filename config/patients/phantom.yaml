@@ -111,15 +111,18 @@ organs:
 obstacles:
   - name: chest_wall
     type: shape
-    shape: "difference(box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005 | box:x=0.22,y=0.15,z=0.63,round=0.045,center=0;0.01;-0.145)"
+    shape: "difference(box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005 | box:x=0.22,y=0.15,z=0.63,round=0.045,center=0;0.01;-0.145):center=0;-0.01;-0.005"
+    pose: {position: [0, 0.01, 0.005]}
     motion: {type: respiration, travel: 0, expansion: 0.015, center: [0, 0.05, 0.17], lag: 0.3}
   - name: diaphragm_right
     type: shape
-    shape: "intersection(difference(sphere:r=0.105,center=-0.055;0;-0.105 | sphere:r=0.085,center=-0.055;0;-0.105) | box:x=1,y=1,z=1,center=0;0;0.395 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005)"
+    shape: "intersection(difference(sphere:r=0.105,center=-0.055;0;-0.105 | sphere:r=0.085,center=-0.055;0;-0.105) | box:x=1,y=1,z=1,center=0;0;0.395 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005):center=0.036;-0.01;0.052"
+    pose: {position: [-0.036, 0.01, -0.052]}
     motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
   - name: diaphragm_left
     type: shape
-    shape: "intersection(difference(sphere:r=0.105,center=0.055;0;-0.12 | sphere:r=0.085,center=0.055;0;-0.12) | box:x=1,y=1,z=1,center=0;0;0.38 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005)"
+    shape: "intersection(difference(sphere:r=0.105,center=0.055;0;-0.12 | sphere:r=0.085,center=0.055;0;-0.12) | box:x=1,y=1,z=1,center=0;0;0.38 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005):center=-0.036;-0.01;0.068"
+    pose: {position: [0.036, 0.01, -0.068]}
     motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
   - name: abdomen
     type: box
@@ -128,11 +131,13 @@ obstacles:
     motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
   - name: stomach
     type: shape
-    shape: "ellipsoid:a=0.045,b=0.06,c=0.045,center=0.06;0;-0.1"
+    shape: "ellipsoid:a=0.045,b=0.06,c=0.045"
+    pose: {position: [0.06, 0, -0.1]}
     motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
   - name: abdominal_contents
     type: shape
-    shape: "ellipsoid:a=0.115,b=0.085,c=0.055,center=0;0.01;-0.285"
+    shape: "ellipsoid:a=0.115,b=0.085,c=0.055"
+    pose: {position: [0, 0.01, -0.285]}
     motion: {type: respiration, travel: 0, expansion: 0.12, center: [0, 0.095, -0.285]}
   - name: heart
     type: sphere

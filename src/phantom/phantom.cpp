@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/shapes/implicit_spec.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -253,10 +254,25 @@ std::vector<PhantomObstacle> phantomObstacles(const PhantomDesign& d) {
   const std::string down =
       "    motion: {type: respiration, direction: [0, 0, -1], travel: " + num(d.diaphragm_travel) +
       "}\n";
+  // A CSG spec in the patient frame, written as the same solid posed at the centre of its bounds
+  // (to the mm): the CSG node carries the opposite offset, so that the obstacle's frame (its label
+  // in rviz) sits at the part, not at the patient origin.
   auto shape = [&](const std::string& name, const std::string& spec, const std::string& motion) {
+    const Aabb b = parseShape(spec)->bounds();
+    Vec3 at = 0.5 * (b.min + b.max);
+    for (int k = 0; k < 3; ++k) at[k] = std::round(at[k] * 1000.0) / 1000.0;
     out.push_back({name, spec,
-                   "  - name: " + name + "\n    type: shape\n    shape: \"" + spec + "\"\n" +
+                   "  - name: " + name + "\n    type: shape\n    shape: \"" + spec +
+                       ":center=" + vec(-at) + "\"\n    pose: {position: " + v3(at) + "}\n" +
                        motion});
+  };
+  // An ellipsoid posed at its centre.
+  auto ellipsoidObstacle = [&](const std::string& name, const Vec3& semi, const Vec3& centre,
+                               const std::string& motion) {
+    out.push_back({name, ellipsoid(semi, centre),
+                   "  - name: " + name + "\n    type: shape\n    shape: \"ellipsoid:a=" +
+                       num(semi.x()) + ",b=" + num(semi.y()) + ",c=" + num(semi.z()) +
+                       "\"\n    pose: {position: " + v3(centre) + "}\n" + motion});
   };
   // Chest wall: the shell between the rib cage and its outer surface, open at the bottom; it
   // expands about a point in front of the spine at the apex level, behind the diaphragm.
@@ -282,8 +298,8 @@ std::vector<PhantomObstacle> phantomObstacles(const PhantomDesign& d) {
   out.push_back({"abdomen", box(ab_size, ab_centre),
                  "  - name: abdomen\n    type: box\n    half_extents: " + v3(0.5 * ab_size) +
                      "\n    pose: {position: " + v3(ab_centre) + "}\n" + down});
-  shape("stomach", ellipsoid(d.stomach_semi_axes, d.stomach_center), down);
-  shape("abdominal_contents", ellipsoid(d.abdomen_semi_axes, d.abdomen_center),
+  ellipsoidObstacle("stomach", d.stomach_semi_axes, d.stomach_center, down);
+  ellipsoidObstacle("abdominal_contents", d.abdomen_semi_axes, d.abdomen_center,
         "    motion: {type: respiration, travel: 0, expansion: " + num(d.abdomen_expansion) +
             ", center: " + v3(d.abdomen_expansion_center) + "}\n");
   out.push_back({"heart", p.heart,

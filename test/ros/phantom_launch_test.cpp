@@ -35,9 +35,9 @@ const std::vector<std::string> kObstacles = {"chest_wall",  "diaphragm_right",  
                                              "abdomen",     "stomach",            "abdominal_contents",
                                              "heart",       "mediastinum",        "spine",
                                              "couch"};
-// [m] diaphragm_right's pose at end-exhale: a shape obstacle whose spec is in the patient frame,
-// posed at the origin; its respiration driver moves it by -travel x a(t) along z.
-const double kDiaphragmRestZ = 0.0;
+// [m] diaphragm_right's pose at end-exhale: a shape obstacle posed at the centre of its bounds
+// (organ_tool phantom --print); its respiration driver moves it by -travel x a(t) along z.
+const double kDiaphragmRestZ = -0.052;
 const double kDiaphragmTravel = 0.015;       // [m] inferior travel at amplitude 1
 
 /// z of the label of obstacle `name` (its pose's translation), NaN when not drawn.

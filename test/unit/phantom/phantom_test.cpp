@@ -118,6 +118,25 @@ TEST(PhantomConfig, MatchesTheGenerator) {
   EXPECT_EQ(roi_of, (std::map<std::string, std::string>{
                         {"left_lung", "left_lung"}, {"right_lung", "right_lung"}, {"liver", "liver"}}));
   EXPECT_EQ(tumour_roi, "right_lung/tumour_gtv");
+  // Each shape obstacle of the config, posed at its part, is the generator's solid in the patient
+  // frame.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  int shapes = 0;
+  for (const auto& o : pom::phantomObstacles()) {
+    for (const auto& c : scene.obstacles) {
+      if (c.name != o.name || c.type != pom::ObstacleConfig::Type::kShape) continue;
+      ++shapes;
+      const auto posed = pom::parseShape(c.shape);
+      const auto world = pom::parseShape(o.spec);
+      for (int i = 0; i < 200; ++i) {
+        const Vec3 p(u(rng), u(rng), u(rng) - 0.05);
+        ASSERT_NEAR(posed->signedDistance(c.pose.inverse() * p), world->signedDistance(p), 1e-12)
+            << o.name << " at " << p.transpose();
+      }
+    }
+  }
+  EXPECT_EQ(shapes, 5);  // chest wall, two domes, stomach, abdominal contents
   EXPECT_NE(yaml.find(pom::phantomObstaclesYaml()), std::string::npos)
       << "config/patients/phantom.yaml: the obstacles block differs from "
          "`organ_tool phantom --print`:\n"
