@@ -101,17 +101,26 @@ namespace node_probe {
 
 /// Walks serialised ROS 1 messages with their definition text (gendeps --cat format: the type's
 /// fields, then "MSG: pkg/Type" sections of the nested types) and reports every non-finite float.
+/// The definition is compiled once into resolved fields (primitive sizes, nested types by index,
+/// and a flat layout for types made only of fixed-size primitives, such as geometry_msgs/Point),
+/// and the path of a value ("pkg/Type.field[i].x") is written only for a value that is reported,
+/// so that the nodes' large messages (surfaces and markers of tens of thousands of points) are
+/// checked at the rate they are published, also under the sanitizers.
 class FloatChecker {
  public:
   /// @param datatype "pkg/Type"; @param definition the connection header's message_definition
-  FloatChecker(const std::string& datatype, const std::string& definition) : top_(datatype) {
+  FloatChecker(const std::string& datatype, const std::string& definition) : top_name_(datatype) {
+    std::map<std::string, std::vector<RawField>> raw;
+    std::vector<std::string> order;
     std::string current = datatype;
+    order.push_back(current);
     std::istringstream in(definition);
     std::string line;
     while (std::getline(in, line)) {
       if (line.rfind("===", 0) == 0) continue;
       if (line.rfind("MSG: ", 0) == 0) {
         current = trim(line.substr(5));
+        order.push_back(current);
         continue;
       }
       const std::size_t hash = line.find('#');
@@ -119,7 +128,7 @@ class FloatChecker {
       line = trim(line);
       if (line.empty() || line.find('=') != std::string::npos) continue;  // constants
       std::istringstream ls(line);
-      Field f;
+      RawField f;
       ls >> f.type >> f.name;
       const std::size_t br = f.type.find('[');
       if (br != std::string::npos) {
@@ -127,29 +136,114 @@ class FloatChecker {
         f.count = n.empty() ? -1 : std::atoi(n.c_str());
         f.type = f.type.substr(0, br);
       }
-      if (!isPrimitive(f.type) && f.type.find('/') == std::string::npos) {
+      if (primitiveSize(f.type) < 0 && f.type.find('/') == std::string::npos) {
         f.type = f.type == "Header" ? "std_msgs/Header"
                                     : current.substr(0, current.find('/')) + "/" + f.type;
       }
-      types_[current].push_back(f);
+      raw[current].push_back(f);
     }
+    // Types by index (the top type is 0; a type without fields, such as std_msgs/Empty, is
+    // defined too); a field of a type the definition lacks is reported when a message reaches it.
+    std::map<std::string, int> index;
+    for (const auto& name : order) {
+      if (index.count(name)) continue;
+      index[name] = static_cast<int>(types_.size());
+      types_.push_back(Type{name, {}, -1, {}});
+    }
+    for (auto& t : types_) {
+      for (const RawField& rf : raw[t.name]) {
+        Field f;
+        f.name = rf.name;
+        f.count = rf.count;
+        f.size = primitiveSize(rf.type);
+        if (rf.type == "float32") f.kind = Kind::kFloat32;
+        else if (rf.type == "float64") f.kind = Kind::kFloat64;
+        else if (rf.type == "string")
+          f.kind = t.name == "diagnostic_msgs/KeyValue" && rf.name == "value" ? Kind::kNumberString
+                                                                              : Kind::kString;
+        else if (f.size > 0) f.kind = Kind::kOther;
+        else {
+          f.kind = Kind::kNested;
+          const auto it = index.find(rf.type);
+          f.nested = it == index.end() ? -1 : it->second;
+          f.nested_name = rf.type;
+        }
+        t.fields.push_back(f);
+      }
+    }
+    for (std::size_t i = 0; i < types_.size(); ++i) flatten(static_cast<int>(i));
   }
+
+  FloatChecker(const FloatChecker&) = delete;  // the fields point into types_
+  FloatChecker& operator=(const FloatChecker&) = delete;
 
   /// Appends "path = value" for every non-finite float (and every number in a diagnostic value)
   /// of the message to `bad`. @return false when the bytes do not match the definition.
   bool check(const std::vector<std::uint8_t>& bytes, std::vector<std::string>* bad) const {
-    const std::uint8_t* p = bytes.data();
-    const std::uint8_t* end = p + bytes.size();
-    if (!walk(top_, &p, end, top_, bad)) return false;
-    if (top_ == "sensor_msgs/PointCloud2") checkCloud(bytes, bad);
-    return p == end;
+    Cursor c{bytes.data(), bytes.data() + bytes.size(), {}, bad};
+    if (!walk(top_, &c)) return false;
+    if (top_name_ == "sensor_msgs/PointCloud2") checkCloud(bytes, bad);
+    return c.p == c.end;
   }
 
  private:
-  struct Field {
+  enum class Kind { kFloat32, kFloat64, kOther, kString, kNumberString, kNested };
+  struct RawField {
     std::string type, name;
-    int count = 0;  ///< 0: scalar, -1: variable-length array, n: fixed array
+    int count = 0;
   };
+  struct Field {
+    std::string name;
+    Kind kind = Kind::kOther;
+    int size = 0;    ///< bytes of a fixed-size primitive; 0 for strings; -1 for nested types
+    int count = 0;   ///< 0: scalar, -1: variable-length array, n: fixed array
+    int nested = -1; ///< index in types_ of a nested type (-1: undefined)
+    std::string nested_name;
+  };
+  /// A float of a flat type: its byte offset and field name.
+  struct FlatFloat {
+    int offset;
+    bool is64;
+    const std::string* name;
+  };
+  struct Type {
+    std::string name;
+    std::vector<Field> fields;
+    int flat_size;                  ///< bytes, when every field is a fixed-size primitive; else -1
+    std::vector<FlatFloat> floats;  ///< the floats of a flat type
+  };
+  /// Where the walk is, and the path to it as (field, index) frames (index -1: no subscript).
+  struct Cursor {
+    const std::uint8_t* p;
+    const std::uint8_t* end;
+    std::vector<std::pair<const std::string*, long>> frames;
+    std::vector<std::string>* bad;
+  };
+
+  void flatten(int ti) {
+    Type& t = types_[static_cast<std::size_t>(ti)];
+    int offset = 0;
+    for (const Field& f : t.fields) {
+      if (f.count != 0 || f.size <= 0) {
+        t.flat_size = -1;
+        t.floats.clear();
+        return;
+      }
+      if (f.kind == Kind::kFloat32 || f.kind == Kind::kFloat64)
+        t.floats.push_back(FlatFloat{offset, f.kind == Kind::kFloat64, &f.name});
+      offset += f.size;
+    }
+    t.flat_size = offset;
+  }
+
+  std::string path(const Cursor& c) const {
+    std::string s = top_name_;
+    for (const auto& fr : c.frames) {
+      if (fr.first) s += "." + *fr.first;
+      if (fr.second >= 0) s += "[" + std::to_string(fr.second) + "]";
+    }
+    return s;
+  }
 
   static std::string trim(const std::string& s) {
     const std::size_t a = s.find_first_not_of(" \t\r");
@@ -164,74 +258,112 @@ class FloatChecker {
     const auto it = sizes.find(t);
     return it == sizes.end() ? -1 : it->second;
   }
-  static bool isPrimitive(const std::string& t) { return primitiveSize(t) >= 0; }
 
-  bool walkOne(const std::string& type, const std::string& parent, const std::string& name,
-               const std::uint8_t** p, const std::uint8_t* end, const std::string& path,
-               std::vector<std::string>* bad) const {
-    const int size = primitiveSize(type);
-    if (size < 0) return walk(type, p, end, path, bad);
-    if (type == "string") {
-      if (end - *p < 4) return false;
-      std::uint32_t n = 0;
-      std::memcpy(&n, *p, 4);
-      *p += 4;
-      if (static_cast<std::size_t>(end - *p) < n) return false;
-      if (parent == "diagnostic_msgs/KeyValue" && name == "value") {
-        const std::string v(reinterpret_cast<const char*>(*p), n);
-        char* stop = nullptr;
-        const double d = std::strtod(v.c_str(), &stop);
-        if (!v.empty() && stop && *stop == '\0' && !std::isfinite(d)) {
-          bad->push_back(path + " = '" + v + "'");
-        }
-      }
-      *p += n;
-      return true;
-    }
-    if (end - *p < size) return false;
-    if (type == "float32") {
-      float f;
-      std::memcpy(&f, *p, 4);
-      if (!std::isfinite(f)) bad->push_back(path + " = " + std::to_string(f));
-    } else if (type == "float64") {
+  /// Checks one float at `at`; the caller's frames name it.
+  void checkFloat(const std::uint8_t* at, bool is64, Cursor* c) const {
+    if (is64) {
       double d;
-      std::memcpy(&d, *p, 8);
-      if (!std::isfinite(d)) bad->push_back(path + " = " + std::to_string(d));
+      std::memcpy(&d, at, 8);
+      if (!std::isfinite(d)) c->bad->push_back(path(*c) + " = " + std::to_string(d));
+    } else {
+      float f;
+      std::memcpy(&f, at, 4);
+      if (!std::isfinite(f)) c->bad->push_back(path(*c) + " = " + std::to_string(f));
     }
-    *p += size;
+  }
+
+  /// One value of field f (an element of it, for arrays), its frames already pushed.
+  bool walkOne(const Field& f, Cursor* c) const {
+    switch (f.kind) {
+      case Kind::kNested:
+        if (f.nested < 0) {
+          c->bad->push_back(path(*c) + ": no definition of type " + f.nested_name);
+          return false;
+        }
+        return walk(f.nested, c);
+      case Kind::kString:
+      case Kind::kNumberString: {
+        if (c->end - c->p < 4) return false;
+        std::uint32_t n = 0;
+        std::memcpy(&n, c->p, 4);
+        c->p += 4;
+        if (static_cast<std::size_t>(c->end - c->p) < n) return false;
+        if (f.kind == Kind::kNumberString) {
+          const std::string v(reinterpret_cast<const char*>(c->p), n);
+          char* stop = nullptr;
+          const double d = std::strtod(v.c_str(), &stop);
+          if (!v.empty() && stop && *stop == '\0' && !std::isfinite(d))
+            c->bad->push_back(path(*c) + " = '" + v + "'");
+        }
+        c->p += n;
+        return true;
+      }
+      default:
+        if (c->end - c->p < f.size) return false;
+        if (f.kind != Kind::kOther) checkFloat(c->p, f.kind == Kind::kFloat64, c);
+        c->p += f.size;
+        return true;
+    }
+  }
+
+  /// An array of n elements of a flat type: the floats at their offsets, no recursion.
+  bool walkFlatArray(const Type& t, std::uint32_t n, Cursor* c) const {
+    const std::uint64_t bytes = static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(t.flat_size);
+    if (static_cast<std::uint64_t>(c->end - c->p) < bytes) return false;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const std::uint8_t* e = c->p + static_cast<std::size_t>(i) * t.flat_size;
+      for (const FlatFloat& ff : t.floats) {
+        const bool finite = [&] {
+          if (ff.is64) {
+            double d;
+            std::memcpy(&d, e + ff.offset, 8);
+            return std::isfinite(d);
+          }
+          float f;
+          std::memcpy(&f, e + ff.offset, 4);
+          return std::isfinite(f);
+        }();
+        if (finite) continue;
+        c->frames.back().second = i;
+        c->frames.push_back({ff.name, -1});
+        checkFloat(e + ff.offset, ff.is64, c);
+        c->frames.pop_back();
+      }
+    }
+    c->p += bytes;
     return true;
   }
 
-  bool walk(const std::string& type, const std::uint8_t** p, const std::uint8_t* end,
-            const std::string& path, std::vector<std::string>* bad) const {
-    const auto it = types_.find(type);
-    if (it == types_.end()) {
-      bad->push_back(path + ": no definition of type " + type);
-      return false;
-    }
-    for (const Field& f : it->second) {
-      const std::string fp = path + "." + f.name;
+  bool walk(int ti, Cursor* c) const {
+    const Type& t = types_[static_cast<std::size_t>(ti)];
+    for (const Field& f : t.fields) {
+      c->frames.push_back({&f.name, -1});
+      bool ok = true;
       if (f.count == 0) {
-        if (!walkOne(f.type, type, f.name, p, end, fp, bad)) return false;
-        continue;
+        ok = walkOne(f, c);
+      } else {
+        std::uint32_t n = static_cast<std::uint32_t>(f.count);
+        if (f.count < 0) {
+          if (c->end - c->p < 4) return false;
+          std::memcpy(&n, c->p, 4);
+          c->p += 4;
+        }
+        if (f.size > 0 && f.kind == Kind::kOther) {  // integer arrays: skipped
+          if (static_cast<std::uint64_t>(c->end - c->p) < static_cast<std::uint64_t>(n) * f.size)
+            return false;
+          c->p += static_cast<std::size_t>(n) * f.size;
+        } else if (f.kind == Kind::kNested && f.nested >= 0 &&
+                   types_[static_cast<std::size_t>(f.nested)].flat_size > 0) {
+          ok = walkFlatArray(types_[static_cast<std::size_t>(f.nested)], n, c);
+        } else {
+          for (std::uint32_t i = 0; i < n && ok; ++i) {
+            c->frames.back().second = i;
+            ok = walkOne(f, c);
+          }
+        }
       }
-      std::uint32_t n = static_cast<std::uint32_t>(f.count);
-      if (f.count < 0) {
-        if (end - *p < 4) return false;
-        std::memcpy(&n, *p, 4);
-        *p += 4;
-      }
-      const int size = primitiveSize(f.type);
-      if (size > 0 && f.type != "float32" && f.type != "float64") {  // skip integer arrays
-        if (static_cast<std::uint64_t>(end - *p) < static_cast<std::uint64_t>(n) * size)
-          return false;
-        *p += static_cast<std::size_t>(n) * size;
-        continue;
-      }
-      for (std::uint32_t i = 0; i < n; ++i) {
-        if (!walkOne(f.type, type, f.name, p, end, fp + "[" + std::to_string(i) + "]", bad))
-          return false;
-      }
+      c->frames.pop_back();
+      if (!ok) return false;
     }
     return true;
   }
@@ -269,8 +401,9 @@ class FloatChecker {
     }
   }
 
-  std::string top_;
-  std::map<std::string, std::vector<Field>> types_;
+  std::string top_name_;
+  int top_ = 0;  ///< the message's own type
+  std::vector<Type> types_;
 };
 
 /// Checks every message the given nodes publish (every topic they advertise at construction).

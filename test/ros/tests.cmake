@@ -2,7 +2,7 @@
 #  - gtests without a ROS master: conversions, markers, path security, options;
 #  - rostests (each .test file starts its own master, with a time limit): the node itself;
 #  - the headless rviz check (test/ros/rviz_check) of both shipped rviz configs.
-set(POM_ROS_GTESTS msg_conversion_test markers_test path_security_test node_options_test
+set(POM_ROS_GTESTS msg_conversion_test markers_test path_security_test node_options_test node_probe_test
   target_prediction_test)
 foreach(t ${POM_ROS_GTESTS})
   catkin_add_gtest(${t} ${PROJECT_SOURCE_DIR}/test/ros/${t}.cpp
