@@ -7,6 +7,7 @@
 #include <string>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -192,13 +193,13 @@ bool NeighborSearch::holdsPairsWithin(const std::vector<Vec3>& positions, double
   return true;
 }
 
-bool NeighborSearch::update(const std::vector<Vec3>& positions) {
+bool NeighborSearch::update(const std::vector<Vec3>& positions, ThreadPool* pool) {
   if (!needsRebuild(positions)) return false;
-  build(positions);
+  build(positions, pool);
   return true;
 }
 
-void NeighborSearch::build(const std::vector<Vec3>& positions) {
+void NeighborSearch::build(const std::vector<Vec3>& positions, ThreadPool* pool) {
   checkFinite(positions, "NeighborSearch");
   const std::size_t n = positions.size();
   const double rl = listRadius();
@@ -231,61 +232,84 @@ void NeighborSearch::build(const std::vector<Vec3>& positions) {
     cell = Vec3::Constant(edge);
   }
   const std::size_t ncell = static_cast<std::size_t>(nc[0]) * nc[1] * nc[2];
+  // Below this many particles the build runs on the calling thread.
+  constexpr std::size_t kParallelMin = 2048;
 
-  // Bin (counting sort).
-  std::vector<Index> cell_of(n);
-  std::vector<Index> start(ncell + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    int c[3];
-    for (int k = 0; k < 3; ++k) {
-      const double q = std::floor((positions[i][k] - origin[k]) / cell[k]);
-      if (periodic) {
-        c[k] = wrapIndex(static_cast<int>(std::fmod(q, static_cast<double>(nc[k]))), nc[k]);
-      } else {
-        c[k] = std::min(nc[k] - 1, std::max(0, static_cast<int>(q)));
+  // Bin (counting sort; the cells of the particles in parallel).
+  std::vector<Index>& cell_of = cell_of_;
+  std::vector<Index>& start = start_;
+  std::vector<Index>& sorted = sorted_;
+  cell_of.resize(n);
+  parallelChunks(pool, n, kParallelMin, [&](std::size_t lo, std::size_t hi, int) {
+    for (std::size_t i = lo; i < hi; ++i) {
+      int c[3];
+      for (int k = 0; k < 3; ++k) {
+        const double q = std::floor((positions[i][k] - origin[k]) / cell[k]);
+        if (periodic) {
+          c[k] = wrapIndex(static_cast<int>(std::fmod(q, static_cast<double>(nc[k]))), nc[k]);
+        } else {
+          c[k] = std::min(nc[k] - 1, std::max(0, static_cast<int>(q)));
+        }
       }
+      cell_of[i] =
+          static_cast<Index>((static_cast<std::size_t>(c[2]) * nc[1] + c[1]) * nc[0] + c[0]);
     }
-    cell_of[i] = static_cast<Index>((static_cast<std::size_t>(c[2]) * nc[1] + c[1]) * nc[0] + c[0]);
-    ++start[cell_of[i] + 1];
-  }
+  });
+  start.assign(ncell + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) ++start[cell_of[i] + 1];
   for (std::size_t c = 0; c < ncell; ++c) start[c + 1] += start[c];
-  std::vector<Index> sorted(n);
+  sorted.resize(n);
   {
     std::vector<Index> fill(start.begin(), start.end() - 1);
     for (std::size_t i = 0; i < n; ++i) sorted[fill[cell_of[i]]++] = static_cast<Index>(i);
   }
 
-  // Half lists.
+  // Half lists: the rows of a chunk of particles into the chunk's buffer (row lengths into
+  // offsets_[i + 1]), then the buffers concatenated in chunk order.
   offsets_.assign(n + 1, 0);
-  neighbors_.clear();
-  neighbors_.reserve(n * 16);
-  std::vector<Index> row;
-  for (std::size_t i = 0; i < n; ++i) {
-    row.clear();
-    const Index ci = cell_of[i];
-    const int cx = static_cast<int>(ci % nc[0]);
-    const int cy = static_cast<int>((ci / nc[0]) % nc[1]);
-    const int cz = static_cast<int>(ci / (static_cast<Index>(nc[0]) * nc[1]));
-    int sx[3], sy[3], sz[3];
-    const int kx = axisStencil(cx, nc[0], periodic, sx);
-    const int ky = axisStencil(cy, nc[1], periodic, sy);
-    const int kz = axisStencil(cz, nc[2], periodic, sz);
-    const Vec3& pi = positions[i];
-    for (int a = 0; a < kz; ++a) {
-      for (int b = 0; b < ky; ++b) {
-        for (int c = 0; c < kx; ++c) {
-          const std::size_t cc = (static_cast<std::size_t>(sz[a]) * nc[1] + sy[b]) * nc[0] + sx[c];
-          for (Index k = start[cc]; k < start[cc + 1]; ++k) {
-            const Index j = sorted[k];
-            if (j <= static_cast<Index>(i)) continue;
-            if (displacement(pi, positions[j]).squaredNorm() < rl2) row.push_back(j);
+  const int nt = pool && n >= kParallelMin ? pool->threads() : 1;
+  parts_.resize(static_cast<std::size_t>(nt));
+  parallelChunks(pool, n, kParallelMin, [&](std::size_t lo, std::size_t hi, int t) {
+    std::vector<Index>& out = nt == 1 ? neighbors_ : parts_[static_cast<std::size_t>(t)];
+    out.clear();
+    if (nt == 1) out.reserve(n * 16);
+    for (std::size_t i = lo; i < hi; ++i) {
+      const std::size_t row = out.size();
+      const Index ci = cell_of[i];
+      const int cx = static_cast<int>(ci % nc[0]);
+      const int cy = static_cast<int>((ci / nc[0]) % nc[1]);
+      const int cz = static_cast<int>(ci / (static_cast<Index>(nc[0]) * nc[1]));
+      int sx[3], sy[3], sz[3];
+      const int kx = axisStencil(cx, nc[0], periodic, sx);
+      const int ky = axisStencil(cy, nc[1], periodic, sy);
+      const int kz = axisStencil(cz, nc[2], periodic, sz);
+      const Vec3& pi = positions[i];
+      for (int a = 0; a < kz; ++a) {
+        for (int b = 0; b < ky; ++b) {
+          for (int c = 0; c < kx; ++c) {
+            const std::size_t cc =
+                (static_cast<std::size_t>(sz[a]) * nc[1] + sy[b]) * nc[0] + sx[c];
+            for (Index k = start[cc]; k < start[cc + 1]; ++k) {
+              const Index j = sorted[k];
+              if (j <= static_cast<Index>(i)) continue;
+              if (displacement(pi, positions[j]).squaredNorm() < rl2) out.push_back(j);
+            }
           }
         }
       }
+      std::sort(out.begin() + static_cast<std::ptrdiff_t>(row), out.end());
+      offsets_[i + 1] = static_cast<Index>(out.size() - row);
     }
-    std::sort(row.begin(), row.end());
-    neighbors_.insert(neighbors_.end(), row.begin(), row.end());
-    offsets_[i + 1] = static_cast<Index>(neighbors_.size());
+  });
+  for (std::size_t i = 0; i < n; ++i) offsets_[i + 1] += offsets_[i];
+  if (nt > 1) {
+    neighbors_.resize(static_cast<std::size_t>(offsets_[n]));
+    std::vector<std::size_t> at(static_cast<std::size_t>(nt) + 1, 0);
+    for (int t = 0; t < nt; ++t) at[t + 1] = at[t] + parts_[static_cast<std::size_t>(t)].size();
+    parallelChunks(pool, n, kParallelMin, [&](std::size_t, std::size_t, int t) {
+      const std::vector<Index>& part = parts_[static_cast<std::size_t>(t)];
+      std::copy(part.begin(), part.end(), neighbors_.begin() + static_cast<std::ptrdiff_t>(at[t]));
+    });
   }
   reference_ = positions;
   valid_ = true;

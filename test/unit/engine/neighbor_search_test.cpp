@@ -7,6 +7,7 @@
 #include <random>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
 
 using namespace particle_organ_model::core;
 
@@ -45,6 +46,40 @@ TEST(NeighborSearch, OpenDomainEqualsBruteForce) {
     EXPECT_EQ(ns.pairsWithin(p, o.cutoff),
               NeighborSearch::bruteForcePairs(p, o.cutoff, false, Aabb()));
     EXPECT_GT(ref.size(), 100u);
+  }
+}
+
+// The rebuild in parallel (rows per chunk, concatenated in order) gives the serial lists, open and
+// periodic, on 2 and 3 threads, above the 2 048 particles where it goes parallel; and equals
+// brute force.
+TEST(NeighborSearch, ParallelBuildGivesTheSerialLists) {
+  for (bool periodic : {false, true}) {
+    const Aabb box = makeBox(Vec3(-0.2, 0.0, 0.1), Vec3(0.3, 0.4, 0.5));
+    const auto p = randomPoints(6000, box, 11);
+    NeighborSearchOptions o;
+    o.cutoff = 0.02;
+    o.skin = 0.005;
+    o.periodic = periodic;
+    o.box = box;
+    NeighborSearch serial(o);
+    serial.build(p);
+    ASSERT_EQ(serial.pairsWithin(p, 1e9),
+              NeighborSearch::bruteForcePairs(p, o.cutoff + o.skin, periodic, box));
+    ASSERT_GT(serial.pairCount(), 5000u);
+    for (int threads : {2, 3}) {
+      ThreadPool pool(threads);
+      NeighborSearch par(o);
+      par.build(p, &pool);
+      EXPECT_EQ(par.offsets(), serial.offsets()) << threads << " threads, periodic " << periodic;
+      EXPECT_EQ(par.neighbors(), serial.neighbors()) << threads << " threads";
+      // A rebuild with the same object (its per-chunk buffers reused) after the points moved.
+      auto q = p;
+      for (auto& x : q) x += Vec3(0.003, -0.002, 0.001);
+      NeighborSearch serial_q(o);
+      serial_q.build(q);
+      EXPECT_TRUE(par.update(q, &pool));
+      EXPECT_EQ(par.neighbors(), serial_q.neighbors()) << threads << " threads, moved";
+    }
   }
 }
 

@@ -23,6 +23,8 @@
 namespace particle_organ_model {
 namespace core {
 
+class ThreadPool;
+
 /// Options of a NeighborSearch.
 struct NeighborSearchOptions {
   double cutoff = 0.0;    ///< [m] largest interaction distance, > 0
@@ -71,10 +73,13 @@ class NeighborSearch {
 
   /// Rebuild the lists if needed (first call, particle count changed, or some particle moved more
   /// than skin/2 since the last build). @return true when the lists were rebuilt.
+  /// @param pool threads for the rebuild (null: the calling thread); the lists are the same for
+  /// any thread count.
   /// @throw InvalidArgument for a non-finite position (the message names the particle).
-  bool update(const std::vector<Vec3>& positions);
-  /// Rebuild unconditionally. @throw InvalidArgument for a non-finite position.
-  void build(const std::vector<Vec3>& positions);
+  bool update(const std::vector<Vec3>& positions, ThreadPool* pool = nullptr);
+  /// Rebuild unconditionally (parallel over particles with `pool`, rows concatenated in particle
+  /// order). @throw InvalidArgument for a non-finite position.
+  void build(const std::vector<Vec3>& positions, ThreadPool* pool = nullptr);
   /// True when update() would rebuild.
   bool needsRebuild(const std::vector<Vec3>& positions) const;
   /// True when the current lists still hold every pair closer than r [m] at `positions`: they
@@ -125,6 +130,8 @@ class NeighborSearch {
   std::vector<Vec3> reference_;  // positions at the last build
   std::vector<Index> offsets_;
   std::vector<Index> neighbors_;
+  std::vector<std::vector<Index>> parts_;        // per chunk of a parallel build (scratch)
+  std::vector<Index> cell_of_, start_, sorted_;  // the build's bins (scratch)
 };
 
 /// The full (symmetric) form of a NeighborSearch half list: the neighbours of particle i are
