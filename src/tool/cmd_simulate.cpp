@@ -1,5 +1,5 @@
 // organ_tool simulate SCENE.yaml [--duration S] [--threads T] [--out FILE.csv] [--scale F]
-//                     [--dt S] [--surface-out PREFIX] [--quiet]
+//                     [--dt S] [--surface-out PREFIX] [--quiet] [--phase-times]
 // Runs a scene and writes one CSV row per organ per output step.
 #include <chrono>
 #include <cmath>
@@ -12,6 +12,7 @@
 
 #include "commands.hpp"
 #include "particle_organ_model/core/anim/world.hpp"
+#include "particle_organ_model/core/anim/xpbd_solver.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
@@ -24,6 +25,7 @@ namespace {
 const char* kUsage =
     "usage: organ_tool simulate SCENE.yaml [--duration S] [--threads T] [--out FILE.csv]\n"
     "                           [--scale F] [--dt S] [--surface-out PREFIX] [--quiet]\n"
+    "                           [--phase-times]\n"
     "  Runs the scene (docs/anim.md) and writes one CSV row per organ per output step:\n"
     "  time, organ, particles, volume, volume_ratio, centroid_x, centroid_y, centroid_z,\n"
     "  kinetic_energy, max_displacement, broken_springs, components, respiration_amplitude,\n"
@@ -36,6 +38,8 @@ const char* kUsage =
     "  --surface-out PREFIX  at the end, write every organ's deformed surface (the one whose\n"
     "                volume is in the CSV) to PREFIX<organ>.obj, in metres\n"
     "  --quiet       no progress bar\n"
+    "  --phase-times print the wall time of each phase of the xpbd step (integrator.method\n"
+    "                xpbd), in s and ns per particle-sub-step, to stderr\n"
     "  A summary (particles, steps, wall time, steps/s, real-time factor, build time, threads,\n"
     "  CPU time of the steps summed over the threads) goes to stderr.\n";
 
@@ -55,6 +59,7 @@ int runSimulate(const Args& args) {
   double duration = -1.0, scale = 1.0, dt = 0.0;
   int threads = 0;
   bool quiet = false;
+  bool phase_times = false;
   OptionReader r(args, "simulate", kUsage);
   while (r.next()) {
     if (r.isHelp()) return r.help();
@@ -77,6 +82,8 @@ int runSimulate(const Args& args) {
       surface_prefix = r.value();
     } else if (r.is("--quiet")) {
       quiet = true;
+    } else if (r.is("--phase-times")) {
+      phase_times = true;
     } else if (r.isOption()) {
       return r.unknown();
     } else if (scene_path.empty()) {
@@ -158,6 +165,7 @@ int runSimulate(const Args& args) {
   const std::clock_t cpu0 = std::clock();
   double next_out = interval;
   std::size_t steps0 = world.stepCount();
+  world.setTimeXpbdPhases(phase_times);
   int refused = 0;
   auto last_bar = t0;
   std::string failure;
@@ -195,6 +203,33 @@ int runSimulate(const Args& args) {
             << " steps/s, real-time factor " << (wall > 0 ? world.time() / wall : 0.0)
             << "), build " << build_s << " s, threads " << scene.integrator.threads << ", cpu "
             << cpu << " s\n";
+  if (phase_times) {
+    const core::XpbdPhaseTimes& pt = world.xpbdPhaseTimes();
+    const double ps = static_cast<double>(world.particles().size()) * pt.substeps;
+    auto row = [&](const char* name, double sec) {
+      std::cerr << "  " << std::left << std::setw(14) << name << std::right << std::setw(10)
+                << std::fixed << std::setprecision(4) << sec << " s " << std::setw(9)
+                << std::setprecision(1) << (ps > 0 ? 1e9 * sec / ps : 0.0) << " ns " << std::setw(6)
+                << (pt.total() > 0 ? 100.0 * sec / pt.total() : 0.0) << " %\n";
+    };
+    std::cerr << "xpbd phases (wall, " << pt.steps << " steps, " << pt.substeps
+              << " sub-steps; ns per particle-sub-step):\n";
+    row("setup", pt.setup);
+    row("forces", pt.forces);
+    row("prediction", pt.prediction);
+    row("springs", pt.springs);
+    row("pair_check", pt.pair_check);
+    row("pair_filter", pt.pair_filter);
+    row("pair_project", pt.pair_project);
+    row("volume", pt.volume);
+    row("obstacles", pt.obstacles);
+    row("xpbd total", pt.total());
+    row("outside xpbd", wall - pt.total());
+    std::cerr << std::defaultfloat << std::setprecision(4) << "  contact list: " << pt.filters
+              << " filterings, " << (pt.filters ? pt.contacts / pt.filters : 0) << " pairs and "
+              << (pt.filters ? pt.contact_levels / pt.filters : 0)
+              << " levels per filtering, largest level " << pt.largest_level << " pairs\n";
+  }
   if (!surface_prefix.empty())
     for (const core::NamedMesh& s : world.surfaces())
       core::writeMeshFile(surface_prefix + s.name + ".obj", s.mesh, core::MeshFileFormat::kObj,

@@ -619,7 +619,9 @@ struct World::Impl {
     for (int s = 0; s < steps_needed; ++s) {
       ps.clearForces();
       ns->update(ps.position);
-      lj->compute(ps, *ns, pool.get());
+      // On the calling thread: the half-list sum on several threads reduces per-thread buffers,
+      // whose bits depend on the thread count, and the quench's result becomes the rest state.
+      lj->compute(ps, *ns, nullptr);
       springs.compute(ps);
       double power = 0.0;
       for (std::size_t i = 0; i < ps.size(); ++i) power += ps.force[i].dot(ps.velocity[i]);
@@ -840,7 +842,7 @@ struct World::Impl {
     XpbdForces ext;
     if (lj_forces)
       ext = [&](ParticleSet& p, double /*t*/) {
-        ns->update(p.position);
+        ns->update(p.position, pool.get());
         lj_full.update(*ns);
         return lj->computeSymmetric(p, *ns, lj_full, pool.get());
       };
@@ -1489,6 +1491,8 @@ void World::setThreads(int threads) {
   impl_->pool.threads = threads;
   impl_->scene.integrator.threads = threads;
 }
+void World::setTimeXpbdPhases(bool on) { impl_->xpbd_work.setTimePhases(on); }
+const XpbdPhaseTimes& World::xpbdPhaseTimes() const { return impl_->xpbd_work.phaseTimes(); }
 
 }  // namespace core
 }  // namespace particle_organ_model

@@ -14,9 +14,11 @@
 #include "particle_organ_model/core/anim/surface_binding.hpp"
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/anim/xpbd_solver.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/engine/neighbor_search.hpp"
 #include "particle_organ_model/core/engine/spring.hpp"
+#include "particle_organ_model/core/geometry/mesh_generators.hpp"
 
 using namespace particle_organ_model::core;
 
@@ -168,7 +170,8 @@ TEST(Xpbd, AKeptWorkspaceGivesTheSameBitsAsANewOne) {
   c.type = ObstacleConfig::Type::kPlane;
   c.friction = 0.3;
   c.restitution = 0.2;
-  const std::vector<Obstacle> obstacles{Obstacle(c, std::make_shared<PlaneShape>(Vec3(0, 0, 1), 0.1))};
+  const std::vector<Obstacle> obstacles{
+      Obstacle(c, std::make_shared<PlaneShape>(Vec3(0, 0, 1), 0.1))};
   XpbdWorkspace kept;
   for (int nx : {6, 4}) {  // 216 particles, then 64 with the same workspace
     ParticleSet a, b;
@@ -208,6 +211,167 @@ TEST(Xpbd, AKeptWorkspaceGivesTheSameBitsAsANewOne) {
     for (const Vec3& p : a.position) zmin = std::min(zmin, p.z());
     EXPECT_LT(zmin, 0.0030);  // it did fall onto the floor (from 3.5 mm)
   }
+}
+
+namespace {
+
+/// n^3 particles of R = 2.5 mm on a lattice 4.5 mm apart (neighbours overlap by 0.5 mm), each
+/// moved by up to 0.4 mm (a fixed pseudo-random pattern), centred at (0, 0, 0.08).
+ParticleSet overlappingBlock(int n) {
+  ParticleSet ps;
+  const double a = 0.0045;
+  std::uint64_t seed = 12345;
+  auto jitter = [&seed] {
+    seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+    return 0.0004 * (static_cast<double>(seed >> 11) / 9007199254740992.0 - 0.5);
+  };
+  const double c = 0.5 * a * (n - 1);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        const Vec3 x(a * i - c + jitter(), a * j - c + jitter(), 0.08 + a * k - c + jitter());
+        ps.add(x, 0.0025, 6.9e-5, 0, 0, 0, kFlagNone);
+      }
+  return ps;
+}
+
+}  // namespace
+
+// The pair constraints are projected level by level (groups of pairs that share no particle),
+// the large levels in parallel: one sub-step of a block whose neighbours all overlap gives, on 1
+// and on 2 threads, the bits of the serial Gauss-Seidel pass over the overlapping pairs in (i, j)
+// order, computed here from the pair list (pairsWithin is checked against brute force in
+// neighbor_search_test).
+TEST(Xpbd, PairLevelsGiveTheSerialGaussSeidelBits) {
+  const ParticleSet start = overlappingBlock(34);  // 39 304 particles
+  const double lmin = 0.005;                       // R_i + R_j
+  XpbdOptions o;
+  o.substeps = 1;
+  o.max_depenetration_speed = 0.02;  // caps a correction at 0.33 mm: some pairs are capped
+  const double h = kFrame;
+  // The reference: every pair closer than lmin at the start, in (i, j) order, projected in turn.
+  ParticleSet ref = start;
+  NeighborSearchOptions lo;
+  lo.cutoff = lmin;
+  NeighborSearch all(lo);
+  all.build(start.position);
+  const auto list = all.pairsWithin(start.position, lmin);  // sorted by (i, j)
+  ASSERT_GT(list.size(), 60000u);
+  const double max_corr = o.max_depenetration_speed * h;
+  int capped = 0;
+  for (const auto& pr : list) {
+    Vec3* x = ref.position.data();
+    const double wi = 1.0 / ref.mass[pr.first], wj = 1.0 / ref.mass[pr.second];
+    const Vec3 d = x[pr.second] - x[pr.first];
+    const double r2 = d.squaredNorm();
+    if (!(r2 < lmin * lmin) || !(r2 > 0.0)) continue;
+    const double r = std::sqrt(r2);
+    const Vec3 u = d / r;
+    capped += lmin - r > max_corr ? 1 : 0;
+    const double dl = std::min(lmin - r, max_corr) / (wi + wj);
+    x[pr.first] -= wi * dl * u;
+    x[pr.second] += wj * dl * u;
+  }
+  EXPECT_GT(capped, 0);
+  for (int threads : {1, 2}) {
+    ParticleSet ps = start;
+    NeighborSearchOptions no;
+    no.cutoff = lmin;  // no contact skin: the contact list is the pairs closer than lmin
+    no.skin = 0.001;
+    NeighborSearch ns(no);
+    XpbdModel model;
+    model.neighbors = &ns;
+    model.self_contact_scale = {1.0};
+    ThreadPool pool(threads);
+    XpbdWorkspace work;
+    work.setTimePhases(true);
+    ASSERT_TRUE(xpbdStep(ps, 0.0, h, o, model, {}, {}, &pool, &work).ok);
+    const XpbdPhaseTimes& pt = work.phaseTimes();
+    ASSERT_EQ(pt.filters, 1);
+    EXPECT_EQ(pt.contacts, static_cast<long>(list.size()));
+    // Some levels have more than kParallelMinPairs (512) pairs: they run in parallel.
+    EXPECT_GT(pt.largest_level, 512) << pt.contact_levels << " levels";
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      differ += std::memcmp(ps.position[i].data(), ref.position[i].data(), 3 * sizeof(double)) != 0;
+    EXPECT_EQ(differ, 0u) << threads << " threads";
+  }
+}
+
+// Every phase that runs in parallel gives the bits of the serial run: 27 000 particles (the
+// neighbour-list rebuild, the contact-list filter and the per-particle loops in several chunks),
+// damped springs (colours of more than 512 springs), the pair levels, a volume term on a mesh of
+// 5 120 triangles (the parallel form above 2 048), a floor with friction and restitution, drag
+// and gravity; 1 thread against 2, over 4 steps of 10 sub-steps.
+TEST(Xpbd, EveryParallelPhaseGivesTheSerialBits) {
+  const ParticleSet start = overlappingBlock(30);
+  SpringNetwork net;
+  {
+    NeighborSearchOptions so;
+    so.cutoff = 0.0068;  // springs to the lattice neighbours within 1.5 spacings
+    NeighborSearch near(so);
+    near.build(start.position);
+    for (const auto& pr : near.pairsWithin(start.position, so.cutoff))
+      net.add(pr.first, pr.second, (start.position[pr.second] - start.position[pr.first]).norm(),
+              20.0, 2e-3);
+  }
+  const auto colours = colourSprings(net, start.size());
+  std::size_t largest = 0;
+  for (const auto& c : colours) largest = std::max(largest, c.size());
+  ASSERT_GT(largest, 512u);
+  const TriangleMesh sphere = makeIcosphere(0.06, 4, Vec3(0, 0, 0.08));
+  ASSERT_EQ(sphere.triangles.size(), 5120u);
+  std::vector<Index> all(start.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Index>(i);
+  SurfaceBinding binding;
+  binding.bind(sphere.vertices, start.position, all, 4, 1.0);
+  const std::vector<Vec3> rest = start.position;
+  ObstacleConfig c;
+  c.name = "floor";
+  c.type = ObstacleConfig::Type::kPlane;
+  c.friction = 0.3;
+  c.restitution = 0.2;
+  const std::vector<Obstacle> obstacles{
+      Obstacle(c, std::make_shared<PlaneShape>(Vec3(0, 0, 1), 0.0))};
+  const std::vector<double> drag(start.size(), 1e-4);
+  ParticleSet out[2];
+  for (int threads : {1, 2}) {
+    ParticleSet ps = start;
+    NeighborSearchOptions no;
+    no.cutoff = 0.0055;
+    no.skin = 0.001;
+    NeighborSearch ns(no);
+    XpbdModel model;
+    model.springs = &net;
+    model.spring_colours = &colours;
+    model.obstacles = &obstacles;
+    model.drag = &drag;
+    model.gravity = Vec3(0, 0, -9.81);
+    model.neighbors = &ns;
+    model.self_contact_scale = {1.0};
+    XpbdVolume v;
+    v.binding = &binding;
+    v.triangles = &sphere.triangles;
+    v.rest = &rest;
+    v.reference = Vec3(0, 0, 0.08);
+    v.target_volume = 1.02 * boundVolume(v, start.position);
+    v.compliance = 1e-12;
+    model.volumes.push_back(v);
+    XpbdOptions o;
+    o.substeps = 10;
+    ThreadPool pool(threads);
+    XpbdWorkspace work;
+    for (int k = 0; k < 4; ++k) {
+      const XpbdResult r = xpbdStep(ps, k * kFrame, kFrame, o, model, {}, {}, &pool, &work);
+      ASSERT_TRUE(r.ok) << r.message;
+    }
+    out[threads - 1] = ps;
+  }
+  EXPECT_TRUE(sameBits(out[0], out[1]));
+  double moved = 0.0;
+  for (std::size_t i = 0; i < start.size(); ++i)
+    moved = std::max(moved, (out[0].position[i] - start.position[i]).norm());
+  EXPECT_GT(moved, 1e-4);  // the pairs and the volume term did move particles
 }
 
 // The speed test compares squared speeds first; a finite speed whose square overflows (1e200 m/s)

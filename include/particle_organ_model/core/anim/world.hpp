@@ -21,6 +21,7 @@ namespace core {
 
 struct SceneConfig;          // scene.hpp: the parsed, validated scene / patient config YAML
 struct OrganReconstruction;  // reconstruction.hpp: a filled organ (particles, layers, report)
+struct XpbdPhaseTimes;       // xpbd_solver.hpp: wall time per phase of the xpbd step
 
 /// Metrics of one organ at the current time.
 struct OrganMetrics {
@@ -158,6 +159,10 @@ class World {
   double springStepLimit() const;
   /// Worker threads for the forces (>= 1).
   void setThreads(int threads);
+  /// Sum the wall time of each phase of the xpbd step from now on (on) or stop (off).
+  void setTimeXpbdPhases(bool on);
+  /// The phase times summed while timing was on (integrator.method xpbd).
+  const XpbdPhaseTimes& xpbdPhaseTimes() const;
   /// Particles added by addParticles() start at 0.3 of their radius and grow to it linearly in
   /// this time (default of the organ key `fill_grow_time`), so the skin is pushed out smoothly.
   static constexpr double kFillGrowTime = 0.1;  ///< [s]

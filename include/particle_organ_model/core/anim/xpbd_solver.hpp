@@ -104,6 +104,30 @@ struct XpbdResult {
   int substeps = 0;
 };
 
+/// Wall-clock seconds spent in each phase of xpbdStep, summed over the steps while timing is on
+/// (XpbdWorkspace::setTimePhases). Measured on the calling thread: a parallel phase counts its
+/// slowest chunk and the wait for it.
+struct XpbdPhaseTimes {
+  double setup = 0;         ///< per step: the start state, inverse masses, packed springs, ...
+  double forces = 0;        ///< the external force callback
+  double prediction = 0;    ///< prediction (and the last sub-step's gravity energy)
+  double springs = 0;       ///< spring projections, colour by colour
+  double pair_check = 0;    ///< the motion test that decides a refilter of the contact list
+  double pair_filter = 0;   ///< the contact list's refilter (with the neighbour-list rebuild)
+  double pair_project = 0;  ///< pair projections over the contact list
+  double volume = 0;        ///< the volume terms
+  double obstacles = 0;     ///< obstacles, velocities, restitution, refusal checks
+  long steps = 0, substeps = 0;
+  long filters = 0;         ///< contact-list filterings
+  long contacts = 0;        ///< contact-list pairs, summed over the filterings
+  long contact_levels = 0;  ///< groups of particle-disjoint pairs, summed over the filterings
+  long largest_level = 0;   ///< pairs in the largest group of any filtering
+  double total() const {
+    return setup + forces + prediction + springs + pair_check + pair_filter + pair_project +
+           volume + obstacles;
+  }
+};
+
 /// Scratch memory of xpbdStep (per-particle buffers, the packed springs, the contact list), kept
 /// by a caller across steps so that a step allocates nothing once the sizes have settled (a fresh
 /// buffer of a few hundred kB per step costs its page faults again). Holds no state that changes
@@ -112,16 +136,23 @@ class XpbdWorkspace {
  public:
   XpbdWorkspace();
   ~XpbdWorkspace();
-  /// A copy starts empty (the buffers are scratch).
+  /// A copy starts with empty buffers (they are scratch); it keeps the phase times and their flag.
   XpbdWorkspace(const XpbdWorkspace&);
   XpbdWorkspace& operator=(const XpbdWorkspace&);
   XpbdWorkspace(XpbdWorkspace&&) noexcept;
   XpbdWorkspace& operator=(XpbdWorkspace&&) noexcept;
   struct Data;
   Data& data() { return *d_; }
+  /// Accumulate XpbdPhaseTimes from now on (true) or stop (false); the times are kept.
+  void setTimePhases(bool on) { timing_ = on; }
+  bool timingPhases() const { return timing_; }
+  const XpbdPhaseTimes& phaseTimes() const { return times_; }
+  XpbdPhaseTimes& phaseTimes() { return times_; }
 
  private:
   std::unique_ptr<Data> d_;
+  bool timing_ = false;
+  XpbdPhaseTimes times_;
 };
 
 /// One step dt [s] from time t. On refusal (a non-finite state, a speed above options.max_speed)
