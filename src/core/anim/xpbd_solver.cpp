@@ -24,7 +24,7 @@ constexpr std::size_t kParallelMinSprings = 512;
 /// thread (with the neighbouring small groups).
 constexpr std::size_t kParallelMinPairs = 512;
 /// A volume term's mesh with fewer triangles than this is summed on the calling thread.
-constexpr std::size_t kParallelMinTriangles = 2048;
+constexpr std::size_t kParallelMinTriangles = 8192;
 
 /// Adds the wall time since the last lap to a phase total (nothing when `times` is null).
 class PhaseClock {

@@ -301,7 +301,7 @@ TEST(Xpbd, PairLevelsGiveTheSerialGaussSeidelBits) {
 // Every phase that runs in parallel gives the bits of the serial run: 27 000 particles (the
 // neighbour-list rebuild, the contact-list filter and the per-particle loops in several chunks),
 // damped springs (colours of more than 512 springs), the pair levels, a volume term on a mesh of
-// 5 120 triangles (the parallel form above 2 048), a floor with friction and restitution, drag
+// 20 480 triangles (the parallel form from 8 192), a floor with friction and restitution, drag
 // and gravity; 1 thread against 2, over 4 steps of 10 sub-steps.
 TEST(Xpbd, EveryParallelPhaseGivesTheSerialBits) {
   const ParticleSet start = overlappingBlock(30);
@@ -319,8 +319,8 @@ TEST(Xpbd, EveryParallelPhaseGivesTheSerialBits) {
   std::size_t largest = 0;
   for (const auto& c : colours) largest = std::max(largest, c.size());
   ASSERT_GT(largest, 512u);
-  const TriangleMesh sphere = makeIcosphere(0.06, 4, Vec3(0, 0, 0.08));
-  ASSERT_EQ(sphere.triangles.size(), 5120u);
+  const TriangleMesh sphere = makeIcosphere(0.06, 5, Vec3(0, 0, 0.08));
+  ASSERT_EQ(sphere.triangles.size(), 20480u);
   std::vector<Index> all(start.size());
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Index>(i);
   SurfaceBinding binding;

@@ -18,11 +18,19 @@
 ///             tangential correction (relative to the obstacle) to mu times the normal one
 ///   v = (x - x_prev) / h; restitution on the normal velocity of the particles in contact.
 /// Springs are projected Gauss-Seidel in colours (no two springs of a colour share a particle), so
-/// that every colour runs in parallel and the result is the same for any thread count; pairs and
-/// the volume are projected in a fixed serial order, obstacles per particle.
+/// that every colour runs in parallel and the result is the same for any thread count. The pairs
+/// are projected Gauss-Seidel in the neighbour list's order, run in levels of pairs that share no
+/// particle (a pair's level is one above the highest of the earlier pairs it shares a particle
+/// with: every particle meets its pairs in list order, so the levels give the serial pass's bits),
+/// the levels of more than 512 pairs in parallel. A volume term on a mesh of 8 192 triangles or
+/// more runs in parallel with every sum in the serial order (per vertex its triangles ascending,
+/// per particle its vertices ascending; V and the denominator summed on the calling thread).
+/// Obstacles per particle. The neighbour-list rebuild runs on the pool too
+/// (NeighborSearch::build). Every result is the same for any thread count.
 ///
 /// Cost: per spring the factors w_i / D and w_j / D (D the denominator above) are computed once per
-/// step, and the damping term is skipped when kd = 0. The pair constraints walk a contact list
+/// step (in one pass over the springs in index order), and the damping term is skipped when
+/// kd = 0. The pair constraints walk a contact list
 /// filtered from the neighbour list once per step: the pairs closer than l_min + s (s a skin of
 /// kContactSkin times the smallest radius), refiltered in a sub-step only when some particle moved
 /// more than s / 2 since (so that every pair closer than l_min is in it, in the neighbour list's
