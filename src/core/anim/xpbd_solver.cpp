@@ -26,6 +26,20 @@ constexpr std::size_t kParallelMinPairs = 512;
 /// A volume term's mesh with fewer triangles than this is summed on the calling thread.
 constexpr std::size_t kParallelMinTriangles = 8192;
 
+/// x += c u and x -= c u component by component: the bits of Eigen's `x += c * u`, written out
+/// because the compiler stopped inlining Eigen's assignment loop into this file's hot loops (an
+/// out-of-line call per spring cost 45 % more CPU on the 10k drop).
+__attribute__((always_inline)) inline void addScaled(Vec3& x, double c, const Vec3& u) {
+  x[0] += c * u[0];
+  x[1] += c * u[1];
+  x[2] += c * u[2];
+}
+__attribute__((always_inline)) inline void subScaled(Vec3& x, double c, const Vec3& u) {
+  x[0] -= c * u[0];
+  x[1] -= c * u[1];
+  x[2] -= c * u[2];
+}
+
 /// Adds the wall time since the last lap to a phase total (nothing when `times` is null).
 class PhaseClock {
  public:
@@ -87,8 +101,8 @@ inline void projectSpring(const PackedSpring& s, double gamma, const Vec3* prev,
   const Vec3 u = d * (1.0 / r);
   double num = s.rest - r;
   if (kDamped) num -= gamma * u.dot((xj - prev[s.j]) - (xi - prev[s.i]));
-  xi -= (s.ai * num) * u;
-  xj += (s.aj * num) * u;
+  subScaled(xi, s.ai * num, u);
+  addScaled(xj, s.aj * num, u);
 }
 
 /// A candidate pair constraint: |x_j - x_i| >= lmin (w_i + w_j > 0).
@@ -343,7 +357,7 @@ void volumeParallel(const XpbdVolume& vol, double h, const std::vector<double>& 
     ThreadPool::chunk(nb, threads, t, &lo, &hi);
     for (std::size_t k = lo; k < hi; ++k) {
       const Index i = bound[k];
-      if (!contact[i]) x[i] += w[i] * dl * grad[i];
+      if (!contact[i]) addScaled(x[i], w[i] * dl, grad[i]);
     }
   });
 }
@@ -666,8 +680,8 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
     const double r = std::sqrt(r2);
     const Vec3 u = d / r;
     const double dl = std::min(lmin - r, max_corr) / (wi + wj);
-    x[p.i] -= wi * dl * u;
-    x[p.j] += wj * dl * u;
+    subScaled(x[p.i], wi * dl, u);
+    addScaled(x[p.j], wj * dl, u);
   };
   try {
     clock.lap(&XpbdPhaseTimes::setup);
@@ -697,7 +711,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
         if (ps.isFixed(i)) return;
         const Vec3 dvi = forces ? Vec3((h * w[i]) * force(i)) : dv[i];
         ps.velocity[i] = (ps.velocity[i] + dvi) * damp[i];
-        ps.position[i] += h * ps.velocity[i];
+        addScaled(ps.position[i], h, ps.velocity[i]);
       });
       clock.lap(&XpbdPhaseTimes::prediction);
       // Springs, colour by colour.
@@ -776,7 +790,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
         if (!(denom > 0.0)) continue;
         const double dl = -c / denom;
         for (Index i : bound)
-          if (!contact[i]) x[i] += w[i] * dl * grad[i];
+          if (!contact[i]) addScaled(x[i], w[i] * dl, grad[i]);
       }
       clock.lap(&XpbdPhaseTimes::volume);
       // Obstacles, per particle; then velocities, restitution and the refusal checks.
