@@ -487,7 +487,8 @@ struct XpbdWorkspace::Data {
   std::vector<double> crest, vn_before;
   std::vector<Aabb> boxes;
   ContactList contacts;
-  std::vector<int> slot;  // per particle, -1 (scratch of prepareParallelVolume)
+  std::vector<int> slot;           // per particle, -1 (scratch of prepareParallelVolume)
+  std::vector<std::uint8_t> mark;  // per particle (scratch of the bound lists)
 };
 
 XpbdWorkspace::XpbdWorkspace() : d_(std::make_unique<Data>()) {}
@@ -602,9 +603,13 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
   const int nt = pool ? pool->threads() : 1;
   for (std::size_t k = 0; k < model.volumes.size(); ++k) {
     std::vector<Index>& bound = vwork[k].bound;
-    bound = model.volumes[k].binding->particles();
-    std::sort(bound.begin(), bound.end());
-    bound.erase(std::unique(bound.begin(), bound.end()), bound.end());
+    // The bound particles ascending, once each (marked, then collected: no sort).
+    std::vector<std::uint8_t>& mark = wd.mark;
+    mark.assign(n, 0);
+    for (Index p : model.volumes[k].binding->particles()) mark[static_cast<std::size_t>(p)] = 1;
+    bound.clear();
+    for (std::size_t i = 0; i < n; ++i)
+      if (mark[i]) bound.push_back(static_cast<Index>(i));
     vwork[k].parallel = false;
     if (nt > 1 && model.volumes[k].triangles->size() >= kParallelMinTriangles) {
       wd.slot.resize(n, -1);
