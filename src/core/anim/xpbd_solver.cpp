@@ -579,9 +579,8 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
       }
     }
     if (ascending) {
-      // One pass over the springs in index order, each appended to its colour: the springs of a
-      // colour lie about (colours) apart, and a gather colour by colour pays a TLB miss per
-      // spring (about 50 ns a spring on the 53k-particle drop).
+      // One pass over the springs in index order, each appended to its colour (a sequential
+      // read of the springs instead of a strided pass per colour).
       for (std::size_t k = 0; k < sp.size(); ++k) {
         const std::int32_t c = colour_of[k];
         if (c < 0) continue;
