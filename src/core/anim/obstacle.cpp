@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "particle_organ_model/core/shapes/implicit_shapes.hpp"
+
 namespace particle_organ_model {
 namespace core {
 namespace {
@@ -166,7 +168,7 @@ TriangleMesh BoxShape::mesh() const {
 
 // ---------------------------------------------------------------------------------------------
 BoundaryShape::BoundaryShape(BoundaryPtr boundary, std::string type_name, double resolution,
-                             double cull_spacing)
+                             double cull_spacing, const ContactGridOptions* contact)
     : b_(std::move(boundary)), type_(std::move(type_name)) {
   if (!b_) throw InvalidArgument("obstacle: null boundary");
   const Aabb box = b_->bounds();
@@ -184,19 +186,60 @@ BoundaryShape::BoundaryShape(BoundaryPtr boundary, std::string type_name, double
       grid_.reset();  // unbounded or too large: exact queries only
     }
   }
+  if (contact) {
+    // The boundary's signed distance is the cheap bound (|sd| <= the Euclidean distance, the same
+    // sign; implicit_shapes.hpp), distance() the exact query.
+    // An implicit shape is asked for its direct closest point only: where it would search (a
+    // CSG's creases), the node or check point is NaN and its cells answer exactly.
+    const Boundary* b = b_.get();
+    const auto* implicit = dynamic_cast<const ImplicitShape*>(b);
+    ContactGrid::ExactQuery exact = [this](const Vec3& x, Vec3* n) { return distance(x, n); };
+    if (implicit) {
+      exact = [implicit](const Vec3& x, Vec3* n) {
+        Vec3 c;
+        if (!implicit->closestPointDirect(x, &c, n)) return std::numeric_limits<double>::quiet_NaN();
+        const double sd = implicit->signedDistance(x);
+        return sd == 0.0 ? 0.0 : std::copysign((x - c).norm(), sd);
+      };
+    }
+    contact_ = std::make_shared<ContactGrid>(
+        exact, [b](const Vec3& x) { return b->signedDistance(x); }, box, *contact);
+  }
 }
 
 double BoundaryShape::distance(const Vec3& x, Vec3* normal) const {
-  // The solid is the inside of the boundary: its signed distance (< 0 inside) is the obstacle's.
+  // The solid is the inside of the boundary: the distance to its closest surface point, negative
+  // inside (the sign of the boundary's signed distance, exact for every boundary). For meshes and
+  // exact shapes this is their signed distance; for CSG it is the Euclidean distance also where
+  // the CSG's min / max value is only a lower bound (near creases, outside an intersection or a
+  // difference), so that value and normal belong to the same foot point.
   Vec3 c;
   b_->closestPoint(x, &c, normal);
-  const double d = b_->signedDistance(x);
-  return d;
+  const double sd = b_->signedDistance(x);
+  if (sd == 0.0) return 0.0;
+  return std::copysign((x - c).norm(), sd);
 }
 
 Aabb BoundaryShape::bounds() const { return b_->bounds(); }
 
 double BoundaryShape::distanceWithin(const Vec3& x, double limit, Vec3* normal) const {
+  if (contact_) {
+    double d;
+    Vec3 n;
+    const ContactGrid::Answer a = contact_->query(x, &d, &n);
+    if (a == ContactGrid::Answer::kValue) {
+      if (d <= limit) *normal = n;
+      return d;
+    }
+    // Farther than the band outside: band > limit is a valid answer.
+    if (a == ContactGrid::Answer::kFar && limit < contact_->band()) return contact_->band();
+    // An exact-only cell (a crease, mostly): the boundary's signed distance is a lower bound of
+    // the distance outside (implicit_shapes.hpp) and far cheaper than a CSG's foot-point search.
+    if (a == ContactGrid::Answer::kUnknown) {
+      const double lb = b_->signedDistance(x);
+      if (lb > limit) return lb;
+    }
+  }
   if (grid_) {
     // Soundness: the grid holds g = clamp(f, -band, band) of the 1-Lipschitz signed distance f,
     // |g(x) - I(x)| <= e (distance_grid.hpp). I(x) > limit + e gives g(x) > limit and, as
@@ -256,7 +299,12 @@ void Obstacle::setExternalPose(const Isometry3& pose) {
   placed();
 }
 
-void Obstacle::placed() { now_inverse_ = now_.pose.inverse(); }
+void Obstacle::placed() {
+  now_inverse_ = now_.pose.inverse();
+  const Aabb lb = shape_->bounds();
+  box_finite_ = lb.min.allFinite() && lb.max.allFinite();
+  if (box_finite_) world_box_ = worldBounds(0.0);
+}
 
 Vec3 Obstacle::toLocal(const Vec3& x) const {
   // = now_.inverse(x), with the pose inverted once per placement instead of once per query
@@ -278,10 +326,18 @@ double Obstacle::distance(const Vec3& x, Vec3* normal) const {
 }
 
 double Obstacle::distanceWithin(const Vec3& x, double limit, Vec3* normal) const {
+  // Broad phase: the distance to the solid's world bounding box is a lower bound of the distance.
+  if (box_finite_) {
+    const double lb = (world_box_.min - x).cwiseMax(x - world_box_.max).cwiseMax(0.0).norm();
+    if (lb > limit) return lb;
+  }
   Vec3 nl;
   const double local_limit = limit / now_.scale;
   const double d = shape_->distanceWithin(toLocal(x), local_limit, &nl);
-  if (d > local_limit) return std::max(d * now_.scale, std::nextafter(limit, kInf));
+  if (d > local_limit) {
+    const double dw = d * now_.scale;
+    return dw > limit ? dw : std::nextafter(limit, kInf);
+  }
   *normal = now_.pose.linear() * nl;
   return d * now_.scale;
 }

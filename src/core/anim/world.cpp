@@ -13,6 +13,7 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "particle_organ_model/core/anim/motion.hpp"
 #include "particle_organ_model/core/anim/obstacle.hpp"
@@ -117,9 +118,47 @@ double cullSpacing(const Boundary& b) {
   return std::max(size.maxCoeff() / 48.0, 1e-3);
 }
 
+/// The contact grid of a mesh or shape obstacle (null when `contact_grid` is 0): its band covers
+/// 1.05 x the largest particle radius the scene configures (layers and zones; 0.02 m when it sets
+/// none), so that a particle in contact is answered from the grid; larger ones ask exactly.
+std::unique_ptr<ContactGridOptions> contactGridOptions(const ObstacleConfig& c,
+                                                       const SceneConfig& scene) {
+  if (!(c.contact_grid > 0.0)) return nullptr;
+  double r = 0.0;
+  for (const OrganConfig& o : scene.organs) {
+    for (const LayerConfig& l : o.layers) r = std::max(r, l.radius);
+    for (const ZoneConfig& z : o.zones)
+      if (z.params.radius) r = std::max(r, *z.params.radius);
+  }
+  auto go = std::make_unique<ContactGridOptions>();
+  go->spacing = c.contact_grid;
+  go->tolerance = c.contact_tolerance;
+  go->band = r > 0.0 ? 1.05 * r : 0.02;
+  const unsigned hw = std::thread::hardware_concurrency();
+  go->threads = std::max(scene.integrator.threads, static_cast<int>(std::min(2u, std::max(hw, 1u))));
+  go->threads = std::min(go->threads, 256);
+  return go;
+}
+
+/// The shape of a mesh or shape obstacle, with its contact grid; a grid too large for its
+/// max_nodes is a ConfigError naming `contact_grid`.
+std::shared_ptr<const ObstacleShape> boundaryShape(BoundaryPtr b, const char* type, double cull,
+                                                   const ObstacleConfig& c,
+                                                   const SceneConfig& scene) {
+  const auto go = contactGridOptions(c, scene);
+  try {
+    return std::make_shared<BoundaryShape>(std::move(b), type, 0.0, cull, go.get());
+  } catch (const LimitExceeded& e) {
+    throw ConfigError("obstacle '" + c.name + "': contact_grid " + std::to_string(c.contact_grid) +
+                      " m is too fine for this obstacle (" + e.what() +
+                      "); use a larger spacing, or 0 for exact queries");
+  }
+}
+
 /// @param cull with a cull grid for mesh and shape obstacles (both contact paths ask
 ///        distanceWithin(x, R): exact within R, a cheap lower bound beyond).
-std::shared_ptr<const ObstacleShape> makeObstacleShape(const ObstacleConfig& c, bool cull) {
+std::shared_ptr<const ObstacleShape> makeObstacleShape(const ObstacleConfig& c, bool cull,
+                                                       const SceneConfig& scene) {
   if (c.type == ObstacleConfig::Type::kPlane) return std::make_shared<PlaneShape>(c.normal, c.size);
   if (c.type == ObstacleConfig::Type::kSphere) return std::make_shared<SphereShape>(c.radius);
   if (c.type == ObstacleConfig::Type::kCapsule)
@@ -128,14 +167,14 @@ std::shared_ptr<const ObstacleShape> makeObstacleShape(const ObstacleConfig& c, 
   if (c.type == ObstacleConfig::Type::kShape) {
     BoundaryPtr b = parseShape(c.shape);
     const double h = cull ? cullSpacing(*b) : 0.0;
-    return std::make_shared<BoundaryShape>(std::move(b), "shape", 0.0, h);
+    return boundaryShape(std::move(b), "shape", h, c, scene);
   }
   if (c.type == ObstacleConfig::Type::kMesh) {
     MeshLoadOptions lo;
     lo.read.units = c.mesh_units;
     BoundaryPtr b = MeshBoundary::load(c.mesh_file, lo);
     const double h = cull ? cullSpacing(*b) : 0.0;
-    return std::make_shared<BoundaryShape>(std::move(b), "mesh", 0.0, h);
+    return boundaryShape(std::move(b), "mesh", h, c, scene);
   }
   throw ConfigError("obstacle '" + c.name + "': unknown type '" + obstacleTypeName(c.type) + "'");
 }
@@ -192,7 +231,7 @@ struct World::Impl {
     scene.validate();
     pool.threads = scene.integrator.threads;
     for (const auto& oc : scene.obstacles)
-      obstacles.emplace_back(oc, makeObstacleShape(oc, true));
+      obstacles.emplace_back(oc, makeObstacleShape(oc, true, scene));
     for (std::size_t k = 0; k < scene.organs.size(); ++k) {
       OrganRuntime o;
       o.config = scene.organs[k];

@@ -43,6 +43,13 @@ ObstacleConfig readObstacle(Reader r, const std::string& base_dir) {
   } else if (c.type == ObstacleConfig::Type::kShape) {
     c.shape = r.required("shape").asString();
   }
+  if (c.type == ObstacleConfig::Type::kMesh || c.type == ObstacleConfig::Type::kShape) {
+    c.contact_grid = r.number("contact_grid", c.contact_grid, 0.0, 0.05);
+    if (c.contact_grid > 0.0 && c.contact_grid < 5e-4)
+      r.failKey("contact_grid", "must be 0 (no grid) or in [0.0005, 0.05] m, got " +
+                                    std::to_string(c.contact_grid));
+    c.contact_tolerance = r.number("contact_tolerance", c.contact_tolerance, 0.0, 0.01, true);
+  }
   if (r.has("motion")) c.motion = readMotion(r.child("motion"), base_dir);
   r.finish();
   return c;

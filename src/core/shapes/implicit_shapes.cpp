@@ -190,6 +190,14 @@ void ImplicitShape::closestPoint(const Vec3& p, Vec3* closest, Vec3* outward_nor
   if (outward_normal) *outward_normal = rotation_ * n;
 }
 
+bool ImplicitShape::closestPointDirect(const Vec3& p, Vec3* closest, Vec3* outward_normal) const {
+  Vec3 c, n;
+  if (!localClosestPointDirect(toLocal(p), &c, &n)) return false;
+  if (closest) *closest = toWorld(c);
+  if (outward_normal) *outward_normal = rotation_ * n;
+  return true;
+}
+
 Aabb ImplicitShape::bounds() const {
   const Aabb local = localBounds();
   Aabb out;
@@ -1115,7 +1123,8 @@ Vec3 ImplicitCsg::localGradient(const Vec3& q) const {
   return neg ? Vec3(-g) : g;
 }
 
-void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const {
+bool ImplicitCsg::directFoot(const Vec3& q, bool direct, std::vector<Vec3>* cp,
+                             std::vector<Vec3>* nrmp, std::size_t* pick_out) const {
   // View every node as an intersection of terms: intersection: the children; difference: the
   // first child and the complements of the others; union: the complement of the intersection of
   // the children's complements (the same surface, the roles of inside and outside swapped).
@@ -1126,17 +1135,25 @@ void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) 
   //  (b) q outside term i and c_i on this node's surface: the node lies inside term i, so no
   //      point of it is closer than |q - c_i|; c_i is the foot point.
   // Both are exact when the children's closest points are. Otherwise (the foot point lies on
-  // another part of a surface or on a crease): the nearest of the candidates below.
+  // another part of a surface or on a crease): no direct foot point (*pick_out = n).
   const std::size_t n = children_.size();
   const double tol = 1e-10 * scale();
-  std::vector<Vec3> c(n), nrm(n);
+  std::vector<Vec3>& c = *cp;
+  std::vector<Vec3>& nrm = *nrmp;
+  c.assign(n, Vec3::Zero());
+  nrm.assign(n, Vec3::Zero());
   std::vector<double> dist(n);
   std::vector<bool> out(n);
+  *pick_out = n;
   auto complemented = [this](std::size_t i) {
     return op_ == Op::kUnion || (op_ == Op::kDifference && i > 0);
   };
   for (std::size_t i = 0; i < n; ++i) {
-    children_[i]->closestPoint(q, &c[i], &nrm[i]);
+    if (direct) {
+      if (!children_[i]->closestPointDirect(q, &c[i], &nrm[i])) return false;
+    } else {
+      children_[i]->closestPoint(q, &c[i], &nrm[i]);
+    }
     if (op_ == Op::kDifference && i > 0) nrm[i] = -nrm[i];
     dist[i] = (q - c[i]).norm();
     out[i] = children_[i]->inside(q) == complemented(i);
@@ -1162,6 +1179,27 @@ void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) 
       if (pick == n || dist[i] < dist[pick]) pick = i;
     }
   }
+  *pick_out = pick;
+  return true;
+}
+
+bool ImplicitCsg::localClosestPointDirect(const Vec3& q, Vec3* closest, Vec3* normal) const {
+  std::vector<Vec3> c, nrm;
+  std::size_t pick = children_.size();
+  if (!directFoot(q, true, &c, &nrm, &pick) || pick >= children_.size()) return false;
+  *closest = c[pick];
+  *normal = nrm[pick];
+  return true;
+}
+
+void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const {
+  // The direct cases (a) and (b) of directFoot(); otherwise (the foot point lies on another part
+  // of a surface or on a crease): the nearest of the candidates below.
+  const std::size_t n = children_.size();
+  const double tol = 1e-10 * scale();
+  std::vector<Vec3> c, nrm;
+  std::size_t pick = n;
+  directFoot(q, false, &c, &nrm, &pick);
   if (pick < n) {
     *closest = c[pick];
     *normal = nrm[pick];
@@ -1184,6 +1222,17 @@ void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) 
       best = y;
       best_d = d;
     }
+  };
+  auto complemented = [this](std::size_t i) {
+    return op_ == Op::kUnion || (op_ == Op::kDifference && i > 0);
+  };
+  auto onSurface = [&](std::size_t i) {
+    for (std::size_t j = 0; j < n; ++j) {
+      if (j == i) continue;
+      const double d = children_[j]->signedDistance(c[i]);
+      if ((complemented(j) ? -d : d) > tol) return false;
+    }
+    return true;
   };
   for (std::size_t i = 0; i < n; ++i) {
     if (onSurface(i)) consider(c[i]);

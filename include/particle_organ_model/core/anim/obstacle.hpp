@@ -19,6 +19,7 @@
 #include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/geometry/boundary.hpp"
+#include "particle_organ_model/core/geometry/contact_grid.hpp"
 #include "particle_organ_model/core/geometry/distance_grid.hpp"
 
 namespace particle_organ_model {
@@ -99,19 +100,31 @@ class BoxShape : public ObstacleShape {
 };
 
 /// Any closed Boundary (a triangle mesh through MeshBoundary, an implicit shape) as a solid.
-/// With a cull grid, distanceWithin() answers far points from a cached signed-distance grid
-/// (DistanceGridBoundary, error <= h sqrt(3) / 2) or the distance to the bounding box, and asks
-/// the boundary only near its surface, where the answer is exact.
+/// distance(): the boundary's signed distance and the normal at its closest point (exact for
+/// meshes and exact shapes; for CSG see implicit_shapes.hpp).
+/// distanceWithin(x, limit), in this order:
+/// - with a contact grid (ContactGrid, narrow band of half-width band() around the surface):
+///   where the grid answers, its interpolated value and normal (within the grid's tolerances of
+///   distance(), contact_grid.hpp), and any value > limit where the point is farther than the
+///   band outside (when limit < band);
+/// - with a cull grid: far points from a cached signed-distance grid (DistanceGridBoundary,
+///   error <= h sqrt(3) / 2) or the distance to the bounding box;
+/// - otherwise distance() (exact-only cells of the contact grid, deep inside, limits >= band).
 class BoundaryShape : public ObstacleShape {
  public:
   /// @param cull_spacing [m] spacing h of the cull grid (> 0), or 0: no grid. A boundary whose
   ///        grid cannot be built (unbounded, too many nodes) has none.
+  /// @param contact options of the contact grid, or null: none.
+  /// @throw LimitExceeded when the contact grid would exceed its max_nodes; InvalidArgument for
+  ///        bad contact options or an unbounded boundary with a contact grid
   BoundaryShape(BoundaryPtr boundary, std::string type_name, double display_resolution,
-                double cull_spacing = 0.0);
+                double cull_spacing = 0.0, const ContactGridOptions* contact = nullptr);
   double distance(const Vec3& x, Vec3* normal) const override;
   double distanceWithin(const Vec3& x, double limit, Vec3* normal) const override;
   /// The cull grid (null without one).
   const DistanceGridBoundary* cullGrid() const { return grid_.get(); }
+  /// The contact grid (null without one).
+  const ContactGrid* contactGrid() const { return contact_.get(); }
   Aabb bounds() const override;
   TriangleMesh mesh() const override { return mesh_; }
   std::string type() const override { return type_; }
@@ -121,6 +134,7 @@ class BoundaryShape : public ObstacleShape {
   std::string type_;
   TriangleMesh mesh_;
   std::shared_ptr<const DistanceGridBoundary> grid_;
+  std::shared_ptr<const ContactGrid> contact_;
   Aabb box_;  // b_->bounds()
 };
 
@@ -168,6 +182,8 @@ class Obstacle {
 
   ObstaclePlacement now_, before_;
   Isometry3 now_inverse_ = Isometry3::Identity();  ///< now_.pose.inverse()
+  Aabb world_box_;           ///< worldBounds(0) at now_ (when the shape is bounded)
+  bool box_finite_ = false;  ///< the shape is bounded
   double dt_last_ = 0.0, t_last_ = 0.0;
   bool external_ = false;
 };

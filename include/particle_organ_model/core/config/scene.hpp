@@ -80,6 +80,10 @@ struct ObstacleConfig {
   std::string mesh_file;             ///< mesh: resolved path of a closed triangle mesh
   LengthUnit mesh_units = LengthUnit::kMillimetre;  ///< mesh: unit of the file (`units`)
   std::string shape;         ///< shape: implicit shape spec ("sphere:r=0.05")
+  /// mesh / shape: spacing [m] of the contact grid (`contact_grid`; 0: none, exact queries).
+  double contact_grid = 0.004;
+  /// mesh / shape: the contact grid's tolerance on the distance [m] (`contact_tolerance`).
+  double contact_tolerance = 1e-4;
   double restitution = 0.0;  ///< [0, 1]
   double friction = 0.0;     ///< k >= 0
   MotionConfig motion;

@@ -58,6 +58,10 @@ class ImplicitShape : public Boundary {
   /// Gradient of signedDistance() at p (unit length for exact distances), world frame.
   Vec3 gradient(const Vec3& p) const;
   void closestPoint(const Vec3& p, Vec3* closest, Vec3* outward_normal) const override;
+  /// closestPoint() where it is direct (no iterative search): false, outputs untouched, where
+  /// a CSG would search for its foot point (a crease, another part of a child's surface; see
+  /// ImplicitCsg::localClosestPoint). Where true, the same point and normal as closestPoint().
+  bool closestPointDirect(const Vec3& p, Vec3* closest, Vec3* outward_normal) const;
   Aabb bounds() const override;
   double volume() const override;
   double area() const override;
@@ -88,6 +92,11 @@ class ImplicitShape : public Boundary {
   virtual Vec3 localGradient(const Vec3& q) const;
   /// Default: exact shapes q - d grad; others Newton projection + tangent-plane foot iterations.
   virtual void localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const;
+  /// Local closestPointDirect(); default: localClosestPoint(), true.
+  virtual bool localClosestPointDirect(const Vec3& q, Vec3* closest, Vec3* normal) const {
+    localClosestPoint(q, closest, normal);
+    return true;
+  }
   virtual Aabb localBounds() const = 0;
 
  protected:
@@ -336,10 +345,17 @@ class ImplicitCsg : public ImplicitShape {
   /// of lies on this surface; otherwise the nearest of the children's closest points projected
   /// onto this surface and of crease points (foot-point iterations). See the .cpp.
   void localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) const override;
+  /// The two direct cases of localClosestPoint (children asked directly too); false otherwise.
+  bool localClosestPointDirect(const Vec3& q, Vec3* closest, Vec3* normal) const override;
   Aabb localBounds() const override;
   std::string describe() const override;
 
  private:
+  /// The children's closest points c, normals nrm (subtracted children flipped), distances and
+  /// whether q is outside each term; the index of the direct foot point or n when there is none.
+  /// With `direct`, the children are asked directly: false when one of them has no direct point.
+  bool directFoot(const Vec3& q, bool direct, std::vector<Vec3>* c, std::vector<Vec3>* nrm,
+                  std::size_t* pick) const;
   /// Distance and index of the child that decides it (sign-flipped for subtracted children).
   double evaluate(const Vec3& q, std::size_t* active, bool* negated) const;
   /// Vertices of the polygonisation at 16 cells along the largest extent (local frame), built
