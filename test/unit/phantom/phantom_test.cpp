@@ -12,6 +12,8 @@
 #include <random>
 #include <sstream>
 
+#include "particle_organ_model/core/anim/motion.hpp"
+#include "particle_organ_model/core/anim/obstacle.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
@@ -547,8 +549,9 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
   EXPECT_GT(s.tumour_amplitude.z(), 3.0 * s.tumour_amplitude.y()) << s.toText();
   EXPECT_LT(s.tumour_amplitude.z(), s.diaphragm_amplitude) << s.toText();
   EXPECT_GT(s.tumour_amplitude.z(), 0.4 * s.diaphragm_amplitude) << s.toText();
-  // The upper-lobe point moves less than the lower-lobe tumour (SI). The published band (upper
-  // lobe below 5 mm SI, Seppenwoolde et al. 2002) is not met by this coarse foam: 6.9 mm.
+  // The upper-lobe point moves less than the lower-lobe tumour (SI); the published band (upper
+  // lobe below 5 mm SI, Seppenwoolde et al. 2002) is met here (2.5 mm) but not robustly: it
+  // depends on the foam's chaotic settling (docs/phantom.md "Sensitivity").
   EXPECT_LT(s.upper_amplitude.z(), 0.6 * s.tumour_amplitude.z()) << s.toText();
   // Tidal volume: of the order of 0.5 L.
   EXPECT_GT(s.lung_volume_change, 0.2e-3) << s.toText();
@@ -578,15 +581,17 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
       {"tumour LR", true},
       {"tumour AP", true},
       {"SI amplitude rising apex -> base (5 points)", true},
-      {"upper-lobe point SI", false},                        // 6.9 mm
+      // 2.5 mm with the contact grids (6.9 mm with exact queries: the foam's settling is
+      // chaotic; docs/phantom.md "Sensitivity")
+      {"upper-lobe point SI", true},
       {"hysteresis (tumour inhale/exhale paths)", true},
       {"tidal volume", true},
-      {"lung volume at end-exhale vs its boundary", false},  // -10.6 %: the foam settles
+      {"lung volume at end-exhale vs its boundary", false},  // -12.0 %: the foam settles
       {"anterior chest AP", false},                          // 0.7 mm
       {"abdomen AP", true},
       {"liver dome SI", true},
       {"liver volume change", false},                        // 1.6 %
-      {"cycle-to-cycle (tumour, after the first cycle)", false},  // 0.57 mm
+      {"cycle-to-cycle (tumour, after the first cycle)", false},  // 3.6 mm
   };
   ASSERT_EQ(rows.size(), expected.size());
   for (const auto& r : rows) {
@@ -626,4 +631,49 @@ TEST(PhantomBreathing, UpperLobeTumourMovesLessThanTheLowerLobeOne) {
   // The lower-lobe tumour of the shipped phantom moves 13.4 mm SI (the row above).
   EXPECT_LT(s.tumour_amplitude.z(), 0.6 * 0.0134) << s.toText();
   EXPECT_GT(s.tumour_amplitude.z(), 0.0) << s.toText();
+}
+
+// Contact with the smooth obstacles through their contact grids (obstacles[].contact_grid,
+// default 4 mm): in a short run of the shipped phantom no particle centre ever ends a step inside
+// a `shape` obstacle (no crossing). The reference is the exact query (the same obstacles without
+// a grid), posed as the World poses them (lagged respiration for the chest wall). Overlaps stay
+// below a quarter of a lung particle's radius: the explicit scheme projects a particle out of
+// each obstacle in two passes, so where the domes meet the chest wall (a wedge narrower than a
+// particle) the inflated foam keeps some 3 mm inside the chest wall, the same (-3.13 mm) with
+// exact queries; elsewhere overlaps are about 0.2 mm.
+TEST(PhantomContact, NoParticleCrossesASmoothObstacle) {
+  const pom::SceneConfig scene = pom::loadScene(kConfig);
+  pom::World world(scene, true);
+  const pom::RespirationSignal signal(scene.respiration);
+  std::vector<pom::Obstacle> exact;
+  for (const auto& oc : scene.obstacles) {
+    if (oc.type != pom::ObstacleConfig::Type::kShape) continue;
+    ASSERT_GT(oc.contact_grid, 0.0) << oc.name;  // the default: a grid
+    exact.emplace_back(oc, std::make_shared<pom::BoundaryShape>(pom::parseShape(oc.shape),
+                                                                 "shape", 0.0, 0.0));
+  }
+  ASSERT_EQ(exact.size(), 5u);
+  const pom::ParticleSet& ps = world.particles();
+  std::vector<double> worst(exact.size(), 1e300);
+  std::size_t in_contact = 0;
+  while (world.time() < 0.5 - 1e-9) {  // the inflated lungs settle against the walls
+    ASSERT_TRUE(world.step().ok);
+    for (std::size_t k = 0; k < exact.size(); ++k) {
+      const double lag = exact[k].config().motion.lag;
+      exact[k].update(world.time(), signal.amplitude(world.time() - lag));
+      for (std::size_t i = 0; i < ps.size(); ++i) {
+        Vec3 n;
+        const double d = exact[k].distance(ps.position[i], &n);
+        ASSERT_GT(d, 0.0) << exact[k].name() << ": particle " << i << " crossed at t = "
+                          << world.time();
+        worst[k] = std::min(worst[k], d - ps.radius[i]);
+        if (d < ps.radius[i] + 1e-3) ++in_contact;
+      }
+    }
+  }
+  EXPECT_GT(in_contact, 1000u);  // the walls are touched (else the check is empty)
+  for (std::size_t k = 0; k < exact.size(); ++k) {
+    std::cout << exact[k].name() << ": smallest distance - radius " << worst[k] * 1e3 << " mm\n";
+    EXPECT_GT(worst[k], -0.25 * 0.01375) << exact[k].name();
+  }
 }
