@@ -145,6 +145,7 @@ ContactGrid::ContactGrid(const ExactQuery& exact, const LowerBound& lower, const
                         std::to_string(alloc.size() * per_block) + " nodes, more than " +
                         std::to_string(options_.max_nodes));
   blocks_.resize(alloc.size());
+  masks_.resize(alloc.size());
   for (std::size_t k = 0; k < alloc.size(); ++k) table_[alloc[k]] = static_cast<std::int32_t>(k);
   stats_.allocated_blocks = alloc.size();
   stats_.nodes = alloc.size() * per_block;
@@ -290,8 +291,8 @@ ContactGrid::ContactGrid(const ExactQuery& exact, const LowerBound& lower, const
               ++exact_only[t];
             }
           }
-      blk.valid = valid;
-      blk.far = far_mask[k];
+      masks_[k].valid = valid;
+      masks_[k].far = far_mask[k];
     }
   });
   for (std::size_t t = 0; t < nt; ++t) {
@@ -326,10 +327,11 @@ ContactGrid::Answer ContactGrid::query(const Vec3& x, double* d, Vec3* n) const 
                  (static_cast<std::size_t>(iy / kB) + static_cast<std::size_t>(nb_[1]) * (iz / kB))];
   if (e == kOutside) return Answer::kFar;
   if (e == kInside) return Answer::kUnknown;
-  const Block& blk = blocks_[static_cast<std::size_t>(e)];
+  const Masks& m = masks_[static_cast<std::size_t>(e)];
   const int cx = ix % kB, cy = iy % kB, cz = iz % kB;
   const int cell = cx + kB * (cy + kB * cz);
-  if (!((blk.valid >> cell) & 1u)) return ((blk.far >> cell) & 1u) ? Answer::kFar : Answer::kUnknown;
+  if (!((m.valid >> cell) & 1u)) return ((m.far >> cell) & 1u) ? Answer::kFar : Answer::kUnknown;
+  const Block& blk = blocks_[static_cast<std::size_t>(e)];
   Vec3 nv;
   blendCell(&blk.nodes[cx + kN * (cy + kN * cz)], kN, kN * kN, qx - ix, qy - iy, qz - iz, h_, d,
             &nv);

@@ -113,6 +113,9 @@ class ContactGrid {
   };
   struct Block {
     std::array<Node, kN * kN * kN> nodes;  ///< x fastest
+  };
+  /// Per allocated block, apart from its nodes (a far answer reads 16 bytes, not the block).
+  struct Masks {
     std::uint64_t valid = 0;  ///< bit c: cell c (x fastest) answers from the grid
     std::uint64_t far = 0;    ///< bit c: every point of cell c is farther than band outside
   };
@@ -124,6 +127,7 @@ class ContactGrid {
   int nb_[3] = {0, 0, 0};                ///< blocks per axis
   std::vector<std::int32_t> table_;      ///< block -> index into blocks_, or kOutside / kInside
   std::vector<Block> blocks_;
+  std::vector<Masks> masks_;  ///< parallel to blocks_
   ContactGridStats stats_;
 };
 
