@@ -10,6 +10,8 @@
 #include <random>
 
 #include "particle_organ_model/core/anim/obstacle.hpp"
+#include "particle_organ_model/core/anim/world.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/shapes/implicit_shapes.hpp"
 #include "particle_organ_model/core/shapes/implicit_spec.hpp"
@@ -217,4 +219,32 @@ TEST(ContactGrid, BadOptionsAreNamed) {
   o.max_nodes = 100000;
   const BoundaryPtr b = parseShape(kChestWall);
   EXPECT_THROW(BoundaryShape(b, "shape", 0.0, 0.0, &o), LimitExceeded);
+}
+
+// A grid too fine for its obstacle is a ConfigError naming the obstacle and `contact_grid`, raised
+// when the World is made (before any organ is built), not an allocation of gigabytes.
+TEST(ContactGrid, TooFineAGridIsAConfigErrorNamingTheKey) {
+  const std::string yaml = std::string(R"(
+name: t
+duration: 0.1
+integrator: {method: semi_implicit_euler, dt: 1.0e-4}
+organs:
+  - name: ball
+    shape: "sphere:r=0.02"
+    layers:
+      - {name: skin, radius: 0.003}
+obstacles:
+  - name: chest_wall
+    type: shape
+    contact_grid: 0.0005
+    shape: ")") + kChestWall + "\"\n";
+  const SceneConfig scene = parseScene(yaml, "x.yaml");
+  try {
+    World world(scene, false);
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("obstacle 'chest_wall': contact_grid"), std::string::npos) << what;
+    EXPECT_NE(what.find("too fine"), std::string::npos) << what;
+  }
 }

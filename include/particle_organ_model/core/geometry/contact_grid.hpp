@@ -4,25 +4,29 @@
 /// every force evaluation).
 ///
 /// What it stores: the solid's region (its bounding box grown by `band` + a cell) is cut into
-/// blocks of 4 x 4 x 4 cells of side h. A block is allocated when it can hold a point with
-/// |d| <= band (tested at its centre with the 1-Lipschitz bound |d(c)| <= band + half its
-/// diagonal); an allocated block keeps, at each of its 5 x 5 x 5 nodes, the exact value d and the
-/// exact outward normal n of the given exact query (for an obstacle: BoundaryShape::distance, the
-/// value and normal every contact uses without the grid). A block that is not allocated only
-/// records whether its centre is outside or inside the solid.
+/// blocks of 4 x 4 x 4 cells of side h. With a cheap lower bound lb (1-Lipschitz, the sign of the
+/// exact distance d, |lb| <= |d|: a boundary's signed distance), a block is allocated when it can
+/// hold a point with |d| <= band (|lb(c)| <= band + half its diagonal at its centre c); other
+/// blocks only record the sign of lb(c). In an allocated block, from lb at its nodes (r = h
+/// sqrt(3) / 2, the distance from any point of a cell to its nearest node), a cell is
+///   far:    lb > band + r at every node: every point of it is farther than band outside;
+///   inside: lb < -r at every node: every point of it is inside the solid;
+///   needed: otherwise. Its eight nodes get the exact value d and outward normal n of the exact
+///   query (for an obstacle: the distance to the boundary's closest point; NaN where there is no
+///   direct one, see BoundaryShape).
 ///
-/// A query interpolates d and n trilinearly (n then normalised). Checked where it is built: every
-/// cell of an allocated block is compared with the exact query at its centre and at the centres of
-/// its six faces (the interpolant is exact at the nodes; for a smooth field its error peaks inside
-/// the cell); a cell is marked exact-only when at one of those points the value differs by more
-/// than `tolerance` or the normal by more than `normal_tolerance`, when its eight node normals
-/// differ from their mean by more than `max_normal_spread` (a medial surface, where the normal
-/// field jumps, runs through it), or when a node value is not finite. So the grid answers
-/// within the tolerances at the checked points, and the caller asks the exact query in the
-/// exact-only cells (creases, the medial surface of a thin shell) and inside unallocated blocks
-/// that lie inside the solid (deep penetrations). The tolerance is verified at these seven points
-/// per cell, not proved everywhere: test/unit/geometry/contact_grid_test.cpp measures it on random
-/// points near the surface against the exact query (brute-force reference).
+/// A query blends the cell's nodes: n trilinearly (then normalised), d as the mean of the
+/// trilinear interpolant and of the nodes' first-order Taylor expansions d_i + n_i . (x - x_i),
+/// whose second-order errors cancel (O(h^3) for a smooth field; the trilinear value alone is
+/// O(h^2)). A needed cell answers from the grid only when, checked where it is built: its nodes
+/// are finite, their normals lie within `max_normal_spread` of their mean (no medial surface,
+/// where the normal field jumps, runs through it), and at the cell's centre the blended value is
+/// within tolerance / 2 and the normal within normal_tolerance / 2 of the exact query (half: a
+/// margin for the rest of the cell, where nothing is checked). Other needed cells and inside
+/// cells are exact-only: the caller asks the exact query there. The stated tolerances are thus
+/// checked at one point per cell with a factor 2 of margin, not proved everywhere:
+/// test/unit/geometry/contact_grid_test.cpp measures them on random points near the phantom's
+/// obstacles against the exact query (brute-force reference for that query).
 #pragma once
 
 #include <array>
@@ -41,10 +45,9 @@ struct ContactGridOptions {
   double spacing = 0.004;  ///< h [m] of the cells, > 0
   /// [m] > 0: every point with |d| <= band lies in an allocated block.
   double band = 0.02;
-  /// [m] > 0: largest difference of an interpolated value from the exact one accepted at a check
-  /// point of a cell.
+  /// [m] > 0: largest difference of an interpolated value from the exact one.
   double tolerance = 1e-4;
-  /// [rad] > 0: largest angle between an interpolated and the exact normal at a check point.
+  /// [rad] > 0: largest angle between an interpolated and the exact normal.
   double normal_tolerance = 0.02;
   /// [rad] > 0: largest angle between a cell's node normal and their mean.
   double max_normal_spread = 0.35;
@@ -63,9 +66,9 @@ struct ContactGridStats {
   std::size_t cells = 0;             ///< cells of the allocated blocks
   std::size_t far_cells = 0;         ///< cells farther than band outside (answer kFar)
   std::size_t inside_cells = 0;      ///< cells inside the solid (exact, not checked)
-  std::size_t exact_only_cells = 0;  ///< cells that failed a check (answered exactly)
-  double max_value_error = 0.0;      ///< [m] largest value error at the check points of the
-                                     ///< accepted cells
+  std::size_t exact_only_cells = 0;  ///< needed cells that failed a check (answered exactly)
+  double max_value_error = 0.0;      ///< [m] largest value error at the centres of the
+                                     ///< cells that answer from the grid
   double max_normal_error = 0.0;     ///< [rad] the same for the normal
   double build_seconds = 0.0;        ///< wall time of the build
 };
