@@ -4,7 +4,9 @@
 #include <tf2_eigen/tf2_eigen.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "particle_organ_model/OrganStateArray.h"
@@ -20,6 +22,31 @@ namespace particle_organ_model_ros {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// rosconsole's ROS_*_THROTTLE macros keep the time of their last message in a plain static that
+// every calling thread reads and writes: a data race (ThreadSanitizer reported it when two service
+// threads refused requests at once). POM_THROTTLED keeps it in an atomic, one per call site, and
+// lets a statement through at most once per `period` seconds of ROS time (again when time goes
+// backwards, as rosconsole does).
+class Throttle {
+ public:
+  bool pass(double period) {
+    const double now = ros::Time::now().toSec();
+    double last = last_.load(std::memory_order_relaxed);
+    while (now - last >= period || now < last) {
+      if (last_.compare_exchange_weak(last, now, std::memory_order_relaxed)) return true;
+    }
+    return false;
+  }
+
+ private:
+  std::atomic<double> last_{-std::numeric_limits<double>::infinity()};
+};
+#define POM_THROTTLED(period, statement)      \
+  do {                                        \
+    static Throttle pom_throttle;             \
+    if (pom_throttle.pass(period)) statement; \
+  } while (false)
 
 std::string directoryOf(const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
@@ -38,11 +65,11 @@ bool answer(const char* what, Response& res, Body&& body) {
   } catch (const core::Error& e) {
     res.code = toStatusCode(e.code());
     res.message = std::string(core::errorCodeName(e.code())) + ": " + e.what();
-    ROS_WARN_STREAM_THROTTLE(1.0, "POM_" << what << "_FAILED: " << res.message);
+    POM_THROTTLED(1.0, ROS_WARN_STREAM("POM_" << what << "_FAILED: " << res.message));
   } catch (const std::exception& e) {
     res.code = msgs::StatusCode::INTERNAL;
     res.message = std::string("INTERNAL: ") + e.what();
-    ROS_ERROR_STREAM_THROTTLE(1.0, "POM_" << what << "_FAILED: " << res.message);
+    POM_THROTTLED(1.0, ROS_ERROR_STREAM("POM_" << what << "_FAILED: " << res.message));
   }
   return true;  // the answer carries the outcome; the call itself succeeded
 }
@@ -53,10 +80,11 @@ void guard(const char* what, Body&& body) {
   try {
     body();
   } catch (const core::Error& e) {
-    ROS_WARN_STREAM_THROTTLE(
-        1.0, "POM_" << what << "_REFUSED: " << core::errorCodeName(e.code()) << ": " << e.what());
+    POM_THROTTLED(
+        1.0, ROS_WARN_STREAM("POM_" << what << "_REFUSED: " << core::errorCodeName(e.code()) << ": "
+                                    << e.what()));
   } catch (const std::exception& e) {
-    ROS_ERROR_STREAM_THROTTLE(1.0, "POM_" << what << "_REFUSED: INTERNAL: " << e.what());
+    POM_THROTTLED(1.0, ROS_ERROR_STREAM("POM_" << what << "_REFUSED: INTERNAL: " << e.what()));
   }
 }
 
@@ -311,11 +339,10 @@ void OrganModelNode::simulationLoop() {
         // More than half a second behind: the machine cannot keep up; drop the
         // backlog.
         ++late_;
-        ROS_WARN_THROTTLE(5.0,
-                          "POM_SIM_BEHIND: the simulation cannot keep real "
-                          "time (%.2f s behind); "
-                          "real-time factor below %.2f",
-                          behind, options_.time_scale);
+        POM_THROTTLED(5.0, ROS_WARN("POM_SIM_BEHIND: the simulation cannot keep real "
+                                    "time (%.2f s behind); "
+                                    "real-time factor below %.2f",
+                                    behind, options_.time_scale));
         rebase_ = true;
       }
       due = static_cast<int>(std::min(behind / dt, 64.0));
@@ -357,7 +384,7 @@ void OrganModelNode::simulationLoop() {
           std::lock_guard<std::mutex> lock(metrics_mutex_);
           last_step_message_ = report.message;
         }
-        ROS_WARN_THROTTLE(1.0, "POM_STEP_REFUSED: %s", report.message.c_str());
+        POM_THROTTLED(1.0, ROS_WARN("POM_STEP_REFUSED: %s", report.message.c_str()));
         if (!report.ok && options_.recover_after_refused_steps > 0 &&
             ++refused_in_a_row_ >= options_.recover_after_refused_steps) {
           // The World would stay frozen (every retry refused the same way, e.g. an organ
@@ -438,8 +465,8 @@ std::vector<core::TargetState> OrganModelNode::targetStates() {
     try {
       targets_ = std::make_unique<core::TargetTracker>(*world_);
     } catch (const core::Error& e) {
-      ROS_WARN_STREAM_THROTTLE(
-          5.0, "POM_TARGETS_UNBOUND: " << core::errorCodeName(e.code()) << ": " << e.what());
+      POM_THROTTLED(5.0, ROS_WARN_STREAM("POM_TARGETS_UNBOUND: " << core::errorCodeName(e.code())
+                                                                 << ": " << e.what()));
       return {};
     }
   }
@@ -509,7 +536,7 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
           std::lock_guard<std::mutex> lock(metrics_mutex_);
           last_skipped_target_ = t.name;
         }
-        ROS_WARN_STREAM_THROTTLE(1.0, "POM_TARGET_SKIPPED: " << e.what());
+        POM_THROTTLED(1.0, ROS_WARN_STREAM("POM_TARGET_SKIPPED: " << e.what()));
       }
     }
     state_pub_.publish(state);
@@ -680,8 +707,8 @@ void OrganModelNode::applyPendingInputs() {
     try {
       world_->feedRespiration(p.input.amplitude, p.input.phase);
     } catch (const core::Error& e) {
-      ROS_WARN_THROTTLE(1.0, "POM_RESPIRATION_REFUSED: %s: %s", core::errorCodeName(e.code()),
-                        e.what());
+      POM_THROTTLED(1.0, ROS_WARN("POM_RESPIRATION_REFUSED: %s: %s", core::errorCodeName(e.code()),
+                                  e.what()));
       continue;
     }
     fed_respiration_stamp_ = p.stamp;
@@ -974,7 +1001,7 @@ void OrganModelNode::publishPredictedTargets(const msgs::TargetArray& current) {
     std::lock_guard<std::mutex> lock(prediction_mutex_);
     targets_predicted_pub_.publish(prediction_->predict(current));
   } catch (const core::Error& e) {
-    ROS_WARN_STREAM_THROTTLE(5.0, "POM_PREDICTION_FAILED: " << e.what());
+    POM_THROTTLED(5.0, ROS_WARN_STREAM("POM_PREDICTION_FAILED: " << e.what()));
   }
 }
 
