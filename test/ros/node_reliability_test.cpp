@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -264,7 +265,15 @@ TEST(NodeReliability, SigtermDuringAFillExitsWithinTwoSeconds) {
   std::cout << "node exited " << seconds << " s after SIGTERM\n";
   ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status) << "\n" << log();
   EXPECT_EQ(0, WEXITSTATUS(status)) << log();
-  EXPECT_LE(seconds, 2.0) << "the issue's bound: SIGTERM during a fill exits within 2 s\n" << log();
+  // The bound is the 2 s for the node as shipped; an instrumented node (./scripts/test
+  // --sanitize or --tsan sets POM_SANITIZER_SLOWDOWN) runs every instruction several times
+  // slower, its exit included, and gets the bound times that factor.
+  const char* slowdown = std::getenv("POM_SANITIZER_SLOWDOWN");
+  const double factor = slowdown ? std::max(1.0, std::atof(slowdown)) : 1.0;
+  EXPECT_LE(seconds, 2.0 * factor)
+      << "the issue's bound: SIGTERM during a fill exits within 2 s (x " << factor
+      << " for a sanitizer build)\n"
+      << log();
   std::remove(log_path.c_str());
 }
 
