@@ -1123,6 +1123,19 @@ Vec3 ImplicitCsg::localGradient(const Vec3& q) const {
   return neg ? Vec3(-g) : g;
 }
 
+bool ImplicitCsg::complemented(std::size_t i) const {
+  return op_ == Op::kUnion || (op_ == Op::kDifference && i > 0);
+}
+
+bool ImplicitCsg::onOtherTerms(const Vec3& y, std::size_t i, double tol) const {
+  for (std::size_t j = 0; j < children_.size(); ++j) {
+    if (j == i) continue;
+    const double d = children_[j]->signedDistance(y);
+    if ((complemented(j) ? -d : d) > tol) return false;
+  }
+  return true;
+}
+
 bool ImplicitCsg::directFoot(const Vec3& q, bool direct, std::vector<Vec3>* cp,
                              std::vector<Vec3>* nrmp, std::size_t* pick_out) const {
   // View every node as an intersection of terms: intersection: the children; difference: the
@@ -1145,9 +1158,6 @@ bool ImplicitCsg::directFoot(const Vec3& q, bool direct, std::vector<Vec3>* cp,
   std::vector<double> dist(n);
   std::vector<bool> out(n);
   *pick_out = n;
-  auto complemented = [this](std::size_t i) {
-    return op_ == Op::kUnion || (op_ == Op::kDifference && i > 0);
-  };
   for (std::size_t i = 0; i < n; ++i) {
     if (direct) {
       if (!children_[i]->closestPointDirect(q, &c[i], &nrm[i])) return false;
@@ -1158,21 +1168,12 @@ bool ImplicitCsg::directFoot(const Vec3& q, bool direct, std::vector<Vec3>* cp,
     dist[i] = (q - c[i]).norm();
     out[i] = children_[i]->inside(q) == complemented(i);
   }
-  // c_i is on this surface when it is in the closure of every other term.
-  auto onSurface = [&](std::size_t i) {
-    for (std::size_t j = 0; j < n; ++j) {
-      if (j == i) continue;
-      const double d = children_[j]->signedDistance(c[i]);
-      if ((complemented(j) ? -d : d) > tol) return false;
-    }
-    return true;
-  };
   bool any_out = false;
   std::size_t pick = n;
   for (std::size_t i = 0; i < n; ++i) {
     if (!out[i]) continue;
     any_out = true;
-    if ((pick == n || dist[i] > dist[pick]) && onSurface(i)) pick = i;
+    if ((pick == n || dist[i] > dist[pick]) && onOtherTerms(c[i], i, tol)) pick = i;
   }
   if (!any_out) {
     for (std::size_t i = 0; i < n; ++i) {
@@ -1223,19 +1224,8 @@ void ImplicitCsg::localClosestPoint(const Vec3& q, Vec3* closest, Vec3* normal) 
       best_d = d;
     }
   };
-  auto complemented = [this](std::size_t i) {
-    return op_ == Op::kUnion || (op_ == Op::kDifference && i > 0);
-  };
-  auto onSurface = [&](std::size_t i) {
-    for (std::size_t j = 0; j < n; ++j) {
-      if (j == i) continue;
-      const double d = children_[j]->signedDistance(c[i]);
-      if ((complemented(j) ? -d : d) > tol) return false;
-    }
-    return true;
-  };
   for (std::size_t i = 0; i < n; ++i) {
-    if (onSurface(i)) consider(c[i]);
+    if (onOtherTerms(c[i], i, tol)) consider(c[i]);
   }
   auto crease = [&](std::size_t i, std::size_t j, Vec3 y) {
     for (int it = 0; it < 40; ++it) {

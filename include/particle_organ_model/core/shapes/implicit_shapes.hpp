@@ -356,6 +356,12 @@ class ImplicitCsg : public ImplicitShape {
   /// With `direct`, the children are asked directly: false when one of them has no direct point.
   bool directFoot(const Vec3& q, bool direct, std::vector<Vec3>* c, std::vector<Vec3>* nrm,
                   std::size_t* pick) const;
+  /// Whether child i is a complemented term of this node seen as an intersection (union: every
+  /// child; difference: every child after the first).
+  bool complemented(std::size_t i) const;
+  /// Whether y, on child i's surface, is within `tol` [m] of every other term's closure, i.e.
+  /// on this node's surface.
+  bool onOtherTerms(const Vec3& y, std::size_t i, double tol) const;
   /// Distance and index of the child that decides it (sign-flipped for subtracted children).
   double evaluate(const Vec3& q, std::size_t* active, bool* negated) const;
   /// Vertices of the polygonisation at 16 cells along the largest extent (local frame), built
