@@ -76,7 +76,6 @@ struct NodeUnderTest {
   std::int64_t max_request_triangles = 0, max_file_bytes = 0, max_particles = 0;
   std::vector<std::string> mesh_dirs, model_dirs;
   std::unique_ptr<Latest<sensor_msgs::PointCloud2>> cloud;
-  std::unique_ptr<Latest<visualization_msgs::MarkerArray>> markers;
   std::unique_ptr<Latest<pom::ReconstructionReport>> reports;
   // The model before the call under test.
   std::uint64_t cloud_hash = 0;
@@ -943,6 +942,10 @@ bool plateCentre(const visualization_msgs::MarkerArray& a, Eigen::Vector3d* c) {
 TEST(NodeTopics, ObstaclePosesWithNaNOrUnknownNameAreRefused) {
   NodeUnderTest& n = mainNode();
   ros::NodeHandle nh;
+  // Subscribed here only: a typed copy of every ~markers message of the whole run would double
+  // what the test process receives and decodes (under ThreadSanitizer it fell behind the three
+  // nodes, and service answers waited behind the markers on roscpp's one network thread).
+  Latest<visualization_msgs::MarkerArray> markers(nh, n.name + "/markers");
   ros::Publisher pub = nh.advertise<pom::NamedPoseArray>(n.name + "/obstacle_poses", 64);
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(20.0);
   while (pub.getNumSubscribers() == 0 && ros::WallTime::now() < deadline)
@@ -973,7 +976,7 @@ TEST(NodeTopics, ObstaclePosesWithNaNOrUnknownNameAreRefused) {
   send("diaphragm", {0, 0, -0.25, 0, 0, 0, 1});
   send("plate", {0, 0, -0.25, 0, 0, 0, 0});        // a zero quaternion
   send("plate", {0.01, 0.02, -0.31, 0, 0, 0, 1});  // the good one
-  auto m = n.markers->waitFor(ros::Time::now(), 60.0, [](const visualization_msgs::MarkerArray& a) {
+  auto m = markers.waitFor(ros::Time::now(), 60.0, [](const visualization_msgs::MarkerArray& a) {
     Eigen::Vector3d c;
     return plateCentre(a, &c) && std::abs(c.z() + 0.31) < 1e-9;
   });
@@ -1111,7 +1114,6 @@ int main(int argc, char** argv) {
     nh.getParam(n.name + "/allowed_mesh_dirs", n.mesh_dirs);
     nh.getParam(n.name + "/allowed_model_dirs", n.model_dirs);
     n.cloud = std::make_unique<Latest<sensor_msgs::PointCloud2>>(nh, n.name + "/particles");
-    n.markers = std::make_unique<Latest<visualization_msgs::MarkerArray>>(nh, n.name + "/markers");
     n.reports =
         std::make_unique<Latest<pom::ReconstructionReport>>(nh, n.name + "/reconstruction_reports");
     suite.nodes.push_back(std::move(n));
