@@ -129,6 +129,8 @@ if(CATKIN_ENABLE_TESTING)
     target_include_directories(rtstruct_test PRIVATE ${DCMTK_INCLUDE_DIRS})
     target_link_libraries(rtstruct_test ${DCMTK_LIBRARIES})
   endif()
+  # Every C++ file in the style of .clang-format (scripts/format lists the files that are not).
+  add_test(NAME format_check COMMAND ${PROJECT_SOURCE_DIR}/scripts/format)
   include(${PROJECT_SOURCE_DIR}/test/ros/tests.cmake OPTIONAL)
 endif()
 

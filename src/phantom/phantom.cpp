@@ -262,9 +262,8 @@ std::vector<PhantomObstacle> phantomObstacles(const PhantomDesign& d) {
     Vec3 at = 0.5 * (b.min + b.max);
     for (int k = 0; k < 3; ++k) at[k] = std::round(at[k] * 1000.0) / 1000.0;
     out.push_back({name, spec,
-                   "  - name: " + name + "\n    type: shape\n    shape: \"" + spec +
-                       ":center=" + vec(-at) + "\"\n    pose: {position: " + v3(at) + "}\n" +
-                       motion});
+                   "  - name: " + name + "\n    type: shape\n    shape: \"" + spec + ":center=" +
+                       vec(-at) + "\"\n    pose: {position: " + v3(at) + "}\n" + motion});
   };
   // An ellipsoid posed at its centre.
   auto ellipsoidObstacle = [&](const std::string& name, const Vec3& semi, const Vec3& centre,
@@ -283,8 +282,8 @@ std::vector<PhantomObstacle> phantomObstacles(const PhantomDesign& d) {
   const char* names[2] = {"diaphragm_right", "diaphragm_left"};
   for (int k = 0; k < 2; ++k) {
     shape(names[k],
-          csg("intersection", {csg("difference", {p.dome_outer[k], p.dome_inner[k]}),
-                               p.dome_upper[k], p.outer}),
+          csg("intersection",
+              {csg("difference", {p.dome_outer[k], p.dome_inner[k]}), p.dome_upper[k], p.outer}),
           down);
   }
   // Abdomen block under the liver (moves with the diaphragm: brings the liver back up).
@@ -299,9 +298,10 @@ std::vector<PhantomObstacle> phantomObstacles(const PhantomDesign& d) {
                  "  - name: abdomen\n    type: box\n    half_extents: " + v3(0.5 * ab_size) +
                      "\n    pose: {position: " + v3(ab_centre) + "}\n" + down});
   ellipsoidObstacle("stomach", d.stomach_semi_axes, d.stomach_center, down);
-  ellipsoidObstacle("abdominal_contents", d.abdomen_semi_axes, d.abdomen_center,
-        "    motion: {type: respiration, travel: 0, expansion: " + num(d.abdomen_expansion) +
-            ", center: " + v3(d.abdomen_expansion_center) + "}\n");
+  ellipsoidObstacle(
+      "abdominal_contents", d.abdomen_semi_axes, d.abdomen_center,
+      "    motion: {type: respiration, travel: 0, expansion: " + num(d.abdomen_expansion) +
+          ", center: " + v3(d.abdomen_expansion_center) + "}\n");
   out.push_back({"heart", p.heart,
                  "  - name: heart\n    type: sphere\n    radius: " + num(d.heart_radius) +
                      "\n    pose: {position: " + v3(d.heart_center) + "}\n"});
@@ -312,8 +312,8 @@ std::vector<PhantomObstacle> phantomObstacles(const PhantomDesign& d) {
   out.push_back({"mediastinum", p.mediastinum,
                  capsuleYaml("mediastinum", d.mediastinum_radius, d.mediastinum_length,
                              d.mediastinum_center)});
-  out.push_back({"spine", p.spine,
-                 capsuleYaml("spine", d.spine_radius, d.spine_length, d.spine_center)});
+  out.push_back(
+      {"spine", p.spine, capsuleYaml("spine", d.spine_radius, d.spine_length, d.spine_center)});
   const double couch_y = d.body_center.y() + 0.5 * d.body_size.y();
   out.push_back({"couch", "",
                  "  - name: couch\n    type: plane\n    normal: [0, -1, 0]\n    size: 0.3\n"
@@ -338,12 +338,12 @@ PhantomSpecs phantomSpecs(const PhantomDesign& d) {
   const std::string left_side = box(Vec3::Constant(big), Vec3(0.5 * big, 0.0, 0.0));
   // Lungs: the rib cage above each dome, on its side of the midline, minus both domes' solids,
   // the heart, the mediastinum and the spine.
-  s.right_lung = csg("difference", {csg("intersection", {p.cavity, right_side, p.dome_upper[0]}),
-                                    p.dome_outer[0], p.dome_outer[1], p.heart, p.mediastinum,
-                                    p.spine});
-  s.left_lung = csg("difference", {csg("intersection", {p.cavity, left_side, p.dome_upper[1]}),
-                                   p.dome_outer[1], p.dome_outer[0], p.heart, p.mediastinum,
-                                   p.spine});
+  s.right_lung =
+      csg("difference", {csg("intersection", {p.cavity, right_side, p.dome_upper[0]}),
+                         p.dome_outer[0], p.dome_outer[1], p.heart, p.mediastinum, p.spine});
+  s.left_lung =
+      csg("difference", {csg("intersection", {p.cavity, left_side, p.dome_upper[1]}),
+                         p.dome_outer[1], p.dome_outer[0], p.heart, p.mediastinum, p.spine});
   // Liver: under the right dome (its top the dome's underside; below the dome's rim the rib cage
   // alone bounds it), liver_wall_gap inside the rib
   // cage (continued downwards), right of liver_medial_x, down to liver_bottom_z, minus the left
@@ -358,14 +358,13 @@ PhantomSpecs phantomSpecs(const PhantomDesign& d) {
       roundedBox(Vec3(lx1 - lx0, ly1 - ly0, top - d.liver_bottom_z), d.liver_round,
                  Vec3(0.5 * (lx0 + lx1), 0.5 * (ly0 + ly1), 0.5 * (top + d.liver_bottom_z)));
   const double low = c.z() - h.z() - 0.30;
-  const std::string inner_ext =
-      roundedBox(Vec3(d.cavity_size.x() - 2.0 * g, d.cavity_size.y() - 2.0 * g, c.z() + h.z() - low),
-                 d.cavity_round - g, Vec3(c.x(), c.y(), 0.5 * (c.z() + h.z() + low)));
-  s.liver = csg("difference",
-                {csg("intersection", {csg("union", {p.dome_inner[0], p.dome_lower[0]}), block,
-                                      inner_ext}),
-                 p.dome_outer[1],
-                 capsule(d.spine_radius + g, d.spine_length, d.spine_center)});
+  const std::string inner_ext = roundedBox(
+      Vec3(d.cavity_size.x() - 2.0 * g, d.cavity_size.y() - 2.0 * g, c.z() + h.z() - low),
+      d.cavity_round - g, Vec3(c.x(), c.y(), 0.5 * (c.z() + h.z() + low)));
+  s.liver = csg(
+      "difference",
+      {csg("intersection", {csg("union", {p.dome_inner[0], p.dome_lower[0]}), block, inner_ext}),
+       p.dome_outer[1], capsule(d.spine_radius + g, d.spine_length, d.spine_center)});
   s.tumour = sphere(d.tumour_radius, d.tumour_center);
   // Body: outer rounded box minus the chest wall's outer surface continued downwards.
   s.body = csg("difference", {roundedBox(d.body_size, d.body_round, d.body_center), p.hole});
@@ -675,8 +674,8 @@ std::vector<ValidationRow> phantomValidation(const BreathingMonitor& monitor,
     prev = a;
   }
   ValidationRow prof;
-  prof.name = "SI amplitude rising apex -> base (" + std::to_string(in.profile_points.size()) +
-              " points)";
+  prof.name =
+      "SI amplitude rising apex -> base (" + std::to_string(in.profile_points.size()) + " points)";
   prof.value = rising ? 1.0 : 0.0;
   prof.lo = 1.0;
   prof.hi = 1.0;
@@ -731,9 +730,9 @@ std::vector<ValidationRow> phantomValidation(const BreathingMonitor& monitor,
         v += s->lung_volume;
         ++n;
       }
-    const double rel =
-        n > 0 && in.lung_boundary_volume > 0.0 ? 100.0 * (v / n / in.lung_boundary_volume - 1.0)
-                                               : kInf;
+    const double rel = n > 0 && in.lung_boundary_volume > 0.0
+                           ? 100.0 * (v / n / in.lung_boundary_volume - 1.0)
+                           : kInf;
     row("lung volume at end-exhale vs its boundary", rel, -2.0, 2.0, "%",
         "model consistency with the planning contours (issue #14)");
   }

@@ -156,12 +156,15 @@ class FloatChecker {
         f.name = rf.name;
         f.count = rf.count;
         f.size = primitiveSize(rf.type);
-        if (rf.type == "float32") f.kind = Kind::kFloat32;
-        else if (rf.type == "float64") f.kind = Kind::kFloat64;
+        if (rf.type == "float32")
+          f.kind = Kind::kFloat32;
+        else if (rf.type == "float64")
+          f.kind = Kind::kFloat64;
         else if (rf.type == "string")
           f.kind = t.name == "diagnostic_msgs/KeyValue" && rf.name == "value" ? Kind::kNumberString
                                                                               : Kind::kString;
-        else if (f.size > 0) f.kind = Kind::kOther;
+        else if (f.size > 0)
+          f.kind = Kind::kOther;
         else {
           f.kind = Kind::kNested;
           const auto it = index.find(rf.type);
@@ -195,9 +198,9 @@ class FloatChecker {
   struct Field {
     std::string name;
     Kind kind = Kind::kOther;
-    int size = 0;    ///< bytes of a fixed-size primitive; 0 for strings; -1 for nested types
-    int count = 0;   ///< 0: scalar, -1: variable-length array, n: fixed array
-    int nested = -1; ///< index in types_ of a nested type (-1: undefined)
+    int size = 0;     ///< bytes of a fixed-size primitive; 0 for strings; -1 for nested types
+    int count = 0;    ///< 0: scalar, -1: variable-length array, n: fixed array
+    int nested = -1;  ///< index in types_ of a nested type (-1: undefined)
     std::string nested_name;
   };
   /// A float of a flat type: its byte offset and field name.
@@ -308,7 +311,8 @@ class FloatChecker {
 
   /// An array of n elements of a flat type: the floats at their offsets, no recursion.
   bool walkFlatArray(const Type& t, std::uint32_t n, Cursor* c) const {
-    const std::uint64_t bytes = static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(t.flat_size);
+    const std::uint64_t bytes =
+        static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(t.flat_size);
     if (static_cast<std::uint64_t>(c->end - c->p) < bytes) return false;
     for (std::uint32_t i = 0; i < n; ++i) {
       const std::uint8_t* e = c->p + static_cast<std::size_t>(i) * t.flat_size;

@@ -57,8 +57,8 @@ TEST(FloatChecker, AFiniteMessageGivesNoReport) {
 
 TEST(FloatChecker, EveryNonFiniteFloatIsNamedByItsPath) {
   visualization_msgs::MarkerArray a = markers(10);
-  a.markers[0].pose.position.x = -kInf;  // a float64 of a nested scalar
-  a.markers[1].points[7].y = kNaN;       // a float64 in an array of a flat type
+  a.markers[0].pose.position.x = -kInf;                 // a float64 of a nested scalar
+  a.markers[1].points[7].y = kNaN;                      // a float64 in an array of a flat type
   a.markers[2].colors[3].a = static_cast<float>(kInf);  // a float32 in an array of a flat type
   a.markers[2].scale.z = kNaN;
   std::vector<std::string> bad;
@@ -84,8 +84,9 @@ TEST(FloatChecker, ADiagnosticValueThatParsesAsANonFiniteNumberIsReported) {
   d.status[1].values[2].value = "inf or not";  // not a number as a whole
   std::vector<std::string> bad;
   EXPECT_TRUE(checkerOf<diagnostic_msgs::DiagnosticArray>().check(bytesOf(d), &bad));
-  EXPECT_EQ(std::vector<std::string>{"diagnostic_msgs/DiagnosticArray.status[1].values[1].value = 'nan'"},
-            bad);
+  EXPECT_EQ(
+      std::vector<std::string>{"diagnostic_msgs/DiagnosticArray.status[1].values[1].value = 'nan'"},
+      bad);
 }
 
 TEST(FloatChecker, ACloudPointIsCheckedByItsFields) {

@@ -31,14 +31,13 @@ namespace {
 const std::string kNode = "/organ_model";
 // config/patients/phantom.yaml, in its order.
 const std::vector<std::string> kOrgans = {"right_lung", "left_lung", "liver", "body"};
-const std::vector<std::string> kObstacles = {"chest_wall",  "diaphragm_right",    "diaphragm_left",
-                                             "abdomen",     "stomach",            "abdominal_contents",
-                                             "heart",       "mediastinum",        "spine",
-                                             "couch"};
+const std::vector<std::string> kObstacles = {
+    "chest_wall",         "diaphragm_right", "diaphragm_left", "abdomen", "stomach",
+    "abdominal_contents", "heart",           "mediastinum",    "spine",   "couch"};
 // [m] diaphragm_right's pose at end-exhale: a shape obstacle posed at the centre of its bounds
 // (organ_tool phantom --print); its respiration driver moves it by -travel x a(t) along z.
 const double kDiaphragmRestZ = -0.052;
-const double kDiaphragmTravel = 0.015;       // [m] inferior travel at amplitude 1
+const double kDiaphragmTravel = 0.015;  // [m] inferior travel at amplitude 1
 
 /// z of the label of obstacle `name` (its pose's translation), NaN when not drawn.
 double obstacleZ(const visualization_msgs::MarkerArray& a, const std::string& name) {

@@ -197,7 +197,8 @@ BoundaryShape::BoundaryShape(BoundaryPtr boundary, std::string type_name, double
     if (implicit) {
       exact = [implicit](const Vec3& x, Vec3* n) {
         Vec3 c;
-        if (!implicit->closestPointDirect(x, &c, n)) return std::numeric_limits<double>::quiet_NaN();
+        if (!implicit->closestPointDirect(x, &c, n))
+          return std::numeric_limits<double>::quiet_NaN();
         const double sd = implicit->signedDistance(x);
         return sd == 0.0 ? 0.0 : std::copysign((x - c).norm(), sd);
       };

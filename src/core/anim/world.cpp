@@ -135,7 +135,8 @@ std::unique_ptr<ContactGridOptions> contactGridOptions(const ObstacleConfig& c,
   go->tolerance = c.contact_tolerance;
   go->band = r > 0.0 ? 1.05 * r : 0.02;
   const unsigned hw = std::thread::hardware_concurrency();
-  go->threads = std::max(scene.integrator.threads, static_cast<int>(std::min(2u, std::max(hw, 1u))));
+  go->threads =
+      std::max(scene.integrator.threads, static_cast<int>(std::min(2u, std::max(hw, 1u))));
   go->threads = std::min(go->threads, 256);
   return go;
 }

@@ -34,8 +34,7 @@ void ContactGridOptions::validate() const {
   positive(max_normal_spread, "max_normal_spread", "rad");
   if (max_nodes == 0) throw InvalidArgument("contact grid max_nodes must be > 0");
   if (threads < 1 || threads > 256)
-    throw InvalidArgument("contact grid threads must be in 1..256, got " +
-                          std::to_string(threads));
+    throw InvalidArgument("contact grid threads must be in 1..256, got " + std::to_string(threads));
 }
 
 namespace {
@@ -130,8 +129,7 @@ ContactGrid::ContactGrid(const ExactQuery& exact, const LowerBound& lower, const
   std::vector<std::size_t> alloc;
   for (std::size_t b = 0; b < nblocks; ++b) {
     const double v = centre_value[b];
-    if (!std::isfinite(v))
-      throw NumericalError("contact grid: the distance bound is not finite");
+    if (!std::isfinite(v)) throw NumericalError("contact grid: the distance bound is not finite");
     if (std::abs(v) <= band + half_diag) {
       alloc.push_back(b);
     } else {
@@ -164,8 +162,8 @@ ContactGrid::ContactGrid(const ExactQuery& exact, const LowerBound& lower, const
   };
   auto keyPoint = [&](std::size_t key) {
     return Vec3(origin_ + h_ * Vec3(static_cast<double>(key % gx),
-                                     static_cast<double>((key / gx) % gy),
-                                     static_cast<double>(key / (gx * gy))));
+                                    static_cast<double>((key / gx) % gy),
+                                    static_cast<double>(key / (gx * gy))));
   };
   std::vector<std::size_t> keys;
   keys.reserve(alloc.size() * per_block);
@@ -272,8 +270,8 @@ ContactGrid::ContactGrid(const ExactQuery& exact, const LowerBound& lower, const
               ++exact_calls[t];
               double di;
               Vec3 ni;
-              blendCell(&blk.nodes[cornerIdx(cx, cy, cz, 0)], kN, kN * kN, 0.5, 0.5, 0.5, h_,
-                        &di, &ni);
+              blendCell(&blk.nodes[cornerIdx(cx, cy, cz, 0)], kN, kN * kN, 0.5, 0.5, 0.5, h_, &di,
+                        &ni);
               if (!std::isfinite(de) || !ne.allFinite() || ni.norm() < 1e-6) {
                 ok = false;
               } else {
@@ -323,8 +321,8 @@ ContactGrid::Answer ContactGrid::query(const Vec3& x, double* d, Vec3* n) const 
   const int ix = static_cast<int>(qx), iy = static_cast<int>(qy), iz = static_cast<int>(qz);
   const std::int32_t e =
       table_[static_cast<std::size_t>(ix / kB) +
-             static_cast<std::size_t>(nb_[0]) *
-                 (static_cast<std::size_t>(iy / kB) + static_cast<std::size_t>(nb_[1]) * (iz / kB))];
+             static_cast<std::size_t>(nb_[0]) * (static_cast<std::size_t>(iy / kB) +
+                                                 static_cast<std::size_t>(nb_[1]) * (iz / kB))];
   if (e == kOutside) return Answer::kFar;
   if (e == kInside) return Answer::kUnknown;
   const Masks& m = masks_[static_cast<std::size_t>(e)];

@@ -18,7 +18,6 @@ using pom_test::TempDir;
 
 namespace {
 
-
 /// Circles of a sphere of radius r about c on slices 2 mm apart (64-gons), in metres.
 std::vector<std::vector<Vec3>> sphereContours(const Vec3& c, double r) {
   std::vector<std::vector<Vec3>> out;
@@ -111,9 +110,9 @@ TEST(OrganRtStruct, OrganBoundaryIsTheRoisContourBoundary) {
 TEST(OrganRtStruct, PoseMovesTheRoi) {
   TempDir dir;
   writeSet(dir);
-  const SceneConfig sc = parseScene(
-      scene("    rtstruct: rs.dcm\n    roi: Ball\n    pose: {position: [0.1, 0, 0]}\n"),
-      "scene.yaml", baseOf(dir));
+  const SceneConfig sc =
+      parseScene(scene("    rtstruct: rs.dcm\n    roi: Ball\n    pose: {position: [0.1, 0, 0]}\n"),
+                 "scene.yaml", baseOf(dir));
   const BoundaryPtr b = makeOrganBoundary(sc.organs[0]);
   EXPECT_NEAR(b->signedDistance(Vec3(0.11, -0.02, 0.03)), -0.02, 0.001);
   EXPECT_GT(b->signedDistance(Vec3(0.01, -0.02, 0.03)), 0.0);
@@ -123,8 +122,7 @@ TEST(OrganRtStruct, ErrorsNameTheKeyAndWhatIsWrong) {
   TempDir dir;
   writeSet(dir);
   const std::string base = baseOf(dir);
-  const std::string missing =
-      errorOf(scene("    rtstruct: none.dcm\n    roi: Ball\n"), base);
+  const std::string missing = errorOf(scene("    rtstruct: none.dcm\n    roi: Ball\n"), base);
   EXPECT_NE(missing.find("organs[0].rtstruct: RTSTRUCT file not found: " + dir.file("none.dcm")),
             std::string::npos)
       << missing;
@@ -150,10 +148,10 @@ TEST(OrganRtStruct, ErrorsNameTheKeyAndWhatIsWrong) {
   EXPECT_NE(errorOf(scene("    shape: \"sphere:r=0.02\"\n    roi: Ball\n"), base)
                 .find("organs[0].roi: only with 'rtstruct'"),
             std::string::npos);
-  EXPECT_NE(errorOf(scene("    shape: \"sphere:r=0.02\"\n    rtstruct: rs.dcm\n    roi: Ball\n"),
-                    base)
-                .find("needs exactly one boundary source: shape, mesh, rtstruct or model"),
-            std::string::npos);
+  EXPECT_NE(
+      errorOf(scene("    shape: \"sphere:r=0.02\"\n    rtstruct: rs.dcm\n    roi: Ball\n"), base)
+          .find("needs exactly one boundary source: shape, mesh, rtstruct or model"),
+      std::string::npos);
   // Not a DICOM file.
   const std::string not_dicom = dir.file("note.dcm");
   {

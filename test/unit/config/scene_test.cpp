@@ -239,13 +239,15 @@ TEST(Scene, TypoOfRequiredKeyIsReportedAsUnknown) {
 TEST(Scene, ObstacleContactGridKeys) {
   const std::string shape = "{name: wall, type: shape, shape: \"sphere:r=0.05\"";
   auto scene = [&](const std::string& extra) {
-    return replaced(kMinimal, "{name: floor, type: plane, normal: [0, 0, 1], restitution: 0.1, friction: 0.2}",
-                    shape + extra + "}");
+    return replaced(
+        kMinimal, "{name: floor, type: plane, normal: [0, 0, 1], restitution: 0.1, friction: 0.2}",
+        shape + extra + "}");
   };
   const SceneConfig d = parseScene(scene(""), "x.yaml");
   EXPECT_DOUBLE_EQ(d.obstacles[0].contact_grid, 0.004);
   EXPECT_DOUBLE_EQ(d.obstacles[0].contact_tolerance, 1e-4);
-  const SceneConfig g = parseScene(scene(", contact_grid: 0.002, contact_tolerance: 5.0e-5"), "x.yaml");
+  const SceneConfig g =
+      parseScene(scene(", contact_grid: 0.002, contact_tolerance: 5.0e-5"), "x.yaml");
   EXPECT_DOUBLE_EQ(g.obstacles[0].contact_grid, 0.002);
   EXPECT_DOUBLE_EQ(g.obstacles[0].contact_tolerance, 5e-5);
   EXPECT_DOUBLE_EQ(parseScene(scene(", contact_grid: 0"), "x.yaml").obstacles[0].contact_grid, 0.0);
@@ -256,6 +258,7 @@ TEST(Scene, ObstacleContactGridKeys) {
   EXPECT_NE(e2.find("obstacles[0].contact_grid: out of range"), std::string::npos) << e2;
   const std::string e3 = errorOf(scene(", contact_tolerance: 0"));
   EXPECT_NE(e3.find("obstacles[0].contact_tolerance: out of range"), std::string::npos) << e3;
-  const std::string e4 = errorOf(replaced(kMinimal, "friction: 0.2}", "friction: 0.2, contact_grid: 0.004}"));
+  const std::string e4 =
+      errorOf(replaced(kMinimal, "friction: 0.2}", "friction: 0.2, contact_grid: 0.004}"));
   EXPECT_NE(e4.find("contact_grid"), std::string::npos) << e4;  // a plane has no contact grid
 }

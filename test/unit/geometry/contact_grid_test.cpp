@@ -11,8 +11,8 @@
 
 #include "particle_organ_model/core/anim/obstacle.hpp"
 #include "particle_organ_model/core/anim/world.hpp"
-#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/config/scene.hpp"
 #include "particle_organ_model/core/shapes/implicit_shapes.hpp"
 #include "particle_organ_model/core/shapes/implicit_spec.hpp"
 
@@ -180,8 +180,8 @@ TEST(ContactGrid, FarAndInsideAnswers) {
   const ContactGrid& g = *grid.contactGrid();
   double d;
   Vec3 n;
-  EXPECT_EQ(g.query(Vec3(0.0, 0.0, 0.07), &d, &n), ContactGrid::Answer::kFar);  // d = 0.02
-  EXPECT_EQ(g.query(Vec3(0.0, 0.0, 1.0), &d, &n), ContactGrid::Answer::kFar);   // outside region
+  EXPECT_EQ(g.query(Vec3(0.0, 0.0, 0.07), &d, &n), ContactGrid::Answer::kFar);     // d = 0.02
+  EXPECT_EQ(g.query(Vec3(0.0, 0.0, 1.0), &d, &n), ContactGrid::Answer::kFar);      // outside region
   EXPECT_EQ(g.query(Vec3(0.0, 0.0, 0.0), &d, &n), ContactGrid::Answer::kUnknown);  // centre
   EXPECT_EQ(g.query(Vec3(0.0, 0.0, std::nan("")), &d, &n), ContactGrid::Answer::kUnknown);
   ASSERT_EQ(g.query(Vec3(0.0, 0.0, 0.055), &d, &n), ContactGrid::Answer::kValue);
@@ -237,7 +237,8 @@ obstacles:
   - name: chest_wall
     type: shape
     contact_grid: 0.0005
-    shape: ")") + kChestWall + "\"\n";
+    shape: ")") + kChestWall +
+                           "\"\n";
   const SceneConfig scene = parseScene(yaml, "x.yaml");
   try {
     World world(scene, false);

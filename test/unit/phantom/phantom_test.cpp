@@ -117,8 +117,9 @@ TEST(PhantomConfig, MatchesTheGenerator) {
         tumour_roi = o.name + "/" + z.roi;
       }
   }
-  EXPECT_EQ(roi_of, (std::map<std::string, std::string>{
-                        {"left_lung", "left_lung"}, {"right_lung", "right_lung"}, {"liver", "liver"}}));
+  EXPECT_EQ(roi_of,
+            (std::map<std::string, std::string>{
+                {"left_lung", "left_lung"}, {"right_lung", "right_lung"}, {"liver", "liver"}}));
   EXPECT_EQ(tumour_roi, "right_lung/tumour_gtv");
   // Each shape obstacle of the config, posed at its part, is the generator's solid in the patient
   // frame.
@@ -431,12 +432,12 @@ TEST(PhantomValidation, RowsOfKnownMotion) {
       const double c = std::cos(pom::kPi * t / 4.0 - pom::kPi / 2.0);
       const double a = c * c * c * c;
       std::vector<pom::OrganMetrics> m = syntheticMetrics(t, a);
-      m[0].tracked_points["tumour"] =
-          Vec3(-0.075 + 1e-4 * t / 4.0, 0.035 + 0.001 * std::sin(pom::kPi * t / 2.0),
-               0.035 - 0.012 * a);
+      m[0].tracked_points["tumour"] = Vec3(
+          -0.075 + 1e-4 * t / 4.0, 0.035 + 0.001 * std::sin(pom::kPi * t / 2.0), 0.035 - 0.012 * a);
       for (int k = 1; k <= 5; ++k) {
         const double amp = 0.001 * (rising ? k : 6 - k);
-        m[0].tracked_points["si_" + std::to_string(k)] = Vec3(-0.06, 0.02, 0.17 - 0.03 * k - amp * a);
+        m[0].tracked_points["si_" + std::to_string(k)] =
+            Vec3(-0.06, 0.02, 0.17 - 0.03 * k - amp * a);
       }
       m[2].tracked_points["liver_dome"] = Vec3(-0.055, 0.0, -0.035 - 0.015 * a);
       m[2].volume_ratio = 1.0 + 0.005 * a;
@@ -590,7 +591,7 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
       {"anterior chest AP", false},                          // 0.7 mm
       {"abdomen AP", true},
       {"liver dome SI", true},
-      {"liver volume change", false},                        // 1.6 %
+      {"liver volume change", false},                             // 1.6 %
       {"cycle-to-cycle (tumour, after the first cycle)", false},  // 3.6 mm
   };
   ASSERT_EQ(rows.size(), expected.size());
@@ -649,8 +650,8 @@ TEST(PhantomContact, NoParticleCrossesASmoothObstacle) {
   for (const auto& oc : scene.obstacles) {
     if (oc.type != pom::ObstacleConfig::Type::kShape) continue;
     ASSERT_GT(oc.contact_grid, 0.0) << oc.name;  // the default: a grid
-    exact.emplace_back(oc, std::make_shared<pom::BoundaryShape>(pom::parseShape(oc.shape),
-                                                                 "shape", 0.0, 0.0));
+    exact.emplace_back(
+        oc, std::make_shared<pom::BoundaryShape>(pom::parseShape(oc.shape), "shape", 0.0, 0.0));
   }
   ASSERT_EQ(exact.size(), 5u);
   const pom::ParticleSet& ps = world.particles();
@@ -664,8 +665,8 @@ TEST(PhantomContact, NoParticleCrossesASmoothObstacle) {
       for (std::size_t i = 0; i < ps.size(); ++i) {
         Vec3 n;
         const double d = exact[k].distance(ps.position[i], &n);
-        ASSERT_GT(d, 0.0) << exact[k].name() << ": particle " << i << " crossed at t = "
-                          << world.time();
+        ASSERT_GT(d, 0.0) << exact[k].name() << ": particle " << i
+                          << " crossed at t = " << world.time();
         worst[k] = std::min(worst[k], d - ps.radius[i]);
         if (d < ps.radius[i] + 1e-3) ++in_contact;
       }

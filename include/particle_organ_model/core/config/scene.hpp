@@ -79,7 +79,7 @@ struct ObstacleConfig {
   Vec3 half_extents = Vec3::Zero();  ///< [m] box
   std::string mesh_file;             ///< mesh: resolved path of a closed triangle mesh
   LengthUnit mesh_units = LengthUnit::kMillimetre;  ///< mesh: unit of the file (`units`)
-  std::string shape;         ///< shape: implicit shape spec ("sphere:r=0.05")
+  std::string shape;  ///< shape: implicit shape spec ("sphere:r=0.05")
   /// mesh / shape: spacing [m] of the contact grid (`contact_grid`; 0: none, exact queries).
   double contact_grid = 0.004;
   /// mesh / shape: the contact grid's tolerance on the distance [m] (`contact_tolerance`).
@@ -187,8 +187,8 @@ struct OrganConfig {
   /// frame) are the boundary, closed by shape-based interpolation (ContourBoundary).
   std::string rtstruct_file;
   std::string roi;
-  std::string model_file;                           ///< saved reconstruction (recon's format)
-  Isometry3 pose = Isometry3::Identity();           ///< placement of the boundary
+  std::string model_file;                  ///< saved reconstruction (recon's format)
+  Isometry3 pose = Isometry3::Identity();  ///< placement of the boundary
   FillMode fill = FillMode::kLattice;
   double density = 1060.0;          ///< [kg/m^3] for layers without density/mass
   double precision = 0.0;           ///< [m] skin radius of the default layers (no layers)

@@ -108,8 +108,8 @@ class ContactGrid {
   const Aabb& region() const { return region_; }
 
  private:
-  static constexpr int kB = 4;            ///< cells per block side
-  static constexpr int kN = kB + 1;       ///< nodes per block side
+  static constexpr int kB = 4;       ///< cells per block side
+  static constexpr int kN = kB + 1;  ///< nodes per block side
   static constexpr std::int32_t kOutside = -1, kInside = -2;
   struct Node {
     float d, nx, ny, nz;
@@ -127,8 +127,8 @@ class ContactGrid {
   double h_ = 0.0, inv_h_ = 0.0;
   Vec3 origin_ = Vec3::Zero();
   Aabb region_;
-  int nb_[3] = {0, 0, 0};                ///< blocks per axis
-  std::vector<std::int32_t> table_;      ///< block -> index into blocks_, or kOutside / kInside
+  int nb_[3] = {0, 0, 0};            ///< blocks per axis
+  std::vector<std::int32_t> table_;  ///< block -> index into blocks_, or kOutside / kInside
   std::vector<Block> blocks_;
   std::vector<Masks> masks_;  ///< parallel to blocks_
   ContactGridStats stats_;
