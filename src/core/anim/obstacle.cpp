@@ -11,6 +11,12 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+/// The distance from x to its foot point `foot` on a boundary, with the sign of the boundary's
+/// signed distance `sd` at x (negative inside; 0 on the surface).
+double footDistance(const Vec3& x, const Vec3& foot, double sd) {
+  return sd == 0.0 ? 0.0 : std::copysign((x - foot).norm(), sd);
+}
+
 /// UV sphere-like surface of revolution around z: rings of (z, rho) profile points.
 TriangleMesh revolve(const std::vector<std::pair<double, double>>& profile, int slices) {
   // profile runs from the bottom pole (rho = 0) to the top pole (rho = 0).
@@ -199,8 +205,7 @@ BoundaryShape::BoundaryShape(BoundaryPtr boundary, std::string type_name, double
         Vec3 c;
         if (!implicit->closestPointDirect(x, &c, n))
           return std::numeric_limits<double>::quiet_NaN();
-        const double sd = implicit->signedDistance(x);
-        return sd == 0.0 ? 0.0 : std::copysign((x - c).norm(), sd);
+        return footDistance(x, c, implicit->signedDistance(x));
       };
     }
     contact_ = std::make_shared<ContactGrid>(
@@ -216,9 +221,7 @@ double BoundaryShape::distance(const Vec3& x, Vec3* normal) const {
   // difference), so that value and normal belong to the same foot point.
   Vec3 c;
   b_->closestPoint(x, &c, normal);
-  const double sd = b_->signedDistance(x);
-  if (sd == 0.0) return 0.0;
-  return std::copysign((x - c).norm(), sd);
+  return footDistance(x, c, b_->signedDistance(x));
 }
 
 Aabb BoundaryShape::bounds() const { return b_->bounds(); }
