@@ -200,6 +200,8 @@ struct World::Impl {
   double live_target = 0.0;   // newest amplitude fed
   bool live_pending = false;  // the target is not reached yet
   SpringNetwork springs;
+  /// Scratch of the spring forces and fracture test on the pool (kept across steps).
+  SpringForceWorkspace spring_work;
   std::vector<Material> materials;
   std::optional<LennardJones> lj;
   mutable std::optional<NeighborSearch> ns;
@@ -216,6 +218,8 @@ struct World::Impl {
   double time = 0.0;
   double obstacle_time = -1.0;
   double pe = 0.0;
+  /// pe is not the current state's (an explicit step does not evaluate its end forces).
+  bool pe_stale = false;
   double h_current = 0.0;  // step of the running integrator step (friction cap)
   std::size_t steps = 0;
   std::size_t next_event = 0;
@@ -288,11 +292,28 @@ struct World::Impl {
   /// step); the forces are left cleared.
   void refreshPotentialEnergy() {
     pe = 0.0;
+    pe_stale = false;
     if (ps.empty()) return;
     ps.clearForces();
     h_current = scene.integrator.dt;
     pe = forces(ps, time);
     ps.clearForces();
+  }
+
+  /// The potential energy of the current state, evaluated now when the last step did not:
+  /// the forces on a copy of the particles, the neighbour lists restored afterwards, so that the
+  /// simulation's own evaluations (and their bits) do not depend on whether this was asked.
+  double potentialEnergyNow() {
+    if (!pe_stale) return pe;
+    ParticleSet copy = ps;
+    copy.clearForces();
+    std::optional<NeighborSearch> saved = ns;
+    const double h = h_current;
+    pe = forces(copy, time);
+    h_current = h;
+    ns = std::move(saved);
+    pe_stale = false;
+    return pe;
   }
 
   /// LimitExceeded when the world would hold more than scene.max_particles particles.
@@ -630,6 +651,7 @@ struct World::Impl {
     steps = 0;
     next_event = 0;
     pe = 0.0;
+    pe_stale = false;
     for (auto& ob : obstacles) ob.reset(respiration.amplitude(-ob.config().motion.lag));
     obstacle_time = 0.0;
   }
@@ -782,10 +804,10 @@ struct World::Impl {
     updateObstacles(t);
     double energy = 0.0;
     if (ns && !p.empty()) {
-      ns->update(p.position);
+      ns->update(p.position, pool.get());
       energy += lj->compute(p, *ns, pool.get());
     }
-    if (springs.size()) energy += springs.compute(p);
+    if (springs.size()) energy += springs.compute(p, pool.get(), &spring_work);
     if (scene.gravity.squaredNorm() > 0.0) energy += applyGravity(p, scene.gravity);
     energy += applyPressure(p);
     const double h = h_current;
@@ -905,8 +927,9 @@ struct World::Impl {
     }
     // Potential energy at the end: the external forces' (last sub-step), springs, volume terms.
     pe = r.potential_energy;
+    pe_stale = false;
     if (springs.size()) {
-      pe += springs.compute(ps);
+      pe += springs.compute(ps, pool.get(), &spring_work);
       ps.clearForces();
     }
     for (const XpbdVolume& v : model.volumes) {
@@ -933,8 +956,12 @@ struct World::Impl {
     // obstacle or another particle): a faster step is a blow-up and is sub-stepped.
     io.max_speed = std::min(scene.integrator.max_speed, ps.empty() ? kInf : rmin / h);
     io.max_energy_growth = kInf;  // driven obstacles do work: no energy criterion
+    // The state changes after every step (contacts resolved, fracture, growth, moving
+    // obstacles), so the forces at a step's end would never be reused: they are not evaluated,
+    // and the potential energy is evaluated when asked (potentialEnergyNow()).
+    io.end_forces = integratorFromName(io.method) == IntegratorKind::kVelocityVerlet;
     if (!integ || integ->dt() != h || integ->options().max_speed != io.max_speed ||
-        integ->options().method != io.method)
+        integ->options().method != io.method || integ->options().end_forces != io.end_forces)
       integ.emplace(io);
     integ->setTime(time);
     integ->invalidateForces();  // obstacles moved, radii grew: forces of the last step are stale
@@ -954,6 +981,7 @@ struct World::Impl {
     }
     time += h;
     pe = r.potential_energy;
+    pe_stale = !io.end_forces;
     updateObstacles(time);
     return finishStep(h);
   }
@@ -962,7 +990,7 @@ struct World::Impl {
   bool finishStep(double h) {
     resolveContacts();
     if (springs.size()) {
-      for (std::size_t s : springs.applyFracture(ps))
+      for (std::size_t s : springs.applyFracture(ps, pool.get(), &spring_work))
         organs[ps.organ[springs.springs()[s].i]].broken++;
     }
     if (!growing.empty()) {
@@ -987,10 +1015,11 @@ struct World::Impl {
     std::vector<int> broken;
     std::vector<Growing> growing;
     double time, pe;
+    bool pe_stale;
     std::size_t steps;
   };
   Snapshot snapshot() const {
-    Snapshot s{ps, rest, drag, springs, {}, growing, time, pe, steps};
+    Snapshot s{ps, rest, drag, springs, {}, growing, time, pe, pe_stale, steps};
     for (const auto& o : organs) s.broken.push_back(o.broken);
     return s;
   }
@@ -1004,6 +1033,7 @@ struct World::Impl {
     growing = s.growing;
     time = s.time;
     pe = s.pe;
+    pe_stale = s.pe_stale;
     steps = s.steps;
     obstacle_time = -1.0;
     updateObstacles(time);
@@ -1520,8 +1550,8 @@ void World::load(const std::string& path) {
 }
 
 const SceneConfig& World::scene() const { return impl_->scene; }
-double World::potentialEnergy() const { return impl_->pe; }
-double World::totalEnergy() const { return kineticEnergy(impl_->ps) + impl_->pe; }
+double World::potentialEnergy() const { return impl_->potentialEnergyNow(); }
+double World::totalEnergy() const { return kineticEnergy(impl_->ps) + impl_->potentialEnergyNow(); }
 const std::vector<Vec3>& World::restPositions() const { return impl_->rest; }
 std::size_t World::stepCount() const { return impl_->steps; }
 double World::springStepLimit() const { return impl_->springStepLimit(); }

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include "particle_organ_model/core/common/errors.hpp"
@@ -13,6 +14,9 @@ namespace particle_organ_model {
 namespace core {
 
 namespace {
+
+/// The potential energy of a step without end forces.
+constexpr double kNotEvaluated = std::numeric_limits<double>::quiet_NaN();
 
 bool sameBits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return a.size() == b.size() &&
@@ -68,6 +72,13 @@ void IntegratorOptions::validate() const {
   }
   if (std::isnan(max_energy_growth) || max_energy_growth <= 0.0) {
     throw InvalidArgument("integrator.max_energy_growth must be > 0 (inf = no check)");
+  }
+  if (!end_forces && integratorFromName(method) == IntegratorKind::kVelocityVerlet) {
+    throw InvalidArgument("integrator: velocity_verlet needs the forces at the end of a step");
+  }
+  if (!end_forces && std::isfinite(max_energy_growth)) {
+    throw InvalidArgument(
+        "integrator: the energy check (max_energy_growth) needs the forces at the end of a step");
   }
 }
 
@@ -160,7 +171,7 @@ StepResult Integrator::check(const ParticleSet& ps, double pe_before, double ke_
     msg << "step refused at t = " << time_ << " s: " << what << " of particle " << bad
         << " is not finite";
     r.status = StepStatus::kNonFinite;
-  } else if (!std::isfinite(pe_after)) {
+  } else if (options_.end_forces && !std::isfinite(pe_after)) {
     msg << "step refused at t = " << time_ << " s: potential energy is not finite";
     r.status = StepStatus::kNonFinite;
   } else if (std::isfinite(options_.max_speed)) {
@@ -205,11 +216,11 @@ StepResult Integrator::step(ParticleSet& ps, const ForceFunction& forces) {
     switch (kind_) {
       case IntegratorKind::kExplicitEuler:
         stepExplicitEuler(ps);
-        pe1 = evaluate(ps, forces, time_ + h, &count);
+        pe1 = options_.end_forces ? evaluate(ps, forces, time_ + h, &count) : kNotEvaluated;
         break;
       case IntegratorKind::kSemiImplicitEuler:
         stepSemiImplicitEuler(ps);
-        pe1 = evaluate(ps, forces, time_ + h, &count);
+        pe1 = options_.end_forces ? evaluate(ps, forces, time_ + h, &count) : kNotEvaluated;
         break;
       case IntegratorKind::kVelocityVerlet:
         for (std::size_t i = 0; i < n; ++i) {
@@ -225,7 +236,7 @@ StepResult Integrator::step(ParticleSet& ps, const ForceFunction& forces) {
         break;
       case IntegratorKind::kRk4:
         stepRk4(ps, forces, &count);
-        pe1 = evaluate(ps, forces, time_ + h, &count);
+        pe1 = options_.end_forces ? evaluate(ps, forces, time_ + h, &count) : kNotEvaluated;
         break;
     }
     StepResult r = check(ps, pe0, ke0, pe1);
@@ -240,11 +251,13 @@ StepResult Integrator::step(ParticleSet& ps, const ForceFunction& forces) {
       r.kinetic_energy = ke0;
       return r;
     }
-    cached_p_ = ps.position;
-    cached_v_ = ps.velocity;
-    cached_f_ = ps.force;
-    cached_pe_ = pe1;
-    cache_valid_ = true;
+    if (options_.end_forces) {
+      cached_p_ = ps.position;
+      cached_v_ = ps.velocity;
+      cached_f_ = ps.force;
+      cached_pe_ = pe1;
+    }
+    cache_valid_ = options_.end_forces;
     time_ += h;
     return r;
   } catch (...) {

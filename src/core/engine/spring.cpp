@@ -1,12 +1,28 @@
 #include "particle_organ_model/core/engine/spring.hpp"
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <sstream>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
 
 namespace particle_organ_model {
 namespace core {
+
+namespace {
+
+/// Below this many springs compute() and applyFracture() run serially: waking the pool's
+/// workers costs more than the loop.
+constexpr std::size_t kParallelSprings = 4096;
+
+}  // namespace
+
+std::uint64_t SpringNetwork::newTopologyId() {
+  static std::atomic<std::uint64_t> next{1};
+  return next.fetch_add(1, std::memory_order_relaxed);
+}
 
 std::size_t SpringNetwork::add(const Spring& s) {
   auto fail = [&](const char* what) {
@@ -25,6 +41,7 @@ std::size_t SpringNetwork::add(const Spring& s) {
   }
   springs_.push_back(s);
   if (s.broken) ++broken_;
+  topology_ = newTopologyId();
   return springs_.size() - 1;
 }
 
@@ -42,8 +59,12 @@ std::size_t SpringNetwork::add(Index i, Index j, double rest_length, double ks, 
 
 double SpringNetwork::compute(ParticleSet& ps) const {
   const Index n = static_cast<Index>(ps.size());
-  double energy = 0.0;
+  double energy = 0.0, block = 0.0;
   for (std::size_t k = 0; k < springs_.size(); ++k) {
+    if (k % kEnergyBlock == 0) {
+      energy += block;
+      block = 0.0;
+    }
     const Spring& s = springs_[k];
     if (s.broken) continue;
     if (s.i >= n || s.j >= n) {
@@ -53,7 +74,7 @@ double SpringNetwork::compute(ParticleSet& ps) const {
     const Vec3 d = ps.position[s.j] - ps.position[s.i];
     const double r = d.norm();
     const double stretch = r - s.rest_length;
-    energy += 0.5 * s.ks * stretch * stretch;
+    block += 0.5 * s.ks * stretch * stretch;
     if (!(r > 0.0)) continue;  // coincident particles: no direction, no force
     const Vec3 u = d / r;
     // Undamped springs (kd = 0, the common case) skip the two velocity reads.
@@ -62,6 +83,97 @@ double SpringNetwork::compute(ParticleSet& ps) const {
     ps.force[s.i] += f1;
     ps.force[s.j] -= f1;
   }
+  return energy + block;
+}
+
+void SpringNetwork::prepare(std::size_t n, int threads, SpringForceWorkspace* w) const {
+  const std::size_t m = springs_.size();
+  if (w->topology_ == topology_ && w->particles_ == n && w->threads_ == threads) return;
+  w->clear();
+  for (std::size_t k = 0; k < m; ++k) {
+    const Spring& s = springs_[k];
+    if (s.i >= static_cast<Index>(n) || s.j >= static_cast<Index>(n)) {
+      throw InvalidArgument("spring " + std::to_string(k) +
+                            " refers to a particle outside the set");
+    }
+  }
+  // Particle p belongs to the range t with begin(t) <= p < begin(t + 1) (ThreadPool::chunk).
+  std::vector<std::size_t> begin(static_cast<std::size_t>(threads) + 1);
+  for (int t = 0; t <= threads; ++t) {
+    std::size_t b, e;
+    ThreadPool::chunk(n, threads, std::min(t, threads - 1), &b, &e);
+    begin[static_cast<std::size_t>(t)] = t == threads ? n : b;
+  }
+  auto rangeOf = [&](Index p) {
+    const auto it = std::upper_bound(begin.begin(), begin.end(), static_cast<std::size_t>(p));
+    return static_cast<std::size_t>(it - begin.begin()) - 1;
+  };
+  w->touching_.assign(static_cast<std::size_t>(threads), {});
+  std::size_t shared = 0;
+  for (std::size_t k = 0; k < m; ++k) {
+    const std::size_t a = rangeOf(springs_[k].i), b = rangeOf(springs_[k].j);
+    w->touching_[a].push_back(static_cast<std::uint32_t>(k));
+    if (b != a) {
+      w->touching_[b].push_back(static_cast<std::uint32_t>(k));
+      ++shared;
+    }
+  }
+  w->shared_fraction_ = m ? static_cast<double>(shared) / static_cast<double>(m) : 0.0;
+  w->energy_.assign(m, 0.0);
+  w->block_energy_.assign((m + kEnergyBlock - 1) / kEnergyBlock, 0.0);
+  w->topology_ = topology_;
+  w->particles_ = n;
+  w->threads_ = threads;
+}
+
+double SpringNetwork::compute(ParticleSet& ps, ThreadPool* pool, SpringForceWorkspace* w) const {
+  const std::size_t m = springs_.size();
+  // Spring indices are kept in 32 bits.
+  if (!pool || pool->threads() == 1 || !w || m < kParallelSprings || m >= (1ull << 32)) {
+    return compute(ps);
+  }
+  const std::size_t n = ps.size();
+  const int nt = pool->threads();
+  prepare(n, nt, w);
+  pool->run([&](int t) {
+    std::size_t lo, hi;
+    ThreadPool::chunk(n, nt, t, &lo, &hi);
+    const Index first = static_cast<Index>(lo), last = static_cast<Index>(hi);
+    auto mine = [&](Index p) { return p >= first && p < last; };
+    for (std::uint32_t k : w->touching_[static_cast<std::size_t>(t)]) {
+      const Spring& s = springs_[k];
+      const bool own_i = mine(s.i);
+      if (s.broken) {
+        if (own_i) w->energy_[k] = 0.0;
+        continue;
+      }
+      // The expressions of compute(ps), so the same bits.
+      const Vec3 d = ps.position[s.j] - ps.position[s.i];
+      const double r = d.norm();
+      const double stretch = r - s.rest_length;
+      if (own_i) w->energy_[k] = 0.5 * s.ks * stretch * stretch;
+      if (!(r > 0.0)) continue;
+      const Vec3 u = d / r;
+      const double damping =
+          s.kd != 0.0 ? s.kd * (ps.velocity[s.j] - ps.velocity[s.i]).dot(u) : 0.0;
+      const Vec3 f1 = (s.ks * stretch + damping) * u;
+      if (own_i) ps.force[s.i] += f1;
+      if (mine(s.j)) ps.force[s.j] -= f1;
+    }
+  });
+  // The blocks of compute(ps): each summed from 0 in index order, then the blocks in order
+  // (a broken spring's 0 leaves a sum >= +0 unchanged).
+  const std::size_t blocks = w->block_energy_.size();
+  parallelChunks(pool, blocks, 0, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t q = b; q < e; ++q) {
+      double block = 0.0;
+      const std::size_t end = std::min(m, (q + 1) * kEnergyBlock);
+      for (std::size_t k = q * kEnergyBlock; k < end; ++k) block += w->energy_[k];
+      w->block_energy_[q] = block;
+    }
+  });
+  double energy = 0.0;
+  for (double block : w->block_energy_) energy += block;
   return energy;
 }
 
@@ -85,6 +197,35 @@ std::vector<std::size_t> SpringNetwork::applyFracture(const ParticleSet& ps) {
   return out;
 }
 
+std::vector<std::size_t> SpringNetwork::applyFracture(const ParticleSet& ps, ThreadPool* pool,
+                                                      SpringForceWorkspace* w) {
+  const std::size_t m = springs_.size();
+  if (!pool || pool->threads() == 1 || !w || m < kParallelSprings) return applyFracture(ps);
+  const int nt = pool->threads();
+  w->found_.resize(static_cast<std::size_t>(nt));
+  // Chunk t finds its springs in ascending order; the chunks are concatenated in order, so the
+  // list (and the network) is the serial loop's for any thread count.
+  parallelChunks(pool, m, 0, [&](std::size_t b, std::size_t e, int t) {
+    std::vector<std::size_t>& found = w->found_[static_cast<std::size_t>(t)];
+    found.clear();
+    for (std::size_t k = b; k < e; ++k) {
+      const Spring& s = springs_[k];
+      if (s.broken || !std::isfinite(s.break_elongation)) continue;
+      if (elongation(ps, k) > s.break_elongation) found.push_back(k);
+    }
+  });
+  std::vector<std::size_t> out;
+  for (const std::vector<std::size_t>& found : w->found_) {
+    for (std::size_t k : found) {
+      springs_[k].broken = true;
+      ++broken_;
+      ++broken_total_;
+      out.push_back(k);
+    }
+  }
+  return out;
+}
+
 void SpringNetwork::remap(const std::vector<Index>& map) {
   std::vector<Spring> kept;
   kept.reserve(springs_.size());
@@ -99,6 +240,7 @@ void SpringNetwork::remap(const std::vector<Index>& map) {
     kept.push_back(s);
   }
   springs_.swap(kept);
+  topology_ = newTopologyId();
 }
 
 void SpringNetwork::addStiffness(const ParticleSet& ps, std::vector<double>* diag,

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <map>
 
 #include "mesh_test_util.hpp"
@@ -192,6 +193,29 @@ TEST(World, EnergyDecreasesUnderDampingWithStaticObstacles) {
     e = en;
   }
   EXPECT_LT(e, e0);
+}
+
+TEST(World, AskingTheEnergyDoesNotChangeTheMotion) {
+  // The explicit steps do not evaluate their end forces; the energy is evaluated when asked, on
+  // a copy, with the neighbour lists put back: a world that is asked every step moves bit for
+  // bit like one that is never asked.
+  const SceneConfig sc =
+      parseScene(ballScene("{mode: lj, drag: 0.01}", "    velocity: [0.5, 0.2, -1.0]", "",
+                           "gravity: [0, 0, -9.81]\n"),
+                 "t.yaml");
+  World asked(sc), quiet(sc);
+  for (int k = 0; k < 40; ++k) {
+    ASSERT_TRUE(asked.advance(0.005).ok);
+    ASSERT_TRUE(quiet.advance(0.005).ok);
+    const double e = asked.potentialEnergy();
+    ASSERT_TRUE(std::isfinite(e)) << "t = " << asked.time();
+    EXPECT_EQ(asked.potentialEnergy(), e) << "asked twice";
+  }
+  const ParticleSet& a = asked.particles();
+  const ParticleSet& b = quiet.particles();
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.position.data(), b.position.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.velocity.data(), b.velocity.data(), a.size() * sizeof(Vec3)), 0);
 }
 
 // Largest displacement from rest once the rigid translation (centroid shift) is removed.

@@ -6,7 +6,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <random>
+#include <string>
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/engine/external_forces.hpp"
@@ -313,6 +315,74 @@ TEST(Integrator, TwoRunsAreBitwiseEqual) {
         EXPECT_TRUE(bitwiseEqual(first, p.position)) << threads << " threads";
       }
     }
+  }
+}
+
+TEST(Integrator, WithoutEndForcesEachStepEvaluatesOnceAndMovesTheSame) {
+  // A caller that invalidates the forces every step: the end evaluation is never reused, so
+  // dropping it leaves the trajectory bitwise the same and halves the evaluations.
+  for (const char* method : {"explicit_euler", "semi_implicit_euler", "rk4"}) {
+    Oscillator with(0.01, 1e2, 0.1), without(0.01, 1e2, 0.1);
+    IntegratorOptions o = opts(method, 1e-3);
+    o.max_energy_growth = std::numeric_limits<double>::infinity();
+    Integrator a(o);
+    o.end_forces = false;
+    Integrator b(o);
+    const int per_step = std::string(method) == "rk4" ? 4 : 1;
+    for (int k = 0; k < 200; ++k) {
+      a.invalidateForces();
+      b.invalidateForces();
+      const StepResult ra = a.step(with.ps, with.forces());
+      const StepResult rb = b.step(without.ps, without.forces());
+      ASSERT_TRUE(ra.ok() && rb.ok()) << method;
+      EXPECT_EQ(ra.force_evaluations, per_step + 1) << method;
+      EXPECT_EQ(rb.force_evaluations, per_step) << method;
+      EXPECT_TRUE(std::isnan(rb.potential_energy)) << method << ": not evaluated, so NaN";
+    }
+    EXPECT_TRUE(bitwiseEqual(with.ps.position, without.ps.position)) << method;
+    EXPECT_TRUE(bitwiseEqual(with.ps.velocity, without.ps.velocity)) << method;
+  }
+}
+
+TEST(Integrator, WithoutEndForcesTheSpeedLimitStillRefusesAndRestores) {
+  Oscillator osc(0.01, 1e4, 0.1);  // w = 1000 rad/s, speeds up to w x0 = 100 m/s
+  IntegratorOptions o = opts("semi_implicit_euler", 1e-4);
+  o.max_energy_growth = std::numeric_limits<double>::infinity();
+  o.max_speed = 1.0;
+  o.end_forces = false;
+  Integrator integ(o);
+  ParticleSet before = osc.ps;
+  StepResult r;
+  for (int k = 0; k < 100; ++k) {
+    before = osc.ps;
+    r = integ.step(osc.ps, osc.forces());
+    if (!r.ok()) break;
+  }
+  ASSERT_EQ(r.status, StepStatus::kSpeedLimit) << r.message;
+  EXPECT_TRUE(bitwiseEqual(osc.ps.position, before.position));
+  EXPECT_TRUE(bitwiseEqual(osc.ps.velocity, before.velocity));
+  EXPECT_TRUE(std::isfinite(r.potential_energy)) << "a refused step reports its start's energy";
+}
+
+TEST(Integrator, EndForcesAreRequiredByVelocityVerletAndTheEnergyCheck) {
+  IntegratorOptions o = opts("velocity_verlet", 1e-3);
+  o.max_energy_growth = std::numeric_limits<double>::infinity();
+  o.end_forces = false;
+  try {
+    Integrator integ(o);
+    ADD_FAILURE() << "velocity_verlet without end forces was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_STREQ(e.what(), "integrator: velocity_verlet needs the forces at the end of a step");
+  }
+  o.method = "semi_implicit_euler";
+  o.max_energy_growth = 1.0;
+  try {
+    Integrator integ(o);
+    ADD_FAILURE() << "the energy check without end forces was accepted";
+  } catch (const InvalidArgument& e) {
+    EXPECT_STREQ(e.what(),
+                 "integrator: the energy check (max_energy_growth) needs the forces at the end "
+                 "of a step");
   }
 }
 

@@ -4,9 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
+#include <string>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
 #include "particle_organ_model/core/engine/particle_ops.hpp"
 
 using namespace particle_organ_model::core;
@@ -122,4 +125,117 @@ TEST(Spring, RejectsBadSprings) {
   ParticleSet ps;
   ps.add(Vec3(0, 0, 0), 0.01, 1.0);
   EXPECT_THROW(s.compute(ps), InvalidArgument);
+}
+
+namespace {
+
+/// A random network above the pooled path's threshold: damped and undamped springs, broken ones,
+/// a coincident pair (no direction), finite and infinite break thresholds, and forces already
+/// present on the particles (the World adds the springs after the LJ forces).
+void randomNetwork(ParticleSet* ps, SpringNetwork* net) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const int n = 3000;
+  for (int i = 0; i < n; ++i) ps->add(Vec3(u(rng), u(rng), u(rng)) * 0.1, 0.002, 1e-3);
+  ps->position[7] = ps->position[6];
+  for (int i = 0; i < n; ++i) {
+    ps->velocity[i] = Vec3(u(rng), u(rng), u(rng));
+    ps->force[i] = Vec3(u(rng), u(rng), u(rng)) * 1e-3;
+  }
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  net->add(6, 7, 0.01, 50.0, 0.1);
+  for (int k = 0; k < 4 * n; ++k) {
+    const int i = pick(rng), j = pick(rng);
+    if (i == j) continue;
+    Spring s;
+    s.i = i;
+    s.j = j;
+    s.rest_length = 0.05 + 0.1 * (u(rng) + 1);
+    s.ks = 10.0 + 5.0 * u(rng);
+    s.kd = k % 3 == 0 ? 0.05 : 0.0;
+    s.break_elongation = k % 2 == 0 ? 0.2 + 0.2 * (u(rng) + 1) : INFINITY;
+    s.broken = k % 17 == 0;
+    net->add(s);
+  }
+}
+
+void expectSameBits(const ParticleSet& a, const ParticleSet& b) {
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      if (std::memcmp(&a.force[i][c], &b.force[i][c], sizeof(double)) != 0) ++differ;
+    }
+  }
+  EXPECT_EQ(differ, 0u) << "force components that differ from the serial loop's bits";
+}
+
+}  // namespace
+
+TEST(Spring, PooledForcesHaveTheSerialBitsForAnyThreadCount) {
+  ParticleSet ps;
+  SpringNetwork net;
+  randomNetwork(&ps, &net);
+  ASSERT_GE(net.size(), 4096u);  // above the serial threshold
+  ParticleSet serial = ps;
+  const double e_serial = net.compute(serial);
+  for (int threads : {2, 3}) {
+    ThreadPool pool(threads);
+    SpringForceWorkspace work;
+    ParticleSet pooled = ps;
+    const double e = net.compute(pooled, &pool, &work);
+    EXPECT_EQ(e, e_serial) << threads << " threads";
+    expectSameBits(pooled, serial);
+    // Again with the rows kept, then after the topology changed (rows rebuilt).
+    pooled = ps;
+    EXPECT_EQ(net.compute(pooled, &pool, &work), e_serial);
+    expectSameBits(pooled, serial);
+    SpringNetwork grown = net;
+    grown.add(0, 2999, 0.1, 30.0, 0.0);
+    ParticleSet a = ps, b = ps;
+    EXPECT_EQ(grown.compute(a, &pool, &work), grown.compute(b));
+    expectSameBits(a, b);
+    EXPECT_NE(a.force[0], pooled.force[0]);  // the new spring's force is there
+  }
+}
+
+TEST(Spring, PooledFractureBreaksTheSerialLoopsSprings) {
+  ParticleSet ps;
+  SpringNetwork net;
+  randomNetwork(&ps, &net);
+  SpringNetwork serial = net;
+  const std::vector<std::size_t> expected = serial.applyFracture(ps);
+  ASSERT_GT(expected.size(), 100u);
+  ThreadPool pool(2);
+  SpringForceWorkspace work;
+  const std::vector<std::size_t> got = net.applyFracture(ps, &pool, &work);
+  EXPECT_EQ(got, expected);
+  EXPECT_EQ(net.brokenCount(), serial.brokenCount());
+  EXPECT_EQ(net.intactCount(), serial.intactCount());
+  for (std::size_t k = 0; k < net.size(); ++k)
+    EXPECT_EQ(net.springs()[k].broken, serial.springs()[k].broken) << k;
+}
+
+TEST(Spring, PooledForcesRefuseASpringOutsideTheSet) {
+  ParticleSet ps;
+  SpringNetwork net;
+  randomNetwork(&ps, &net);
+  net.add(0, 3000, 0.1, 1.0, 0.0);  // particle 3000 does not exist
+  ThreadPool pool(2);
+  SpringForceWorkspace work;
+  std::string serial_msg, pooled_msg;
+  try {
+    ParticleSet q = ps;
+    net.compute(q);
+  } catch (const InvalidArgument& e) {
+    serial_msg = e.what();
+  }
+  try {
+    ParticleSet q = ps;
+    net.compute(q, &pool, &work);
+  } catch (const InvalidArgument& e) {
+    pooled_msg = e.what();
+  }
+  EXPECT_NE(serial_msg.find("refers to a particle outside the set"), std::string::npos);
+  EXPECT_EQ(pooled_msg, serial_msg);
 }

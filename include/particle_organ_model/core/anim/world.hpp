@@ -139,7 +139,9 @@ class World {
 
   /// The scene this world was built from.
   const SceneConfig& scene() const;
-  /// Potential energy [J] of the conservative forces (LJ, springs, gravity) at the last step.
+  /// Potential energy [J] of the conservative forces (LJ, springs, gravity, organ pressure) in
+  /// the current state. After an explicit step it is evaluated when first asked (one force
+  /// evaluation on a copy of the particles: the steps do not evaluate the forces at their end).
   double potentialEnergy() const;
   /// Kinetic + potential energy [J].
   double totalEnergy() const;

@@ -11,12 +11,16 @@
 ///
 /// Forces are evaluated once per step (4 times for RK4): the forces at the end of a step are kept
 /// and reused at the start of the next one as long as positions and velocities were not changed
-/// in between (checked bitwise) and invalidateForces() was not called.
+/// in between (checked bitwise) and invalidateForces() was not called. A caller that changes the
+/// state between steps anyway (and so invalidates every step) can set end_forces = false: the
+/// evaluation at the end, which only the checks, the reported energy and the cache would use, is
+/// then not made, and every step evaluates its forces once, at its start.
 ///
 /// Refusal: after a step, if any position, velocity or force is NaN/Inf, the potential energy is
 /// not finite, some speed exceeds max_speed, or the total energy grew by more than
 /// max_energy_growth * (KE + |PE|) of the start state, the step is refused: positions, velocities
-/// and forces are restored bitwise to what they were before it, and the result says why.
+/// and forces are restored bitwise to what they were before it, and the result says why. Without
+/// end forces the checks are those on positions, velocities and speeds.
 #pragma once
 
 #include <functional>
@@ -49,6 +53,11 @@ struct IntegratorOptions {
   /// [-] refuse a step whose total energy grows by more than this times (KE + |PE|) of the start
   /// state; inf disables. External work not reported as potential energy counts as growth.
   double max_energy_growth = 1.0;
+  /// Evaluate the forces at the end of every step. false: not for "velocity_verlet" (its
+  /// velocity update needs them) and only with max_energy_growth = inf; the step's
+  /// potential_energy is then NaN (not evaluated) and ps.force holds the last evaluation's
+  /// forces (the start's for the Euler schemes).
+  bool end_forces = true;
   /// @throw InvalidArgument naming the field.
   void validate() const;
 };
@@ -58,9 +67,10 @@ const char* stepStatusName(StepStatus s);
 
 struct StepResult {
   StepStatus status = StepStatus::kOk;
-  std::string message;            ///< why a step was refused (names the particle when known)
-  double potential_energy = 0.0;  ///< [J] after the step (before it, when refused)
-  double kinetic_energy = 0.0;    ///< [J] idem
+  std::string message;  ///< why a step was refused (names the particle when known)
+  /// [J] after the step (before it, when refused); NaN when not evaluated (end_forces false)
+  double potential_energy = 0.0;
+  double kinetic_energy = 0.0;  ///< [J] idem
   int force_evaluations = 0;
   bool ok() const { return status == StepStatus::kOk; }
 };
