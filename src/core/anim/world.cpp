@@ -680,11 +680,11 @@ struct World::Impl {
     // sum f . v turns negative (the system passed a minimum along its path).
     for (int s = 0; s < steps_needed; ++s) {
       ps.clearForces();
-      ns->update(ps.position);
-      // On the calling thread: the half-list sum on several threads reduces per-thread buffers,
-      // whose bits depend on the thread count, and the quench's result becomes the rest state.
-      lj->compute(ps, *ns, nullptr);
-      springs.compute(ps);
+      ns->update(ps.position, pool.get());
+      // Both kernels give the serial bits for any thread count (the quench's result becomes the
+      // rest state).
+      lj->compute(ps, *ns, pool.get());
+      springs.compute(ps, pool.get(), &spring_work);
       double power = 0.0;
       for (std::size_t i = 0; i < ps.size(); ++i) power += ps.force[i].dot(ps.velocity[i]);
       if (power < 0.0)

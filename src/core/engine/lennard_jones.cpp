@@ -155,23 +155,30 @@ double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPo
   const auto& off = ns.offsets();
   const auto& nb = ns.neighbors();
   const bool filtered = static_cast<bool>(options_.filter);
-  energies_.assign(threads, 0.0);
-  if (threads > 1) {
-    buffers_.resize(threads);
-    for (auto& b : buffers_) b.assign(n, Vec3::Zero());
-  }
+  particle_energy_.resize(n);
+  // Thread t owns the particles [lo, hi) and walks the rows up to hi in ascending order: its own
+  // rows whole, an earlier row only for its pairs that reach into [lo, hi) (a pair across two
+  // ranges is evaluated by both threads, with the same bits). Each particle therefore receives
+  // the serial loop's additions in the serial order (-f_ij from the earlier rows that list it,
+  // then its own row's sum), for any thread count. Row energies are summed in row order.
   auto rows = [&](int t) {
-    std::size_t b, e;
-    ThreadPool::chunk(n, threads, t, &b, &e);
-    std::vector<Vec3>& f = threads > 1 ? buffers_[t] : ps.force;
-    double energy = 0.0;
-    for (std::size_t i = b; i < e; ++i) {
+    std::size_t lo, hi;
+    ThreadPool::chunk(n, threads, t, &lo, &hi);
+    std::vector<Vec3>& f = ps.force;
+    const Index first = static_cast<Index>(lo), last = static_cast<Index>(hi);
+    for (std::size_t i = 0; i < hi; ++i) {
+      const bool own_i = i >= lo;
+      // Not owned and none of its (ascending) neighbours in [lo, hi): nothing to add here.
+      if (!own_i && (off[i] == off[i + 1] || nb[off[i + 1] - 1] < first)) continue;
       const Vec3 pi = ps.position[i];
       const double ri = ps.radius[i];
       const std::int32_t zi = ps.zone[i];
       Vec3 fi = Vec3::Zero();
+      double energy = 0.0;
       for (Index k = off[i]; k < off[i + 1]; ++k) {
         const Index j = nb[k];
+        const bool own_j = j >= first && j < last;
+        if (!own_i && !own_j) continue;
         const Vec3 d = -ns.displacement(pi, ps.position[j]);  // p_i - p_j
         const LjPairKernel& law = kernel(zi, ps.zone[j]);
         const double r0 = law.r0(ri, ps.radius[j]);
@@ -183,29 +190,22 @@ double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPo
         law.evaluateSquared(r2, r0, &en, &f_over_r);
         const Vec3 fij = f_over_r * d;
         fi += fij;
-        f[j] -= fij;
+        if (own_j) f[j] -= fij;
         energy += en;
       }
-      f[i] += fi;
+      if (own_i) {
+        f[i] += fi;
+        particle_energy_[i] = energy;
+      }
     }
-    energies_[t] = energy;
   };
   if (pool && threads > 1) {
     pool->run(rows);
-    pool->run([&](int t) {
-      std::size_t b, e;
-      ThreadPool::chunk(n, threads, t, &b, &e);
-      for (std::size_t i = b; i < e; ++i) {
-        Vec3 s = Vec3::Zero();
-        for (int q = 0; q < threads; ++q) s += buffers_[q][i];
-        ps.force[i] += s;
-      }
-    });
   } else {
     rows(0);
   }
   double total = 0.0;
-  for (double v : energies_) total += v;
+  for (std::size_t i = 0; i < n; ++i) total += particle_energy_[i];
   return total;
 }
 

@@ -218,6 +218,48 @@ TEST(World, AskingTheEnergyDoesNotChangeTheMotion) {
   EXPECT_EQ(std::memcmp(a.velocity.data(), b.velocity.data(), a.size() * sizeof(Vec3)), 0);
 }
 
+TEST(World, ExplicitStepsGiveTheSameBitsOnOneAndTwoThreads) {
+  // An LJ ball (relaxed before t = 0; the two threads' ranges split it, so particles near the
+  // split get pair forces from both) and a spring ball (more springs than the pooled spring
+  // path's threshold) dropped on a floor: LJ, springs, contact, fracture and the neighbour lists
+  // on the pool; the state after 150 steps is bitwise the one-thread state.
+  const std::string y = R"(
+gravity: [0, 0, -9.81]
+integrator: {dt: 1.0e-4}
+organs:
+  - name: soft
+    shape: "sphere:r=0.045,center=0;0;0.0451"
+    layers:
+      - {name: skin, radius: 0.0022, density: 1060, lj: {m: 12, n: 6, e: 1.0e-5}}
+    relax_steps: 50
+    links: {mode: lj, drag: 0.005}
+  - name: firm
+    shape: "sphere:r=0.03,center=0.08;0;0.0401"
+    layers:
+      - {name: skin, radius: 0.0022, density: 1060, lj: {m: 12, n: 6, e: 1.0e-5}}
+    links: {mode: springs, drag: 0.005, springs: {ks: 20, kd: 0.001, cohesion: 0.01, range: 1.5}}
+obstacles:
+  - {name: floor, type: plane, normal: [0, 0, 1], friction: 0.3}
+)";
+  const SceneConfig sc = parseScene(y, "t.yaml");
+  std::vector<ParticleSet> out;
+  std::size_t w_soft_particles = 0;
+  for (int t : {1, 2}) {
+    World w(sc);
+    w.setThreads(t);
+    w_soft_particles = w.metrics()[0].particles;
+    for (int k = 0; k < 150; ++k) ASSERT_TRUE(w.step().ok) << t << " threads, step " << k;
+    out.push_back(w.particles());
+  }
+  const ParticleSet& a = out[0];
+  const ParticleSet& b = out[1];
+  ASSERT_GT(a.size(), 2048u);                 // above the World's serial threshold
+  ASSERT_GT(w_soft_particles, a.size() / 2);  // the split lies inside the LJ ball
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.position.data(), b.position.data(), a.size() * sizeof(Vec3)), 0);
+  EXPECT_EQ(std::memcmp(a.velocity.data(), b.velocity.data(), a.size() * sizeof(Vec3)), 0);
+}
+
 // Largest displacement from rest once the rigid translation (centroid shift) is removed.
 double shapeDeformation(const World& w) {
   const ParticleSet& ps = w.particles();

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "particle_organ_model/core/common/errors.hpp"
@@ -162,28 +163,35 @@ TEST(LennardJones, NeighbourListEqualsBruteForceAndNewtonsThirdLaw) {
   EXPECT_LT(totalForce(a).norm(), 1e-12 * fmax * ps.size());
 }
 
-TEST(LennardJones, ThreadedEqualsSerialAndIsReproducible) {
-  ParticleSet ps = randomCluster(500, 0.004, 0.006, 4);
+TEST(LennardJones, ThreadedHasTheSerialBitsForAnyThreadCount) {
+  // Each particle receives its pair forces in the serial loop's order whatever the pool: the
+  // forces (added to forces already present) and the energy are bitwise those of one thread.
+  ParticleSet ps = randomCluster(1500, 0.004, 0.006, 4);
+  for (std::size_t i = 0; i < ps.size(); ++i) ps.force[i] = Vec3(1e-9 * i, -2e-9, 3e-9);
   LennardJonesOptions o;
   o.defaults = params(12, 6, 1e-6, 2.0);
+  o.zone_pairs.push_back({1, 2, params(9, 3, 3e-6, 2.5)});
   LennardJones lj(o);
   NeighborSearchOptions no;
   no.cutoff = lj.maxCutoff(ps);
   NeighborSearch ns(no);
   ns.build(ps.position);
-  ThreadPool pool(3);
-  ParticleSet a = ps, b = ps, c = ps;
-  a.clearForces();
-  b.clearForces();
-  c.clearForces();
-  const double ea = lj.compute(a, ns);
-  const double eb = lj.compute(b, ns, &pool);
-  const double ec = lj.compute(c, ns, &pool);
-  EXPECT_NEAR(ea, eb, 1e-12 * std::fabs(ea));
-  EXPECT_EQ(eb, ec);
-  for (std::size_t i = 0; i < ps.size(); ++i) {
-    EXPECT_EQ(b.force[i], c.force[i]);
-    EXPECT_LT((a.force[i] - b.force[i]).norm(), 1e-12 * (1 + a.force[i].norm()));
+  ParticleSet serial = ps;
+  const double e_serial = lj.compute(serial, ns);
+  ParticleSet brute = ps;
+  const double e_brute = lj.computeBruteForce(brute);
+  EXPECT_NEAR(e_serial, e_brute, 1e-12 * std::fabs(e_brute));
+  EXPECT_GT(std::fabs(e_serial), 0.0);
+  for (int threads : {2, 3, 7}) {
+    ThreadPool pool(threads);
+    ParticleSet p = ps;
+    EXPECT_EQ(lj.compute(p, ns, &pool), e_serial) << threads << " threads";
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      for (int c = 0; c < 3; ++c)
+        if (std::memcmp(&p.force[i][c], &serial.force[i][c], sizeof(double)) != 0) ++differ;
+    }
+    EXPECT_EQ(differ, 0u) << threads << " threads: force components off the serial bits";
   }
 }
 

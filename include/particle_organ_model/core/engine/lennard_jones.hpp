@@ -130,8 +130,11 @@ class LennardJones {
 
   /// Adds the LJ forces of every listed pair to ps.force. @return the potential energy [J].
   /// The list must be valid for ps.position (NeighborSearch::update called) and built with a
-  /// cutoff >= maxCutoff(ps). With a pool of T threads, rows are split into T fixed chunks with
-  /// one force buffer each, reduced in chunk order: bitwise reproducible for a given T.
+  /// cutoff >= maxCutoff(ps). Each particle receives its pair forces in the serial loop's order
+  /// (-f_ij from the earlier rows that list it, then its own row's sum) and the energy is summed
+  /// per row, the rows in order: with a pool of T threads, thread t owns a contiguous range of
+  /// particles and evaluates the pairs that touch it (a pair across two ranges twice), so the
+  /// result is bitwise the same for any thread count.
   /// @throw InvalidArgument when the list does not match ps or a zone is negative.
   double compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPool* pool = nullptr) const;
   /// The same forces and energy as compute() over the full list `full` of ns (updated by the
@@ -156,9 +159,7 @@ class LennardJones {
   int zones_ = 0;                    // table covers zones [0, zones_)
   std::vector<LjPairKernel> table_;  // zones_ x zones_
   LjPairKernel default_kernel_;
-  mutable std::vector<std::vector<Vec3>> buffers_;
-  mutable std::vector<double> energies_;
-  mutable std::vector<double> particle_energy_;
+  mutable std::vector<double> particle_energy_;  // per particle (compute: per row)
 };
 
 inline void LjPairKernel::evaluateSquared(double r2, double r0, double* energy,
