@@ -1,7 +1,11 @@
 #include "particle_organ_model/ros/markers.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
+#include <unordered_map>
+#include <unordered_set>
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/ros/constants.hpp"
@@ -41,25 +45,56 @@ visualization_msgs::Marker baseMarker(const std_msgs::Header& header, const std:
   return m;
 }
 
+std::size_t maxTriangles(const MarkerOptions& o) {
+  return static_cast<std::size_t>(std::max<std::int64_t>(o.max_triangles, 0));
+}
+
+/// The triangles `triangles` over the vertices of `mesh` (the mesh's own, or a clustered copy's).
 visualization_msgs::Marker triangleList(const std_msgs::Header& header, const std::string& ns,
                                         int id, const core::TriangleMesh& mesh,
+                                        const std::vector<core::Triangle>& triangles,
                                         const std_msgs::ColorRGBA& color, const char* what) {
   visualization_msgs::Marker m =
       baseMarker(header, ns, id, visualization_msgs::Marker::TRIANGLE_LIST);
   m.color = color;
+  const std::size_t n = mesh.vertices.size();
+  for (const core::Triangle& t : triangles) {
+    for (int k = 0; k < 3; ++k) {
+      if (static_cast<std::size_t>(t[k]) >= n)
+        throw core::InvalidArgument(std::string(what) + " index out of range");
+    }
+  }
   // rviz lights a triangle by the normal of its winding: an inside-out mesh (negative enclosed
   // volume) is drawn with the winding reversed so that its outside is lit.
   double six_volume = 0.0;
-  for (const core::Triangle& t : mesh.triangles) {
+  for (const core::Triangle& t : triangles) {
     six_volume += mesh.vertices[t[0]].dot(mesh.vertices[t[1]].cross(mesh.vertices[t[2]]));
   }
   const int order[2][3] = {{0, 1, 2}, {0, 2, 1}};
   const int* o = order[six_volume < 0.0 ? 1 : 0];
-  m.points.reserve(3 * mesh.triangles.size());
-  for (const core::Triangle& t : mesh.triangles) {
+  m.points.reserve(3 * triangles.size());
+  for (const core::Triangle& t : triangles) {
     for (int k = 0; k < 3; ++k) m.points.push_back(point(mesh.vertices[t[o[k]]], what));
   }
   return m;
+}
+
+/// The marker of a surface or obstacle mesh: its clustered copy at `cell` [m] when cell > 0 and
+/// the mesh has more than kMinTrianglesToCluster triangles, else the mesh itself.
+visualization_msgs::Marker meshMarker(const std_msgs::Header& header, const std::string& ns,
+                                      int id, const core::TriangleMesh& mesh, double cell,
+                                      std::size_t max_triangles, DisplayMeshCache* cache,
+                                      const std_msgs::ColorRGBA& color, const char* what) {
+  if (cell > 0.0 && mesh.triangles.size() > kMinTrianglesToCluster) {
+    std::shared_ptr<const ClusteredMesh> c;
+    if (cache) {
+      c = cache->get(ns + "#" + std::to_string(id), mesh, cell, max_triangles);
+    } else {
+      c = std::make_shared<const ClusteredMesh>(clusterMesh(mesh, cell, max_triangles));
+    }
+    return triangleList(header, ns, id, mesh, c->triangles, color, what);
+  }
+  return triangleList(header, ns, id, mesh, mesh.triangles, color, what);
 }
 
 visualization_msgs::Marker label(const std_msgs::Header& header, const std::string& ns, int id,
@@ -81,6 +116,156 @@ core::Aabb meshBounds(const core::TriangleMesh& mesh) {
 
 }  // namespace
 
+std::uint64_t meshTopologyHash(const core::TriangleMesh& mesh) {
+  // FNV-1a over the vertex count and the triangle indices.
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](std::uint64_t v) {
+    for (int b = 0; b < 8; ++b) {
+      h ^= (v >> (8 * b)) & 0xffu;
+      h *= 1099511628211ull;
+    }
+  };
+  mix(mesh.vertices.size());
+  mix(mesh.triangles.size());
+  for (const core::Triangle& t : mesh.triangles) {
+    mix((static_cast<std::uint64_t>(static_cast<std::uint32_t>(t[0])) << 32) |
+        static_cast<std::uint32_t>(t[1]));
+    mix(static_cast<std::uint32_t>(t[2]));
+  }
+  return h;
+}
+
+namespace {
+
+ClusteredMesh clusterOnce(const core::TriangleMesh& mesh, double cell) {
+  if (!(std::isfinite(cell) && cell > 0.0)) {
+    throw core::InvalidArgument("clusterMesh: cell must be finite and > 0 m, got " +
+                                std::to_string(cell));
+  }
+  const std::size_t n = mesh.vertices.size();
+  for (const core::Triangle& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      if (t[k] < 0 || static_cast<std::size_t>(t[k]) >= n)
+        throw core::InvalidArgument("clusterMesh: triangle index out of range");
+    }
+  }
+  ClusteredMesh out;
+  out.vertex_count = n;
+  out.triangle_count = mesh.triangles.size();
+  out.topology = meshTopologyHash(mesh);
+  out.cell = cell;
+  if (n == 0) return out;
+  core::Aabb box;
+  for (const core::Vec3& v : mesh.vertices) {
+    if (!v.allFinite()) throw core::NumericalError("clusterMesh: a vertex is not finite");
+    box.extend(v);
+  }
+  const core::Vec3 extent = (box.max - box.min) / cell;
+  if (!(extent.maxCoeff() < 2.0e6)) {  // cell keys fit in 21 bits per axis
+    throw core::InvalidArgument("clusterMesh: cell " + std::to_string(cell) +
+                                " m is too small for the mesh's extent");
+  }
+  // Cell of every vertex; per cell the sum of its vertices.
+  std::vector<std::size_t> cluster_of(n);
+  std::unordered_map<std::uint64_t, std::size_t> cluster_index;
+  std::vector<core::Vec3> sum;
+  std::vector<int> count;
+  for (std::size_t i = 0; i < n; ++i) {
+    const core::Vec3 q = (mesh.vertices[i] - box.min) / cell;
+    const auto ix = static_cast<std::uint64_t>(std::floor(q.x()));
+    const auto iy = static_cast<std::uint64_t>(std::floor(q.y()));
+    const auto iz = static_cast<std::uint64_t>(std::floor(q.z()));
+    const std::uint64_t key = (ix << 42) | (iy << 21) | iz;
+    auto [it, fresh] = cluster_index.emplace(key, sum.size());
+    if (fresh) {
+      sum.push_back(core::Vec3::Zero());
+      count.push_back(0);
+    }
+    cluster_of[i] = it->second;
+    sum[it->second] += mesh.vertices[i];
+    ++count[it->second];
+  }
+  // Representative: the vertex closest to its cell's mean (the lowest index on ties).
+  std::vector<core::Index> rep(sum.size(), -1);
+  std::vector<double> best(sum.size(), std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t c = cluster_of[i];
+    const double d = (mesh.vertices[i] - sum[c] / count[c]).squaredNorm();
+    if (d < best[c]) {
+      best[c] = d;
+      rep[c] = static_cast<core::Index>(i);
+    }
+  }
+  struct TripleHash {
+    std::size_t operator()(const std::array<std::size_t, 3>& s) const {
+      return std::hash<std::size_t>()(s[0] * 1000003u ^ s[1] * 998244353u ^ s[2]);
+    }
+  };
+  std::unordered_set<std::array<std::size_t, 3>, TripleHash> seen;
+  for (const core::Triangle& t : mesh.triangles) {
+    const std::size_t a = cluster_of[static_cast<std::size_t>(t[0])];
+    const std::size_t b = cluster_of[static_cast<std::size_t>(t[1])];
+    const std::size_t c = cluster_of[static_cast<std::size_t>(t[2])];
+    if (a == b || b == c || a == c) continue;
+    std::array<std::size_t, 3> s = {a, b, c};
+    std::sort(s.begin(), s.end());
+    if (!seen.insert(s).second) continue;
+    out.triangles.push_back({rep[a], rep[b], rep[c]});
+  }
+  return out;
+}
+
+}  // namespace
+
+ClusteredMesh clusterMesh(const core::TriangleMesh& mesh, double cell, std::size_t max_triangles) {
+  ClusteredMesh out = clusterOnce(mesh, cell);
+  // Coarser by 1.25 x until the limit holds: at a cell larger than the mesh's extent, at most 8
+  // cells remain (and at most 56 triangles), so this ends after a bounded number of tries.
+  for (int k = 0; k < 400 && max_triangles > 0 && out.triangles.size() > max_triangles; ++k) {
+    out = clusterOnce(mesh, out.cell * 1.25);
+  }
+  out.requested_cell = cell;
+  out.max_triangles = max_triangles;
+  return out;
+}
+
+std::shared_ptr<const ClusteredMesh> DisplayMeshCache::get(const std::string& key,
+                                                           const core::TriangleMesh& mesh,
+                                                           double cell,
+                                                           std::size_t max_triangles) {
+  const std::uint64_t topology = meshTopologyHash(mesh);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto it = entries_.find(key);
+    if (it != entries_.end() && it->second->topology == topology &&
+        it->second->vertex_count == mesh.vertices.size() &&
+        it->second->triangle_count == mesh.triangles.size() && it->second->requested_cell == cell &&
+        it->second->max_triangles == max_triangles) {
+      return it->second;
+    }
+  }
+  auto made = std::make_shared<const ClusteredMesh>(clusterMesh(mesh, cell, max_triangles));
+  std::lock_guard<std::mutex> lock(mutex_);
+  entries_[key] = made;
+  ++builds_;
+  return made;
+}
+
+void DisplayMeshCache::clear() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  entries_.clear();
+}
+
+std::size_t DisplayMeshCache::size() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return entries_.size();
+}
+
+std::size_t DisplayMeshCache::builds() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return builds_;
+}
+
 void MarkerOptions::validate() const {
   auto unit = [](double v, const char* key) {
     if (!(v >= 0.0 && v <= 1.0)) {
@@ -94,6 +279,18 @@ void MarkerOptions::validate() const {
   }
   if (!(label_height > 0.0 && label_height <= 1.0)) {
     throw core::ConfigError("marker option 'label_height' must be in (0, 1] m");
+  }
+  if (!(surface_resolution >= 0.0 && surface_resolution <= 1.0)) {
+    throw core::ConfigError("marker option 'surface_resolution' must be in [0, 1] m (0: the full "
+                            "surface)");
+  }
+  if (max_triangles < 0 || max_triangles > 100000000) {
+    throw core::ConfigError("marker option 'max_triangles' must be in [0, 100000000] (0: no "
+                            "limit)");
+  }
+  if (!(obstacle_resolution >= 0.0 && obstacle_resolution <= 1.0)) {
+    throw core::ConfigError("marker option 'obstacle_resolution' must be in [0, 1] m (0: the "
+                            "full mesh)");
   }
 }
 
@@ -140,7 +337,8 @@ visualization_msgs::Marker deleteAllMarker(const std_msgs::Header& header) {
 
 visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
                                              const std_msgs::Header& header,
-                                             const MarkerOptions& options, bool delete_all_first) {
+                                             const MarkerOptions& options, bool delete_all_first,
+                                             DisplayMeshCache* cache) {
   visualization_msgs::MarkerArray array;
   if (delete_all_first) array.markers.push_back(deleteAllMarker(header));
   const auto& names = input.organ_names;
@@ -168,8 +366,9 @@ visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
       if (k < input.surface_alphas.size() && input.surface_alphas[k] >= 0.0) {
         c.a = static_cast<float>(input.surface_alphas[k]);
       }
-      array.markers.push_back(triangleList(header, kOrganMarkerNamespacePrefix + s.name,
-                                           kSurfaceMarkerId, s.mesh, c, "surface vertex"));
+      array.markers.push_back(meshMarker(header, kOrganMarkerNamespacePrefix + s.name,
+                                         kSurfaceMarkerId, s.mesh, options.surface_resolution,
+                                         maxTriangles(options), cache, c, "surface vertex"));
     }
   }
 
@@ -244,8 +443,9 @@ visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
     for (const auto& o : *input.obstacles) {
       std_msgs::ColorRGBA c = rgba(0.7f, 0.7f, 0.7f, static_cast<float>(options.obstacle_alpha));
       if (!o.mesh.triangles.empty()) {
-        array.markers.push_back(
-            triangleList(header, kObstacleMarkerNamespace, id, o.mesh, c, "obstacle vertex"));
+        array.markers.push_back(meshMarker(header, kObstacleMarkerNamespace, id, o.mesh,
+                                           options.obstacle_resolution, maxTriangles(options),
+                                           cache, c, "obstacle vertex"));
       }
       ++id;
       if (options.labels) {

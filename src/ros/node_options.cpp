@@ -211,6 +211,9 @@ const std::vector<std::string>& knownParameterNames() {
                                                   "marker_obstacle_alpha",
                                                   "marker_particle_scale",
                                                   "marker_label_height",
+                                                  "marker_surface_resolution",
+                                                  "marker_obstacle_resolution",
+                                                  "marker_max_triangles",
                                                   "allowed_mesh_dirs",
                                                   "extra_mesh_formats",
                                                   "allowed_model_dirs",
@@ -288,6 +291,9 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("marker_obstacle_alpha", &o.markers.obstacle_alpha);
   r.get("marker_particle_scale", &o.markers.particle_scale);
   r.get("marker_label_height", &o.markers.label_height);
+  r.get("marker_surface_resolution", &o.markers.surface_resolution);
+  r.get("marker_obstacle_resolution", &o.markers.obstacle_resolution);
+  r.get("marker_max_triangles", &o.markers.max_triangles);
   r.get("allowed_mesh_dirs", &o.allowed_mesh_dirs);
   r.get("extra_mesh_formats", &o.extra_mesh_formats);
   r.get("allowed_model_dirs", &o.allowed_model_dirs);

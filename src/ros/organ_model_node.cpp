@@ -513,7 +513,7 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
       in.surfaces = &s.surfaces;
       in.obstacles = &s.obstacles;
       in.metrics = &s.metrics;
-      markers = buildMarkers(in, header, options_.markers, reset);
+      markers = buildMarkers(in, header, options_.markers, reset, &marker_meshes_);
     }
     double drift = 0.0;
     for (const auto& m : s.metrics) {

@@ -2,6 +2,9 @@
 /// Building the rviz markers of ~markers from the core's state: per organ (namespace
 /// "organ/<name>") one TRIANGLE_LIST of its deformed surface, one SPHERE_LIST per layer coloured by
 /// layer, and a text label; obstacles (namespace "obstacles") as TRIANGLE_LISTs with labels.
+/// The TRIANGLE_LISTs of large meshes are display copies made coarser by vertex clustering
+/// (MarkerOptions::surface_resolution / obstacle_resolution, clusterMesh()); every other output
+/// of the node (~surfaces, ~particles, targets) carries the full meshes.
 #pragma once
 
 #include <std_msgs/ColorRGBA.h>
@@ -9,6 +12,10 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include <array>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -36,9 +43,71 @@ struct MarkerOptions {
   double obstacle_alpha = 0.25;  ///< [1] opacity of obstacles
   double particle_scale = 1.0;   ///< [1] sphere diameter = 2 * radius * particle_scale
   double label_height = 0.02;    ///< [m] text height
+  /// [m] cell size of the vertex clustering of the organ surfaces drawn (0: the full surface).
+  double surface_resolution = 0.008;
+  /// [m] cell size of the vertex clustering of the obstacle meshes drawn (0: the full mesh).
+  double obstacle_resolution = 0.015;
+  /// Most triangles of one clustered mesh drawn (0: no limit): a mesh whose copy at its
+  /// resolution has more is clustered at 1.25, 1.25^2, ... x that cell until it has at most this
+  /// many (clusterMesh()).
+  std::int64_t max_triangles = 6000;
 
   /// @throw core::ConfigError naming the field when a value is out of range.
   void validate() const;
+};
+
+/// Meshes of at most this many triangles are drawn as they are, whatever the resolution (the
+/// primitive obstacles' meshes, up to 768 triangles; small meshes whose clustering could merge
+/// their corners).
+constexpr std::size_t kMinTrianglesToCluster = 1024;
+
+/// A display copy of a mesh by vertex clustering: the cells of a grid of spacing `cell` [m]
+/// (from the lower corner of the mesh's bounding box), each represented by the mesh vertex
+/// closest to the mean of the cell's vertices; a triangle whose three vertices fall into three
+/// different cells becomes the triangle of their representatives (same winding), and triangles
+/// over the same three representatives are kept once. Every vertex of the copy is a vertex of the
+/// mesh, and every point of the copy is within cell * sqrt(3) of the mesh (a point of a triangle
+/// of representatives is that distance at most from the same barycentric point of the original
+/// triangle), for the vertex positions it was made from.
+struct ClusteredMesh {
+  /// The copy's triangles as indices into the original mesh's vertices.
+  std::vector<core::Triangle> triangles;
+  std::size_t vertex_count = 0;    ///< of the original mesh
+  std::size_t triangle_count = 0;  ///< of the original mesh
+  std::uint64_t topology = 0;      ///< meshTopologyHash() of the original mesh
+  double cell = 0.0;               ///< [m] the cell used
+  double requested_cell = 0.0;     ///< [m] the cell asked for
+  std::size_t max_triangles = 0;   ///< the limit asked for (0: none)
+};
+
+/// The copy at `cell`, or, when it has more than max_triangles triangles (max_triangles > 0), at
+/// the smallest cell * 1.25^k (k = 1, 2, ...) whose copy has at most that many.
+/// @throw core::InvalidArgument when cell is not finite and > 0 or too small for the mesh's
+///        extent (2e6 cells along an axis), or a triangle's index is out of range;
+///        core::NumericalError when a vertex is not finite.
+ClusteredMesh clusterMesh(const core::TriangleMesh& mesh, double cell,
+                          std::size_t max_triangles = 0);
+
+/// A hash of a mesh's vertex count and triangle indices (not of its positions).
+std::uint64_t meshTopologyHash(const core::TriangleMesh& mesh);
+
+/// The clustered copies of the meshes drawn, kept between frames: a mesh keeps its clustering
+/// while its topology (meshTopologyHash), the cell size and the triangle limit are the same; the positions drawn are
+/// the current ones. Thread-safe.
+class DisplayMeshCache {
+ public:
+  /// The clustering for the mesh drawn under `key` (made when absent or stale).
+  std::shared_ptr<const ClusteredMesh> get(const std::string& key, const core::TriangleMesh& mesh,
+                                           double cell, std::size_t max_triangles = 0);
+  void clear();
+  std::size_t size() const;
+  /// How many clusterings were made (for tests: a mesh that did not change is clustered once).
+  std::size_t builds() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<const ClusteredMesh>> entries_;
+  std::size_t builds_ = 0;
 };
 
 /// Colour of layer `layer` (0 = nucleus: red, 1 = derm: green, 2 = skin: blue, then a palette).
@@ -70,11 +139,16 @@ struct MarkerInput {
 
 /// All markers of the current state. Every marker carries `header`; namespaces as in the file
 /// comment. Layers without particles produce no marker. When `delete_all_first` is set, the array
-/// starts with a DELETEALL marker (sent after ~reset or when the organ set changes).
+/// starts with a DELETEALL marker (sent after ~reset or when the organ set changes). A surface or
+/// obstacle mesh of more than kMinTrianglesToCluster triangles is drawn as its clusterMesh() at
+/// options.surface_resolution / obstacle_resolution (when > 0) with at most options.max_triangles
+/// triangles, from `cache` when given (else
+/// clustered on every call).
 /// @throw core::NumericalError when a position is NaN/Inf (nothing is published then).
 visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
                                              const std_msgs::Header& header,
-                                             const MarkerOptions& options, bool delete_all_first);
+                                             const MarkerOptions& options, bool delete_all_first,
+                                             DisplayMeshCache* cache = nullptr);
 
 /// A single DELETEALL marker.
 visualization_msgs::Marker deleteAllMarker(const std_msgs::Header& header);
