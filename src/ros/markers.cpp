@@ -281,16 +281,16 @@ void MarkerOptions::validate() const {
     throw core::ConfigError("marker option 'label_height' must be in (0, 1] m");
   }
   if (!(surface_resolution >= 0.0 && surface_resolution <= 1.0)) {
-    throw core::ConfigError("marker option 'surface_resolution' must be in [0, 1] m (0: the full "
-                            "surface)");
+    throw core::ConfigError("marker option 'surface_resolution' (~marker_surface_resolution) "
+                            "must be in [0, 1] m (0: the full surfaces)");
   }
   if (max_triangles < 0 || max_triangles > 100000000) {
-    throw core::ConfigError("marker option 'max_triangles' must be in [0, 100000000] (0: no "
-                            "limit)");
+    throw core::ConfigError("marker option 'max_triangles' (~marker_max_triangles) must be in "
+                            "[0, 100000000] (0: no limit), got " + std::to_string(max_triangles));
   }
   if (!(obstacle_resolution >= 0.0 && obstacle_resolution <= 1.0)) {
-    throw core::ConfigError("marker option 'obstacle_resolution' must be in [0, 1] m (0: the "
-                            "full mesh)");
+    throw core::ConfigError("marker option 'obstacle_resolution' (~marker_obstacle_resolution) "
+                            "must be in [0, 1] m (0: the full meshes)");
   }
 }
 

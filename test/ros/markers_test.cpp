@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <limits>
 #include <set>
 
@@ -212,4 +215,245 @@ TEST(Markers, OptionsValidate) {
   o = pom_ros::MarkerOptions();
   o.particle_scale = 0.0;
   EXPECT_THROW(o.validate(), core::ConfigError);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Display copies by vertex clustering.
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+/// A UV sphere of radius r about c: `rings` latitude bands, `slices` longitudes, outward winding.
+core::TriangleMesh uvSphere(double r, const core::Vec3& c, int rings, int slices) {
+  core::TriangleMesh m;
+  m.vertices.push_back(c + core::Vec3(0, 0, -r));
+  for (int i = 1; i < rings; ++i) {
+    const double th = kPi * (1.0 - static_cast<double>(i) / rings);
+    for (int j = 0; j < slices; ++j) {
+      const double ph = 2.0 * kPi * j / slices;
+      m.vertices.push_back(c + r * core::Vec3(std::sin(th) * std::cos(ph),
+                                              std::sin(th) * std::sin(ph), std::cos(th)));
+    }
+  }
+  m.vertices.push_back(c + core::Vec3(0, 0, r));
+  const auto top = static_cast<core::Index>(m.vertices.size() - 1);
+  auto v = [&](int i, int j) { return static_cast<core::Index>(1 + (i - 1) * slices + j % slices); };
+  for (int j = 0; j < slices; ++j) m.triangles.push_back({0, v(1, j + 1), v(1, j)});
+  for (int i = 1; i < rings - 1; ++i)
+    for (int j = 0; j < slices; ++j) {
+      m.triangles.push_back({v(i, j), v(i, j + 1), v(i + 1, j + 1)});
+      m.triangles.push_back({v(i, j), v(i + 1, j + 1), v(i + 1, j)});
+    }
+  for (int j = 0; j < slices; ++j) m.triangles.push_back({v(rings - 1, j), v(rings - 1, j + 1), top});
+  return m;
+}
+
+/// Area and signed volume of the triangles `t` over `vertices`.
+std::pair<double, double> areaVolume(const std::vector<core::Vec3>& x,
+                                     const std::vector<core::Triangle>& t) {
+  double area = 0.0, volume = 0.0;
+  for (const auto& f : t) {
+    area += 0.5 * (x[f[1]] - x[f[0]]).cross(x[f[2]] - x[f[0]]).norm();
+    volume += x[f[0]].dot(x[f[1]].cross(x[f[2]])) / 6.0;
+  }
+  return {area, volume};
+}
+
+/// Points of a TRIANGLE_LIST marker.
+std::vector<core::Vec3> points(const Marker& m) {
+  std::vector<core::Vec3> p;
+  for (const auto& q : m.points) p.emplace_back(q.x, q.y, q.z);
+  return p;
+}
+
+}  // namespace
+
+TEST(DisplayMesh, ClusteredSphereKeepsItsShapeWithinTheCell) {
+  const double r = 0.1, cell = 0.02;
+  const core::Vec3 c(0.3, -0.2, 0.1);
+  const core::TriangleMesh fine = uvSphere(r, c, 120, 240);  // 57 360 triangles
+  const pom_ros::ClusteredMesh copy = pom_ros::clusterMesh(fine, cell);
+  EXPECT_EQ(fine.vertices.size(), copy.vertex_count);
+  EXPECT_EQ(fine.triangles.size(), copy.triangle_count);
+  EXPECT_EQ(cell, copy.cell);
+  // Far fewer triangles: about 2 per cell of the surface (4 pi r^2 / cell^2 = 314 cells).
+  EXPECT_LT(copy.triangles.size(), 2000u);
+  EXPECT_GT(copy.triangles.size(), 300u);
+  std::set<std::array<core::Index, 3>> seen;
+  for (const auto& t : copy.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      ASSERT_GE(t[k], 0);
+      ASSERT_LT(static_cast<std::size_t>(t[k]), fine.vertices.size());
+      // Every vertex of the copy is a vertex of the sphere.
+      EXPECT_NEAR(r, (fine.vertices[t[k]] - c).norm(), 1e-12);
+    }
+    EXPECT_TRUE(t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
+    std::array<core::Index, 3> s = t;
+    std::sort(s.begin(), s.end());
+    EXPECT_TRUE(seen.insert(s).second) << "a triangle twice";
+    // Every point of the copy within cell * sqrt(3) of the surface (barycentric samples).
+    for (double a : {0.0, 0.25, 1.0 / 3.0, 0.5})
+      for (double b : {0.0, 0.25, 1.0 / 3.0, 0.5}) {
+        const core::Vec3 p = (1 - a - b) * fine.vertices[t[0]] + a * fine.vertices[t[1]] +
+                             b * fine.vertices[t[2]];
+        EXPECT_LE(std::abs((p - c).norm() - r), cell * std::sqrt(3.0));
+      }
+  }
+  // The shape is kept: area and enclosed volume within 4 % of the sphere's, with the outward
+  // winding (the signed volume about the origin, outside the sphere, is the enclosed one only
+  // when the copy is closed and wound outwards).
+  const auto [area, volume] = areaVolume(fine.vertices, copy.triangles);
+  EXPECT_NEAR(4.0 * kPi * r * r, area, 0.04 * 4.0 * kPi * r * r);
+  EXPECT_NEAR(4.0 / 3.0 * kPi * r * r * r, volume, 0.04 * 4.0 / 3.0 * kPi * r * r * r);
+}
+
+TEST(DisplayMesh, TriangleLimitCoarsensByTheStatedFactor) {
+  const core::TriangleMesh fine = uvSphere(0.1, core::Vec3::Zero(), 120, 240);
+  const std::size_t limit = 400;
+  const pom_ros::ClusteredMesh copy = pom_ros::clusterMesh(fine, 0.005, limit);
+  EXPECT_LE(copy.triangles.size(), limit);
+  EXPECT_EQ(0.005, copy.requested_cell);
+  EXPECT_EQ(limit, copy.max_triangles);
+  // cell = 0.005 * 1.25^k, and the next finer one has more than the limit.
+  const double k = std::log(copy.cell / 0.005) / std::log(1.25);
+  EXPECT_NEAR(std::round(k), k, 1e-9);
+  EXPECT_GE(k, 1.0);
+  EXPECT_GT(pom_ros::clusterMesh(fine, copy.cell / 1.25).triangles.size(), limit);
+  EXPECT_EQ(copy.triangles, pom_ros::clusterMesh(fine, copy.cell).triangles);
+  // No limit: the cell asked for.
+  EXPECT_EQ(0.005, pom_ros::clusterMesh(fine, 0.005, 0).cell);
+}
+
+TEST(DisplayMesh, ClusteringRefusesBadInput) {
+  const core::TriangleMesh fine = uvSphere(0.1, core::Vec3::Zero(), 8, 16);
+  for (double bad : {0.0, -0.01, std::numeric_limits<double>::quiet_NaN(),
+                     std::numeric_limits<double>::infinity(), 1e-9}) {
+    EXPECT_THROW(pom_ros::clusterMesh(fine, bad), core::InvalidArgument) << bad;
+  }
+  core::TriangleMesh broken = fine;
+  broken.triangles[3][1] = static_cast<core::Index>(fine.vertices.size());
+  EXPECT_THROW(pom_ros::clusterMesh(broken, 0.01), core::InvalidArgument);
+  broken = fine;
+  broken.vertices[5].y() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(pom_ros::clusterMesh(broken, 0.01), core::NumericalError);
+  EXPECT_TRUE(pom_ros::clusterMesh(core::TriangleMesh(), 0.01).triangles.empty());
+}
+
+TEST(DisplayMesh, MarkersDrawLargeMeshesClusteredAndSmallOnesWhole) {
+  Scene s = makeScene();
+  const core::TriangleMesh big = uvSphere(0.1, core::Vec3(0, 0, 0.5), 60, 120);  // 14 160
+  s.surfaces[1].mesh = big;  // the lung
+  core::ObstacleView sphere;  // 768 triangles: drawn whole
+  sphere.name = "heart";
+  sphere.type = "sphere";
+  sphere.mesh = uvSphere(0.05, core::Vec3(0.2, 0, 0), 17, 24);
+  ASSERT_LE(sphere.mesh.triangles.size(), pom_ros::kMinTrianglesToCluster);
+  core::ObstacleView wall;
+  wall.name = "wall";
+  wall.type = "shape";
+  wall.mesh = uvSphere(0.2, core::Vec3::Zero(), 80, 160);
+  s.obstacles = {sphere, wall};
+  pom_ros::MarkerOptions o;
+  o.surface_resolution = 0.01;
+  o.obstacle_resolution = 0.03;
+  o.max_triangles = 0;
+  const auto a = pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false);
+  const Marker* lung = find(a, "organ/lung", pom_ros::kSurfaceMarkerId);
+  ASSERT_NE(nullptr, lung);
+  const auto lung_copy = pom_ros::clusterMesh(big, 0.01);
+  EXPECT_EQ(3 * lung_copy.triangles.size(), lung->points.size());
+  EXPECT_EQ(12u, find(a, "organ/liver", pom_ros::kSurfaceMarkerId)->points.size());  // 4 triangles
+  EXPECT_EQ(3 * sphere.mesh.triangles.size(), find(a, "obstacles", 0)->points.size());
+  const Marker* w = find(a, "obstacles", 2);
+  ASSERT_NE(nullptr, w);
+  EXPECT_EQ(3 * pom_ros::clusterMesh(wall.mesh, 0.03).triangles.size(), w->points.size());
+  EXPECT_LT(w->points.size(), 3 * wall.mesh.triangles.size() / 5);
+  // The drawn points are the mesh's vertices, in the copy's order.
+  const auto p = points(*lung);
+  for (std::size_t i = 0; i < lung_copy.triangles.size(); ++i)
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(big.vertices[lung_copy.triangles[i][k]], p[3 * i + k]);
+  // The label stays above the full surface (top at z = 0.6).
+  EXPECT_NEAR(0.6 + o.label_height, find(a, "organ/lung", pom_ros::kLabelMarkerId)->pose.position.z,
+              1e-12);
+  // Resolution 0: the full meshes.
+  o.surface_resolution = 0.0;
+  o.obstacle_resolution = 0.0;
+  const auto full = pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false);
+  EXPECT_EQ(3 * big.triangles.size(), find(full, "organ/lung", 0)->points.size());
+  EXPECT_EQ(3 * wall.mesh.triangles.size(), find(full, "obstacles", 2)->points.size());
+  // The default limit holds for every clustered marker.
+  const auto d = pom_ros::buildMarkers(s.input(), std_msgs::Header(), pom_ros::MarkerOptions(),
+                                       false);
+  for (const auto& m : d.markers) {
+    if (m.type == Marker::TRIANGLE_LIST) {
+      EXPECT_LE(m.points.size(), 3u * static_cast<std::size_t>(pom_ros::MarkerOptions().max_triangles));
+    }
+  }
+}
+
+TEST(DisplayMesh, CacheClustersOnceAndDrawsTheCurrentPositions) {
+  Scene s = makeScene();
+  core::ObstacleView wall;
+  wall.name = "wall";
+  wall.type = "shape";
+  wall.mesh = uvSphere(0.2, core::Vec3::Zero(), 80, 160);
+  s.obstacles = {wall};
+  pom_ros::DisplayMeshCache cache;
+  pom_ros::MarkerOptions o;
+  const auto a = pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
+  EXPECT_EQ(1u, cache.builds());
+  // The obstacle moved (same topology): not clustered again, drawn where it is now.
+  const core::Vec3 shift(0.01, -0.02, 0.015);
+  for (auto& v : s.obstacles[0].mesh.vertices) v += shift;
+  const auto b = pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
+  EXPECT_EQ(1u, cache.builds());
+  const auto pa = points(*find(a, "obstacles", 0));
+  const auto pb = points(*find(b, "obstacles", 0));
+  ASSERT_EQ(pa.size(), pb.size());
+  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_LT((pb[i] - pa[i] - shift).norm(), 1e-12);
+  // Another topology, or another resolution: clustered again.
+  s.obstacles[0].mesh = uvSphere(0.2, core::Vec3::Zero(), 81, 160);
+  pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
+  EXPECT_EQ(2u, cache.builds());
+  o.obstacle_resolution = 0.02;
+  pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
+  EXPECT_EQ(3u, cache.builds());
+  EXPECT_EQ(1u, cache.size());
+  cache.clear();
+  EXPECT_EQ(0u, cache.size());
+}
+
+TEST(DisplayMesh, OptionsValidateWithExactMessages) {
+  auto error = [](const pom_ros::MarkerOptions& o) -> std::string {
+    try {
+      o.validate();
+    } catch (const core::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  pom_ros::MarkerOptions o;
+  EXPECT_EQ("", error(o));
+  o.surface_resolution = 0.0;
+  o.obstacle_resolution = 0.0;
+  o.max_triangles = 0;
+  EXPECT_EQ("", error(o));
+  for (double bad : {-0.001, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
+    o = pom_ros::MarkerOptions();
+    o.surface_resolution = bad;
+    EXPECT_EQ("marker option 'surface_resolution' (~marker_surface_resolution) must be in [0, 1] m "
+              "(0: the full surfaces)",
+              error(o));
+    o = pom_ros::MarkerOptions();
+    o.obstacle_resolution = bad;
+    EXPECT_EQ("marker option 'obstacle_resolution' (~marker_obstacle_resolution) must be in "
+              "[0, 1] m (0: the full meshes)",
+              error(o));
+  }
+  o = pom_ros::MarkerOptions();
+  o.max_triangles = -1;
+  EXPECT_EQ("marker option 'max_triangles' (~marker_max_triangles) must be in [0, 100000000] "
+            "(0: no limit), got -1",
+            error(o));
 }
