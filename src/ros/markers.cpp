@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <map>
 #include <unordered_map>
@@ -116,25 +117,6 @@ core::Aabb meshBounds(const core::TriangleMesh& mesh) {
 
 }  // namespace
 
-std::uint64_t meshTopologyHash(const core::TriangleMesh& mesh) {
-  // FNV-1a over the vertex count and the triangle indices.
-  std::uint64_t h = 1469598103934665603ull;
-  auto mix = [&h](std::uint64_t v) {
-    for (int b = 0; b < 8; ++b) {
-      h ^= (v >> (8 * b)) & 0xffu;
-      h *= 1099511628211ull;
-    }
-  };
-  mix(mesh.vertices.size());
-  mix(mesh.triangles.size());
-  for (const core::Triangle& t : mesh.triangles) {
-    mix((static_cast<std::uint64_t>(static_cast<std::uint32_t>(t[0])) << 32) |
-        static_cast<std::uint32_t>(t[1]));
-    mix(static_cast<std::uint32_t>(t[2]));
-  }
-  return h;
-}
-
 namespace {
 
 ClusteredMesh clusterOnce(const core::TriangleMesh& mesh, double cell) {
@@ -152,7 +134,7 @@ ClusteredMesh clusterOnce(const core::TriangleMesh& mesh, double cell) {
   ClusteredMesh out;
   out.vertex_count = n;
   out.triangle_count = mesh.triangles.size();
-  out.topology = meshTopologyHash(mesh);
+  out.source_triangles = mesh.triangles;
   out.cell = cell;
   if (n == 0) return out;
   core::Aabb box;
@@ -233,15 +215,22 @@ std::shared_ptr<const ClusteredMesh> DisplayMeshCache::get(const std::string& ke
                                                            const core::TriangleMesh& mesh,
                                                            double cell,
                                                            std::size_t max_triangles) {
-  const std::uint64_t topology = meshTopologyHash(mesh);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = entries_.find(key);
-    if (it != entries_.end() && it->second->topology == topology &&
-        it->second->vertex_count == mesh.vertices.size() &&
-        it->second->triangle_count == mesh.triangles.size() && it->second->requested_cell == cell &&
-        it->second->max_triangles == max_triangles) {
-      return it->second;
+    if (it != entries_.end()) {
+      const ClusteredMesh& c = *it->second;
+      // The same triangles, compared as bytes (Triangle is three int32, no padding): about
+      // 0.1 ms for the phantom's 92k-triangle body.
+      static_assert(sizeof(core::Triangle) == 3 * sizeof(core::Index), "no padding");
+      if (c.vertex_count == mesh.vertices.size() &&
+          c.source_triangles.size() == mesh.triangles.size() && c.requested_cell == cell &&
+          c.max_triangles == max_triangles &&
+          (mesh.triangles.empty() ||
+           std::memcmp(c.source_triangles.data(), mesh.triangles.data(),
+                       mesh.triangles.size() * sizeof(core::Triangle)) == 0)) {
+        return it->second;
+      }
     }
   }
   auto made = std::make_shared<const ClusteredMesh>(clusterMesh(mesh, cell, max_triangles));

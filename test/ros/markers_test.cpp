@@ -403,7 +403,7 @@ TEST(DisplayMesh, CacheClustersOnceAndDrawsTheCurrentPositions) {
   pom_ros::MarkerOptions o;
   const auto a = pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
   EXPECT_EQ(1u, cache.builds());
-  // The obstacle moved (same topology): not clustered again, drawn where it is now.
+  // The obstacle moved (same triangles): not clustered again, drawn where it is now.
   const core::Vec3 shift(0.01, -0.02, 0.015);
   for (auto& v : s.obstacles[0].mesh.vertices) v += shift;
   const auto b = pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
@@ -412,13 +412,23 @@ TEST(DisplayMesh, CacheClustersOnceAndDrawsTheCurrentPositions) {
   const auto pb = points(*find(b, "obstacles", 0));
   ASSERT_EQ(pa.size(), pb.size());
   for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_LT((pb[i] - pa[i] - shift).norm(), 1e-12);
-  // Another topology, or another resolution: clustered again.
-  s.obstacles[0].mesh = uvSphere(0.2, core::Vec3::Zero(), 81, 160);
+  // One triangle's winding flipped (same counts), another mesh, another resolution or another
+  // limit: clustered again.
+  std::swap(s.obstacles[0].mesh.triangles[100][1], s.obstacles[0].mesh.triangles[100][2]);
   pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
   EXPECT_EQ(2u, cache.builds());
-  o.obstacle_resolution = 0.02;
+  s.obstacles[0].mesh = uvSphere(0.2, core::Vec3::Zero(), 81, 160);
   pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
   EXPECT_EQ(3u, cache.builds());
+  o.obstacle_resolution = 0.02;
+  pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
+  EXPECT_EQ(4u, cache.builds());
+  o.max_triangles = 100;
+  const auto c = pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
+  EXPECT_EQ(5u, cache.builds());
+  EXPECT_LE(find(c, "obstacles", 0)->points.size(), 300u);
+  pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
+  EXPECT_EQ(5u, cache.builds());
   EXPECT_EQ(1u, cache.size());
   cache.clear();
   EXPECT_EQ(0u, cache.size());

@@ -11,6 +11,7 @@ reflect it (median, p99).
   cmake --build build --target node_bench_client organ_model_node
   source build/devel/setup.bash
   test/ros/node_bench.py [--config FILE] [--rate HZ] [--seconds S] [--warmup S] [--real-time 0|1]
+                         [--param name:=value ...]
 """
 import argparse
 import os
@@ -46,6 +47,9 @@ def main():
     ap.add_argument("--real-time", type=int, default=1)
     ap.add_argument("--surfaces", type=int, default=1,
                     help="0: subscribe to ~particles and ~state only (no surfaces, no markers)")
+    ap.add_argument("--param", action="append", default=[],
+                    help="another node parameter, name:=value (repeatable), e.g. "
+                         "marker_surface_resolution:=0")
     args = ap.parse_args()
     node_bin, client_bin = find("organ_model_node"), find("node_bench_client")
     if not node_bin or not client_bin:
@@ -66,12 +70,14 @@ def main():
         node = subprocess.Popen([node_bin, "__name:=organ_model",
                                  "_patient_config:=" + os.path.abspath(args.config),
                                  "_publish_rate:=%g" % args.rate,
-                                 "_real_time:=%s" % ("true" if args.real_time else "false")],
+                                 "_real_time:=%s" % ("true" if args.real_time else "false")] +
+                                ["_" + p for p in args.param],
                                 env=env, stdout=log, stderr=subprocess.STDOUT)
         procs.append(node)
-        print("config %s, publish_rate %g Hz, %s (node log: %s)"
+        print("config %s, publish_rate %g Hz, %s%s (node log: %s)"
               % (os.path.basename(args.config), args.rate,
-                 "real-time pacing" if args.real_time else "as fast as possible", log_path))
+                 "real-time pacing" if args.real_time else "as fast as possible",
+                 "".join(", " + p for p in args.param), log_path))
         sys.stdout.flush()
         client = subprocess.run([client_bin, "--pid", str(node.pid), "--seconds", str(args.seconds),
                                  "--warmup", str(args.warmup), "--sample-rate",

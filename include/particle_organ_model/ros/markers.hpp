@@ -74,7 +74,7 @@ struct ClusteredMesh {
   std::vector<core::Triangle> triangles;
   std::size_t vertex_count = 0;    ///< of the original mesh
   std::size_t triangle_count = 0;  ///< of the original mesh
-  std::uint64_t topology = 0;      ///< meshTopologyHash() of the original mesh
+  std::vector<core::Triangle> source_triangles;  ///< the original mesh's triangles
   double cell = 0.0;               ///< [m] the cell used
   double requested_cell = 0.0;     ///< [m] the cell asked for
   std::size_t max_triangles = 0;   ///< the limit asked for (0: none)
@@ -88,12 +88,10 @@ struct ClusteredMesh {
 ClusteredMesh clusterMesh(const core::TriangleMesh& mesh, double cell,
                           std::size_t max_triangles = 0);
 
-/// A hash of a mesh's vertex count and triangle indices (not of its positions).
-std::uint64_t meshTopologyHash(const core::TriangleMesh& mesh);
-
 /// The clustered copies of the meshes drawn, kept between frames: a mesh keeps its clustering
-/// while its topology (meshTopologyHash), the cell size and the triangle limit are the same; the positions drawn are
-/// the current ones. Thread-safe.
+/// while its vertex count, its triangles, the cell size and the triangle limit are the same (the
+/// clustering is of the positions when it was made; the positions drawn are the current ones).
+/// Thread-safe.
 class DisplayMeshCache {
  public:
   /// The clustering for the mesh drawn under `key` (made when absent or stale).
