@@ -82,8 +82,8 @@ visualization_msgs::Marker triangleList(const std_msgs::Header& header, const st
 
 /// The marker of a surface or obstacle mesh: its clustered copy at `cell` [m] when cell > 0 and
 /// the mesh has more than kMinTrianglesToCluster triangles, else the mesh itself.
-visualization_msgs::Marker meshMarker(const std_msgs::Header& header, const std::string& ns,
-                                      int id, const core::TriangleMesh& mesh, double cell,
+visualization_msgs::Marker meshMarker(const std_msgs::Header& header, const std::string& ns, int id,
+                                      const core::TriangleMesh& mesh, double cell,
                                       std::size_t max_triangles, DisplayMeshCache* cache,
                                       const std_msgs::ColorRGBA& color, const char* what) {
   if (cell > 0.0 && mesh.triangles.size() > kMinTrianglesToCluster) {
@@ -213,8 +213,7 @@ ClusteredMesh clusterMesh(const core::TriangleMesh& mesh, double cell, std::size
 
 std::shared_ptr<const ClusteredMesh> DisplayMeshCache::get(const std::string& key,
                                                            const core::TriangleMesh& mesh,
-                                                           double cell,
-                                                           std::size_t max_triangles) {
+                                                           double cell, std::size_t max_triangles) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = entries_.find(key);
@@ -270,16 +269,20 @@ void MarkerOptions::validate() const {
     throw core::ConfigError("marker option 'label_height' must be in (0, 1] m");
   }
   if (!(surface_resolution >= 0.0 && surface_resolution <= 1.0)) {
-    throw core::ConfigError("marker option 'surface_resolution' (~marker_surface_resolution) "
-                            "must be in [0, 1] m (0: the full surfaces)");
+    throw core::ConfigError(
+        "marker option 'surface_resolution' (~marker_surface_resolution) "
+        "must be in [0, 1] m (0: the full surfaces)");
   }
   if (max_triangles < 0 || max_triangles > 100000000) {
-    throw core::ConfigError("marker option 'max_triangles' (~marker_max_triangles) must be in "
-                            "[0, 100000000] (0: no limit), got " + std::to_string(max_triangles));
+    throw core::ConfigError(
+        "marker option 'max_triangles' (~marker_max_triangles) must be in "
+        "[0, 100000000] (0: no limit), got " +
+        std::to_string(max_triangles));
   }
   if (!(obstacle_resolution >= 0.0 && obstacle_resolution <= 1.0)) {
-    throw core::ConfigError("marker option 'obstacle_resolution' (~marker_obstacle_resolution) "
-                            "must be in [0, 1] m (0: the full meshes)");
+    throw core::ConfigError(
+        "marker option 'obstacle_resolution' (~marker_obstacle_resolution) "
+        "must be in [0, 1] m (0: the full meshes)");
   }
 }
 

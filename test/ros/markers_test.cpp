@@ -238,14 +238,17 @@ core::TriangleMesh uvSphere(double r, const core::Vec3& c, int rings, int slices
   }
   m.vertices.push_back(c + core::Vec3(0, 0, r));
   const auto top = static_cast<core::Index>(m.vertices.size() - 1);
-  auto v = [&](int i, int j) { return static_cast<core::Index>(1 + (i - 1) * slices + j % slices); };
+  auto v = [&](int i, int j) {
+    return static_cast<core::Index>(1 + (i - 1) * slices + j % slices);
+  };
   for (int j = 0; j < slices; ++j) m.triangles.push_back({0, v(1, j + 1), v(1, j)});
   for (int i = 1; i < rings - 1; ++i)
     for (int j = 0; j < slices; ++j) {
       m.triangles.push_back({v(i, j), v(i, j + 1), v(i + 1, j + 1)});
       m.triangles.push_back({v(i, j), v(i + 1, j + 1), v(i + 1, j)});
     }
-  for (int j = 0; j < slices; ++j) m.triangles.push_back({v(rings - 1, j), v(rings - 1, j + 1), top});
+  for (int j = 0; j < slices; ++j)
+    m.triangles.push_back({v(rings - 1, j), v(rings - 1, j + 1), top});
   return m;
 }
 
@@ -295,8 +298,8 @@ TEST(DisplayMesh, ClusteredSphereKeepsItsShapeWithinTheCell) {
     // Every point of the copy within cell * sqrt(3) of the surface (barycentric samples).
     for (double a : {0.0, 0.25, 1.0 / 3.0, 0.5})
       for (double b : {0.0, 0.25, 1.0 / 3.0, 0.5}) {
-        const core::Vec3 p = (1 - a - b) * fine.vertices[t[0]] + a * fine.vertices[t[1]] +
-                             b * fine.vertices[t[2]];
+        const core::Vec3 p =
+            (1 - a - b) * fine.vertices[t[0]] + a * fine.vertices[t[1]] + b * fine.vertices[t[2]];
         EXPECT_LE(std::abs((p - c).norm() - r), cell * std::sqrt(3.0));
       }
   }
@@ -343,7 +346,7 @@ TEST(DisplayMesh, ClusteringRefusesBadInput) {
 TEST(DisplayMesh, MarkersDrawLargeMeshesClusteredAndSmallOnesWhole) {
   Scene s = makeScene();
   const core::TriangleMesh big = uvSphere(0.1, core::Vec3(0, 0, 0.5), 60, 120);  // 14 160
-  s.surfaces[1].mesh = big;  // the lung
+  s.surfaces[1].mesh = big;                                                      // the lung
   core::ObstacleView sphere;  // 768 triangles: drawn whole
   sphere.name = "heart";
   sphere.type = "sphere";
@@ -383,11 +386,12 @@ TEST(DisplayMesh, MarkersDrawLargeMeshesClusteredAndSmallOnesWhole) {
   EXPECT_EQ(3 * big.triangles.size(), find(full, "organ/lung", 0)->points.size());
   EXPECT_EQ(3 * wall.mesh.triangles.size(), find(full, "obstacles", 2)->points.size());
   // The default limit holds for every clustered marker.
-  const auto d = pom_ros::buildMarkers(s.input(), std_msgs::Header(), pom_ros::MarkerOptions(),
-                                       false);
+  const auto d =
+      pom_ros::buildMarkers(s.input(), std_msgs::Header(), pom_ros::MarkerOptions(), false);
   for (const auto& m : d.markers) {
     if (m.type == Marker::TRIANGLE_LIST) {
-      EXPECT_LE(m.points.size(), 3u * static_cast<std::size_t>(pom_ros::MarkerOptions().max_triangles));
+      EXPECT_LE(m.points.size(),
+                3u * static_cast<std::size_t>(pom_ros::MarkerOptions().max_triangles));
     }
   }
 }
@@ -452,18 +456,21 @@ TEST(DisplayMesh, OptionsValidateWithExactMessages) {
   for (double bad : {-0.001, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
     o = pom_ros::MarkerOptions();
     o.surface_resolution = bad;
-    EXPECT_EQ("marker option 'surface_resolution' (~marker_surface_resolution) must be in [0, 1] m "
-              "(0: the full surfaces)",
-              error(o));
+    EXPECT_EQ(
+        "marker option 'surface_resolution' (~marker_surface_resolution) must be in [0, 1] m "
+        "(0: the full surfaces)",
+        error(o));
     o = pom_ros::MarkerOptions();
     o.obstacle_resolution = bad;
-    EXPECT_EQ("marker option 'obstacle_resolution' (~marker_obstacle_resolution) must be in "
-              "[0, 1] m (0: the full meshes)",
-              error(o));
+    EXPECT_EQ(
+        "marker option 'obstacle_resolution' (~marker_obstacle_resolution) must be in "
+        "[0, 1] m (0: the full meshes)",
+        error(o));
   }
   o = pom_ros::MarkerOptions();
   o.max_triangles = -1;
-  EXPECT_EQ("marker option 'max_triangles' (~marker_max_triangles) must be in [0, 100000000] "
-            "(0: no limit), got -1",
-            error(o));
+  EXPECT_EQ(
+      "marker option 'max_triangles' (~marker_max_triangles) must be in [0, 100000000] "
+      "(0: no limit), got -1",
+      error(o));
 }

@@ -72,12 +72,12 @@ constexpr std::size_t kMinTrianglesToCluster = 1024;
 struct ClusteredMesh {
   /// The copy's triangles as indices into the original mesh's vertices.
   std::vector<core::Triangle> triangles;
-  std::size_t vertex_count = 0;    ///< of the original mesh
-  std::size_t triangle_count = 0;  ///< of the original mesh
+  std::size_t vertex_count = 0;                  ///< of the original mesh
+  std::size_t triangle_count = 0;                ///< of the original mesh
   std::vector<core::Triangle> source_triangles;  ///< the original mesh's triangles
-  double cell = 0.0;               ///< [m] the cell used
-  double requested_cell = 0.0;     ///< [m] the cell asked for
-  std::size_t max_triangles = 0;   ///< the limit asked for (0: none)
+  double cell = 0.0;                             ///< [m] the cell used
+  double requested_cell = 0.0;                   ///< [m] the cell asked for
+  std::size_t max_triangles = 0;                 ///< the limit asked for (0: none)
 };
 
 /// The copy at `cell`, or, when it has more than max_triangles triangles (max_triangles > 0), at

@@ -192,7 +192,7 @@ class OrganModelNode {
   ::ros::Time fed_respiration_stamp_;      ///< (W) latest sample given to the World
   ::ros::Time applied_respiration_stamp_;  ///< (W) latest sample whose amplitude a step has used
   bool markers_need_reset_ = true;         ///< (W) send DELETEALL with the next markers
-  DisplayMeshCache marker_meshes_;        ///< clustered display meshes of ~markers (own lock)
+  DisplayMeshCache marker_meshes_;         ///< clustered display meshes of ~markers (own lock)
 
   std::mutex input_mutex_;
   std::deque<PendingSample> pending_samples_;  ///< (input_mutex_)
