@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 
 #include "particle_organ_model/core/common/errors.hpp"
@@ -78,6 +79,23 @@ TEST(NodeOptions, EachBadValueNamesItsParameter) {
   o = valid();
   o.recover_after_refused_steps = -1;
   EXPECT_NE(std::string::npos, errorOf(o).find("parameter 'recover_after_refused_steps'"));
+  o = valid();
+  o.markers.surface_resolution = -0.01;
+  EXPECT_NE(std::string::npos, errorOf(o).find("~marker_surface_resolution"));
+  o = valid();
+  o.markers.obstacle_resolution = 2.0;
+  EXPECT_NE(std::string::npos, errorOf(o).find("~marker_obstacle_resolution"));
+  o = valid();
+  o.markers.max_triangles = -5;
+  EXPECT_NE(std::string::npos, errorOf(o).find("~marker_max_triangles"));
+}
+
+TEST(NodeOptions, MarkerDisplayMeshParametersAreKnown) {
+  const auto& names = particle_organ_model_ros::knownParameterNames();
+  for (const char* n :
+       {"marker_surface_resolution", "marker_obstacle_resolution", "marker_max_triangles"}) {
+    EXPECT_NE(names.end(), std::find(names.begin(), names.end(), std::string(n))) << n;
+  }
 }
 
 TEST(NodeOptions, KnownNamesHaveNoDuplicates) {
