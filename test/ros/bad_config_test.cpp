@@ -108,6 +108,21 @@ TEST(BadConfig, OutOfRangeParameterIsRefused) {
   EXPECT_NE(std::string::npos, o.output.find("publish_rate")) << o.output;
 }
 
+TEST(BadConfig, BadMarkerDisplayMeshParametersAreRefusedNamingThem) {
+  Outcome o = run({kNode, "__name:=bad_res", "_patient_config:=" + kDir + "sphere_demo.yaml",
+                   "_marker_surface_resolution:=-0.01"});
+  EXPECT_EQ(1, o.status) << o.output;
+  EXPECT_NE(std::string::npos,
+            o.output.find("marker option 'surface_resolution' (~marker_surface_resolution) must "
+                          "be in [0, 1] m (0: the full surfaces)"))
+      << o.output;
+  o = run({kNode, "__name:=bad_tri", "_patient_config:=" + kDir + "sphere_demo.yaml",
+           "_marker_max_triangles:=2.5"});
+  EXPECT_EQ(1, o.status) << o.output;
+  EXPECT_NE(std::string::npos, o.output.find("marker_max_triangles")) << o.output;
+  EXPECT_NE(std::string::npos, o.output.find("integer")) << o.output;
+}
+
 int main(int argc, char** argv) {
   testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
