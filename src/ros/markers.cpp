@@ -1,6 +1,7 @@
 #include "particle_organ_model/ros/markers.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -219,8 +220,7 @@ std::shared_ptr<const ClusteredMesh> DisplayMeshCache::get(const std::string& ke
     auto it = entries_.find(key);
     if (it != entries_.end()) {
       const ClusteredMesh& c = *it->second;
-      // The same triangles, compared as bytes (Triangle is three int32, no padding): about
-      // 0.1 ms for the phantom's 92k-triangle body.
+      // The same triangles, compared as bytes (Triangle is three int32, no padding).
       static_assert(sizeof(core::Triangle) == 3 * sizeof(core::Index), "no padding");
       if (c.vertex_count == mesh.vertices.size() &&
           c.source_triangles.size() == mesh.triangles.size() && c.requested_cell == cell &&
@@ -232,11 +232,26 @@ std::shared_ptr<const ClusteredMesh> DisplayMeshCache::get(const std::string& ke
       }
     }
   }
+  const auto start = std::chrono::steady_clock::now();
   auto made = std::make_shared<const ClusteredMesh>(clusterMesh(mesh, cell, max_triangles));
+  DisplayMeshBuild report;
+  report.key = key;
+  report.triangles_in = mesh.triangles.size();
+  report.triangles_out = made->triangles.size();
+  report.cell = made->cell;
+  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::lock_guard<std::mutex> lock(mutex_);
   entries_[key] = made;
   ++builds_;
+  if (recent_.size() < 256) recent_.push_back(std::move(report));
   return made;
+}
+
+std::vector<DisplayMeshBuild> DisplayMeshCache::takeBuilds() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<DisplayMeshBuild> out;
+  out.swap(recent_);
+  return out;
 }
 
 void DisplayMeshCache::clear() {

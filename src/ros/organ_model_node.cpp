@@ -514,6 +514,12 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
       in.obstacles = &s.obstacles;
       in.metrics = &s.metrics;
       markers = buildMarkers(in, header, options_.markers, reset, &marker_meshes_);
+      for (const DisplayMeshBuild& b : marker_meshes_.takeBuilds()) {
+        ROS_INFO_STREAM("POM_MARKER_MESH: ~markers draws "
+                        << b.key << " with " << b.triangles_out << " of its " << b.triangles_in
+                        << " triangles (cell " << 1e3 * b.cell << " mm; clustered in "
+                        << 1e3 * b.seconds << " ms)");
+      }
     }
     double drift = 0.0;
     for (const auto& m : s.metrics) {

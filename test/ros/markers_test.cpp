@@ -474,3 +474,26 @@ TEST(DisplayMesh, OptionsValidateWithExactMessages) {
       "(0: no limit), got -1",
       error(o));
 }
+
+TEST(DisplayMesh, CacheReportsEachClusteringOnce) {
+  Scene s = makeScene();
+  core::ObstacleView wall;
+  wall.name = "wall";
+  wall.type = "shape";
+  wall.mesh = uvSphere(0.2, core::Vec3::Zero(), 80, 160);
+  s.obstacles = {wall};
+  pom_ros::DisplayMeshCache cache;
+  pom_ros::MarkerOptions o;
+  o.max_triangles = 500;
+  const auto a = pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
+  const auto built = cache.takeBuilds();
+  ASSERT_EQ(1u, built.size());  // the tetrahedra are drawn whole
+  EXPECT_EQ("obstacles#0", built[0].key);
+  EXPECT_EQ(wall.mesh.triangles.size(), built[0].triangles_in);
+  EXPECT_EQ(find(a, "obstacles", 0)->points.size(), 3 * built[0].triangles_out);
+  EXPECT_LE(built[0].triangles_out, 500u);
+  EXPECT_EQ(pom_ros::clusterMesh(wall.mesh, o.obstacle_resolution, 500).cell, built[0].cell);
+  EXPECT_GE(built[0].seconds, 0.0);
+  pom_ros::buildMarkers(s.input(), std_msgs::Header(), o, false, &cache);
+  EXPECT_TRUE(cache.takeBuilds().empty());
+}

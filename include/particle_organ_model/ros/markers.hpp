@@ -92,6 +92,15 @@ ClusteredMesh clusterMesh(const core::TriangleMesh& mesh, double cell,
 /// while its vertex count, its triangles, the cell size and the triangle limit are the same (the
 /// clustering is of the positions when it was made; the positions drawn are the current ones).
 /// Thread-safe.
+/// One clustering made by a DisplayMeshCache.
+struct DisplayMeshBuild {
+  std::string key;                ///< "<namespace>#<id>" of the marker
+  std::size_t triangles_in = 0;   ///< of the mesh
+  std::size_t triangles_out = 0;  ///< of the copy drawn
+  double cell = 0.0;              ///< [m] the cell used
+  double seconds = 0.0;           ///< [s] wall time of the clustering
+};
+
 class DisplayMeshCache {
  public:
   /// The clustering for the mesh drawn under `key` (made when absent or stale).
@@ -101,11 +110,14 @@ class DisplayMeshCache {
   std::size_t size() const;
   /// How many clusterings were made (for tests: a mesh that did not change is clustered once).
   std::size_t builds() const;
+  /// The clusterings made since the last call (at most 256 kept), for the node's log.
+  std::vector<DisplayMeshBuild> takeBuilds();
 
  private:
   mutable std::mutex mutex_;
   std::map<std::string, std::shared_ptr<const ClusteredMesh>> entries_;
   std::size_t builds_ = 0;
+  std::vector<DisplayMeshBuild> recent_;
 };
 
 /// Colour of layer `layer` (0 = nucleus: red, 1 = derm: green, 2 = skin: blue, then a palette).
