@@ -109,16 +109,11 @@ void SpringNetwork::prepare(std::size_t n, int threads, SpringForceWorkspace* w)
     return static_cast<std::size_t>(it - begin.begin()) - 1;
   };
   w->touching_.assign(static_cast<std::size_t>(threads), {});
-  std::size_t shared = 0;
   for (std::size_t k = 0; k < m; ++k) {
     const std::size_t a = rangeOf(springs_[k].i), b = rangeOf(springs_[k].j);
     w->touching_[a].push_back(static_cast<std::uint32_t>(k));
-    if (b != a) {
-      w->touching_[b].push_back(static_cast<std::uint32_t>(k));
-      ++shared;
-    }
+    if (b != a) w->touching_[b].push_back(static_cast<std::uint32_t>(k));
   }
-  w->shared_fraction_ = m ? static_cast<double>(shared) / static_cast<double>(m) : 0.0;
   w->energy_.assign(m, 0.0);
   w->block_energy_.assign((m + kEnergyBlock - 1) / kEnergyBlock, 0.0);
   w->topology_ = topology_;

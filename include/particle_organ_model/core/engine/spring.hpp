@@ -52,16 +52,12 @@ class SpringForceWorkspace {
     particles_ = 0;
     threads_ = 0;
   }
-  /// After a pooled compute(): springs evaluated by two threads (their endpoints in two ranges)
-  /// over all springs, in [0, 1].
-  double sharedFraction() const { return shared_fraction_; }
 
  private:
   friend class SpringNetwork;
   std::uint64_t topology_ = 0;  // SpringNetwork::topology_ the lists were built for (0: none)
   std::size_t particles_ = 0;
   int threads_ = 0;
-  double shared_fraction_ = 0.0;
   std::vector<std::vector<std::uint32_t>> touching_;  // per thread: springs, ascending
   std::vector<double> energy_;                        // per spring: ks (r - l)^2 / 2
   std::vector<double> block_energy_;                  // per block of kEnergyBlock springs
