@@ -968,7 +968,8 @@ struct World::Impl {
     h_current = h;
     StepResult r;
     try {
-      r = integ->step(ps, [this](ParticleSet& p, double t) { return forces(p, t); });
+      r = integ->step(
+          ps, [this](ParticleSet& p, double t) { return forces(p, t); }, pool.get());
     } catch (const Error& e) {
       // A force evaluation refused the state (e.g. the neighbour search a non-finite position of
       // a blow-up): the integrator restored the state and rethrew; a refused step like any other.

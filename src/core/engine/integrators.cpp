@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
 #include "particle_organ_model/core/engine/particle_ops.hpp"
 
 namespace particle_organ_model {
@@ -17,6 +18,25 @@ namespace {
 
 /// The potential energy of a step without end forces.
 constexpr double kNotEvaluated = std::numeric_limits<double>::quiet_NaN();
+
+/// Below this many particles the per-particle loops run on the calling thread.
+constexpr std::size_t kParallelParticles = 2048;
+
+/// f(i) for every particle i, on the pool's fixed chunks (each i's result does not depend on
+/// the chunking).
+template <class F>
+void forParticles(ThreadPool* pool, std::size_t n, F&& f) {
+  parallelChunks(pool, n, kParallelParticles, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t i = b; i < e; ++i) f(i);
+  });
+}
+
+void copyInto(ThreadPool* pool, const std::vector<Vec3>& from, std::vector<Vec3>* to) {
+  to->resize(from.size());
+  parallelChunks(pool, from.size(), kParallelParticles, [&](std::size_t b, std::size_t e, int) {
+    std::copy(from.begin() + b, from.begin() + e, to->begin() + b);
+  });
+}
 
 bool sameBits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return a.size() == b.size() &&
@@ -95,28 +115,28 @@ void Integrator::setDt(double dt) {
 }
 
 double Integrator::evaluate(ParticleSet& ps, const ForceFunction& forces, double t, int* count) {
-  ps.clearForces();
+  forParticles(pool_, ps.size(), [&](std::size_t i) { ps.force[i].setZero(); });
   ++*count;
   return forces(ps, t);
 }
 
 void Integrator::stepExplicitEuler(ParticleSet& ps) {
   const double h = options_.dt;
-  for (std::size_t i = 0; i < ps.size(); ++i) {
-    if (ps.isFixed(i)) continue;
+  forParticles(pool_, ps.size(), [&](std::size_t i) {
+    if (ps.isFixed(i)) return;
     const Vec3 v = ps.velocity[i];
     ps.velocity[i] += (h / ps.mass[i]) * ps.force[i];
     ps.position[i] += h * v;
-  }
+  });
 }
 
 void Integrator::stepSemiImplicitEuler(ParticleSet& ps) {
   const double h = options_.dt;
-  for (std::size_t i = 0; i < ps.size(); ++i) {
-    if (ps.isFixed(i)) continue;
+  forParticles(pool_, ps.size(), [&](std::size_t i) {
+    if (ps.isFixed(i)) return;
     ps.velocity[i] += (h / ps.mass[i]) * ps.force[i];
     ps.position[i] += h * ps.velocity[i];
-  }
+  });
 }
 
 void Integrator::stepRk4(ParticleSet& ps, const ForceFunction& forces, int* count) {
@@ -161,9 +181,9 @@ StepResult Integrator::check(const ParticleSet& ps, double pe_before, double ke_
                              double pe_after) const {
   StepResult r;
   r.potential_energy = pe_after;
-  r.kinetic_energy = kineticEnergy(ps);
+  r.kinetic_energy = options_.end_forces ? kineticEnergy(ps) : kNotEvaluated;
   std::ostringstream msg;
-  const Index bad = firstNonFinite(ps);
+  const Index bad = firstNonFiniteOnPool(ps);
   if (bad >= 0) {
     const char* what = !ps.position[bad].allFinite()   ? "position"
                        : !ps.velocity[bad].allFinite() ? "velocity"
@@ -175,7 +195,7 @@ StepResult Integrator::check(const ParticleSet& ps, double pe_before, double ke_
     msg << "step refused at t = " << time_ << " s: potential energy is not finite";
     r.status = StepStatus::kNonFinite;
   } else if (std::isfinite(options_.max_speed)) {
-    const double v = maxSpeed(ps);
+    const double v = maxSpeedOnPool(ps);
     if (v > options_.max_speed) {
       msg << "step refused at t = " << time_ << " s: speed " << v << " m/s exceeds max_speed "
           << options_.max_speed << " m/s";
@@ -195,15 +215,49 @@ StepResult Integrator::check(const ParticleSet& ps, double pe_before, double ke_
   return r;
 }
 
-StepResult Integrator::step(ParticleSet& ps, const ForceFunction& forces) {
+Index Integrator::firstNonFiniteOnPool(const ParticleSet& ps) const {
+  const std::size_t n = ps.size();
+  const int nt = pool_ ? pool_->threads() : 1;
+  std::vector<Index> first(static_cast<std::size_t>(nt), -1);
+  parallelChunks(pool_, n, kParallelParticles, [&](std::size_t b, std::size_t e, int t) {
+    for (std::size_t i = b; i < e; ++i) {
+      if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite() || !ps.force[i].allFinite()) {
+        first[static_cast<std::size_t>(t)] = static_cast<Index>(i);
+        return;
+      }
+    }
+  });
+  for (Index i : first)
+    if (i >= 0) return i;  // the chunks are in particle order: the first found is the lowest
+  return -1;
+}
+
+double Integrator::maxSpeedOnPool(const ParticleSet& ps) const {
+  const int nt = pool_ ? pool_->threads() : 1;
+  std::vector<double> s2(static_cast<std::size_t>(nt), 0.0);
+  parallelChunks(pool_, ps.size(), kParallelParticles, [&](std::size_t b, std::size_t e, int t) {
+    double m = 0.0;
+    for (std::size_t i = b; i < e; ++i) m = std::max(m, ps.velocity[i].squaredNorm());
+    s2[static_cast<std::size_t>(t)] = m;
+  });
+  return std::sqrt(*std::max_element(s2.begin(), s2.end()));
+}
+
+StepResult Integrator::step(ParticleSet& ps, const ForceFunction& forces, ThreadPool* pool) {
   const std::size_t n = ps.size();
   if (ps.velocity.size() != n || ps.force.size() != n || ps.mass.size() != n ||
       ps.flags.size() != n) {
     throw InvalidArgument("Integrator: the particle arrays have different sizes");
   }
-  save_p_ = ps.position;
-  save_v_ = ps.velocity;
-  save_f_ = ps.force;
+  // The pool is used during this call only (a copied Integrator never holds another's pool).
+  struct PoolScope {
+    ThreadPool*& slot;
+    ~PoolScope() { slot = nullptr; }
+  } scope{pool_};
+  pool_ = pool;
+  copyInto(pool_, ps.position, &save_p_);
+  copyInto(pool_, ps.velocity, &save_v_);
+  copyInto(pool_, ps.force, &save_f_);
   const bool use_cache = cache_valid_ && sameBits(ps.position, cached_p_) &&
                          sameBits(ps.velocity, cached_v_) && sameBits(ps.force, cached_f_);
   int count = 0;
@@ -211,7 +265,8 @@ StepResult Integrator::step(ParticleSet& ps, const ForceFunction& forces) {
   double pe1 = 0.0;
   try {
     pe0 = use_cache ? cached_pe_ : evaluate(ps, forces, time_, &count);
-    const double ke0 = kineticEnergy(ps);
+    // Without end forces the energies are not reported and the energy check is off.
+    const double ke0 = options_.end_forces ? kineticEnergy(ps) : kNotEvaluated;
     const double h = options_.dt;
     switch (kind_) {
       case IntegratorKind::kExplicitEuler:

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
 #include "particle_organ_model/core/engine/external_forces.hpp"
 #include "particle_organ_model/core/engine/lennard_jones.hpp"
 #include "particle_organ_model/core/engine/particle_ops.hpp"
@@ -338,6 +339,7 @@ TEST(Integrator, WithoutEndForcesEachStepEvaluatesOnceAndMovesTheSame) {
       EXPECT_EQ(ra.force_evaluations, per_step + 1) << method;
       EXPECT_EQ(rb.force_evaluations, per_step) << method;
       EXPECT_TRUE(std::isnan(rb.potential_energy)) << method << ": not evaluated, so NaN";
+      EXPECT_TRUE(std::isnan(rb.kinetic_energy)) << method;
     }
     EXPECT_TRUE(bitwiseEqual(with.ps.position, without.ps.position)) << method;
     EXPECT_TRUE(bitwiseEqual(with.ps.velocity, without.ps.velocity)) << method;
@@ -384,6 +386,55 @@ TEST(Integrator, EndForcesAreRequiredByVelocityVerletAndTheEnergyCheck) {
                  "integrator: the energy check (max_energy_growth) needs the forces at the end "
                  "of a step");
   }
+}
+
+TEST(Integrator, PooledEulerStepsHaveTheSerialBits) {
+  // 3 000 particles (above the pooled loops' threshold) on random springs, some fixed: the
+  // update, the copies and the checks on 2 and 3 threads leave the serial bits; the first
+  // non-finite particle is named whatever the chunking.
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  ParticleSet ps0;
+  for (int i = 0; i < 3000; ++i)
+    ps0.add(0.1 * Vec3(u(rng), u(rng), u(rng)), 0.002, 1e-3, 0, 0, 0,
+            static_cast<std::uint8_t>(i % 97 == 0 ? kFlagFixed : 0));
+  SpringNetwork net;
+  std::uniform_int_distribution<int> pick(0, 2999);
+  for (int k = 0; k < 9000; ++k) {
+    const int i = pick(rng), j = pick(rng);
+    if (i != j) net.add(i, j, 0.05, 5.0, 0.0);
+  }
+  ForceFunction f = [&](ParticleSet& p, double) { return net.compute(p); };
+  for (const char* method : {"explicit_euler", "semi_implicit_euler"}) {
+    for (bool end : {true, false}) {
+      IntegratorOptions o = opts(method, 1e-4);
+      o.max_energy_growth = std::numeric_limits<double>::infinity();
+      o.end_forces = end;
+      Integrator serial(o);
+      ParticleSet a = ps0;
+      for (int k = 0; k < 20; ++k) ASSERT_TRUE(serial.step(a, f).ok());
+      for (int threads : {2, 3}) {
+        ThreadPool pool(threads);
+        Integrator pooled(o);
+        ParticleSet b = ps0;
+        for (int k = 0; k < 20; ++k) ASSERT_TRUE(pooled.step(b, f, &pool).ok());
+        EXPECT_TRUE(bitwiseEqual(a.position, b.position)) << method << " " << threads;
+        EXPECT_TRUE(bitwiseEqual(a.velocity, b.velocity)) << method << " " << threads;
+      }
+    }
+  }
+  ThreadPool pool(2);
+  Integrator integ(opts("semi_implicit_euler", 1e-4));
+  ParticleSet p = ps0;
+  ForceFunction bad = [&](ParticleSet& q, double) {
+    q.force[2500] = Vec3(NAN, 0, 0);  // in the second thread's chunk
+    q.force[2900] = Vec3(0, NAN, 0);
+    return 0.0;
+  };
+  const StepResult r = integ.step(p, bad, &pool);
+  EXPECT_EQ(r.status, StepStatus::kNonFinite);
+  EXPECT_NE(r.message.find("of particle 2500 is not finite"), std::string::npos) << r.message;
+  EXPECT_TRUE(bitwiseEqual(p.position, ps0.position));
 }
 
 TEST(StableTimeStep, SpringAndLjBounds) {

@@ -34,6 +34,8 @@
 namespace particle_organ_model {
 namespace core {
 
+class ThreadPool;
+
 enum class IntegratorKind { kExplicitEuler, kSemiImplicitEuler, kVelocityVerlet, kRk4 };
 
 /// "explicit_euler", "semi_implicit_euler", "velocity_verlet", "rk4".
@@ -55,8 +57,8 @@ struct IntegratorOptions {
   double max_energy_growth = 1.0;
   /// Evaluate the forces at the end of every step. false: not for "velocity_verlet" (its
   /// velocity update needs them) and only with max_energy_growth = inf; the step's
-  /// potential_energy is then NaN (not evaluated) and ps.force holds the last evaluation's
-  /// forces (the start's for the Euler schemes).
+  /// potential_energy and kinetic_energy are then NaN (not evaluated) and ps.force holds the
+  /// last evaluation's forces (the start's for the Euler schemes).
   bool end_forces = true;
   /// @throw InvalidArgument naming the field.
   void validate() const;
@@ -83,7 +85,10 @@ class Integrator {
   /// Advance ps by one step dt from time t() with forces from `forces`. On refusal the state is
   /// unchanged (bitwise) and time does not advance. @throw whatever `forces` throws (state
   /// restored first).
-  StepResult step(ParticleSet& ps, const ForceFunction& forces);
+  /// @param pool threads for the per-particle passes of the Euler schemes (the roll-back copies,
+  ///        the update, the finiteness and speed checks; from 2 048 particles): the same bits
+  ///        for any thread count. Null: the calling thread. Used during this call only.
+  StepResult step(ParticleSet& ps, const ForceFunction& forces, ThreadPool* pool = nullptr);
   /// step(), but a refused step throws NumericalError (the state is restored first).
   StepResult stepOrThrow(ParticleSet& ps, const ForceFunction& forces);
 
@@ -107,9 +112,12 @@ class Integrator {
   void stepRk4(ParticleSet& ps, const ForceFunction& forces, int* count);
   StepResult check(const ParticleSet& ps, double pe_before, double ke_before,
                    double pe_after) const;
+  Index firstNonFiniteOnPool(const ParticleSet& ps) const;
+  double maxSpeedOnPool(const ParticleSet& ps) const;
 
   IntegratorOptions options_;
   IntegratorKind kind_;
+  ThreadPool* pool_ = nullptr;  // during step() only
   double time_ = 0.0;
   std::size_t refused_ = 0;
   // Force cache: forces (in ps.force) and PE valid for exactly these positions/velocities.
