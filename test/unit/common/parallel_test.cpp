@@ -1,12 +1,15 @@
-// Thread pool: every chunk runs exactly once, exceptions propagate, chunks tile the range.
+// Thread pool: every chunk runs exactly once (back to back and after blocking), exceptions
+// propagate, chunks tile the range.
 #include "particle_organ_model/core/common/parallel.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <stdexcept>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -20,6 +23,33 @@ TEST(ThreadPool, RunsEachThreadIndexOnceManyTimes) {
     std::vector<int> hits(threads, 0);
     for (int round = 0; round < 200; ++round) pool.run([&](int t) { ++hits[t]; });
     for (int h : hits) EXPECT_EQ(h, 200);
+  }
+}
+
+TEST(ThreadPool, BackToBackAndSlowRunsSeeEveryWrite) {
+  // Runs that follow each other at once (the workers still spinning) and runs where a thread
+  // sleeps past the spin (the others block): every index runs once a round and the caller sees
+  // every write of the round; more threads than cores too; pools made and destroyed while their
+  // workers spin.
+  for (int threads : {2, 8}) {
+    ThreadPool pool(threads);
+    std::vector<long> value(threads, 0);
+    long expect = 0;
+    for (int round = 1; round <= 400; ++round) {
+      pool.run([&](int t) {
+        if (round % 50 == 0 && t == threads - 1)
+          std::this_thread::sleep_for(std::chrono::microseconds(300));
+        value[t] += round;
+      });
+      expect += round;
+      for (int t = 0; t < threads; ++t) ASSERT_EQ(value[t], expect) << "round " << round;
+    }
+  }
+  for (int k = 0; k < 50; ++k) {
+    ThreadPool pool(3);
+    std::atomic<int> n{0};
+    pool.run([&](int) { ++n; });
+    EXPECT_EQ(n.load(), 3);
   }
 }
 

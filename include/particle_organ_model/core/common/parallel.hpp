@@ -4,6 +4,7 @@
 /// reduced chunk by chunk in chunk order are bitwise reproducible for a given thread count.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstddef>
 #include <functional>
@@ -27,7 +28,9 @@ class ThreadPool {
   int threads() const { return threads_; }
 
   /// Runs fn(t) for t = 0 .. threads()-1, t = 0 on the calling thread, and waits for all.
-  /// The first exception thrown by any fn is rethrown here (after all finished).
+  /// The first exception thrown by any fn is rethrown here (after all finished). Idle workers and
+  /// the waiting caller spin for about 50 us before they block, so that back-to-back calls do
+  /// not pay a wake-up each.
   void run(const std::function<void(int)>& fn);
 
   /// Range [begin, end) of chunk t when n items are split into `parts` contiguous chunks.
@@ -43,9 +46,10 @@ class ThreadPool {
   std::mutex mutex_;
   std::condition_variable start_cv_, done_cv_;
   const std::function<void(int)>* job_ = nullptr;
-  std::size_t generation_ = 0;
-  int pending_ = 0;
-  bool stop_ = false;
+  // Written under mutex_; atomic so that the waits can spin on them before blocking.
+  std::atomic<std::size_t> generation_{0};
+  std::atomic<int> pending_{0};
+  std::atomic<bool> stop_{false};
   std::exception_ptr error_;
 };
 
