@@ -252,6 +252,15 @@ core::TriangleMesh uvSphere(double r, const core::Vec3& c, int rings, int slices
   return m;
 }
 
+/// A shape obstacle (a fine sphere of 0.2 m): drawn clustered by default.
+core::ObstacleView sphereWall() {
+  core::ObstacleView wall;
+  wall.name = "wall";
+  wall.type = "shape";
+  wall.mesh = uvSphere(0.2, core::Vec3::Zero(), 80, 160);
+  return wall;
+}
+
 /// Area and signed volume of the triangles `t` over `vertices`.
 std::pair<double, double> areaVolume(const std::vector<core::Vec3>& x,
                                      const std::vector<core::Triangle>& t) {
@@ -352,10 +361,7 @@ TEST(DisplayMesh, MarkersDrawLargeMeshesClusteredAndSmallOnesWhole) {
   sphere.type = "sphere";
   sphere.mesh = uvSphere(0.05, core::Vec3(0.2, 0, 0), 17, 24);
   ASSERT_LE(sphere.mesh.triangles.size(), pom_ros::kMinTrianglesToCluster);
-  core::ObstacleView wall;
-  wall.name = "wall";
-  wall.type = "shape";
-  wall.mesh = uvSphere(0.2, core::Vec3::Zero(), 80, 160);
+  core::ObstacleView wall = sphereWall();
   s.obstacles = {sphere, wall};
   pom_ros::MarkerOptions o;
   o.surface_resolution = 0.01;
@@ -398,10 +404,7 @@ TEST(DisplayMesh, MarkersDrawLargeMeshesClusteredAndSmallOnesWhole) {
 
 TEST(DisplayMesh, CacheClustersOnceAndDrawsTheCurrentPositions) {
   Scene s = makeScene();
-  core::ObstacleView wall;
-  wall.name = "wall";
-  wall.type = "shape";
-  wall.mesh = uvSphere(0.2, core::Vec3::Zero(), 80, 160);
+  core::ObstacleView wall = sphereWall();
   s.obstacles = {wall};
   pom_ros::DisplayMeshCache cache;
   pom_ros::MarkerOptions o;
@@ -477,10 +480,7 @@ TEST(DisplayMesh, OptionsValidateWithExactMessages) {
 
 TEST(DisplayMesh, CacheReportsEachClusteringOnce) {
   Scene s = makeScene();
-  core::ObstacleView wall;
-  wall.name = "wall";
-  wall.type = "shape";
-  wall.mesh = uvSphere(0.2, core::Vec3::Zero(), 80, 160);
+  core::ObstacleView wall = sphereWall();
   s.obstacles = {wall};
   pom_ros::DisplayMeshCache cache;
   pom_ros::MarkerOptions o;

@@ -217,9 +217,9 @@ struct World::Impl {
   PoolHolder pool;
   double time = 0.0;
   double obstacle_time = -1.0;
+  /// NaN: not evaluated for the current state (an explicit step does not evaluate its end
+  /// forces; potentialEnergyNow() does when asked).
   double pe = 0.0;
-  /// pe is not the current state's (an explicit step does not evaluate its end forces).
-  bool pe_stale = false;
   double h_current = 0.0;  // step of the running integrator step (friction cap)
   std::size_t steps = 0;
   std::size_t next_event = 0;
@@ -292,7 +292,6 @@ struct World::Impl {
   /// step); the forces are left cleared.
   void refreshPotentialEnergy() {
     pe = 0.0;
-    pe_stale = false;
     if (ps.empty()) return;
     ps.clearForces();
     h_current = scene.integrator.dt;
@@ -304,7 +303,7 @@ struct World::Impl {
   /// the forces on a copy of the particles, the neighbour lists restored afterwards, so that the
   /// simulation's own evaluations (and their bits) do not depend on whether this was asked.
   double potentialEnergyNow() {
-    if (!pe_stale) return pe;
+    if (!std::isnan(pe)) return pe;
     ParticleSet copy = ps;
     copy.clearForces();
     std::optional<NeighborSearch> saved = ns;
@@ -312,7 +311,6 @@ struct World::Impl {
     pe = forces(copy, time);
     h_current = h;
     ns = std::move(saved);
-    pe_stale = false;
     return pe;
   }
 
@@ -651,7 +649,6 @@ struct World::Impl {
     steps = 0;
     next_event = 0;
     pe = 0.0;
-    pe_stale = false;
     for (auto& ob : obstacles) ob.reset(respiration.amplitude(-ob.config().motion.lag));
     obstacle_time = 0.0;
   }
@@ -927,7 +924,6 @@ struct World::Impl {
     }
     // Potential energy at the end: the external forces' (last sub-step), springs, volume terms.
     pe = r.potential_energy;
-    pe_stale = false;
     if (springs.size()) {
       pe += springs.compute(ps, pool.get(), &spring_work);
       ps.clearForces();
@@ -981,8 +977,7 @@ struct World::Impl {
       return false;
     }
     time += h;
-    pe = r.potential_energy;
-    pe_stale = !io.end_forces;
+    pe = r.potential_energy;  // NaN without end forces: evaluated when asked
     updateObstacles(time);
     return finishStep(h);
   }
@@ -1016,11 +1011,10 @@ struct World::Impl {
     std::vector<int> broken;
     std::vector<Growing> growing;
     double time, pe;
-    bool pe_stale;
     std::size_t steps;
   };
   Snapshot snapshot() const {
-    Snapshot s{ps, rest, drag, springs, {}, growing, time, pe, pe_stale, steps};
+    Snapshot s{ps, rest, drag, springs, {}, growing, time, pe, steps};
     for (const auto& o : organs) s.broken.push_back(o.broken);
     return s;
   }
@@ -1034,7 +1028,6 @@ struct World::Impl {
     growing = s.growing;
     time = s.time;
     pe = s.pe;
-    pe_stale = s.pe_stale;
     steps = s.steps;
     obstacle_time = -1.0;
     updateObstacles(time);

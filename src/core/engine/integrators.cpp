@@ -183,7 +183,7 @@ StepResult Integrator::check(const ParticleSet& ps, double pe_before, double ke_
   r.potential_energy = pe_after;
   r.kinetic_energy = options_.end_forces ? kineticEnergy(ps) : kNotEvaluated;
   std::ostringstream msg;
-  const Index bad = firstNonFiniteOnPool(ps);
+  const Index bad = firstNonFinite(ps, pool_);
   if (bad >= 0) {
     const char* what = !ps.position[bad].allFinite()   ? "position"
                        : !ps.velocity[bad].allFinite() ? "velocity"
@@ -195,7 +195,7 @@ StepResult Integrator::check(const ParticleSet& ps, double pe_before, double ke_
     msg << "step refused at t = " << time_ << " s: potential energy is not finite";
     r.status = StepStatus::kNonFinite;
   } else if (std::isfinite(options_.max_speed)) {
-    const double v = maxSpeedOnPool(ps);
+    const double v = maxSpeed(ps, pool_);
     if (v > options_.max_speed) {
       msg << "step refused at t = " << time_ << " s: speed " << v << " m/s exceeds max_speed "
           << options_.max_speed << " m/s";
@@ -213,34 +213,6 @@ StepResult Integrator::check(const ParticleSet& ps, double pe_before, double ke_
   }
   r.message = msg.str();
   return r;
-}
-
-Index Integrator::firstNonFiniteOnPool(const ParticleSet& ps) const {
-  const std::size_t n = ps.size();
-  const int nt = pool_ ? pool_->threads() : 1;
-  std::vector<Index> first(static_cast<std::size_t>(nt), -1);
-  parallelChunks(pool_, n, kParallelParticles, [&](std::size_t b, std::size_t e, int t) {
-    for (std::size_t i = b; i < e; ++i) {
-      if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite() || !ps.force[i].allFinite()) {
-        first[static_cast<std::size_t>(t)] = static_cast<Index>(i);
-        return;
-      }
-    }
-  });
-  for (Index i : first)
-    if (i >= 0) return i;  // the chunks are in particle order: the first found is the lowest
-  return -1;
-}
-
-double Integrator::maxSpeedOnPool(const ParticleSet& ps) const {
-  const int nt = pool_ ? pool_->threads() : 1;
-  std::vector<double> s2(static_cast<std::size_t>(nt), 0.0);
-  parallelChunks(pool_, ps.size(), kParallelParticles, [&](std::size_t b, std::size_t e, int t) {
-    double m = 0.0;
-    for (std::size_t i = b; i < e; ++i) m = std::max(m, ps.velocity[i].squaredNorm());
-    s2[static_cast<std::size_t>(t)] = m;
-  });
-  return std::sqrt(*std::max_element(s2.begin(), s2.end()));
 }
 
 StepResult Integrator::step(ParticleSet& ps, const ForceFunction& forces, ThreadPool* pool) {

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "particle_organ_model/core/common/errors.hpp"
+#include "particle_organ_model/core/common/parallel.hpp"
 
 namespace particle_organ_model {
 namespace core {
@@ -36,18 +38,47 @@ Vec3 centerOfMass(const ParticleSet& ps) {
   return m > 0.0 ? Vec3(c / m) : Vec3::Zero();
 }
 
-double maxSpeed(const ParticleSet& ps) {
+namespace {
+
+/// Below this many particles the pooled forms run on the calling thread.
+constexpr std::size_t kParallelParticles = 2048;
+
+double maxSquaredSpeed(const ParticleSet& ps, std::size_t b, std::size_t e) {
   double s2 = 0.0;
-  for (const auto& v : ps.velocity) s2 = std::max(s2, v.squaredNorm());
-  return std::sqrt(s2);
+  for (std::size_t i = b; i < e; ++i) s2 = std::max(s2, ps.velocity[i].squaredNorm());
+  return s2;
 }
 
-Index firstNonFinite(const ParticleSet& ps) {
-  for (std::size_t i = 0; i < ps.size(); ++i) {
+Index firstNonFiniteIn(const ParticleSet& ps, std::size_t b, std::size_t e) {
+  for (std::size_t i = b; i < e; ++i) {
     if (!ps.position[i].allFinite() || !ps.velocity[i].allFinite() || !ps.force[i].allFinite()) {
       return static_cast<Index>(i);
     }
   }
+  return -1;
+}
+
+}  // namespace
+
+double maxSpeed(const ParticleSet& ps) { return std::sqrt(maxSquaredSpeed(ps, 0, ps.size())); }
+
+double maxSpeed(const ParticleSet& ps, ThreadPool* pool) {
+  std::vector<double> s2(pool ? static_cast<std::size_t>(pool->threads()) : 1, 0.0);
+  parallelChunks(pool, ps.size(), kParallelParticles, [&](std::size_t b, std::size_t e, int t) {
+    s2[static_cast<std::size_t>(t)] = maxSquaredSpeed(ps, b, e);
+  });
+  return std::sqrt(*std::max_element(s2.begin(), s2.end()));
+}
+
+Index firstNonFinite(const ParticleSet& ps) { return firstNonFiniteIn(ps, 0, ps.size()); }
+
+Index firstNonFinite(const ParticleSet& ps, ThreadPool* pool) {
+  std::vector<Index> first(pool ? static_cast<std::size_t>(pool->threads()) : 1, -1);
+  parallelChunks(pool, ps.size(), kParallelParticles, [&](std::size_t b, std::size_t e, int t) {
+    first[static_cast<std::size_t>(t)] = firstNonFiniteIn(ps, b, e);
+  });
+  for (Index i : first)
+    if (i >= 0) return i;  // the chunks are in particle order: the first found is the lowest
   return -1;
 }
 

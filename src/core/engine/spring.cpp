@@ -17,6 +17,26 @@ namespace {
 /// workers costs more than the loop.
 constexpr std::size_t kParallelSprings = 4096;
 
+/// Spring s at the current state: its energy ks (r - l)^2 / 2, and its force f_1 on s.i when it
+/// has one (false for coincident particles: no direction). Both compute() paths use it, so
+/// their forces and energies have the same bits.
+inline bool evaluateSpring(const Spring& s, const ParticleSet& ps, double* energy, Vec3* f1) {
+  const Vec3 d = ps.position[s.j] - ps.position[s.i];
+  const double r = d.norm();
+  const double stretch = r - s.rest_length;
+  *energy = 0.5 * s.ks * stretch * stretch;
+  if (!(r > 0.0)) return false;
+  const Vec3 u = d / r;
+  // Undamped springs (kd = 0, the common case) skip the two velocity reads.
+  const double damping = s.kd != 0.0 ? s.kd * (ps.velocity[s.j] - ps.velocity[s.i]).dot(u) : 0.0;
+  *f1 = (s.ks * stretch + damping) * u;
+  return true;
+}
+
+InvalidArgument outsideTheSet(std::size_t k) {
+  return InvalidArgument("spring " + std::to_string(k) + " refers to a particle outside the set");
+}
+
 }  // namespace
 
 std::uint64_t SpringNetwork::newTopologyId() {
@@ -67,19 +87,12 @@ double SpringNetwork::compute(ParticleSet& ps) const {
     }
     const Spring& s = springs_[k];
     if (s.broken) continue;
-    if (s.i >= n || s.j >= n) {
-      throw InvalidArgument("spring " + std::to_string(k) +
-                            " refers to a particle outside the set");
-    }
-    const Vec3 d = ps.position[s.j] - ps.position[s.i];
-    const double r = d.norm();
-    const double stretch = r - s.rest_length;
-    block += 0.5 * s.ks * stretch * stretch;
-    if (!(r > 0.0)) continue;  // coincident particles: no direction, no force
-    const Vec3 u = d / r;
-    // Undamped springs (kd = 0, the common case) skip the two velocity reads.
-    const double damping = s.kd != 0.0 ? s.kd * (ps.velocity[s.j] - ps.velocity[s.i]).dot(u) : 0.0;
-    const Vec3 f1 = (s.ks * stretch + damping) * u;
+    if (s.i >= n || s.j >= n) throw outsideTheSet(k);
+    double e;
+    Vec3 f1;
+    const bool has_force = evaluateSpring(s, ps, &e, &f1);
+    block += e;
+    if (!has_force) continue;
     ps.force[s.i] += f1;
     ps.force[s.j] -= f1;
   }
@@ -92,17 +105,13 @@ void SpringNetwork::prepare(std::size_t n, int threads, SpringForceWorkspace* w)
   w->clear();
   for (std::size_t k = 0; k < m; ++k) {
     const Spring& s = springs_[k];
-    if (s.i >= static_cast<Index>(n) || s.j >= static_cast<Index>(n)) {
-      throw InvalidArgument("spring " + std::to_string(k) +
-                            " refers to a particle outside the set");
-    }
+    if (s.i >= static_cast<Index>(n) || s.j >= static_cast<Index>(n)) throw outsideTheSet(k);
   }
   // Particle p belongs to the range t with begin(t) <= p < begin(t + 1) (ThreadPool::chunk).
-  std::vector<std::size_t> begin(static_cast<std::size_t>(threads) + 1);
-  for (int t = 0; t <= threads; ++t) {
-    std::size_t b, e;
-    ThreadPool::chunk(n, threads, std::min(t, threads - 1), &b, &e);
-    begin[static_cast<std::size_t>(t)] = t == threads ? n : b;
+  std::vector<std::size_t> begin(static_cast<std::size_t>(threads) + 1, n);
+  for (int t = 0; t < threads; ++t) {
+    std::size_t e;
+    ThreadPool::chunk(n, threads, t, &begin[static_cast<std::size_t>(t)], &e);
   }
   auto rangeOf = [&](Index p) {
     const auto it = std::upper_bound(begin.begin(), begin.end(), static_cast<std::size_t>(p));
@@ -142,16 +151,11 @@ double SpringNetwork::compute(ParticleSet& ps, ThreadPool* pool, SpringForceWork
         if (own_i) w->energy_[k] = 0.0;
         continue;
       }
-      // The expressions of compute(ps), so the same bits.
-      const Vec3 d = ps.position[s.j] - ps.position[s.i];
-      const double r = d.norm();
-      const double stretch = r - s.rest_length;
-      if (own_i) w->energy_[k] = 0.5 * s.ks * stretch * stretch;
-      if (!(r > 0.0)) continue;
-      const Vec3 u = d / r;
-      const double damping =
-          s.kd != 0.0 ? s.kd * (ps.velocity[s.j] - ps.velocity[s.i]).dot(u) : 0.0;
-      const Vec3 f1 = (s.ks * stretch + damping) * u;
+      double e;
+      Vec3 f1;
+      const bool has_force = evaluateSpring(s, ps, &e, &f1);
+      if (own_i) w->energy_[k] = e;
+      if (!has_force) continue;
       if (own_i) ps.force[s.i] += f1;
       if (mine(s.j)) ps.force[s.j] -= f1;
     }

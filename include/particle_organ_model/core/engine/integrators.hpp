@@ -112,8 +112,6 @@ class Integrator {
   void stepRk4(ParticleSet& ps, const ForceFunction& forces, int* count);
   StepResult check(const ParticleSet& ps, double pe_before, double ke_before,
                    double pe_after) const;
-  Index firstNonFiniteOnPool(const ParticleSet& ps) const;
-  double maxSpeedOnPool(const ParticleSet& ps) const;
 
   IntegratorOptions options_;
   IntegratorKind kind_;
