@@ -15,15 +15,15 @@
 #
 # Breathing: a Lujan cos^4 signal (period 4 s, a(0) = 0: phi = pi/2, peak inhale at t = 2 s)
 # drives the hemidiaphragms, the stomach and the abdomen block 15 mm inferiorly, expands the
-# abdominal contents (the abdominal wall moves out) and, 0.3 s later, the chest wall by 1.5 %
+# abdominal contents (the abdominal wall moves out) and, 0.5 s later, the chest wall by 2.5 %
 # about a point in front of the spine at the apex level (pump handle: the anterior wall moves
-# most; bucket handle: the lateral walls move out). The lungs are soft, repulsive-only
-# Lennard-Jones organs (m = 4, n = 2, cut at r0: a compressible foam) whose particles are inflated
-# by 25 % (zone radii 1.25 x the reconstructed 11 mm): they press on the walls at rest, so when the
-# diaphragm descends and the chest wall expands they FILL the space, the lower lobe following the
-# diaphragm more than the upper lobe. The tumour zone is ten times stiffer. The liver (springs) is
-# pushed down by the right dome and back up by the abdomen block; the body (springs, coarse) is
-# pushed out by the chest wall and the abdominal contents.
+# most; bucket handle: the lateral walls move out). The lungs are elastic spring organs at rest
+# in their contours (they recoil) held by the pleura (`attach`: a frictionless normal spring to
+# the chest wall, their dome, the heart, the mediastinum and the spine): they follow the walls
+# and slide along them, so the lower lobe follows the diaphragm more than the upper lobe. The
+# tumour zone is ten times stiffer. The liver (springs, with a volume term) is pushed down by the
+# right dome and back up by the abdomen block; the body (springs, coarse) is held on the rib cage
+# by its own attachment and pushed out by the abdominal contents.
 name: phantom
 duration: 16.0
 gravity: [0, 0, 0]
@@ -43,11 +43,13 @@ organs:
     layers:
       - {name: nucleus, radius: 0.011, band_min: 0.033, band_max: 10.0, lj: {m: 4, n: 2, e: 3.0e-4}}
       - {name: skin, radius: 0.011, band_max: 0.033, lj: {m: 4, n: 2, e: 3.0e-4}}
-    links: {mode: lj, drag: 2.0e-2, lj: {m: 4, n: 2, e: 3.0e-4, cutoff: 1.0001}}
+    links: {mode: springs, drag: 2.0e-2, springs: {ks: 10.0, kd: 0.0, range: 1.5}}
+    # the pleura: held against the rib cage, the dome, the heart, the mediastinum and the spine,
+    # sliding along them
+    attach: {obstacles: [chest_wall, diaphragm_right, heart, mediastinum, spine], stiffness: 200.0, band: 0.008}
+    surface: {resolution: 0.006, alpha: 0.3}
     zones:
-      - {name: inflated_nucleus, layer: nucleus, radius: 0.01375}
-      - {name: inflated_skin, layer: skin, radius: 0.01375}
-      - {name: tumour, rtstruct: phantom/thorax_rtstruct.dcm, roi: tumour_gtv, radius: 0.01375, lj: {e: 3.0e-3}}
+      - {name: tumour, rtstruct: phantom/thorax_rtstruct.dcm, roi: tumour_gtv, ks: 100.0}
     tracked_points:
       - {name: tumour, position: [-0.075, 0.035, 0.035]}
       - {name: upper_lobe, position: [-0.06, -0.01, 0.14]}
@@ -67,10 +69,9 @@ organs:
     layers:
       - {name: nucleus, radius: 0.011, band_min: 0.033, band_max: 10.0, lj: {m: 4, n: 2, e: 3.0e-4}}
       - {name: skin, radius: 0.011, band_max: 0.033, lj: {m: 4, n: 2, e: 3.0e-4}}
-    links: {mode: lj, drag: 2.0e-2, lj: {m: 4, n: 2, e: 3.0e-4, cutoff: 1.0001}}
-    zones:
-      - {name: inflated_nucleus, layer: nucleus, radius: 0.01375}
-      - {name: inflated_skin, layer: skin, radius: 0.01375}
+    links: {mode: springs, drag: 2.0e-2, springs: {ks: 10.0, kd: 0.0, range: 1.5}}
+    attach: {obstacles: [chest_wall, diaphragm_left, heart, mediastinum, spine], stiffness: 200.0, band: 0.008}
+    surface: {resolution: 0.006, alpha: 0.3}
   - name: liver
     # ROI liver of the structure set (phantom/liver.stl is the same shape as a mesh, an example
     # input of `organ_tool inspect` / `reconstruct`)
@@ -82,8 +83,10 @@ organs:
     layers:
       - {name: nucleus, radius: 0.018, band_min: 0.03, band_max: 10.0}
       - {name: skin, radius: 0.01, band_max: 0.03}
+    # nearly incompressible: a volume term (30 kPa) on its surface
+    bulk_modulus: 3.0e4
     links: {mode: springs, drag: 5.0e-2, springs: {ks: 20.0, kd: 0.0, range: 1.5}}
-    surface: {color: [0.55, 0.22, 0.18], alpha: 0.85}
+    surface: {color: [0.55, 0.22, 0.18], alpha: 0.85, resolution: 0.006}
     tracked_points:
       - {name: liver_centre, position: [-0.06, 0.01, -0.07]}
       - {name: liver_dome, position: [-0.055, 0, -0.035]}
@@ -98,6 +101,8 @@ organs:
     links: {mode: springs, drag: 5.0e-2, springs: {ks: 20.0, kd: 0.0, range: 1.5}}
     # rviz: a faint skin without its particles, so that the organs inside can be seen
     surface: {color: [0.93, 0.80, 0.70], alpha: 0.12, particle_markers: false}
+    # its inner side held on the rib cage (sliding): the anterior chest moves with the ribs
+    attach: {obstacles: [chest_wall], stiffness: 200.0, band: 0.008}
     tracked_points:
       - {name: anterior_surface, position: [0, -0.096, 0.05]}
       - {name: abdomen_surface, position: [0, -0.1, -0.28]}
@@ -113,7 +118,7 @@ obstacles:
     type: shape
     shape: "difference(box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005 | box:x=0.22,y=0.15,z=0.63,round=0.045,center=0;0.01;-0.145):center=0;-0.01;-0.005"
     pose: {position: [0, 0.01, 0.005]}
-    motion: {type: respiration, travel: 0, expansion: 0.015, center: [0, 0.05, 0.17], lag: 0.3}
+    motion: {type: respiration, travel: 0, expansion: 0.025, center: [0, 0.05, 0.17], lag: 0.5}
   - name: diaphragm_right
     type: shape
     shape: "intersection(difference(sphere:r=0.105,center=-0.055;0;-0.105 | sphere:r=0.085,center=-0.055;0;-0.105) | box:x=1,y=1,z=1,center=0;0;0.395 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005):center=0.036;-0.01;0.052"

@@ -110,12 +110,12 @@ struct PhantomDesign {
                                    ///< the body is pressed onto the wall at rest
   // Breathing (the obstacles' respiration drivers; a(t) in [0, 1], 1 = full inhale).
   double diaphragm_travel = 0.015;      ///< [m] inferior motion of diaphragm and abdomen at a = 1
-  double chest_wall_expansion = 0.015;  ///< relative scaling of the chest wall at a = 1
+  double chest_wall_expansion = 0.025;  ///< relative scaling of the chest wall at a = 1
   /// Scaling centre of the chest wall: in front of the spine, at the level of the apex (so the
   /// top wall does not move and the anterior wall moves most: pump handle; the lateral walls
   /// move out too: bucket handle).
   Vec3 chest_wall_center = Vec3(0.0, 0.050, 0.170);
-  double chest_wall_lag = 0.3;  ///< [s] the rib cage follows a(t - lag): behind the diaphragm
+  double chest_wall_lag = 0.5;  ///< [s] the rib cage follows a(t - lag): behind the diaphragm
   // Files.
   double contour_spacing = 0.005;       ///< [m] slice spacing of the RTSTRUCT (CT-like)
   double contour_pixel = 0.002;         ///< [m] in-plane grid of the contour tracing

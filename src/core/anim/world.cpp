@@ -229,6 +229,18 @@ struct World::Impl {
   // negative = to be recomputed (after the springs or the particles changed).
   mutable double spring_dt_limit = -1.0;
   mutable int stiffest_organ = -1;
+  /// Sliding attachments (OrganConfig::attach), sorted by particle, with their per-particle
+  /// ranges attach_begin[i] .. attach_begin[i + 1]; rebuilt from the rest state when stale.
+  struct Attachment {
+    Index particle;
+    int obstacle;
+    double distance;  // [m] d0, the rest distance held
+    double stiffness, damping, reach;
+  };
+  mutable std::vector<Attachment> attachments;
+  mutable std::vector<std::size_t> attach_begin;
+  mutable bool attach_stale = true;
+  std::vector<double> attach_energy;  // per particle, summed in order (the same for any pool)
 
   // ------------------------------------------------------------------ construction
   Impl(const SceneConfig& s, bool do_reconstruct, const Progress& progress)
@@ -333,10 +345,14 @@ struct World::Impl {
     if (spring_dt_limit < 0.0) {
       stiffest_organ = -1;
       spring_dt_limit = kInf;
-      if (springs.size()) {
+      ensureAttachments();
+      if (springs.size() || !attachments.empty()) {
         std::vector<Mat3> diag(ps.size(), Mat3::Zero());
         std::vector<double> off(ps.size(), 0.0);
         springs.addBlockStiffness(ps, &diag, &off);
+        // An attachment's stiffness k n n^T is bounded by k I for any normal n.
+        for (const Attachment& at : attachments)
+          diag[at.particle] += at.stiffness * Mat3::Identity();
         std::size_t i = ps.size();
         spring_dt_limit = stableTimeStepBlocks(ps, diag, off, &i);
         if (i < ps.size()) stiffest_organ = ps.organ[i];
@@ -359,9 +375,11 @@ struct World::Impl {
       const std::string organ =
           stiffest_organ >= 0 ? " of organ '" + organs[stiffest_organ].config.name + "'" : "";
       os << scene.source << ": integrator.dt = " << h << " s exceeds the stability limit " << limit
-         << " s of the springs" << organ << " (2 / w_max, Gershgorin's bound) even "
+         << " s of the springs" << (attachments.empty() ? "" : " and attachments") << organ
+         << " (2 / w_max, Gershgorin's bound) even "
          << "with max_substeps = " << scene.integrator.max_substeps << " (needs " << n
-         << "): lower integrator.dt, raise integrator.max_substeps or soften links.ks";
+         << "): lower integrator.dt, raise integrator.max_substeps or soften links.ks"
+         << (attachments.empty() ? "" : " or attach.stiffness");
       *why = os.str();
     }
     return n;
@@ -529,6 +547,7 @@ struct World::Impl {
   /// Append the rest particles of organ k (its reconstruction), links and bindings.
   void appendOrgan(int k) {
     spring_dt_limit = -1.0;
+    attach_stale = true;
     OrganRuntime& o = organs[k];
     o.rest_mass = 0.0;
     if (o.empty()) return;
@@ -583,7 +602,9 @@ struct World::Impl {
     if (o.empty()) return;
     const SurfaceConfig& sc = o.config.surface;
     if (o.rest_surface.vertices.empty()) {
-      o.rest_surface = o.rec.surface;
+      // The boundary polygonised at `surface.resolution` when it is set, else the
+      // reconstruction's own surface (made at the skin radius).
+      if (!(sc.resolution > 0.0) || !o.rec.boundary) o.rest_surface = o.rec.surface;
       if (o.rest_surface.vertices.empty() && o.rec.boundary) {
         const double res = sc.resolution > 0 ? sc.resolution : o.rec.layers.back().radius;
         o.rest_surface = o.rec.boundary->toMesh(res);
@@ -709,12 +730,14 @@ struct World::Impl {
       o.config.relax_steps = 0;
       bindOrgan(static_cast<int>(k));
     }
+    attach_stale = true;
     ns->invalidate();
   }
 
   /// Remove particles (keep[i] false), keeping springs, bindings and growth lists consistent.
   void compact(const std::vector<bool>& keep) {
     spring_dt_limit = -1.0;
+    attach_stale = true;
     std::vector<std::vector<Vec3>> cur_surface(organs.size()), cur_tracked(organs.size());
     for (std::size_t k = 0; k < organs.size(); ++k) {
       organs[k].surface.deform(ps.position, rest, &cur_surface[k]);
@@ -797,6 +820,74 @@ struct World::Impl {
     return energy;
   }
 
+  /// The attachments of the rest state (OrganConfig::attach): every particle of an attached
+  /// organ within its radius plus `band` of a listed obstacle's surface, the obstacle at rest.
+  void ensureAttachments() const {
+    if (!attach_stale && attach_begin.size() == ps.size() + 1) return;
+    attach_stale = false;
+    attachments.clear();
+    attach_begin.assign(ps.size() + 1, 0);
+    bool any = false;
+    for (const auto& o : organs) any = any || !o.config.attach.obstacles.empty();
+    if (!any) return;
+    std::vector<Obstacle> at_rest = obstacles;
+    for (Obstacle& ob : at_rest) ob.reset(respiration.amplitude(-ob.config().motion.lag));
+    std::vector<std::vector<int>> listed(organs.size());
+    for (std::size_t k = 0; k < organs.size(); ++k)
+      for (const std::string& name : organs[k].config.attach.obstacles)
+        listed[k].push_back(obstacleIndex(name));
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      attach_begin[i] = attachments.size();
+      const int k = ps.organ[i];
+      if (k < 0 || listed[k].empty() || ps.isFixed(i)) continue;
+      const AttachConfig& ac = organs[k].config.attach;
+      const double R = ps.radius[i];
+      for (int o : listed[k]) {
+        Vec3 n;
+        const double d = at_rest[o].distanceWithin(rest[i], R + ac.band, &n);
+        if (!(d <= R + ac.band)) continue;
+        attachments.push_back(
+            {static_cast<Index>(i), o, std::max(d, R), ac.stiffness, ac.damping, R});
+      }
+    }
+    attach_begin[ps.size()] = attachments.size();
+  }
+
+  /// The attachment forces on particle i of p (ensureAttachments() first). @return their
+  /// energy [J]: 0.5 k g^2 for a gap g within the reach, linear beyond it.
+  double applyAttachments(ParticleSet& p, std::size_t i) const {
+    double energy = 0.0;
+    for (std::size_t a = attach_begin[i]; a < attach_begin[i + 1]; ++a) {
+      const Attachment& at = attachments[a];
+      const Obstacle& ob = obstacles[at.obstacle];
+      Vec3 n;
+      const Vec3& x = p.position[i];
+      double d = ob.distanceWithin(x, at.distance + at.reach, &n);
+      if (!(d <= at.distance + at.reach)) d = ob.distance(x, &n);
+      const double gap = std::clamp(d - at.distance, -at.reach, at.reach);
+      const double over = std::abs(d - at.distance) - at.reach;
+      energy +=
+          0.5 * at.stiffness * gap * gap + (over > 0.0 ? at.stiffness * at.reach * over : 0.0);
+      double fn = -at.stiffness * gap;
+      if (at.damping > 0.0) fn -= at.damping * (p.velocity[i] - ob.velocityAt(x)).dot(n);
+      p.force[i] += fn * n;
+    }
+    return energy;
+  }
+
+  /// Every particle's attachment forces; @return their energy [J], summed in particle order.
+  double applyAttachments(ParticleSet& p) {
+    ensureAttachments();
+    if (attachments.empty()) return 0.0;
+    attach_energy.assign(p.size(), 0.0);
+    pool.forEach(p.size(), [&](std::size_t i) {
+      if (attach_begin[i] != attach_begin[i + 1]) attach_energy[i] = applyAttachments(p, i);
+    });
+    double energy = 0.0;
+    for (double e : attach_energy) energy += e;
+    return energy;
+  }
+
   double forces(ParticleSet& p, double t) {
     updateObstacles(t);
     double energy = 0.0;
@@ -807,6 +898,7 @@ struct World::Impl {
     if (springs.size()) energy += springs.compute(p, pool.get(), &spring_work);
     if (scene.gravity.squaredNorm() > 0.0) energy += applyGravity(p, scene.gravity);
     energy += applyPressure(p);
+    energy += applyAttachments(p);
     const double h = h_current;
     pool.forEach(p.size(), [&](std::size_t i) {
       Vec3& f = p.force[i];
@@ -899,11 +991,17 @@ struct World::Impl {
     // and the same for any thread count.
     model.gravity = scene.gravity;
     XpbdForces ext;
-    if (lj_forces)
+    ensureAttachments();
+    const bool attached = !attachments.empty();
+    if (lj_forces || attached)
       ext = [&](ParticleSet& p, double /*t*/) {
-        ns->update(p.position, pool.get());
-        lj_full.update(*ns);
-        return lj->computeSymmetric(p, *ns, lj_full, pool.get());
+        double e = 0.0;
+        if (lj_forces) {
+          ns->update(p.position, pool.get());
+          lj_full.update(*ns);
+          e += lj->computeSymmetric(p, *ns, lj_full, pool.get());
+        }
+        return e + applyAttachments(p);
       };
     XpbdResult r;
     try {
@@ -1024,6 +1122,7 @@ struct World::Impl {
     drag = s.drag;
     springs = s.springs;
     spring_dt_limit = -1.0;
+    attach_stale = true;
     for (std::size_t k = 0; k < organs.size(); ++k) organs[k].broken = s.broken[k];
     growing = s.growing;
     time = s.time;

@@ -262,6 +262,20 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
     o.surface.particle_markers = s.boolean("particle_markers", true);
     s.finish();
   }
+  if (r.has("attach")) {
+    Reader a = r.child("attach");
+    a.expectMap();
+    Reader names = a.required("obstacles");
+    if (!names.node().IsSequence() || names.size() == 0)
+      names.fail("must be a non-empty list of obstacle names");
+    for (std::size_t i = 0; i < names.size(); ++i)
+      o.attach.obstacles.push_back(names.at(i).asString());
+    a.required("stiffness");
+    o.attach.stiffness = a.number("stiffness", 0.0, 0.0, 1e9, true);
+    o.attach.damping = a.number("damping", 0.0, 0.0, 1e9);
+    o.attach.band = a.number("band", 0.0, 0.0, 1.0);
+    a.finish();
+  }
   r.finish();
   return o;
 }

@@ -132,6 +132,21 @@ void SceneConfig::validate() const {
     if (!onames.insert(obstacles[i].name).second)
       fail("obstacles[" + std::to_string(i) + "].name",
            "duplicate name '" + obstacles[i].name + "'");
+  for (std::size_t i = 0; i < organs.size(); ++i) {
+    const std::vector<std::string>& att = organs[i].attach.obstacles;
+    for (std::size_t k = 0; k < att.size(); ++k) {
+      const std::string p =
+          "organs[" + std::to_string(i) + "].attach.obstacles[" + std::to_string(k) + "]";
+      if (!onames.count(att[k])) {
+        std::string known;
+        for (const auto& o : obstacles) known += (known.empty() ? "" : ", ") + o.name;
+        fail(p, "unknown obstacle '" + att[k] +
+                    "' (obstacles: " + (known.empty() ? "none" : known) + ")");
+      }
+      if (std::count(att.begin(), att.begin() + k, att[k]))
+        fail(p, "duplicate obstacle '" + att[k] + "'");
+    }
+  }
 }
 
 SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
@@ -259,6 +274,10 @@ void scaleSceneResolution(SceneConfig* scene, double factor) {
       if (p.drag) *p.drag /= factor;
     }
     if (o.surface.implicit_cell > 0.0) o.surface.implicit_cell /= c;
+    // Attachment: a stiffness per unit area, so per particle with the area a particle covers.
+    o.attach.stiffness /= c * c;
+    o.attach.damping /= c * c;
+    o.attach.band /= c;
   }
   scene->contact.e /= factor;
   scene->integrator.dt /= c;

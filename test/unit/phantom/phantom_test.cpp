@@ -537,12 +537,19 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
   }
   pom::BreathingMonitorOptions mo;
   mo.period = scene.respiration.period;
-  mo.settle = mo.period;  // the first cycle settles the inflated lungs
+  mo.settle = mo.period;  // the first cycle is not analysed
   pom::BreathingMonitor monitor(mo);
   pom::breathe(world, 3.0 * mo.period, 0.02, &monitor);
   const pom::BreathingSummary s = monitor.summary();
   const pom::PhantomDesign d;
   EXPECT_EQ(s.cycles, 2);
+  // The model starts from equilibrium: in the first 0.3 s (the diaphragm moves 0.05 mm) the
+  // tumour moves less than 1 mm (issue #14: no settling transient above 1 mm).
+  double settle = 0.0;
+  const Vec3 start = monitor.samples().front().tumour;
+  for (const auto& smp : monitor.samples())
+    if (smp.time <= 0.3 + 1e-9) settle = std::max(settle, (smp.tumour - start).norm());
+  EXPECT_LT(settle, 1e-3);
   // The diaphragm obstacle moved by the configured travel.
   EXPECT_NEAR(s.diaphragm_amplitude, d.diaphragm_travel, 1e-6);
   // Tumour: mostly superior-inferior, less than the diaphragm but a clear fraction of it.
@@ -550,9 +557,7 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
   EXPECT_GT(s.tumour_amplitude.z(), 3.0 * s.tumour_amplitude.y()) << s.toText();
   EXPECT_LT(s.tumour_amplitude.z(), s.diaphragm_amplitude) << s.toText();
   EXPECT_GT(s.tumour_amplitude.z(), 0.4 * s.diaphragm_amplitude) << s.toText();
-  // The upper-lobe point moves less than the lower-lobe tumour (SI); the published band (upper
-  // lobe below 5 mm SI, Seppenwoolde et al. 2002) is met here (2.5 mm) but not robustly: it
-  // depends on the foam's chaotic settling (docs/phantom.md "Sensitivity").
+  // The upper-lobe point moves less than the lower-lobe tumour (SI).
   EXPECT_LT(s.upper_amplitude.z(), 0.6 * s.tumour_amplitude.z()) << s.toText();
   // Tidal volume: of the order of 0.5 L.
   EXPECT_GT(s.lung_volume_change, 0.2e-3) << s.toText();
@@ -582,17 +587,15 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
       {"tumour LR", true},
       {"tumour AP", true},
       {"SI amplitude rising apex -> base (5 points)", true},
-      // 2.5 mm with the contact grids (6.9 mm with exact queries: the foam's settling is
-      // chaotic; docs/phantom.md "Sensitivity")
       {"upper-lobe point SI", true},
       {"hysteresis (tumour inhale/exhale paths)", true},
       {"tidal volume", true},
-      {"lung volume at end-exhale vs its boundary", false},  // -12.0 %: the foam settles
-      {"anterior chest AP", false},                          // 0.7 mm
+      {"lung volume at end-exhale vs its boundary", true},
+      {"anterior chest AP", true},
       {"abdomen AP", true},
       {"liver dome SI", true},
-      {"liver volume change", false},                             // 1.6 %
-      {"cycle-to-cycle (tumour, after the first cycle)", false},  // 3.6 mm
+      {"liver volume change", true},
+      {"cycle-to-cycle (tumour, after the first cycle)", true},
   };
   ASSERT_EQ(rows.size(), expected.size());
   for (const auto& r : rows) {
@@ -605,7 +608,7 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
 // The tumour's motion comes from the tissue around it, not from its placement: the same zone
 // moved from the right lower lobe to the upper lobe (config: the zone's pose and the tracked
 // point) moves much less in SI, as the validation table's rows say (lower lobe 8-16 mm, upper
-// lobe below 5 mm; this coarse foam gives the upper-lobe tumour more, see docs/phantom.md).
+// lobe below 5 mm).
 TEST(PhantomBreathing, UpperLobeTumourMovesLessThanTheLowerLobeOne) {
   pom::SceneConfig scene = pom::loadScene(kConfig);
   const pom::PhantomDesign d;
@@ -629,8 +632,9 @@ TEST(PhantomBreathing, UpperLobeTumourMovesLessThanTheLowerLobeOne) {
   pom::breathe(world, 3.0 * mo.period, 0.02, &monitor);
   const pom::BreathingSummary s = monitor.summary();
   std::cout << "upper-lobe tumour: " << s.toText();
-  // The lower-lobe tumour of the shipped phantom moves 13.4 mm SI (the row above).
-  EXPECT_LT(s.tumour_amplitude.z(), 0.6 * 0.0134) << s.toText();
+  // The lower-lobe tumour of the shipped phantom moves 11.2 mm SI (the row above); the upper
+  // lobe's band is below 5 mm.
+  EXPECT_LT(s.tumour_amplitude.z(), 5e-3) << s.toText();
   EXPECT_GT(s.tumour_amplitude.z(), 0.0) << s.toText();
 }
 
@@ -638,10 +642,8 @@ TEST(PhantomBreathing, UpperLobeTumourMovesLessThanTheLowerLobeOne) {
 // default 4 mm): in a short run of the shipped phantom no particle centre ever ends a step inside
 // a `shape` obstacle (no crossing). The reference is the exact query (the same obstacles without
 // a grid), posed as the World poses them (lagged respiration for the chest wall). Overlaps stay
-// below a quarter of a lung particle's radius: the explicit scheme projects a particle out of
-// each obstacle in two passes, so where the domes meet the chest wall (a wedge narrower than a
-// particle) the inflated foam keeps some 3 mm inside the chest wall, the same (-3.13 mm) with
-// exact queries; elsewhere overlaps are about 0.2 mm.
+// below 0.5 mm (the largest measured is 0.2 mm, at the right dome: the pleural attachment holds
+// the lungs on the walls without pressing them in).
 TEST(PhantomContact, NoParticleCrossesASmoothObstacle) {
   const pom::SceneConfig scene = pom::loadScene(kConfig);
   pom::World world(scene, true);
@@ -657,7 +659,7 @@ TEST(PhantomContact, NoParticleCrossesASmoothObstacle) {
   const pom::ParticleSet& ps = world.particles();
   std::vector<double> worst(exact.size(), 1e300);
   std::size_t in_contact = 0;
-  while (world.time() < 0.5 - 1e-9) {  // the inflated lungs settle against the walls
+  while (world.time() < 0.5 - 1e-9) {
     ASSERT_TRUE(world.step().ok);
     for (std::size_t k = 0; k < exact.size(); ++k) {
       const double lag = exact[k].config().motion.lag;
@@ -675,6 +677,6 @@ TEST(PhantomContact, NoParticleCrossesASmoothObstacle) {
   EXPECT_GT(in_contact, 1000u);  // the walls are touched (else the check is empty)
   for (std::size_t k = 0; k < exact.size(); ++k) {
     std::cout << exact[k].name() << ": smallest distance - radius " << worst[k] * 1e3 << " mm\n";
-    EXPECT_GT(worst[k], -0.25 * 0.01375) << exact[k].name();
+    EXPECT_GT(worst[k], -0.5e-3) << exact[k].name();
   }
 }

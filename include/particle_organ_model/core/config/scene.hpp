@@ -176,6 +176,21 @@ enum class FillMode {
   kReconstruct,  ///< `reconstruct`: recon's reconstruction (the paper's algorithm)
 };
 
+/// Sliding attachment of an organ to obstacles (the `attach` key): the pleura that keeps a lung
+/// against the chest wall and the diaphragm, the fascia of a body wall on the rib cage. Each of
+/// the organ's particles whose rest position is within its radius plus `band` of a listed
+/// obstacle's surface (the obstacle at rest, t = 0) is held at that rest distance d0 (at least
+/// its radius) from the obstacle's current surface by a normal spring: f = -stiffness (d - d0) n -
+/// damping (v_rel . n) n, n the obstacle's outward normal, the gap d - d0 capped at +- the
+/// particle's radius (the pull of a particle torn farther away stops growing). There is no
+/// tangential force: the organ slides along the obstacle and does not detach from it.
+struct AttachConfig {
+  std::vector<std::string> obstacles;  ///< obstacle names (empty: no attachment)
+  double stiffness = 0.0;              ///< [N/m] per attached particle
+  double damping = 0.0;                ///< [N s/m] on the normal relative velocity
+  double band = 0.0;                   ///< [m] attached when d0 <= radius + band at rest
+};
+
 /// One organ.
 struct OrganConfig {
   std::string name;
@@ -205,6 +220,7 @@ struct OrganConfig {
   std::vector<ZoneConfig> zones;
   std::vector<TrackedPointConfig> tracked_points;
   SurfaceConfig surface;
+  AttachConfig attach;
 };
 
 /// Time stepping of the World: the paper's explicit schemes (engine/integrators.hpp) or the
@@ -318,8 +334,9 @@ RespirationConfig parseRespiration(const std::string& yaml_text, const std::stri
 
 /// Multiply the particle count of every organ by about `factor` (> 0) at the same material:
 /// radii / factor^(1/3), masses / factor, ks / factor^(1/3), kd / factor^(2/3), LJ e / factor,
-/// drag / factor (same damping rate c/m),
-/// dt / factor^(1/3). Used for benchmarks (`organ_tool simulate --scale`).
+/// drag / factor (same damping rate c/m), attach stiffness and damping / factor^(2/3) (per unit
+/// area), attach band / factor^(1/3), dt / factor^(1/3). Used for benchmarks (`organ_tool simulate
+/// --scale`).
 void scaleSceneResolution(SceneConfig* scene, double factor);
 
 /// Pose helper: position + roll/pitch/yaw [rad] (fixed axes x, y, z: R = Rz(yaw) Ry(pitch)
