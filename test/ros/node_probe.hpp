@@ -6,7 +6,8 @@
 ///    connection header; PointCloud2 data by its fields; diagnostic values that parse as numbers)
 ///    is finite;
 ///  - Latest<M>: the recent messages of a topic, with condition-based waiting;
-///  - call(): a service call that must reach the node.
+///  - call(): a service call that must reach the node, through persistent connections; a lost
+///    call is retried once only for read-only services (retrySafe()).
 #pragma once
 
 #include <gtest/gtest.h>
@@ -23,6 +24,7 @@
 #include <cstring>
 #include <deque>
 #include <functional>
+#include <iostream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -549,12 +551,118 @@ class Latest {
   std::size_t received_ = 0;
 };
 
-/// Calls a service of `node` ("/organ_model"); the call itself must succeed (the node is up).
+/// The services whose call may be sent a second time when the first was lost on a broken
+/// connection: those whose request changes nothing in the node and that never answer BUSY.
+/// Every other service changes the node's state (reconstruct, load_model, set_respiration,
+/// add_particles, cancel_reconstruction, ...), or writes a file (save_model), or answers BUSY
+/// while a first request still runs (compute_motion_envelope). The node may have run a lost
+/// request, so a second one could run it twice: a reconstruct run twice makes the first result
+/// the "previous model" that a cancel or a rollback returns to, and the second would answer BUSY
+/// while the first still fills. A lost call of those is reported, not repeated.
+inline bool retrySafe(const std::string& service) { return service == "get_model_info"; }
+
+namespace detail {
+
+/// Persistent clients (one TCP connection each, the master asked once when it is made) by service
+/// name and type, each lent to one call at a time: calls from several threads to one service
+/// still reach the node at once (node_busy_test's second reconstruct must be answered BUSY while
+/// the first is held; on one persistent connection roscpp would queue it behind the first).
+/// Destroyed after main, whose ros::shutdown() (every test of these calls it) has closed their
+/// connections by then.
+class ClientPool {
+ public:
+  static ClientPool& instance() {
+    static ClientPool pool;
+    return pool;
+  }
+  /// An idle client of `key` that is still connected, or an empty one.
+  ros::ServiceClient take(const std::string& key) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto& idle = idle_[key];
+    while (!idle.empty()) {
+      ros::ServiceClient c = idle.back();
+      idle.pop_back();
+      if (c.isValid()) return c;  // else its connection dropped while idle: nothing was sent
+    }
+    return ros::ServiceClient();
+  }
+  /// Back for the next call, unless its connection is gone.
+  void give(const std::string& key, const ros::ServiceClient& c) {
+    if (!c.isValid()) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    idle_[key].push_back(c);
+  }
+
+ private:
+  std::mutex mutex_;
+  std::map<std::string, std::vector<ros::ServiceClient>> idle_;
+};
+
+}  // namespace detail
+
+/// How long a new client waits for the service to be advertised [s].
+constexpr double kServiceWaitSeconds = 60.0;
+
+/// Calls service `name` of `node` ("/organ_model") through a persistent connection kept for the
+/// next calls (ros::service::call makes a new connection and a master lookup per call, and under
+/// load lost the answer of a request the node had run: docs/reliability.md, "Load"). The call
+/// must reach the node and be answered; otherwise a failure names the service and what failed:
+///  - the service was not advertised within kServiceWaitSeconds;
+///  - the connection was lost (or could not be made) before the answer arrived: the node may
+///    have run the request. Sent once more on a new connection only when retrySafe(name);
+///  - the connection stayed up but the call failed: the node's service answered with an error
+///    instead of a response (its callback returned false or threw; the node's callbacks answer
+///    every outcome as {code, message}), or its answer did not deserialize. Never retried.
+/// @return `srv` with the node's response (the default response when the call failed)
 template <typename S>
 S call(const std::string& node, const std::string& name, S srv = S()) {
   const std::string full = node + "/" + name;
-  EXPECT_TRUE(ros::service::waitForService(full, ros::Duration(60.0))) << full;
-  EXPECT_TRUE(ros::service::call(full, srv)) << full << ": the call did not reach the node";
+  const std::string key = full + " " + ros::service_traits::md5sum<S>();
+  detail::ClientPool& pool = detail::ClientPool::instance();
+  std::string first_loss;  // how the first attempt was lost, when this is the retry
+  for (int attempt = 1; attempt <= 2; ++attempt) {
+    const std::string prefix =
+        full + ": " +
+        (attempt == 1 ? "" : "after " + first_loss + ", a retry (read-only service): ");
+    ros::ServiceClient client = pool.take(key);
+    const bool fresh = !client.isValid();
+    if (fresh) {
+      // As ros::service::call makes its client: no NodeHandle, whose last copy would shut down a
+      // node it started.
+      client = ros::service::createClient<S>(full, true);
+      if (!client.waitForExistence(ros::Duration(kServiceWaitSeconds))) {
+        ADD_FAILURE() << prefix << "not advertised within " << kServiceWaitSeconds
+                      << " s: the call was not sent";
+        return srv;
+      }
+    }
+    if (client.call(srv)) {
+      pool.give(key, client);
+      if (attempt > 1) std::cerr << "node_probe::call: " << prefix << "answered\n";
+      return srv;
+    }
+    if (client.isValid()) {  // still connected after the call: the node answered, with an error
+      pool.give(key, client);
+      ADD_FAILURE() << prefix
+                    << "the node answered with an error instead of a response (its service "
+                       "callback returned false or threw), or its response did not "
+                       "deserialize; not retried";
+      return srv;
+    }
+    const std::string loss =
+        fresh ? "the connection could not be made or was lost before the node's answer (a new "
+                "connection; the node may have run the request)"
+              : "the connection was lost before the node's answer (a connection that had "
+                "answered before; the node may have run the request)";
+    if (attempt > 1 || !retrySafe(name)) {
+      ADD_FAILURE() << prefix << loss
+                    << (attempt > 1 ? std::string()
+                                    : "; not retried: ~" + name +
+                                          " is not a read-only service (node_probe::retrySafe)");
+      return srv;
+    }
+    first_loss = loss;
+  }
   return srv;
 }
 

@@ -1,5 +1,7 @@
-// The node never runs for hours on one request and always steps (test/ros/node_reliability.test).
+// The node never runs for hours on one request and always steps (test/ros/node_reliability.test);
+// and node_probe::call on a lost answer and an error answer (NodeProbeCall).
 #include <diagnostic_msgs/DiagnosticArray.h>
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Log.h>
@@ -14,6 +16,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -375,6 +378,114 @@ TEST(NodeReliability, OrganInsideAnotherIsRolledBackAndTimeGoesOn) {
   auto c = state.waitFor(b->header.stamp, 30.0,
                          [&](const pom::OrganStateArray& s) { return s.sim_time > b->sim_time; });
   ASSERT_TRUE(c) << "the simulated time stopped at " << b->sim_time << " s";
+}
+
+/// A service of this test process for node_probe::call: its answer to request number `lost`
+/// (from 1; 0: none) never leaves it, since the callback shuts the server down (dropping the
+/// caller's connection) and advertises it again before returning; with `error_answers`, every
+/// request is answered with an error (the callback returns false).
+template <typename S>
+class FlakyServer {
+ public:
+  FlakyServer(const std::string& name, int lost, bool error_answers = false)
+      : name_(name), lost_(lost), error_answers_(error_answers) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    server_ = nh_.advertiseService(name_, &FlakyServer::serve, this);
+  }
+  ~FlakyServer() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    server_.shutdown();
+  }
+  FlakyServer(const FlakyServer&) = delete;
+  FlakyServer& operator=(const FlakyServer&) = delete;
+
+  /// Requests the callback has run.
+  int runs() const { return runs_; }
+
+ private:
+  bool serve(typename S::Request&, typename S::Response& res) {
+    const int run = ++runs_;
+    res.message = "answer of request " + std::to_string(run);
+    if (error_answers_) return false;
+    if (run == lost_) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      server_.shutdown();
+      server_ = nh_.advertiseService(name_, &FlakyServer::serve, this);
+    }
+    return true;
+  }
+
+  ros::NodeHandle nh_;
+  const std::string name_;
+  const int lost_;
+  const bool error_answers_;
+  std::atomic<int> runs_{0};
+  std::mutex mutex_;
+  ros::ServiceServer server_;
+};
+
+/// Runs f, returning the messages of the gtest failures it reports (on this thread) instead of
+/// failing the test.
+template <typename F>
+std::vector<std::string> failuresOf(F&& f) {
+  testing::TestPartResultArray results;
+  {
+    testing::ScopedFakeTestPartResultReporter reporter(
+        testing::ScopedFakeTestPartResultReporter::INTERCEPT_ONLY_CURRENT_THREAD, &results);
+    f();
+  }
+  std::vector<std::string> out;
+  for (int i = 0; i < results.size(); ++i) out.push_back(results.GetTestPartResult(i).message());
+  return out;
+}
+
+TEST(NodeProbeCall, AReadOnlyCallLostOnItsConnectionIsSentOnceMore) {
+  FlakyServer<pom::GetModelInfo> server("/probe_lost/get_model_info", 1);
+  pom::GetModelInfo info;
+  const auto failures =
+      failuresOf([&] { info = call<pom::GetModelInfo>("/probe_lost", "get_model_info"); });
+  EXPECT_TRUE(failures.empty()) << failures.front();
+  EXPECT_EQ(2, server.runs());
+  EXPECT_EQ("answer of request 2", info.response.message);
+  // The next call goes through the retry's connection.
+  EXPECT_EQ("answer of request 3",
+            call<pom::GetModelInfo>("/probe_lost", "get_model_info").response.message);
+}
+
+TEST(NodeProbeCall, AMutatingCallLostOnItsConnectionIsReportedAndNotRepeated) {
+  // The first call is answered on a new connection, kept; the answer to the second is lost.
+  FlakyServer<pom::Reconstruct> server("/probe_lost/reconstruct", 2);
+  EXPECT_EQ("answer of request 1",
+            call<pom::Reconstruct>("/probe_lost", "reconstruct").response.message);
+  pom::Reconstruct r;
+  const auto failures =
+      failuresOf([&] { r = call<pom::Reconstruct>("/probe_lost", "reconstruct"); });
+  EXPECT_EQ(2, server.runs()) << "a request whose answer was lost must not be sent again";
+  EXPECT_EQ("", r.response.message);
+  ASSERT_EQ(1u, failures.size());
+  EXPECT_NE(std::string::npos,
+            failures[0].find("/probe_lost/reconstruct: the connection was lost before the node's "
+                             "answer (a connection that had answered before; the node may have "
+                             "run the request); not retried: ~reconstruct is not a read-only "
+                             "service (node_probe::retrySafe)"))
+      << failures[0];
+  // The next call makes a new connection.
+  EXPECT_EQ("answer of request 3",
+            call<pom::Reconstruct>("/probe_lost", "reconstruct").response.message);
+}
+
+TEST(NodeProbeCall, AnErrorAnswerIsReportedAndNotRepeated) {
+  // Even of a read-only service: the node answered, so the request has run.
+  FlakyServer<pom::GetModelInfo> server("/probe_error/get_model_info", 0, true);
+  const auto failures =
+      failuresOf([&] { call<pom::GetModelInfo>("/probe_error", "get_model_info"); });
+  EXPECT_EQ(1, server.runs());
+  ASSERT_EQ(1u, failures.size());
+  EXPECT_NE(std::string::npos,
+            failures[0].find("/probe_error/get_model_info: the node answered with an error "
+                             "instead of a response (its service callback returned false or "
+                             "threw), or its response did not deserialize; not retried"))
+      << failures[0];
 }
 
 }  // namespace

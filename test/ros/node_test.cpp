@@ -36,7 +36,8 @@ namespace pom = particle_organ_model;
 
 namespace {
 
-const std::string kNode = "/organ_model/";
+const std::string kNodeName = "/organ_model";
+const std::string kNode = kNodeName + "/";
 const double kSphereRadius = 0.03;  // [m] the sphere sent to ~reconstruct
 const double kSphereZ = 0.25;       // [m] its centre, away from everything else
 
@@ -46,11 +47,10 @@ using node_probe::icosphere;
 // before its members go, so that no callback outlives them).
 using node_probe::Latest;
 
+// A service of the node under test (node_probe.hpp: a persistent connection per caller).
 template <typename S>
 S call(const std::string& name, S srv = S()) {
-  EXPECT_TRUE(ros::service::waitForService(kNode + name, ros::Duration(60.0))) << name;
-  EXPECT_TRUE(ros::service::call(kNode + name, srv)) << name;
-  return srv;
+  return node_probe::call(kNodeName, name, srv);
 }
 
 struct CloudStats {
