@@ -20,26 +20,12 @@ time stops, the node dies, or ~state reflects no sample after the start.
 import argparse
 import math
 import os
-import signal
-import socket
 import subprocess
 import sys
 import threading
 import time
 
-
-def free_port():
-    s = socket.socket()
-    s.bind(("", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
-def find(binary):
-    out = subprocess.run(["catkin_find", "--first-only", "particle_organ_model", binary],
-                         capture_output=True, text=True).stdout.strip()
-    return out if out and os.path.exists(out) else None
+from node_processes import find, free_port, start_master, stop  # beside this script
 
 
 def rss_kb(pid):
@@ -76,12 +62,7 @@ def main():
     log = open(log_path, "w")
     procs = []
     try:
-        procs.append(subprocess.Popen(["rosmaster", "--core", "-p", str(port)], stdout=log,
-                                      stderr=subprocess.STDOUT))
-        for _ in range(100):  # bounded wait for the master
-            if subprocess.run(["rosparam", "list"], capture_output=True).returncode == 0:
-                break
-            time.sleep(0.1)
+        procs.append(start_master(port, log))
         node = subprocess.Popen([node_bin, "__name:=organ_model",
                                  "_patient_config:=" + os.path.abspath(args.config),
                                  "_publish_rate:=%g" % args.rate, "_real_time:=true"],
@@ -89,13 +70,7 @@ def main():
         procs.append(node)
         return soak(args, node, log_path)
     finally:
-        for p in reversed(procs):
-            p.send_signal(signal.SIGINT)
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop(procs)
 
 
 def soak(args, node, log_path):

@@ -15,28 +15,15 @@ marker's (namespace, id, type, points, bytes), largest first. Extra node paramet
 import argparse
 import io
 import os
-import signal
-import socket
 import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
+from node_processes import find, free_port, start_master, stop  # noqa: E402 (scripts/, by path)
+
 TYPES = {0: "ARROW", 1: "CUBE", 2: "SPHERE", 3: "CYLINDER", 4: "LINE_STRIP", 5: "LINE_LIST",
          6: "CUBE_LIST", 7: "SPHERE_LIST", 8: "POINTS", 9: "TEXT", 10: "MESH", 11: "TRIANGLE_LIST"}
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
-def find(binary):
-    out = subprocess.run(["catkin_find", "--first-only", "particle_organ_model", binary],
-                         capture_output=True, text=True).stdout.strip()
-    return out if out and os.path.exists(out) else None
 
 
 def size_of(msg):
@@ -65,12 +52,7 @@ def main():
     log = open(log_path, "w")
     procs = []
     try:
-        procs.append(subprocess.Popen(["rosmaster", "--core", "-p", str(port)],
-                                      stdout=log, stderr=subprocess.STDOUT))
-        for _ in range(100):  # bounded wait for the master
-            if subprocess.run(["rosparam", "list"], capture_output=True).returncode == 0:
-                break
-            time.sleep(0.1)
+        procs.append(start_master(port, log))
         node = subprocess.Popen([node_bin, "__name:=organ_model",
                                  "_patient_config:=" + os.path.abspath(args.config)] +
                                 ["_" + p for p in args.param], stdout=log, stderr=subprocess.STDOUT)
@@ -110,13 +92,7 @@ def main():
             print("%10d %8d  %-5d %-14s %s" % (b, n, i, t, ns))
         return 0
     finally:
-        for p in reversed(procs):
-            p.send_signal(signal.SIGINT)
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop(procs)
 
 
 if __name__ == "__main__":

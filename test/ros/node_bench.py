@@ -15,25 +15,11 @@ reflect it (median, p99).
 """
 import argparse
 import os
-import signal
-import socket
 import subprocess
 import sys
-import time
 
-
-def free_port():
-    s = socket.socket()
-    s.bind(("", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
-def find(binary):
-    out = subprocess.run(["catkin_find", "--first-only", "particle_organ_model", binary],
-                         capture_output=True, text=True).stdout.strip()
-    return out if out and os.path.exists(out) else None
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
+from node_processes import find, free_port, start_master, stop  # noqa: E402 (scripts/, by path)
 
 
 def main():
@@ -61,12 +47,7 @@ def main():
     log = open(log_path, "w")
     procs = []
     try:
-        procs.append(subprocess.Popen(["rosmaster", "--core", "-p", str(port)], env=env,
-                                      stdout=log, stderr=subprocess.STDOUT))
-        for _ in range(100):  # bounded wait for the master
-            if subprocess.run(["rosparam", "list"], env=env, capture_output=True).returncode == 0:
-                break
-            time.sleep(0.1)
+        procs.append(start_master(port, log, env))
         node = subprocess.Popen([node_bin, "__name:=organ_model",
                                  "_patient_config:=" + os.path.abspath(args.config),
                                  "_publish_rate:=%g" % args.rate,
@@ -84,13 +65,7 @@ def main():
                                  str(args.sample_rate), "--surfaces", str(args.surfaces)], env=env)
         return client.returncode
     finally:
-        for p in reversed(procs):
-            p.send_signal(signal.SIGINT)
-        for p in reversed(procs):
-            try:
-                p.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        stop(procs)
 
 
 if __name__ == "__main__":
