@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "particle_organ_model/core/anim/attachment.hpp"
 #include "particle_organ_model/core/anim/motion.hpp"
 #include "particle_organ_model/core/anim/obstacle.hpp"
 #include "particle_organ_model/core/anim/particle_surface.hpp"
@@ -231,12 +232,6 @@ struct World::Impl {
   mutable int stiffest_organ = -1;
   /// Sliding attachments (OrganConfig::attach), sorted by particle, with their per-particle
   /// ranges attach_begin[i] .. attach_begin[i + 1]; rebuilt from the rest state when stale.
-  struct Attachment {
-    Index particle;
-    int obstacle;
-    double distance;  // [m] d0, the rest distance held
-    double stiffness, damping, reach;
-  };
   mutable std::vector<Attachment> attachments;
   mutable std::vector<std::size_t> attach_begin;
   mutable bool attach_stale = true;
@@ -832,47 +827,22 @@ struct World::Impl {
     if (!any) return;
     std::vector<Obstacle> at_rest = obstacles;
     for (Obstacle& ob : at_rest) ob.reset(respiration.amplitude(-ob.config().motion.lag));
-    std::vector<std::vector<int>> listed(organs.size());
-    for (std::size_t k = 0; k < organs.size(); ++k)
-      for (const std::string& name : organs[k].config.attach.obstacles)
-        listed[k].push_back(obstacleIndex(name));
-    for (std::size_t i = 0; i < ps.size(); ++i) {
-      attach_begin[i] = attachments.size();
-      const int k = ps.organ[i];
-      if (k < 0 || listed[k].empty() || ps.isFixed(i)) continue;
+    std::vector<AttachRule> rules(organs.size());
+    for (std::size_t k = 0; k < organs.size(); ++k) {
       const AttachConfig& ac = organs[k].config.attach;
-      const double R = ps.radius[i];
-      for (int o : listed[k]) {
-        Vec3 n;
-        const double d = at_rest[o].distanceWithin(rest[i], R + ac.band, &n);
-        if (!(d <= R + ac.band)) continue;
-        attachments.push_back(
-            {static_cast<Index>(i), o, std::max(d, R), ac.stiffness, ac.damping, R});
-      }
+      for (const std::string& name : ac.obstacles)
+        rules[k].obstacles.push_back(obstacleIndex(name));
+      rules[k].stiffness = ac.stiffness;
+      rules[k].damping = ac.damping;
+      rules[k].band = ac.band;
+    }
+    attachments = findAttachments(ps, rest, rules, at_rest);
+    std::size_t a = 0;
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      attach_begin[i] = a;
+      while (a < attachments.size() && attachments[a].particle == static_cast<Index>(i)) ++a;
     }
     attach_begin[ps.size()] = attachments.size();
-  }
-
-  /// The attachment forces on particle i of p (ensureAttachments() first). @return their
-  /// energy [J]: 0.5 k g^2 for a gap g within the reach, linear beyond it.
-  double applyAttachments(ParticleSet& p, std::size_t i) const {
-    double energy = 0.0;
-    for (std::size_t a = attach_begin[i]; a < attach_begin[i + 1]; ++a) {
-      const Attachment& at = attachments[a];
-      const Obstacle& ob = obstacles[at.obstacle];
-      Vec3 n;
-      const Vec3& x = p.position[i];
-      double d = ob.distanceWithin(x, at.distance + at.reach, &n);
-      if (!(d <= at.distance + at.reach)) d = ob.distance(x, &n);
-      const double gap = std::clamp(d - at.distance, -at.reach, at.reach);
-      const double over = std::abs(d - at.distance) - at.reach;
-      energy +=
-          0.5 * at.stiffness * gap * gap + (over > 0.0 ? at.stiffness * at.reach * over : 0.0);
-      double fn = -at.stiffness * gap;
-      if (at.damping > 0.0) fn -= at.damping * (p.velocity[i] - ob.velocityAt(x)).dot(n);
-      p.force[i] += fn * n;
-    }
-    return energy;
   }
 
   /// Every particle's attachment forces; @return their energy [J], summed in particle order.
@@ -881,7 +851,11 @@ struct World::Impl {
     if (attachments.empty()) return 0.0;
     attach_energy.assign(p.size(), 0.0);
     pool.forEach(p.size(), [&](std::size_t i) {
-      if (attach_begin[i] != attach_begin[i + 1]) attach_energy[i] = applyAttachments(p, i);
+      double e = 0.0;
+      for (std::size_t a = attach_begin[i]; a < attach_begin[i + 1]; ++a)
+        e += attachmentForce(attachments[a], obstacles[attachments[a].obstacle], p.position[i],
+                             p.velocity[i], &p.force[i]);
+      attach_energy[i] = e;
     });
     double energy = 0.0;
     for (double e : attach_energy) energy += e;

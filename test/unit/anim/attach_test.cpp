@@ -3,9 +3,13 @@
 // tangential drag, both time-steppers, and the config errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
 #include <string>
 
+#include "particle_organ_model/core/anim/attachment.hpp"
+#include "particle_organ_model/core/anim/obstacle.hpp"
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/config/scene.hpp"
@@ -71,6 +75,80 @@ std::string errorOf(const std::string& yaml) {
 }
 
 }  // namespace
+
+// The kernel: f = -dE/dx (central differences of the energy, a sphere obstacle whose distance is
+// exact) within the reach and beyond it, the pull capped at k R, and the damping on the normal
+// relative velocity only.
+TEST(Attach, KernelForceIsMinusTheEnergyGradientAndCapped) {
+  ObstacleConfig oc;
+  oc.name = "ball";
+  oc.type = ObstacleConfig::Type::kSphere;
+  oc.radius = 0.05;
+  Obstacle ob(oc, std::make_shared<SphereShape>(0.05));
+  ob.reset(0.0);
+  Attachment a;
+  a.distance = 0.004;
+  a.stiffness = 3.0;
+  a.reach = 0.0025;
+  for (const double r :
+       {0.0545, 0.0552, 0.0538, 0.0600, 0.0502}) {  // gaps 0.5, 1.2, -0.2, 6, -3.8 mm
+    const Vec3 x = r * Vec3(0.6, 0.0, 0.8);
+    Vec3 f = Vec3::Zero();
+    attachmentForce(a, ob, x, Vec3::Zero(), &f);
+    const double h = 1e-7;
+    for (int c = 0; c < 3; ++c) {
+      Vec3 e = Vec3::Zero();
+      e[c] = h;
+      Vec3 dummy = Vec3::Zero();
+      const double ep = attachmentForce(a, ob, x + e, Vec3::Zero(), &dummy);
+      const double em = attachmentForce(a, ob, x - e, Vec3::Zero(), &dummy);
+      EXPECT_NEAR(f[c], -(ep - em) / (2.0 * h), 1e-6) << "r = " << r << ", component " << c;
+    }
+    const double gap = std::clamp(r - 0.05 - a.distance, -a.reach, a.reach);
+    EXPECT_NEAR(f.norm(), a.stiffness * std::abs(gap), 1e-12) << r;
+  }
+  // Damping: a tangential velocity gives no force, a normal one -c v_n.
+  a.damping = 0.2;
+  const Vec3 n(0.6, 0.0, 0.8), t(0.8, 0.0, -0.6);
+  const Vec3 x = (0.05 + a.distance) * n;  // no gap: only the damping
+  Vec3 f = Vec3::Zero();
+  attachmentForce(a, ob, x, 0.3 * t, &f);
+  EXPECT_NEAR(f.norm(), 0.0, 1e-12);
+  f = Vec3::Zero();
+  attachmentForce(a, ob, x, 0.3 * t + 0.1 * n, &f);
+  EXPECT_NEAR((f - (-0.2 * 0.1) * n).norm(), 0.0, 1e-12);
+}
+
+// Who is attached: the particles within their radius plus the band of a listed obstacle at rest,
+// held at their rest distance (at least their radius); fixed particles and other organs never.
+TEST(Attach, FindAttachmentsTakesTheBandAtRest) {
+  ObstacleConfig oc;
+  oc.name = "ball";
+  oc.type = ObstacleConfig::Type::kSphere;
+  oc.radius = 0.05;
+  std::vector<Obstacle> obs;
+  obs.emplace_back(oc, std::make_shared<SphereShape>(0.05));
+  obs[0].reset(0.0);
+  ParticleSet ps;
+  const double R = 0.002;
+  const double band = 0.001;
+  // Distances to the surface: 1.5 mm (inside R: d0 = R), 2.9 mm, 3.1 mm (outside R + band).
+  for (const double d : {0.0015, 0.0029, 0.0031}) ps.add(Vec3(0, 0, 0.05 + d), R, 1e-3, 0, 0, 0, 0);
+  ps.add(Vec3(0, 0, 0.0515), R, 1e-3, 1, 0, 0, 0);  // organ 1: no rule
+  ps.add(Vec3(0, 0.0, 0.0521), R, 1e-3, 0, 0, 0, kFlagFixed);
+  AttachRule rule;
+  rule.obstacles = {0};
+  rule.stiffness = 2.0;
+  rule.band = band;
+  const std::vector<Attachment> at = findAttachments(ps, ps.position, {rule}, obs);
+  ASSERT_EQ(at.size(), 2u);
+  EXPECT_EQ(at[0].particle, 0);
+  EXPECT_NEAR(at[0].distance, R, 1e-15);
+  EXPECT_EQ(at[1].particle, 1);
+  EXPECT_NEAR(at[1].distance, 0.0029, 1e-12);
+  EXPECT_EQ(at[1].reach, R);
+  EXPECT_EQ(at[1].stiffness, 2.0);
+}
 
 // Every particle of the sheet is attached and carries its own weight: the equilibrium gap is
 // m g / k below the rest distance, for the explicit scheme and for xpbd (the attachment is an
