@@ -263,6 +263,16 @@ double BoundaryShape::distanceWithin(const Vec3& x, double limit, Vec3* normal) 
   return distance(x, normal);
 }
 
+double BoundaryShape::distanceLowerBound(const Vec3& x) const {
+  if (grid_) {
+    double v;
+    if (grid_->gridValue(x, &v)) return v - grid_->errorBound();
+    return (box_.min - x).cwiseMax(x - box_.max).cwiseMax(0.0).norm();
+  }
+  Vec3 n;
+  return distance(x, &n);
+}
+
 // ---------------------------------------------------------------------------------------------
 Obstacle::Obstacle(const ObstacleConfig& config, std::shared_ptr<const ObstacleShape> shape)
     : config_(config), shape_(std::move(shape)), driver_(config.motion, config.pose) {
@@ -308,6 +318,28 @@ void Obstacle::placed() {
   const Aabb lb = shape_->bounds();
   box_finite_ = lb.min.allFinite() && lb.max.allFinite();
   if (box_finite_) world_box_ = worldBounds(0.0);
+  if (was_placed_) {
+    if (box_finite_) {
+      double moved = 0.0;
+      for (int c = 0; c < 8; ++c) {
+        const Vec3 corner((c & 1) ? lb.max.x() : lb.min.x(), (c & 2) ? lb.max.y() : lb.min.y(),
+                          (c & 4) ? lb.max.z() : lb.min.z());
+        moved = std::max(moved, (now_.apply(corner) - placed_.apply(corner)).norm());
+      }
+      travelled_ += moved;
+    } else if (!now_.pose.isApprox(placed_.pose, 0.0) || now_.scale != placed_.scale ||
+               now_.center != placed_.center) {
+      travelled_ = kInf;
+    }
+  }
+  placed_ = now_;
+  was_placed_ = true;
+}
+
+double Obstacle::distanceLowerBound(const Vec3& x) const {
+  double box_lb = 0.0;
+  if (box_finite_) box_lb = (world_box_.min - x).cwiseMax(x - world_box_.max).cwiseMax(0.0).norm();
+  return std::max(box_lb, now_.scale * shape_->distanceLowerBound(toLocal(x)));
 }
 
 Vec3 Obstacle::toLocal(const Vec3& x) const {

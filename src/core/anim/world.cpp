@@ -18,6 +18,7 @@
 #include "particle_organ_model/core/anim/attachment.hpp"
 #include "particle_organ_model/core/anim/motion.hpp"
 #include "particle_organ_model/core/anim/obstacle.hpp"
+#include "particle_organ_model/core/anim/obstacle_broad_phase.hpp"
 #include "particle_organ_model/core/anim/particle_surface.hpp"
 #include "particle_organ_model/core/anim/surface_binding.hpp"
 #include "particle_organ_model/core/anim/xpbd_solver.hpp"
@@ -233,6 +234,9 @@ struct World::Impl {
   /// Sliding attachments (OrganConfig::attach), sorted by particle, with their per-particle
   /// ranges attach_begin[i] .. attach_begin[i + 1]; rebuilt from the rest state when stale.
   mutable std::vector<Attachment> attachments;
+  /// Per-particle candidate obstacles of the contact loops (the same contacts as asking all).
+  ObstacleBroadPhase broad_phase;
+  std::size_t broad_phase_n = static_cast<std::size_t>(-1);  // particle count of its options
   mutable std::vector<std::size_t> attach_begin;
   mutable bool attach_stale = true;
   std::vector<double> attach_energy;  // per particle, summed in order (the same for any pool)
@@ -862,6 +866,23 @@ struct World::Impl {
     return energy;
   }
 
+  /// The broad phase before a pass over n particles: its margin half the smallest radius, its
+  /// tolerance twice the largest contact-grid tolerance.
+  void prepareBroadPhase(std::size_t n) {
+    broad_phase.setEnabled(scene.contact.broad_phase);
+    if (!broad_phase.enabled()) return;
+    if (broad_phase_n != n) {
+      double rmin = kInf;
+      for (double r : ps.radius) rmin = std::min(rmin, r);
+      double tol = 0.0;
+      for (const Obstacle& ob : obstacles)
+        if (ob.config().contact_grid > 0.0) tol = std::max(tol, ob.config().contact_tolerance);
+      broad_phase.setOptions(std::isfinite(rmin) ? 0.5 * rmin : 1e-3, 2.0 * tol + 1e-9);
+      broad_phase_n = n;
+    }
+    broad_phase.prepare(obstacles, n);
+  }
+
   double forces(ParticleSet& p, double t) {
     updateObstacles(t);
     double energy = 0.0;
@@ -874,10 +895,15 @@ struct World::Impl {
     energy += applyPressure(p);
     energy += applyAttachments(p);
     const double h = h_current;
+    prepareBroadPhase(p.size());
     pool.forEach(p.size(), [&](std::size_t i) {
       Vec3& f = p.force[i];
       if (drag[i] > 0.0) f -= drag[i] * p.velocity[i];
-      for (const Obstacle& ob : obstacles) {
+      const ObstacleBroadPhase::Mask near =
+          broad_phase.candidates(i, p.position[i], p.radius[i] * (1.0 + 1e-9), obstacles);
+      for (std::size_t k = 0; k < obstacles.size(); ++k) {
+        if (!ObstacleBroadPhase::has(near, k)) continue;
+        const Obstacle& ob = obstacles[k];
         Vec3 n;
         const double d = ob.distanceWithin(p.position[i], p.radius[i] * (1.0 + 1e-9), &n);
         if (d > p.radius[i] * (1.0 + 1e-9)) continue;
@@ -891,11 +917,17 @@ struct World::Impl {
 
   /// Projection out of every obstacle and the velocity response (after an accepted step).
   void resolveContacts() {
+    prepareBroadPhase(ps.size());
     pool.forEach(ps.size(), [&](std::size_t i) {
       if (ps.isFixed(i)) return;
       for (int pass = 0; pass < 2; ++pass) {
         bool moved = false;
-        for (const Obstacle& ob : obstacles) {
+        for (std::size_t k = 0; k < obstacles.size(); ++k) {
+          // Asked per obstacle: a projection moves the particle within the pass.
+          if (!ObstacleBroadPhase::has(
+                  broad_phase.candidates(i, ps.position[i], ps.radius[i], obstacles), k))
+            continue;
+          const Obstacle& ob = obstacles[k];
           Vec3 n;
           const double R = ps.radius[i];
           const double d = ob.distanceWithin(ps.position[i], R, &n);
@@ -942,6 +974,8 @@ struct World::Impl {
       model.spring_colours = &spring_colours;
     }
     model.obstacles = &obstacles;
+    prepareBroadPhase(ps.size());
+    if (broad_phase.enabled()) model.broad_phase = &broad_phase;
     model.volumes = volumeTerms();
     model.drag = &drag;
     bool self_contact = false;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "particle_organ_model/core/anim/obstacle.hpp"
+#include "particle_organ_model/core/anim/obstacle_broad_phase.hpp"
 #include "particle_organ_model/core/anim/surface_binding.hpp"
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/parallel.hpp"
@@ -367,10 +368,11 @@ void volumeParallel(const XpbdVolume& vol, double h, const std::vector<double>& 
 /// (n, vobs: the last contact's normal and obstacle velocity).
 /// Broad phase: `boxes` holds every obstacle's world bounding box inflated by the largest
 /// particle radius (at the sub-step's placement), so that a particle outside a box cannot touch
-/// that obstacle; the others answer distanceWithin(x, R), exact within R and cheap beyond.
+/// that obstacle; the others answer distanceWithin(x, R), exact within R and cheap beyond. With a
+/// broad phase, only the particle's candidates are asked (the same contacts).
 bool projectObstacles(const std::vector<Obstacle>& obstacles, const std::vector<Aabb>& boxes,
-                      std::size_t i, double h, const Vec3& prev, ParticleSet& ps, Vec3* n_out,
-                      Vec3* vobs_out, double* restitution) {
+                      ObstacleBroadPhase* broad_phase, std::size_t i, double h, const Vec3& prev,
+                      ParticleSet& ps, Vec3* n_out, Vec3* vobs_out, double* restitution) {
   bool touched = false;
   Vec3& x = ps.position[i];
   const double R = ps.radius[i];
@@ -379,6 +381,8 @@ bool projectObstacles(const std::vector<Obstacle>& obstacles, const std::vector<
     for (std::size_t k = 0; k < obstacles.size(); ++k) {
       const Aabb& box = boxes[k];
       if ((x.array() < box.min.array()).any() || (x.array() > box.max.array()).any()) continue;
+      if (broad_phase && !ObstacleBroadPhase::has(broad_phase->candidates(i, x, R, obstacles), k))
+        continue;
       const Obstacle& ob = obstacles[k];
       Vec3 n;
       const double d = ob.distanceWithin(x, R, &n);
@@ -799,6 +803,7 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
       clock.lap(&XpbdPhaseTimes::volume);
       // Obstacles, per particle; then velocities, restitution and the refusal checks.
       if (model.obstacles) {
+        if (model.broad_phase) model.broad_phase->prepare(*model.obstacles, n);
         boxes.resize(model.obstacles->size());
         for (std::size_t k = 0; k < boxes.size(); ++k)
           boxes[k] = (*model.obstacles)[k].worldBounds(r_box);
@@ -810,8 +815,8 @@ XpbdResult xpbdStep(ParticleSet& ps, double t, double dt, const XpbdOptions& opt
           if (!ps.isFixed(i)) {
             const Vec3 v_pre = vstart[i];
             contact[i] = 0;
-            if (model.obstacles && projectObstacles(*model.obstacles, boxes, i, h, prev[i], ps,
-                                                    &cn[i], &cv[i], &crest[i])) {
+            if (model.obstacles && projectObstacles(*model.obstacles, boxes, model.broad_phase, i,
+                                                    h, prev[i], ps, &cn[i], &cv[i], &crest[i])) {
               contact[i] = 1;
               vn_before[i] = (v_pre - cv[i]).dot(cn[i]);
             }

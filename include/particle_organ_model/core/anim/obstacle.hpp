@@ -40,6 +40,12 @@ class ObstacleShape {
   virtual double distanceWithin(const Vec3& x, double /*limit*/, Vec3* normal) const {
     return distance(x, normal);
   }
+  /// A lower bound [m] of distance(x) wherever it is positive (a value <= 0 says nothing),
+  /// cheaper than distance() where the shape has a cached grid. The default is distance().
+  virtual double distanceLowerBound(const Vec3& x) const {
+    Vec3 n;
+    return distance(x, &n);
+  }
 
   /// Display mesh in the local frame.
   virtual TriangleMesh mesh() const = 0;
@@ -121,6 +127,9 @@ class BoundaryShape : public ObstacleShape {
                 double cull_spacing = 0.0, const ContactGridOptions* contact = nullptr);
   double distance(const Vec3& x, Vec3* normal) const override;
   double distanceWithin(const Vec3& x, double limit, Vec3* normal) const override;
+  /// The cull grid's value minus its error bound (the distance to the bounding box outside the
+  /// grid); distance() without a cull grid.
+  double distanceLowerBound(const Vec3& x) const override;
   /// The cull grid (null without one).
   const DistanceGridBoundary* cullGrid() const { return grid_.get(); }
   /// The contact grid (null without one).
@@ -166,6 +175,17 @@ class Obstacle {
   /// distance() where it is at most `limit` [m]; elsewhere any value > limit, cheaply (see
   /// ObstacleShape::distanceWithin).
   double distanceWithin(const Vec3& x, double limit, Vec3* normal) const;
+  /// A cheap lower bound [m] of distance(x) wherever it is positive (a value <= 0 says nothing;
+  /// ObstacleShape::distanceLowerBound, and the distance to the world bounding box).
+  double distanceLowerBound(const Vec3& x) const;
+  /// [m] An upper bound of how far any point of the solid has moved since construction, summed
+  /// over every change of placement (driver updates, resets, external poses): at each change the
+  /// largest displacement of the corners of the local bounding box (the placement is affine, so
+  /// no point of the box moves farther). Monotone. 0 for an unbounded shape that never moved, and
+  /// +inf once it did.
+  double travelled() const { return travelled_; }
+  /// The solid is bounded (not a plane).
+  bool bounded() const { return box_finite_; }
   /// World bounding box of the solid inflated by `margin` (infinite for planes).
   Aabb worldBounds(double margin) const;
   const ObstaclePlacement& placement() const { return now_; }
@@ -181,6 +201,9 @@ class Obstacle {
   Vec3 toLocal(const Vec3& x) const;
 
   ObstaclePlacement now_, before_;
+  ObstaclePlacement placed_;  ///< the placement at the last placed() (for travelled_)
+  bool was_placed_ = false;
+  double travelled_ = 0.0;
   Isometry3 now_inverse_ = Isometry3::Identity();  ///< now_.pose.inverse()
   Aabb world_box_;           ///< worldBounds(0) at now_ (when the shape is bounded)
   bool box_finite_ = false;  ///< the shape is bounded

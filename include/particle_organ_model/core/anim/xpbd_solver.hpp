@@ -53,6 +53,7 @@ namespace particle_organ_model {
 namespace core {
 
 class Obstacle;
+class ObstacleBroadPhase;
 class SpringNetwork;
 class NeighborSearch;
 class ThreadPool;
@@ -86,6 +87,9 @@ struct XpbdModel {
   /// colourSprings(*springs, particles) kept by the caller across steps (null: coloured per step).
   const std::vector<std::vector<std::size_t>>* spring_colours = nullptr;
   const std::vector<Obstacle>* obstacles = nullptr;
+  /// Per-particle candidate obstacles (null: every obstacle is asked); prepared by the solver
+  /// before each sub-step's obstacle pass. The contacts are the same either way.
+  ObstacleBroadPhase* broad_phase = nullptr;
   std::vector<XpbdVolume> volumes;
   /// Pair constraints from this list (updated per sub-step); null: none.
   NeighborSearch* neighbors = nullptr;

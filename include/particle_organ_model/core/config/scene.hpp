@@ -249,6 +249,9 @@ struct IntegratorConfig {
 struct ContactConfig {
   double e = 1e-4;  ///< [J]
   double m = 12.0, n = 6.0;
+  /// Per-particle candidate obstacles (anim/obstacle_broad_phase.hpp). The results are the same
+  /// either way; false asks every obstacle for every particle (the reference of the checks).
+  bool broad_phase = true;
 };
 
 /// A timed action of the scene (the paper's filling and emptying): at `time`, add or remove
