@@ -13,6 +13,7 @@ lung volume change per breath as the mean per-cycle peak-to-peak of the summed l
 largest |volume / rest volume - 1| of the other organs over the whole run.
 """
 import argparse
+import bisect
 import json
 import math
 import sys
@@ -224,16 +225,44 @@ def validation_rows(samples, period, settle):
     row("liver dome SI", 1e3 * p2p("liver/liver_dome", "z"), 10.0, 20.0, "mm")
     row("liver volume change", 100.0 * max(abs(s["ratio"]["liver"] - 1.0) for s in w), 0.0, 1.0,
         "%")
-    worst = 0.0
-    by_time = {round(s["time"], 3): s for s in samples}
+    times = [s["time"] for s in samples]
+
+    def tumour_at(t):
+        """The tumour at time t, linearly interpolated between the samples (None outside)."""
+        if not samples or t < times[0] - 1e-9 or t > times[-1] + 1e-9:
+            return None
+        k = min(bisect.bisect_left(times, t), len(samples) - 1)
+        q = samples[k]["points"][tum]
+        if k == 0 or times[k] <= t:
+            return (q.x, q.y, q.z)
+        p = samples[k - 1]["points"][tum]
+        f = (t - times[k - 1]) / (times[k] - times[k - 1])
+        return (p.x + f * (q.x - p.x), p.y + f * (q.y - p.y), p.z + f * (q.z - p.z))
+
+    def dist(a, b):
+        return math.sqrt(sum((a[i] - b[i]) ** 2 for i in range(3)))
+
+    worst, pairs = 0.0, 0
     for s in w:
         if s["time"] < c0 - 1e-9 or s["time"] - period < t0 - 1e-9:
             continue
-        prev = by_time.get(round(s["time"] - period, 3))
+        prev = tumour_at(s["time"] - period)
         if prev:
-            a, b = s["points"][tum], prev["points"][tum]
-            worst = max(worst, math.sqrt((a.x - b.x) ** 2 + (a.y - b.y) ** 2 + (a.z - b.z) ** 2))
-    row("cycle-to-cycle (tumour, after the first cycle)", 1e3 * worst, 0.0, 0.2, "mm")
+            a = s["points"][tum]
+            worst, pairs = max(worst, dist((a.x, a.y, a.z), prev)), pairs + 1
+    row("cycle-to-cycle (tumour, after the first cycle)",
+        1e3 * worst if pairs else float("inf"), 0.0, 0.2, "mm")
+    # The start: the tumour's positions one period apart in the first cycle.
+    worst, pairs = 0.0, 0
+    for s in samples:
+        if s["time"] >= times[0] + period - 1e-9:
+            break
+        nxt = tumour_at(s["time"] + period)
+        if nxt:
+            a = s["points"][tum]
+            worst, pairs = max(worst, dist((a.x, a.y, a.z), nxt)), pairs + 1
+    row("settling (tumour, first cycle against the second)",
+        1e3 * worst if pairs else float("inf"), 0.0, 1.0, "mm")
     return rows
 
 

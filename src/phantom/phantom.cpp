@@ -751,22 +751,54 @@ std::vector<ValidationRow> phantomValidation(const BreathingMonitor& monitor,
     row("liver volume change", 100.0 * drift, 0.0, 1.0, "%",
         "soft tissue is nearly incompressible (Poisson ratio 0.45-0.49)");
   }
+  // The tumour at time t, linearly interpolated between the samples (false outside them): the
+  // samples need not fall on a grid with the period (a scaled scene's step).
+  const auto& all = monitor.samples();
+  auto tumourAt = [&all](double t, Vec3* out) {
+    if (all.empty() || t < all.front().time - 1e-9 || t > all.back().time + 1e-9) return false;
+    auto it = std::lower_bound(all.begin(), all.end(), t,
+                               [](const auto& smp, double v) { return smp.time < v; });
+    if (it == all.end()) --it;
+    const std::size_t hi = static_cast<std::size_t>(it - all.begin());
+    if (hi == 0 || all[hi].time <= t) {
+      *out = all[hi].tumour;
+      return true;
+    }
+    const auto& p = all[hi - 1];
+    const auto& q = all[hi];
+    const double f = (t - p.time) / (q.time - p.time);
+    *out = p.tumour + f * (q.tumour - p.tumour);
+    return true;
+  };
   {
     double worst = 0.0;
-    const auto& all = monitor.samples();
+    std::size_t pairs = 0;
     const double last0 = t0 + (sum.cycles - 1) * o.period;
-    for (std::size_t k = 0; k < all.size(); ++k) {
-      if (all[k].time < last0 - 1e-9 || all[k].time - o.period < t0 - 1e-9) continue;
-      for (std::size_t j = k; j-- > 0;) {
-        if (std::abs(all[j].time - (all[k].time - o.period)) < 1e-6) {
-          worst = std::max(worst, (all[k].tumour - all[j].tumour).norm());
-          break;
-        }
-        if (all[j].time < all[k].time - o.period - 1e-3) break;
-      }
+    for (const auto& smp : all) {
+      if (smp.time < last0 - 1e-9 || smp.time - o.period < t0 - 1e-9) continue;
+      Vec3 before;
+      if (!tumourAt(smp.time - o.period, &before)) continue;
+      worst = std::max(worst, (smp.tumour - before).norm());
+      ++pairs;
     }
-    row("cycle-to-cycle (tumour, after the first cycle)", 1e3 * worst, 0.0, 0.2, "mm",
-        "model repeatability (issue #14)");
+    row("cycle-to-cycle (tumour, after the first cycle)", pairs > 0 ? 1e3 * worst : kInf, 0.0, 0.2,
+        "mm", "model repeatability (issue #14)");
+  }
+  {
+    // The start: a model that starts from equilibrium repeats its first cycle; a settling
+    // transient is the difference of the tumour's positions one period apart in the first cycle.
+    double worst = 0.0;
+    std::size_t pairs = 0;
+    const double first = all.empty() ? 0.0 : all.front().time;
+    for (const auto& smp : all) {
+      if (smp.time >= first + o.period - 1e-9) break;
+      Vec3 later;
+      if (!tumourAt(smp.time + o.period, &later)) continue;
+      worst = std::max(worst, (later - smp.tumour).norm());
+      ++pairs;
+    }
+    row("settling (tumour, first cycle against the second)", pairs > 0 ? 1e3 * worst : kInf, 0.0,
+        1.0, "mm", "the model starts from equilibrium (issue #14: no transient above 1 mm)");
   }
   return rows;
 }

@@ -451,7 +451,7 @@ TEST(PhantomValidation, RowsOfKnownMotion) {
   const std::vector<pom::ValidationRow> rows = run(true);
   std::map<std::string, pom::ValidationRow> by;
   for (const auto& r : rows) by[r.name] = r;
-  ASSERT_EQ(rows.size(), 13u);
+  ASSERT_EQ(rows.size(), 14u);
   EXPECT_NEAR(by["tumour SI (lower lobe)"].value, 12.0, 1e-6);
   EXPECT_TRUE(by["tumour SI (lower lobe)"].met);
   EXPECT_NEAR(by["tumour AP"].value, 2.0, 1e-3);
@@ -471,6 +471,10 @@ TEST(PhantomValidation, RowsOfKnownMotion) {
   EXPECT_TRUE(by["liver volume change"].met);
   EXPECT_NEAR(by["cycle-to-cycle (tumour, after the first cycle)"].value, 0.1, 1e-6);
   EXPECT_TRUE(by["cycle-to-cycle (tumour, after the first cycle)"].met);
+  // The synthetic tumour drifts 0.1 mm per cycle in x from t = 0: its first cycle differs from
+  // the second by that drift.
+  EXPECT_NEAR(by["settling (tumour, first cycle against the second)"].value, 0.1, 1e-6);
+  EXPECT_TRUE(by["settling (tumour, first cycle against the second)"].met);
   // A profile falling towards the base is not met; the text names every row with its band.
   std::map<std::string, pom::ValidationRow> falling;
   for (const auto& r : run(false)) falling[r.name] = r;
@@ -596,6 +600,7 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
       {"liver dome SI", true},
       {"liver volume change", true},
       {"cycle-to-cycle (tumour, after the first cycle)", true},
+      {"settling (tumour, first cycle against the second)", true},
   };
   ASSERT_EQ(rows.size(), expected.size());
   for (const auto& r : rows) {
