@@ -15,7 +15,7 @@
 #
 # Breathing: a Lujan cos^4 signal (period 4 s, a(0) = 0: phi = pi/2, peak inhale at t = 2 s)
 # drives the hemidiaphragms, the stomach and the abdomen block 15 mm inferiorly, expands the
-# abdominal contents (the abdominal wall moves out) and, 0.5 s later, the chest wall by 2.5 %
+# abdominal contents (the abdominal wall moves out) and, 0.5 s later, the chest wall by 3 %
 # about a point in front of the spine at the apex level (pump handle: the anterior wall moves
 # most; bucket handle: the lateral walls move out). The lungs are elastic spring organs at rest
 # in their contours (they recoil) held by the pleura (`attach`: a frictionless normal spring to
@@ -47,7 +47,7 @@ organs:
     # the pleura: held against the rib cage, the dome, the heart, the mediastinum and the spine,
     # sliding along them
     attach: {obstacles: [chest_wall, diaphragm_right, heart, mediastinum, spine], stiffness: 200.0, band: 0.008}
-    surface: {resolution: 0.006, alpha: 0.3}
+    surface: {resolution: 0.004, alpha: 0.3}
     zones:
       - {name: tumour, rtstruct: phantom/thorax_rtstruct.dcm, roi: tumour_gtv, ks: 100.0}
     tracked_points:
@@ -71,7 +71,7 @@ organs:
       - {name: skin, radius: 0.011, band_max: 0.033, lj: {m: 4, n: 2, e: 3.0e-4}}
     links: {mode: springs, drag: 2.0e-2, springs: {ks: 10.0, kd: 0.0, range: 1.5}}
     attach: {obstacles: [chest_wall, diaphragm_left, heart, mediastinum, spine], stiffness: 200.0, band: 0.008}
-    surface: {resolution: 0.006, alpha: 0.3}
+    surface: {resolution: 0.004, alpha: 0.3}
   - name: liver
     # ROI liver of the structure set (phantom/liver.stl is the same shape as a mesh, an example
     # input of `organ_tool inspect` / `reconstruct`)
@@ -118,7 +118,7 @@ obstacles:
     type: shape
     shape: "difference(box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005 | box:x=0.22,y=0.15,z=0.63,round=0.045,center=0;0.01;-0.145):center=0;-0.01;-0.005"
     pose: {position: [0, 0.01, 0.005]}
-    motion: {type: respiration, travel: 0, expansion: 0.025, center: [0, 0.05, 0.17], lag: 0.5}
+    motion: {type: respiration, travel: 0, expansion: 0.03, center: [0, 0.05, 0.17], lag: 0.5}
   - name: diaphragm_right
     type: shape
     shape: "intersection(difference(sphere:r=0.105,center=-0.055;0;-0.105 | sphere:r=0.085,center=-0.055;0;-0.105) | box:x=1,y=1,z=1,center=0;0;0.395 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005):center=0.036;-0.01;0.052"

@@ -110,7 +110,7 @@ struct PhantomDesign {
                                    ///< the body is pressed onto the wall at rest
   // Breathing (the obstacles' respiration drivers; a(t) in [0, 1], 1 = full inhale).
   double diaphragm_travel = 0.015;      ///< [m] inferior motion of diaphragm and abdomen at a = 1
-  double chest_wall_expansion = 0.025;  ///< relative scaling of the chest wall at a = 1
+  double chest_wall_expansion = 0.030;  ///< relative scaling of the chest wall at a = 1
   /// Scaling centre of the chest wall: in front of the spine, at the level of the apex (so the
   /// top wall does not move and the anterior wall moves most: pump handle; the lateral walls
   /// move out too: bucket handle).

@@ -238,6 +238,7 @@ struct World::Impl {
   ObstacleBroadPhase broad_phase;
   std::size_t broad_phase_n = static_cast<std::size_t>(-1);  // particle count of its options
   mutable std::vector<std::size_t> attach_begin;
+  mutable std::vector<Obstacle> attach_rest;  // the obstacles at rest when first attached
   mutable bool attach_stale = true;
   std::vector<double> attach_energy;  // per particle, summed in order (the same for any pool)
 
@@ -363,7 +364,25 @@ struct World::Impl {
   /// Sub-steps the springs need from the start of every step (a power of two, 1 when dt is below
   /// their limit); when it exceeds max_substeps, `why` says so.
   int firstSubsteps(std::string* why) const {
-    if (xpbd()) return 1;  // no explicit stability limit
+    if (xpbd()) {
+      // No explicit limit, except the attachments: an explicit force inside the sub-steps.
+      ensureAttachments();
+      std::vector<double> k(ps.size(), 0.0);
+      for (const Attachment& at : attachments) k[at.particle] += at.stiffness;
+      double limit = kInf;
+      for (std::size_t i = 0; i < ps.size(); ++i)
+        if (k[i] > 0.0) limit = std::min(limit, 2.0 * std::sqrt(ps.mass[i] / k[i]));
+      const double hs = scene.integrator.dt / scene.integrator.substeps;
+      if (!(hs < limit)) {
+        std::ostringstream os;
+        os << scene.source << ": the xpbd sub-step " << hs << " s exceeds the stability limit "
+           << limit << " s of the attachments (2 sqrt(m / k)): raise integrator.substeps or "
+           << "soften attach.stiffness";
+        *why = os.str();
+        return scene.integrator.max_substeps + 1;
+      }
+      return 1;
+    }
     const double limit = springStepLimit();
     const double h = scene.integrator.dt;
     if (h < limit) return 1;
@@ -829,8 +848,13 @@ struct World::Impl {
     bool any = false;
     for (const auto& o : organs) any = any || !o.config.attach.obstacles.empty();
     if (!any) return;
-    std::vector<Obstacle> at_rest = obstacles;
-    for (Obstacle& ob : at_rest) ob.reset(respiration.amplitude(-ob.config().motion.lag));
+    // The obstacles at rest as they were first placed: a later rebuild (a removal, a
+    // roll-back) must not see a live signal's first sample or a changed driver as the rest.
+    if (attach_rest.size() != obstacles.size()) {
+      attach_rest = obstacles;
+      for (Obstacle& ob : attach_rest) ob.reset(respiration.amplitude(-ob.config().motion.lag));
+    }
+    const std::vector<Obstacle>& at_rest = attach_rest;
     std::vector<AttachRule> rules(organs.size());
     for (std::size_t k = 0; k < organs.size(); ++k) {
       const AttachConfig& ac = organs[k].config.attach;
@@ -867,17 +891,19 @@ struct World::Impl {
   }
 
   /// The broad phase before a pass over n particles: its margin half the smallest radius, its
-  /// tolerance twice the largest contact-grid tolerance.
+  /// tolerance four times the largest contact-grid tolerance.
   void prepareBroadPhase(std::size_t n) {
     broad_phase.setEnabled(scene.contact.broad_phase);
     if (!broad_phase.enabled()) return;
     if (broad_phase_n != n) {
       double rmin = kInf;
       for (double r : ps.radius) rmin = std::min(rmin, r);
+      // The contact grids are checked to their tolerance at cell centres when built, not proved
+      // everywhere, and a scaled obstacle scales their error: four times the largest tolerance.
       double tol = 0.0;
       for (const Obstacle& ob : obstacles)
         if (ob.config().contact_grid > 0.0) tol = std::max(tol, ob.config().contact_tolerance);
-      broad_phase.setOptions(std::isfinite(rmin) ? 0.5 * rmin : 1e-3, 2.0 * tol + 1e-9);
+      broad_phase.setOptions(std::isfinite(rmin) ? 0.5 * rmin : 1e-3, 4.0 * tol + 1e-9);
       broad_phase_n = n;
     }
     broad_phase.prepare(obstacles, n);

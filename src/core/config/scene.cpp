@@ -54,6 +54,16 @@ IntegratorMethod integratorMethodFromName(const std::string& name) {
                     "' (explicit_euler, semi_implicit_euler, velocity_verlet, rk4, xpbd)");
 }
 
+void AttachConfig::validate(const std::string& what) const {
+  auto bad = [&](const char* field, const std::string& why) {
+    throw ConfigError(what + ".attach." + field + ": " + why);
+  };
+  if (!obstacles.empty() && !(stiffness > 0.0 && std::isfinite(stiffness)))
+    bad("stiffness", "must be > 0 and finite");
+  if (!(damping >= 0.0 && std::isfinite(damping))) bad("damping", "must be >= 0 and finite");
+  if (!(band >= 0.0 && std::isfinite(band))) bad("band", "must be >= 0 and finite");
+}
+
 void SceneConfig::validate() const {
   auto fail = [&](const std::string& path, const std::string& what) {
     throw ConfigError(source + ": " + path + ": " + what);
@@ -133,6 +143,7 @@ void SceneConfig::validate() const {
       fail("obstacles[" + std::to_string(i) + "].name",
            "duplicate name '" + obstacles[i].name + "'");
   for (std::size_t i = 0; i < organs.size(); ++i) {
+    organs[i].attach.validate(source + ": organs[" + std::to_string(i) + "]");
     const std::vector<std::string>& att = organs[i].attach.obstacles;
     for (std::size_t k = 0; k < att.size(); ++k) {
       const std::string p =

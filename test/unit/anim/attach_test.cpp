@@ -242,6 +242,42 @@ TEST(Attach, ConfigErrorsNameTheKey) {
             std::string::npos);
 }
 
+// A config built in code is validated too, and xpbd refuses an attachment too stiff for its
+// sub-step (an explicit force there) with a message naming both remedies.
+TEST(Attach, CodeBuiltConfigAndXpbdLimitAreChecked) {
+  SceneConfig s = parseScene(
+      sheetScene("    attach: {obstacles: [ceiling], stiffness: 1.0, band: 0.004}", kCeiling),
+      "t.yaml");
+  s.organs[0].attach.stiffness = -1.0;
+  try {
+    s.validate();
+    ADD_FAILURE() << "a negative stiffness was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(), "t.yaml: organs[0].attach.stiffness: must be > 0 and finite");
+  }
+  s.organs[0].attach.stiffness = 1.0;
+  s.organs[0].attach.band = std::nan("");
+  EXPECT_THROW(s.validate(), ConfigError);
+  // m = 6.9e-5 kg: 2 sqrt(m / k) = 1.7e-4 s at k = 10 000 N/m, above the sub-step of 1e-4 s but
+  // below 4e-3 / 10.
+  std::string yaml =
+      sheetScene("    attach: {obstacles: [ceiling], stiffness: 10000.0, band: 0.004}", kCeiling);
+  yaml.replace(yaml.find("{method: semi_implicit_euler, dt: 1.0e-4}"), 41,
+               "{method: xpbd, dt: 0.004, substeps: 10}");
+  try {
+    World w(parseScene(yaml, "t.yaml"));
+    ADD_FAILURE() << "a too stiff attachment was accepted under xpbd";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("exceeds the stability limit"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("raise integrator.substeps or soften attach.stiffness"),
+              std::string::npos)
+        << e.what();
+  }
+  yaml.replace(yaml.find("substeps: 10"), 12, "substeps: 40");
+  EXPECT_NO_THROW(World(parseScene(yaml, "t.yaml")));
+}
+
 // The size switch keeps the attachment's stiffness per unit area.
 TEST(Attach, ScaledSceneKeepsTheStiffnessPerArea) {
   SceneConfig s = parseScene(

@@ -130,7 +130,7 @@ TEST(ObstacleBroadPhase, OdometerBoundsTheMotion) {
 }
 
 // The World with and without the broad phase: the same bits (a ball falling through moving
-// obstacles onto a floor, springs, two threads).
+// obstacles onto a floor, springs, two threads), under the explicit scheme and under xpbd.
 TEST(ObstacleBroadPhase, WorldGivesTheSameBitsWithAndWithout) {
   const std::string scene = R"yaml(
 integrator: {dt: 1.0e-4, threads: 2}
@@ -161,18 +161,25 @@ obstacles:
     y.replace(y.find("BP"), 2, on);
     return parseScene(y, "t.yaml");
   };
-  World a(with("true")), b(with("false"));
-  std::size_t touching = 0;
-  for (int s = 0; s < 1500; ++s) {
-    ASSERT_TRUE(a.step().ok);
-    ASSERT_TRUE(b.step().ok);
-    if (s % 100 == 99) {
-      for (std::size_t i = 0; i < a.particles().size(); ++i) {
-        ASSERT_EQ(a.particles().position[i], b.particles().position[i]) << "step " << s;
-        ASSERT_EQ(a.particles().velocity[i], b.particles().velocity[i]) << "step " << s;
-        touching += a.particles().position[i].z() < 0.0026 ? 1 : 0;
+  for (const std::string integrator :
+       {"{dt: 1.0e-4, threads: 2}", "{method: xpbd, dt: 0.002, substeps: 10, threads: 2}"}) {
+    SceneConfig on = with("true"), off = with("false");
+    const SceneConfig integ = parseScene("integrator: " + integrator + "\n", "i.yaml");
+    on.integrator = off.integrator = integ.integrator;
+    World a(on), b(off);
+    std::size_t touching = 0;
+    const int steps = on.integrator.dt < 1e-3 ? 1500 : 75;
+    for (int s = 0; s < steps; ++s) {
+      ASSERT_TRUE(a.step().ok) << integrator;
+      ASSERT_TRUE(b.step().ok) << integrator;
+      if (s % (steps / 15) == steps / 15 - 1) {
+        for (std::size_t i = 0; i < a.particles().size(); ++i) {
+          ASSERT_EQ(a.particles().position[i], b.particles().position[i]) << integrator << s;
+          ASSERT_EQ(a.particles().velocity[i], b.particles().velocity[i]) << integrator << s;
+          touching += a.particles().position[i].z() < 0.0026 ? 1 : 0;
+        }
       }
     }
+    EXPECT_GT(touching, 0u) << integrator;  // the floor is reached
   }
-  EXPECT_GT(touching, 0u);  // the floor is reached
 }

@@ -425,10 +425,10 @@ TEST(BreathingMonitor, SummaryOfKnownMotion) {
 TEST(PhantomValidation, RowsOfKnownMotion) {
   pom::BreathingMonitorOptions o;
   o.settle = 4.0;
-  auto run = [&](bool rising) {
+  auto run = [&](bool rising, double spacing = 0.01) {
     pom::BreathingMonitor mon(o);
-    for (int i = 0; i <= 1200; ++i) {
-      const double t = 0.01 * i;
+    for (int i = 0; i <= static_cast<int>(12.0 / spacing + 1e-9); ++i) {
+      const double t = spacing * i;
       const double c = std::cos(pom::kPi * t / 4.0 - pom::kPi / 2.0);
       const double a = c * c * c * c;
       std::vector<pom::OrganMetrics> m = syntheticMetrics(t, a);
@@ -475,6 +475,13 @@ TEST(PhantomValidation, RowsOfKnownMotion) {
   // the second by that drift.
   EXPECT_NEAR(by["settling (tumour, first cycle against the second)"].value, 0.1, 1e-6);
   EXPECT_TRUE(by["settling (tumour, first cycle against the second)"].met);
+  // Samples every 0.03 s do not fall one period (4 s) apart: the partner is interpolated (within
+  // the linear interpolation's error of the periodic motion, 4e-5 mm here; an exact-time match
+  // would find no partner and read inf).
+  std::map<std::string, pom::ValidationRow> coarse;
+  for (const auto& r : run(true, 0.03)) coarse[r.name] = r;
+  EXPECT_NEAR(coarse["settling (tumour, first cycle against the second)"].value, 0.1, 1e-3);
+  EXPECT_NEAR(coarse["cycle-to-cycle (tumour, after the first cycle)"].value, 0.1, 1e-3);
   // A profile falling towards the base is not met; the text names every row with its band.
   std::map<std::string, pom::ValidationRow> falling;
   for (const auto& r : run(false)) falling[r.name] = r;

@@ -6,8 +6,9 @@
 /// d its distance to the obstacle's surface, n the obstacle's outward unit normal there (the
 /// gradient of d), k the stiffness [N/m], c the damping [N s/m], R the reach [m] (the particle's
 /// radius). Its energy is E = k g^2 / 2 within the reach and k R (|d - d0| - R / 2) beyond, so
-/// that f = -dE/dx + damping: a pull beyond k R does not grow (a particle torn farther away is
-/// let go of). There is no tangential force: the particle slides along the obstacle.
+/// that f = -dE/dx + damping: the pull does not grow beyond k R (a load above it pulls the
+/// particle away, still held by k R). There is no tangential force: the particle slides along
+/// the obstacle.
 #pragma once
 
 #include <vector>

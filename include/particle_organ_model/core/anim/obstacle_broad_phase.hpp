@@ -7,12 +7,13 @@
 /// T_k the obstacle's odometer (Obstacle::travelled(), an upper bound of how far any of its points
 /// moved) and T_k,epoch its value when the epoch began (before the rebuild): for a non-candidate
 /// the distance is then d_k(x) >= L_k(x_b) - |x - x_b| - (T_k - T_k,epoch) > R + tolerance,
-/// which is more than the contact query's deviation from the distance, so the query would have
-/// answered "no contact" (> R). Skipping it changes no result: the contacts and their bits are
-/// those of the loop over every obstacle. A stale particle is rebuilt when asked; a new epoch
-/// (every particle stale) begins when the obstacles have moved more than margin / 2 since the
-/// last one. Unbounded obstacles (planes) are always candidates. A Verlet list (Verlet 1967) for
-/// particle-obstacle pairs.
+/// which is more than the contact query's deviation from the distance (the contact grids are
+/// checked to their tolerance at cell centres when built, not proved everywhere: the World passes
+/// four times the largest), so the query would have answered "no contact" (> R). Skipping it
+/// changes no result: the contacts and their bits are those of the loop over every obstacle. A
+/// stale particle is rebuilt when asked; a new epoch (every particle stale) begins when the
+/// obstacles have moved more than margin / 2 since the last one. Unbounded obstacles (planes) are
+/// always candidates. A Verlet list (Verlet 1967) for particle-obstacle pairs.
 #pragma once
 
 #include <cstdint>

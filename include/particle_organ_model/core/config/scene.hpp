@@ -189,6 +189,9 @@ struct AttachConfig {
   double stiffness = 0.0;              ///< [N/m] per attached particle
   double damping = 0.0;                ///< [N s/m] on the normal relative velocity
   double band = 0.0;                   ///< [m] attached when d0 <= radius + band at rest
+  /// @throw ConfigError naming `what`.attach.<field> for a stiffness <= 0 (with obstacles), a
+  /// negative damping or band, or a non-finite value.
+  void validate(const std::string& what) const;
 };
 
 /// One organ.
