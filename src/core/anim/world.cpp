@@ -1211,7 +1211,11 @@ struct World::Impl {
     rep.substeps = scene.integrator.max_substeps;
     std::ostringstream os;
     os << "step at t = " << time << " s refused after " << scene.integrator.max_substeps
-       << " sub-steps: " << why;
+       << " sub-steps: " << why << " (the state is kept; lower integrator.dt or raise "
+       << "integrator.max_substeps"
+       << (xpbd() ? ")"
+                  : ": an explicit step's limit counts the springs and attachments, not the "
+                    "contact laws)");
     rep.message = os.str();
     return rep;
   }

@@ -381,6 +381,9 @@ TEST(World, TooLargeAStepIsRefusedWithoutChangingTheState) {
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.refused_steps, 1);
   EXPECT_NE(r.message.find("refused after 1 sub-steps"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("lower integrator.dt or raise integrator.max_substeps"),
+            std::string::npos)
+      << r.message;
   EXPECT_EQ(w.time(), 0.0);
   EXPECT_EQ(w.stepCount(), 0u);
   EXPECT_EQ(w.particles().position, before);  // rolled back bitwise
