@@ -242,27 +242,26 @@ def validation_rows(samples, period, settle):
     def dist(a, b):
         return math.sqrt(sum((a[i] - b[i]) ** 2 for i in range(3)))
 
-    worst, pairs = 0.0, 0
-    for s in w:
-        if s["time"] < c0 - 1e-9 or s["time"] - period < t0 - 1e-9:
-            continue
-        prev = tumour_at(s["time"] - period)
-        if prev:
-            a = s["points"][tum]
-            worst, pairs = max(worst, dist((a.x, a.y, a.z), prev)), pairs + 1
+    def apart(start, stop, shift):
+        """[mm] Largest distance between the tumour at the samples in [start, stop) and the
+        tumour `shift` later (inf without any pair)."""
+        worst, pairs = 0.0, 0
+        for s in samples:
+            if s["time"] < start - 1e-9:
+                continue
+            if s["time"] >= stop - 1e-9:
+                break
+            other = tumour_at(s["time"] + shift)
+            if other:
+                a = s["points"][tum]
+                worst, pairs = max(worst, dist((a.x, a.y, a.z), other)), pairs + 1
+        return 1e3 * worst if pairs else float("inf")
+
     row("cycle-to-cycle (tumour, after the first cycle)",
-        1e3 * worst if pairs else float("inf"), 0.0, 0.2, "mm")
+        apart(max(c0, t0 + period), float("inf"), -period), 0.0, 0.2, "mm")
     # The start: the tumour's positions one period apart in the first cycle.
-    worst, pairs = 0.0, 0
-    for s in samples:
-        if s["time"] >= times[0] + period - 1e-9:
-            break
-        nxt = tumour_at(s["time"] + period)
-        if nxt:
-            a = s["points"][tum]
-            worst, pairs = max(worst, dist((a.x, a.y, a.z), nxt)), pairs + 1
     row("settling (tumour, first cycle against the second)",
-        1e3 * worst if pairs else float("inf"), 0.0, 1.0, "mm")
+        apart(times[0], times[0] + period, period), 0.0, 1.0, "mm")
     return rows
 
 

@@ -770,36 +770,30 @@ std::vector<ValidationRow> phantomValidation(const BreathingMonitor& monitor,
     *out = p.tumour + f * (q.tumour - p.tumour);
     return true;
   };
-  {
+  // [mm] The largest distance between the tumour at the samples in [from, to) and the tumour
+  // `shift` later (inf without any pair).
+  auto apart = [&](double from, double to, double shift) {
     double worst = 0.0;
     std::size_t pairs = 0;
-    const double last0 = t0 + (sum.cycles - 1) * o.period;
     for (const auto& smp : all) {
-      if (smp.time < last0 - 1e-9 || smp.time - o.period < t0 - 1e-9) continue;
-      Vec3 before;
-      if (!tumourAt(smp.time - o.period, &before)) continue;
-      worst = std::max(worst, (smp.tumour - before).norm());
+      if (smp.time < from - 1e-9) continue;
+      if (smp.time >= to - 1e-9) break;
+      Vec3 other;
+      if (!tumourAt(smp.time + shift, &other)) continue;
+      worst = std::max(worst, (other - smp.tumour).norm());
       ++pairs;
     }
-    row("cycle-to-cycle (tumour, after the first cycle)", pairs > 0 ? 1e3 * worst : kInf, 0.0, 0.2,
-        "mm", "model repeatability (issue #14)");
-  }
-  {
-    // The start: a model that starts from equilibrium repeats its first cycle; a settling
-    // transient is the difference of the tumour's positions one period apart in the first cycle.
-    double worst = 0.0;
-    std::size_t pairs = 0;
-    const double first = all.empty() ? 0.0 : all.front().time;
-    for (const auto& smp : all) {
-      if (smp.time >= first + o.period - 1e-9) break;
-      Vec3 later;
-      if (!tumourAt(smp.time + o.period, &later)) continue;
-      worst = std::max(worst, (later - smp.tumour).norm());
-      ++pairs;
-    }
-    row("settling (tumour, first cycle against the second)", pairs > 0 ? 1e3 * worst : kInf, 0.0,
-        1.0, "mm", "the model starts from equilibrium (issue #14: no transient above 1 mm)");
-  }
+    return pairs > 0 ? 1e3 * worst : kInf;
+  };
+  const double last0 = t0 + (sum.cycles - 1) * o.period;
+  row("cycle-to-cycle (tumour, after the first cycle)",
+      apart(std::max(last0, t0 + o.period), kInf, -o.period), 0.0, 0.2, "mm",
+      "model repeatability (issue #14)");
+  // The start: a model that starts from equilibrium repeats its first cycle; a settling
+  // transient is the difference of the tumour's positions one period apart in the first cycle.
+  const double first = all.empty() ? 0.0 : all.front().time;
+  row("settling (tumour, first cycle against the second)", apart(first, first + o.period, o.period),
+      0.0, 1.0, "mm", "the model starts from equilibrium (issue #14: no transient above 1 mm)");
   return rows;
 }
 

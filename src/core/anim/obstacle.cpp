@@ -255,8 +255,7 @@ double BoundaryShape::distanceWithin(const Vec3& x, double limit, Vec3* normal) 
       if (limit + e < grid_->band() && v > limit + e)
         return std::max(v - e, std::nextafter(limit, kInf));
     } else {
-      const Vec3 out = (box_.min - x).cwiseMax(x - box_.max).cwiseMax(0.0);
-      const double lb = out.norm();
+      const double lb = box_.distance(x);
       if (lb > limit) return lb;
     }
   }
@@ -267,7 +266,7 @@ double BoundaryShape::distanceLowerBound(const Vec3& x) const {
   if (grid_) {
     double v;
     if (grid_->gridValue(x, &v)) return v - grid_->errorBound();
-    return (box_.min - x).cwiseMax(x - box_.max).cwiseMax(0.0).norm();
+    return box_.distance(x);
   }
   Vec3 n;
   return distance(x, &n);
@@ -337,8 +336,7 @@ void Obstacle::placed() {
 }
 
 double Obstacle::distanceLowerBound(const Vec3& x) const {
-  double box_lb = 0.0;
-  if (box_finite_) box_lb = (world_box_.min - x).cwiseMax(x - world_box_.max).cwiseMax(0.0).norm();
+  const double box_lb = box_finite_ ? world_box_.distance(x) : 0.0;
   return std::max(box_lb, now_.scale * shape_->distanceLowerBound(toLocal(x)));
 }
 
@@ -364,7 +362,7 @@ double Obstacle::distance(const Vec3& x, Vec3* normal) const {
 double Obstacle::distanceWithin(const Vec3& x, double limit, Vec3* normal) const {
   // Broad phase: the distance to the solid's world bounding box is a lower bound of the distance.
   if (box_finite_) {
-    const double lb = (world_box_.min - x).cwiseMax(x - world_box_.max).cwiseMax(0.0).norm();
+    const double lb = world_box_.distance(x);
     if (lb > limit) return lb;
   }
   Vec3 nl;

@@ -240,7 +240,8 @@ struct World::Impl {
   mutable std::vector<std::size_t> attach_begin;
   mutable std::vector<Obstacle> attach_rest;  // the obstacles at rest when first attached
   mutable bool attach_stale = true;
-  std::vector<double> attach_energy;  // per particle, summed in order (the same for any pool)
+  mutable double attach_dt_limit = -1.0;  // attachmentStepLimit(); negative: to be computed
+  std::vector<double> attach_energy;      // per particle, summed in order (the same for any pool)
 
   // ------------------------------------------------------------------ construction
   Impl(const SceneConfig& s, bool do_reconstruct, const Progress& progress)
@@ -361,17 +362,27 @@ struct World::Impl {
     return spring_dt_limit;
   }
 
+  /// The attachments' explicit limit min 2 sqrt(m_i / sum k) [s] (inf without any), kept while
+  /// they are unchanged.
+  double attachmentStepLimit() const {
+    ensureAttachments();
+    if (attach_dt_limit < 0.0) {
+      std::vector<double> k(ps.size(), 0.0);
+      for (const Attachment& at : attachments) k[at.particle] += at.stiffness;
+      attach_dt_limit = kInf;
+      for (std::size_t i = 0; i < ps.size(); ++i)
+        if (k[i] > 0.0)
+          attach_dt_limit = std::min(attach_dt_limit, 2.0 * std::sqrt(ps.mass[i] / k[i]));
+    }
+    return attach_dt_limit;
+  }
+
   /// Sub-steps the springs need from the start of every step (a power of two, 1 when dt is below
   /// their limit); when it exceeds max_substeps, `why` says so.
   int firstSubsteps(std::string* why) const {
     if (xpbd()) {
       // No explicit limit, except the attachments: an explicit force inside the sub-steps.
-      ensureAttachments();
-      std::vector<double> k(ps.size(), 0.0);
-      for (const Attachment& at : attachments) k[at.particle] += at.stiffness;
-      double limit = kInf;
-      for (std::size_t i = 0; i < ps.size(); ++i)
-        if (k[i] > 0.0) limit = std::min(limit, 2.0 * std::sqrt(ps.mass[i] / k[i]));
+      const double limit = attachmentStepLimit();
       const double hs = scene.integrator.dt / scene.integrator.substeps;
       if (!(hs < limit)) {
         std::ostringstream os;
@@ -843,6 +854,7 @@ struct World::Impl {
   void ensureAttachments() const {
     if (!attach_stale && attach_begin.size() == ps.size() + 1) return;
     attach_stale = false;
+    attach_dt_limit = -1.0;
     attachments.clear();
     attach_begin.assign(ps.size() + 1, 0);
     bool any = false;
@@ -1156,7 +1168,6 @@ struct World::Impl {
     drag = s.drag;
     springs = s.springs;
     spring_dt_limit = -1.0;
-    attach_stale = true;
     for (std::size_t k = 0; k < organs.size(); ++k) organs[k].broken = s.broken[k];
     growing = s.growing;
     time = s.time;

@@ -41,6 +41,8 @@ struct Aabb {
   bool empty() const { return (max.array() < min.array()).any(); }
   Vec3 size() const { return empty() ? Vec3::Zero() : Vec3(max - min); }
   Vec3 center() const { return 0.5 * (min + max); }
+  /// [m] Distance from p to the box (0 inside): a lower bound of the distance to what it bounds.
+  double distance(const Vec3& p) const { return (min - p).cwiseMax(p - max).cwiseMax(0.0).norm(); }
 };
 
 /// A plain triangle mesh: #V vertex positions [m] and #F index triples, counter-clockwise seen
