@@ -227,15 +227,13 @@ void World::Impl::relax() {
   if (steps_needed == 0 || ps.empty()) return;
   std::vector<bool> active(organs.size());
   for (std::size_t k = 0; k < organs.size(); ++k) active[k] = organs[k].config.relax_steps > 0;
-  double h = scene.integrator.dt;
-  if (xpbd()) {
-    // The quench is explicit: at xpbd's large dt, within half the links' stability limit.
-    std::vector<double> diag(ps.size(), 0.0), off(ps.size(), 0.0);
-    ns->update(ps.position);
-    lj->addStiffness(ps, *ns, &diag, &off);
-    springs.addStiffness(ps, &diag, &off);
-    h = std::min(h, 0.5 * stableTimeStep(ps, diag, off));
-  }
+  // The quench is explicit: within half the links' stability limit, whatever the scene's dt (at
+  // xpbd's large dt, or an explicit dt that the run sub-steps, a quench at dt would diverge).
+  std::vector<double> diag(ps.size(), 0.0), off(ps.size(), 0.0);
+  ns->update(ps.position);
+  lj->addStiffness(ps, *ns, &diag, &off);
+  springs.addStiffness(ps, &diag, &off);
+  const double h = std::min(scene.integrator.dt, 0.5 * stableTimeStep(ps, diag, off));
   std::vector<Vec3> v0 = ps.velocity;
   for (auto& v : ps.velocity) v.setZero();
   // Quenched dynamics (a global FIRE-like quench, Bitzek et al. 2006 without the mixing):

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
+#include <memory>
 
 #include "mesh_test_util.hpp"
 #include "particle_organ_model/core/anim/obstacle.hpp"
@@ -52,6 +53,20 @@ TEST(World, RestStateInvariants) {
   EXPECT_NEAR(m[0].rest_volume, 4.0 / 3.0 * M_PI * 8e-6, 0.03 * 4.0 / 3.0 * M_PI * 8e-6);
   EXPECT_EQ(w.time(), 0.0);
   EXPECT_EQ(w.restPositions().size(), w.particles().size());
+}
+
+// The quench before t = 0 is explicit: at an explicit dt far above the links' limit (which the run
+// would sub-step) it stays within half that limit instead of diverging (it blew up to 1e35 m and
+// the placement check then refused the scene as overlapping the floor).
+TEST(World, RelaxationAtALargeExplicitStepStaysStable) {
+  std::string scene = ballScene("{mode: lj, drag: 0.005}");
+  const std::string from = "integrator: {dt: 1.0e-4}";
+  scene.replace(scene.find(from), from.size(), "integrator: {dt: 0.01, max_substeps: 1024}");
+  std::unique_ptr<World> w;
+  ASSERT_NO_THROW(w = std::make_unique<World>(parseScene(scene, "t.yaml")));
+  const Vec3 centre(0, 0, 0.021);
+  ASSERT_GT(w->restPositions().size(), 150u);
+  for (const Vec3& p : w->restPositions()) ASSERT_LT((p - centre).norm(), 0.0201);
 }
 
 TEST(World, DeformedSurfaceAtRestEqualsInputBoundary) {
