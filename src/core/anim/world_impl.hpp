@@ -58,6 +58,8 @@ struct World::Impl {
   static constexpr double kLjStiffCoreM = 8.0;
   /// LJ organs: two particles closer than this times r0 are linked for the component count.
   static constexpr double kContactLinkFactor = 1.25;
+  /// The explicit limit from a power-iteration estimate of w_max^2 uses this factor times it.
+  static constexpr double kStiffnessSafety = 1.25;
 
   /// Material of one (organ, layer, zone) combination.
   struct Material {

@@ -29,6 +29,55 @@ double World::Impl::springStepLimit() const {
       spring_dt_limit = stableTimeStepBlocks(ps, diag, off, &i);
       if (i < ps.size()) stiffest_organ = ps.organ[i];
     }
+    // The explicit volume terms (applyPressure): each adds the rank-one stiffness
+    // (K / |V0|) g g^T, g = grad V, whose M^-1-weighted largest eigenvalue is
+    // w_v^2 = (K / |V0|) sum_i |g_i|^2 / m_i (the organ's breathing mode). With the links' bound
+    // w_l = 2 / limit, Weyl's inequality bounds w_max^2 <= w_l^2 + sum_v w_v^2, which can be twice
+    // the true value; power iteration on the whole stiffness (springs, attachments as k I, the
+    // volume terms) estimates w_max^2 from below, and kStiffnessSafety times it is used when that
+    // allows the longer step.
+    const std::vector<XpbdVolume> volumes = xpbd() ? std::vector<XpbdVolume>() : volumeTerms();
+    if (!volumes.empty()) {
+      const double wl = std::isfinite(spring_dt_limit) ? 2.0 / spring_dt_limit : 0.0;
+      double w2 = wl * wl, w2_largest = 0.0;
+      std::vector<std::vector<Vec3>> grads(volumes.size());
+      for (std::size_t v = 0; v < volumes.size(); ++v) {
+        boundVolume(volumes[v], ps.position, &grads[v]);
+        double sum = 0.0;
+        for (std::size_t i = 0; i < ps.size(); ++i)
+          if (ps.mass[i] > 0.0 && !ps.isFixed(i)) sum += grads[v][i].squaredNorm() / ps.mass[i];
+        const double wv2 = sum / volumes[v].compliance;
+        w2 += wv2;
+        w2_largest = std::max(w2_largest, wv2);
+      }
+      const StiffnessProduct product = [&](const std::vector<Vec3>& u, std::vector<Vec3>* y) {
+        for (const Spring& sp : springs.springs()) {
+          if (sp.broken) continue;
+          const Vec3 d = ps.position[sp.j] - ps.position[sp.i];
+          const double l = d.norm();
+          if (!(l > 0.0)) continue;
+          const Vec3 e = d / l;
+          const Vec3 f = sp.ks * e.dot(u[sp.i] - u[sp.j]) * e;
+          (*y)[sp.i] += f;
+          (*y)[sp.j] -= f;
+        }
+        for (const Attachment& at : attachments) (*y)[at.particle] += at.stiffness * u[at.particle];
+        for (std::size_t v = 0; v < volumes.size(); ++v) {
+          double gu = 0.0;
+          for (std::size_t i = 0; i < ps.size(); ++i) gu += grads[v][i].dot(u[i]);
+          const double c = gu / volumes[v].compliance;
+          for (std::size_t i = 0; i < ps.size(); ++i) (*y)[i] += c * grads[v][i];
+        }
+      };
+      const double estimate = kStiffnessSafety * largestModeSquared(ps, product);
+      const double bound = std::min(w2, std::max(estimate, wl * wl));
+      // The organ named in a refusal: the volume term's when it dominates the links.
+      if (w2_largest > wl * wl) {
+        for (std::size_t k = 0; k < organs.size(); ++k)
+          if (organs[k].config.bulk_modulus > 0.0) stiffest_organ = static_cast<int>(k);
+      }
+      if (bound > 0.0) spring_dt_limit = 2.0 / std::sqrt(bound);
+    }
   }
   return spring_dt_limit;
 }
@@ -58,11 +107,13 @@ int World::Impl::firstSubsteps(std::string* why) const {
     const std::string organ =
         stiffest_organ >= 0 ? " of organ '" + organs[stiffest_organ].config.name + "'" : "";
     os << scene.source << ": integrator.dt = " << h << " s exceeds the stability limit " << limit
-       << " s of the springs" << (attachments.empty() ? "" : " and attachments") << organ
+       << " s of the springs" << (attachments.empty() ? "" : " and attachments")
+       << (volumeTerms().empty() ? "" : " and volume terms") << organ
        << " (2 / w_max, Gershgorin's bound) even "
        << "with max_substeps = " << scene.integrator.max_substeps << " (needs " << n
        << "): lower integrator.dt, raise integrator.max_substeps or soften links.ks"
-       << (attachments.empty() ? "" : " or attach.stiffness");
+       << (attachments.empty() ? "" : " or attach.stiffness")
+       << (volumeTerms().empty() ? "" : " or bulk_modulus");
     *why = os.str();
   }
   return n;
@@ -390,7 +441,8 @@ StepReport World::Impl::step() {
      << " sub-steps: " << why << " (the state is kept; lower integrator.dt or raise "
      << "integrator.max_substeps"
      << (xpbd() ? ")"
-                : ": an explicit step's limit counts the springs and attachments, not the "
+                : ": an explicit step's limit counts the springs, attachments and volume terms, "
+                  "not the "
                   "contact laws)");
   rep.message = os.str();
   return rep;

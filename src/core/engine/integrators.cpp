@@ -334,6 +334,48 @@ double stableTimeStepBlocks(const ParticleSet& ps, const std::vector<Mat3>& diag
   return w2 > 0.0 ? 2.0 / std::sqrt(w2) : std::numeric_limits<double>::infinity();
 }
 
+double largestModeSquared(const ParticleSet& ps, const StiffnessProduct& stiffness,
+                          int iterations) {
+  const std::size_t n = ps.size();
+  std::vector<double> inv_sqrt_m(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (!ps.isFixed(i) && ps.mass[i] > 0.0) inv_sqrt_m[i] = 1.0 / std::sqrt(ps.mass[i]);
+  // A start with every component of the same size and a hashed sign, so that no mode is missed.
+  std::vector<Vec3> u(n), x(n), y(n);
+  std::uint64_t h = 0x9e3779b97f4a7c15ull;
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) {
+      h ^= h >> 33;
+      h *= 0xff51afd7ed558ccdull;
+      h ^= h >> 29;
+      u[i][k] = inv_sqrt_m[i] > 0.0 ? ((h >> 17) & 1 ? 1.0 : -1.0) : 0.0;
+    }
+  double lambda = 0.0;
+  for (int it = 0; it < iterations; ++it) {
+    double uu = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      uu += u[i].squaredNorm();
+      x[i] = inv_sqrt_m[i] * u[i];
+      y[i].setZero();
+    }
+    if (!(uu > 0.0)) return 0.0;
+    stiffness(x, &y);
+    double uz = 0.0, zz = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3 z = inv_sqrt_m[i] * y[i];
+      uz += u[i].dot(z);
+      zz += z.squaredNorm();
+      u[i] = z;
+    }
+    lambda = uz / uu;
+    if (!(zz > 0.0) || !std::isfinite(zz))
+      return std::isfinite(lambda) ? std::max(lambda, 0.0) : 0.0;
+    const double scale = 1.0 / std::sqrt(zz);
+    for (auto& v : u) v *= scale;
+  }
+  return std::max(lambda, 0.0);
+}
+
 void checkTimeStep(double dt, double dt_limit, const std::string& what, double safety) {
   if (!(safety > 0.0 && safety <= 1.0))
     throw InvalidArgument("checkTimeStep: safety must be in (0, 1]");

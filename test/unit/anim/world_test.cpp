@@ -9,6 +9,7 @@
 #include <cstring>
 #include <map>
 #include <memory>
+#include <sstream>
 
 #include "mesh_test_util.hpp"
 #include "particle_organ_model/core/anim/obstacle.hpp"
@@ -67,6 +68,31 @@ TEST(World, RelaxationAtALargeExplicitStepStaysStable) {
   const Vec3 centre(0, 0, 0.021);
   ASSERT_GT(w->restPositions().size(), 150u);
   for (const Vec3& p : w->restPositions()) ASSERT_LT((p - centre).norm(), 0.0201);
+}
+
+// An explicit volume term is a stiffness too (K / |V0| g g^T): the step's limit counts it, so a
+// stiff bulk modulus is sub-stepped from the first step instead of blowing up its breathing mode.
+TEST(World, ExplicitLimitCountsTheVolumeTerm) {
+  const double soft = World(parseScene(ballScene("{mode: springs}"), "t.yaml")).springStepLimit();
+  const std::string bulk = "    bulk_modulus: 1.0e6\n    velocity: [0, 0, -0.5]\n";
+  const double stiff =
+      World(parseScene(ballScene("{mode: springs}", bulk), "t.yaml")).springStepLimit();
+  ASSERT_TRUE(std::isfinite(soft));
+  EXPECT_LT(stiff, 0.5 * soft);
+  std::string scene = ballScene("{mode: springs}", bulk);
+  const std::string from = "integrator: {dt: 1.0e-4}";
+  std::ostringstream dt;
+  dt << "integrator: {dt: " << 0.8 * soft << ", max_substeps: 64}";
+  scene.replace(scene.find(from), from.size(), dt.str());
+  World w(parseScene(scene, "t.yaml"));
+  const StepReport first = w.step();
+  EXPECT_TRUE(first.ok);
+  EXPECT_GE(first.substeps, 2);
+  const StepReport rest = w.advance(0.03);  // falls 1 mm onto the floor and bounces
+  EXPECT_TRUE(rest.ok) << rest.message;
+  EXPECT_EQ(rest.refused_steps, 0);
+  for (const Vec3& v : w.particles().velocity) ASSERT_TRUE(v.allFinite());
+  EXPECT_NEAR(w.metrics()[0].volume_ratio, 1.0, 0.02);
 }
 
 TEST(World, DeformedSurfaceAtRestEqualsInputBoundary) {

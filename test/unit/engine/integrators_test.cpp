@@ -514,3 +514,50 @@ TEST(StableTimeStep, SpringAndLjBounds) {
   EXPECT_NEAR(diag[0], 72.0, 1e-9);
   EXPECT_NEAR(stableTimeStep(lj2, diag, off), 2.0 * std::sqrt(0.5 / 72.0), 1e-12);
 }
+
+// Power iteration against closed forms: a chain of N equal masses m joined by springs ks along x,
+// its two ends fixed, has w_k^2 = (4 ks / m) sin^2(k pi / (2 (N + 1))), k = 1..N; a rank-one
+// stiffness c g g^T has the single mode w^2 = c sum |g_i|^2 / m_i.
+TEST(LargestModeSquared, ChainAndRankOneClosedForms) {
+  const int n = 10;
+  const double m = 0.2, ks = 5.0;
+  ParticleSet ps;
+  ps.add(Vec3(0, 0, 0), 0.01, m);
+  for (int i = 1; i <= n; ++i) ps.add(Vec3(i, 0, 0), 0.01, m);
+  ps.add(Vec3(n + 1, 0, 0), 0.01, m);
+  ps.flags[0] |= kFlagFixed;
+  ps.flags[n + 1] |= kFlagFixed;
+  const StiffnessProduct chain = [&](const std::vector<Vec3>& u, std::vector<Vec3>* y) {
+    for (int i = 0; i <= n; ++i) {
+      const double f = ks * (u[i].x() - u[i + 1].x());
+      (*y)[i].x() += f;
+      (*y)[i + 1].x() -= f;
+    }
+  };
+  const double exact = 4.0 * ks / m * std::pow(std::sin(n * M_PI / (2.0 * (n + 1))), 2);
+  const double estimate = largestModeSquared(ps, chain, 400);
+  EXPECT_LE(estimate, exact * (1.0 + 1e-12));
+  EXPECT_NEAR(estimate, exact, 1e-3 * exact);
+  // Fewer iterations approach it from below.
+  EXPECT_LE(largestModeSquared(ps, chain, 5), estimate * (1.0 + 1e-12));
+
+  ParticleSet free_set;
+  std::vector<Vec3> g;
+  double sum = 0.0;
+  for (int i = 0; i < 7; ++i) {
+    const double mi = 0.1 + 0.05 * i;
+    free_set.add(Vec3(i, 0, 0), 0.01, mi);
+    g.emplace_back(0.3 * i - 1.0, 0.5, 0.1 * i);
+    sum += g.back().squaredNorm() / mi;
+  }
+  const double c = 3.0;
+  const StiffnessProduct rank_one = [&](const std::vector<Vec3>& u, std::vector<Vec3>* y) {
+    double gu = 0.0;
+    for (std::size_t i = 0; i < u.size(); ++i) gu += g[i].dot(u[i]);
+    for (std::size_t i = 0; i < u.size(); ++i) (*y)[i] += c * gu * g[i];
+  };
+  EXPECT_NEAR(largestModeSquared(free_set, rank_one, 3), c * sum, 1e-12 * c * sum);
+  // Nothing stiff: 0.
+  const StiffnessProduct none = [](const std::vector<Vec3>&, std::vector<Vec3>*) {};
+  EXPECT_EQ(largestModeSquared(free_set, none), 0.0);
+}

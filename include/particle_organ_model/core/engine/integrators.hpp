@@ -146,6 +146,20 @@ double stableTimeStep(const ParticleSet& ps, const std::vector<double>& diag,
 double stableTimeStepBlocks(const ParticleSet& ps, const std::vector<Mat3>& diag,
                             const std::vector<double>& offdiag, std::size_t* stiffest = nullptr);
 
+/// The product y = K u of a stiffness matrix K (3N x 3N, symmetric positive semi-definite) with a
+/// displacement u, both one Vec3 per particle; y is sized and zeroed by the caller.
+using StiffnessProduct = std::function<void(const std::vector<Vec3>& u, std::vector<Vec3>* y)>;
+
+/// The largest eigenvalue w_max^2 [1/s^2] of M^-1 K over the free particles, estimated by
+/// `iterations` steps of power iteration on the symmetric M^-1/2 K M^-1/2 (Golub & Van Loan,
+/// Matrix Computations, sec. 8.2.1) from a fixed pseudo-random start (so the same for every run);
+/// the Rayleigh quotient of the last iterate, which converges to w_max^2 from below. Unlike the
+/// Gershgorin bounds above it counts couplings of any shape (a rank-one volume term, attachments),
+/// and it is not an upper bound: use it with a safety factor. Fixed particles and particles of
+/// zero mass do not move. @return 0 when nothing is stiff.
+double largestModeSquared(const ParticleSet& ps, const StiffnessProduct& stiffness,
+                          int iterations = 60);
+
 /// @throw InvalidArgument "dt = ... exceeds the stability limit ... (what)" when
 /// dt >= safety * dt_limit (safety in (0, 1]).
 void checkTimeStep(double dt, double dt_limit, const std::string& what, double safety = 1.0);
