@@ -29,7 +29,9 @@ duration: 16.0
 gravity: [0, 0, 0]
 integrator: {method: semi_implicit_euler, dt: 4.0e-3, max_substeps: 16}
 respiration: {model: lujan, period: 4.0, amplitude: 1.0, n: 2, phi: 1.5707963267948966}
-contact: {e: 2.0e-4, m: 12, n: 6}
+# project_rest: the few model particles that cross a wall at rest (the contours and the walls
+# overlap by up to 5 mm) are moved out before the springs take their rest lengths.
+contact: {e: 2.0e-4, m: 12, n: 6, project_rest: true}
 output: {interval: 0.02}
 organs:
   - name: right_lung

@@ -45,6 +45,20 @@ World::Impl::Impl(const SceneConfig& s, bool do_reconstruct, const Progress& pro
     }
     organs.push_back(std::move(o));
   }
+  if (do_reconstruct && scene.contact.project_rest) {
+    // contact.project_rest: a particle whose sphere crosses an obstacle's wall at rest (its organ's
+    // boundary and the obstacle overlap by a few mm) is moved out before the springs take their
+    // rest lengths: otherwise the first step's contact projection and attachments kick it (~1 m/s).
+    for (auto& ob : obstacles) ob.reset(respiration.amplitude(-ob.config().motion.lag));
+    for (std::size_t k = 0; k < organs.size(); ++k) {
+      double deepest = 0.0;
+      const int moved = projectRestOutOfObstacles(static_cast<int>(k), &deepest);
+      if (moved > 0 && progress)
+        progress(organs[k].config.name, 1.0,
+                 std::to_string(moved) + " particles moved out of the obstacles (up to " +
+                     formatNumber(1e3 * deepest) + " mm)");
+    }
+  }
   rebuildAll();
   if (do_reconstruct) {
     for (std::size_t i = 0; i < scene.tracked_points.size(); ++i) {
@@ -123,6 +137,7 @@ void World::Impl::appendOrgan(int k) {
   attach_stale = true;
   OrganRuntime& o = organs[k];
   o.rest_mass = 0.0;
+  o.closest_rest_ratio = kInf;
   if (o.empty()) return;
   const ParticleSet& r = o.rec.particles;
   const Index first = static_cast<Index>(ps.size());
@@ -154,6 +169,7 @@ void World::Impl::appendOrgan(int k) {
         if (j <= i) return;
         const double l = (ps.position[j] - ps.position[i]).norm();
         if (!(l < range * (ps.radius[i] + ps.radius[j])) || !(l > 0.0)) return;
+        o.closest_rest_ratio = std::min(o.closest_rest_ratio, l / (ps.radius[i] + ps.radius[j]));
         const Material& a = materials[ps.zone[i]];
         const Material& b = materials[ps.zone[j]];
         const double ks = a.ks + b.ks > 0 ? 2.0 * a.ks * b.ks / (a.ks + b.ks) : 0.0;

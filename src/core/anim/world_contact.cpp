@@ -198,5 +198,30 @@ void World::Impl::resolveContacts() {
   });
 }
 
+int World::Impl::projectRestOutOfObstacles(int k, double* deepest) {
+  ParticleSet& r = organs[k].rec.particles;
+  int moved = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    if (r.isFixed(i)) continue;
+    const double R = r.radius[i];
+    bool any = false;
+    for (int pass = 0; pass < 2; ++pass) {
+      bool again = false;
+      for (const Obstacle& ob : obstacles) {
+        Vec3 n;
+        const double d = ob.distanceWithin(r.position[i], R, &n);
+        // Centres inside an obstacle are left to the placement check (an organ inside a wall).
+        if (!(d > 0.0 && d < R)) continue;
+        r.position[i] += (R - d) * n;
+        *deepest = std::max(*deepest, R - d);
+        again = any = true;
+      }
+      if (!again) break;
+    }
+    moved += any ? 1 : 0;
+  }
+  return moved;
+}
+
 }  // namespace core
 }  // namespace particle_organ_model

@@ -48,9 +48,12 @@ struct World::Impl {
   /// Cutoff of a repulsive-only LJ law (contact between organs, anti-overlap in spring organs):
   /// just beyond r0, where the generalized LJ force is zero, so only the repulsive branch acts.
   static constexpr double kRepulsiveCutoff = 1.0 + 1e-9;
-  /// Spring organs: the anti-overlap repulsion starts at this fraction of R_i + R_j, below every
-  /// rest length of a fresh reconstruction, so it does not disturb the rest state.
+  /// Spring organs: the anti-overlap repulsion starts at this fraction of R_i + R_j (a lattice
+  /// fill's pairs rest at 1), or at kRestPairMargin times the organ's closest pair at rest when
+  /// that is closer (a layered fill's refinement leaves pairs at 0.7), so that it never pushes on
+  /// the rest state (springRepulsionScale()).
   static constexpr double kSpringRepulsionScale = 0.85;
+  static constexpr double kRestPairMargin = 0.95;
   /// xpbd, LJ organs: pairs closer than this times r0 are pushed apart by a constraint, so that the
   /// explicit LJ force inside a sub-step never meets the stiff core of the law (r << r0), e.g. at
   /// particles added by filling.
@@ -88,6 +91,8 @@ struct World::Impl {
     SurfaceBinding tracked;
     std::vector<std::string> tracked_names;
     int broken = 0;
+    /// min |p_i - p_j| / (R_i + R_j) over the organ's pairs within its link range at rest
+    double closest_rest_ratio = kInf;
     bool empty() const { return rec.particles.empty(); }
   };
 
@@ -224,6 +229,9 @@ struct World::Impl {
 
   // ---- world_materials.cpp: materials
   Material resolveMaterial(int organ, int layer, int zone) const;
+  /// The anti-overlap scale of spring organ k: min(kSpringRepulsionScale, kRestPairMargin x its
+  /// closest pair at rest).
+  double springRepulsionScale(int k) const;
   int materialIndex(int organ, int layer, int zone);
   /// The configured zone of a particle at rest position p in layer `layer` (-1: none).
   int zoneOf(int organ, int layer, const Vec3& p) const;
@@ -245,6 +253,10 @@ struct World::Impl {
   void prepareBroadPhase(std::size_t n);
   /// Projection out of every obstacle and the velocity response (after an accepted step).
   void resolveContacts();
+  /// Moves organ k's model particles (organs[k].rec) whose sphere crosses an obstacle's wall, the
+  /// centre outside (0 < d < R), out of it (two passes), the obstacles at their current placement.
+  /// @return how many moved; *deepest = the largest move [m] (kept when larger).
+  int projectRestOutOfObstacles(int k, double* deepest);
 
   // ---- world_step.cpp: the step
   /// Time step limit of the springs: 2 / w_max with the block Gershgorin bound on M^-1 K at the

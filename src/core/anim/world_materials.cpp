@@ -48,6 +48,10 @@ World::Impl::Material World::Impl::resolveMaterial(int organ, int layer, int zon
   return m;
 }
 
+double World::Impl::springRepulsionScale(int k) const {
+  return std::min(kSpringRepulsionScale, kRestPairMargin * organs[k].closest_rest_ratio);
+}
+
 int World::Impl::materialIndex(int organ, int layer, int zone) {
   for (std::size_t i = 0; i < materials.size(); ++i)
     if (materials[i].organ == organ && materials[i].layer == layer && materials[i].zone == zone)
@@ -102,7 +106,7 @@ void World::Impl::rebuildLennardJones() {
           zp.params.cutoff_factor = oc.links.cutoff;
         } else {
           zp.params.cutoff_factor = kRepulsiveCutoff;
-          zp.params.r0_scale = kSpringRepulsionScale;
+          zp.params.r0_scale = springRepulsionScale(A.organ);
           if (xpbd()) zp.params.epsilon = 1e-300;  // anti-overlap: a constraint
         }
       }

@@ -251,8 +251,8 @@ bool World::Impl::stepXpbd(double h, std::string* why) {
     double m_max = 0.0;
     for (const Material& mat : materials)
       if (mat.organ == static_cast<int>(k)) m_max = std::max(m_max, mat.lj_m);
-    const double scale =
-        spr ? kSpringRepulsionScale : (m_max >= kLjStiffCoreM ? kLjContactScale : 0.0);
+    const double scale = spr ? springRepulsionScale(static_cast<int>(k))
+                             : (m_max >= kLjStiffCoreM ? kLjContactScale : 0.0);
     model.self_contact_scale.push_back(scale);
     self_contact = self_contact || (scale > 0.0 && !organs[k].empty());
   }

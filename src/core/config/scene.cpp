@@ -196,6 +196,7 @@ SceneConfig parseScene(const std::string& yaml_text, const std::string& source,
     s.contact.m = c.number("m", s.contact.m, 0.0, 64.0, true);
     s.contact.n = c.number("n", s.contact.n, 0.0, 64.0, true);
     s.contact.broad_phase = c.boolean("broad_phase", true);
+    s.contact.project_rest = c.boolean("project_rest", false);
     c.finish();
     if (!(s.contact.m > s.contact.n)) c.fail("m must be greater than n");
   }

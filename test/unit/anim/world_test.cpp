@@ -95,6 +95,32 @@ TEST(World, ExplicitLimitCountsTheVolumeTerm) {
   EXPECT_NEAR(w.metrics()[0].volume_ratio, 1.0, 0.02);
 }
 
+// contact.project_rest: a spring ball whose bottom crosses the floor by 1.5 mm at rest. Moved out
+// before its springs take their rest lengths (and its anti-overlap starting below its closest
+// rest pair), it stays at rest; without, the first contact projection kicks it.
+TEST(World, ProjectRestPutsTheRestStateAtEquilibriumWithTheWalls) {
+  for (const bool project : {false, true}) {
+    std::string scene = ballScene("{mode: springs, drag: 0.005}", "", "",
+                                  project ? "contact: {project_rest: true}\n" : "");
+    const std::string from = "center=0;0;0.021";
+    scene.replace(scene.find(from), from.size(), "center=0;0;0.0165");
+    World w(parseScene(scene, "t.yaml"));
+    const ParticleSet& ps = w.particles();
+    double lowest = 1.0;  // the smallest z - R at rest [m]
+    for (std::size_t i = 0; i < ps.size(); ++i)
+      lowest = std::min(lowest, w.restPositions()[i].z() - ps.radius[i]);
+    ASSERT_TRUE(w.advance(0.01).ok);
+    const double moved = w.metrics()[0].max_displacement;
+    if (project) {
+      EXPECT_GT(lowest, -1e-9);
+      EXPECT_LT(moved, 2e-5);
+    } else {
+      EXPECT_LT(lowest, -1e-3);
+      EXPECT_GT(moved, 2e-4);
+    }
+  }
+}
+
 TEST(World, DeformedSurfaceAtRestEqualsInputBoundary) {
   World w(parseScene(ballScene("{mode: springs}"), "t.yaml"));
   const auto s = w.surfaces();

@@ -255,6 +255,12 @@ struct ContactConfig {
   /// Per-particle candidate obstacles (anim/obstacle_broad_phase.hpp). The results are the same
   /// either way; false asks every obstacle for every particle (the reference of the checks).
   bool broad_phase = true;
+  /// At start, a model particle whose sphere crosses an obstacle's wall (its centre outside, the
+  /// organ's boundary and the obstacle overlapping by less than a radius) is moved out before the
+  /// links take their rest lengths, so that the rest state is at equilibrium with the walls. Off
+  /// by default: the rest state then depends on the obstacles' start placement, which a
+  /// calibration may fit.
+  bool project_rest = false;
 };
 
 /// A timed action of the scene (the paper's filling and emptying): at `time`, add or remove
