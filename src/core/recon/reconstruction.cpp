@@ -36,6 +36,113 @@ constexpr double kFillPackingFraction = 0.55;
 constexpr double kSkinPackingFraction = 0.8;
 // Refinement samples per report sample (so that the points between them are covered too).
 constexpr std::size_t kRefineSampling = 2;
+// A particle within this fraction of its radius of a wall of its band is in contact with it: the
+// penetration projection leaves it on the wall up to rounding, and without the slack it would
+// leave the contact on half of the steps (the outward force then acts for a step, a spurious
+// speed that kept the relaxations from their equilibrium).
+constexpr double kContactSlack = 1e-4;
+// The wall cache's re-query distance [R]: at most (a flat or smooth wall), at least (a crease,
+// where the linear depth along one face's normal misses the other face).
+constexpr double kWallReachMax = 0.2, kWallReachMin = 0.025;
+// A re-query whose exact depth differs from the linear estimate by more than this [R] halves
+// the particle's re-query distance; one within it doubles it (up to kWallReachMax).
+constexpr double kWallLinearError = 0.01;
+
+// ------------------------------------------------------------------------------------------
+// Where the time goes (printed on stderr when POM_RECON_DEBUG is set): wall seconds per phase,
+// and the boundary queries made in each (through ProfiledBoundary, only then).
+
+enum Phase : int {
+  kPhaseSetup,     // depth grid, deepest point, estimate
+  kPhaseCreate,    // creation rounds
+  kPhaseGrow,      // integrator steps between creation rounds
+  kPhaseRelax,     // relaxation to equilibrium before a scan
+  kPhaseScan,      // the seed-grid scan
+  kPhaseRefine,    // precision criterion: samples, insertion
+  kPhaseRefRelax,  // relaxation after a refinement pass
+  kPhaseEnforce,   // final band enforcement
+  kPhaseMeasure,   // the quality report
+  kPhaseOther,     // flags, surface mesh
+  kPhaseCount
+};
+const char* const kPhaseNames[kPhaseCount] = {"setup",  "create",     "grow",    "relax",
+                                              "scan",   "refine",     "ref-relax", "enforce",
+                                              "measure", "other"};
+
+struct Profile {
+  std::atomic<int> phase{kPhaseSetup};
+  double seconds[kPhaseCount] = {};
+  // Parts of step(): active set, forces, integration (with the walls), list rebuilds.
+  double step_active = 0.0, step_force = 0.0, step_integrate = 0.0, step_lists = 0.0;
+  std::uint64_t steps[kPhaseCount] = {}, active[kPhaseCount] = {};
+  std::atomic<std::uint64_t> sd_calls[kPhaseCount] = {}, cp_calls[kPhaseCount] = {};
+  std::atomic<std::uint64_t> sd_ns[kPhaseCount] = {}, cp_ns[kPhaseCount] = {};
+  std::chrono::steady_clock::time_point mark = std::chrono::steady_clock::now();
+  /// Charges the time since the last switch to the current phase, then switches.
+  void enter(int p) {
+    const auto now = std::chrono::steady_clock::now();
+    seconds[phase.load(std::memory_order_relaxed)] +=
+        std::chrono::duration<double>(now - mark).count();
+    mark = now;
+    phase.store(p, std::memory_order_relaxed);
+  }
+  void print() const {
+    double total = 0.0;
+    for (double s : seconds) total += s;
+    std::fprintf(stderr, "profile (wall s, boundary queries: signedDistance / closestPoint):\n");
+    for (int p = 0; p < kPhaseCount; ++p) {
+      std::fprintf(stderr,
+                   "  %-9s %8.4f s %5.1f %%  steps %6llu (mean active %7.0f)  sd %9llu (%.4f s)  "
+                   "cp %9llu (%.4f s)\n",
+                   kPhaseNames[p], seconds[p], total > 0 ? 100.0 * seconds[p] / total : 0.0,
+                   static_cast<unsigned long long>(steps[p]),
+                   steps[p] ? static_cast<double>(active[p]) / steps[p] : 0.0,
+                   static_cast<unsigned long long>(sd_calls[p].load()), sd_ns[p].load() * 1e-9,
+                   static_cast<unsigned long long>(cp_calls[p].load()), cp_ns[p].load() * 1e-9);
+    }
+    std::fprintf(stderr, "  total     %8.4f s; step(): active set %.4f, forces %.4f, "
+                 "integrate %.4f, lists %.4f s\n",
+                 total, step_active, step_force, step_integrate, step_lists);
+  }
+};
+
+/// A boundary that counts and times the queries of the wrapped one, per phase of a Profile.
+class ProfiledBoundary : public Boundary {
+ public:
+  ProfiledBoundary(const Boundary& base, Profile* prof) : b_(base), prof_(prof) {}
+  double signedDistance(const Vec3& p) const override {
+    const auto t0 = std::chrono::steady_clock::now();
+    const double d = b_.signedDistance(p);
+    charge(prof_->sd_calls, prof_->sd_ns, t0);
+    return d;
+  }
+  void closestPoint(const Vec3& p, Vec3* c, Vec3* n) const override {
+    const auto t0 = std::chrono::steady_clock::now();
+    b_.closestPoint(p, c, n);
+    charge(prof_->cp_calls, prof_->cp_ns, t0);
+  }
+  bool inside(const Vec3& p) const override { return b_.inside(p); }
+  Aabb bounds() const override { return b_.bounds(); }
+  double volume() const override { return b_.volume(); }
+  double area() const override { return b_.area(); }
+  TriangleMesh toMesh(double r) const override { return b_.toMesh(r); }
+  std::vector<Vec3> sampleSurface(std::size_t n, std::uint64_t s) const override {
+    return b_.sampleSurface(n, s);
+  }
+  std::string describe() const override { return b_.describe(); }
+
+ private:
+  void charge(std::atomic<std::uint64_t>* calls, std::atomic<std::uint64_t>* ns,
+              std::chrono::steady_clock::time_point t0) const {
+    const int p = prof_->phase.load(std::memory_order_relaxed);
+    const auto dt = std::chrono::steady_clock::now() - t0;
+    calls[p].fetch_add(1, std::memory_order_relaxed);
+    ns[p].fetch_add(std::chrono::duration_cast<std::chrono::nanoseconds>(dt).count(),
+                    std::memory_order_relaxed);
+  }
+  const Boundary& b_;
+  Profile* prof_;
+};
 
 // ------------------------------------------------------------------------------------------
 // Random numbers: a counter-based generator so that a candidate's numbers depend only on
@@ -290,10 +397,9 @@ struct PairParams {
   /// F(r)/r [N/m] (f_i = f_over_r (p_i - p_j)); 0 beyond the cutoff.
   double forceOverR(double r2) const {
     if (r2 >= rc2 || r2 <= 0.0) return 0.0;
-    const double r = std::sqrt(r2);
-    if (r2 <= rcap2) return fcap / r;
+    if (r2 <= rcap2) return fcap / std::sqrt(r2);
     double en, f;
-    kernel.evaluate(r, r0, &en, &f);
+    kernel.evaluateSquared(r2, r0, &en, &f);
     return f;
   }
 };
@@ -471,7 +577,7 @@ class Filler {
  public:
   Filler(const Boundary& b, const ReconstructionOptions& o, std::vector<Layer> layers,
          const ReconstructionCallback& cb, ThreadPool* pool, const DepthGrid* depth_grid,
-         const Vec3& deepest, double max_depth)
+         const Vec3& deepest, double max_depth, Profile* prof)
       : b_(b),
         o_(o),
         layers_(std::move(layers)),
@@ -479,7 +585,8 @@ class Filler {
         pool_(pool),
         dg_(*depth_grid),
         deepest_(deepest),
-        max_depth_(max_depth) {
+        max_depth_(max_depth),
+        prof_(*prof) {
     const int nl = static_cast<int>(layers_.size());
     nl_ = nl;
     pairs_.resize(nl * nl);
@@ -508,6 +615,8 @@ class Filler {
       }
     }
     dt_ = dt;
+    sleep_v_ = o_.sleep_threshold;
+    sleep_a_ = 2.0 * o_.sleep_threshold;
     for (int a = 0; a < nl; ++a) {
       const Layer& l = layers_[a];
       const double m = l.particleMass();
@@ -517,9 +626,11 @@ class Filler {
       speed_scale_.push_back(std::sqrt(m / k) / l.radius);  // |v| * T / R
       accel_scale_.push_back((m / k) / (m * l.radius));     // |f| / m * T^2 / R
       lo_.push_back(l.band_min);
+      contact_eps_.push_back(kContactSlack * l.radius);
       hi_.push_back(l.band_max);
     }
     margin_ = 0.3 * r_min_;
+    for (const PairParams& p : pairs_) max_reach_ = std::max(max_reach_, std::sqrt(p.rc2) + margin_);
     Aabb box = b_.bounds();
     const Vec3 pad = Vec3::Constant(2.0 * r_max_);
     box.min -= pad;
@@ -553,8 +664,8 @@ class Filler {
     report_.candidates = candidates_;
     report_.accepted = accepted_;
     if (std::getenv("POM_RECON_DEBUG")) {
-      std::fprintf(stderr, "steps %zu rebuilds %zu rounds %llu dt %g mean active %g\n", steps_,
-                   rebuilds_, static_cast<unsigned long long>(round_), dt_,
+      std::fprintf(stderr, "steps %zu rebuilds %zu (lists %zu) rounds %llu dt %g mean active %g\n",
+                   steps_, rebuilds_, rebuilt_, static_cast<unsigned long long>(round_), dt_,
                    steps_ ? double(active_sum_) / steps_ : 0.0);
     }
   }
@@ -577,6 +688,7 @@ class Filler {
     wc_pos_.push_back(p);
     wc_depth_.push_back(depth);
     wc_n_.push_back(Vec3::Zero());
+    wc_reach_.push_back(kWallReachMax);
     ref_pos_.push_back(p);
     speed_.push_back(0.0);
     awake_.push_back(1);
@@ -597,6 +709,7 @@ class Filler {
         return false;
       });
     }
+    std::sort(nbr_[k].begin(), nbr_[k].end());
     ++accepted_;
     return k;
   }
@@ -628,12 +741,42 @@ class Filler {
 
   // ---- neighbour lists
 
+  /// Rebuilds the Verlet lists (reach: cutoff + margin) of the particles that moved since their
+  /// list was built and of every particle within reach of one of them; the others keep theirs
+  /// (nothing around them changed). The lists are sorted, and the force loop and the active set
+  /// use only the pairs within the cutoff, so the model does not depend on which lists were
+  /// rebuilt when.
   void rebuildLists() {
     index_.rebuild(ps_);
     const std::size_t n = ps_.size();
-    nbr_.assign(n, {});
+    nbr_.resize(n);
+    redo_.clear();
+    std::size_t moved = 0;
+    for (std::size_t i = 0; i < n; ++i) moved += ps_.position[i] != ref_pos_[i] ? 1 : 0;
+    if (full_rebuild_ || 4 * moved > n) {
+      for (std::size_t i = 0; i < n; ++i) redo_.push_back(static_cast<std::int32_t>(i));
+    } else {
+      mark_.assign(n, 0);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (ps_.position[i] == ref_pos_[i]) continue;
+        const Vec3& p = ps_.position[i];
+        mark_[i] = 1;
+        for (int c = 0; c < nl_; ++c) {
+          const double reach = max_reach_;
+          index_.grid(c).visit(p, reach, index_.next(), [&](std::int32_t j) {
+            if ((ps_.position[j] - p).squaredNorm() < reach * reach) mark_[j] = 1;
+            return false;
+          });
+        }
+      }
+      for (std::size_t i = 0; i < n; ++i) {
+        if (mark_[i]) redo_.push_back(static_cast<std::int32_t>(i));
+      }
+    }
     auto work = [&](std::size_t begin, std::size_t end, int) {
-      for (std::size_t i = begin; i < end; ++i) {
+      for (std::size_t k = begin; k < end; ++k) {
+        const std::size_t i = redo_[k];
+        nbr_[i].clear();  // keeps its capacity: no allocation once the lists have grown
         const int a = ps_.layer[i];
         const Vec3& p = ps_.position[i];
         for (int c = 0; c < nl_; ++c) {
@@ -646,16 +789,21 @@ class Filler {
             return false;
           });
         }
+        // Ascending order: the force sums do not depend on the cell traversal or on when the
+        // lists were rebuilt (addParticle appends the newest, largest index).
+        std::sort(nbr_[i].begin(), nbr_[i].end());
       }
     };
-    parallelFor(pool_, n, work);
-    for (std::size_t i = 0; i < n; ++i) ref_pos_[i] = ps_.position[i];
+    parallelFor(pool_, redo_.size(), work);
+    for (std::int32_t i : redo_) ref_pos_[i] = ps_.position[i];
     ++rebuilds_;
+    rebuilt_ += redo_.size();
   }
 
   // ---- walls: the layer's band [lo, hi) of depths, the outer one being the boundary itself
   // for the outermost layer (lo = R). Depth is -signedDistance, cached per particle and
-  // extrapolated linearly along the inward normal while the particle moves less than 0.2 R.
+  // extrapolated linearly along the inward normal while the particle moves less than its
+  // re-query distance (0.2 R, down to 0.025 R where the linear estimate was found off).
 
   /// Returns true when particle i is within its band's walls' reach; writes the depth
   /// estimate and the inward normal.
@@ -664,9 +812,10 @@ class Filler {
     const double r = layers_[a].radius;
     const Vec3& p = ps_.position[i];
     const double delta = (p - wc_pos_[i]).norm();
-    if (delta <= 0.2 * r) {
+    const double reach = wc_reach_[i] * r;
+    if (delta <= reach) {
       const double lower = wc_depth_[i] - delta, upper = wc_depth_[i] + delta;
-      if (lower > lo_[a] && upper < hi_[a]) return false;
+      if (lower > lo_[a] + contact_eps_[a] && upper < hi_[a] - contact_eps_[a]) return false;
       if (wc_n_[i].squaredNorm() > 0.5) {
         *depth = wc_depth_[i] + wc_n_[i].dot(p - wc_pos_[i]);
         *n_in = wc_n_[i];
@@ -676,6 +825,13 @@ class Filler {
     Vec3 c, nout;
     b_.closestPoint(p, &c, &nout);
     const double d = -b_.signedDistance(p);
+    if (wc_n_[i].squaredNorm() > 0.5) {
+      // Where the linear estimate was off (a crease or a corner: another face came closer),
+      // query again sooner; where it held (a flat or smooth wall), later again.
+      const double err = std::abs(wc_depth_[i] + wc_n_[i].dot(p - wc_pos_[i]) - d);
+      wc_reach_[i] = err > kWallLinearError * r ? std::max(kWallReachMin, 0.5 * wc_reach_[i])
+                                                : std::min(kWallReachMax, 2.0 * wc_reach_[i]);
+    }
     wc_pos_[i] = p;
     wc_depth_[i] = d;
     wc_n_[i] = -nout;
@@ -689,6 +845,8 @@ class Filler {
   /// One semi-implicit Euler step with implicit drag and boundary contact (MODEL.md).
   /// Returns the largest speed [R/T].
   double step() {
+    using Clock = std::chrono::steady_clock;
+    const auto t_start = Clock::now();
     const std::size_t n = ps_.size();
     const int nt = pool_->threads();
     std::vector<double> max_speed(nt, 0.0), max_disp(nt, 0.0);
@@ -699,7 +857,11 @@ class Filler {
     for (std::size_t i = 0; i < n; ++i) {
       if (!awake_[i]) continue;
       mark_[i] = 1;
-      for (std::int32_t j : nbr_[i]) mark_[j] = 1;
+      const Vec3 pi = ps_.position[i];
+      const PairParams* row = &pairs_[ps_.layer[i] * nl_];
+      for (std::int32_t j : nbr_[i]) {
+        if ((pi - ps_.position[j]).squaredNorm() < row[ps_.layer[j]].rc2) mark_[j] = 1;
+      }
     }
     act_.clear();
     for (std::size_t i = 0; i < n; ++i) {
@@ -707,6 +869,12 @@ class Filler {
     }
     const std::size_t na = act_.size();
     active_sum_ += na;
+    {
+      const int ph = prof_.phase.load(std::memory_order_relaxed);
+      ++prof_.steps[ph];
+      prof_.active[ph] += na;
+    }
+    const auto t_active = Clock::now();
     // Forces, each particle summing its own list (deterministic order, no shared writes).
     parallelFor(pool_, na, [&](std::size_t begin, std::size_t end, int) {
       for (std::size_t k = begin; k < end; ++k) {
@@ -723,6 +891,7 @@ class Filler {
         ps_.force[i] = f;
       }
     });
+    const auto t_force = Clock::now();
     const double dt = dt_;
     parallelFor(pool_, na, [&](std::size_t begin, std::size_t end, int t) {
       double vmax = 0.0, dmax = 0.0;
@@ -735,8 +904,8 @@ class Filler {
         double depth = 0.0;
         Vec3 n;
         const bool near = wallDepth(i, &depth, &n);
-        const bool out_contact = near && depth <= lo_[a];
-        const bool in_contact = near && depth >= hi_[a];
+        const bool out_contact = near && depth <= lo_[a] + contact_eps_[a];
+        const bool in_contact = near && depth >= hi_[a] - contact_eps_[a];
         if (out_contact || in_contact) {
           const Vec3 nn = out_contact ? n : Vec3(-n);  // towards the allowed side
           const double fn = f.dot(nn);
@@ -754,8 +923,8 @@ class Filler {
         }
         const double s = v.norm() * speed_scale_[a];
         // Asleep: slower than sleep_threshold R/T and accelerated by less than
-        // sleep_threshold R/T^2; then it stops exactly.
-        if (s < o_.sleep_threshold && f.norm() * accel_scale_[a] < o_.sleep_threshold) {
+        // 2 sleep_threshold R/T^2; then it stops exactly.
+        if (s < sleep_v_ && f.norm() * accel_scale_[a] < sleep_a_) {
           v.setZero();
           awake_[i] = 0;
           speed_[i] = 0.0;
@@ -788,8 +957,14 @@ class Filler {
       }
     }
     ++steps_;
+    const auto t_integrate = Clock::now();
     const double disp = std::sqrt(*std::max_element(max_disp.begin(), max_disp.end()));
     if (disp > 0.5 * margin_) rebuildLists();
+    const auto t_end = Clock::now();
+    prof_.step_active += std::chrono::duration<double>(t_active - t_start).count();
+    prof_.step_force += std::chrono::duration<double>(t_force - t_active).count();
+    prof_.step_integrate += std::chrono::duration<double>(t_integrate - t_force).count();
+    prof_.step_lists += std::chrono::duration<double>(t_end - t_integrate).count();
     residual_ = *std::max_element(max_speed.begin(), max_speed.end());
     return residual_;
   }
@@ -922,6 +1097,7 @@ class Filler {
     for (std::size_t i = 0; i < ps_.size(); ++i) active_.push_back(static_cast<std::int32_t>(i));
     // ... and, for the first layer to receive particles, the deepest inner point.
     if (ps_.empty() && inBand(max_depth_, layer)) {
+      prof_.enter(kPhaseCreate);
       index_.rebuild(ps_);
       const std::int32_t k = addParticle(deepest_, layer, max_depth_);
       active_.push_back(k);
@@ -929,14 +1105,18 @@ class Filler {
     int scans = 0;
     while (steps_ < o_.max_steps) {
       if (!active_.empty()) {
+        prof_.enter(kPhaseCreate);
         creationRound(layer);
+        prof_.enter(kPhaseGrow);
         for (int s = 0; s < o_.steps_per_round && steps_ < o_.max_steps; ++s) step();
         notify(layer, "grow");
         continue;
       }
       // The front is exhausted: relax, then look for empty spots the front did not reach.
+      prof_.enter(kPhaseRelax);
       relax(layer, "relax");
       ++scans;
+      prof_.enter(kPhaseScan);
       const std::size_t found = scan(layer);
       notify(layer, "scan");
       if (found == 0 || scans > 20) break;
@@ -988,6 +1168,7 @@ class Filler {
   /// The precision criterion: up to `passes` passes of targeted refinement, each followed by a
   /// relaxation (new particles may overlap by refine_overlap_tolerance: relaxed before use).
   void refine(int passes) {
+    prof_.enter(kPhaseRefine);
     const int skin = nl_ - 1;
     std::size_t count = o_.coverage_samples;
     const double rs = layers_[skin].radius;
@@ -1001,6 +1182,7 @@ class Filler {
     const double threshold = o_.refine_threshold * tolerance_;
     const Layer& l = layers_[skin];
     for (int pass = 0; pass < passes && steps_ < o_.max_steps; ++pass) {
+      prof_.enter(kPhaseRefine);
       index_.rebuild(ps_);
       std::vector<std::size_t> uncovered;
       for (std::size_t s = 0; s < samples_.size(); ++s) {
@@ -1031,6 +1213,7 @@ class Filler {
       }
       notify(skin, "refine");
       if (added == 0) return;
+      prof_.enter(kPhaseRefRelax);
       relax(skin, "refine");
     }
   }
@@ -1043,16 +1226,24 @@ class Filler {
   const DepthGrid& dg_;
   Vec3 deepest_;
   double max_depth_;
+  Profile& prof_;
   int nl_ = 0;
   std::vector<PairParams> pairs_;
-  std::vector<double> mass_, drag_, speed_scale_, accel_scale_, lo_, hi_;
+  std::vector<double> mass_, drag_, speed_scale_, accel_scale_, lo_, hi_, contact_eps_;
+  double sleep_v_ = 0.0, sleep_a_ = 0.0;  // [R/T], [R/T^2]
   double dt_ = 0.0, r_min_ = 0.0, r_max_ = 0.0, margin_ = 0.0, tolerance_ = 0.0;
   Aabb box_;
   ParticleSet ps_;
   std::vector<Vec3> wc_pos_, wc_n_, ref_pos_;
   std::vector<double> wc_depth_, speed_;
+  std::vector<double> wc_reach_;  // re-query distance of the wall cache [R]
+
   std::vector<std::uint8_t> awake_, mark_;  // sleeping particles are skipped by step()
-  std::vector<std::int32_t> act_;
+  std::vector<std::int32_t> act_, redo_;
+  std::size_t rebuilt_ = 0;
+  double max_reach_ = 0.0;  // largest cutoff + margin of any pair of layers
+  // Every list at every rebuild (POM_RECON_FULL_REBUILD set): the same model, for checking that.
+  bool full_rebuild_ = std::getenv("POM_RECON_FULL_REBUILD") != nullptr;
   std::vector<std::vector<std::int32_t>> nbr_;
   LayerIndex index_;
   std::vector<std::int32_t> active_;
@@ -1237,13 +1428,16 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   const auto t0 = std::chrono::steady_clock::now();
   if (!boundary) throw InvalidArgument("reconstruct: no boundary");
   options.validate();
-  const Boundary& b = *boundary;
-  const Aabb box = b.bounds();
+  const Aabb box = boundary->bounds();
   if (box.empty() || !box.min.allFinite() || !box.max.allFinite()) {
     throw InvalidArgument("reconstruct: the boundary has an empty or non-finite bounding box");
   }
   // A file read in the wrong units (1000 x too big or too small) is refused before filling.
-  if (options.check_plausible_size) requirePlausibleOrganSize(b, b.describe());
+  if (options.check_plausible_size) requirePlausibleOrganSize(*boundary, boundary->describe());
+  const bool debug = std::getenv("POM_RECON_DEBUG") != nullptr;
+  Profile prof;
+  ProfiledBoundary profiled(*boundary, &prof);
+  const Boundary& b = debug ? static_cast<const Boundary&>(profiled) : *boundary;
   ThreadPool pool(options.threads);
   DepthGrid dg;
   dg.build(b, kDepthGridResolution, &pool);
@@ -1266,10 +1460,12 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   rec.boundary = boundary;
   rec.source = b.describe();
 
-  Filler filler(b, rec.options, rec.layers, progress, &pool, &dg, deepest, max_depth);
+  Filler filler(b, rec.options, rec.layers, progress, &pool, &dg, deepest, max_depth, &prof);
   filler.run();
   rec.particles = std::move(filler.particles());
+  prof.enter(kPhaseEnforce);
   const auto moved = enforceBands(b, rec.layers, &rec.particles);
+  prof.enter(kPhaseOther);
   const int skin = static_cast<int>(rec.layers.size()) - 1;
   for (std::size_t i = 0; i < rec.particles.size(); ++i) {
     rec.particles.velocity[i].setZero();
@@ -1280,6 +1476,7 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
     }
   }
   const QualityReport& fr = filler.report();
+  prof.enter(kPhaseMeasure);
   QualityReport q = measureQuality(rec.particles, rec.layers, b, rec.options.coverage_samples,
                                    filler.tolerance(), rec.options.seed, options.threads);
   q.projected = moved.first;
@@ -1290,8 +1487,11 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   q.refinement_passes = fr.refinement_passes;
   q.max_depth = max_depth;
   q.threads = options.threads;
+  prof.enter(kPhaseOther);
   rec.surface = b.toMesh(std::max(rec.layers.back().radius, box.size().maxCoeff() / 200.0));
   q.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  prof.enter(kPhaseOther);
+  if (debug) prof.print();
   rec.report = q;
   if (progress) {
     ReconstructionProgress pr;
