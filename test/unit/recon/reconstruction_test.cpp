@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 
 #include "particle_organ_model/core/mesh/mesh_boundary.hpp"
@@ -130,6 +131,24 @@ TEST(Reconstruction, SameSeedSameModelAndThreadCountDoesNotMatter) {
     differs = a.particles.position[i] != d.particles.position[i];
   }
   EXPECT_TRUE(differs);
+}
+
+TEST(Reconstruction, TheProfileDoesNotChangeTheModel) {
+  // POM_RECON_DEBUG prints where the time goes, counting the boundary queries through a wrapper
+  // of the boundary: the model must be the same, bit for bit.
+  const BoundaryPtr liver = test::liverLikeMesh();
+  const ReconstructionOptions o = coarse(0.006);
+  const OrganReconstruction plain = reconstruct(liver, o);
+  ASSERT_EQ(setenv("POM_RECON_DEBUG", "1", 1), 0);
+  const OrganReconstruction profiled = reconstruct(liver, o);
+  unsetenv("POM_RECON_DEBUG");
+  ASSERT_GT(plain.particles.size(), 100u);
+  ASSERT_EQ(plain.particles.size(), profiled.particles.size());
+  for (std::size_t i = 0; i < plain.particles.size(); ++i) {
+    ASSERT_EQ(plain.particles.position[i], profiled.particles.position[i]) << i;
+  }
+  EXPECT_EQ(plain.report.iterations, profiled.report.iterations);
+  EXPECT_EQ(plain.report.coverage_max, profiled.report.coverage_max);
 }
 
 TEST(Reconstruction, RefusesBadInput) {
