@@ -38,6 +38,102 @@ constexpr double kSkinPackingFraction = 0.8;
 constexpr std::size_t kRefineSampling = 2;
 
 // ------------------------------------------------------------------------------------------
+// Where the time goes (printed on stderr when POM_RECON_DEBUG is set): wall seconds per phase,
+// and the boundary queries made in each (through ProfiledBoundary, only then).
+
+enum Phase : int {
+  kPhaseSetup,     // depth grid, deepest point, estimate
+  kPhaseCreate,    // creation rounds
+  kPhaseGrow,      // integrator steps between creation rounds
+  kPhaseRelax,     // relaxation to equilibrium before a scan
+  kPhaseScan,      // the seed-grid scan
+  kPhaseRefine,    // precision criterion: samples, insertion
+  kPhaseRefRelax,  // relaxation after a refinement pass
+  kPhaseEnforce,   // final band enforcement
+  kPhaseMeasure,   // the quality report
+  kPhaseOther,     // flags, surface mesh
+  kPhaseCount
+};
+const char* const kPhaseNames[kPhaseCount] = {"setup",  "create",    "grow",    "relax",   "scan",
+                                              "refine", "ref-relax", "enforce", "measure", "other"};
+
+struct Profile {
+  std::atomic<int> phase{kPhaseSetup};
+  double seconds[kPhaseCount] = {};
+  // Parts of step(): active set, forces, integration (with the walls), list rebuilds.
+  double step_active = 0.0, step_force = 0.0, step_integrate = 0.0, step_lists = 0.0;
+  std::uint64_t steps[kPhaseCount] = {}, active[kPhaseCount] = {};
+  std::atomic<std::uint64_t> sd_calls[kPhaseCount] = {}, cp_calls[kPhaseCount] = {};
+  std::atomic<std::uint64_t> sd_ns[kPhaseCount] = {}, cp_ns[kPhaseCount] = {};
+  std::chrono::steady_clock::time_point mark = std::chrono::steady_clock::now();
+  /// Charges the time since the last switch to the current phase, then switches.
+  void enter(int p) {
+    const auto now = std::chrono::steady_clock::now();
+    seconds[phase.load(std::memory_order_relaxed)] +=
+        std::chrono::duration<double>(now - mark).count();
+    mark = now;
+    phase.store(p, std::memory_order_relaxed);
+  }
+  void print() const {
+    double total = 0.0;
+    for (double s : seconds) total += s;
+    std::fprintf(stderr, "profile (wall s, boundary queries: signedDistance / closestPoint):\n");
+    for (int p = 0; p < kPhaseCount; ++p) {
+      std::fprintf(stderr,
+                   "  %-9s %8.4f s %5.1f %%  steps %6llu (mean active %7.0f)  sd %9llu (%.4f s)  "
+                   "cp %9llu (%.4f s)\n",
+                   kPhaseNames[p], seconds[p], total > 0 ? 100.0 * seconds[p] / total : 0.0,
+                   static_cast<unsigned long long>(steps[p]),
+                   steps[p] ? static_cast<double>(active[p]) / steps[p] : 0.0,
+                   static_cast<unsigned long long>(sd_calls[p].load()), sd_ns[p].load() * 1e-9,
+                   static_cast<unsigned long long>(cp_calls[p].load()), cp_ns[p].load() * 1e-9);
+    }
+    std::fprintf(stderr,
+                 "  total     %8.4f s; step(): active set %.4f, forces %.4f, "
+                 "integrate %.4f, lists %.4f s\n",
+                 total, step_active, step_force, step_integrate, step_lists);
+  }
+};
+
+/// A boundary that counts and times the queries of the wrapped one, per phase of a Profile.
+class ProfiledBoundary : public Boundary {
+ public:
+  ProfiledBoundary(const Boundary& base, Profile* prof) : b_(base), prof_(prof) {}
+  double signedDistance(const Vec3& p) const override {
+    const auto t0 = std::chrono::steady_clock::now();
+    const double d = b_.signedDistance(p);
+    charge(prof_->sd_calls, prof_->sd_ns, t0);
+    return d;
+  }
+  void closestPoint(const Vec3& p, Vec3* c, Vec3* n) const override {
+    const auto t0 = std::chrono::steady_clock::now();
+    b_.closestPoint(p, c, n);
+    charge(prof_->cp_calls, prof_->cp_ns, t0);
+  }
+  bool inside(const Vec3& p) const override { return b_.inside(p); }
+  Aabb bounds() const override { return b_.bounds(); }
+  double volume() const override { return b_.volume(); }
+  double area() const override { return b_.area(); }
+  TriangleMesh toMesh(double r) const override { return b_.toMesh(r); }
+  std::vector<Vec3> sampleSurface(std::size_t n, std::uint64_t s) const override {
+    return b_.sampleSurface(n, s);
+  }
+  std::string describe() const override { return b_.describe(); }
+
+ private:
+  void charge(std::atomic<std::uint64_t>* calls, std::atomic<std::uint64_t>* ns,
+              std::chrono::steady_clock::time_point t0) const {
+    const int p = prof_->phase.load(std::memory_order_relaxed);
+    const auto dt = std::chrono::steady_clock::now() - t0;
+    calls[p].fetch_add(1, std::memory_order_relaxed);
+    ns[p].fetch_add(std::chrono::duration_cast<std::chrono::nanoseconds>(dt).count(),
+                    std::memory_order_relaxed);
+  }
+  const Boundary& b_;
+  Profile* prof_;
+};
+
+// ------------------------------------------------------------------------------------------
 // Random numbers: a counter-based generator so that a candidate's numbers depend only on
 // (seed, layer, round, particle), not on the order of evaluation.
 
@@ -471,7 +567,7 @@ class Filler {
  public:
   Filler(const Boundary& b, const ReconstructionOptions& o, std::vector<Layer> layers,
          const ReconstructionCallback& cb, ThreadPool* pool, const DepthGrid* depth_grid,
-         const Vec3& deepest, double max_depth)
+         const Vec3& deepest, double max_depth, Profile* prof)
       : b_(b),
         o_(o),
         layers_(std::move(layers)),
@@ -479,7 +575,8 @@ class Filler {
         pool_(pool),
         dg_(*depth_grid),
         deepest_(deepest),
-        max_depth_(max_depth) {
+        max_depth_(max_depth),
+        prof_(*prof) {
     const int nl = static_cast<int>(layers_.size());
     nl_ = nl;
     pairs_.resize(nl * nl);
@@ -631,9 +728,10 @@ class Filler {
   void rebuildLists() {
     index_.rebuild(ps_);
     const std::size_t n = ps_.size();
-    nbr_.assign(n, {});
+    nbr_.resize(n);
     auto work = [&](std::size_t begin, std::size_t end, int) {
       for (std::size_t i = begin; i < end; ++i) {
+        nbr_[i].clear();  // keeps its capacity: no allocation once the lists have grown
         const int a = ps_.layer[i];
         const Vec3& p = ps_.position[i];
         for (int c = 0; c < nl_; ++c) {
@@ -689,6 +787,8 @@ class Filler {
   /// One semi-implicit Euler step with implicit drag and boundary contact (MODEL.md).
   /// Returns the largest speed [R/T].
   double step() {
+    using Clock = std::chrono::steady_clock;
+    const auto t_start = Clock::now();
     const std::size_t n = ps_.size();
     const int nt = pool_->threads();
     std::vector<double> max_speed(nt, 0.0), max_disp(nt, 0.0);
@@ -707,6 +807,12 @@ class Filler {
     }
     const std::size_t na = act_.size();
     active_sum_ += na;
+    {
+      const int ph = prof_.phase.load(std::memory_order_relaxed);
+      ++prof_.steps[ph];
+      prof_.active[ph] += na;
+    }
+    const auto t_active = Clock::now();
     // Forces, each particle summing its own list (deterministic order, no shared writes).
     parallelFor(pool_, na, [&](std::size_t begin, std::size_t end, int) {
       for (std::size_t k = begin; k < end; ++k) {
@@ -723,6 +829,7 @@ class Filler {
         ps_.force[i] = f;
       }
     });
+    const auto t_force = Clock::now();
     const double dt = dt_;
     parallelFor(pool_, na, [&](std::size_t begin, std::size_t end, int t) {
       double vmax = 0.0, dmax = 0.0;
@@ -788,8 +895,14 @@ class Filler {
       }
     }
     ++steps_;
+    const auto t_integrate = Clock::now();
     const double disp = std::sqrt(*std::max_element(max_disp.begin(), max_disp.end()));
     if (disp > 0.5 * margin_) rebuildLists();
+    const auto t_end = Clock::now();
+    prof_.step_active += std::chrono::duration<double>(t_active - t_start).count();
+    prof_.step_force += std::chrono::duration<double>(t_force - t_active).count();
+    prof_.step_integrate += std::chrono::duration<double>(t_integrate - t_force).count();
+    prof_.step_lists += std::chrono::duration<double>(t_end - t_integrate).count();
     residual_ = *std::max_element(max_speed.begin(), max_speed.end());
     return residual_;
   }
@@ -922,6 +1035,7 @@ class Filler {
     for (std::size_t i = 0; i < ps_.size(); ++i) active_.push_back(static_cast<std::int32_t>(i));
     // ... and, for the first layer to receive particles, the deepest inner point.
     if (ps_.empty() && inBand(max_depth_, layer)) {
+      prof_.enter(kPhaseCreate);
       index_.rebuild(ps_);
       const std::int32_t k = addParticle(deepest_, layer, max_depth_);
       active_.push_back(k);
@@ -929,14 +1043,18 @@ class Filler {
     int scans = 0;
     while (steps_ < o_.max_steps) {
       if (!active_.empty()) {
+        prof_.enter(kPhaseCreate);
         creationRound(layer);
+        prof_.enter(kPhaseGrow);
         for (int s = 0; s < o_.steps_per_round && steps_ < o_.max_steps; ++s) step();
         notify(layer, "grow");
         continue;
       }
       // The front is exhausted: relax, then look for empty spots the front did not reach.
+      prof_.enter(kPhaseRelax);
       relax(layer, "relax");
       ++scans;
+      prof_.enter(kPhaseScan);
       const std::size_t found = scan(layer);
       notify(layer, "scan");
       if (found == 0 || scans > 20) break;
@@ -988,6 +1106,7 @@ class Filler {
   /// The precision criterion: up to `passes` passes of targeted refinement, each followed by a
   /// relaxation (new particles may overlap by refine_overlap_tolerance: relaxed before use).
   void refine(int passes) {
+    prof_.enter(kPhaseRefine);
     const int skin = nl_ - 1;
     std::size_t count = o_.coverage_samples;
     const double rs = layers_[skin].radius;
@@ -1001,6 +1120,7 @@ class Filler {
     const double threshold = o_.refine_threshold * tolerance_;
     const Layer& l = layers_[skin];
     for (int pass = 0; pass < passes && steps_ < o_.max_steps; ++pass) {
+      prof_.enter(kPhaseRefine);
       index_.rebuild(ps_);
       std::vector<std::size_t> uncovered;
       for (std::size_t s = 0; s < samples_.size(); ++s) {
@@ -1031,6 +1151,7 @@ class Filler {
       }
       notify(skin, "refine");
       if (added == 0) return;
+      prof_.enter(kPhaseRefRelax);
       relax(skin, "refine");
     }
   }
@@ -1043,6 +1164,7 @@ class Filler {
   const DepthGrid& dg_;
   Vec3 deepest_;
   double max_depth_;
+  Profile& prof_;
   int nl_ = 0;
   std::vector<PairParams> pairs_;
   std::vector<double> mass_, drag_, speed_scale_, accel_scale_, lo_, hi_;
@@ -1237,13 +1359,16 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   const auto t0 = std::chrono::steady_clock::now();
   if (!boundary) throw InvalidArgument("reconstruct: no boundary");
   options.validate();
-  const Boundary& b = *boundary;
-  const Aabb box = b.bounds();
+  const Aabb box = boundary->bounds();
   if (box.empty() || !box.min.allFinite() || !box.max.allFinite()) {
     throw InvalidArgument("reconstruct: the boundary has an empty or non-finite bounding box");
   }
   // A file read in the wrong units (1000 x too big or too small) is refused before filling.
-  if (options.check_plausible_size) requirePlausibleOrganSize(b, b.describe());
+  if (options.check_plausible_size) requirePlausibleOrganSize(*boundary, boundary->describe());
+  const bool debug = std::getenv("POM_RECON_DEBUG") != nullptr;
+  Profile prof;
+  ProfiledBoundary profiled(*boundary, &prof);
+  const Boundary& b = debug ? static_cast<const Boundary&>(profiled) : *boundary;
   ThreadPool pool(options.threads);
   DepthGrid dg;
   dg.build(b, kDepthGridResolution, &pool);
@@ -1266,10 +1391,12 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   rec.boundary = boundary;
   rec.source = b.describe();
 
-  Filler filler(b, rec.options, rec.layers, progress, &pool, &dg, deepest, max_depth);
+  Filler filler(b, rec.options, rec.layers, progress, &pool, &dg, deepest, max_depth, &prof);
   filler.run();
   rec.particles = std::move(filler.particles());
+  prof.enter(kPhaseEnforce);
   const auto moved = enforceBands(b, rec.layers, &rec.particles);
+  prof.enter(kPhaseOther);
   const int skin = static_cast<int>(rec.layers.size()) - 1;
   for (std::size_t i = 0; i < rec.particles.size(); ++i) {
     rec.particles.velocity[i].setZero();
@@ -1280,6 +1407,7 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
     }
   }
   const QualityReport& fr = filler.report();
+  prof.enter(kPhaseMeasure);
   QualityReport q = measureQuality(rec.particles, rec.layers, b, rec.options.coverage_samples,
                                    filler.tolerance(), rec.options.seed, options.threads);
   q.projected = moved.first;
@@ -1290,8 +1418,11 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   q.refinement_passes = fr.refinement_passes;
   q.max_depth = max_depth;
   q.threads = options.threads;
+  prof.enter(kPhaseOther);
   rec.surface = b.toMesh(std::max(rec.layers.back().radius, box.size().maxCoeff() / 200.0));
   q.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  prof.enter(kPhaseOther);
+  if (debug) prof.print();
   rec.report = q;
   if (progress) {
     ReconstructionProgress pr;
