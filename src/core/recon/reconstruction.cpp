@@ -36,6 +36,17 @@ constexpr double kFillPackingFraction = 0.55;
 constexpr double kSkinPackingFraction = 0.8;
 // Refinement samples per report sample (so that the points between them are covered too).
 constexpr std::size_t kRefineSampling = 2;
+// A particle within this fraction of its radius of a wall of its band is in contact with it: the
+// penetration projection leaves it on the wall up to rounding, and without the slack it would
+// leave the contact on half of the steps (the outward force then acts for a step, a spurious
+// speed that kept the relaxations from their equilibrium).
+constexpr double kContactSlack = 1e-4;
+// The wall cache's re-query distance [R]: at most (a flat or smooth wall), at least (a crease,
+// where the linear depth along one face's normal misses the other face).
+constexpr double kWallReachMax = 0.2, kWallReachMin = 0.025;
+// A re-query whose exact depth differs from the linear estimate by more than this [R] halves
+// the particle's re-query distance; one within it doubles it (up to kWallReachMax).
+constexpr double kWallLinearError = 0.01;
 
 // ------------------------------------------------------------------------------------------
 // Where the time goes (printed on stderr when POM_RECON_DEBUG is set): wall seconds per phase,
@@ -386,10 +397,9 @@ struct PairParams {
   /// F(r)/r [N/m] (f_i = f_over_r (p_i - p_j)); 0 beyond the cutoff.
   double forceOverR(double r2) const {
     if (r2 >= rc2 || r2 <= 0.0) return 0.0;
-    const double r = std::sqrt(r2);
-    if (r2 <= rcap2) return fcap / r;
+    if (r2 <= rcap2) return fcap / std::sqrt(r2);
     double en, f;
-    kernel.evaluate(r, r0, &en, &f);
+    kernel.evaluateSquared(r2, r0, &en, &f);
     return f;
   }
 };
@@ -605,6 +615,8 @@ class Filler {
       }
     }
     dt_ = dt;
+    sleep_v_ = o_.sleep_threshold;
+    sleep_a_ = 2.0 * o_.sleep_threshold;
     for (int a = 0; a < nl; ++a) {
       const Layer& l = layers_[a];
       const double m = l.particleMass();
@@ -614,9 +626,12 @@ class Filler {
       speed_scale_.push_back(std::sqrt(m / k) / l.radius);  // |v| * T / R
       accel_scale_.push_back((m / k) / (m * l.radius));     // |f| / m * T^2 / R
       lo_.push_back(l.band_min);
+      contact_eps_.push_back(kContactSlack * l.radius);
       hi_.push_back(l.band_max);
     }
     margin_ = 0.3 * r_min_;
+    for (const PairParams& p : pairs_)
+      max_reach_ = std::max(max_reach_, std::sqrt(p.rc2) + margin_);
     Aabb box = b_.bounds();
     const Vec3 pad = Vec3::Constant(2.0 * r_max_);
     box.min -= pad;
@@ -650,8 +665,8 @@ class Filler {
     report_.candidates = candidates_;
     report_.accepted = accepted_;
     if (std::getenv("POM_RECON_DEBUG")) {
-      std::fprintf(stderr, "steps %zu rebuilds %zu rounds %llu dt %g mean active %g\n", steps_,
-                   rebuilds_, static_cast<unsigned long long>(round_), dt_,
+      std::fprintf(stderr, "steps %zu rebuilds %zu (lists %zu) rounds %llu dt %g mean active %g\n",
+                   steps_, rebuilds_, rebuilt_, static_cast<unsigned long long>(round_), dt_,
                    steps_ ? double(active_sum_) / steps_ : 0.0);
     }
   }
@@ -674,6 +689,7 @@ class Filler {
     wc_pos_.push_back(p);
     wc_depth_.push_back(depth);
     wc_n_.push_back(Vec3::Zero());
+    wc_reach_.push_back(kWallReachMax);
     ref_pos_.push_back(p);
     speed_.push_back(0.0);
     awake_.push_back(1);
@@ -694,6 +710,7 @@ class Filler {
         return false;
       });
     }
+    std::sort(nbr_[k].begin(), nbr_[k].end());
     ++accepted_;
     return k;
   }
@@ -725,12 +742,41 @@ class Filler {
 
   // ---- neighbour lists
 
+  /// Rebuilds the Verlet lists (reach: cutoff + margin) of the particles that moved since their
+  /// list was built and of every particle within reach of one of them; the others keep theirs
+  /// (nothing around them changed). The lists are sorted, and the force loop and the active set
+  /// use only the pairs within the cutoff, so the model does not depend on which lists were
+  /// rebuilt when.
   void rebuildLists() {
     index_.rebuild(ps_);
     const std::size_t n = ps_.size();
     nbr_.resize(n);
+    redo_.clear();
+    std::size_t moved = 0;
+    for (std::size_t i = 0; i < n; ++i) moved += ps_.position[i] != ref_pos_[i] ? 1 : 0;
+    if (full_rebuild_ || 4 * moved > n) {
+      for (std::size_t i = 0; i < n; ++i) redo_.push_back(static_cast<std::int32_t>(i));
+    } else {
+      mark_.assign(n, 0);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (ps_.position[i] == ref_pos_[i]) continue;
+        const Vec3& p = ps_.position[i];
+        mark_[i] = 1;
+        for (int c = 0; c < nl_; ++c) {
+          const double reach = max_reach_;
+          index_.grid(c).visit(p, reach, index_.next(), [&](std::int32_t j) {
+            if ((ps_.position[j] - p).squaredNorm() < reach * reach) mark_[j] = 1;
+            return false;
+          });
+        }
+      }
+      for (std::size_t i = 0; i < n; ++i) {
+        if (mark_[i]) redo_.push_back(static_cast<std::int32_t>(i));
+      }
+    }
     auto work = [&](std::size_t begin, std::size_t end, int) {
-      for (std::size_t i = begin; i < end; ++i) {
+      for (std::size_t k = begin; k < end; ++k) {
+        const std::size_t i = redo_[k];
         nbr_[i].clear();  // keeps its capacity: no allocation once the lists have grown
         const int a = ps_.layer[i];
         const Vec3& p = ps_.position[i];
@@ -744,16 +790,21 @@ class Filler {
             return false;
           });
         }
+        // Ascending order: the force sums do not depend on the cell traversal or on when the
+        // lists were rebuilt (addParticle appends the newest, largest index).
+        std::sort(nbr_[i].begin(), nbr_[i].end());
       }
     };
-    parallelFor(pool_, n, work);
-    for (std::size_t i = 0; i < n; ++i) ref_pos_[i] = ps_.position[i];
+    parallelFor(pool_, redo_.size(), work);
+    for (std::int32_t i : redo_) ref_pos_[i] = ps_.position[i];
     ++rebuilds_;
+    rebuilt_ += redo_.size();
   }
 
   // ---- walls: the layer's band [lo, hi) of depths, the outer one being the boundary itself
   // for the outermost layer (lo = R). Depth is -signedDistance, cached per particle and
-  // extrapolated linearly along the inward normal while the particle moves less than 0.2 R.
+  // extrapolated linearly along the inward normal while the particle moves less than its
+  // re-query distance (0.2 R, down to 0.025 R where the linear estimate was found off).
 
   /// Returns true when particle i is within its band's walls' reach; writes the depth
   /// estimate and the inward normal.
@@ -762,9 +813,10 @@ class Filler {
     const double r = layers_[a].radius;
     const Vec3& p = ps_.position[i];
     const double delta = (p - wc_pos_[i]).norm();
-    if (delta <= 0.2 * r) {
+    const double reach = wc_reach_[i] * r;
+    if (delta <= reach) {
       const double lower = wc_depth_[i] - delta, upper = wc_depth_[i] + delta;
-      if (lower > lo_[a] && upper < hi_[a]) return false;
+      if (lower > lo_[a] + contact_eps_[a] && upper < hi_[a] - contact_eps_[a]) return false;
       if (wc_n_[i].squaredNorm() > 0.5) {
         *depth = wc_depth_[i] + wc_n_[i].dot(p - wc_pos_[i]);
         *n_in = wc_n_[i];
@@ -774,6 +826,13 @@ class Filler {
     Vec3 c, nout;
     b_.closestPoint(p, &c, &nout);
     const double d = -b_.signedDistance(p);
+    if (wc_n_[i].squaredNorm() > 0.5) {
+      // Where the linear estimate was off (a crease or a corner: another face came closer),
+      // query again sooner; where it held (a flat or smooth wall), later again.
+      const double err = std::abs(wc_depth_[i] + wc_n_[i].dot(p - wc_pos_[i]) - d);
+      wc_reach_[i] = err > kWallLinearError * r ? std::max(kWallReachMin, 0.5 * wc_reach_[i])
+                                                : std::min(kWallReachMax, 2.0 * wc_reach_[i]);
+    }
     wc_pos_[i] = p;
     wc_depth_[i] = d;
     wc_n_[i] = -nout;
@@ -799,7 +858,11 @@ class Filler {
     for (std::size_t i = 0; i < n; ++i) {
       if (!awake_[i]) continue;
       mark_[i] = 1;
-      for (std::int32_t j : nbr_[i]) mark_[j] = 1;
+      const Vec3 pi = ps_.position[i];
+      const PairParams* row = &pairs_[ps_.layer[i] * nl_];
+      for (std::int32_t j : nbr_[i]) {
+        if ((pi - ps_.position[j]).squaredNorm() < row[ps_.layer[j]].rc2) mark_[j] = 1;
+      }
     }
     act_.clear();
     for (std::size_t i = 0; i < n; ++i) {
@@ -842,8 +905,8 @@ class Filler {
         double depth = 0.0;
         Vec3 n;
         const bool near = wallDepth(i, &depth, &n);
-        const bool out_contact = near && depth <= lo_[a];
-        const bool in_contact = near && depth >= hi_[a];
+        const bool out_contact = near && depth <= lo_[a] + contact_eps_[a];
+        const bool in_contact = near && depth >= hi_[a] - contact_eps_[a];
         if (out_contact || in_contact) {
           const Vec3 nn = out_contact ? n : Vec3(-n);  // towards the allowed side
           const double fn = f.dot(nn);
@@ -861,8 +924,8 @@ class Filler {
         }
         const double s = v.norm() * speed_scale_[a];
         // Asleep: slower than sleep_threshold R/T and accelerated by less than
-        // sleep_threshold R/T^2; then it stops exactly.
-        if (s < o_.sleep_threshold && f.norm() * accel_scale_[a] < o_.sleep_threshold) {
+        // 2 sleep_threshold R/T^2; then it stops exactly.
+        if (s < sleep_v_ && f.norm() * accel_scale_[a] < sleep_a_) {
           v.setZero();
           awake_[i] = 0;
           speed_[i] = 0.0;
@@ -1167,14 +1230,21 @@ class Filler {
   Profile& prof_;
   int nl_ = 0;
   std::vector<PairParams> pairs_;
-  std::vector<double> mass_, drag_, speed_scale_, accel_scale_, lo_, hi_;
+  std::vector<double> mass_, drag_, speed_scale_, accel_scale_, lo_, hi_, contact_eps_;
+  double sleep_v_ = 0.0, sleep_a_ = 0.0;  // [R/T], [R/T^2]
   double dt_ = 0.0, r_min_ = 0.0, r_max_ = 0.0, margin_ = 0.0, tolerance_ = 0.0;
   Aabb box_;
   ParticleSet ps_;
   std::vector<Vec3> wc_pos_, wc_n_, ref_pos_;
   std::vector<double> wc_depth_, speed_;
+  std::vector<double> wc_reach_;  // re-query distance of the wall cache [R]
+
   std::vector<std::uint8_t> awake_, mark_;  // sleeping particles are skipped by step()
-  std::vector<std::int32_t> act_;
+  std::vector<std::int32_t> act_, redo_;
+  std::size_t rebuilt_ = 0;
+  double max_reach_ = 0.0;  // largest cutoff + margin of any pair of layers
+  // Every list at every rebuild (POM_RECON_FULL_REBUILD set): the same model, for checking that.
+  bool full_rebuild_ = std::getenv("POM_RECON_FULL_REBUILD") != nullptr;
   std::vector<std::vector<std::int32_t>> nbr_;
   LayerIndex index_;
   std::vector<std::int32_t> active_;

@@ -90,10 +90,11 @@ struct ReconstructionOptions {
   double equilibrium_speed = 0.02;  ///< [R/T]
   int equilibrium_steps = 5;        ///< consecutive steps below equilibrium_speed
   int max_relax_steps = 400;        ///< per relaxation phase, then move on anyway
-  /// A particle slower than this [R/T] and accelerated by less than this [R/T^2] stops and
-  /// sleeps (skipped by the integrator) until a neighbour moves: the settled bulk costs nothing.
-  /// 0 disables sleeping.
-  double sleep_threshold = 1e-3;
+  /// A particle slower than this [R/T] and accelerated by less than twice this [R/T^2] (under
+  /// critical damping, c = 2 m / T, the drift speed |f| / c its force would give it is then
+  /// below this) stops and sleeps (skipped by the integrator) until a neighbour within the
+  /// cutoff moves: the settled bulk costs nothing. Below equilibrium_speed; 0 disables sleeping.
+  double sleep_threshold = 0.01;
   std::size_t coverage_samples = 0;       ///< 0 = automatic (about 8 per skin particle footprint)
   int refinement_passes = 6;              ///< precision-criterion passes at most
   double refine_overlap_tolerance = 0.3;  ///< accepted overlap of a refinement particle
