@@ -252,9 +252,19 @@ ObstaclePlacement MotionDriver::evaluate(double t, double a) const {
     case MotionConfig::Type::kRespiration: {
       p.pose = base_;
       p.pose.translation() = base_.translation() + config_.direction * config_.travel * a;
-      p.scale = 1.0 + config_.expansion * a;
       p.center = config_.center ? *config_.center : base_.translation();
-      if (!(p.scale > 0.0)) p.scale = 1e-6;
+      // A scale <= 0 (an amplitude beyond the range the scene was validated for: a live signal
+      // or a raw trace) is held at 1e-6 so that the placement stays invertible.
+      if (config_.expansion_axes) {
+        for (int k = 0; k < 3; ++k) {
+          p.scale[k] = 1.0 + (*config_.expansion_axes)[k] * a;
+          if (!(p.scale[k] > 0.0)) p.scale[k] = 1e-6;
+        }
+      } else {
+        double s = 1.0 + config_.expansion * a;
+        if (!(s > 0.0)) s = 1e-6;
+        p.scale = Vec3::Constant(s);
+      }
       break;
     }
   }

@@ -307,13 +307,16 @@ void Obstacle::setExternalPose(const Isometry3& pose) {
     throw InvalidArgument("obstacle '" + config_.name + "': NaN/Inf pose");
   external_ = true;
   now_.pose = pose;
-  now_.scale = 1.0;
+  now_.scale = Vec3::Ones();
   now_.center = pose.translation();
   placed();
 }
 
 void Obstacle::placed() {
   now_inverse_ = now_.pose.inverse();
+  uniform_ = now_.uniform();
+  s_min_ = now_.scale.minCoeff();
+  ratio_ = uniform_ ? 1.0 : s_min_ / now_.scale.maxCoeff();
   const Aabb lb = shape_->bounds();
   box_finite_ = lb.min.allFinite() && lb.max.allFinite();
   if (box_finite_) world_box_ = worldBounds(0.0);
@@ -336,14 +339,27 @@ void Obstacle::placed() {
 }
 
 double Obstacle::distanceLowerBound(const Vec3& x) const {
-  const double box_lb = box_finite_ ? world_box_.distance(x) : 0.0;
-  return std::max(box_lb, now_.scale * shape_->distanceLowerBound(toLocal(x)));
+  // ratio_ and s_min_ are exactly 1 and the scale when uniform (the same bits as s * lb).
+  const double box_lb = box_finite_ ? ratio_ * world_box_.distance(x) : 0.0;
+  return std::max(box_lb, s_min_ * shape_->distanceLowerBound(toLocal(x)));
 }
 
 Vec3 Obstacle::toLocal(const Vec3& x) const {
   // = now_.inverse(x), with the pose inverted once per placement instead of once per query
   // (the contact loop asks for every particle at every force evaluation).
-  return now_inverse_ * ((x - now_.center) / now_.scale + now_.center);
+  return now_inverse_ * ((x - now_.center).cwiseQuotient(now_.scale) + now_.center);
+}
+
+double Obstacle::toWorld(double d_local, const Vec3& n_local, Vec3* normal) const {
+  if (uniform_) {
+    *normal = now_.pose.linear() * n_local;
+    return d_local * now_.scale.x();
+  }
+  // g = J^T n_l with J = d x_local / d x = R^T S^-1 (obstacle.hpp, distance()).
+  const Vec3 g = (now_.pose.linear() * n_local).cwiseQuotient(now_.scale);
+  const double gn = g.norm();  // >= 1 / s_max > 0
+  *normal = g / gn;
+  return d_local / gn;
 }
 
 void Obstacle::setMotion(const MotionConfig& motion) {
@@ -355,25 +371,26 @@ void Obstacle::setMotion(const MotionConfig& motion) {
 double Obstacle::distance(const Vec3& x, Vec3* normal) const {
   Vec3 nl;
   const double d = shape_->distance(toLocal(x), &nl);
-  *normal = now_.pose.linear() * nl;
-  return d * now_.scale;
+  return toWorld(d, nl, normal);
 }
 
 double Obstacle::distanceWithin(const Vec3& x, double limit, Vec3* normal) const {
-  // Broad phase: the distance to the solid's world bounding box is a lower bound of the distance.
+  // Broad phase: the distance to the solid's world bounding box is a lower bound of the distance
+  // (times s_min / s_max for a per-axis scale, distanceLowerBound()).
   if (box_finite_) {
-    const double lb = world_box_.distance(x);
+    const double lb = ratio_ * world_box_.distance(x);
     if (lb > limit) return lb;
   }
+  // A local distance above limit / s_min is a world distance above limit (distance() is at
+  // least s_min d_l).
   Vec3 nl;
-  const double local_limit = limit / now_.scale;
+  const double local_limit = limit / s_min_;
   const double d = shape_->distanceWithin(toLocal(x), local_limit, &nl);
   if (d > local_limit) {
-    const double dw = d * now_.scale;
+    const double dw = d * s_min_;
     return dw > limit ? dw : std::nextafter(limit, kInf);
   }
-  *normal = now_.pose.linear() * nl;
-  return d * now_.scale;
+  return toWorld(d, nl, normal);
 }
 
 Vec3 Obstacle::velocityAt(const Vec3& x) const {
@@ -404,10 +421,11 @@ ObstacleView Obstacle::view() const {
   ObstacleView v;
   v.name = config_.name;
   v.type = shape_->type();
-  // Report the similarity as pose + uniform scale: x = s R x_l + (c + s (t - c)).
+  // Report the placement as pose + scale: x = S R x_l + (c + S (t - c)).
   v.pose = now_.pose;
-  v.pose.translation() = now_.center + now_.scale * (now_.pose.translation() - now_.center);
-  v.scale = Vec3::Constant(now_.scale);
+  v.pose.translation() =
+      now_.center + now_.scale.cwiseProduct(now_.pose.translation() - now_.center);
+  v.scale = now_.scale;
   v.mesh = shape_->mesh();
   for (auto& p : v.mesh.vertices) p = now_.apply(p);
   return v;

@@ -124,6 +124,10 @@ Location locate(SceneConfig* s, const std::string& path) {
     if (p[2] == "travel") {
       loc.value = &b->motion.travel;
     } else if (p[2] == "expansion") {
+      if (b->motion.expansion_axes)
+        fail("obstacle '" + p[1] +
+             "' has a per-axis expansion [ex, ey, ez]; only the uniform (scalar) expansion is "
+             "a calibration parameter");
       loc.value = &b->motion.expansion;
     } else {
       fail("unknown obstacle parameter '" + p[2] + "' (travel, expansion)");

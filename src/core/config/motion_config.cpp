@@ -41,7 +41,24 @@ MotionConfig readMotion(Reader r, const std::string& base_dir) {
     if (!(d.norm() > 1e-12)) r.failKey("direction", "must be a non-zero vector");
     m.direction = d.normalized();
     m.travel = r.number("travel", 0.0, -1.0, 1.0);
-    m.expansion = r.number("expansion", 0.0, -0.5, 1.0);
+    // expansion: a number (uniform scaling) or [ex, ey, ez] (per axis of the patient frame),
+    // each in [-0.5, 1]; SceneConfig::validate checks the scales over the signal's range.
+    if (r.has("expansion") && r.child("expansion").node().IsSequence()) {
+      const Reader e = r.child("expansion");
+      if (e.size() != 3)
+        e.fail("must be a number (uniform) or a list of 3 numbers [ex, ey, ez] (per axis)");
+      const Vec3 v = e.asVec3();
+      for (int i = 0; i < 3; ++i) {
+        if (v[i] < -0.5 || v[i] > 1.0) {
+          std::ostringstream os;
+          os << "out of range: " << v[i] << " not in [-0.5, 1]";
+          e.at(i).fail(os.str());
+        }
+      }
+      m.expansion_axes = v;
+    } else {
+      m.expansion = r.number("expansion", 0.0, -0.5, 1.0);
+    }
     if (r.has("center")) m.center = r.child("center").asVec3();
     m.lag = r.number("lag", 0.0, 0.0, 10.0);
   }

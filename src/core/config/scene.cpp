@@ -8,6 +8,7 @@
 #include <set>
 
 #include "particle_organ_model/core/common/bounded_read.hpp"
+#include "particle_organ_model/core/common/format.hpp"
 #include "scene_sections.hpp"
 
 namespace particle_organ_model {
@@ -62,6 +63,12 @@ void AttachConfig::validate(const std::string& what) const {
     bad("stiffness", "must be > 0 and finite");
   if (!(damping >= 0.0 && std::isfinite(damping))) bad("damping", "must be >= 0 and finite");
   if (!(band >= 0.0 && std::isfinite(band))) bad("band", "must be >= 0 and finite");
+}
+
+std::pair<double, double> RespirationConfig::amplitudeRange() const {
+  if (model == Model::kNone) return {0.0, 0.0};
+  if (model == Model::kLive) return {baseline, baseline + 1.0};
+  return {baseline + std::min(0.0, amplitude), baseline + std::max(0.0, amplitude)};
 }
 
 void SceneConfig::validate() const {
@@ -142,6 +149,29 @@ void SceneConfig::validate() const {
     if (!onames.insert(obstacles[i].name).second)
       fail("obstacles[" + std::to_string(i) + "].name",
            "duplicate name '" + obstacles[i].name + "'");
+  // A respiration driver's scale 1 + e a must stay > 0 (per axis) over the signal's range: the
+  // obstacle's placement is inverted at every query.
+  const std::pair<double, double> range = respiration.amplitudeRange();
+  for (std::size_t i = 0; i < obstacles.size(); ++i) {
+    const MotionConfig& m = obstacles[i].motion;
+    if (m.type != MotionConfig::Type::kRespiration) continue;
+    const Vec3 e = m.expansion_axes ? *m.expansion_axes : Vec3::Constant(m.expansion);
+    if (!e.allFinite())
+      fail("obstacles[" + std::to_string(i) + "].motion.expansion",
+           "obstacle '" + obstacles[i].name + "': must be finite");
+    for (int k = 0; k < (m.expansion_axes ? 3 : 1); ++k) {
+      for (double a : {range.first, range.second}) {
+        const double s = 1.0 + e[k] * a;
+        if (s > 0.0) continue;
+        const std::string axis = m.expansion_axes ? std::string(" along ") + "xyz"[k] : "";
+        fail("obstacles[" + std::to_string(i) + "].motion.expansion",
+             "obstacle '" + obstacles[i].name + "': the scale" + axis + ", 1 + " +
+                 formatNumber(e[k]) + " x a, is " + formatNumber(s) + " at a = " +
+                 formatNumber(a) + "; it must stay > 0 over the respiration amplitude range [" +
+                 formatNumber(range.first) + ", " + formatNumber(range.second) + "]");
+      }
+    }
+  }
   for (std::size_t i = 0; i < organs.size(); ++i) {
     organs[i].attach.validate(source + ": organs[" + std::to_string(i) + "]");
     const std::vector<std::string>& att = organs[i].attach.obstacles;

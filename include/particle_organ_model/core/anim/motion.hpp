@@ -18,9 +18,10 @@
 /// without a given phase it is estimated from upward crossings of the mid level (phase 0.25 there)
 /// and the last measured period.
 ///
-/// A motion driver gives an obstacle's pose and uniform scale at time t: static; keyframes
-/// (linear, or cubic Catmull-Rom on positions, slerp on rotations); respiration (translation
-/// direction * travel * a(t) from the base pose, scale 1 + expansion * a(t) about a centre).
+/// A motion driver gives an obstacle's pose and scale at time t: static; keyframes (linear, or
+/// cubic Catmull-Rom on positions, slerp on rotations); respiration (translation
+/// direction * travel * a(t) from the base pose, scale 1 + expansion * a(t) about a centre,
+/// uniform or per axis of the patient frame: scale_i = 1 + e_i a(t)).
 #pragma once
 
 #include <deque>
@@ -62,15 +63,20 @@ class RespirationSignal {
   double live_min_ = 0.0, live_max_ = 0.0;
 };
 
-/// Placement of a rigid obstacle: x_world = center + scale (pose * x_local - center).
+/// Placement of an obstacle: x_world = center + S (pose * x_local - center), S = diag(scale),
+/// a scaling along the patient frame's axes after the pose (uniform when the three are equal).
 struct ObstaclePlacement {
   Isometry3 pose = Isometry3::Identity();
-  double scale = 1.0;
+  Vec3 scale = Vec3::Ones();  ///< [-] per axis of the patient frame, each > 0
   Vec3 center = Vec3::Zero();
-  Vec3 apply(const Vec3& x_local) const { return center + scale * (pose * x_local - center); }
-  Vec3 inverse(const Vec3& x_world) const {
-    return pose.inverse() * ((x_world - center) / scale + center);
+  Vec3 apply(const Vec3& x_local) const {
+    return center + scale.cwiseProduct(pose * x_local - center);
   }
+  Vec3 inverse(const Vec3& x_world) const {
+    return pose.inverse() * ((x_world - center).cwiseQuotient(scale) + center);
+  }
+  /// The three scales are equal (a similarity: distances scale by scale.x()).
+  bool uniform() const { return scale.x() == scale.y() && scale.y() == scale.z(); }
 };
 
 class MotionDriver {

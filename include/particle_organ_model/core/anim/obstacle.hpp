@@ -147,7 +147,8 @@ class BoundaryShape : public ObstacleShape {
   Aabb box_;  // b_->bounds()
 };
 
-/// An obstacle in the scene: shape, material, driver, and its placement now and one step ago.
+/// An obstacle in the scene: shape, material, driver, and its placement now and one step ago
+/// (ObstaclePlacement: pose, then a uniform or per-axis scale about a centre).
 class Obstacle {
  public:
   Obstacle(const ObstacleConfig& config, std::shared_ptr<const ObstacleShape> shape);
@@ -168,6 +169,14 @@ class Obstacle {
   void reset(double a0);
 
   /// Signed distance [m] from a world point to the surface (> 0 free side) and outward normal.
+  /// Uniform scale s: s d_local and the posed local normal (exact). Per-axis scale S (the
+  /// placement x = c + S (pose x_local - c)): with x_local = placement.inverse(x), J = d x_local /
+  /// d x = R^T S^-1 and the local distance d_l and normal n_l,
+  ///     g = J^T n_l = S^-1 R n_l,   distance = d_l / |g|,   normal = g / |g|,
+  /// the first-order form near the surface (exact for a plane; the error grows with the distance
+  /// and the surface's curvature: d_l / |g| lies between s_min d_l and s_max d_l, the true
+  /// distance too). Every query below (distanceWithin, distanceLowerBound, the contact grids in
+  /// the local frame) is consistent with this value.
   double distance(const Vec3& x, Vec3* normal) const;
   /// Velocity of the obstacle's material point at x [m/s] (finite difference over the last
   /// update interval; zero when static).
@@ -175,14 +184,18 @@ class Obstacle {
   /// distance() where it is at most `limit` [m]; elsewhere any value > limit, cheaply (see
   /// ObstacleShape::distanceWithin).
   double distanceWithin(const Vec3& x, double limit, Vec3* normal) const;
-  /// A cheap lower bound [m] of distance(x) wherever it is positive (a value <= 0 says nothing;
-  /// ObstacleShape::distanceLowerBound, and the distance to the world bounding box).
+  /// A cheap lower bound [m] of distance(x) wherever it is positive (a value <= 0 says nothing):
+  /// the larger of s_min ObstacleShape::distanceLowerBound(x_local) (the world moves a local
+  /// distance by at least the smallest axis scale s_min) and (s_min / s_max) times the distance
+  /// to the world bounding box (s_min / s_max = 1 for a uniform scale; below 1 it covers the
+  /// per-axis form of distance(), which lies between s_min d_l and s_max d_l).
   double distanceLowerBound(const Vec3& x) const;
   /// [m] An upper bound of how far any point of the solid has moved since construction, summed
   /// over every change of placement (driver updates, resets, external poses): at each change the
-  /// largest displacement of the corners of the local bounding box (the placement is affine, so
-  /// no point of the box moves farther). Monotone. 0 for an unbounded shape that never moved, and
-  /// +inf once it did.
+  /// largest displacement of the corners of the local bounding box (the placement, pose and
+  /// per-axis scale, is affine, so no point of the box moves farther; a scale change moves a point
+  /// by |delta s_i| times its distance from the centre along axis i). Monotone. 0 for an unbounded
+  /// shape that never moved, and +inf once it did.
   double travelled() const { return travelled_; }
   /// The solid is bounded (not a plane).
   bool bounded() const { return box_finite_; }
@@ -199,12 +212,17 @@ class Obstacle {
   void placed();
   /// now_.inverse(x) with the cached inverse pose.
   Vec3 toLocal(const Vec3& x) const;
+  /// The world distance and normal from the local ones under now_ (see distance()).
+  double toWorld(double d_local, const Vec3& n_local, Vec3* normal) const;
 
   ObstaclePlacement now_, before_;
   ObstaclePlacement placed_;  ///< the placement at the last placed() (for travelled_)
   bool was_placed_ = false;
   double travelled_ = 0.0;
   Isometry3 now_inverse_ = Isometry3::Identity();  ///< now_.pose.inverse()
+  bool uniform_ = true;  ///< now_.uniform()
+  double s_min_ = 1.0;   ///< the smallest of now_.scale
+  double ratio_ = 1.0;   ///< s_min / s_max of now_.scale (exactly 1 when uniform)
   Aabb world_box_;           ///< worldBounds(0) at now_ (when the shape is bounded)
   bool box_finite_ = false;  ///< the shape is bounded
   double dt_last_ = 0.0, t_last_ = 0.0;

@@ -42,8 +42,10 @@ struct OrganMetrics {
 struct ObstacleView {
   std::string name;
   std::string type;                        ///< "plane", "sphere", "capsule", "box", "mesh"
-  Isometry3 pose = Isometry3::Identity();  ///< current pose in the patient frame
-  Vec3 scale = Vec3::Ones();               ///< current scaling (chest wall expansion)
+  /// Current pose and scaling in the patient frame: a local point x_l is at
+  /// scale .* (pose.linear() x_l) + pose.translation() (per axis of the patient frame).
+  Isometry3 pose = Isometry3::Identity();
+  Vec3 scale = Vec3::Ones();  ///< current scaling (chest wall expansion, dome flattening)
   TriangleMesh mesh;                       ///< display mesh in the patient frame (already posed)
 };
 

@@ -12,6 +12,7 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "particle_organ_model/core/common/errors.hpp"
@@ -39,11 +40,15 @@ struct MotionConfig {
   Interpolation interpolation = Interpolation::kLinear;
   bool loop = false;  ///< repeat with period = last keyframe time
   // respiration: displacement = direction * travel * a(t), scale = 1 + expansion * a(t) about
-  // `center`, where a(t) is the scene's respiration signal (0 = exhale, amplitude at inhale).
+  // `center` (per axis of the patient frame with expansion_axes: scale_i = 1 + e_i a(t)), where
+  // a(t) is the scene's respiration signal (0 = exhale, amplitude at inhale).
   Vec3 direction = Vec3(0.0, 0.0, -1.0);  ///< unit vector (normalised by the loader)
   double travel = 0.0;                    ///< [m] displacement at a(t) = 1
   double expansion = 0.0;                 ///< relative uniform scaling at a(t) = 1 (0.05 = 5 %)
-  std::optional<Vec3> center;             ///< [m] scaling centre (default: the obstacle origin)
+  /// Per-axis relative scaling [ex, ey, ez] at a(t) = 1 along the patient frame's x, y, z (the
+  /// `expansion` key given as a list of 3 numbers); when set, `expansion` is 0 and unused.
+  std::optional<Vec3> expansion_axes;
+  std::optional<Vec3> center;  ///< [m] scaling centre (default: the obstacle origin)
   /// [s] the obstacle follows a(t - lag) instead of a(t): a phase lag between two structures
   /// driven by the same signal (rib cage behind the diaphragm gives the loop of hysteresis).
   double lag = 0.0;
@@ -62,6 +67,12 @@ struct RespirationConfig {
   std::string trace_file;  ///< trace: CSV of (time [s], amplitude), resolved path
   bool loop = true;        ///< trace: repeat after the last sample
   bool normalize = false;  ///< trace: rescale amplitudes to [0, 1]
+
+  /// The range [lo, hi] of a(t) known from the config alone: {0, 0} for none; baseline +
+  /// amplitude x [0, 1] for lujan, sinusoid and a normalised trace; baseline + [0, 1] for a
+  /// live signal and baseline + [min(0, amplitude), max(0, amplitude)] for a raw trace (their
+  /// samples are not known when the scene is read: the nominal range, 0 = exhale, 1 = inhale).
+  std::pair<double, double> amplitudeRange() const;
 };
 
 /// One obstacle (rigid, posed, possibly moving).
