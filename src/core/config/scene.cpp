@@ -163,11 +163,11 @@ void SceneConfig::validate() const {
       for (double a : {range.first, range.second}) {
         const double s = 1.0 + e[k] * a;
         if (s > 0.0) continue;
-        const std::string axis = m.expansion_axes ? std::string(" along ") + "xyz"[k] : "";
+        const std::string k_ = m.expansion_axes ? std::string("_") + "xyz"[k] : "";
         fail("obstacles[" + std::to_string(i) + "].motion.expansion",
-             "obstacle '" + obstacles[i].name + "': the scale" + axis + ", 1 + " +
-                 formatNumber(e[k]) + " x a, is " + formatNumber(s) + " at a = " +
-                 formatNumber(a) + "; it must stay > 0 over the respiration amplitude range [" +
+             "obstacle '" + obstacles[i].name + "': scale" + k_ + " = 1 + e" + k_ + " a is " +
+                 formatNumber(s) + " at a = " + formatNumber(a) + " (e" + k_ + " = " +
+                 formatNumber(e[k]) + "); it must stay > 0 over the respiration amplitude range [" +
                  formatNumber(range.first) + ", " + formatNumber(range.second) + "]");
       }
     }

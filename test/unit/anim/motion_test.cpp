@@ -110,7 +110,8 @@ TEST(Motion, StaticAndRespiration) {
   MotionDriver d(m, base);
   const ObstaclePlacement p = d.evaluate(1.0, 0.5);
   EXPECT_NEAR(p.pose.translation().z(), 0.1 - 0.01, 1e-15);
-  EXPECT_NEAR(p.scale, 1.05, 1e-15);
+  EXPECT_NEAR(p.scale.x(), 1.05, 1e-15);
+  EXPECT_TRUE(p.uniform());
   // x_world = c + s (pose x - c); inverse round-trips.
   const Vec3 x(0.01, 0.02, 0.03);
   EXPECT_NEAR((p.inverse(p.apply(x)) - x).norm(), 0.0, 1e-15);

@@ -35,19 +35,25 @@ ObstacleConfig respirationConfig(const std::string& name, const Vec3& position,
   return c;
 }
 
-std::vector<Obstacle> movingObstacles() {
+/// per_axis: the box and the shell scale per axis (expansion [ex, ey, ez]) instead of uniformly.
+std::vector<Obstacle> movingObstacles(bool per_axis = false) {
   std::vector<Obstacle> obs;
   obs.emplace_back(respirationConfig("sphere", Vec3(0, 0, 0.05), Vec3(0, 0, -1), 0.03, 0.0),
                    std::make_shared<SphereShape>(0.03));
-  obs.emplace_back(respirationConfig("box", Vec3(0.08, 0, 0), Vec3(1, 0, 0), 0.0, 0.2),
-                   std::make_shared<BoxShape>(Vec3(0.02, 0.03, 0.02)));
+  ObstacleConfig box = respirationConfig("box", Vec3(0.08, 0, 0), Vec3(1, 0, 0), 0.0, 0.2);
+  if (per_axis) box.motion.expansion_axes = Vec3(0.2, -0.1, 0.3);
+  obs.emplace_back(box, std::make_shared<BoxShape>(Vec3(0.02, 0.03, 0.02)));
   ContactGridOptions go;
   go.spacing = 0.003;
   go.band = 0.006;
+  ObstacleConfig shell = respirationConfig("shell", Vec3(0, 0, 0), Vec3(0, 1, 0), 0.01, 0.05);
+  if (per_axis) {
+    shell.motion.expansion_axes = Vec3(0.06, 0.0, -0.08);
+    shell.motion.center = Vec3(0.0, 0.0, -0.1);
+  }
   obs.emplace_back(
-      respirationConfig("shell", Vec3(0, 0, 0), Vec3(0, 1, 0), 0.01, 0.05),
-      std::make_shared<BoundaryShape>(parseShape("difference(sphere:r=0.12 | sphere:r=0.1)"),
-                                      "shape", 0.0, 0.004, &go));
+      shell, std::make_shared<BoundaryShape>(parseShape("difference(sphere:r=0.12 | sphere:r=0.1)"),
+                                             "shape", 0.0, 0.004, &go));
   obs.emplace_back(respirationConfig("floor", Vec3(0, 0, -0.09), Vec3(0, 0, 1), 0.01, 0.0),
                    std::make_shared<PlaneShape>(Vec3(0, 0, 1), 0.2));
   for (Obstacle& o : obs) o.reset(0.0);
@@ -56,8 +62,11 @@ std::vector<Obstacle> movingObstacles() {
 
 }  // namespace
 
-TEST(ObstacleBroadPhase, LeftOutObstaclesNeverAnswerContact) {
-  std::vector<Obstacle> obs = movingObstacles();
+class LeftOut : public ::testing::TestWithParam<bool> {};
+
+// Param: the box and the shell scale per axis.
+TEST_P(LeftOut, LeftOutObstaclesNeverAnswerContact) {
+  std::vector<Obstacle> obs = movingObstacles(GetParam());
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const std::size_t n = 2000;
@@ -100,6 +109,8 @@ TEST(ObstacleBroadPhase, LeftOutObstaclesNeverAnswerContact) {
   EXPECT_LT(bp.rebuilds(), 400u * n / 4);  // the candidates are kept across steps
 }
 
+INSTANTIATE_TEST_SUITE_P(ObstacleBroadPhase, LeftOut, ::testing::Values(false, true));
+
 TEST(ObstacleBroadPhase, OdometerBoundsTheMotion) {
   // A translation by s moves every point by s; a scaling by ds about the centre moves the
   // farthest corner of the box by ds times its distance to the centre.
@@ -116,6 +127,12 @@ TEST(ObstacleBroadPhase, OdometerBoundsTheMotion) {
   growing.reset(0.0);
   growing.update(0.1, 1.0);
   EXPECT_NEAR(growing.travelled(), 0.1 * std::sqrt(0.01 * 0.01 + 0.02 * 0.02 + 0.03 * 0.03), 1e-12);
+  // Per axis [0.1, 0, -0.2] about the centre: the corner moves by (0.1 x 0.01, 0, 0.2 x 0.03).
+  g.motion.expansion_axes = Vec3(0.1, 0.0, -0.2);
+  Obstacle axes(g, std::make_shared<BoxShape>(Vec3(0.01, 0.02, 0.03)));
+  axes.reset(0.0);
+  axes.update(0.1, 1.0);
+  EXPECT_NEAR(axes.travelled(), std::hypot(0.1 * 0.01, 0.2 * 0.03), 1e-12);
   // A moving plane is unbounded: +inf (it stays a candidate of every particle).
   ObstacleConfig p = respirationConfig("floor", Vec3(0, 0, 0), Vec3(0, 0, 1), 0.01, 0.0);
   Obstacle plane(p, std::make_shared<PlaneShape>(Vec3(0, 0, 1), 0.2));
@@ -154,16 +171,19 @@ obstacles:
     type: shape
     shape: "difference(sphere:r=0.05 | sphere:r=0.045)"
     pose: {position: [0, 0, 0.02]}
-    motion: {type: respiration, travel: 0, expansion: 0.05}
+    motion: {type: respiration, travel: 0, expansion: EXPANSION}
 )yaml";
-  auto with = [&](const std::string& on) {
+  auto with = [&](const std::string& on, const std::string& expansion) {
     std::string y = scene;
     y.replace(y.find("BP"), 2, on);
+    y.replace(y.find("EXPANSION"), 9, expansion);
     return parseScene(y, "t.yaml");
   };
+  // The cup expands uniformly, then per axis (the domes and chest wall of the phantom).
+  for (const std::string expansion : {"0.05", "[0.05, 0.02, -0.04]"})
   for (const std::string integrator :
        {"{dt: 1.0e-4, threads: 2}", "{method: xpbd, dt: 0.002, substeps: 10, threads: 2}"}) {
-    SceneConfig on = with("true"), off = with("false");
+    SceneConfig on = with("true", expansion), off = with("false", expansion);
     const SceneConfig integ = parseScene("integrator: " + integrator + "\n", "i.yaml");
     on.integrator = off.integrator = integ.integrator;
     World a(on), b(off);

@@ -4,7 +4,9 @@
 #include <dirent.h>
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <string>
+#include <utility>
 
 using namespace particle_organ_model::core;
 
@@ -190,6 +192,12 @@ keyframes:
   EXPECT_DOUBLE_EQ(r.travel, 0.02);
   EXPECT_DOUBLE_EQ(r.lag, 0.0);
   EXPECT_DOUBLE_EQ(parseMotion("{type: respiration, travel: 0.01, lag: 0.25}").lag, 0.25);
+  EXPECT_FALSE(r.expansion_axes);
+  // expansion per axis: [ex, ey, ez], `expansion` itself then 0.
+  const MotionConfig ax = parseMotion("{type: respiration, expansion: [0.03, 0.02, -0.1]}");
+  ASSERT_TRUE(ax.expansion_axes);
+  EXPECT_EQ(*ax.expansion_axes, Vec3(0.03, 0.02, -0.1));
+  EXPECT_EQ(ax.expansion, 0.0);
   try {
     parseMotion("{type: respiration, travel: 0.01, lag: -0.1}");
     ADD_FAILURE() << "a negative lag was accepted";
@@ -202,6 +210,53 @@ keyframes:
   EXPECT_THROW(parseRespiration("{model: lujan, n: 9}"), ConfigError);
   EXPECT_THROW(parseRespiration("{model: sinusoid, n: 2}"), ConfigError);  // n is Lujan's
   EXPECT_THROW(parseRespiration("{model: trace}"), ConfigError);           // file required
+}
+
+
+// The config errors of the per-axis expansion, word for word.
+TEST(SceneConfig, PerAxisExpansionErrors) {
+  auto message = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message([] { parseMotion("{type: respiration, expansion: [0.1, 0.2]}"); }),
+            "<motion>: motion.expansion: must be a number (uniform) or a list of 3 numbers "
+            "[ex, ey, ez] (per axis) (line 1)");
+  EXPECT_EQ(message([] { parseMotion("{type: respiration, expansion: [0, 2, 0]}"); }),
+            "<motion>: motion.expansion[1]: out of range: 2 not in [-0.5, 1] (line 1)");
+  EXPECT_EQ(message([] { parseMotion("{type: respiration, expansion: [0, .nan, 0]}"); }),
+            "<motion>: motion.expansion[1]: must not be NaN (line 1)");
+  // Each scale must stay > 0 over the signal's range (here a up to 3).
+  const std::string scene = R"yaml(
+respiration: {model: sinusoid, period: 4, amplitude: 3}
+obstacles:
+  - {name: floor, type: plane}
+  - name: dome
+    type: sphere
+    radius: 0.1
+    motion: {type: respiration, expansion: EXPANSION}
+)yaml";
+  auto with = [&](const std::string& e) {
+    std::string y = scene;
+    y.replace(y.find("EXPANSION"), 9, e);
+    return y;
+  };
+  EXPECT_EQ(message([&] { parseScene(with("[0.1, 0, -0.4]"), "d.yaml"); }),
+            "d.yaml: obstacles[1].motion.expansion: obstacle 'dome': scale_z = 1 + e_z a is -0.2 "
+            "at a = 3 (e_z = -0.4); it must stay > 0 over the respiration amplitude range [0, 3]");
+  EXPECT_EQ(message([&] { parseScene(with("-0.5"), "d.yaml"); }),
+            "d.yaml: obstacles[1].motion.expansion: obstacle 'dome': scale = 1 + e a is -0.5 at "
+            "a = 3 (e = -0.5); it must stay > 0 over the respiration amplitude range [0, 3]");
+  EXPECT_EQ(message([&] { parseScene(with("[0.1, 0, -0.3]"), "d.yaml"); }), "no error");
+  // A live signal: the nominal range [0, 1] (plus the baseline).
+  RespirationConfig live;
+  live.model = RespirationConfig::Model::kLive;
+  live.baseline = 0.5;
+  EXPECT_EQ(live.amplitudeRange(), std::make_pair(0.5, 1.5));
 }
 
 TEST(Scene, ScaleResolution) {

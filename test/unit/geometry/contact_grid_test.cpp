@@ -154,7 +154,7 @@ TEST(ContactGrid, MovingObstacleIsQueriedInItsLocalFrame) {
   Obstacle og(c, grid), oe(c, exact);
   og.update(1.0, 0.8);
   oe.update(1.0, 0.8);
-  const double scale = og.placement().scale;
+  const double scale = og.placement().scale.x();
   ASSERT_NEAR(scale, 1.08, 1e-12);
   int answered = 0;
   for (const Vec3& xl : nearSurface(*b, 500, 0.015, 3)) {
