@@ -2,7 +2,8 @@
 """ROS client of scripts/demo: watches the organ_model node reconstruct and breathe the phantom,
 and prints the summary. Every number it prints comes from the node's topics and services:
 ~reconstruction_reports / ~get_model_info (particles, reconstruction quality), ~state (organ
-volumes, tracked points, simulated time), the patient config (the diaphragm driver's travel, times the ~state respiration amplitude).
+volumes, tracked points, simulated time), the patient config (the diaphragm driver: its travel
+and SI flattening, applied to the crest at the ~state respiration amplitude).
 
     demo_client.py [--node /organ_model] [--cycles N] [--settle S] [--timeout S]
                    [--csv motion.csv] [--json summary.json]
@@ -49,7 +50,12 @@ class Recorder:
         self.last_sim = None
         self.last_wall = None
         self.reports = {}
-        self.travel = 0.015  # replaced by the patient config's diaphragm travel
+        # The diaphragm driver (replaced by the patient config's): z of the crest at amplitude a
+        # is c_z + (1 + e_z a) (z0 - travel a - c_z) (a translation, then an SI scale about
+        # c_z: the dome flattens).
+        self.travel = 0.015
+        self.expansion_z = 0.0
+        self.center_z = DIAPHRAGM_REST_TOP_Z
 
     def read_travel(self):
         try:
@@ -59,7 +65,14 @@ class Recorder:
                 cfg = yaml.safe_load(f)
             for o in cfg.get("obstacles", []):
                 if o.get("name") == DIAPHRAGM:
-                    self.travel = float(o["motion"]["travel"])
+                    m = o["motion"]
+                    self.travel = float(m["travel"])
+                    e = m.get("expansion", 0.0)
+                    self.expansion_z = float(e[2] if isinstance(e, list) else e)
+                    if "center" in m:
+                        self.center_z = float(m["center"][2])
+                    elif self.expansion_z != 0.0:
+                        self.center_z = float(o["pose"]["position"][2])
         except Exception as e:  # noqa: BLE001 - keep the default, say so
             log("demo: could not read the diaphragm travel from the config (%s); using %.3f m" %
                 (e, self.travel))
@@ -102,9 +115,11 @@ class Recorder:
             return
         if self.samples and not s["time"] > self.samples[-1]["time"]:
             return
-        # The diaphragm's displacement is its respiration driver's: -travel * a(t) along z (the
-        # obstacle label on ~markers is published less often than ~state and lags).
-        s["diaphragm_z"] = DIAPHRAGM_REST_TOP_Z - self.travel * msg.respiration_amplitude
+        # The crest's position from its respiration driver (the obstacle label on ~markers is
+        # published less often than ~state and lags).
+        a = msg.respiration_amplitude
+        s["diaphragm_z"] = self.center_z + (1.0 + self.expansion_z * a) * (
+            DIAPHRAGM_REST_TOP_Z - self.travel * a - self.center_z)
         now = time.monotonic()
         if self.t_wall0 is None:
             self.t_wall0, self.t_sim0 = now, s["time"]

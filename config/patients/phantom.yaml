@@ -118,17 +118,17 @@ obstacles:
     type: shape
     shape: "difference(box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005 | box:x=0.22,y=0.15,z=0.63,round=0.045,center=0;0.01;-0.145):center=0;-0.01;-0.005"
     pose: {position: [0, 0.01, 0.005]}
-    motion: {type: respiration, travel: 0, expansion: 0.03, center: [0, 0.05, 0.17], lag: 0.5}
+    motion: {type: respiration, travel: 0, expansion: [0.035, 0.03, 0], center: [0, 0.05, 0.17], lag: 0.5}
   - name: diaphragm_right
     type: shape
-    shape: "intersection(difference(sphere:r=0.105,center=-0.055;0;-0.105 | sphere:r=0.085,center=-0.055;0;-0.105) | box:x=1,y=1,z=1,center=0;0;0.395 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005):center=0.036;-0.01;0.052"
-    pose: {position: [-0.036, 0.01, -0.052]}
-    motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
+    shape: "intersection(difference(sphere:r=0.105,center=-0.055;0;-0.105 | sphere:r=0.085,center=-0.055;0;-0.105) | box:x=1,y=1,z=1,center=0;0;0.395 | box:x=0.232,y=0.162,z=0.342,round=0.051,center=0;0.01;0.005):center=0.033;-0.01;0.052"
+    pose: {position: [-0.033, 0.01, -0.052]}
+    motion: {type: respiration, direction: [0, 0, -1], travel: 0.0116667, expansion: [0, 0, -0.1], center: [-0.055, 0, -0.045]}
   - name: diaphragm_left
     type: shape
-    shape: "intersection(difference(sphere:r=0.105,center=0.055;0;-0.12 | sphere:r=0.085,center=0.055;0;-0.12) | box:x=1,y=1,z=1,center=0;0;0.38 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005):center=-0.036;-0.01;0.068"
-    pose: {position: [0.036, 0.01, -0.068]}
-    motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
+    shape: "intersection(difference(sphere:r=0.105,center=0.055;0;-0.12 | sphere:r=0.085,center=0.055;0;-0.12) | box:x=1,y=1,z=1,center=0;0;0.38 | box:x=0.232,y=0.162,z=0.342,round=0.051,center=0;0.01;0.005):center=-0.033;-0.01;0.068"
+    pose: {position: [0.033, 0.01, -0.068]}
+    motion: {type: respiration, direction: [0, 0, -1], travel: 0.0116667, expansion: [0, 0, -0.1], center: [0.055, 0, -0.06]}
   - name: abdomen
     type: box
     half_extents: [0.052, 0.069, 0.005]
@@ -143,7 +143,7 @@ obstacles:
     type: shape
     shape: "ellipsoid:a=0.115,b=0.085,c=0.055"
     pose: {position: [0, 0.01, -0.285]}
-    motion: {type: respiration, travel: 0, expansion: 0.12, center: [0, 0.095, -0.285]}
+    motion: {type: respiration, travel: 0, expansion: 0.13, center: [0, 0.095, -0.285]}
   - name: heart
     type: sphere
     radius: 0.055

@@ -80,6 +80,7 @@ struct Parts {
   std::string cavity;      // rib cage inside
   std::string cavity_ext;  // the same, continued downwards (the chest wall is open there)
   std::string outer;       // chest wall outer surface
+  std::string mid;         // the chest wall's middle surface (the domes' rims end there)
   std::string hole;        // the outer surface continued downwards (the body's inside)
   std::string dome_outer[2], dome_inner[2], dome_upper[2], dome_lower[2];  // right, left
   std::string heart, mediastinum, spine;
@@ -93,6 +94,7 @@ Parts parts(const PhantomDesign& d) {
   Parts p;
   p.cavity = roundedBox(d.cavity_size, d.cavity_round, c);
   p.outer = roundedBox(d.cavity_size + Vec3::Constant(2.0 * w), d.cavity_round + w, c);
+  p.mid = roundedBox(d.cavity_size + Vec3::Constant(w), d.cavity_round + 0.5 * w, c);
   const Vec3 ext(d.cavity_size.x(), d.cavity_size.y(), top - low);
   p.cavity_ext = roundedBox(ext, d.cavity_round, Vec3(c.x(), c.y(), 0.5 * (top + low)));
   const double ov = d.body_wall_overlap;
@@ -233,9 +235,21 @@ void PhantomDesign::validate() const {
   if (!std::isfinite(diaphragm_travel) || diaphragm_travel < 0.0 || diaphragm_travel > 0.05) {
     throw InvalidArgument("phantom design: diaphragm_travel must be in [0, 0.05] m");
   }
-  if (!std::isfinite(chest_wall_expansion) || chest_wall_expansion < 0.0 ||
-      chest_wall_expansion > 0.1) {
-    throw InvalidArgument("phantom design: chest_wall_expansion must be in [0, 0.1]");
+  if (!chest_wall_expansion.allFinite() || chest_wall_expansion.minCoeff() < 0.0 ||
+      chest_wall_expansion.maxCoeff() > 0.1) {
+    throw InvalidArgument("phantom design: chest_wall_expansion must be in [0, 0.1] per axis");
+  }
+  if (!std::isfinite(diaphragm_flattening) || diaphragm_flattening < 0.0 ||
+      diaphragm_flattening > 0.5) {
+    throw InvalidArgument("phantom design: diaphragm_flattening must be in [0, 0.5]");
+  }
+  if (!(dome_base_depth > 0.0) || !(dome_base_depth <= dome_radius)) {
+    throw InvalidArgument("phantom design: dome_base_depth must be in (0, dome_radius]");
+  }
+  if (diaphragm_flattening * dome_base_depth > diaphragm_travel) {
+    throw InvalidArgument(
+        "phantom design: diaphragm_flattening x dome_base_depth must not exceed diaphragm_travel "
+        "(the domes' base planes would rise on inhale)");
   }
   requireFinite(chest_wall_center, "chest_wall_center");
   if (!std::isfinite(chest_wall_lag) || chest_wall_lag < 0.0 || chest_wall_lag > 2.0) {
@@ -276,15 +290,26 @@ std::vector<PhantomObstacle> phantomObstacles(const PhantomDesign& d) {
   // Chest wall: the shell between the rib cage and its outer surface, open at the bottom; it
   // expands about a point in front of the spine at the apex level, behind the diaphragm.
   shape("chest_wall", csg("difference", {p.outer, p.cavity_ext}),
-        "    motion: {type: respiration, travel: 0, expansion: " + num(d.chest_wall_expansion) +
+        "    motion: {type: respiration, travel: 0, expansion: " + v3(d.chest_wall_expansion) +
             ", center: " + v3(d.chest_wall_center) + ", lag: " + num(d.chest_wall_lag) + "}\n");
-  // Hemidiaphragms: the upper half of each spherical shell, inside the chest wall's outer surface.
+  // Hemidiaphragms: the upper half of each spherical shell, clipped at the chest wall's middle
+  // surface (hidden in the wall: the body's particles on the wall's outer surface do not rest
+  // on a dome's rim face, which would ask exact crease queries).
+  // They descend and flatten: a translation T a and an SI scale 1 - f a about the base plane
+  // dome_base_depth below the crest; the crest moves by (1 - f a) T a + f a depth, diaphragm_travel
+  // at a = 1.
   const char* names[2] = {"diaphragm_right", "diaphragm_left"};
+  const double tops[2] = {d.right_diaphragm_top_z, d.left_diaphragm_top_z};
+  const double f = d.diaphragm_flattening;
+  const double dome_travel = (d.diaphragm_travel - f * d.dome_base_depth) / (1.0 - f);
   for (int k = 0; k < 2; ++k) {
+    const Vec3 base((k == 0 ? -1.0 : 1.0) * d.dome_offset_x, d.dome_center_y,
+                    tops[k] - d.dome_base_depth);
     shape(names[k],
           csg("intersection",
-              {csg("difference", {p.dome_outer[k], p.dome_inner[k]}), p.dome_upper[k], p.outer}),
-          down);
+              {csg("difference", {p.dome_outer[k], p.dome_inner[k]}), p.dome_upper[k], p.mid}),
+          "    motion: {type: respiration, direction: [0, 0, -1], travel: " + num(dome_travel) +
+              ", expansion: " + v3(Vec3(0.0, 0.0, -f)) + ", center: " + v3(base) + "}\n");
   }
   // Abdomen block under the liver (moves with the diaphragm: brings the liver back up).
   const Vec3 c = d.cavity_center;
@@ -389,8 +414,8 @@ void BreathingMonitorOptions::validate() const {
   need(body_point, "body_point");
   need(diaphragm_obstacle, "diaphragm_obstacle");
   if (lung_organs.empty()) throw InvalidArgument("breathing monitor: lung_organs is empty");
-  if (!std::isfinite(diaphragm_rest_top_z)) {
-    throw InvalidArgument("breathing monitor: diaphragm_rest_top_z is not finite");
+  if (!diaphragm_crest.allFinite()) {
+    throw InvalidArgument("breathing monitor: diaphragm_crest is not finite");
   }
   if (!(period > 0.0) || !std::isfinite(period)) {
     throw InvalidArgument("breathing monitor: period must be > 0");
@@ -437,14 +462,15 @@ void BreathingMonitor::add(double time, double amplitude, const std::vector<Orga
   for (const auto& v : obstacles)
     if (v.name == o.diaphragm_obstacle) dia = &v;
   if (!dia) throw NotFound("breathing monitor: no obstacle '" + o.diaphragm_obstacle + "'");
-  // The pose of a respiration-driven obstacle is its base pose moved by the driver; the scale
-  // (chest wall) does not apply to the diaphragm.
-  const double z = dia->pose.translation().z();
+  // The crest as a material point of the obstacle: its local position from the first sample's
+  // placement (x = scale .* (R x_l) + t, ObstacleView), then moved by each placement.
   if (!have_ref_) {
-    diaphragm_ref_ = z;
+    crest_local_ = dia->pose.linear().transpose() *
+                   (o.diaphragm_crest - dia->pose.translation()).cwiseQuotient(dia->scale);
     have_ref_ = true;
   }
-  s.diaphragm_z = o.diaphragm_rest_top_z + (z - diaphragm_ref_);
+  s.diaphragm_z =
+      (dia->scale.cwiseProduct(dia->pose.linear() * crest_local_) + dia->pose.translation()).z();
   add(s);
 }
 

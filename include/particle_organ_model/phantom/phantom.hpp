@@ -19,7 +19,8 @@
 ///  - rib cage (inner surface of the chest wall): a rounded box 22 x 15 x 33 cm (LR x AP x SI),
 ///    edges rounded by 4.5 cm (rounded apices, costal surfaces turning round the corners); the
 ///    chest wall is the 12 mm shell outside it, open at the bottom (the abdomen continues);
-///  - diaphragm: two hemidiaphragm domes, the upper halves of spherical shells (2 cm thick,
+///  - diaphragm: two hemidiaphragm domes (they descend and flatten on inhale), the upper halves of
+///  spherical shells (2 cm thick,
 ///    radius 10.5 cm) whose crests are at right_diaphragm_top_z and left_diaphragm_top_z (the right
 ///    1.5 cm higher), reaching into the chest wall all round; they slope 1.5 cm (laterally),
 ///    2.3 cm (anteriorly) and 4.3 cm (posteriorly) down to the chest wall (the costophrenic
@@ -93,7 +94,7 @@ struct PhantomDesign {
   // about abdomen_expansion_center (posterior: the anterior wall moves most).
   Vec3 abdomen_center = Vec3(0.0, 0.010, -0.285);
   Vec3 abdomen_semi_axes = Vec3(0.115, 0.085, 0.055);
-  double abdomen_expansion = 0.120;
+  double abdomen_expansion = 0.130;
   Vec3 abdomen_expansion_center = Vec3(0.0, 0.095, -0.285);
   // Tumour (a zone of the right lung) and tracked points.
   Vec3 tumour_center = Vec3(-0.075, 0.035, 0.035);
@@ -109,11 +110,19 @@ struct PhantomDesign {
   double body_wall_overlap = 0.0;  ///< the body's hole is this much inside the chest wall, so
                                    ///< the body is pressed onto the wall at rest
   // Breathing (the obstacles' respiration drivers; a(t) in [0, 1], 1 = full inhale).
-  double diaphragm_travel = 0.015;      ///< [m] inferior motion of diaphragm and abdomen at a = 1
-  double chest_wall_expansion = 0.030;  ///< relative scaling of the chest wall at a = 1
-  /// Scaling centre of the chest wall: in front of the spine, at the level of the apex (so the
-  /// top wall does not move and the anterior wall moves most: pump handle; the lateral walls
-  /// move out too: bucket handle).
+  /// [m] inferior motion of each dome's crest, of the stomach and of the abdomen block at a = 1
+  double diaphragm_travel = 0.015;
+  /// [-] the domes flatten: at a = 1 each dome's SI height above its base plane (dome_base_depth
+  /// below its crest) shrinks by this fraction (an SI scale 1 - f a about that plane, on top of a
+  /// translation (diaphragm_travel - f dome_base_depth) / (1 - f) a, so that the crest moves by
+  /// diaphragm_travel and the base plane by f dome_base_depth less).
+  double diaphragm_flattening = 0.10;
+  double dome_base_depth = 0.045;  ///< [m] (about the posterior recess's depth below the crest)
+  /// Relative scaling of the chest wall at a = 1 along x (LR: bucket handle), y (AP: pump
+  /// handle) and z (SI: none, the rib cage does not stretch along the body axis).
+  Vec3 chest_wall_expansion = Vec3(0.035, 0.030, 0.0);
+  /// Scaling centre of the chest wall: in front of the spine (so the anterior wall moves most:
+  /// pump handle; the lateral walls move out symmetrically: bucket handle).
   Vec3 chest_wall_center = Vec3(0.0, 0.050, 0.170);
   double chest_wall_lag = 0.5;  ///< [s] the rib cage follows a(t - lag): behind the diaphragm
   // Files.
@@ -200,9 +209,10 @@ struct BreathingMonitorOptions {
   std::string body_point = "anterior_surface";
   std::vector<std::string> lung_organs = {"right_lung", "left_lung"};
   std::string diaphragm_obstacle = "diaphragm_right";
-  /// z [m] of the diaphragm's top at rest (the SI position plotted is this plus the obstacle's
-  /// displacement since the first sample).
-  double diaphragm_rest_top_z = 0.0;
+  /// [m] rest position of the diaphragm's crest (the top of diaphragm_obstacle): the SI position
+  /// recorded is this material point's z as the obstacle's placement moves it (the domes
+  /// flatten: the crest moves more than the obstacle's frame).
+  Vec3 diaphragm_crest = Vec3(-0.055, 0.0, 0.0);
   double period = 4.0;  ///< [s] breathing period (cycles for the per-breath figures)
   double settle = 4.0;  ///< [s] samples before this time are recorded but not analysed
 
@@ -269,7 +279,7 @@ class BreathingMonitor {
  private:
   BreathingMonitorOptions options_;
   std::vector<BreathingSample> samples_;
-  double diaphragm_ref_ = 0.0;
+  Vec3 crest_local_ = Vec3::Zero();  // the crest in the diaphragm obstacle's local frame
   bool have_ref_ = false;
 };
 

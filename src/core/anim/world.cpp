@@ -122,7 +122,8 @@ double cullSpacing(const Boundary& b) {
 
 /// The contact grid of a mesh or shape obstacle (null when `contact_grid` is 0): its band covers
 /// 1.05 x the largest particle radius the scene configures (layers and zones; 0.02 m when it sets
-/// none), so that a particle in contact is answered from the grid; larger ones ask exactly.
+/// none) in the obstacle's local frame (divided by the smallest scale its driver reaches), so
+/// that a particle in contact is answered from the grid; larger ones ask exactly.
 std::unique_ptr<ContactGridOptions> contactGridOptions(const ObstacleConfig& c,
                                                        const SceneConfig& scene) {
   if (!(c.contact_grid > 0.0)) return nullptr;
@@ -135,7 +136,8 @@ std::unique_ptr<ContactGridOptions> contactGridOptions(const ObstacleConfig& c,
   auto go = std::make_unique<ContactGridOptions>();
   go->spacing = c.contact_grid;
   go->tolerance = c.contact_tolerance;
-  go->band = r > 0.0 ? 1.05 * r : 0.02;
+  go->band =
+      (r > 0.0 ? 1.05 * r : 0.02) / c.motion.smallestScale(scene.respiration.amplitudeRange());
   const unsigned hw = std::thread::hardware_concurrency();
   go->threads =
       std::max(scene.integrator.threads, static_cast<int>(std::min(2u, std::max(hw, 1u))));

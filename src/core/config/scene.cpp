@@ -71,6 +71,15 @@ std::pair<double, double> RespirationConfig::amplitudeRange() const {
   return {baseline + std::min(0.0, amplitude), baseline + std::max(0.0, amplitude)};
 }
 
+double MotionConfig::smallestScale(const std::pair<double, double>& range) const {
+  if (type != Type::kRespiration) return 1.0;
+  const Vec3 e = expansion_axes ? *expansion_axes : Vec3::Constant(expansion);
+  double s = 1.0;
+  for (int k = 0; k < 3; ++k)
+    for (double a : {range.first, range.second}) s = std::min(s, 1.0 + e[k] * a);
+  return s;
+}
+
 void SceneConfig::validate() const {
   auto fail = [&](const std::string& path, const std::string& what) {
     throw ConfigError(source + ": " + path + ": " + what);

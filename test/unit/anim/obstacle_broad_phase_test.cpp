@@ -181,25 +181,25 @@ obstacles:
   };
   // The cup expands uniformly, then per axis (the domes and chest wall of the phantom).
   for (const std::string expansion : {"0.05", "[0.05, 0.02, -0.04]"})
-  for (const std::string integrator :
-       {"{dt: 1.0e-4, threads: 2}", "{method: xpbd, dt: 0.002, substeps: 10, threads: 2}"}) {
-    SceneConfig on = with("true", expansion), off = with("false", expansion);
-    const SceneConfig integ = parseScene("integrator: " + integrator + "\n", "i.yaml");
-    on.integrator = off.integrator = integ.integrator;
-    World a(on), b(off);
-    std::size_t touching = 0;
-    const int steps = on.integrator.dt < 1e-3 ? 1500 : 75;
-    for (int s = 0; s < steps; ++s) {
-      ASSERT_TRUE(a.step().ok) << integrator;
-      ASSERT_TRUE(b.step().ok) << integrator;
-      if (s % (steps / 15) == steps / 15 - 1) {
-        for (std::size_t i = 0; i < a.particles().size(); ++i) {
-          ASSERT_EQ(a.particles().position[i], b.particles().position[i]) << integrator << s;
-          ASSERT_EQ(a.particles().velocity[i], b.particles().velocity[i]) << integrator << s;
-          touching += a.particles().position[i].z() < 0.0026 ? 1 : 0;
+    for (const std::string integrator :
+         {"{dt: 1.0e-4, threads: 2}", "{method: xpbd, dt: 0.002, substeps: 10, threads: 2}"}) {
+      SceneConfig on = with("true", expansion), off = with("false", expansion);
+      const SceneConfig integ = parseScene("integrator: " + integrator + "\n", "i.yaml");
+      on.integrator = off.integrator = integ.integrator;
+      World a(on), b(off);
+      std::size_t touching = 0;
+      const int steps = on.integrator.dt < 1e-3 ? 1500 : 75;
+      for (int s = 0; s < steps; ++s) {
+        ASSERT_TRUE(a.step().ok) << integrator;
+        ASSERT_TRUE(b.step().ok) << integrator;
+        if (s % (steps / 15) == steps / 15 - 1) {
+          for (std::size_t i = 0; i < a.particles().size(); ++i) {
+            ASSERT_EQ(a.particles().position[i], b.particles().position[i]) << integrator << s;
+            ASSERT_EQ(a.particles().velocity[i], b.particles().velocity[i]) << integrator << s;
+            touching += a.particles().position[i].z() < 0.0026 ? 1 : 0;
+          }
         }
       }
+      EXPECT_GT(touching, 0u) << integrator;  // the floor is reached
     }
-    EXPECT_GT(touching, 0u) << integrator;  // the floor is reached
-  }
 }

@@ -235,8 +235,8 @@ double parallelepipedDistance(const Vec3& o, const Mat3& A, const Vec3& x) {
       const Eigen::Vector2d uv = G.inverse() * Eigen::Vector2d(e1.dot(x - p), e2.dot(x - p));
       if (uv.minCoeff() >= 0.0 && uv.maxCoeff() <= 1.0)
         best = std::min(best, (p + uv.x() * e1 + uv.y() * e2 - x).norm());
-      best = std::min({best, segment(p, e1), segment(p, e2), segment(p + e1, e2),
-                       segment(p + e2, e1)});
+      best = std::min(
+          {best, segment(p, e1), segment(p, e2), segment(p + e1, e2), segment(p + e2, e1)});
     }
   }
   return best;
@@ -326,10 +326,9 @@ TEST(Obstacle, PerAxisLowerBoundNeverExceedsTheDistance) {
   std::vector<std::pair<std::shared_ptr<const ObstacleShape>, std::string>> shapes;
   shapes.emplace_back(std::make_shared<SphereShape>(0.04), "sphere");
   shapes.emplace_back(std::make_shared<BoxShape>(Vec3(0.03, 0.02, 0.04)), "box");
-  shapes.emplace_back(
-      std::make_shared<BoundaryShape>(parseShape("ellipsoid:a=0.04,b=0.03,c=0.05"), "shape",
-                                      0.0, 0.004),
-      "ellipsoid shape with a cull grid");
+  shapes.emplace_back(std::make_shared<BoundaryShape>(parseShape("ellipsoid:a=0.04,b=0.03,c=0.05"),
+                                                      "shape", 0.0, 0.004),
+                      "ellipsoid shape with a cull grid");
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-0.15, 0.15);
   for (const auto& [shape, what] : shapes) {
@@ -401,8 +400,8 @@ TEST(Obstacle, FlatteningDomeCrestDescendsMoreThanItsRim) {
   EXPECT_NEAR(o.distance(rim, &n), 0.0, 1e-15);
   // The view's pose and scale give the same points: scale .* (R x_l) + translation.
   const ObstacleView v = o.view();
-  EXPECT_NEAR((v.scale.cwiseProduct(v.pose.linear() * Vec3(0, 0, H)) + v.pose.translation() -
-               crest_w)
-                  .norm(),
-              0.0, 1e-15);
+  EXPECT_NEAR(
+      (v.scale.cwiseProduct(v.pose.linear() * Vec3(0, 0, H)) + v.pose.translation() - crest_w)
+          .norm(),
+      0.0, 1e-15);
 }

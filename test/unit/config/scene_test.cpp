@@ -212,7 +212,6 @@ keyframes:
   EXPECT_THROW(parseRespiration("{model: trace}"), ConfigError);           // file required
 }
 
-
 // The config errors of the per-axis expansion, word for word.
 TEST(SceneConfig, PerAxisExpansionErrors) {
   auto message = [](const std::function<void()>& f) {

@@ -94,8 +94,63 @@ TEST(PhantomDesign, BadValuesAreNamed) {
   d.body_size.x() = d.cavity_size.x();
   expectNamed(d, "body_size");
   d = pom::PhantomDesign();
-  d.chest_wall_expansion = 0.5;
+  d.chest_wall_expansion.y() = 0.5;
   expectNamed(d, "chest_wall_expansion");
+  d = pom::PhantomDesign();
+  d.diaphragm_flattening = 0.6;
+  expectNamed(d, "diaphragm_flattening");
+  d = pom::PhantomDesign();
+  d.dome_base_depth = 0.2;  // deeper than the dome's radius
+  expectNamed(d, "dome_base_depth");
+  d = pom::PhantomDesign();
+  d.diaphragm_travel = 0.004;  // below flattening x depth: the base planes would rise
+  expectNamed(d, "diaphragm_flattening x dome_base_depth");
+}
+
+// The domes descend and flatten (config/patients/phantom.yaml, as the generator writes it): at
+// a = 1 each crest moves down by diaphragm_travel, and a point of the dome h below its crest
+// moves f h less (f = diaphragm_flattening); the chest wall expands in LR and AP, not in SI.
+TEST(PhantomConfig, DomesDescendAndFlattenTheChestWallDoesNotStretchSI) {
+  const pom::SceneConfig scene = pom::loadScene(kConfig);
+  const pom::PhantomDesign d;
+  const double tops[2] = {d.right_diaphragm_top_z, d.left_diaphragm_top_z};
+  int domes = 0;
+  for (const auto& c : scene.obstacles) {
+    const int k = c.name == "diaphragm_right" ? 0 : c.name == "diaphragm_left" ? 1 : -1;
+    if (k < 0) continue;
+    ++domes;
+    pom::Obstacle ob(c,
+                     std::make_shared<pom::BoundaryShape>(pom::parseShape(c.shape), "shape", 0.01));
+    const pom::ObstaclePlacement rest = ob.placement();
+    const double x = (k == 0 ? -1.0 : 1.0) * d.dome_offset_x;
+    // The crest and the lateral recess (where the dome's outer sphere meets the rib cage).
+    const Vec3 crest(x, d.dome_center_y, tops[k]);
+    const double xl = (k == 0 ? -1.0 : 1.0) * 0.5 * d.cavity_size.x();
+    const double zl =
+        tops[k] - d.dome_radius + std::sqrt(d.dome_radius * d.dome_radius - (xl - x) * (xl - x));
+    const Vec3 lateral(xl, d.dome_center_y, zl);
+    Vec3 n;
+    ASSERT_NEAR(ob.distance(crest, &n), 0.0, 1e-12) << c.name;  // on the surface at rest
+    ASSERT_NEAR(ob.distance(lateral, &n), 0.0, 1e-12) << c.name;
+    ob.update(2.0, 1.0);
+    const pom::ObstaclePlacement& p = ob.placement();
+    EXPECT_NEAR(ob.distance(crest - Vec3(0, 0, d.diaphragm_travel), &n), 0.0, 1e-6) << c.name;
+    auto moved = [&](const Vec3& w) -> Vec3 { return p.apply(rest.inverse(w)) - w; };
+    EXPECT_NEAR(moved(crest).z(), -d.diaphragm_travel, 1e-6) << c.name;
+    EXPECT_NEAR(moved(lateral).z() - moved(crest).z(), d.diaphragm_flattening * (tops[k] - zl),
+                1e-6)
+        << c.name;
+    EXPECT_GT(moved(lateral).z() - moved(crest).z(), 1e-3) << c.name;  // > 1 mm less
+    EXPECT_NEAR(moved(lateral).x(), 0.0, 1e-15) << c.name;
+  }
+  EXPECT_EQ(domes, 2);
+  for (const auto& c : scene.obstacles) {
+    if (c.name != "chest_wall") continue;
+    ASSERT_TRUE(c.motion.expansion_axes);
+    EXPECT_EQ(*c.motion.expansion_axes, d.chest_wall_expansion);
+    EXPECT_EQ(c.motion.expansion_axes->z(), 0.0);
+    EXPECT_GT(c.motion.expansion_axes->head<2>().minCoeff(), 0.0);  // LR and AP
+  }
 }
 
 // The shipped config holds a verbatim copy of the generator's obstacles, and reads the lungs,
@@ -378,6 +433,17 @@ std::vector<pom::ObstacleView> syntheticObstacles(double a) {
   return {v};
 }
 
+// A dome whose frame (at z = -0.05 at rest) descends 10 mm x a while it flattens by 1 - 0.2 a
+// in SI about its frame's origin: the crest (0.05 above the origin) moves by
+// -(0.01 a) - 0.2 a 0.05, 20 mm at a = 1; the frame by 10 mm.
+std::vector<pom::ObstacleView> flatteningObstacles(double a) {
+  pom::ObstacleView v;
+  v.name = "diaphragm_right";
+  v.pose.translation() = Vec3(-0.055, 0.0, -0.05 - 0.01 * a);
+  v.scale = Vec3(1.0, 1.0, 1.0 - 0.2 * a);
+  return {v};
+}
+
 }  // namespace
 
 TEST(BreathingMonitor, SummaryOfKnownMotion) {
@@ -416,6 +482,16 @@ TEST(BreathingMonitor, SummaryOfKnownMotion) {
                        0),
             0u);
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1 + 1201);
+  // A flattening dome: the SI position recorded is the crest's, not the frame's.
+  pom::BreathingMonitor flat(o);
+  for (int i = 0; i <= 1200; ++i) {
+    const double t = 0.01 * i;
+    const double c = std::cos(pom::kPi * t / 4.0 - pom::kPi / 2.0);
+    const double a = c * c * c * c;
+    flat.add(t, a, syntheticMetrics(t, a), flatteningObstacles(a));
+  }
+  EXPECT_NEAR(flat.summary().diaphragm_amplitude, 0.02, 1e-9);
+  EXPECT_NEAR(flat.samples().front().diaphragm_z, 0.0, 1e-15);
 }
 
 // The validation rows' definitions on motion whose figures are known in closed form: a tumour
@@ -561,7 +637,7 @@ TEST(PhantomBreathing, ReconstructsAndBreathesPlausibly) {
   for (const auto& smp : monitor.samples())
     if (smp.time <= 0.3 + 1e-9) settle = std::max(settle, (smp.tumour - start).norm());
   EXPECT_LT(settle, 1e-3);
-  // The diaphragm obstacle moved by the configured travel.
+  // The diaphragm's crest moved by the configured travel.
   EXPECT_NEAR(s.diaphragm_amplitude, d.diaphragm_travel, 1e-6);
   // Tumour: mostly superior-inferior, less than the diaphragm but a clear fraction of it.
   EXPECT_GT(s.tumour_amplitude.z(), 3.0 * s.tumour_amplitude.x()) << s.toText();
@@ -644,7 +720,7 @@ TEST(PhantomBreathing, UpperLobeTumourMovesLessThanTheLowerLobeOne) {
   pom::breathe(world, 3.0 * mo.period, 0.02, &monitor);
   const pom::BreathingSummary s = monitor.summary();
   std::cout << "upper-lobe tumour: " << s.toText();
-  // The lower-lobe tumour of the shipped phantom moves 11.2 mm SI (the row above); the upper
+  // The lower-lobe tumour of the shipped phantom moves 10.5 mm SI (the row above); the upper
   // lobe's band is below 5 mm.
   EXPECT_LT(s.tumour_amplitude.z(), 5e-3) << s.toText();
   EXPECT_GT(s.tumour_amplitude.z(), 0.0) << s.toText();

@@ -220,9 +220,9 @@ class Obstacle {
   bool was_placed_ = false;
   double travelled_ = 0.0;
   Isometry3 now_inverse_ = Isometry3::Identity();  ///< now_.pose.inverse()
-  bool uniform_ = true;  ///< now_.uniform()
-  double s_min_ = 1.0;   ///< the smallest of now_.scale
-  double ratio_ = 1.0;   ///< s_min / s_max of now_.scale (exactly 1 when uniform)
+  bool uniform_ = true;                            ///< now_.uniform()
+  double s_min_ = 1.0;                             ///< the smallest of now_.scale
+  double ratio_ = 1.0;       ///< s_min / s_max of now_.scale (exactly 1 when uniform)
   Aabb world_box_;           ///< worldBounds(0) at now_ (when the shape is bounded)
   bool box_finite_ = false;  ///< the shape is bounded
   double dt_last_ = 0.0, t_last_ = 0.0;

@@ -41,12 +41,12 @@ struct OrganMetrics {
 /// One obstacle as shown and published.
 struct ObstacleView {
   std::string name;
-  std::string type;                        ///< "plane", "sphere", "capsule", "box", "mesh"
+  std::string type;  ///< "plane", "sphere", "capsule", "box", "mesh"
   /// Current pose and scaling in the patient frame: a local point x_l is at
   /// scale .* (pose.linear() x_l) + pose.translation() (per axis of the patient frame).
   Isometry3 pose = Isometry3::Identity();
   Vec3 scale = Vec3::Ones();  ///< current scaling (chest wall expansion, dome flattening)
-  TriangleMesh mesh;                       ///< display mesh in the patient frame (already posed)
+  TriangleMesh mesh;          ///< display mesh in the patient frame (already posed)
 };
 
 /// Outcome of one step or of advance().

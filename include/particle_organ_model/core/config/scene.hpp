@@ -52,6 +52,11 @@ struct MotionConfig {
   /// [s] the obstacle follows a(t - lag) instead of a(t): a phase lag between two structures
   /// driven by the same signal (rib cage behind the diaphragm gives the loop of hysteresis).
   double lag = 0.0;
+
+  /// The smallest scale (over the axes, and 1 at rest) a respiration driver reaches for a(t) in
+  /// [range.first, range.second]; 1 for the other types. A world distance d is a local one of at
+  /// most d / smallestScale (the contact grids' bands cover it).
+  double smallestScale(const std::pair<double, double>& range) const;
 };
 
 /// The respiration signal (the scene's `respiration` key), a(t) with 0 = end-exhale.
