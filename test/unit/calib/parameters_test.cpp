@@ -100,6 +100,20 @@ TEST(Parameters, UnknownNamesAreRefusedNamingThem) {
   EXPECT_EQ(error("obstacles.wall.travel"),
             "parameter 'obstacles.wall.travel': obstacle 'wall' has no respiration driver "
             "(motion.type: respiration)");
+  {
+    // A per-axis expansion is not a calibration parameter (only the uniform number is).
+    pom::SceneConfig s = pom::parseScene(kScene);
+    s.obstacles[0].motion.expansion_axes = pom::Vec3(0.0, 0.0, -0.1);
+    try {
+      pom::parameterValue(s, "obstacles.diaphragm.expansion");
+      ADD_FAILURE() << "a per-axis expansion was taken as a parameter";
+    } catch (const pom::InvalidArgument& e) {
+      EXPECT_STREQ(e.what(),
+                   "parameter 'obstacles.diaphragm.expansion': obstacle 'diaphragm' has a "
+                   "per-axis expansion [ex, ey, ez]; only the uniform (scalar) expansion is a "
+                   "calibration parameter");
+    }
+  }
   EXPECT_EQ(error("respiration.phase"),
             "parameter 'respiration.phase': the scene's respiration model has no 'phase' (period: "
             "lujan or sinusoid, phi: lujan, phase: sinusoid)");
