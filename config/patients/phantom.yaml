@@ -14,10 +14,12 @@
 # in mm).
 #
 # Breathing: a Lujan cos^4 signal (period 4 s, a(0) = 0: phi = pi/2, peak inhale at t = 2 s)
-# drives the hemidiaphragms, the stomach and the abdomen block 15 mm inferiorly, expands the
-# abdominal contents (the abdominal wall moves out) and, 0.5 s later, the chest wall by 3 %
-# about a point in front of the spine at the apex level (pump handle: the anterior wall moves
-# most; bucket handle: the lateral walls move out). The lungs are elastic spring organs at rest
+# drives the hemidiaphragms down and flattens them (their crests 15 mm, their recesses
+# 10.7-13.4 mm: a translation and an SI scale about a base plane below each crest), the stomach
+# and the abdomen block 15 mm inferiorly, expands the abdominal contents (the abdominal wall
+# moves out) and, 0.5 s later, the chest wall by 3.5 % LR and 3 % AP, not SI, about a point in
+# front of the spine (pump handle: the anterior wall moves most; bucket handle: the lateral walls
+# move out). The lungs are elastic spring organs at rest
 # in their contours (they recoil) held by the pleura (`attach`: a frictionless normal spring to
 # the chest wall, their dome, the heart, the mediastinum and the spine): they follow the walls
 # and slide along them, so the lower lobe follows the diaphragm more than the upper lobe. The
@@ -107,9 +109,11 @@ organs:
       - {name: anterior_surface, position: [0, -0.096, 0.05]}
       - {name: abdomen_surface, position: [0, -0.1, -0.28]}
 # Obstacles (copied verbatim from `organ_tool phantom --print`): the chest wall, a smooth 12 mm
-# shell round the rib cage (open at the bottom), expands 1.5 % about a point in front of the spine
-# at the apex level, 0.3 s behind the diaphragm (pump and bucket handle, with a phase lag); the
-# hemidiaphragms (upper halves of 2 cm ellipsoid shells, the right crest 15 mm higher), the
+# shell round the rib cage (open at the bottom), expands 3.5 % LR and 3 % AP (not SI) about a
+# point in front of the spine, 0.5 s behind the diaphragm (pump and bucket handle, with a phase
+# lag); the hemidiaphragms (upper halves of 2 cm spherical shells, the right crest 15 mm higher,
+# clipped at the chest wall's middle surface) descend and flatten (expansion [0, 0, -0.1] about a
+# plane 45 mm below each crest, on top of an 11.7 mm translation: the crests move 15 mm); the
 # abdomen block under the liver and the stomach move 15 mm inferiorly on inhale; the abdominal
 # contents expand anteriorly and laterally with them; the heart, the mediastinum and the spine
 # are static; the couch is a plane under the back.
