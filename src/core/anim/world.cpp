@@ -1596,7 +1596,16 @@ double World::respirationPhase() const { return impl_->respiration.phase(impl_->
 
 void World::setObstacleMotion(const std::string& obstacle, const std::string& yaml_motion) {
   const int k = impl_->obstacleIndex(obstacle);
-  impl_->obstacles[k].setMotion(parseMotion(yaml_motion, impl_->scene.base_dir));
+  const MotionConfig motion = parseMotion(yaml_motion, impl_->scene.base_dir);
+  // As SceneConfig::validate: every scale stays > 0 over the signal's amplitude range.
+  const std::pair<double, double> range = impl_->scene.respiration.amplitudeRange();
+  const double s_min = motion.smallestScale(range);
+  if (!(s_min > 0.0))
+    throw ConfigError("obstacle '" + obstacle + "': motion.expansion: a scale reaches " +
+                      formatNumber(s_min) + " over the respiration amplitude range [" +
+                      formatNumber(range.first) + ", " + formatNumber(range.second) +
+                      "]; it must stay > 0");
+  impl_->obstacles[k].setMotion(motion);
   impl_->obstacle_time = -1.0;
 }
 

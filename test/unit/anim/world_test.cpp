@@ -468,6 +468,23 @@ TEST(World, ObstacleAndRespirationApi) {
   World w(sc);
   EXPECT_THROW(w.setObstacleMotion("nope", "{type: static}"), NotFound);
   EXPECT_THROW(w.setObstacleMotion("floor", "{type: wobble}"), ConfigError);
+  try {  // a per-axis scale that would reach 0 (the sinusoid's range is [0, 1])
+    w.setObstacleMotion("floor", "{type: respiration, expansion: [0, 0, -0.5]}");
+    w.setObstacleMotion("floor", "{type: respiration, expansion: [0, -0.5, 0]}");
+    SUCCEED();
+  } catch (const ConfigError& e) {
+    ADD_FAILURE() << e.what();
+  }
+  try {
+    w.setRespiration("{model: sinusoid, period: 2.0, amplitude: 2.0}");
+    w.setObstacleMotion("floor", "{type: respiration, expansion: [0, -0.5, 0]}");
+    ADD_FAILURE() << "a scale reaching 0 was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(),
+                 "obstacle 'floor': motion.expansion: a scale reaches 0 over the respiration "
+                 "amplitude range [0, 2]; it must stay > 0");
+  }
+  w.setRespiration("{model: sinusoid, period: 2.0}");
   w.setObstacleMotion("floor", "{type: respiration, direction: [0, 0, -1], travel: 0.01}");
   w.advance(0.5);  // a = 0.5 at a quarter period
   const auto v = w.obstacles();
