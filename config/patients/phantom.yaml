@@ -14,10 +14,12 @@
 # in mm).
 #
 # Breathing: a Lujan cos^4 signal (period 4 s, a(0) = 0: phi = pi/2, peak inhale at t = 2 s)
-# drives the hemidiaphragms, the stomach and the abdomen block 15 mm inferiorly, expands the
-# abdominal contents (the abdominal wall moves out) and, 0.5 s later, the chest wall by 3 %
-# about a point in front of the spine at the apex level (pump handle: the anterior wall moves
-# most; bucket handle: the lateral walls move out). The lungs are elastic spring organs at rest
+# drives the hemidiaphragms down and flattens them (their crests 15 mm, their recesses
+# 12.9-14.2 mm: a translation and an SI scale about a base plane below each crest), the stomach
+# and the abdomen block 15 mm inferiorly, expands the abdominal contents (the abdominal wall
+# moves out) and, 0.5 s later, the chest wall by 3.5 % LR and 3 % AP, not SI, about a point in
+# front of the spine (pump handle: the anterior wall moves most; bucket handle: the lateral walls
+# move out). The lungs are elastic spring organs at rest
 # in their contours (they recoil) held by the pleura (`attach`: a frictionless normal spring to
 # the chest wall, their dome, the heart, the mediastinum and the spine): they follow the walls
 # and slide along them, so the lower lobe follows the diaphragm more than the upper lobe. The
@@ -109,9 +111,11 @@ organs:
       - {name: anterior_surface, position: [0, -0.096, 0.05]}
       - {name: abdomen_surface, position: [0, -0.1, -0.28]}
 # Obstacles (copied verbatim from `organ_tool phantom --print`): the chest wall, a smooth 12 mm
-# shell round the rib cage (open at the bottom), expands 1.5 % about a point in front of the spine
-# at the apex level, 0.3 s behind the diaphragm (pump and bucket handle, with a phase lag); the
-# hemidiaphragms (upper halves of 2 cm ellipsoid shells, the right crest 15 mm higher), the
+# shell round the rib cage (open at the bottom), expands 3.5 % LR and 3 % AP (not SI) about a
+# point in front of the spine, 0.5 s behind the diaphragm (pump and bucket handle, with a phase
+# lag); the hemidiaphragms (upper halves of 2 cm spherical shells, the right crest 15 mm higher,
+# clipped at the chest wall's middle surface) descend and flatten (expansion [0, 0, -0.05] about a
+# plane 45 mm below each crest, on top of a 13.4 mm translation: the crests move 15 mm); the
 # abdomen block under the liver and the stomach move 15 mm inferiorly on inhale; the abdominal
 # contents expand anteriorly and laterally with them; the heart, the mediastinum and the spine
 # are static; the couch is a plane under the back.
@@ -120,17 +124,17 @@ obstacles:
     type: shape
     shape: "difference(box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005 | box:x=0.22,y=0.15,z=0.63,round=0.045,center=0;0.01;-0.145):center=0;-0.01;-0.005"
     pose: {position: [0, 0.01, 0.005]}
-    motion: {type: respiration, travel: 0, expansion: 0.03, center: [0, 0.05, 0.17], lag: 0.5}
+    motion: {type: respiration, travel: 0, expansion: [0.035, 0.03, 0], center: [0, 0.05, 0.17], lag: 0.5}
   - name: diaphragm_right
     type: shape
-    shape: "intersection(difference(sphere:r=0.105,center=-0.055;0;-0.105 | sphere:r=0.085,center=-0.055;0;-0.105) | box:x=1,y=1,z=1,center=0;0;0.395 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005):center=0.036;-0.01;0.052"
-    pose: {position: [-0.036, 0.01, -0.052]}
-    motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
+    shape: "intersection(difference(sphere:r=0.105,center=-0.055;0;-0.105 | sphere:r=0.085,center=-0.055;0;-0.105) | box:x=1,y=1,z=1,center=0;0;0.395 | box:x=0.232,y=0.162,z=0.342,round=0.051,center=0;0.01;0.005):center=0.033;-0.01;0.052"
+    pose: {position: [-0.033, 0.01, -0.052]}
+    motion: {type: respiration, direction: [0, 0, -1], travel: 0.0134211, expansion: [0, 0, -0.05], center: [-0.055, 0, -0.045]}
   - name: diaphragm_left
     type: shape
-    shape: "intersection(difference(sphere:r=0.105,center=0.055;0;-0.12 | sphere:r=0.085,center=0.055;0;-0.12) | box:x=1,y=1,z=1,center=0;0;0.38 | box:x=0.244,y=0.174,z=0.354,round=0.057,center=0;0.01;0.005):center=-0.036;-0.01;0.068"
-    pose: {position: [0.036, 0.01, -0.068]}
-    motion: {type: respiration, direction: [0, 0, -1], travel: 0.015}
+    shape: "intersection(difference(sphere:r=0.105,center=0.055;0;-0.12 | sphere:r=0.085,center=0.055;0;-0.12) | box:x=1,y=1,z=1,center=0;0;0.38 | box:x=0.232,y=0.162,z=0.342,round=0.051,center=0;0.01;0.005):center=-0.033;-0.01;0.068"
+    pose: {position: [0.033, 0.01, -0.068]}
+    motion: {type: respiration, direction: [0, 0, -1], travel: 0.0134211, expansion: [0, 0, -0.05], center: [0.055, 0, -0.06]}
   - name: abdomen
     type: box
     half_extents: [0.052, 0.069, 0.005]
@@ -145,7 +149,7 @@ obstacles:
     type: shape
     shape: "ellipsoid:a=0.115,b=0.085,c=0.055"
     pose: {position: [0, 0.01, -0.285]}
-    motion: {type: respiration, travel: 0, expansion: 0.12, center: [0, 0.095, -0.285]}
+    motion: {type: respiration, travel: 0, expansion: 0.14, center: [0, 0.095, -0.285]}
   - name: heart
     type: sphere
     radius: 0.055
