@@ -49,10 +49,10 @@ World::Impl::Impl(const SceneConfig& s, bool do_reconstruct, const Progress& pro
     // contact.project_rest: a particle whose sphere crosses an obstacle's wall at rest (its organ's
     // boundary and the obstacle overlap by a few mm) is moved out before the springs take their
     // rest lengths: otherwise the first step's contact projection and attachments kick it (~1 m/s).
-    for (auto& ob : obstacles) ob.reset(respiration.amplitude(-ob.config().motion.lag));
+    const std::vector<Obstacle> walls = obstaclesAtRest();
     for (std::size_t k = 0; k < organs.size(); ++k) {
       double deepest = 0.0;
-      const int moved = projectRestOutOfObstacles(static_cast<int>(k), &deepest);
+      const int moved = projectRestOutOfObstacles(static_cast<int>(k), walls, &deepest);
       if (moved > 0 && progress)
         progress(organs[k].config.name, 1.0,
                  std::to_string(moved) + " particles moved out of the obstacles (up to " +
@@ -338,6 +338,12 @@ void World::Impl::replaceOrgan(int k, const OrganReconstruction& r) {
   copy.organs[k].tracked = SurfaceBinding();
   copy.compact(keep);
   copy.organs[k].rec = r;
+  if (scene.contact.project_rest) {
+    // As at start (a model built elsewhere: calibration, the node's reconstruct service), against
+    // the walls at rest; a saved model, already moved, stays as it is.
+    double deepest = 0.0;
+    copy.projectRestOutOfObstacles(k, copy.obstaclesAtRest(), &deepest);
+  }
   copy.organs[k].rest_surface = TriangleMesh();
   copy.organs[k].broken = 0;
   copy.appendOrgan(k);

@@ -200,16 +200,27 @@ void World::Impl::resolveContacts() {
   });
 }
 
-int World::Impl::projectRestOutOfObstacles(int k, double* deepest) {
+std::vector<Obstacle> World::Impl::obstaclesAtRest() const {
+  std::vector<Obstacle> at_rest = obstacles;
+  for (Obstacle& ob : at_rest) ob.reset(respiration.amplitude(-ob.config().motion.lag));
+  return at_rest;
+}
+
+int World::Impl::projectRestOutOfObstacles(int k, const std::vector<Obstacle>& walls,
+                                           double* deepest) {
   ParticleSet& r = organs[k].rec.particles;
   int moved = 0;
   for (std::size_t i = 0; i < r.size(); ++i) {
     if (r.isFixed(i)) continue;
-    const double R = r.radius[i];
+    // The radius the World gives the particle: its zone's, when the zone sets one.
+    const int zone = zoneOf(k, r.layer[i], r.position[i]);
+    const std::optional<double>& zr =
+        zone >= 0 ? organs[k].config.zones[zone].params.radius : std::optional<double>();
+    const double R = zr.value_or(r.radius[i]);
     bool any = false;
     for (int pass = 0; pass < 2; ++pass) {
       bool again = false;
-      for (const Obstacle& ob : obstacles) {
+      for (const Obstacle& ob : walls) {
         Vec3 n;
         const double d = ob.distanceWithin(r.position[i], R, &n);
         // Centres inside an obstacle are left to the placement check (an organ inside a wall).

@@ -54,6 +54,8 @@ struct World::Impl {
   /// the rest state (springRepulsionScale()).
   static constexpr double kSpringRepulsionScale = 0.85;
   static constexpr double kRestPairMargin = 0.95;
+  /// ... but not below this fraction (a near-duplicate pair must not switch the law off).
+  static constexpr double kRestPairFloor = 0.5;
   /// xpbd, LJ organs: pairs closer than this times r0 are pushed apart by a constraint, so that the
   /// explicit LJ force inside a sub-step never meets the stiff core of the law (r << r0), e.g. at
   /// particles added by filling.
@@ -229,8 +231,8 @@ struct World::Impl {
 
   // ---- world_materials.cpp: materials
   Material resolveMaterial(int organ, int layer, int zone) const;
-  /// The anti-overlap scale of spring organ k: min(kSpringRepulsionScale, kRestPairMargin x its
-  /// closest pair at rest).
+  /// The anti-overlap scale of spring organ k: min(kSpringRepulsionScale, max(kRestPairFloor,
+  /// kRestPairMargin x its closest pair at rest)).
   double springRepulsionScale(int k) const;
   int materialIndex(int organ, int layer, int zone);
   /// The configured zone of a particle at rest position p in layer `layer` (-1: none).
@@ -253,10 +255,13 @@ struct World::Impl {
   void prepareBroadPhase(std::size_t n);
   /// Projection out of every obstacle and the velocity response (after an accepted step).
   void resolveContacts();
-  /// Moves organ k's model particles (organs[k].rec) whose sphere crosses an obstacle's wall, the
-  /// centre outside (0 < d < R), out of it (two passes), the obstacles at their current placement.
-  /// @return how many moved; *deepest = the largest move [m] (kept when larger).
-  int projectRestOutOfObstacles(int k, double* deepest);
+  /// A copy of the obstacles placed as at t = 0 (end-exhale, each at a(-lag)).
+  std::vector<Obstacle> obstaclesAtRest() const;
+  /// contact.project_rest: moves organ k's model particles (organs[k].rec) whose sphere (of the
+  /// radius the World gives them: their zone's when it sets one) crosses a wall of `walls`, the
+  /// centre outside (0 < d < R), out of it (two passes). @return how many moved; *deepest = the
+  /// largest move [m] (kept when larger).
+  int projectRestOutOfObstacles(int k, const std::vector<Obstacle>& walls, double* deepest);
 
   // ---- world_step.cpp: the step
   /// Time step limit of the springs: 2 / w_max with the block Gershgorin bound on M^-1 K at the

@@ -49,7 +49,8 @@ World::Impl::Material World::Impl::resolveMaterial(int organ, int layer, int zon
 }
 
 double World::Impl::springRepulsionScale(int k) const {
-  return std::min(kSpringRepulsionScale, kRestPairMargin * organs[k].closest_rest_ratio);
+  return std::min(kSpringRepulsionScale,
+                  std::max(kRestPairFloor, kRestPairMargin * organs[k].closest_rest_ratio));
 }
 
 int World::Impl::materialIndex(int organ, int layer, int zone) {

@@ -36,10 +36,17 @@ double World::Impl::springStepLimit() const {
     // the true value; power iteration on the whole stiffness (springs, attachments as k I, the
     // volume terms) estimates w_max^2 from below, and kStiffnessSafety times it is used when that
     // allows the longer step.
-    const std::vector<XpbdVolume> volumes = xpbd() ? std::vector<XpbdVolume>() : volumeTerms();
+    std::vector<XpbdVolume> volumes;
+    std::vector<int> volume_organ;
+    for (std::size_t k = 0; k < organs.size() && !xpbd(); ++k)
+      if (auto v = volumeTerm(static_cast<int>(k))) {
+        volumes.push_back(*v);
+        volume_organ.push_back(static_cast<int>(k));
+      }
     if (!volumes.empty()) {
       const double wl = std::isfinite(spring_dt_limit) ? 2.0 / spring_dt_limit : 0.0;
       double w2 = wl * wl, w2_largest = 0.0;
+      int largest_organ = -1;
       std::vector<std::vector<Vec3>> grads(volumes.size());
       for (std::size_t v = 0; v < volumes.size(); ++v) {
         boundVolume(volumes[v], ps.position, &grads[v]);
@@ -48,7 +55,10 @@ double World::Impl::springStepLimit() const {
           if (ps.mass[i] > 0.0 && !ps.isFixed(i)) sum += grads[v][i].squaredNorm() / ps.mass[i];
         const double wv2 = sum / volumes[v].compliance;
         w2 += wv2;
-        w2_largest = std::max(w2_largest, wv2);
+        if (wv2 > w2_largest) {
+          w2_largest = wv2;
+          largest_organ = volume_organ[v];
+        }
       }
       const StiffnessProduct product = [&](const std::vector<Vec3>& u, std::vector<Vec3>* y) {
         for (const Spring& sp : springs.springs()) {
@@ -71,11 +81,8 @@ double World::Impl::springStepLimit() const {
       };
       const double estimate = kStiffnessSafety * largestModeSquared(ps, product);
       const double bound = std::min(w2, std::max(estimate, wl * wl));
-      // The organ named in a refusal: the volume term's when it dominates the links.
-      if (w2_largest > wl * wl) {
-        for (std::size_t k = 0; k < organs.size(); ++k)
-          if (organs[k].config.bulk_modulus > 0.0) stiffest_organ = static_cast<int>(k);
-      }
+      // The organ named in a refusal: the largest volume term's when it dominates the links.
+      if (w2_largest > wl * wl) stiffest_organ = largest_organ;
       if (bound > 0.0) spring_dt_limit = 2.0 / std::sqrt(bound);
     }
   }
@@ -108,8 +115,9 @@ int World::Impl::firstSubsteps(std::string* why) const {
         stiffest_organ >= 0 ? " of organ '" + organs[stiffest_organ].config.name + "'" : "";
     os << scene.source << ": integrator.dt = " << h << " s exceeds the stability limit " << limit
        << " s of the springs" << (attachments.empty() ? "" : " and attachments")
-       << (volumeTerms().empty() ? "" : " and volume terms") << organ
-       << " (2 / w_max, Gershgorin's bound) even "
+       << (volumeTerms().empty() ? "" : " and volume terms") << organ << " (2 / w_max, "
+       << (volumeTerms().empty() ? "Gershgorin's bound" : "with the volume terms' estimate")
+       << ") even "
        << "with max_substeps = " << scene.integrator.max_substeps << " (needs " << n
        << "): lower integrator.dt, raise integrator.max_substeps or soften links.ks"
        << (attachments.empty() ? "" : " or attach.stiffness")

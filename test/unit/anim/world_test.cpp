@@ -119,6 +119,22 @@ TEST(World, ProjectRestPutsTheRestStateAtEquilibriumWithTheWalls) {
       EXPECT_GT(moved, 2e-4);
     }
   }
+  // A model built elsewhere (calibration, the node's reconstruct service) and handed to
+  // replaceOrgan is moved out as well.
+  std::string plain = ballScene("{mode: springs, drag: 0.005}");
+  std::string projected =
+      ballScene("{mode: springs, drag: 0.005}", "", "", "contact: {project_rest: true}\n");
+  for (std::string* sc : {&plain, &projected}) {
+    const std::string from = "center=0;0;0.021";
+    sc->replace(sc->find(from), from.size(), "center=0;0;0.0165");
+  }
+  const OrganReconstruction model = World(parseScene(plain, "t.yaml")).organReconstruction("ball");
+  World w(parseScene(projected, "t.yaml"));
+  w.replaceOrgan("ball", model);
+  double lowest = 1.0;
+  for (std::size_t i = 0; i < w.particles().size(); ++i)
+    lowest = std::min(lowest, w.restPositions()[i].z() - w.particles().radius[i]);
+  EXPECT_GT(lowest, -1e-9);
 }
 
 TEST(World, DeformedSurfaceAtRestEqualsInputBoundary) {
