@@ -125,6 +125,17 @@ void World::pushRespirationSample(double time_s, double amplitude, std::optional
 
 void World::setRespiration(const std::string& yaml_driver) {
   RespirationConfig c = parseRespiration(yaml_driver, impl_->scene.base_dir);
+  // As SceneConfig::validate: every obstacle's scale stays > 0 over the new amplitude range.
+  const std::pair<double, double> range = c.amplitudeRange();
+  for (const Obstacle& ob : impl_->obstacles) {
+    const double s_min = ob.config().motion.smallestScale(range);
+    if (!(s_min > 0.0))
+      throw ConfigError("respiration: obstacle '" + ob.name() +
+                        "': motion.expansion: a scale reaches " + formatNumber(s_min) +
+                        " over the new respiration amplitude range [" + formatNumber(range.first) +
+                        ", " + formatNumber(range.second) +
+                        "]; it must stay > 0 (the previous driver is kept)");
+  }
   RespirationSignal s(c);
   impl_->respiration = s;
   impl_->scene.respiration = c;

@@ -558,6 +558,17 @@ TEST(World, ObstacleAndRespirationApi) {
   } catch (const ConfigError& e) {
     ADD_FAILURE() << e.what();
   }
+  try {  // a new driver whose range takes the floor's scale to 0 is refused, the old one kept
+    w.setRespiration("{model: sinusoid, period: 2.0, amplitude: 2.0}");
+    ADD_FAILURE() << "a driver taking a scale to 0 was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(),
+                 "respiration: obstacle 'floor': motion.expansion: a scale reaches 0 over the new "
+                 "respiration amplitude range [0, 2]; it must stay > 0 (the previous driver is "
+                 "kept)");
+  }
+  EXPECT_EQ(w.scene().respiration.amplitude, 1.0);
+  w.setObstacleMotion("floor", "{type: static}");
   try {
     w.setRespiration("{model: sinusoid, period: 2.0, amplitude: 2.0}");
     w.setObstacleMotion("floor", "{type: respiration, expansion: [0, -0.5, 0]}");

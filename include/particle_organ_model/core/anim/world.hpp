@@ -104,6 +104,8 @@ class World {
   /// [0,1] with 0 = exhale), or set the driver by YAML text of the scene's `respiration` key
   /// (a relative trace `file` resolves against the scene's directory, SceneConfig::base_dir).
   void pushRespirationSample(double time_s, double amplitude, std::optional<double> phase = {});
+  /// @throw ConfigError for a bad driver, or one whose amplitude range takes an obstacle's
+  ///        scale 1 + e a to 0 or below (the previous driver is kept).
   void setRespiration(const std::string& yaml_driver);
   /// Live input (the node's ~respiration_signal): a sample applied at the current simulated
   /// time; samples fed within one step go 1 ns apart (the live signal keeps increasing times
