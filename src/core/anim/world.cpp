@@ -18,6 +18,23 @@
 
 namespace particle_organ_model {
 namespace core {
+namespace {
+
+/// As SceneConfig::validate: a respiration driver's scales 1 + e a must stay > 0 over the
+/// signal's amplitude range. @throw ConfigError "<prefix>obstacle '<name>': motion.expansion: a
+/// scale reaches s over the <range_name> amplitude range [lo, hi]; it must stay > 0<suffix>".
+void requirePositiveScales(const std::string& obstacle, const MotionConfig& motion,
+                           const std::pair<double, double>& range, const std::string& prefix,
+                           const std::string& range_name, const std::string& suffix) {
+  const double s_min = motion.smallestScale(range);
+  if (s_min > 0.0) return;
+  throw ConfigError(prefix + "obstacle '" + obstacle + "': motion.expansion: a scale reaches " +
+                    formatNumber(s_min) + " over the " + range_name + " amplitude range [" +
+                    formatNumber(range.first) + ", " + formatNumber(range.second) +
+                    "]; it must stay > 0" + suffix);
+}
+
+}  // namespace
 
 World::World(const SceneConfig& scene, bool reconstruct, Progress progress)
     : impl_(std::make_unique<Impl>(scene, reconstruct, progress)) {}
@@ -125,17 +142,9 @@ void World::pushRespirationSample(double time_s, double amplitude, std::optional
 
 void World::setRespiration(const std::string& yaml_driver) {
   RespirationConfig c = parseRespiration(yaml_driver, impl_->scene.base_dir);
-  // As SceneConfig::validate: every obstacle's scale stays > 0 over the new amplitude range.
-  const std::pair<double, double> range = c.amplitudeRange();
-  for (const Obstacle& ob : impl_->obstacles) {
-    const double s_min = ob.config().motion.smallestScale(range);
-    if (!(s_min > 0.0))
-      throw ConfigError("respiration: obstacle '" + ob.name() +
-                        "': motion.expansion: a scale reaches " + formatNumber(s_min) +
-                        " over the new respiration amplitude range [" + formatNumber(range.first) +
-                        ", " + formatNumber(range.second) +
-                        "]; it must stay > 0 (the previous driver is kept)");
-  }
+  for (const Obstacle& ob : impl_->obstacles)
+    requirePositiveScales(ob.name(), ob.config().motion, c.amplitudeRange(),
+                          "respiration: ", "new respiration", " (the previous driver is kept)");
   RespirationSignal s(c);
   impl_->respiration = s;
   impl_->scene.respiration = c;
@@ -171,14 +180,8 @@ double World::respirationPhase() const { return impl_->respiration.phase(impl_->
 void World::setObstacleMotion(const std::string& obstacle, const std::string& yaml_motion) {
   const int k = impl_->obstacleIndex(obstacle);
   const MotionConfig motion = parseMotion(yaml_motion, impl_->scene.base_dir);
-  // As SceneConfig::validate: every scale stays > 0 over the signal's amplitude range.
-  const std::pair<double, double> range = impl_->scene.respiration.amplitudeRange();
-  const double s_min = motion.smallestScale(range);
-  if (!(s_min > 0.0))
-    throw ConfigError("obstacle '" + obstacle + "': motion.expansion: a scale reaches " +
-                      formatNumber(s_min) + " over the respiration amplitude range [" +
-                      formatNumber(range.first) + ", " + formatNumber(range.second) +
-                      "]; it must stay > 0");
+  requirePositiveScales(obstacle, motion, impl_->scene.respiration.amplitudeRange(), "",
+                        "respiration", "");
   impl_->obstacles[k].setMotion(motion);
   impl_->obstacle_time = -1.0;
 }
