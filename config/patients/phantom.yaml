@@ -42,6 +42,10 @@ organs:
     rtstruct: phantom/thorax_rtstruct.dcm
     roi: right_lung
     fill: reconstruct
+    # no edge particles (docs/recon.md): at this 11 mm skin the contours' rims and the body's
+    # thin shell would take 541 of them, of 1/64 to 1/2 of a skin particle's mass, which
+    # the explicit 4 ms step carries only by sub-stepping (real-time factor 0.36 against 4.2)
+    edge_radius_ratio: 1.0
     seed: 1
     density: 600
     layers:
@@ -68,6 +72,7 @@ organs:
     rtstruct: phantom/thorax_rtstruct.dcm
     roi: left_lung
     fill: reconstruct
+    edge_radius_ratio: 1.0
     seed: 2
     density: 600
     layers:
@@ -82,6 +87,7 @@ organs:
     rtstruct: phantom/thorax_rtstruct.dcm
     roi: liver
     fill: reconstruct
+    edge_radius_ratio: 1.0
     seed: 3
     density: 1060
     layers:
@@ -98,6 +104,7 @@ organs:
     mesh: phantom/body.obj
     units: mm
     fill: reconstruct
+    edge_radius_ratio: 1.0
     seed: 4
     density: 1000
     layers:

@@ -33,7 +33,8 @@ namespace core = particle_organ_model::core;
 const char* kUsage =
     "usage: organ_tool reconstruct INPUT [--units mm|cm|m] [--roi NAME] [--layers FILE.yaml]\n"
     "                              [--precision METRES] [--seed N] [--threads T] [--out FILE]\n"
-    "                              [--surface-out FILE] [--json] [--quiet]\n"
+    "                              [--edge-radius-ratio F] [--surface-out FILE] [--json]\n"
+    "                              [--quiet]\n"
     "\n"
     "Fills the closed boundary INPUT with layered particles (nucleus, derm, skin; Jaillet et al.,\n"
     "section 2) and prints the quality report.\n"
@@ -50,6 +51,10 @@ const char* kUsage =
     "  --layers FILE    layer file (YAML, metres; see docs/recon.md); default: three layers\n"
     "                   derived from --precision (skin R = p, derm 2p, nucleus up to 4p)\n"
     "  --precision P    skin radius and boundary tolerance [m] (default 0.003)\n"
+    "  --edge-radius-ratio F\n"
+    "                   smallest edge particle, as a fraction of the skin radius (default 0.25):\n"
+    "                   where no skin sphere inside the boundary comes within the precision of\n"
+    "                   it (sharp edges, thin parts), smaller skin particles cover it; 1 = none\n"
     "  --seed N         random seed (default 1); the same seed gives the same model\n"
     "  --threads T      worker threads (default 1); the result does not depend on T\n"
     "  --out FILE       write the model: .pom (native, reloadable), .ply or .csv (particles)\n"
@@ -126,6 +131,8 @@ int runReconstruct(const Args& args) {
       layers_file = r.value();
     } else if (r.is("--precision")) {
       options.precision = r.number();
+    } else if (r.is("--edge-radius-ratio")) {
+      options.edge_radius_ratio = r.number();
     } else if (r.is("--seed")) {
       options.seed = static_cast<std::uint64_t>(parseInteger("--seed", r.value(), 0, (1LL << 62)));
     } else if (r.is("--threads")) {
@@ -240,6 +247,7 @@ int runReconstruct(const Args& args) {
     j.field("max_depth_m", q.max_depth);
     count("iterations", q.iterations);
     j.field("refinement_passes", q.refinement_passes);
+    count("edge_particles", q.edge_particles);
     j.field("seconds", q.seconds);
     j.field("threads", q.threads);
     j.field("seed", static_cast<unsigned long long>(options.seed));

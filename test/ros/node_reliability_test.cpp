@@ -56,9 +56,9 @@ const std::string kMostlyOpen =
     "allowed): it does not bound an organ";
 /// The refusal of blob reconstructed inside kidney (the fill is seeded: the same every run).
 const std::string kInsideKidney =
-    "INVALID_ARGUMENT: the new model of 'blob' overlaps organ 'kidney' (3 particles, up to 8.73 "
-    "mm deep): 3 of its 7 "
-    "particles (42.8571 %), above the 25 % a relaxation may move: it lies inside, not against: "
+    "INVALID_ARGUMENT: the new model of 'blob' overlaps organ 'kidney' (5 particles, up to 8.73 "
+    "mm deep): 5 of its 17 "
+    "particles (29.4118 %), above the 25 % a relaxation may move: it lies inside, not against: "
     "the model is refused, the previous one is kept";
 
 pom::Reconstruct::Response reconstruct(const std::string& node, pom::Reconstruct r) {

@@ -361,7 +361,7 @@ inline const std::map<std::string, Generator>& generators() {
       {"model_huge_count.pom",
        [] {
          std::string b = core::encodeModel(smallModel());
-         const std::size_t at = offsetAfterKey(b, "refine_threshold") + 8;
+         const std::size_t at = offsetAfterKey(b, "edge_radius_ratio") + 8;
          const std::uint64_t n = 1ull << 60;
          std::memcpy(&b[at], &n, 8);
          fixModelHash(&b);

@@ -189,6 +189,7 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
   o.relax_steps = r.integer("relax_steps", 0, 0, 1000000);
   o.fill_grow_time = r.number("fill_grow_time", o.fill_grow_time, 0.0, 100.0, true);
   o.bulk_modulus = r.number("bulk_modulus", 0.0, 0.0, 1e12);
+  o.edge_radius_ratio = r.number("edge_radius_ratio", o.edge_radius_ratio, 0.05, 1.0);
   if (o.model_file.empty()) {
     o.precision = r.number("precision", 0.0, 0.0, 1.0, true);
     if (!r.has("layers") && !(o.precision > 0.0))

@@ -215,6 +215,7 @@ const std::vector<Field>& optionFields() {
       field("refinement_passes", &O::refinement_passes),
       field("refine_overlap_tolerance", &O::refine_overlap_tolerance),
       field("refine_threshold", &O::refine_threshold),
+      field("edge_radius_ratio", &O::edge_radius_ratio),
   };
   return fields;
 }
@@ -241,6 +242,7 @@ const std::vector<Field>& reportFields() {
       field("candidates", &Q::candidates),
       field("accepted", &Q::accepted),
       field("refinement_passes", &Q::refinement_passes),
+      field("edge_particles", &Q::edge_particles),
       field("max_depth", &Q::max_depth),
       field("seconds", &Q::seconds),
       field("threads", &Q::threads),

@@ -208,6 +208,7 @@ OrganReconstruction buildOrganModel(const OrganConfig& organ, int threads,
     o.layers = layers;
     o.seed = organ.seed;
     o.threads = threads;
+    o.edge_radius_ratio = organ.edge_radius_ratio;
     if (recipe.precision > 0.0) o.precision = recipe.precision;
     if (overrides.max_particles > 0) o.max_particles = overrides.max_particles;
     rec = reconstruct(boundary, o, progress);

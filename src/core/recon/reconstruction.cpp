@@ -61,12 +61,14 @@ enum Phase : int {
   kPhaseRefine,    // precision criterion: samples, insertion
   kPhaseRefRelax,  // relaxation after a refinement pass
   kPhaseEnforce,   // final band enforcement
+  kPhaseEdge,      // edge particles where a skin sphere cannot reach the boundary
   kPhaseMeasure,   // the quality report
   kPhaseOther,     // flags, surface mesh
   kPhaseCount
 };
-const char* const kPhaseNames[kPhaseCount] = {"setup",  "create",    "grow",    "relax",   "scan",
-                                              "refine", "ref-relax", "enforce", "measure", "other"};
+const char* const kPhaseNames[kPhaseCount] = {"setup", "create",  "grow",      "relax",
+                                              "scan",  "refine",  "ref-relax", "enforce",
+                                              "edge",  "measure", "other"};
 
 struct Profile {
   std::atomic<int> phase{kPhaseSetup};
@@ -460,6 +462,7 @@ void ReconstructionOptions::validate() const {
   }
   range(refine_overlap_tolerance, 0.0, 0.5, "refine_overlap_tolerance");
   range(refine_threshold, 0.1, 1.0, "refine_threshold");
+  range(edge_radius_ratio, 0.05, 1.0, "edge_radius_ratio");
   if (!layers.empty()) validateLayers(layers);
 }
 
@@ -492,7 +495,8 @@ std::string QualityReport::toText() const {
     << ", discarded " << discarded << ")\n";
   s << "deepest inner point: " << max_depth * 1e3 << " mm\n";
   s << "iterations: " << iterations << ", candidates: " << candidates << " (accepted " << accepted
-    << "), refinement passes: " << refinement_passes << "\n";
+    << "), refinement passes: " << refinement_passes << ", edge particles: " << edge_particles
+    << "\n";
   s << "seconds: " << seconds << " (" << threads << " thread" << (threads > 1 ? "s" : "") << ")\n";
   return s.str();
 }
@@ -674,6 +678,8 @@ class Filler {
   ParticleSet& particles() { return ps_; }
   QualityReport& report() { return report_; }
   double tolerance() const { return tolerance_; }
+  /// The precision criterion's boundary samples (empty when no refinement pass ran).
+  const std::vector<Vec3>& refinementSamples() const { return samples_; }
   bool stopped() const { return steps_ >= o_.max_steps; }
 
  private:
@@ -1296,6 +1302,124 @@ std::pair<std::size_t, std::size_t> enforceBands(const Boundary& b,
   return {projected, discarded};
 }
 
+/// Edge particles (the precision criterion where the skin cannot reach): at a sharp convex
+/// edge of dihedral angle t or a part thinner than the skin, a skin sphere of radius R inside
+/// the boundary stays R (1 / sin(t / 2) - 1) from the edge, above the tolerance for t < 60
+/// degrees whatever the refinement does. For each refinement sample still uncovered (largest
+/// gap first), spheres of radius r = 0.8^k R (k = 1, 2, ...; r >= edge_radius_ratio R) are
+/// tried, the largest first: at depth r below the sample, moved inwards until the sphere lies
+/// inside (in a wedge, along its bisector), then towards the centre of the hole between the
+/// particles it overlaps, kept if it covers the sample within the refinement threshold and
+/// overlaps no particle by more than overlap_tolerance. It joins the skin with the layer's
+/// density (mass m (r / R)^3). Placed after the last relaxation, so that nothing moves them.
+std::size_t addEdgeParticles(const Boundary& b, const std::vector<Layer>& layers,
+                             const ReconstructionOptions& o, double tolerance,
+                             const std::vector<Vec3>& samples, ParticleSet* ps) {
+  if (!(o.edge_radius_ratio < 1.0) || samples.empty() || ps->empty()) return 0;
+  const int nl = static_cast<int>(layers.size());
+  const int skin = nl - 1;
+  const Layer& l = layers[skin];
+  const double R = l.radius;
+  const double threshold = o.refine_threshold * tolerance;
+  double rmax = 0.0;
+  for (const Layer& x : layers) rmax = std::max(rmax, x.radius);
+  Aabb box = b.bounds();
+  box.min -= Vec3::Constant(2.0 * rmax);
+  box.max += Vec3::Constant(2.0 * rmax);
+  LayerIndex index;
+  std::vector<double> cells;
+  for (const Layer& x : layers) cells.push_back(2.0 * x.radius);
+  index.init(box, cells);
+  index.rebuild(*ps);
+  auto gap = [&](const Vec3& q) {
+    double best = kInf;
+    index.grid(skin).visit(q, threshold + R, index.next(), [&](std::int32_t j) {
+      best = std::min(best, (ps->position[j] - q).norm() - ps->radius[j]);
+      return false;
+    });
+    return best;
+  };
+  // Free when no particle overlaps the sphere (x, r) by more than overlap_tolerance; `push`
+  // is the sum of the overlaps, pointing away from the neighbours.
+  auto free = [&](const Vec3& x, double r, Vec3* push) {
+    bool ok = true;
+    push->setZero();
+    for (int c = 0; c < nl; ++c) {
+      const double reach = r + layers[c].radius;
+      index.grid(c).visit(x, reach, index.next(), [&](std::int32_t j) {
+        const Vec3 d = x - ps->position[j];
+        const double dist = d.norm(), r0 = r + ps->radius[j];
+        if (dist < r0 && dist > 1e-12 * r0) *push += (r0 - dist) / dist * d;
+        if (dist < (1.0 - o.overlap_tolerance) * r0) ok = false;
+        return false;
+      });
+    }
+    return ok;
+  };
+  // Moves x inwards until the sphere (x, r) lies inside; false if it cannot. Along the inward
+  // normal of the nearest face; in a wedge, where that alternates between two faces, along
+  // their bisector -(n1 + n2), on which the depth grows at the rate |n1 + n2| / 2.
+  auto insideBy = [&](Vec3* x, double r) {
+    double d = -b.signedDistance(*x);
+    Vec3 prev = Vec3::Zero();
+    for (int it = 0; it < 16 && d < r; ++it) {
+      Vec3 cx, nx;
+      b.closestPoint(*x, &cx, &nx);
+      Vec3 u = -nx;
+      double rate = 1.0;
+      if (nx.dot(prev) < 0.5) {
+        const Vec3 sum = nx + prev;
+        if (sum.norm() > 1e-3) {
+          u = -sum.normalized();
+          rate = std::max(-u.dot(nx), 0.05);
+        }
+      }
+      *x += u * ((r - d) * (1.0 + 1e-6) / rate);
+      prev = nx;
+      d = -b.signedDistance(*x);
+    }
+    return d >= r * (1.0 - 1e-9);
+  };
+  std::vector<std::pair<double, std::size_t>> uncovered;
+  for (std::size_t s = 0; s < samples.size(); ++s) {
+    const double g = gap(samples[s]);
+    if (g > threshold) uncovered.push_back({g, s});
+  }
+  std::stable_sort(uncovered.begin(), uncovered.end(),
+                   [](const auto& a, const auto& c) { return a.first > c.first; });
+  const double rmin = std::max(o.edge_radius_ratio, 0.05) * R;
+  std::size_t added = 0;
+  for (const auto& u : uncovered) {
+    const Vec3& q = samples[u.second];
+    if (gap(q) <= threshold) continue;  // covered by an edge particle meanwhile
+    Vec3 c, nout;
+    b.closestPoint(q, &c, &nout);
+    for (double r = 0.8 * R; r >= rmin * (1.0 - 1e-9); r *= 0.8) {
+      Vec3 x = c - nout * r;
+      bool placed = false;
+      for (int it = 0; it < 8 && !placed; ++it) {
+        if (!insideBy(&x, r)) break;                // not inside: a smaller sphere may be
+        if ((x - q).norm() - r > threshold) break;  // too far: a smaller one sits nearer
+        Vec3 push;
+        if (free(x, r, &push)) {
+          placed = true;
+        } else {
+          // Towards the centre of the hole: half the overlaps, at most half a radius.
+          const double len = push.norm();
+          x += (len > 0.5 * r ? 0.5 * r / len : 0.5) * push;
+        }
+      }
+      if (!placed) continue;
+      const double f = r / R;
+      const auto k = ps->add(x, r, l.particleMass() * f * f * f, 0, skin, 0, 0);
+      index.add(k, x, skin);
+      ++added;
+      break;
+    }
+  }
+  return added;
+}
+
 }  // namespace
 
 // ------------------------------------------------------------------------------------------
@@ -1466,6 +1590,9 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   rec.particles = std::move(filler.particles());
   prof.enter(kPhaseEnforce);
   const auto moved = enforceBands(b, rec.layers, &rec.particles);
+  prof.enter(kPhaseEdge);
+  const std::size_t edge = addEdgeParticles(b, rec.layers, rec.options, filler.tolerance(),
+                                            filler.refinementSamples(), &rec.particles);
   prof.enter(kPhaseOther);
   const int skin = static_cast<int>(rec.layers.size()) - 1;
   for (std::size_t i = 0; i < rec.particles.size(); ++i) {
@@ -1486,6 +1613,7 @@ OrganReconstruction reconstruct(const BoundaryPtr& boundary, const Reconstructio
   q.candidates = fr.candidates;
   q.accepted = fr.accepted;
   q.refinement_passes = fr.refinement_passes;
+  q.edge_particles = edge;
   q.max_depth = max_depth;
   q.threads = options.threads;
   prof.enter(kPhaseOther);

@@ -29,6 +29,8 @@ struct Case {
   /// samples, as a fraction of the precision (a gap narrower than the samples' spacing is seen
   /// by one sampling only).
   double other_max_slack = 0.15;
+  /// ReconstructionOptions::edge_radius_ratio (1 = no edge particles).
+  double edge_radius_ratio = ReconstructionOptions().edge_radius_ratio;
 };
 
 /// Brute force: for points sampled on the boundary (a seed the report does not use), the
@@ -68,6 +70,7 @@ void checkCase(const Case& c) {
   ReconstructionOptions o;
   o.precision = c.precision;
   o.seed = 3;
+  o.edge_radius_ratio = c.edge_radius_ratio;
   const OrganReconstruction rec = reconstruct(c.boundary, o);
   const QualityReport& q = rec.report;
   std::cout << c.name << " " << c.precision * 1e3 << " mm:\n" << q.toText();
@@ -111,6 +114,22 @@ void checkCase(const Case& c) {
     EXPECT_LE(q.coverage_max, c.max_gap);
     EXPECT_LE(other.max, c.max_gap);
   }
+  // Edge particles: skin particles of radius in [edge_radius_ratio R, R), the layer's density.
+  const int skin = static_cast<int>(rec.layers.size()) - 1;
+  const Layer& sl = rec.layers[skin];
+  std::size_t small = 0;
+  for (std::size_t i = 0; i < rec.particles.size(); ++i) {
+    const double r = rec.particles.radius[i];
+    if (rec.particles.layer[i] != skin || r == sl.radius) continue;
+    ++small;
+    EXPECT_LT(r, sl.radius) << i;
+    EXPECT_GE(r, c.edge_radius_ratio * sl.radius * (1.0 - 1e-9)) << i;
+    EXPECT_NEAR(rec.particles.mass[i], sl.particleMass() * std::pow(r / sl.radius, 3),
+                1e-12 * sl.particleMass())
+        << i;
+  }
+  EXPECT_EQ(small, q.edge_particles);
+  if (c.edge_radius_ratio >= 1.0) EXPECT_EQ(q.edge_particles, 0u);
   // No particle outside; every sphere inside; layers ordered by depth.
   EXPECT_EQ(q.outside, 0u);
   const int nl = static_cast<int>(rec.layers.size());
@@ -131,17 +150,27 @@ void checkCase(const Case& c) {
 
 TEST(ReconstructionCoverage, LiverLikeMesh) {
   const BoundaryPtr liver = test::liverLikeMesh();
+  checkCase({"liver-like mesh", liver, 0.006});
+  checkCase({"liver-like mesh", liver, 0.004});
+}
+
+TEST(ReconstructionCoverage, WithoutEdgeParticlesTheSharpCreasesStayUncovered) {
   // The sharp creases of the 12 mm polygonisation (where the cutting plane meets the box) are
-  // not reached by the skin spheres: gaps up to ~0.8 mm above the tolerance there.
-  checkCase({"liver-like mesh", liver, 0.006, false, 0.0075});
-  checkCase({"liver-like mesh", liver, 0.004, false, 0.0055});
+  // not reached by skin spheres of the full radius: gaps up to ~0.8 mm above the tolerance
+  // there, which the report locates. The edge particles are what covers them (above).
+  const BoundaryPtr liver = test::liverLikeMesh();
+  checkCase({"liver-like mesh, no edge particles", liver, 0.006, false, 0.0075, 0.15, 1.0});
+  checkCase({"liver-like mesh, no edge particles", liver, 0.004, false, 0.0055, 0.15, 1.0});
+  // The rims of the contour stack's flat end caps (a right-angled edge, thin end slices).
+  const BoundaryPtr kidney = test::concaveContourStack();
+  checkCase({"concave contour stack, no edge particles", kidney, 0.005, false, 0.0075, 0.15, 1.0});
 }
 
 TEST(ReconstructionCoverage, YShapedVessel) {
   const BoundaryPtr vessel = test::yVessel();
   checkCase({"Y vessel", vessel, 0.003});
-  // At 2 mm the report's samples find 1.79 mm; twice as many other samples find a narrow gap
-  // of 2.28 mm at the concave crease where the branches meet.
+  // At 2 mm twice as many other samples than the report's find a narrow gap at the concave
+  // crease where the branches meet (2.28 mm without the edge particles).
   checkCase({"Y vessel", vessel, 0.002, true, 0.0, 0.25});
 }
 
@@ -152,12 +181,9 @@ TEST(ReconstructionCoverage, Torus) {
 
 TEST(ReconstructionCoverage, ContourStackWithAConcaveSlice) {
   const BoundaryPtr kidney = test::concaveContourStack();
-  // The rims of the flat end caps (a right-angled edge, and thin end slices) leave gaps above
-  // the tolerance there; the concave side is covered.
-  checkCase({"concave contour stack", kidney, 0.005, false, 0.0075});
-  // At 4 mm the largest gap (5.8 mm, at a cap's rim) is narrower than the samples' spacing:
-  // the two samplings' maxima differ by up to 0.25 of the precision.
-  checkCase({"concave contour stack", kidney, 0.004, false, 0.0065, 0.25});
+  // The concave side, and the rims of the flat end caps (by edge particles).
+  checkCase({"concave contour stack", kidney, 0.005});
+  checkCase({"concave contour stack", kidney, 0.004, true, 0.0, 0.25});
 }
 
 TEST(ReconstructionCoverage, ThreadCountDoesNotChangeTheModelOnAnOrganLikeMesh) {

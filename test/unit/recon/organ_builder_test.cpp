@@ -344,11 +344,16 @@ TEST(OrganBuilder, BuildOrganModelWithTheReconstructFillStaysInside) {
   const OrganReconstruction rec = buildOrganModel(o, 1);
   ASSERT_GT(rec.particles.size(), 10u);
   EXPECT_EQ(rec.particles.size(), rec.report.particles);
+  std::size_t edge = 0;
   for (std::size_t i = 0; i < rec.particles.size(); ++i) {
     // The paper's algorithm keeps every sphere inside the boundary (relaxation tolerance 2 %).
     EXPECT_LE(rec.particles.position[i].norm() + rec.particles.radius[i], 0.015 * 1.02) << i;
-    EXPECT_EQ(0.003, rec.particles.radius[i]);
+    // The skin radius, or an edge particle's: smaller, down to edge_radius_ratio of it.
+    EXPECT_LE(rec.particles.radius[i], 0.003) << i;
+    EXPECT_GE(rec.particles.radius[i], o.edge_radius_ratio * 0.003 * (1.0 - 1e-9)) << i;
+    if (rec.particles.radius[i] != 0.003) ++edge;
   }
+  EXPECT_EQ(edge, rec.report.edge_particles);
 }
 
 TEST(OrganBuilder, BuildOrganModelLoadsASavedModel) {

@@ -101,6 +101,11 @@ struct ReconstructionOptions {
   /// A refinement sample is uncovered when its gap exceeds refine_threshold * tolerance
   /// (< 1 so that the points between samples meet the tolerance too).
   double refine_threshold = 0.75;
+  /// Edge particles: where a skin sphere inside the boundary cannot come within the tolerance
+  /// of it (a convex edge sharper than 60 degrees, a part thinner than the skin), smaller skin
+  /// particles down to edge_radius_ratio x the skin radius are added after the last
+  /// relaxation (the layer's density, mass ~ r^3). 1 = none.
+  double edge_radius_ratio = 0.25;
 
   /// @throw ConfigError naming the bad key.
   void validate() const;
@@ -147,8 +152,9 @@ struct QualityReport {
   std::size_t candidates = 0;   ///< candidates tried
   std::size_t accepted = 0;     ///< candidates accepted (including scan seeds)
   int refinement_passes = 0;
-  double max_depth = 0.0;  ///< [m] deepest inner point found
-  double seconds = 0.0;    ///< wall time of the reconstruction
+  std::size_t edge_particles = 0;  ///< skin particles smaller than the skin radius (edges)
+  double max_depth = 0.0;          ///< [m] deepest inner point found
+  double seconds = 0.0;            ///< wall time of the reconstruction
   int threads = 1;
 
   /// Multi-line human-readable report.
