@@ -10,7 +10,6 @@ output: {interval: 0.01}
 organs:
   - name: slab
     shape: "box:x=0.12,y=0.03,z=0.04,center=0;0;0.02"
-    fill: lattice
     layers:
       - {name: skin, radius: 0.0025, density: 1060}
     links:

@@ -13,6 +13,9 @@ output: {interval: 0.05}
 organs:
   - name: liver
     shape: "ellipsoid:a=0.06,b=0.04,c=0.03,center=0;0;0.0155"
+    # The fcc lattice, not the default layered fill: on the layered fill's spring network the fit
+    # with landmark offsets (calibration_test) stops at ks 14.4, 1.86 N/m and travel 10.1 mm
+    # (true 8, 4 N/m, 15 mm; RMS 2.22 mm against 0.85 mm at the truth).
     fill: lattice
     layers:
       - {name: skin, radius: 0.005, density: 1060}

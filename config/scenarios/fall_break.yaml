@@ -10,7 +10,6 @@ output: {interval: 0.01}
 organs:
   - name: block
     shape: "box:x=0.04,y=0.04,z=0.02,center=0;0;0.1"
-    fill: lattice
     layers:
       - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, e: 5.0e-6}}
     relax_steps: 200

@@ -10,6 +10,10 @@ output: {interval: 0.01}
 organs:
   - name: bladder
     shape: "sphere:r=0.03"
+    # The fcc lattice, not the default layered fill: the growth's closed form (count x rest volume
+    # / particle count) is the uniform packing's; with the layered fill the skin grows by -0.18 of
+    # it with 500 relaxation steps and by 0.75-0.80 with 5 000-20 000, where the lattice grows by
+    # 1.01 (seed 1; bound 0.7-1.3).
     fill: lattice
     layers:
       - {name: skin, radius: 0.003, density: 1060, lj: {m: 12, n: 6, e: 1.5e-5}}

@@ -10,6 +10,9 @@ output: {interval: 0.01}
 organs:
   - name: ball
     shape: "sphere:r=0.03,center=0;0;0.03"
+    # The fcc lattice, not the default layered fill: the layered fill's random packing compacts
+    # under the plate (volume ratio down to 0.855 with 500 relaxation steps; 0.970-0.981 over
+    # seeds 2-6 with 10 000), where the lattice keeps 0.990-0.996 (seeds 1-6; bound 0.97).
     fill: lattice
     layers:
       - {name: skin, radius: 0.003, density: 1060, lj: {m: 12, n: 6, e: 1.5e-5}}

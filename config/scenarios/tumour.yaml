@@ -12,7 +12,6 @@ output: {interval: 0.05}
 organs:
   - name: liver
     shape: "ellipsoid:a=0.06,b=0.04,c=0.03,center=0;0;0.0155"
-    fill: lattice
     layers:
       - {name: skin, radius: 0.004, density: 1060, lj: {m: 12, n: 6, e: 4.0e-5}}
     links:

@@ -18,6 +18,8 @@
 #include "particle_organ_model/core/mesh/mesh_io.hpp"
 #include "particle_organ_model/core/recon/layers.hpp"
 #include "particle_organ_model/core/recon/model_io.hpp"
+#include "particle_organ_model/core/recon/organ_builder.hpp"
+#include "particle_organ_model/core/recon/plausibility.hpp"
 #include "particle_organ_model/core/recon/reconstruction.hpp"
 #include "particle_organ_model/core/shapes/implicit_spec.hpp"
 #include "particle_organ_model/core/shapes/rtstruct.hpp"
@@ -33,7 +35,8 @@ namespace core = particle_organ_model::core;
 const char* kUsage =
     "usage: organ_tool reconstruct INPUT [--units mm|cm|m] [--roi NAME] [--layers FILE.yaml]\n"
     "                              [--precision METRES] [--seed N] [--threads T] [--out FILE]\n"
-    "                              [--surface-out FILE] [--json] [--quiet]\n"
+    "                              [--fill reconstruct|lattice] [--surface-out FILE] [--json]\n"
+    "                              [--quiet]\n"
     "\n"
     "Fills the closed boundary INPUT with layered particles (nucleus, derm, skin; Jaillet et al.,\n"
     "section 2) and prints the quality report.\n"
@@ -52,6 +55,8 @@ const char* kUsage =
     "  --precision P    skin radius and boundary tolerance [m] (default 0.003)\n"
     "  --seed N         random seed (default 1); the same seed gives the same model\n"
     "  --threads T      worker threads (default 1); the result does not depend on T\n"
+    "  --fill F         reconstruct (default: the layered reconstruction) or lattice (the fcc\n"
+    "                   lattice fill of `fill: lattice`); both print the same report\n"
     "  --out FILE       write the model: .pom (native, reloadable), .ply or .csv (particles)\n"
     "  --surface-out F  also write the boundary surface mesh (.stl .obj .ply .off) in --units\n"
     "                   (default mm), e.g. to mesh the same surface with tetgen\n"
@@ -108,7 +113,7 @@ core::BoundaryPtr openBoundary(const std::string& input,
 int runReconstruct(const Args& args) {
   std::string input, roi, layers_file, out, surface_out;
   std::optional<core::LengthUnit> units;
-  bool json = false, quiet = false;
+  bool json = false, quiet = false, lattice = false;
   core::ReconstructionOptions options;
   OptionReader r(args, "reconstruct", kUsage);
   while (r.next()) {
@@ -130,6 +135,14 @@ int runReconstruct(const Args& args) {
       options.seed = static_cast<std::uint64_t>(parseInteger("--seed", r.value(), 0, (1LL << 62)));
     } else if (r.is("--threads")) {
       options.threads = static_cast<int>(parseInteger("--threads", r.value(), 1, 256));
+    } else if (r.is("--fill")) {
+      const std::string f = r.value();
+      if (f != "reconstruct" && f != "lattice") {
+        std::cerr << "organ_tool reconstruct: --fill must be reconstruct or lattice (got '" << f
+                  << "')\n";
+        return 2;
+      }
+      lattice = f == "lattice";
     } else if (r.is("--out")) {
       out = r.value();
     } else if (r.is("--surface-out")) {
@@ -183,7 +196,16 @@ int runReconstruct(const Args& args) {
       std::cerr << line.str() << "\n";
     }
   };
-  core::OrganReconstruction rec = core::reconstruct(boundary, options, progress);
+  core::OrganReconstruction rec;
+  if (lattice) {
+    // The checks reconstruct() makes before filling, then the fill of `fill: lattice`.
+    if (options.check_plausible_size)
+      core::requirePlausibleOrganSize(*boundary, boundary->describe());
+    rec = core::latticeFill(boundary, core::resolveLayers(*boundary, options), options.seed,
+                            core::kLatticeMaxParticles, options.threads);
+  } else {
+    rec = core::reconstruct(boundary, options, progress);
+  }
   rec.source = input + " (" + boundary->describe() + ")";
   rec.units = source_units;
   if (!out.empty()) core::writeModelFile(rec, out);
@@ -198,6 +220,7 @@ int runReconstruct(const Args& args) {
     j.field("input", input);
     j.field("source", rec.source);
     j.field("units", core::lengthUnitName(rec.units));
+    j.field("fill", lattice ? "lattice" : "reconstruct");
     j.key("layers").beginArray();
     for (std::size_t l = 0; l < q.layers.size(); ++l) {
       j.beginObject();
@@ -239,6 +262,8 @@ int runReconstruct(const Args& args) {
     j.field("min_pair_ratio", q.min_pair_ratio);
     j.field("max_depth_m", q.max_depth);
     count("iterations", q.iterations);
+    count("candidates", q.candidates);
+    count("accepted", q.accepted);
     j.field("refinement_passes", q.refinement_passes);
     j.field("seconds", q.seconds);
     j.field("threads", q.threads);
@@ -251,7 +276,9 @@ int runReconstruct(const Args& args) {
     j.endObject();
     std::cout << j.str() << "\n";
   } else {
-    std::cout << "source: " << rec.source << "\n" << q.toText();
+    std::cout << "source: " << rec.source << "\n"
+              << "fill: " << (lattice ? "lattice" : "reconstruct") << "\n"
+              << q.toText();
     if (!out.empty()) std::cout << "written: " << out << "\n";
   }
   return 0;

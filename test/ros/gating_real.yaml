@@ -14,6 +14,7 @@ respiration: {model: lujan, period: 2.0, amplitude: 1.0, n: 2, phi: 1.5707963267
 organs:
   - name: slab
     shape: "box:x=0.03,y=0.03,z=0.0095"
+    fill: lattice  # the closed form needs the one lattice level of particles in the plane
     seed: 2  # the lattice's random offset: one level of 6 particles at z = -0.18 mm fits the box
     layers:
       - {name: skin, radius: 0.004, density: 1060}

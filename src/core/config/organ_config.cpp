@@ -180,7 +180,7 @@ OrganConfig readOrgan(Reader r, const std::string& base_dir) {
   }
   o.mesh_units = readUnits(r, "units", LengthUnit::kMillimetre);
   if (r.has("pose")) o.pose = readPose(r.child("pose"));
-  o.fill = r.choice("fill", "lattice", {"lattice", "reconstruct"}) == "lattice"
+  o.fill = r.choice("fill", "reconstruct", {"reconstruct", "lattice"}) == "lattice"
                ? FillMode::kLattice
                : FillMode::kReconstruct;
   o.density = r.number("density", o.density, 0.0, 1e5, true);

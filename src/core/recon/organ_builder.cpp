@@ -111,8 +111,16 @@ std::vector<Layer> organLayers(const OrganConfig& organ, const Boundary& boundar
   return layersFromConfig(organ.layers, organ.density, "organ '" + organ.name + "'");
 }
 
+namespace {
+
+/// Cells along the box's longest side of the reconstruction's depth grid (reconstruction.cpp),
+/// so that a lattice fill reports the same deepest inner point as a reconstruction.
+constexpr int kReconstructionDepthResolution = 24;
+
+}  // namespace
+
 OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<Layer>& layers,
-                                std::uint64_t seed, std::size_t max_particles) {
+                                std::uint64_t seed, std::size_t max_particles, int threads) {
   const auto t0 = std::chrono::steady_clock::now();
   if (!boundary) throw InvalidArgument("lattice fill: null boundary");
   validateLayers(layers);
@@ -127,6 +135,7 @@ OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<L
   std::uniform_real_distribution<double> u(0.0, 1.0);
   ParticleSet& ps = rec.particles;
   const Vec3 basis[4] = {Vec3(0, 0, 0), Vec3(0.5, 0.5, 0), Vec3(0.5, 0, 0.5), Vec3(0, 0.5, 0.5)};
+  std::size_t candidates = 0;  // lattice nodes within the box, tested against the bands
   for (std::size_t li = 0; li < layers.size(); ++li) {
     const Layer& l = layers[li];
     const double a = 2.0 * std::sqrt(2.0) * l.radius;  // fcc cube edge; nn distance 2R
@@ -153,6 +162,7 @@ OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<L
             if ((p.array() < box.min.array() - l.radius).any() ||
                 (p.array() > box.max.array() + l.radius).any())
               continue;
+            ++candidates;
             const double depth = -boundary->signedDistance(p);
             if (depth < l.band_min || depth >= l.band_max) continue;
             if (!ps.empty() && grid.size() > 0 && grid.anyWithin(p, 0.9 * (l.radius + inner_r)))
@@ -167,9 +177,15 @@ OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<L
   }
   if (ps.empty()) throw InvalidArgument("lattice fill: no particle fits in " + rec.source);
   rec.surface = boundary->toMesh(std::max(layers.back().radius, 1e-4));
-  // Measured like a reconstruction: coverage by the outermost layer against the skin radius.
+  // Measured like a reconstruction: coverage by the outermost layer against the skin radius,
+  // and the deepest inner point by the reconstruction's own search (the same grid resolution).
+  rec.options.threads = std::max(1, threads);
   rec.report = measureQuality(ps, layers, *boundary, rec.options.coverage_samples,
-                              rec.options.coverage_tolerance, seed);
+                              rec.options.coverage_tolerance, seed, rec.options.threads);
+  rec.report.candidates = candidates;
+  rec.report.accepted = ps.size();
+  rec.report.max_depth = deepestPoint(*boundary, nullptr, kReconstructionDepthResolution);
+  rec.report.threads = rec.options.threads;
   rec.report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rec;
 }
@@ -200,9 +216,9 @@ OrganReconstruction buildOrganModel(const OrganConfig& organ, int threads,
       overrides.layers.empty() ? organLayers(recipe, *boundary) : overrides.layers;
   OrganReconstruction rec;
   if (organ.fill == FillMode::kLattice) {
-    rec = overrides.max_particles > 0
-              ? latticeFill(boundary, layers, organ.seed, overrides.max_particles)
-              : latticeFill(boundary, layers, organ.seed);
+    rec = latticeFill(boundary, layers, organ.seed,
+                      overrides.max_particles > 0 ? overrides.max_particles : kLatticeMaxParticles,
+                      threads);
   } else {
     ReconstructionOptions o;
     o.layers = layers;

@@ -21,10 +21,10 @@ namespace {
 constexpr double kR = 0.0025;      // [m] particle radius
 constexpr double kDensity = 1060;  // [kg/m^3]
 
-// A flat organ: one plane of particles of radius kR (a slab 3.5 mm thick, below the fcc
-// lattice's plane spacing of 3.54 mm, of centres at least kR deep in a box 8.5 mm thick), springs
-// between them, under `obstacles`. The plane lies within 1.75 mm of z = 0 (the lattice's origin
-// is random; the tests check the particles share one z).
+// A flat organ: one plane of particles of radius kR (`fill: lattice`: a slab 3.5 mm thick, below
+// the fcc lattice's plane spacing of 3.54 mm, of centres at least kR deep in a box 8.5 mm thick),
+// springs between them, under `obstacles`. The plane lies within 1.75 mm of z = 0 (the lattice's
+// origin is random; the tests check the particles share one z).
 std::string sheetScene(const std::string& attach, const std::string& obstacles,
                        const std::string& top = "") {
   return top + R"(
@@ -32,6 +32,7 @@ integrator: {method: semi_implicit_euler, dt: 1.0e-4}
 organs:
   - name: sheet
     shape: "box:x=0.03,y=0.03,z=0.0085"
+    fill: lattice
     layers:
       - {name: skin, radius: 0.0025, density: 1060}
     links: {mode: springs, drag: 0.01, springs: {ks: 5.0, range: 1.5}}

@@ -22,6 +22,10 @@ using namespace particle_organ_model::core;
 namespace {
 
 // A small LJ ball (about 250 particles of R = 2.5 mm) above a floor.
+/// ballScene's extra_organ line for the fcc lattice fill (the default is the layered
+/// reconstruction).
+const std::string kLattice = "    fill: lattice\n";
+
 std::string ballScene(const std::string& links, const std::string& extra_organ = "",
                       const std::string& obstacles = "", const std::string& top = "") {
   return top + R"(
@@ -97,10 +101,13 @@ TEST(World, ExplicitLimitCountsTheVolumeTerm) {
 
 // contact.project_rest: a spring ball whose bottom crosses the floor by 1.5 mm at rest. Moved out
 // before its springs take their rest lengths (and its anti-overlap starting below its closest
-// rest pair), it stays at rest; without, the first contact projection kicks it.
+// rest pair), it stays at rest; without, the first contact projection kicks it. The lattice
+// fill: its centres stay above the floor (the projection moves only those); the layered fill
+// packs skin centres 1 mm below it, and its ball, kicked so, is refused at dt = 1e-4 s (a speed
+// above max_speed).
 TEST(World, ProjectRestPutsTheRestStateAtEquilibriumWithTheWalls) {
   for (const bool project : {false, true}) {
-    std::string scene = ballScene("{mode: springs, drag: 0.005}", "", "",
+    std::string scene = ballScene("{mode: springs, drag: 0.005}", kLattice, "",
                                   project ? "contact: {project_rest: true}\n" : "");
     const std::string from = "center=0;0;0.021";
     scene.replace(scene.find(from), from.size(), "center=0;0;0.0165");
@@ -121,9 +128,9 @@ TEST(World, ProjectRestPutsTheRestStateAtEquilibriumWithTheWalls) {
   }
   // A model built elsewhere (calibration, the node's reconstruct service) and handed to
   // replaceOrgan is moved out as well.
-  std::string plain = ballScene("{mode: springs, drag: 0.005}");
+  std::string plain = ballScene("{mode: springs, drag: 0.005}", kLattice);
   std::string projected =
-      ballScene("{mode: springs, drag: 0.005}", "", "", "contact: {project_rest: true}\n");
+      ballScene("{mode: springs, drag: 0.005}", kLattice, "", "contact: {project_rest: true}\n");
   for (std::string* sc : {&plain, &projected}) {
     const std::string from = "center=0;0;0.021";
     sc->replace(sc->find(from), from.size(), "center=0;0;0.0165");
@@ -394,13 +401,15 @@ TEST(World, SpringsRecoverLjFlows) {
   EXPECT_EQ(springs.metrics()[0].broken_springs, 0);
 }
 
+// The lattice fill: the layered fill's ball hitting the floor at 3 m/s is refused at dt = 1e-4 s
+// (a speed above max_speed: the contact laws are not in the explicit step's limit).
 TEST(World, SpringsBreakPastTheCohesionThreshold) {
   const std::string top = "gravity: [0, 0, -9.81]\n";
   World weak(parseScene(ballScene("{mode: springs, springs: {ks: 5, cohesion: 0.03, range: 1.5}}",
-                                  "    velocity: [0, 0, -3]", "", top),
+                                  kLattice + "    velocity: [0, 0, -3]", "", top),
                         "t.yaml"));
   World strong(parseScene(ballScene("{mode: springs, springs: {ks: 5, range: 1.5}}",
-                                    "    velocity: [0, 0, -3]", "", top),
+                                    kLattice + "    velocity: [0, 0, -3]", "", top),
                           "t.yaml"));
   ASSERT_TRUE(weak.advance(0.03).ok);
   ASSERT_TRUE(strong.advance(0.03).ok);
@@ -637,7 +646,9 @@ TEST(World, ZonesAndTrackedPoints) {
     tracked_points:
       - {name: centre, position: [0, 0, 0.021]}
 )";
-  World w(parseScene(ballScene("{mode: lj}", zones), "t.yaml"));
+  // The lattice fill: at LJ equilibrium, the relaxation leaves every particle where the zone
+  // took it (the layered fill's relaxation moves particles across the zone's border).
+  World w(parseScene(ballScene("{mode: lj}", kLattice + zones), "t.yaml"));
   const ParticleSet& ps = w.particles();
   int heavy = 0;
   for (std::size_t i = 0; i < ps.size(); ++i) {

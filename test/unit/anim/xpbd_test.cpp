@@ -25,6 +25,8 @@ using namespace particle_organ_model::core;
 namespace {
 
 constexpr double kFrame = 1.0 / 60.0;
+/// ballScene's organ_extra for the fcc lattice fill (the default is the layered reconstruction).
+const char* const kLattice = "    fill: lattice\n";
 
 // A spring ball (r = 3 cm, particles of R = 2.5 mm, about 900) resting on a floor, under a plate
 // (`plate_z`: its lower face at rest; the plate moves to `plate_to` in 0.5 s and holds).
@@ -392,9 +394,11 @@ TEST(Xpbd, ASpeedWhoseSquareOverflowsIsStillRefused) {
 
 // Frictionless obstacles: the explicit contact law's friction (MODEL.md) is viscous (zero at rest),
 // xpbd's is Coulomb (static): with friction the two equilibria differ by design.
+// The lattice fill: its regular spring network has one equilibrium that both schemes reach (on the
+// layered fill's irregular network they settle 2.7 mm apart).
 TEST(Xpbd, FloorEquilibriumMatchesExplicit) {
-  const auto ref = settle(ballScene(kExplicit), 1.0);
-  const auto x = settle(ballScene(kXpbd), 1.0);
+  const auto ref = settle(ballScene(kExplicit, kLattice), 1.0);
+  const auto x = settle(ballScene(kXpbd, kLattice), 1.0);
   const double d = maxDistance(ref, x);
   std::printf("floor equilibrium: %zu particles, largest distance xpbd - explicit %.3f mm\n",
               ref.size(), 1e3 * d);
@@ -405,9 +409,11 @@ TEST(Xpbd, SqueezeBetweenPlatesMatchesExplicit) {
   // The plate comes down from 62 mm to 50 mm (the ball's top is at 60 mm) in 0.5 s and holds.
   // The loads are larger than on the floor alone, and so is the bias of one iteration per
   // sub-step (proportional to h^2): 80 sub-steps here (0.88 mm with the default 40).
-  const auto ref = settle(ballScene(kExplicit, "", 0.062, 0.050), 1.8);
+  // The lattice fill, as on the floor (the layered fill's network settles 2.5 mm apart).
+  const auto ref = settle(ballScene(kExplicit, kLattice, 0.062, 0.050), 1.8);
   const auto x = settle(
-      ballScene("{method: xpbd, dt: 0.016666666666666666, substeps: 80}", "", 0.062, 0.050), 1.8);
+      ballScene("{method: xpbd, dt: 0.016666666666666666, substeps: 80}", kLattice, 0.062, 0.050),
+      1.8);
   const double d = maxDistance(ref, x);
   std::printf("squeeze equilibrium: largest distance xpbd (80 sub-steps) - explicit %.3f mm\n",
               1e3 * d);
@@ -724,7 +730,7 @@ TEST(Xpbd, OneAndTwoThreadsGiveBitwiseTheSameState) {
   }
   const ParticleSet& a = out[0];
   const ParticleSet& b = out[1];
-  ASSERT_GT(a.size(), 2500u);
+  ASSERT_GT(a.size(), 2000u);
   ASSERT_EQ(a.size(), b.size());
   std::size_t moved = 0;
   for (std::size_t i = 0; i < a.size(); ++i) {

@@ -351,6 +351,61 @@ TEST(OrganBuilder, BuildOrganModelWithTheReconstructFillStaysInside) {
   }
 }
 
+// `fill` defaults to the layered reconstruction; a lattice fill of the same organ gets the same
+// report: the measured figures against the same tolerance and samples, the deepest inner point of
+// the reconstruction's own search (a sphere's is its radius), the candidates it tested and the
+// particles it placed, the threads; and the same text lines.
+TEST(OrganBuilder, LatticeAndReconstructFillsHaveTheSameReport) {
+  const std::string ball = R"(
+  - name: ball
+    shape: "sphere:r=0.02"
+    seed: 4
+    layers:
+      - {name: nucleus, radius: 0.004, band_min: 0.008}
+      - {name: skin, radius: 0.002}
+)";
+  const OrganConfig recon = organ(ball);
+  EXPECT_EQ(FillMode::kReconstruct, recon.fill);
+  const OrganConfig lattice = organ(ball + "    fill: lattice\n");
+  ASSERT_EQ(FillMode::kLattice, lattice.fill);
+  const QualityReport r = buildOrganModel(recon, 2).report;
+  const QualityReport l = buildOrganModel(lattice, 2).report;
+  for (const QualityReport* q : {&r, &l}) {
+    ASSERT_EQ(2u, q->layers.size());
+    EXPECT_EQ(q->particles, q->layers[0].count + q->layers[1].count);
+    EXPECT_GT(q->layers[0].count, 0u);
+    EXPECT_EQ(0.002, q->coverage_tolerance);  // the skin radius
+    EXPECT_EQ(q->precision_met, q->coverage_max <= q->coverage_tolerance * (1 + 1e-9));
+    EXPECT_LE(q->coverage_p95, q->coverage_max);
+    EXPECT_EQ(0u, q->outside);
+    EXPECT_GT(q->min_pair_ratio, 0.5);
+    EXPECT_NEAR(0.02, q->max_depth, 0.02 * 0.02);
+    EXPECT_GE(q->candidates, q->accepted);
+    EXPECT_GT(q->accepted, 0u);
+    EXPECT_EQ(2, q->threads);
+    EXPECT_GT(q->seconds, 0.0);
+  }
+  EXPECT_EQ(r.coverage_samples, l.coverage_samples);
+  EXPECT_EQ(r.max_depth, l.max_depth);
+  EXPECT_EQ(l.particles, l.accepted);
+  EXPECT_EQ(0u, l.iterations);
+  EXPECT_GT(r.iterations, 0u);
+  // Every line of the text report, figures aside, is in both.
+  auto labels = [](const std::string& text) {
+    std::vector<std::string> out;
+    std::size_t at = 0;
+    while (at < text.size()) {
+      const std::size_t end = text.find('\n', at);
+      const std::string line = text.substr(at, end - at);
+      if (line.find("samples above the tolerance") == std::string::npos)
+        out.push_back(line.substr(0, line.find_first_of("0123456789")));
+      at = end == std::string::npos ? text.size() : end + 1;
+    }
+    return out;
+  };
+  EXPECT_EQ(labels(r.toText()), labels(l.toText()));
+}
+
 TEST(OrganBuilder, BuildOrganModelLoadsASavedModel) {
   const OrganConfig o = organ(R"(
   - name: ball

@@ -186,10 +186,10 @@ struct SurfaceConfig {
   bool particle_markers = true;  ///< draw the organ's particles in rviz (markers) too
 };
 
-/// How an organ's boundary is filled (the `fill` key).
+/// How an organ's boundary is filled (the `fill` key; default `reconstruct`).
 enum class FillMode {
   kLattice,      ///< `lattice`: fcc lattice per layer band (recon/organ_builder.hpp)
-  kReconstruct,  ///< `reconstruct`: recon's reconstruction (the paper's algorithm)
+  kReconstruct,  ///< `reconstruct`: recon's layered reconstruction (the paper's algorithm)
 };
 
 /// Sliding attachment of an organ to obstacles (the `attach` key): the pleura that keeps a lung
@@ -223,7 +223,7 @@ struct OrganConfig {
   std::string roi;
   std::string model_file;                  ///< saved reconstruction (recon's format)
   Isometry3 pose = Isometry3::Identity();  ///< placement of the boundary
-  FillMode fill = FillMode::kLattice;
+  FillMode fill = FillMode::kReconstruct;
   double density = 1060.0;          ///< [kg/m^3] for layers without density/mass
   double precision = 0.0;           ///< [m] skin radius of the default layers (no layers)
   std::vector<LayerConfig> layers;  ///< innermost first; empty: defaults from precision

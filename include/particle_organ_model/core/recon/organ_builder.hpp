@@ -1,9 +1,10 @@
 /// @file organ_builder.hpp
 /// From an organ's scene entry to its rest model: the boundary (implicit shape spec or mesh file,
 /// placed by the organ's pose), the layers (the scene's, or recon's defaults from a precision),
-/// and the filled particles: recon's reconstruction (the paper's algorithm, `fill: reconstruct`),
-/// a saved model (`model:`), or a fast deterministic face-centred cubic lattice fill
-/// (`fill: lattice`, for large benchmark scenes and quick tests). buildOrganModel() is the one
+/// and the filled particles: recon's layered reconstruction (the paper's algorithm,
+/// `fill: reconstruct`, the default), a saved model (`model:`), or a fast deterministic
+/// face-centred cubic lattice fill (`fill: lattice`, for large benchmark scenes and tests whose
+/// closed forms need a lattice). buildOrganModel() is the one
 /// recipe: the World builds its organs with it at start-up and `~reconstruct`
 /// (reconstruct_request.hpp) with it plus the request's overrides.
 ///
@@ -13,7 +14,7 @@
 /// layer's particle by more than 10 % of r0. fcc is the densest sphere packing (Hales 2005), the
 /// structure an LJ system relaxes to. Its quality report is measured like a reconstruction's
 /// (measureQuality(): coverage of the boundary by the outermost layer, overlaps, particles
-/// outside), with the skin radius as the coverage tolerance; `iterations` is 0.
+/// outside), with the skin radius as the coverage tolerance (see latticeFill()).
 #pragma once
 
 #include <optional>
@@ -59,11 +60,20 @@ BoundaryPtr makeZoneBoundary(const ZoneConfig& zone);
 /// deepest inner point ("is larger than the organ").
 std::vector<Layer> organLayers(const OrganConfig& organ, const Boundary& boundary);
 
-/// fcc lattice fill of `boundary` with `layers` (see the file comment).
+/// Default particle limit of a lattice fill.
+constexpr std::size_t kLatticeMaxParticles = 5000000;
+
+/// fcc lattice fill of `boundary` with `layers` (see the file comment). Its report has the
+/// fields of a reconstruction's: measureQuality()'s figures, the deepest inner point found by the
+/// reconstruction's search, `candidates` (lattice nodes tested against the bands), `accepted`
+/// (particles placed) and `threads`; `iterations`, `refinement_passes`, `projected` and
+/// `discarded` are 0 (a lattice fill does none of these).
+/// @param threads for the report's coverage loop (the particles and figures do not depend on it)
 /// @throw LimitExceeded beyond max_particles ("max_particles = N"), InvalidArgument when nothing
 /// fits.
 OrganReconstruction latticeFill(const BoundaryPtr& boundary, const std::vector<Layer>& layers,
-                                std::uint64_t seed, std::size_t max_particles = 5000000);
+                                std::uint64_t seed,
+                                std::size_t max_particles = kLatticeMaxParticles, int threads = 1);
 
 /// What a caller (the `~reconstruct` service) changes in an organ's configured recipe. Everything
 /// not overridden (fill mode, seed, density, pose of the configured boundary) is the organ's.
