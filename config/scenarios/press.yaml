@@ -1,7 +1,7 @@
 # The paper's Fig. 7: a particle object pressed from above. A soft LJ ball (r = 3 cm, particles of
-# R = 3 mm, about 700) lies on a fixed floor; a rigid plate comes down by 1.5 cm (a quarter of the
-# diameter) and holds. With LJ links the particles slide along each other and cannot overlap:
-# the volume stays within a few percent (test: scenarios_test PressKeepsVolume).
+# R = 3 mm, 545 in its lattice fill) lies on a fixed floor; a rigid plate comes down by 1.5 cm (a
+# quarter of the diameter) and holds. With LJ links the particles slide along each other and cannot
+# overlap: the volume stays within a few percent (test: scenarios_test PressKeepsVolume).
 name: press
 duration: 0.6
 gravity: [0, 0, 0]
