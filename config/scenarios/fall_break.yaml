@@ -13,6 +13,9 @@ organs:
     layers:
       - {name: skin, radius: 0.0025, density: 1060, lj: {m: 12, n: 6, e: 5.0e-6}}
     relax_steps: 200
+    # No edge particles (docs/recon.md): the box's edges and corners would take 39 lighter ones,
+    # with which the weak block breaks into 2 parts under xpbd (xpbd_test), not 3 or more
+    edge_radius_ratio: 1.0
     velocity: [0, 0, -1.0]
     links: {mode: lj, drag: 1.0e-3, lj: {cutoff: 1.6}}
     surface: {implicit: true}

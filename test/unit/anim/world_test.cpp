@@ -466,6 +466,8 @@ TEST(World, TooLargeAStepIsRefusedWithoutChangingTheState) {
   // No quench: at dt = 2 ms it throws the ball about 3e11 m away, through the floor (which the
   // World's start-up check then refuses: 42 % of the particles inside the floor).
   sc.organs[0].relax_steps = 0;
+  // Every particle of radius R (no smaller edge particles, which would lower the speed limit).
+  sc.organs[0].edge_radius_ratio = 1.0;
   World w(sc);
   const std::vector<Vec3> before = w.particles().position;
   const std::vector<Vec3> before_v = w.particles().velocity;

@@ -199,7 +199,12 @@ TEST(OrganRtStruct, ZoneFromRoiSetsTheParticlesInsideIt) {
   for (std::size_t i = 0; i < ps.size(); ++i) {
     const bool inside = zb->inside(ps.position[i]);
     in += inside;
-    EXPECT_EQ(ps.radius[i], inside ? 0.0025 : 0.003) << i;
+    if (inside) {
+      EXPECT_EQ(ps.radius[i], 0.0025) << i;
+    } else if (ps.radius[i] != 0.003) {  // an edge particle of the fill (docs/recon.md)
+      EXPECT_LT(ps.radius[i], 0.003) << i;
+      EXPECT_GE(ps.radius[i], sc.organs[0].edge_radius_ratio * 0.003 * (1.0 - 1e-9)) << i;
+    }
   }
   EXPECT_GT(in, 5);
 }

@@ -224,8 +224,8 @@ struct OrganConfig {
   std::string model_file;                  ///< saved reconstruction (recon's format)
   Isometry3 pose = Isometry3::Identity();  ///< placement of the boundary
   FillMode fill = FillMode::kReconstruct;
-  double density = 1060.0;          ///< [kg/m^3] for layers without density/mass
-  double precision = 0.0;           ///< [m] skin radius of the default layers (no layers)
+  double density = 1060.0;  ///< [kg/m^3] for layers without density/mass
+  double precision = 0.0;   ///< [m] skin radius of the default layers (no layers)
   /// `fill: reconstruct`: smallest edge particle / skin radius (ReconstructionOptions; 1 = none)
   double edge_radius_ratio = 0.25;
   std::vector<LayerConfig> layers;  ///< innermost first; empty: defaults from precision
