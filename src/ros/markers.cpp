@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -110,10 +111,81 @@ visualization_msgs::Marker label(const std_msgs::Header& header, const std::stri
   return m;
 }
 
-core::Aabb meshBounds(const core::TriangleMesh& mesh) {
+/// Something labelled in the columns: its vertices (or one point) and where its label goes.
+struct LabelItem {
+  static constexpr std::size_t kNoSlot = std::numeric_limits<std::size_t>::max();
+  std::string ns;
+  int id = kLabelMarkerId;
+  std::string text;
+  const std::vector<core::Vec3>* vertices = nullptr;  ///< when drawn as a mesh
+  core::Vec3 point = core::Vec3::Zero();              ///< else this point
+  bool have_point = false;
+  std::size_t slot = kNoSlot;  ///< an obstacle's: index in the obstacle markers
+};
+
+struct PlacedLabel {
+  core::Vec3 text;          ///< centre of the text
+  core::Vec3 leader_start;  ///< the leader's end at the text
+  core::Vec3 anchor;        ///< the leader's end on the organ
+};
+
+core::Aabb itemBounds(const LabelItem& item) {
   core::Aabb box;
-  for (const auto& v : mesh.vertices) box.extend(v);
+  if (item.vertices) {
+    for (const auto& v : *item.vertices) box.extend(v);
+  } else {
+    box.extend(item.point);
+  }
   return box;
+}
+
+/// The two-column layout of the file comment of markers.hpp, for text height h [m].
+std::vector<PlacedLabel> layoutLabels(const std::vector<LabelItem>& items, double h) {
+  std::vector<core::Aabb> boxes;
+  core::Aabb all;
+  for (const auto& item : items) {
+    boxes.push_back(itemBounds(item));
+    all.extend(boxes.back());
+  }
+  const double mid = all.center().x();
+  const double gap = 2.0 * h;
+  std::vector<PlacedLabel> out(items.size());
+  std::vector<std::size_t> column[2];  // 0: the -x side, 1: the +x side
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const int side = boxes[i].center().x() < mid ? 0 : 1;
+    column[side].push_back(i);
+    // The anchor: the vertex farthest out on this side (the lowest index on ties).
+    core::Vec3 anchor = boxes[i].center();
+    if (items[i].vertices) {
+      double best = -std::numeric_limits<double>::infinity();
+      for (const auto& v : *items[i].vertices) {
+        const double out_x = side == 0 ? -v.x() : v.x();
+        if (out_x > best) {
+          best = out_x;
+          anchor = v;
+        }
+      }
+    }
+    out[i].anchor = anchor;
+  }
+  for (int side = 0; side < 2; ++side) {
+    std::vector<std::size_t>& c = column[side];
+    // Highest anchor first; each label at its anchor's height, or lower to keep the spacing.
+    std::stable_sort(c.begin(), c.end(), [&](std::size_t a, std::size_t b) {
+      return out[a].anchor.z() > out[b].anchor.z();
+    });
+    double z_prev = std::numeric_limits<double>::infinity();
+    for (std::size_t i : c) {
+      const double z = std::min(out[i].anchor.z(), z_prev - kLabelSpacing * h);
+      z_prev = z;
+      const double half_width = 0.5 * kLabelCharWidth * h * static_cast<double>(items[i].text.size());
+      const double edge = side == 0 ? all.min.x() - gap : all.max.x() + gap;
+      const double sign = side == 0 ? -1.0 : 1.0;
+      out[i].text = core::Vec3(edge + sign * half_width, all.min.y(), z);
+      out[i].leader_start = core::Vec3(edge - sign * 0.5 * h, all.min.y(), z);
+    }
+  }
+  return out;
 }
 
 }  // namespace
@@ -277,6 +349,7 @@ void MarkerOptions::validate() const {
   };
   unit(surface_alpha, "surface_alpha");
   unit(obstacle_alpha, "obstacle_alpha");
+  unit(target_alpha, "target_alpha");
   if (!(particle_scale > 0.0 && particle_scale <= 10.0)) {
     throw core::ConfigError("marker option 'particle_scale' must be in (0, 10]");
   }
@@ -334,6 +407,61 @@ std_msgs::ColorRGBA organColor(int index) {
   return rgba(c[0], c[1], c[2]);
 }
 
+namespace {
+
+bool hasWord(const std::string& name, const std::vector<std::string>& words) {
+  std::string lower;
+  for (char ch : name) lower.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(ch))));
+  std::size_t start = 0;
+  while (start <= lower.size()) {
+    std::size_t end = lower.find_first_of("_- .", start);
+    if (end == std::string::npos) end = lower.size();
+    const std::string word = lower.substr(start, end - start);
+    for (const auto& w : words) {
+      if (word == w) return true;
+    }
+    start = end + 1;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::optional<AnatomyStyle> anatomyStyle(const std::string& name) {
+  struct Entry {
+    std::vector<std::string> words;
+    std::array<float, 3> rgb;
+    bool organ;
+  };
+  // Conventional atlas colours; the walls (ribs, diaphragm) are drawn faint.
+  static const std::vector<Entry> kTable = {
+      {{"tumour", "tumor", "gtv", "ctv", "itv", "ptv", "lesion", "nodule"},
+       {0.25f, 1.0f, 0.15f},
+       true},
+      {{"lung", "lungs"}, {0.96f, 0.62f, 0.68f}, true},
+      {{"liver"}, {0.45f, 0.15f, 0.10f}, true},
+      {{"heart"}, {0.80f, 0.08f, 0.10f}, true},
+      {{"body", "skin"}, {0.93f, 0.80f, 0.70f}, true},
+      {{"stomach"}, {0.90f, 0.62f, 0.38f}, true},
+      {{"spleen"}, {0.45f, 0.18f, 0.40f}, true},
+      {{"kidney", "kidneys"}, {0.55f, 0.20f, 0.18f}, true},
+      {{"spine", "vertebra", "vertebrae", "bone"}, {0.92f, 0.90f, 0.80f}, true},
+      {{"rib", "ribs", "ribcage", "chest"}, {0.92f, 0.90f, 0.80f}, false},
+      {{"diaphragm", "hemidiaphragm"}, {0.70f, 0.32f, 0.30f}, false},
+  };
+  for (const auto& e : kTable) {
+    if (hasWord(name, e.words)) {
+      AnatomyStyle s;
+      s.color = rgba(e.rgb[0], e.rgb[1], e.rgb[2]);
+      s.organ = e.organ;
+      return s;
+    }
+  }
+  return std::nullopt;
+}
+
+std_msgs::ColorRGBA targetColor() { return anatomyStyle("tumour")->color; }
+
 visualization_msgs::Marker deleteAllMarker(const std_msgs::Header& header) {
   visualization_msgs::Marker m;
   m.header = header;
@@ -355,13 +483,16 @@ visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
                : "organ" + std::to_string(index);
   };
 
+  // Organs: their surfaces (the config's colour, else the conventional one of the name, else the
+  // palette's).
   if (options.surfaces && input.surfaces) {
     for (const auto& s : *input.surfaces) {
       int index = 0;
       for (std::size_t i = 0; i < names.size(); ++i) {
         if (names[i] == s.name) index = static_cast<int>(i);
       }
-      std_msgs::ColorRGBA c = organColor(index);
+      const std::optional<AnatomyStyle> style = anatomyStyle(s.name);
+      std_msgs::ColorRGBA c = style ? style->color : organColor(index);
       c.a = static_cast<float>(options.surface_alpha);
       const auto k = static_cast<std::size_t>(index);
       if (k < input.surface_colors.size() && input.surface_colors[k]) {
@@ -417,50 +548,107 @@ visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
     }
   }
 
+  // What gets a label in the columns: every organ, every obstacle named as an organ, every zone
+  // target drawn.
+  std::vector<LabelItem> items;
   if (options.labels) {
     for (std::size_t i = 0; i < names.size(); ++i) {
-      core::Vec3 where = core::Vec3::Zero();
-      bool have = false;
+      LabelItem item;
+      item.ns = kOrganMarkerNamespacePrefix + names[i];
+      item.id = kLabelMarkerId;
+      item.text = names[i];
       if (input.surfaces) {
         for (const auto& s : *input.surfaces) {
-          if (s.name != names[i] || s.mesh.vertices.empty()) continue;
-          const core::Aabb box = meshBounds(s.mesh);
-          where =
-              core::Vec3(box.center().x(), box.center().y(), box.max.z() + options.label_height);
-          have = true;
+          if (s.name == names[i] && !s.mesh.vertices.empty()) item.vertices = &s.mesh.vertices;
         }
       }
-      if (!have && input.metrics) {
+      if (!item.vertices && input.metrics) {
         for (const auto& m : *input.metrics) {
           if (m.name == names[i] && m.particles > 0) {
-            where = m.centroid;
-            have = true;
+            item.point = m.centroid;
+            item.have_point = true;
           }
         }
       }
-      if (have) {
-        array.markers.push_back(label(header, kOrganMarkerNamespacePrefix + names[i],
-                                      kLabelMarkerId, names[i], where, options.label_height));
+      if (item.vertices || item.have_point) items.push_back(std::move(item));
+    }
+  }
+  const bool draw_targets = options.targets && input.targets;
+  if (draw_targets) {
+    for (const auto& t : *input.targets) {
+      if (!t.has_surface || t.surface.triangles.empty()) continue;
+      std_msgs::ColorRGBA c = targetColor();
+      c.a = static_cast<float>(options.target_alpha);
+      array.markers.push_back(meshMarker(header, kTargetMarkerNamespacePrefix + t.name,
+                                         kSurfaceMarkerId, t.surface, options.surface_resolution,
+                                         maxTriangles(options), cache, c, "target vertex"));
+      if (options.labels) {
+        LabelItem item;
+        item.ns = kTargetMarkerNamespacePrefix + t.name;
+        item.id = kLabelMarkerId;
+        item.text = t.name;
+        item.vertices = &t.surface.vertices;
+        items.push_back(std::move(item));
       }
     }
   }
-
+  // Obstacle k: mesh 2k, label 2k + 1; an obstacle named as an organ is drawn as one.
+  std::vector<visualization_msgs::Marker> obstacle_markers;
   if (options.obstacles && input.obstacles) {
     int id = 0;
     for (const auto& o : *input.obstacles) {
-      std_msgs::ColorRGBA c = rgba(0.7f, 0.7f, 0.7f, static_cast<float>(options.obstacle_alpha));
+      const std::optional<AnatomyStyle> style = anatomyStyle(o.name);
+      const bool organ = style && style->organ;
+      std_msgs::ColorRGBA c = style ? style->color : rgba(0.7f, 0.7f, 0.7f);
+      c.a = static_cast<float>(organ ? options.surface_alpha : options.obstacle_alpha);
       if (!o.mesh.triangles.empty()) {
-        array.markers.push_back(meshMarker(header, kObstacleMarkerNamespace, id, o.mesh,
-                                           options.obstacle_resolution, maxTriangles(options),
-                                           cache, c, "obstacle vertex"));
+        obstacle_markers.push_back(meshMarker(header, kObstacleMarkerNamespace, id, o.mesh,
+                                              options.obstacle_resolution, maxTriangles(options),
+                                              cache, c, "obstacle vertex"));
       }
       ++id;
-      if (options.labels) {
-        array.markers.push_back(label(header, kObstacleMarkerNamespace, id, o.name,
-                                      o.pose.translation(), options.label_height));
+      if (options.labels && organ) {
+        LabelItem item;
+        item.ns = kObstacleMarkerNamespace;
+        item.id = id;
+        item.text = o.name;
+        if (!o.mesh.vertices.empty()) {
+          item.vertices = &o.mesh.vertices;
+        } else {
+          item.point = o.pose.translation();
+          item.have_point = true;
+        }
+        item.slot = obstacle_markers.size();  // its label goes right after its mesh
+        items.push_back(std::move(item));
+        obstacle_markers.emplace_back();  // the slot, filled below
+      } else if (options.labels && options.obstacle_labels) {
+        obstacle_markers.push_back(label(header, kObstacleMarkerNamespace, id, o.name,
+                                         o.pose.translation(), options.label_height));
       }
       ++id;
     }
+  }
+  if (!items.empty()) {
+    const std::vector<PlacedLabel> placed = layoutLabels(items, options.label_height);
+    visualization_msgs::Marker leaders =
+        baseMarker(header, kLabelMarkerNamespace, 0, visualization_msgs::Marker::LINE_LIST);
+    leaders.scale.x = leaders.scale.y = leaders.scale.z = 0.08 * options.label_height;
+    leaders.color = rgba(1.0f, 1.0f, 1.0f, 0.6f);
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      visualization_msgs::Marker m = label(header, items[i].ns, items[i].id, items[i].text,
+                                           placed[i].text, options.label_height);
+      if (items[i].slot != LabelItem::kNoSlot) {
+        obstacle_markers[items[i].slot] = std::move(m);
+      } else {
+        array.markers.push_back(std::move(m));
+      }
+      leaders.points.push_back(point(placed[i].leader_start, "label"));
+      leaders.points.push_back(point(placed[i].anchor, "label"));
+    }
+    for (auto& m : obstacle_markers) array.markers.push_back(std::move(m));
+    array.markers.push_back(std::move(leaders));
+  } else {
+    for (auto& m : obstacle_markers) array.markers.push_back(std::move(m));
   }
   return array;
 }

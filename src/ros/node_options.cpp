@@ -207,6 +207,9 @@ const std::vector<std::string>& knownParameterNames() {
                                                   "marker_particles",
                                                   "marker_obstacles",
                                                   "marker_labels",
+                                                  "marker_obstacle_labels",
+                                                  "marker_targets",
+                                                  "marker_target_alpha",
                                                   "marker_surface_alpha",
                                                   "marker_obstacle_alpha",
                                                   "marker_particle_scale",
@@ -287,6 +290,9 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("marker_particles", &o.markers.particles);
   r.get("marker_obstacles", &o.markers.obstacles);
   r.get("marker_labels", &o.markers.labels);
+  r.get("marker_obstacle_labels", &o.markers.obstacle_labels);
+  r.get("marker_targets", &o.markers.targets);
+  r.get("marker_target_alpha", &o.markers.target_alpha);
   r.get("marker_surface_alpha", &o.markers.surface_alpha);
   r.get("marker_obstacle_alpha", &o.markers.obstacle_alpha);
   r.get("marker_particle_scale", &o.markers.particle_scale);

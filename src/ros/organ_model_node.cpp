@@ -456,7 +456,8 @@ OrganModelNode::Snapshot OrganModelNode::takeSnapshot() {
   // Empty arrays without configured targets: every advertised topic carries messages.
   s.targets_out =
       targets_pub_.getNumSubscribers() > 0 || targets_predicted_pub_.getNumSubscribers() > 0;
-  if (s.targets_out && !scene_.targets.empty()) s.targets = targetStates();
+  const bool targets_drawn = s.markers_out && options_.markers.targets;
+  if ((s.targets_out || targets_drawn) && !scene_.targets.empty()) s.targets = targetStates();
   return s;
 }
 
@@ -513,6 +514,7 @@ void OrganModelNode::publishTimer(const ::ros::TimerEvent&) {
       in.surfaces = &s.surfaces;
       in.obstacles = &s.obstacles;
       in.metrics = &s.metrics;
+      in.targets = &s.targets;
       markers = buildMarkers(in, header, options_.markers, reset, &marker_meshes_);
       for (const DisplayMeshBuild& b : marker_meshes_.takeBuilds()) {
         ROS_INFO_STREAM("POM_MARKER_MESH: ~markers draws "

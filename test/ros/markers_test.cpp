@@ -100,15 +100,168 @@ TEST(Markers, OneNamespacePerOrganWithSurfaceLayersAndLabel) {
   const Marker* label = find(a, "organ/lung", pom_ros::kLabelMarkerId);
   ASSERT_NE(nullptr, label);
   EXPECT_EQ("lung", label->text);
-  EXPECT_GT(label->pose.position.z, 0.5);  // above the lung's surface (top at z = 0.5)
-  // Obstacles in their own namespace: mesh and label.
+  // The lung (x in [0, 0.2]) lies right of the centre of all (x 0.1): its label is in the +x
+  // column beside the box of everything labelled (x <= 0.2), at the height of its most lateral
+  // vertex (0.2, 0, 0.3), in front (y = min y = 0).
+  EXPECT_GT(label->pose.position.x, 0.2);
+  EXPECT_NEAR(0.3, label->pose.position.z, 1e-12);
+  EXPECT_NEAR(0.0, label->pose.position.y, 1e-12);
+  // Obstacles in their own namespace: a mesh; "diaphragm" is a wall, not an organ: no label by
+  // default, drawn faintly.
   const Marker* ob = find(a, "obstacles", 0);
   ASSERT_NE(nullptr, ob);
   EXPECT_EQ(Marker::TRIANGLE_LIST, ob->type);
+  EXPECT_LT(ob->color.a, 0.1f);
+  EXPECT_EQ(nullptr, find(a, "obstacles", 1));
+  // The leader lines: one LINE_LIST, a segment per label.
+  const Marker* leaders = find(a, "labels", 0);
+  ASSERT_NE(nullptr, leaders);
+  EXPECT_EQ(Marker::LINE_LIST, leaders->type);
+  EXPECT_EQ(4u, leaders->points.size());
+  // Surface, 2 layer groups and label for liver; surface, 1 group, label for lung; 1 obstacle;
+  // the leaders.
+  EXPECT_EQ(4u + 3u + 1u + 1u, a.markers.size());
+}
+
+namespace {
+
+/// The text markers of `a`.
+std::vector<const Marker*> labels(const visualization_msgs::MarkerArray& a) {
+  std::vector<const Marker*> out;
+  for (const auto& m : a.markers) {
+    if (m.type == Marker::TEXT_VIEW_FACING) out.push_back(&m);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Markers, OneLabelPerOrganAndNoTwoOverlap) {
+  // A thorax in miniature whose organs all have their tops and sides at the same heights (the
+  // old placement, at the top of each bounding box, put labels on top of each other): two lungs,
+  // a liver, a body round them, a tumour zone target; obstacles: the heart and the stomach
+  // (organs), two domes, the chest wall and a couch (walls).
+  Scene s;
+  s.surfaces = {{"right_lung", tetra(0.1, core::Vec3(-0.12, 0, 0))},
+                {"left_lung", tetra(0.1, core::Vec3(0.02, 0, 0))},
+                {"liver", tetra(0.1, core::Vec3(-0.11, 0, -0.01))},
+                {"body", tetra(0.4, core::Vec3(-0.2, -0.1, -0.2))}};
+  for (const char* name : {"heart", "stomach", "diaphragm_right", "diaphragm_left", "chest_wall",
+                           "couch"}) {
+    core::ObstacleView o;
+    o.name = name;
+    o.type = "mesh";
+    o.mesh = tetra(0.05, core::Vec3(0.0, 0, 0.0));
+    s.obstacles.push_back(o);
+  }
+  std::vector<core::TargetState> targets(2);
+  targets[0].name = "GTV";
+  targets[0].has_surface = true;
+  targets[0].surface = tetra(0.02, core::Vec3(-0.09, 0.01, 0.01));
+  targets[1].name = "GTV_centre";  // a point target: not drawn
+  pom_ros::MarkerInput in = s.input();
+  in.organ_names = {"right_lung", "left_lung", "liver", "body"};
+  in.targets = &targets;
+  pom_ros::MarkerOptions o;
+  const auto a = pom_ros::buildMarkers(in, std_msgs::Header(), o, false);
+
+  // Exactly one label per organ, per organ-named obstacle and per zone target.
+  std::multiset<std::string> texts;
+  for (const Marker* m : labels(a)) texts.insert(m->text);
+  EXPECT_EQ((std::multiset<std::string>{"right_lung", "left_lung", "liver", "body", "heart",
+                                        "stomach", "GTV"}),
+            texts);
+  // No two labels overlap: their text boxes in the frontal plane (x, z), as wide as the layout
+  // assumes, are disjoint.
+  const double h = o.label_height;
+  const auto ls = labels(a);
+  for (std::size_t i = 0; i < ls.size(); ++i) {
+    for (std::size_t j = i + 1; j < ls.size(); ++j) {
+      const double wi = pom_ros::kLabelCharWidth * h * ls[i]->text.size();
+      const double wj = pom_ros::kLabelCharWidth * h * ls[j]->text.size();
+      const double dx = std::abs(ls[i]->pose.position.x - ls[j]->pose.position.x);
+      const double dz = std::abs(ls[i]->pose.position.z - ls[j]->pose.position.z);
+      EXPECT_TRUE(dx >= 0.5 * (wi + wj) || dz >= h)
+          << ls[i]->text << " and " << ls[j]->text << " overlap";
+    }
+  }
+  // Every label lies outside the box of all that is labelled (x in [-0.2, 0.2]), in front of it.
+  for (const Marker* m : ls) {
+    EXPECT_GT(std::abs(m->pose.position.x), 0.2) << m->text;
+    EXPECT_NEAR(-0.1, m->pose.position.y, 1e-12) << m->text;
+  }
+  // One leader per label, from beside its text to a vertex of what it labels.
+  const Marker* leaders = find(a, "labels", 0);
+  ASSERT_NE(nullptr, leaders);
+  EXPECT_EQ(2 * ls.size(), leaders->points.size());
+
+  // Conventional colours: lungs pink, liver dark red-brown, heart red, the tumour bright green.
+  const Marker* lung = find(a, "organ/right_lung", pom_ros::kSurfaceMarkerId);
+  ASSERT_NE(nullptr, lung);
+  EXPECT_GT(lung->color.r, 0.9f);
+  EXPECT_GT(lung->color.g, 0.5f);
+  EXPECT_GT(lung->color.b, lung->color.g);
+  const Marker* liver = find(a, "organ/liver", pom_ros::kSurfaceMarkerId);
+  ASSERT_NE(nullptr, liver);
+  EXPECT_LT(liver->color.r, 0.6f);
+  EXPECT_GT(liver->color.r, 2.0f * liver->color.g);
+  const Marker* gtv = find(a, "targets/GTV", pom_ros::kSurfaceMarkerId);
+  ASSERT_NE(nullptr, gtv);
+  EXPECT_EQ(12u, gtv->points.size());
+  EXPECT_GT(gtv->color.g, 0.9f);
+  EXPECT_LT(gtv->color.b, 0.3f);
+  EXPECT_FLOAT_EQ(static_cast<float>(o.target_alpha), gtv->color.a);
+  EXPECT_EQ(nullptr, find(a, "targets/GTV_centre", pom_ros::kSurfaceMarkerId));
+  // Obstacles (k: mesh 2k, label 2k + 1): the heart (k = 0) drawn as an organ, red at the
+  // surface opacity, labelled; the walls (k = 2..5) faint (below 0.1) and unlabelled.
+  const Marker* heart = find(a, "obstacles", 0);
+  ASSERT_NE(nullptr, heart);
+  EXPECT_GT(heart->color.r, 0.7f);
+  EXPECT_LT(heart->color.g, 0.2f);
+  EXPECT_FLOAT_EQ(static_cast<float>(o.surface_alpha), heart->color.a);
   ASSERT_NE(nullptr, find(a, "obstacles", 1));
-  EXPECT_EQ("diaphragm", find(a, "obstacles", 1)->text);
-  // Surface, 2 layer groups and label for liver; surface, 1 group, label for lung; 2 obstacle.
-  EXPECT_EQ(4u + 3u + 2u, a.markers.size());
+  EXPECT_EQ("heart", find(a, "obstacles", 1)->text);
+  for (int k = 2; k < 6; ++k) {
+    const Marker* wall = find(a, "obstacles", 2 * k);
+    ASSERT_NE(nullptr, wall) << k;
+    EXPECT_LT(wall->color.a, 0.1f) << wall->id;
+    EXPECT_EQ(nullptr, find(a, "obstacles", 2 * k + 1)) << k;
+  }
+
+  // ~marker_obstacle_labels: the walls get their labels too, at their poses; ~marker_targets
+  // false: no target surface, no target label; ~marker_obstacles false: no obstacle at all.
+  o.obstacle_labels = true;
+  o.targets = false;
+  const auto b = pom_ros::buildMarkers(in, std_msgs::Header(), o, false);
+  for (int k = 0; k < 6; ++k) {
+    const Marker* l = find(b, "obstacles", 2 * k + 1);
+    ASSERT_NE(nullptr, l) << k;
+    EXPECT_EQ(s.obstacles[static_cast<std::size_t>(k)].name, l->text);
+  }
+  EXPECT_DOUBLE_EQ(0.0, find(b, "obstacles", 2 * 2 + 1)->pose.position.x);  // the pose
+  EXPECT_EQ(nullptr, find(b, "targets/GTV", pom_ros::kSurfaceMarkerId));
+  EXPECT_EQ(nullptr, find(b, "targets/GTV", pom_ros::kLabelMarkerId));
+  EXPECT_EQ(10u, labels(b).size());  // 4 organs + 6 obstacles + no target
+  o.obstacles = false;
+  const auto c = pom_ros::buildMarkers(in, std_msgs::Header(), o, false);
+  for (const auto& m : c.markers) EXPECT_NE("obstacles", m.ns);
+  EXPECT_EQ(4u, labels(c).size());
+}
+
+TEST(Markers, AnatomyStylesByWordOfTheName) {
+  ASSERT_TRUE(pom_ros::anatomyStyle("Right_Lung"));
+  EXPECT_TRUE(pom_ros::anatomyStyle("Right_Lung")->organ);
+  EXPECT_TRUE(pom_ros::anatomyStyle("tumour_gtv"));
+  EXPECT_FLOAT_EQ(pom_ros::targetColor().g, pom_ros::anatomyStyle("GTV")->color.g);
+  ASSERT_TRUE(pom_ros::anatomyStyle("diaphragm_left"));
+  EXPECT_FALSE(pom_ros::anatomyStyle("diaphragm_left")->organ);
+  ASSERT_TRUE(pom_ros::anatomyStyle("chest_wall"));
+  EXPECT_FALSE(pom_ros::anatomyStyle("chest_wall")->organ);
+  // Whole words only: "heartbeat", "plunger" are not organs; unknown names have no style.
+  EXPECT_FALSE(pom_ros::anatomyStyle("heartbeat"));
+  EXPECT_FALSE(pom_ros::anatomyStyle("plunger"));
+  EXPECT_FALSE(pom_ros::anatomyStyle("couch"));
+  EXPECT_FALSE(pom_ros::anatomyStyle(""));
 }
 
 TEST(Markers, LayersAreColouredByNameWhenKnown) {
@@ -131,7 +284,8 @@ TEST(Markers, LayersAreColouredByNameWhenKnown) {
 TEST(Markers, SurfaceColourAndAlphaFromTheScene) {
   const Scene s = makeScene();
   pom_ros::MarkerInput in = s.input();
-  // The liver's colour and opacity are configured; the lung keeps the palette and the default.
+  // The liver's colour and opacity are configured; the lung keeps its conventional colour and
+  // the default opacity.
   in.surface_colors = {core::Vec3(0.25, 0.5, 1.0)};
   in.surface_alphas = {0.125, -1.0};
   pom_ros::MarkerOptions o;
@@ -145,8 +299,8 @@ TEST(Markers, SurfaceColourAndAlphaFromTheScene) {
   EXPECT_FLOAT_EQ(0.125f, liver->color.a);
   const Marker* lung = find(a, "organ/lung", pom_ros::kSurfaceMarkerId);
   ASSERT_NE(nullptr, lung);
-  EXPECT_FLOAT_EQ(pom_ros::organColor(1).r, lung->color.r);
-  EXPECT_FLOAT_EQ(pom_ros::organColor(1).g, lung->color.g);
+  EXPECT_FLOAT_EQ(pom_ros::anatomyStyle("lung")->color.r, lung->color.r);
+  EXPECT_FLOAT_EQ(pom_ros::anatomyStyle("lung")->color.g, lung->color.g);
   EXPECT_FLOAT_EQ(0.5f, lung->color.a);
   // Particles hidden for the liver only: its layer markers are gone, the lung's remain.
   in.particle_markers = {false};
@@ -215,6 +369,14 @@ TEST(Markers, OptionsValidate) {
   o = pom_ros::MarkerOptions();
   o.particle_scale = 0.0;
   EXPECT_THROW(o.validate(), core::ConfigError);
+  o = pom_ros::MarkerOptions();
+  o.target_alpha = -0.1;
+  try {
+    o.validate();
+    ADD_FAILURE() << "target_alpha -0.1 accepted";
+  } catch (const core::ConfigError& e) {
+    EXPECT_STREQ("marker option 'target_alpha' must be in [0, 1]", e.what());
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -382,9 +544,17 @@ TEST(DisplayMesh, MarkersDrawLargeMeshesClusteredAndSmallOnesWhole) {
   const auto p = points(*lung);
   for (std::size_t i = 0; i < lung_copy.triangles.size(); ++i)
     for (int k = 0; k < 3; ++k) EXPECT_EQ(big.vertices[lung_copy.triangles[i][k]], p[3 * i + k]);
-  // The label stays above the full surface (top at z = 0.6).
-  EXPECT_NEAR(0.6 + o.label_height, find(a, "organ/lung", pom_ros::kLabelMarkerId)->pose.position.z,
-              1e-12);
+  // The label's leader ends on the full surface (not the copy drawn): at its vertex farthest out
+  // towards the label's column (the lung's segment is the second: organs come first, in order).
+  const Marker* leaders = find(a, "labels", 0);
+  ASSERT_NE(nullptr, leaders);
+  ASSERT_GE(leaders->points.size(), 4u);
+  const core::Vec3 anchor(leaders->points[3].x, leaders->points[3].y, leaders->points[3].z);
+  const double side = leaders->points[2].x > anchor.x() ? 1.0 : -1.0;
+  double extreme = -INFINITY;
+  for (const auto& v : big.vertices) extreme = std::max(extreme, side * v.x());
+  EXPECT_DOUBLE_EQ(extreme, side * anchor.x());
+  EXPECT_NE(big.vertices.end(), std::find(big.vertices.begin(), big.vertices.end(), anchor));
   // Resolution 0: the full meshes.
   o.surface_resolution = 0.0;
   o.obstacle_resolution = 0.0;

@@ -51,6 +51,8 @@ constexpr char kDefaultPatientFrame[] = "patient";
 // Marker namespaces: one per organ ("organ/<name>"), and one for the obstacles.
 constexpr char kOrganMarkerNamespacePrefix[] = "organ/";
 constexpr char kObstacleMarkerNamespace[] = "obstacles";
+constexpr char kTargetMarkerNamespacePrefix[] = "targets/";  ///< "targets/<name>": zone targets
+constexpr char kLabelMarkerNamespace[] = "labels";           ///< the labels' leader lines
 
 // Point cloud field names of ~particles.
 constexpr char kFieldRadius[] = "radius";  ///< float32 [m]

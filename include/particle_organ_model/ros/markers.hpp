@@ -1,7 +1,17 @@
 /// @file markers.hpp
 /// Building the rviz markers of ~markers from the core's state: per organ (namespace
 /// "organ/<name>") one TRIANGLE_LIST of its deformed surface, one SPHERE_LIST per layer coloured by
-/// layer, and a text label; obstacles (namespace "obstacles") as TRIANGLE_LISTs with labels.
+/// layer, and a text label; obstacles (namespace "obstacles") as TRIANGLE_LISTs, faint, and
+/// labelled only when they are named as an organ (anatomyStyle(): the heart, the stomach, ...)
+/// or MarkerOptions::obstacle_labels is set; the deformed surfaces of zone targets (namespace
+/// "targets/<name>", the tumour) in a bright colour.
+/// Organ surfaces take the patient config's colour, else the conventional colour of their name
+/// (anatomyStyle()), else a palette colour.
+/// Labels (one per organ, organ-named obstacle and zone target) stand in two columns beside the
+/// bounding box of what they label, on its anterior side (-y), the patient's right (-x) column
+/// for what lies right of the box's centre, each joined to its organ's most lateral vertex by a
+/// leader line (namespace "labels", one LINE_LIST); within a column consecutive labels are at
+/// least 1.6 label heights apart in z, so that no two labels overlap.
 /// The TRIANGLE_LISTs of large meshes are display copies made coarser by vertex clustering
 /// (MarkerOptions::surface_resolution / obstacle_resolution, clusterMesh()); every other output
 /// of the node (~surfaces, ~particles, targets) carries the full meshes.
@@ -23,6 +33,7 @@
 #include "particle_organ_model/core/anim/world.hpp"
 #include "particle_organ_model/core/common/types.hpp"
 #include "particle_organ_model/core/engine/particle_set.hpp"
+#include "particle_organ_model/core/planning/target.hpp"
 
 namespace particle_organ_model_ros {
 
@@ -32,6 +43,14 @@ namespace core = ::particle_organ_model::core;
 constexpr int kSurfaceMarkerId = 0;
 constexpr int kLabelMarkerId = 1;
 constexpr int kLayerMarkerIdBase = 10;  ///< layer l has id kLayerMarkerIdBase + l
+/// Obstacle k (in the World's order) has its mesh at id 2k and its label at 2k + 1 of
+/// kObstacleMarkerNamespace; a zone target's surface is id kSurfaceMarkerId and its label
+/// kLabelMarkerId of "targets/<name>"; the leader lines of all labels are one LINE_LIST, id 0 of
+/// kLabelMarkerNamespace.
+/// Least z distance between consecutive labels of a column [label heights].
+constexpr double kLabelSpacing = 1.6;
+/// Width of a label's text assumed by the layout [label heights per character].
+constexpr double kLabelCharWidth = 0.6;
 
 /// What to draw and how.
 struct MarkerOptions {
@@ -39,8 +58,14 @@ struct MarkerOptions {
   bool particles = true;
   bool obstacles = true;
   bool labels = true;
-  double surface_alpha = 0.45;   ///< [1] opacity of organ surfaces
-  double obstacle_alpha = 0.25;  ///< [1] opacity of obstacles
+  /// Also label the obstacles not named as an organ (walls, domes, planes), each at its pose's
+  /// translation. Off by default: the view labels organs only.
+  bool obstacle_labels = false;
+  /// Draw the deformed surfaces of the scene's zone targets (the tumour).
+  bool targets = true;
+  double surface_alpha = 0.45;   ///< [1] opacity of organ surfaces (and organ-named obstacles)
+  double obstacle_alpha = 0.08;  ///< [1] opacity of the other obstacles: faint
+  double target_alpha = 0.9;     ///< [1] opacity of zone target surfaces
   double particle_scale = 1.0;   ///< [1] sphere diameter = 2 * radius * particle_scale
   double label_height = 0.02;    ///< [m] text height
   /// [m] cell size of the vertex clustering of the organ surfaces drawn (0: the full surface).
@@ -128,6 +153,20 @@ std_msgs::ColorRGBA layerColor(const std::string& name, int layer);
 /// Colour of organ `index` (the surface colour), alpha 1.
 std_msgs::ColorRGBA organColor(int index);
 
+/// The conventional display colour of an anatomical name, matched by the words of the name
+/// (split at '_', '-', ' ', '.', case-insensitive): lung pink, liver dark red-brown, heart red,
+/// tumour / tumor / gtv / ctv / itv / ptv / lesion / nodule bright green, body / skin skin tone,
+/// stomach orange-tan, spleen purple, kidney red-brown, spine / vertebra / bone ivory (these are
+/// organs: `organ` true); rib / ribs / ribcage / chest (wall) ivory, diaphragm muscle red (walls,
+/// drawn faint: `organ` false). Alpha 1.
+struct AnatomyStyle {
+  std_msgs::ColorRGBA color;
+  bool organ = false;  ///< an organ: an obstacle of this name is drawn and labelled as one
+};
+std::optional<AnatomyStyle> anatomyStyle(const std::string& name);
+/// Colour of zone target surfaces (anatomyStyle("tumour")), alpha 1.
+std_msgs::ColorRGBA targetColor();
+
 /// Everything the markers show, copied from the World under its lock.
 struct MarkerInput {
   std::vector<std::string> organ_names;  ///< index = particle organ tag
@@ -145,6 +184,8 @@ struct MarkerInput {
   /// Per organ index (may be shorter): false hides its particles
   /// (organs[].surface.particle_markers).
   std::vector<bool> particle_markers;
+  /// The scene's targets at this state (optional): zone targets with a surface are drawn.
+  const std::vector<core::TargetState>* targets = nullptr;
 };
 
 /// All markers of the current state. Every marker carries `header`; namespaces as in the file
