@@ -20,6 +20,7 @@
     <arg name="patient_frame" value="$(arg patient_frame)"/>
     <arg name="output" value="$(arg output)"/>
   </include>
-  <!-- The walls, domes and other obstacles drawn faintly, so that the organs read as a thorax. -->
-  <param name="organ_model/marker_obstacle_alpha" value="0.08"/>
+  <!-- rviz shows the organs' surfaces (the particles are on ~particles, the cloud display of
+       config/rviz/phantom.rviz), so that the view reads as a thorax. -->
+  <param name="organ_model/marker_particles" value="false"/>
 </launch>

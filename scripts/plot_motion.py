@@ -7,8 +7,9 @@
 Top: superior-inferior position [mm, patient frame +z superior] against time of the diaphragm dome
 (top of the right dome), the tumour centre (right lower lobe) and the upper-lobe tracked point.
 Bottom: total lung volume change [L] and the anterior rise of the body surface [mm].
-Right: the tumour's trajectory in the sagittal plane (AP against SI; inhale and exhale paths
-apart where there is hysteresis), from the second cycle on (the first settles the lungs).
+Right: the tumour's trajectory in the sagittal plane (AP against SI; inhale, the driver's
+amplitude rising, in red and exhale in blue, apart where there is hysteresis), from the second
+cycle on (the first settles the lungs).
 Every value in the CSV was computed by the model; this script only draws it.
 """
 import argparse
@@ -62,11 +63,32 @@ def main(argv):
             keep = list(range(len(t)))
         ys = [1000.0 * c["tumour_y"][i] for i in keep]
         zs = [1000.0 * c["tumour_z"][i] for i in keep]
-        ax4.plot(ys, zs, color="tab:red", lw=1.5)
-        ax4.plot(ys[:1], zs[:1], "o", color="tab:red", ms=4, label="end-exhale (start)")
+        if "amplitude" in c:
+            # Inhale (the driver's amplitude rising) and exhale drawn apart, with an arrow on
+            # each: the hysteresis loop and its direction.
+            amp = [c["amplitude"][i] for i in keep]
+            labelled = set()
+            for k in range(len(keep) - 1):
+                inhale = amp[k + 1] > amp[k]
+                colour = "tab:red" if inhale else "tab:blue"
+                name = "inhale" if inhale else "exhale"
+                ax4.plot(ys[k:k + 2], zs[k:k + 2], color=colour, lw=1.8,
+                         label=None if name in labelled else name)
+                labelled.add(name)
+            for inhale in (True, False):
+                run = [k for k in range(len(keep) - 1) if (amp[k + 1] > amp[k]) == inhale]
+                if run:
+                    z_mid = 0.5 * (min(zs) + max(zs))  # the arrow half-way up the loop
+                    k = min(run, key=lambda j: abs(zs[j] - z_mid))
+                    ax4.annotate("", xy=(ys[k + 1], zs[k + 1]), xytext=(ys[k], zs[k]),
+                                 arrowprops=dict(arrowstyle="-|>", lw=0, mutation_scale=18,
+                                                 color="tab:red" if inhale else "tab:blue"))
+        else:
+            ax4.plot(ys, zs, color="tab:red", lw=1.5)
+        ax4.plot(ys[:1], zs[:1], "o", color="black", ms=4, label="end-exhale (start)")
         ax4.set_xlabel("tumour AP position y [mm] (+ posterior)")
         ax4.set_ylabel("tumour SI position z [mm]")
-        ax4.set_title("tumour trajectory (SI against AP)", fontsize=10)
+        ax4.set_title("tumour trajectory (SI against AP): hysteresis loop", fontsize=10)
         ax4.grid(True, alpha=0.3)
         ax4.legend(loc="best", fontsize=8)
     ax1.plot(t, mm(c["diaphragm_z"]), color="tab:brown", lw=2, label="diaphragm dome (right)")

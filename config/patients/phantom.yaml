@@ -51,7 +51,7 @@ organs:
     # the pleura: held against the rib cage, the dome, the heart, the mediastinum and the spine,
     # sliding along them
     attach: {obstacles: [chest_wall, diaphragm_right, heart, mediastinum, spine], stiffness: 200.0, band: 0.008}
-    surface: {resolution: 0.004, alpha: 0.3}
+    surface: {resolution: 0.004, alpha: 0.38}
     zones:
       - {name: tumour, rtstruct: phantom/thorax_rtstruct.dcm, roi: tumour_gtv, ks: 100.0}
     tracked_points:
@@ -75,7 +75,7 @@ organs:
       - {name: skin, radius: 0.011, band_max: 0.033, lj: {m: 4, n: 2, e: 3.0e-4}}
     links: {mode: springs, drag: 2.0e-2, springs: {ks: 10.0, kd: 0.0, range: 1.5}}
     attach: {obstacles: [chest_wall, diaphragm_left, heart, mediastinum, spine], stiffness: 200.0, band: 0.008}
-    surface: {resolution: 0.004, alpha: 0.3}
+    surface: {resolution: 0.004, alpha: 0.38}
   - name: liver
     # ROI liver of the structure set (phantom/liver.stl is the same shape as a mesh, an example
     # input of `organ_tool inspect` / `reconstruct`)

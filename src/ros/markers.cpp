@@ -154,14 +154,20 @@ std::vector<PlacedLabel> layoutLabels(const std::vector<LabelItem>& items, doubl
   for (std::size_t i = 0; i < items.size(); ++i) {
     const int side = boxes[i].center().x() < mid ? 0 : 1;
     column[side].push_back(i);
-    // The anchor: the vertex farthest out on this side (the lowest index on ties).
+    // The anchor: of the vertices within half a label height of the farthest out on this side,
+    // the one nearest the box's mid-height (the lowest index on ties): a lung's costal surface
+    // at mid-height rather than a corner.
     core::Vec3 anchor = boxes[i].center();
     if (items[i].vertices) {
-      double best = -std::numeric_limits<double>::infinity();
+      const double sign = side == 0 ? -1.0 : 1.0;
+      double extreme = -std::numeric_limits<double>::infinity();
+      for (const auto& v : *items[i].vertices) extreme = std::max(extreme, sign * v.x());
+      double best = std::numeric_limits<double>::infinity();
       for (const auto& v : *items[i].vertices) {
-        const double out_x = side == 0 ? -v.x() : v.x();
-        if (out_x > best) {
-          best = out_x;
+        if (sign * v.x() < extreme - 0.5 * h) continue;
+        const double dz = std::abs(v.z() - boxes[i].center().z());
+        if (dz < best) {
+          best = dz;
           anchor = v;
         }
       }
@@ -436,7 +442,7 @@ std::optional<AnatomyStyle> anatomyStyle(const std::string& name) {
   // Conventional atlas colours; the walls (ribs, diaphragm) are drawn faint.
   static const std::vector<Entry> kTable = {
       {{"tumour", "tumor", "gtv", "ctv", "itv", "ptv", "lesion", "nodule"},
-       {0.25f, 1.0f, 0.15f},
+       {1.0f, 0.92f, 0.0f},
        true},
       {{"lung", "lungs"}, {0.96f, 0.62f, 0.68f}, true},
       {{"liver"}, {0.45f, 0.15f, 0.10f}, true},
@@ -579,8 +585,12 @@ visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
       if (!t.has_surface || t.surface.triangles.empty()) continue;
       std_msgs::ColorRGBA c = targetColor();
       c.a = static_cast<float>(options.target_alpha);
+      // A target is small and the one thing to see sharply: drawn whole within the limit.
+      const bool whole =
+          maxTriangles(options) == 0 || t.surface.triangles.size() <= maxTriangles(options);
       array.markers.push_back(meshMarker(header, kTargetMarkerNamespacePrefix + t.name,
-                                         kSurfaceMarkerId, t.surface, options.surface_resolution,
+                                         kSurfaceMarkerId, t.surface,
+                                         whole ? 0.0 : options.surface_resolution,
                                          maxTriangles(options), cache, c, "target vertex"));
       if (options.labels) {
         LabelItem item;

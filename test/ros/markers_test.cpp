@@ -195,7 +195,7 @@ TEST(Markers, OneLabelPerOrganAndNoTwoOverlap) {
   ASSERT_NE(nullptr, leaders);
   EXPECT_EQ(2 * ls.size(), leaders->points.size());
 
-  // Conventional colours: lungs pink, liver dark red-brown, heart red, the tumour bright green.
+  // Conventional colours: lungs pink, liver dark red-brown, heart red, the tumour bright yellow.
   const Marker* lung = find(a, "organ/right_lung", pom_ros::kSurfaceMarkerId);
   ASSERT_NE(nullptr, lung);
   EXPECT_GT(lung->color.r, 0.9f);
@@ -544,16 +544,27 @@ TEST(DisplayMesh, MarkersDrawLargeMeshesClusteredAndSmallOnesWhole) {
   const auto p = points(*lung);
   for (std::size_t i = 0; i < lung_copy.triangles.size(); ++i)
     for (int k = 0; k < 3; ++k) EXPECT_EQ(big.vertices[lung_copy.triangles[i][k]], p[3 * i + k]);
-  // The label's leader ends on the full surface (not the copy drawn): at its vertex farthest out
-  // towards the label's column (the lung's segment is the second: organs come first, in order).
+  // The label's leader ends on the full surface (not the copy drawn): of its vertices within
+  // half a label height of the farthest out towards the label's column, the nearest the
+  // surface's mid-height (the lung's segment is the second: organs come first, in order).
   const Marker* leaders = find(a, "labels", 0);
   ASSERT_NE(nullptr, leaders);
   ASSERT_GE(leaders->points.size(), 4u);
   const core::Vec3 anchor(leaders->points[3].x, leaders->points[3].y, leaders->points[3].z);
   const double side = leaders->points[2].x > anchor.x() ? 1.0 : -1.0;
-  double extreme = -INFINITY;
-  for (const auto& v : big.vertices) extreme = std::max(extreme, side * v.x());
-  EXPECT_DOUBLE_EQ(extreme, side * anchor.x());
+  double extreme = -INFINITY, z_min = INFINITY, z_max = -INFINITY;
+  for (const auto& v : big.vertices) {
+    extreme = std::max(extreme, side * v.x());
+    z_min = std::min(z_min, v.z());
+    z_max = std::max(z_max, v.z());
+  }
+  double best_dz = INFINITY;
+  for (const auto& v : big.vertices) {
+    if (side * v.x() >= extreme - 0.5 * o.label_height)
+      best_dz = std::min(best_dz, std::abs(v.z() - 0.5 * (z_min + z_max)));
+  }
+  EXPECT_GE(side * anchor.x(), extreme - 0.5 * o.label_height);
+  EXPECT_DOUBLE_EQ(best_dz, std::abs(anchor.z() - 0.5 * (z_min + z_max)));
   EXPECT_NE(big.vertices.end(), std::find(big.vertices.begin(), big.vertices.end(), anchor));
   // Resolution 0: the full meshes.
   o.surface_resolution = 0.0;

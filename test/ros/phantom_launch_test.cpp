@@ -39,7 +39,8 @@ const std::vector<std::string> kObstacles = {
 const double kDiaphragmRestZ = -0.052;
 const double kDiaphragmTravel = 0.015;  // [m] inferior travel at amplitude 1
 
-/// z of the label of obstacle `name` (its pose's translation), NaN when not drawn.
+/// z of the label of obstacle `name` (its pose's translation; phantom_launch.test sets
+/// ~marker_obstacle_labels), NaN when not drawn.
 double obstacleZ(const visualization_msgs::MarkerArray& a, const std::string& name) {
   for (const auto& m : a.markers) {
     if (m.ns == "obstacles" && m.type == visualization_msgs::Marker::TEXT_VIEW_FACING &&

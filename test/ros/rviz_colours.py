@@ -11,12 +11,16 @@ changes the values of a colour, not its hue, so a layer class is "this channel e
 by a margin".
 Profiles (what must be on screen, besides the rendered background 30, 30, 30 of both configs):
   organ_model  test/ros/sphere_demo.yaml: the skin (blue) particles of the blob and the liver;
-  phantom      config/patients/phantom.yaml: the lungs' skin (blue) particles, and the liver
-               (surface colour 0.55, 0.22, 0.18 at alpha 0.85 over its particles, seen through
-               the faint body: a dull red, e.g. 90, 58, 63, that exceeds green and blue by 20).
+  phantom      config/patients/phantom.yaml through launch/phantom.launch (organ surfaces, no
+               particle markers): the lungs' pink surfaces (markers.cpp anatomyStyle, seen
+               through the faint body: a dull pink, e.g. 108, 84, 84), the dark red of the liver
+               (surface colour 0.55, 0.22, 0.18 at alpha 0.85, e.g. 116, 57, 47) and of the heart
+               obstacle (e.g. 121, 55, 54), and the tumour's bright yellow (the GTV target's
+               surface, e.g. 199, 164, 73).
 The minimum counts lie well above what the view shows without any organ marker (the patient axes:
-about 350 blue and 270 red pixels) and below what it shows with them (measured: organ_model
-12746 skin pixels; phantom 1875 skin and 11307 liver pixels).
+about 350 blue and 270 red pixels; nothing pink or yellow) and below what it shows with them
+(measured: organ_model 12746 skin pixels; phantom 26798 lung, 9507 red organ and 354 tumour
+pixels).
 Exit status 0 when every required class has at least its minimum count; prints every count.
 """
 import argparse
@@ -29,7 +33,7 @@ MIN_BACKGROUND = 20000
 # profile -> {class: minimum pixels}
 PROFILES = {
     "organ_model": {"skin_blue": 3000},
-    "phantom": {"skin_blue": 1000, "liver_red": 3000},
+    "phantom": {"lung_pink": 8000, "red_organ": 3000, "tumour_yellow": 100},
 }
 
 
@@ -49,7 +53,9 @@ def classify(view):
         "nucleus_red": (r > 100) & (r > g + margin) & (r > b + margin),
         "derm_green": (g > 100) & (g > r + margin) & (g > b + margin),
         "skin_blue": (b > 100) & (b > r + margin) & (b > g + margin),
-        "liver_red": (r > 70) & (r >= np.maximum(g, b) + 20),
+        "lung_pink": (r > 90) & (r - g >= 12) & (r - g <= 40) & (abs(g - b) <= 12),
+        "red_organ": (r > 80) & (r >= np.maximum(g, b) + 45),
+        "tumour_yellow": (r > 150) & (g > 110) & (10 * b < 6 * g) & (r >= g),
         "surface_pale": (r > 60) & (g > 60) & (b > 40) & (np.maximum(np.maximum(r, g), b)
                                                           - np.minimum(np.minimum(r, g), b) < 45)
                         & ((r + g + b) > 250),

@@ -4,12 +4,13 @@
 /// layer, and a text label; obstacles (namespace "obstacles") as TRIANGLE_LISTs, faint, and
 /// labelled only when they are named as an organ (anatomyStyle(): the heart, the stomach, ...)
 /// or MarkerOptions::obstacle_labels is set; the deformed surfaces of zone targets (namespace
-/// "targets/<name>", the tumour) in a bright colour.
+/// "targets/<name>", the tumour) in a bright colour, whole when within MarkerOptions::max_triangles.
 /// Organ surfaces take the patient config's colour, else the conventional colour of their name
 /// (anatomyStyle()), else a palette colour.
 /// Labels (one per organ, organ-named obstacle and zone target) stand in two columns beside the
 /// bounding box of what they label, on its anterior side (-y), the patient's right (-x) column
-/// for what lies right of the box's centre, each joined to its organ's most lateral vertex by a
+/// for what lies right of the box's centre, each joined to a lateral vertex of its organ (of
+/// those within half a label height of the most lateral, the nearest its mid-height) by a
 /// leader line (namespace "labels", one LINE_LIST); within a column consecutive labels are at
 /// least 1.6 label heights apart in z, so that no two labels overlap.
 /// The TRIANGLE_LISTs of large meshes are display copies made coarser by vertex clustering
@@ -65,7 +66,7 @@ struct MarkerOptions {
   bool targets = true;
   double surface_alpha = 0.45;   ///< [1] opacity of organ surfaces (and organ-named obstacles)
   double obstacle_alpha = 0.08;  ///< [1] opacity of the other obstacles: faint
-  double target_alpha = 0.9;     ///< [1] opacity of zone target surfaces
+  double target_alpha = 1.0;     ///< [1] opacity of zone target surfaces
   double particle_scale = 1.0;   ///< [1] sphere diameter = 2 * radius * particle_scale
   double label_height = 0.02;    ///< [m] text height
   /// [m] cell size of the vertex clustering of the organ surfaces drawn (0: the full surface).
@@ -155,7 +156,7 @@ std_msgs::ColorRGBA organColor(int index);
 
 /// The conventional display colour of an anatomical name, matched by the words of the name
 /// (split at '_', '-', ' ', '.', case-insensitive): lung pink, liver dark red-brown, heart red,
-/// tumour / tumor / gtv / ctv / itv / ptv / lesion / nodule bright green, body / skin skin tone,
+/// tumour / tumor / gtv / ctv / itv / ptv / lesion / nodule bright yellow, body / skin skin tone,
 /// stomach orange-tan, spleen purple, kidney red-brown, spine / vertebra / bone ivory (these are
 /// organs: `organ` true); rib / ribs / ribcage / chest (wall) ivory, diaphragm muscle red (walls,
 /// drawn faint: `organ` false). Alpha 1.
