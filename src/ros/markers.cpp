@@ -1,8 +1,8 @@
 #include "particle_organ_model/ros/markers.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -151,8 +151,23 @@ std::vector<PlacedLabel> layoutLabels(const std::vector<LabelItem>& items, doubl
   const double gap = 2.0 * h;
   std::vector<PlacedLabel> out(items.size());
   std::vector<std::size_t> column[2];  // 0: the -x side, 1: the +x side
+  // Sides: by the centre's side of `mid`; what lies within a label height of it (the body, the
+  // spine) goes, in item order, to the column with fewer labels (the +x one on ties), so that a
+  // label does not hop from column to column as the organs move about the middle.
+  std::vector<int> sides(items.size(), -1);
   for (std::size_t i = 0; i < items.size(); ++i) {
-    const int side = boxes[i].center().x() < mid ? 0 : 1;
+    const double dx = boxes[i].center().x() - mid;
+    if (std::abs(dx) >= h) sides[i] = dx < 0.0 ? 0 : 1;
+  }
+  std::size_t count[2] = {0, 0};
+  for (int side : sides) {
+    if (side >= 0) ++count[side];
+  }
+  for (int& side : sides) {
+    if (side < 0) side = count[0] < count[1] ? 0 : 1, ++count[side];
+  }
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const int side = sides[i];
     column[side].push_back(i);
     // The anchor: of the vertices within half a label height of the farthest out on this side,
     // the one nearest the box's mid-height (the lowest index on ties): a lung's costal surface
@@ -184,7 +199,8 @@ std::vector<PlacedLabel> layoutLabels(const std::vector<LabelItem>& items, doubl
     for (std::size_t i : c) {
       const double z = std::min(out[i].anchor.z(), z_prev - kLabelSpacing * h);
       z_prev = z;
-      const double half_width = 0.5 * kLabelCharWidth * h * static_cast<double>(items[i].text.size());
+      const double half_width =
+          0.5 * kLabelCharWidth * h * static_cast<double>(items[i].text.size());
       const double edge = side == 0 ? all.min.x() - gap : all.max.x() + gap;
       const double sign = side == 0 ? -1.0 : 1.0;
       out[i].text = core::Vec3(edge + sign * half_width, all.min.y(), z);
@@ -356,6 +372,7 @@ void MarkerOptions::validate() const {
   unit(surface_alpha, "surface_alpha");
   unit(obstacle_alpha, "obstacle_alpha");
   unit(target_alpha, "target_alpha");
+  unit(organ_obstacle_alpha, "organ_obstacle_alpha");
   if (!(particle_scale > 0.0 && particle_scale <= 10.0)) {
     throw core::ConfigError("marker option 'particle_scale' must be in (0, 10]");
   }
@@ -417,7 +434,8 @@ namespace {
 
 bool hasWord(const std::string& name, const std::vector<std::string>& words) {
   std::string lower;
-  for (char ch : name) lower.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(ch))));
+  for (char ch : name)
+    lower.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(ch))));
   std::size_t start = 0;
   while (start <= lower.size()) {
     std::size_t end = lower.find_first_of("_- .", start);
@@ -610,7 +628,7 @@ visualization_msgs::MarkerArray buildMarkers(const MarkerInput& input,
       const std::optional<AnatomyStyle> style = anatomyStyle(o.name);
       const bool organ = style && style->organ;
       std_msgs::ColorRGBA c = style ? style->color : rgba(0.7f, 0.7f, 0.7f);
-      c.a = static_cast<float>(organ ? options.surface_alpha : options.obstacle_alpha);
+      c.a = static_cast<float>(organ ? options.organ_obstacle_alpha : options.obstacle_alpha);
       if (!o.mesh.triangles.empty()) {
         obstacle_markers.push_back(meshMarker(header, kObstacleMarkerNamespace, id, o.mesh,
                                               options.obstacle_resolution, maxTriangles(options),

@@ -210,6 +210,7 @@ const std::vector<std::string>& knownParameterNames() {
                                                   "marker_obstacle_labels",
                                                   "marker_targets",
                                                   "marker_target_alpha",
+                                                  "marker_organ_obstacle_alpha",
                                                   "marker_surface_alpha",
                                                   "marker_obstacle_alpha",
                                                   "marker_particle_scale",
@@ -293,6 +294,7 @@ NodeOptions readNodeOptions(const ::ros::NodeHandle& pnh) {
   r.get("marker_obstacle_labels", &o.markers.obstacle_labels);
   r.get("marker_targets", &o.markers.targets);
   r.get("marker_target_alpha", &o.markers.target_alpha);
+  r.get("marker_organ_obstacle_alpha", &o.markers.organ_obstacle_alpha);
   r.get("marker_surface_alpha", &o.markers.surface_alpha);
   r.get("marker_obstacle_alpha", &o.markers.obstacle_alpha);
   r.get("marker_particle_scale", &o.markers.particle_scale);

@@ -146,8 +146,8 @@ TEST(Markers, OneLabelPerOrganAndNoTwoOverlap) {
                 {"left_lung", tetra(0.1, core::Vec3(0.02, 0, 0))},
                 {"liver", tetra(0.1, core::Vec3(-0.11, 0, -0.01))},
                 {"body", tetra(0.4, core::Vec3(-0.2, -0.1, -0.2))}};
-  for (const char* name : {"heart", "stomach", "diaphragm_right", "diaphragm_left", "chest_wall",
-                           "couch"}) {
+  for (const char* name :
+       {"heart", "stomach", "diaphragm_right", "diaphragm_left", "chest_wall", "couch"}) {
     core::ObstacleView o;
     o.name = name;
     o.type = "mesh";
@@ -212,13 +212,14 @@ TEST(Markers, OneLabelPerOrganAndNoTwoOverlap) {
   EXPECT_LT(gtv->color.b, 0.3f);
   EXPECT_FLOAT_EQ(static_cast<float>(o.target_alpha), gtv->color.a);
   EXPECT_EQ(nullptr, find(a, "targets/GTV_centre", pom_ros::kSurfaceMarkerId));
-  // Obstacles (k: mesh 2k, label 2k + 1): the heart (k = 0) drawn as an organ, red at the
-  // surface opacity, labelled; the walls (k = 2..5) faint (below 0.1) and unlabelled.
+  // Obstacles (k: mesh 2k, label 2k + 1): the heart (k = 0) drawn as an organ, red, opaque,
+  // labelled; the walls (k = 2..5) faint (below 0.1) and unlabelled.
   const Marker* heart = find(a, "obstacles", 0);
   ASSERT_NE(nullptr, heart);
   EXPECT_GT(heart->color.r, 0.7f);
   EXPECT_LT(heart->color.g, 0.2f);
-  EXPECT_FLOAT_EQ(static_cast<float>(o.surface_alpha), heart->color.a);
+  EXPECT_FLOAT_EQ(1.0f, heart->color.a);  // opaque by default
+  EXPECT_FLOAT_EQ(static_cast<float>(o.organ_obstacle_alpha), heart->color.a);
   ASSERT_NE(nullptr, find(a, "obstacles", 1));
   EXPECT_EQ("heart", find(a, "obstacles", 1)->text);
   for (int k = 2; k < 6; ++k) {
@@ -246,6 +247,32 @@ TEST(Markers, OneLabelPerOrganAndNoTwoOverlap) {
   const auto c = pom_ros::buildMarkers(in, std_msgs::Header(), o, false);
   for (const auto& m : c.markers) EXPECT_NE("obstacles", m.ns);
   EXPECT_EQ(4u, labels(c).size());
+}
+
+TEST(Markers, ALabelNearTheMiddleKeepsItsColumn) {
+  // Two lungs either side, a spine on the midline moved by +-4 mm (less than a label height)
+  // about the centre: its label stays in the same column, the one with fewer labels; the lungs'
+  // labels stay on their sides.
+  for (double shift : {-0.004, 0.004}) {
+    Scene s;
+    s.surfaces = {{"right_lung", tetra(0.1, core::Vec3(-0.2, 0, 0))},
+                  {"left_lung", tetra(0.1, core::Vec3(0.1, 0, 0))},
+                  {"liver", tetra(0.05, core::Vec3(-0.2, 0, -0.2))}};
+    core::ObstacleView spine;
+    spine.name = "spine";
+    spine.type = "mesh";
+    spine.mesh = tetra(0.02, core::Vec3(-0.005 + shift, 0.05, -0.1));  // centre x 0.005 - 0.005
+    s.obstacles = {spine};
+    pom_ros::MarkerInput in = s.input();
+    in.organ_names = {"right_lung", "left_lung", "liver"};
+    const auto a = pom_ros::buildMarkers(in, std_msgs::Header(), pom_ros::MarkerOptions(), false);
+    const Marker* l = find(a, "obstacles", 1);
+    ASSERT_NE(nullptr, l) << shift;
+    EXPECT_EQ("spine", l->text);
+    EXPECT_GT(l->pose.position.x, 0.2) << shift;  // right_lung, liver left; left_lung, spine right
+    EXPECT_LT(find(a, "organ/right_lung", pom_ros::kLabelMarkerId)->pose.position.x, -0.2);
+    EXPECT_GT(find(a, "organ/left_lung", pom_ros::kLabelMarkerId)->pose.position.x, 0.2);
+  }
 }
 
 TEST(Markers, AnatomyStylesByWordOfTheName) {

@@ -4,12 +4,13 @@
 /// layer, and a text label; obstacles (namespace "obstacles") as TRIANGLE_LISTs, faint, and
 /// labelled only when they are named as an organ (anatomyStyle(): the heart, the stomach, ...)
 /// or MarkerOptions::obstacle_labels is set; the deformed surfaces of zone targets (namespace
-/// "targets/<name>", the tumour) in a bright colour, whole when within MarkerOptions::max_triangles.
-/// Organ surfaces take the patient config's colour, else the conventional colour of their name
-/// (anatomyStyle()), else a palette colour.
-/// Labels (one per organ, organ-named obstacle and zone target) stand in two columns beside the
-/// bounding box of what they label, on its anterior side (-y), the patient's right (-x) column
-/// for what lies right of the box's centre, each joined to a lateral vertex of its organ (of
+/// "targets/<name>", the tumour) in a bright colour, whole when within
+/// MarkerOptions::max_triangles. Organ surfaces take the patient config's colour, else the
+/// conventional colour of their name (anatomyStyle()), else a palette colour. Labels (one per
+/// organ, organ-named obstacle and zone target) stand in two columns beside the bounding box of
+/// what they label, on its anterior side (-y), the patient's right (-x) column for what lies right
+/// of the box's centre (what lies within a label height of the centre goes, in order, to the column
+/// with fewer labels, the left (+x) one on ties), each joined to a lateral vertex of its organ (of
 /// those within half a label height of the most lateral, the nearest its mid-height) by a
 /// leader line (namespace "labels", one LINE_LIST); within a column consecutive labels are at
 /// least 1.6 label heights apart in z, so that no two labels overlap.
@@ -64,11 +65,14 @@ struct MarkerOptions {
   bool obstacle_labels = false;
   /// Draw the deformed surfaces of the scene's zone targets (the tumour).
   bool targets = true;
-  double surface_alpha = 0.45;   ///< [1] opacity of organ surfaces (and organ-named obstacles)
+  double surface_alpha = 0.45;   ///< [1] opacity of organ surfaces
   double obstacle_alpha = 0.08;  ///< [1] opacity of the other obstacles: faint
   double target_alpha = 1.0;     ///< [1] opacity of zone target surfaces
-  double particle_scale = 1.0;   ///< [1] sphere diameter = 2 * radius * particle_scale
-  double label_height = 0.02;    ///< [m] text height
+  /// [1] opacity of the obstacles named as an organ (solid organs such as the heart: opaque, so
+  /// that rviz draws them in depth order among themselves)
+  double organ_obstacle_alpha = 1.0;
+  double particle_scale = 1.0;  ///< [1] sphere diameter = 2 * radius * particle_scale
+  double label_height = 0.02;   ///< [m] text height
   /// [m] cell size of the vertex clustering of the organ surfaces drawn (0: the full surface).
   double surface_resolution = 0.008;
   /// [m] cell size of the vertex clustering of the obstacle meshes drawn (0: the full mesh).
@@ -178,8 +182,8 @@ struct MarkerInput {
   const std::vector<core::ObstacleView>* obstacles = nullptr;
   const std::vector<core::OrganMetrics>* metrics = nullptr;  ///< for label positions (optional)
   /// Per organ index (may be shorter or empty), the surface's display colour, RGB in [0, 1]
-  /// (empty optional: organColor(index)), and opacity in [0, 1] (negative: options.surface_alpha),
-  /// from the scene's organs[].surface.color / alpha.
+  /// (empty optional: anatomyStyle(name), else organColor(index)), and opacity in [0, 1] (negative:
+  /// options.surface_alpha), from the scene's organs[].surface.color / alpha.
   std::vector<std::optional<core::Vec3>> surface_colors;
   std::vector<double> surface_alphas;
   /// Per organ index (may be shorter): false hides its particles
