@@ -13,14 +13,14 @@ Profiles (what must be on screen, besides the rendered background 30, 30, 30 of 
   organ_model  test/ros/sphere_demo.yaml: the skin (blue) particles of the blob and the liver;
   phantom      config/patients/phantom.yaml through launch/phantom.launch (organ surfaces, no
                particle markers): the lungs' pink surfaces (markers.cpp anatomyStyle, seen
-               through the faint body: a dull pink, e.g. 108, 84, 84), the dark red of the liver
-               (surface colour 0.55, 0.22, 0.18 at alpha 0.85, e.g. 116, 57, 47) and of the heart
-               obstacle (e.g. 121, 55, 54), and the tumour's bright yellow (the GTV target's
-               surface, e.g. 199, 164, 73).
+               through the faint body: a dull pink, e.g. 101, 80, 79), the dark red of the liver
+               (surface colour 0.55, 0.22, 0.18 at alpha 0.85, e.g. 115, 56, 46) and of the
+               opaque heart obstacle (e.g. 180, 39, 39), and the tumour's bright yellow (the GTV
+               target's surface, e.g. 200, 165, 74).
 The minimum counts lie well above what the view shows without any organ marker (the patient axes:
 about 350 blue and 270 red pixels; nothing pink or yellow) and below what it shows with them
-(measured: organ_model 12746 skin pixels; phantom 26798 lung, 9507 red organ and 354 tumour
-pixels).
+(measured: organ_model 12746 skin pixels; phantom, docs/screenshot.png: 22382 lung, 15920 red
+organ and 327 tumour pixels).
 Exit status 0 when every required class has at least its minimum count; prints every count.
 """
 import argparse
