@@ -296,6 +296,12 @@ std::vector<NamedIsometry> fromMessage(const ::particle_organ_model::NamedPoseAr
   requireFiniteOutput(report.filled_fraction, who + "filled_fraction");
   requireFiniteOutput(report.coverage_max, who + "coverage_max");
   requireFiniteOutput(report.coverage_p95, who + "coverage_p95");
+  requireFiniteOutput(report.coverage_mean, who + "coverage_mean");
+  requireFiniteOutput(report.max_depth, who + "max_depth");
+  for (const core::CoverageGap& g : report.worst_gaps) {
+    if (!finite(g.position) || !std::isfinite(g.gap))
+      throw core::NumericalError(who + "worst_gaps: not finite");
+  }
   requireFiniteOutput(report.coverage_tolerance, who + "coverage_tolerance");
   requireFiniteOutput(report.min_pair_ratio, who + "min_pair_ratio");
   requireFiniteOutput(report.seconds, who + "seconds");
@@ -315,11 +321,25 @@ std::vector<NamedIsometry> fromMessage(const ::particle_organ_model::NamedPoseAr
   msg.coverage_samples = static_cast<std::uint32_t>(report.coverage_samples);
   msg.coverage_max = report.coverage_max;
   msg.coverage_p95 = report.coverage_p95;
+  msg.coverage_mean = report.coverage_mean;
   msg.coverage_tolerance = report.coverage_tolerance;
   msg.precision_met = report.precision_met;
+  msg.uncovered_samples = static_cast<std::uint32_t>(report.uncovered_samples);
+  for (const core::CoverageGap& g : report.worst_gaps) {
+    geometry_msgs::Point p;
+    p.x = g.position.x();
+    p.y = g.position.y();
+    p.z = g.position.z();
+    msg.worst_gap_positions.push_back(p);
+    msg.worst_gaps.push_back(g.gap);
+  }
+  msg.edge_particles = static_cast<std::uint32_t>(report.edge_particles);
   msg.outside = static_cast<std::uint32_t>(report.outside);
+  msg.protruding = static_cast<std::uint32_t>(report.protruding);
+  msg.max_depth = report.max_depth;
   msg.min_pair_ratio = report.min_pair_ratio;
   msg.iterations = static_cast<std::uint32_t>(report.iterations);
+  msg.refinement_passes = static_cast<std::uint32_t>(report.refinement_passes);
   msg.seconds = report.seconds;
   return msg;
 }

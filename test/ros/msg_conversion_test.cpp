@@ -251,6 +251,64 @@ TEST(MsgConversion, OrganStateCarriesEveryMetric) {
   EXPECT_NE(std::string::npos, messageOf([&] { toMessage(m); }).find("kinetic_energy"));
 }
 
+TEST(MsgConversion, ReconstructionReportCarriesEveryFigure) {
+  core::QualityReport q;
+  q.layers = {{"nucleus", 20, 0.012, 1e-4}, {"skin", 300, 0.003, 2e-5}};
+  q.particles = 320;
+  q.filled_fraction = 0.51;
+  q.coverage_samples = 2000;
+  q.coverage_max = 0.0041;
+  q.coverage_p95 = 0.0017;
+  q.coverage_mean = 0.0008;
+  q.coverage_tolerance = 0.003;
+  q.precision_met = false;
+  q.uncovered_samples = 7;
+  q.worst_gaps = {{core::Vec3(0.01, -0.02, 0.03), 0.0041}, {core::Vec3(-0.04, 0.05, 0.06), 0.0033}};
+  q.edge_particles = 12;
+  q.outside = 0;
+  q.protruding = 2;
+  q.max_depth = 0.046;
+  q.min_pair_ratio = 0.9;
+  q.iterations = 1020;
+  q.refinement_passes = 6;
+  q.seconds = 0.35;
+  const pom::ReconstructionReport m = toMessage(q, "liver", "mesh liver.stl (4240 triangles)");
+  EXPECT_EQ("liver", m.organ);
+  EXPECT_EQ("mesh liver.stl (4240 triangles)", m.boundary);
+  ASSERT_EQ(2u, m.layers.size());
+  EXPECT_EQ("skin", m.layers[1].name);
+  EXPECT_EQ(300u, m.layers[1].count);
+  EXPECT_DOUBLE_EQ(0.003, m.layers[1].radius);
+  EXPECT_EQ(320u, m.particles);
+  EXPECT_DOUBLE_EQ(0.51, m.filled_fraction);
+  EXPECT_EQ(2000u, m.coverage_samples);
+  EXPECT_DOUBLE_EQ(0.0041, m.coverage_max);
+  EXPECT_DOUBLE_EQ(0.0017, m.coverage_p95);
+  EXPECT_DOUBLE_EQ(0.0008, m.coverage_mean);
+  EXPECT_DOUBLE_EQ(0.003, m.coverage_tolerance);
+  EXPECT_FALSE(m.precision_met);
+  EXPECT_EQ(7u, m.uncovered_samples);
+  ASSERT_EQ(2u, m.worst_gap_positions.size());
+  ASSERT_EQ(2u, m.worst_gaps.size());
+  EXPECT_DOUBLE_EQ(-0.04, m.worst_gap_positions[1].x);
+  EXPECT_DOUBLE_EQ(0.06, m.worst_gap_positions[1].z);
+  EXPECT_DOUBLE_EQ(0.0041, m.worst_gaps[0]);
+  EXPECT_EQ(12u, m.edge_particles);
+  EXPECT_EQ(0u, m.outside);
+  EXPECT_EQ(2u, m.protruding);
+  EXPECT_DOUBLE_EQ(0.046, m.max_depth);
+  EXPECT_DOUBLE_EQ(0.9, m.min_pair_ratio);
+  EXPECT_EQ(1020u, m.iterations);
+  EXPECT_EQ(6u, m.refinement_passes);
+  EXPECT_DOUBLE_EQ(0.35, m.seconds);
+  // A NaN figure is never published: the conversion names it.
+  q.worst_gaps[1].gap = kNaN;
+  EXPECT_NE(std::string::npos, messageOf([&] { toMessage(q, "liver", ""); }).find("worst_gaps"));
+  q.worst_gaps.clear();
+  q.coverage_mean = kInf;
+  EXPECT_NE(std::string::npos, messageOf([&] { toMessage(q, "liver", ""); }).find("coverage_mean"));
+}
+
 TEST(MsgConversion, SurfacesTakeVolumesFromMetricsOrTheMesh) {
   std::vector<core::NamedMesh> surfaces = {{"a", cube()}, {"b", cube()}};
   core::OrganMetrics ma;
