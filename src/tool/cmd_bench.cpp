@@ -5,6 +5,7 @@
 // plain truncation. Prints LAMMPS-like thermo lines for the first and last step and, as its last
 // line, "throughput: <atom-steps/s>".
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -56,6 +57,13 @@ void thermo(long long step, double temp, double pe_atom, double etot_atom) {
 
 using core::Vec3;
 
+// CPU time of the process [s] (all threads): the stepping loop's cost on a shared machine.
+double processCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 int benchLj(const BenchArgs& a) {
   const double density = 0.8442, t0 = 1.44, cutoff = 2.5, skin = 0.3, dt = 0.005;
   const double lattice = core::fccLatticeConstant(density);
@@ -76,7 +84,7 @@ int benchLj(const BenchArgs& a) {
       n, a.box, density, edge, cutoff, skin, t0, dt, a.engine.c_str(), a.threads,
       a.engine == "fast" ? ", kernel " : "",
       a.engine == "fast" ? core::FastLjSystem::kernelName() : "");
-  double seconds = 0.0, e_first = 0.0, e_last = 0.0;
+  double seconds = 0.0, cpu_seconds = 0.0, e_first = 0.0, e_last = 0.0;
   std::size_t builds = 0;
   double neighbours = 0.0;
   thermoHeader();
@@ -91,7 +99,9 @@ int benchLj(const BenchArgs& a) {
     e_first = (sys.potentialEnergy() + sys.kineticEnergy()) / dn;
     thermo(0, sys.temperature(), sys.potentialEnergy() / dn, e_first);
     const auto t_start = std::chrono::steady_clock::now();
+    const double c_start = processCpuSeconds();
     sys.run(a.steps);
+    cpu_seconds = processCpuSeconds() - c_start;
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     e_last = (sys.potentialEnergy() + sys.kineticEnergy()) / dn;
     if (a.steps > 0) thermo(a.steps, sys.temperature(), sys.potentialEnergy() / dn, e_last);
@@ -133,10 +143,12 @@ int benchLj(const BenchArgs& a) {
     e_first = (pe0 + core::kineticEnergy(ps)) / dn;
     thermo(0, core::temperatureOf(ps.mass, ps.velocity), pe0 / dn, e_first);
     const auto t_start = std::chrono::steady_clock::now();
+    const double c_start = processCpuSeconds();
     core::StepResult r;
     for (int s = 0; s < a.steps; ++s) {
       r = integ.stepOrThrow(ps, forces);
     }
+    cpu_seconds = processCpuSeconds() - c_start;
     seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
     if (a.steps > 0) {
       e_last = (r.potential_energy + r.kinetic_energy) / dn;
@@ -152,6 +164,8 @@ int benchLj(const BenchArgs& a) {
   std::printf("neighbour list builds: %zu, half-list neighbours per atom (r < %.1f): %.2f\n",
               builds, cutoff + skin, neighbours);
   std::printf("loop time: %.6g s for %d steps with %zu atoms\n", seconds, a.steps, n);
+  std::printf("loop cpu time: %.6g s (all threads), %.6g atom-steps per cpu second\n", cpu_seconds,
+              cpu_seconds > 0.0 ? dn * a.steps / cpu_seconds : 0.0);
   const double throughput = seconds > 0.0 ? dn * a.steps / seconds : 0.0;
   std::printf("throughput: %.6g atom-steps/s\n", throughput);
   std::fflush(stdout);

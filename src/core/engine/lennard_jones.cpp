@@ -6,6 +6,15 @@
 
 #include "particle_organ_model/core/common/errors.hpp"
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+// GCC 12 warns about _mm512_undefined_pd() inside its own intrinsics headers (a false positive).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
 namespace particle_organ_model {
 namespace core {
 
@@ -17,6 +26,192 @@ bool isInteger(double v) { return v == std::floor(v) && std::fabs(v) < 64.0; }
   std::ostringstream s;
   s << where << "." << field << " must be " << want << ", got " << v;
   throw InvalidArgument(s.str());
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// The vector pair loop: 8 listed pairs of a row at a time, with the scalar loop's arithmetic
+// operation for operation (no fused multiply-add, the same association), so every pair's energy
+// and F/r carry the scalar bits; the sums then run over the pairs in list order on scalars, as in
+// the scalar loop. Used when every law has integer exponents and no pair filter is set.
+
+using LawConst = LjLawConstants;
+
+struct SegmentArgs {
+  const double* pxyzr;       // (x, y, z, radius) per particle
+  const std::int32_t* zone;  // per particle
+  const Index* nb;           // the list
+  const LawConst* laws;      // zones * zones laws, then the default law
+  int zones;
+  bool uniform;  // every pair has laws[0]
+  int mode;      // 0 truncate, 1 shift_energy, 2 shift_force
+  bool periodic;
+  double len[3], inv_len[3];
+  Vec3* force;
+};
+
+#if defined(__GNUC__) && defined(__x86_64__)
+#define POM_HAVE_AVX512_LJ 1
+// GCC writes most AVX-512 intrinsics as plain vector arithmetic, which -ffp-contract=fast (the
+// GNU dialect's default) would fuse into multiply-adds: off, so each operation rounds as the
+// scalar code's does.
+#pragma GCC push_options
+#pragma GCC optimize("fp-contract=off")
+#define POM_AVX512 __attribute__((target("avx512f,avx512vl,avx512dq")))
+
+POM_AVX512 inline __m512d ipowV(__m512d s, int e) {
+  __m512d r = _mm512_set1_pd(1.0);
+  for (; e > 0; e >>= 1, s = _mm512_mul_pd(s, s)) {
+    if (e & 1) r = _mm512_mul_pd(r, s);
+  }
+  return r;
+}
+
+// Row i's entries [kb, ke): with `accumulate`, their sum into fi[0..2] and energy; -f_ij onto
+// particle j for the entries below ks.
+POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index ke, Index ks,
+                                bool accumulate, double* fi, double* energy) {
+  const double* p = a.pxyzr;
+  const __m512d xi = _mm512_set1_pd(p[4 * i]), yi = _mm512_set1_pd(p[4 * i + 1]),
+                zi = _mm512_set1_pd(p[4 * i + 2]), ri = _mm512_set1_pd(p[4 * i + 3]);
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  const __m512d sign = _mm512_set1_pd(-0.0), zero = _mm512_setzero_pd();
+  const std::int32_t zone_i = a.zone[i];
+  const bool zi_in = zone_i < a.zones;
+  const int dflt = a.zones * a.zones;
+  double fx = fi[0], fy = fi[1], fz = fi[2], en_sum = *energy;
+  alignas(64) double ofo[8], oen[8], odx[8], ody[8], odz[8];
+  alignas(32) Index q[8];
+  alignas(32) std::int32_t law_of[8];
+  for (Index k = kb; k < ke; k += 8) {
+    const Index left = ke - k;
+    const int lanes = left >= 8 ? 8 : static_cast<int>(left);
+    const __mmask8 valid = static_cast<__mmask8>((1u << lanes) - 1u);
+    for (int l = 0; l < 8; ++l) q[l] = l < lanes ? a.nb[k + l] : i;
+    const __m512d a0 = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(p + 4 * q[0])),
+                                          _mm256_loadu_pd(p + 4 * q[4]), 1);
+    const __m512d a1 = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(p + 4 * q[1])),
+                                          _mm256_loadu_pd(p + 4 * q[5]), 1);
+    const __m512d a2 = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(p + 4 * q[2])),
+                                          _mm256_loadu_pd(p + 4 * q[6]), 1);
+    const __m512d a3 = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(p + 4 * q[3])),
+                                          _mm256_loadu_pd(p + 4 * q[7]), 1);
+    const __m512d t0 = _mm512_unpacklo_pd(a0, a1);  // x0 x1 z0 z1 | x4 x5 z4 z5
+    const __m512d t1 = _mm512_unpackhi_pd(a0, a1);  // y0 y1 r0 r1 | y4 y5 r4 r5
+    const __m512d t2 = _mm512_unpacklo_pd(a2, a3);
+    const __m512d t3 = _mm512_unpackhi_pd(a2, a3);
+    const __m512d xj = _mm512_permutex2var_pd(t0, lo, t2);
+    const __m512d zj = _mm512_permutex2var_pd(t0, hi, t2);
+    const __m512d yj = _mm512_permutex2var_pd(t1, lo, t3);
+    const __m512d rj = _mm512_permutex2var_pd(t1, hi, t3);
+    // d = -(p_j - p_i) with the minimum image applied to p_j - p_i, as the scalar loop.
+    __m512d ex = _mm512_sub_pd(xj, xi), ey = _mm512_sub_pd(yj, yi), ez = _mm512_sub_pd(zj, zi);
+    if (a.periodic) {
+      constexpr int kNearest = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
+      ex = _mm512_sub_pd(ex, _mm512_mul_pd(_mm512_set1_pd(a.len[0]),
+                                           _mm512_roundscale_pd(_mm512_mul_pd(ex, _mm512_set1_pd(a.inv_len[0])), kNearest)));
+      ey = _mm512_sub_pd(ey, _mm512_mul_pd(_mm512_set1_pd(a.len[1]),
+                                           _mm512_roundscale_pd(_mm512_mul_pd(ey, _mm512_set1_pd(a.inv_len[1])), kNearest)));
+      ez = _mm512_sub_pd(ez, _mm512_mul_pd(_mm512_set1_pd(a.len[2]),
+                                           _mm512_roundscale_pd(_mm512_mul_pd(ez, _mm512_set1_pd(a.inv_len[2])), kNearest)));
+    }
+    const __m512d dx = _mm512_xor_pd(ex, sign), dy = _mm512_xor_pd(ey, sign),
+                  dz = _mm512_xor_pd(ez, sign);
+    const __m512d r2 =
+        _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
+    const __m512d r = _mm512_sqrt_pd(r2);
+    const __m512d one = _mm512_set1_pd(1.0);
+    const __m512d rinv = _mm512_div_pd(one, r);
+    __m512d fo = zero, en = zero;
+    __mmask8 listed = 0;
+    __mmask8 todo = valid;
+    if (!a.uniform) {
+      for (int l = 0; l < 8; ++l) {
+        const std::int32_t zj = a.zone[q[l]];
+        law_of[l] = zi_in && zj < a.zones ? zone_i * a.zones + zj : dflt;
+      }
+    }
+    while (todo) {
+      int law_index = 0;
+      __mmask8 m = todo;
+      if (!a.uniform) {
+        law_index = law_of[__builtin_ctz(todo)];
+        const __m256i lv = _mm256_load_si256(reinterpret_cast<const __m256i*>(law_of));
+        m = todo & _mm256_cmpeq_epi32_mask(lv, _mm256_set1_epi32(law_index));
+      }
+      todo = static_cast<__mmask8>(todo & ~m);
+      const LawConst& L = a.laws[law_index];
+      const __m512d r0 = L.r0fix > 0.0
+                             ? _mm512_set1_pd(L.r0fix)
+                             : _mm512_mul_pd(_mm512_set1_pd(L.r0scale), _mm512_add_pd(ri, rj));
+      const __m512d cf = _mm512_set1_pd(L.cf);
+      const __m512d rc = _mm512_mul_pd(cf, r0);
+      const __mmask8 in_list = _mm512_mask_cmp_pd_mask(m, r2, _mm512_mul_pd(rc, rc), _CMP_LT_OQ);
+      if (!in_list) continue;
+      const __mmask8 inside = _mm512_mask_cmp_pd_mask(
+          in_list, r2, _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.cf2), r0), r0), _CMP_LT_OQ);
+      const __m512d inv_r0 =
+          L.r0fix > 0.0 ? _mm512_set1_pd(1.0 / L.r0fix) : _mm512_div_pd(one, r0);
+      const __m512d s = _mm512_mul_pd(r0, rinv);
+      const __m512d sm = ipowV(s, L.mi), sn = ipowV(s, L.ni);
+      __m512d g = _mm512_mul_pd(_mm512_sub_pd(_mm512_mul_pd(_mm512_set1_pd(L.n), sm),
+                                              _mm512_mul_pd(_mm512_set1_pd(L.m), sn)),
+                                _mm512_set1_pd(L.inv_mn));
+      __m512d h = _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.mn_mn), _mm512_sub_pd(sm, sn)), s);
+      if (a.mode == 1) {
+        g = _mm512_sub_pd(g, _mm512_set1_pd(L.g_c));
+      } else if (a.mode == 2) {
+        const __m512d tail = _mm512_mul_pd(
+            _mm512_sub_pd(_mm512_mul_pd(r, inv_r0), cf), _mm512_set1_pd(L.h_c));
+        g = _mm512_add_pd(g, _mm512_add_pd(_mm512_set1_pd(-L.g_c), tail));
+        h = _mm512_sub_pd(h, _mm512_set1_pd(L.h_c));
+      }
+      const __m512d eps = _mm512_set1_pd(L.eps);
+      en = _mm512_mask_mov_pd(en, inside, _mm512_mul_pd(eps, g));
+      fo = _mm512_mask_mov_pd(fo, inside,
+                              _mm512_mul_pd(_mm512_mul_pd(eps, inv_r0), _mm512_mul_pd(h, rinv)));
+      listed = static_cast<__mmask8>(listed | in_list);
+    }
+    if (!listed) continue;
+    _mm512_store_pd(ofo, fo);
+    _mm512_store_pd(oen, en);
+    _mm512_store_pd(odx, dx);
+    _mm512_store_pd(ody, dy);
+    _mm512_store_pd(odz, dz);
+    for (unsigned bits = listed; bits; bits &= bits - 1) {
+      const int l = __builtin_ctz(bits);
+      const double gx = ofo[l] * odx[l], gy = ofo[l] * ody[l], gz = ofo[l] * odz[l];
+      if (accumulate) {
+        fx += gx;
+        fy += gy;
+        fz += gz;
+        en_sum += oen[l];
+      }
+      if (k + l < ks) {
+        Vec3& fj = a.force[q[l]];
+        fj.x() -= gx;
+        fj.y() -= gy;
+        fj.z() -= gz;
+      }
+    }
+  }
+  fi[0] = fx;
+  fi[1] = fy;
+  fi[2] = fz;
+  *energy = en_sum;
+}
+#pragma GCC pop_options
+#endif
+
+bool haveAvx512Lj() {
+#ifdef POM_HAVE_AVX512_LJ
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512dq");
+#else
+  return false;
+#endif
 }
 
 }  // namespace
@@ -120,6 +315,55 @@ LennardJones::LennardJones(const LennardJonesOptions& options)
     table_[static_cast<std::size_t>(zp.zone_a) * zones_ + zp.zone_b] = k;
     table_[static_cast<std::size_t>(zp.zone_b) * zones_ + zp.zone_a] = k;
   }
+  // The vector loop: integer exponents everywhere, no filter, a CPU with AVX-512.
+  static const bool avx512 = haveAvx512Lj();
+  bool integer = default_kernel_.m_int_ && default_kernel_.n_int_;
+  const LjPairParams& d = default_kernel_.params_;
+  auto same = [&d](const LjPairParams& q) {
+    return q.m == d.m && q.n == d.n && q.epsilon == d.epsilon && q.r0 == d.r0 &&
+           q.r0_scale == d.r0_scale && q.cutoff_factor == d.cutoff_factor;
+  };
+  uniform_ = true;
+  laws_.clear();
+  auto constants = [](const LjPairKernel& k) {
+    const LjPairParams& q = k.params_;
+    LjLawConstants c;
+    c.r0fix = q.r0;
+    c.r0scale = q.r0_scale;
+    c.cf = q.cutoff_factor;
+    c.cf2 = q.cutoff_factor * q.cutoff_factor;
+    c.eps = q.epsilon;
+    c.inv_mn = k.inv_mn_;
+    c.mn_mn = k.mn_mn_;
+    c.m = q.m;
+    c.n = q.n;
+    c.g_c = k.g_c_;
+    c.h_c = k.h_c_;
+    c.mi = k.mi_;
+    c.ni = k.ni_;
+    return c;
+  };
+  for (const LjPairKernel& k : table_) {
+    integer = integer && k.m_int_ && k.n_int_;
+    uniform_ = uniform_ && same(k.params_);
+    laws_.push_back(constants(k));
+  }
+  laws_.push_back(constants(default_kernel_));
+  if (uniform_) laws_.assign(1, constants(default_kernel_));
+  vector_ = avx512 && integer && !options_.filter && !options_.scalar_kernel;
+}
+
+void LennardJones::packParticles(const ParticleSet& ps, ThreadPool* pool) const {
+  const std::size_t n = ps.size();
+  packed_.resize(4 * n);
+  parallelChunks(pool, n, 8192, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t i = b; i < e; ++i) {
+      packed_[4 * i] = ps.position[i].x();
+      packed_[4 * i + 1] = ps.position[i].y();
+      packed_[4 * i + 2] = ps.position[i].z();
+      packed_[4 * i + 3] = ps.radius[i];
+    }
+  });
 }
 
 double LennardJones::maxCutoff(const ParticleSet& ps) const {
@@ -140,17 +384,133 @@ double LennardJones::maxCutoff(const ParticleSet& ps) const {
   return best;
 }
 
+namespace {
+
+void checkZones(const ParticleSet& ps) {
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    if (ps.zone[i] < 0) {
+      throw InvalidArgument("LennardJones: particle " + std::to_string(i) + " has negative zone");
+    }
+  }
+}
+
+#ifdef POM_HAVE_AVX512_LJ
+SegmentArgs makeArgs(const NeighborSearch& ns, ParticleSet& ps, const std::vector<double>& packed,
+                     const std::vector<LjLawConstants>& laws, int zones, bool uniform,
+                     LjCutoffMode mode) {
+  SegmentArgs a;
+  a.pxyzr = packed.data();
+  a.zone = ps.zone.data();
+  a.nb = nullptr;
+  a.laws = laws.data();
+  a.zones = zones;
+  a.uniform = uniform;
+  a.mode = mode == LjCutoffMode::kTruncate ? 0 : mode == LjCutoffMode::kShiftEnergy ? 1 : 2;
+  a.periodic = ns.options().periodic;
+  const Vec3 len = ns.options().box.size();
+  for (int k = 0; k < 3; ++k) {
+    a.len[k] = a.periodic ? len[k] : 0.0;
+    a.inv_len[k] = a.periodic ? 1.0 / len[k] : 0.0;
+  }
+  a.force = ps.force.data();
+  return a;
+}
+#endif
+
+}  // namespace
+
 double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPool* pool) const {
   const std::size_t n = ps.size();
   if (ns.size() != n) {
     throw InvalidArgument("LennardJones: neighbour list has " + std::to_string(ns.size()) +
                           " particles, the set has " + std::to_string(n) + " (call update())");
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    if (ps.zone[i] < 0) {
-      throw InvalidArgument("LennardJones: particle " + std::to_string(i) + " has negative zone");
+  checkZones(ps);
+#ifdef POM_HAVE_AVX512_LJ
+  if (!vector_) return computeScalar(ps, ns, pool);
+  packParticles(ps, pool);
+  const int threads = pool ? pool->threads() : 1;
+  const auto& off = ns.offsets();
+  const Index* nb = ns.neighbors().data();
+  SegmentArgs args = makeArgs(ns, ps, packed_, laws_, zones_, uniform_, options_.cutoff_mode);
+  args.nb = nb;
+  particle_energy_.resize(n);
+  // As computeScalar: thread t owns [lo, hi) and walks the rows up to hi; an earlier row only
+  // for its entries in [lo, hi), a contiguous part of the ascending row.
+  auto rows = [&](int t) {
+    std::size_t lo, hi;
+    ThreadPool::chunk(n, threads, t, &lo, &hi);
+    const Index first = static_cast<Index>(lo), last = static_cast<Index>(hi);
+    for (std::size_t i = 0; i < hi; ++i) {
+      const Index b = off[i], e = off[i + 1];
+      if (b == e) continue;
+      if (i < lo) {
+        if (nb[e - 1] < first) continue;
+        const Index kb = static_cast<Index>(std::lower_bound(nb + b, nb + e, first) - nb);
+        const Index ke = static_cast<Index>(std::lower_bound(nb + kb, nb + e, last) - nb);
+        if (kb == ke) continue;
+        double unused[3] = {0.0, 0.0, 0.0}, unused_energy = 0.0;
+        ljSegmentAvx512(args, static_cast<Index>(i), kb, ke, ke, false, unused, &unused_energy);
+      } else {
+        const Index ks =
+            nb[e - 1] < last ? e : static_cast<Index>(std::lower_bound(nb + b, nb + e, last) - nb);
+        double fi[3] = {0.0, 0.0, 0.0}, energy = 0.0;
+        ljSegmentAvx512(args, static_cast<Index>(i), b, e, ks, true, fi, &energy);
+        ps.force[i] += Vec3(fi[0], fi[1], fi[2]);
+        particle_energy_[i] = energy;
+      }
     }
+    for (std::size_t i = lo; i < hi; ++i)
+      if (off[i] == off[i + 1]) particle_energy_[i] = 0.0;
+  };
+  if (pool && threads > 1) {
+    pool->run(rows);
+  } else {
+    rows(0);
   }
+  double total = 0.0;
+  for (std::size_t i = 0; i < n; ++i) total += particle_energy_[i];
+  return total;
+#else
+  return computeScalar(ps, ns, pool);
+#endif
+}
+
+double LennardJones::computeSymmetric(ParticleSet& ps, const NeighborSearch& ns,
+                                      const SymmetricNeighbors& full, ThreadPool* pool) const {
+  const std::size_t n = ps.size();
+  if (ns.size() != n || full.size() != n) {
+    throw InvalidArgument("LennardJones: neighbour lists have " + std::to_string(ns.size()) +
+                          " and " + std::to_string(full.size()) + " particles, the set has " +
+                          std::to_string(n) + " (call update())");
+  }
+  checkZones(ps);
+#ifdef POM_HAVE_AVX512_LJ
+  if (!vector_) return computeSymmetricScalar(ps, ns, full, pool);
+  packParticles(ps, pool);
+  const auto& off = full.offsets();
+  SegmentArgs args = makeArgs(ns, ps, packed_, laws_, zones_, uniform_, options_.cutoff_mode);
+  args.nb = full.neighbors().data();
+  particle_energy_.resize(n);
+  parallelChunks(pool, n, 1024, [&](std::size_t b, std::size_t e, int) {
+    for (std::size_t i = b; i < e; ++i) {
+      double fi[3] = {0.0, 0.0, 0.0}, energy = 0.0;
+      ljSegmentAvx512(args, static_cast<Index>(i), off[i], off[i + 1], off[i], true, fi, &energy);
+      ps.force[i] += Vec3(fi[0], fi[1], fi[2]);
+      particle_energy_[i] = energy;
+    }
+  });
+  double total = 0.0;
+  for (std::size_t i = 0; i < n; ++i) total += particle_energy_[i];
+  return 0.5 * total;
+#else
+  return computeSymmetricScalar(ps, ns, full, pool);
+#endif
+}
+
+double LennardJones::computeScalar(ParticleSet& ps, const NeighborSearch& ns,
+                                   ThreadPool* pool) const {
+  const std::size_t n = ps.size();
   const int threads = pool ? pool->threads() : 1;
   const auto& off = ns.offsets();
   const auto& nb = ns.neighbors();
@@ -209,19 +569,10 @@ double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPo
   return total;
 }
 
-double LennardJones::computeSymmetric(ParticleSet& ps, const NeighborSearch& ns,
-                                      const SymmetricNeighbors& full, ThreadPool* pool) const {
+double LennardJones::computeSymmetricScalar(ParticleSet& ps, const NeighborSearch& ns,
+                                            const SymmetricNeighbors& full,
+                                            ThreadPool* pool) const {
   const std::size_t n = ps.size();
-  if (ns.size() != n || full.size() != n) {
-    throw InvalidArgument("LennardJones: neighbour lists have " + std::to_string(ns.size()) +
-                          " and " + std::to_string(full.size()) + " particles, the set has " +
-                          std::to_string(n) + " (call update())");
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    if (ps.zone[i] < 0) {
-      throw InvalidArgument("LennardJones: particle " + std::to_string(i) + " has negative zone");
-    }
-  }
   const auto& off = full.offsets();
   const auto& nb = full.neighbors();
   const bool filtered = static_cast<bool>(options_.filter);

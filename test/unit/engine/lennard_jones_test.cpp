@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <iostream>
 #include <random>
+#include <string>
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/engine/particle_ops.hpp"
@@ -273,4 +275,144 @@ TEST(LennardJones, SymmetricEqualsHalfListAndDoesNotDependOnThreads) {
   }
   EXPECT_EQ(energy[1], energy[0]);
   EXPECT_EQ(energy[2], energy[0]);
+}
+
+namespace {
+
+// Forces and energy of compute() and computeSymmetric() on `threads` threads.
+struct LjResult {
+  std::vector<Vec3> half, full;
+  double e_half = 0.0, e_full = 0.0;
+};
+
+LjResult evaluate(const LennardJones& lj, const ParticleSet& ps, const NeighborSearch& ns,
+                  int threads) {
+  ThreadPool pool(threads);
+  SymmetricNeighbors sym;
+  sym.update(ns);
+  LjResult r;
+  ParticleSet a = ps, b = ps;
+  r.e_half = lj.compute(a, ns, &pool);
+  r.e_full = lj.computeSymmetric(b, ns, sym, &pool);
+  r.half = a.force;
+  r.full = b.force;
+  return r;
+}
+
+std::size_t bitsDiffer(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  std::size_t differ = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i)
+    for (int c = 0; c < 3; ++c)
+      if (std::memcmp(&a[i][c], &b[i][c], sizeof(double)) != 0) ++differ;
+  return differ;
+}
+
+}  // namespace
+
+TEST(LennardJones, VectorLoopHasThePerPairLoopsBits) {
+  // The vector loop against the per-pair loop (scalar_kernel) on random clusters: several laws
+  // per zone pair (even, odd and mixed exponents; fixed and radius-based r0), every cutoff mode,
+  // forces already present, 1 to 3 threads: forces and energy bitwise equal.
+  const LjCutoffMode modes[] = {LjCutoffMode::kTruncate, LjCutoffMode::kShiftEnergy,
+                                LjCutoffMode::kShiftForce};
+  int vector_cases = 0;
+  for (std::uint64_t seed : {21u, 22u}) {
+    ParticleSet ps = randomCluster(2600, 0.0035, 0.0065, seed);
+    for (std::size_t i = 0; i < ps.size(); ++i) {
+      ps.force[i] = Vec3(1e-7 * std::sin(i), -2e-9, 3e-9 * (i % 5));
+      ps.zone[i] = static_cast<std::int32_t>((i * 7 + seed) % 4);  // zone 3: outside the table
+    }
+    for (LjCutoffMode mode : modes) {
+      for (int table : {0, 1}) {
+        LennardJonesOptions o;
+        o.cutoff_mode = mode;
+        o.defaults = params(12, 6, 1e-6, 2.0);
+        if (table) {
+          o.zone_pairs.push_back({0, 1, params(9, 3, 3e-6, 2.5)});
+          o.zone_pairs.push_back({1, 1, params(4, 2, 2e-6, 1.6)});
+          LjPairParams fixed = params(7, 5, 5e-7, 1.8);
+          fixed.r0 = 0.009;
+          o.zone_pairs.push_back({2, 2, fixed});
+          LjPairParams scaled = params(13, 6, 1e-6, 1.9);
+          scaled.r0_scale = 0.93;
+          o.zone_pairs.push_back({0, 2, scaled});
+        }
+        LennardJones lj(o);
+        LennardJonesOptions so = o;
+        so.scalar_kernel = true;
+        LennardJones ref(so);
+        EXPECT_FALSE(ref.vectorKernel());
+        if (lj.vectorKernel()) ++vector_cases;
+        NeighborSearchOptions no;
+        no.cutoff = lj.maxCutoff(ps);
+        no.skin = 0.001;
+        NeighborSearch ns(no);
+        ns.build(ps.position);
+        const LjResult want = evaluate(ref, ps, ns, 1);
+        EXPECT_GT(std::fabs(want.e_half), 0.0);
+        for (int threads : {1, 2, 3}) {
+          const LjResult got = evaluate(lj, ps, ns, threads);
+          const std::string what = std::string(ljCutoffModeName(mode)) + ", table " +
+                                   std::to_string(table) + ", " + std::to_string(threads) +
+                                   " threads";
+          EXPECT_EQ(got.e_half, want.e_half) << what;
+          EXPECT_EQ(got.e_full, want.e_full) << what;
+          EXPECT_EQ(bitsDiffer(got.half, want.half), 0u) << what;
+          EXPECT_EQ(bitsDiffer(got.full, want.full), 0u) << what;
+        }
+      }
+    }
+  }
+  // The vector loop is taken on a CPU with AVX-512 (else both runs were the per-pair loop).
+  if (vector_cases == 0) std::cout << "[ note ] no AVX-512: the vector loop was not exercised\n";
+}
+
+TEST(LennardJones, VectorLoopPeriodicHasThePerPairLoopsBits) {
+  // The bench system (minimum image in the loop), thermalised so forces do not vanish.
+  const double a = fccLatticeConstant(0.8442);
+  ParticleSet ps;
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> jitter(0.0, 0.05);
+  for (const auto& p : fccLattice(6, 6, 6, a))
+    ps.add(p + Vec3(jitter(rng), jitter(rng), jitter(rng)) + Vec3(0.0, 6 * a * (p.x() > 3), 0.0),
+           0.5 * std::pow(2.0, 1.0 / 6.0), 1.0);
+  LennardJonesOptions o;
+  o.defaults = params(12, 6, 1.0, 2.5 / std::pow(2.0, 1.0 / 6.0));
+  o.defaults.r0 = std::pow(2.0, 1.0 / 6.0);
+  o.cutoff_mode = LjCutoffMode::kTruncate;
+  LennardJones lj(o);
+  LennardJonesOptions so = o;
+  so.scalar_kernel = true;
+  LennardJones ref(so);
+  NeighborSearchOptions no;
+  no.cutoff = 2.5;
+  no.skin = 0.3;
+  no.periodic = true;
+  no.box.extend(Vec3::Zero());
+  no.box.extend(Vec3::Constant(6 * a));
+  NeighborSearch ns(no);
+  ns.build(ps.position);
+  const LjResult want = evaluate(ref, ps, ns, 1);
+  ParticleSet brute = ps;
+  const double e_brute = lj.computeBruteForce(brute, true, no.box);
+  EXPECT_NEAR(want.e_half, e_brute, 1e-12 * std::fabs(e_brute));
+  for (int threads : {1, 2}) {
+    const LjResult got = evaluate(lj, ps, ns, threads);
+    EXPECT_EQ(got.e_half, want.e_half);
+    EXPECT_EQ(got.e_full, want.e_full);
+    EXPECT_EQ(bitsDiffer(got.half, want.half), 0u) << threads << " threads";
+    EXPECT_EQ(bitsDiffer(got.full, want.full), 0u) << threads << " threads";
+  }
+}
+
+TEST(LennardJones, NonIntegerExponentsOrAFilterTakeThePerPairLoop) {
+  LennardJonesOptions o;
+  o.defaults = params(12.5, 6, 1e-6, 2.0);
+  EXPECT_FALSE(LennardJones(o).vectorKernel());
+  o.defaults = params(12, 6, 1e-6, 2.0);
+  o.zone_pairs.push_back({0, 1, params(9, 3.5, 1e-6, 2.0)});
+  EXPECT_FALSE(LennardJones(o).vectorKernel());
+  o.zone_pairs.clear();
+  o.filter = [](const ParticleSet&, Index, Index) { return true; };
+  EXPECT_FALSE(LennardJones(o).vectorKernel());
 }

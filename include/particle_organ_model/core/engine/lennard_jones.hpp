@@ -83,6 +83,7 @@ class LjPairKernel {
   LjCutoffMode mode() const { return mode_; }
 
  private:
+  friend class LennardJones;  // reads the precomputed constants for its vector loop
   double powNeg(double s, double e, bool integer) const;  // s^e with s = r0 / r
   static double ipow(double s, int e) {
     double r = 1.0;
@@ -107,8 +108,19 @@ struct LennardJonesOptions {
   LjCutoffMode cutoff_mode = LjCutoffMode::kShiftForce;
   /// Optional pair filter: interact only when filter(ps, i, j) is true (e.g. same organ only).
   std::function<bool(const ParticleSet&, Index, Index)> filter;
+  /// false: compute() and computeSymmetric() evaluate 8 pairs at a time (AVX-512) when the CPU
+  /// has it, every law has integer exponents and no filter is set, with the same bits as the
+  /// per-pair loop; true: always the per-pair loop (the reference the vector loop is tested
+  /// against).
+  bool scalar_kernel = false;
   /// @throw InvalidArgument naming the bad entry.
   void validate() const;
+};
+
+/// One law's constants as the vector pair loop reads them (internal to LennardJones).
+struct LjLawConstants {
+  double r0fix, r0scale, cf, cf2, eps, inv_mn, mn_mn, m, n, g_c, h_c;
+  int mi, ni;
 };
 
 /// The generalized LJ force over a NeighborSearch half list.
@@ -153,13 +165,24 @@ class LennardJones {
                     std::vector<double>* offdiag) const;
 
   const LennardJonesOptions& options() const { return options_; }
+  /// True when compute() and computeSymmetric() take the vector loop (see
+  /// LennardJonesOptions::scalar_kernel).
+  bool vectorKernel() const { return vector_; }
 
  private:
+  double computeScalar(ParticleSet& ps, const NeighborSearch& ns, ThreadPool* pool) const;
+  double computeSymmetricScalar(ParticleSet& ps, const NeighborSearch& ns,
+                                const SymmetricNeighbors& full, ThreadPool* pool) const;
+  void packParticles(const ParticleSet& ps, ThreadPool* pool) const;
   LennardJonesOptions options_;
   int zones_ = 0;                    // table covers zones [0, zones_)
   std::vector<LjPairKernel> table_;  // zones_ x zones_
   LjPairKernel default_kernel_;
   mutable std::vector<double> particle_energy_;  // per particle (compute: per row)
+  bool vector_ = false;                          // the vector loop applies
+  bool uniform_ = true;                          // every pair has the same law
+  std::vector<LjLawConstants> laws_;             // the table's laws, then the default one
+  mutable std::vector<double> packed_;           // (x, y, z, radius) per particle (vector loop)
 };
 
 inline void LjPairKernel::evaluateSquared(double r2, double r0, double* energy,

@@ -132,6 +132,9 @@ class NeighborSearch {
   std::vector<Index> neighbors_;
   std::vector<std::vector<Index>> parts_;        // per chunk of a parallel build (scratch)
   std::vector<Index> cell_of_, start_, sorted_;  // the build's bins (scratch)
+  std::vector<Index> lower_;                     // per particle: its lower neighbours (scratch)
+  std::vector<double> sx_, sy_, sz_;             // coordinates in cell order (scratch)
+  std::vector<Vec3> wrapped_;                    // periodic: positions wrapped into the box
 };
 
 /// The full (symmetric) form of a NeighborSearch half list: the neighbours of particle i are
