@@ -30,10 +30,12 @@ bool isInteger(double v) { return v == std::floor(v) && std::fabs(v) < 64.0; }
 
 
 // ---------------------------------------------------------------------------------------------
-// The vector pair loop: 8 listed pairs of a row at a time, with the scalar loop's arithmetic
-// operation for operation (no fused multiply-add, the same association), so every pair's energy
-// and F/r carry the scalar bits; the sums then run over the pairs in list order on scalars, as in
-// the scalar loop. Used when every law has integer exponents and no pair filter is set.
+// The vector pair loop: 8 entries of a row at a time (AVX-512), the same pairs as the per-pair
+// loop (the same two cutoff tests on the same r^2 and r0), 1 / r from a reciprocal square root
+// estimate refined by Newton steps, each row summed per lane then over the lanes in order. Every
+// sum has an order fixed by the list alone: the results do not depend on the thread count; they
+// differ from the per-pair loop's by rounding (relative ~1e-15). Used when every law has integer
+// exponents and no pair filter is set.
 
 using LawConst = LjLawConstants;
 
@@ -53,42 +55,71 @@ struct SegmentArgs {
 #if defined(__GNUC__) && defined(__x86_64__)
 #define POM_HAVE_AVX512_LJ 1
 // GCC writes most AVX-512 intrinsics as plain vector arithmetic, which -ffp-contract=fast (the
-// GNU dialect's default) would fuse into multiply-adds: off, so each operation rounds as the
-// scalar code's does.
+// GNU dialect's default) may fuse into multiply-adds differently in each inlined copy: off, so
+// the fused operations are exactly the written ones and every copy rounds the same way.
 #pragma GCC push_options
 #pragma GCC optimize("fp-contract=off")
 #define POM_AVX512 __attribute__((target("avx512f,avx512vl,avx512dq")))
 
+// s^e for e >= 1 by squaring (no multiplication by 1, no squaring after the last bit).
 POM_AVX512 inline __m512d ipowV(__m512d s, int e) {
-  __m512d r = _mm512_set1_pd(1.0);
-  for (; e > 0; e >>= 1, s = _mm512_mul_pd(s, s)) {
+  for (; !(e & 1); e >>= 1) s = _mm512_mul_pd(s, s);
+  __m512d r = s;
+  for (e >>= 1; e > 0; e >>= 1) {
+    s = _mm512_mul_pd(s, s);
     if (e & 1) r = _mm512_mul_pd(r, s);
   }
   return r;
 }
 
-// Row i's entries [kb, ke): with `accumulate`, their sum into fi[0..2] and energy; -f_ij onto
-// particle j for the entries below ks.
-POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index ke, Index ks,
-                                bool accumulate, double* fi, double* energy) {
+// Row i's entries [kb, ke), 8 at a time. With kAccumulate, f_ij = (F/r) d and the energies are
+// summed per lane (lane l takes the entries kb + l, kb + l + 8, ...) and the lanes then in order,
+// into fi[0..2] and *energy; with kScatter, -f_ij goes onto every partner j < last in list order
+// (compacted in blocks, then applied on scalars). 1 / r comes
+// from the 14-bit estimate and two Newton steps (relative error ~1e-16), like the benchmark's
+// kernel.
+template <bool kAccumulate, bool kScatter>
+POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index ke, Index last,
+                                double* fi, double* energy) {
   const double* p = a.pxyzr;
   const __m512d xi = _mm512_set1_pd(p[4 * i]), yi = _mm512_set1_pd(p[4 * i + 1]),
                 zi = _mm512_set1_pd(p[4 * i + 2]), ri = _mm512_set1_pd(p[4 * i + 3]);
   const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
   const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
-  const __m512d sign = _mm512_set1_pd(-0.0), zero = _mm512_setzero_pd();
+  const __m512d zero = _mm512_setzero_pd();
+  const __m512d half = _mm512_set1_pd(0.5), three_halves = _mm512_set1_pd(1.5),
+                two = _mm512_set1_pd(2.0);
   const std::int32_t zone_i = a.zone[i];
   const bool zi_in = zone_i < a.zones;
   const int dflt = a.zones * a.zones;
-  double fx = fi[0], fy = fi[1], fz = fi[2], en_sum = *energy;
-  alignas(64) double ofo[8], oen[8], odx[8], ody[8], odz[8];
-  alignas(32) Index q[8];
+  __m512d afx = zero, afy = zero, afz = zero, aen = zero;
+  constexpr int kBlock = 256;
+  alignas(64) double bx[kBlock + 8], by[kBlock + 8], bz[kBlock + 8];
+  alignas(64) Index bj[kBlock + 8];
   alignas(32) std::int32_t law_of[8];
+  alignas(32) Index tail[8];
+  int count = 0;
+  // The compacted -f_ij of the block onto their partners j < last, in list order.
+  auto flush = [&]() {
+    for (int e = 0; e < count; ++e) {
+      if (bj[e] >= last) continue;
+      Vec3& fj = a.force[bj[e]];
+      fj.x() -= bx[e];
+      fj.y() -= by[e];
+      fj.z() -= bz[e];
+    }
+    count = 0;
+  };
   for (Index k = kb; k < ke; k += 8) {
     const Index left = ke - k;
-    const int lanes = left >= 8 ? 8 : static_cast<int>(left);
-    const __mmask8 valid = static_cast<__mmask8>((1u << lanes) - 1u);
-    for (int l = 0; l < 8; ++l) q[l] = l < lanes ? a.nb[k + l] : i;
+    const Index* q = a.nb + k;
+    __mmask8 valid = 0xff;
+    if (left < 8) {
+      // The missing lanes of the last group point at i itself (masked out below).
+      valid = static_cast<__mmask8>((1u << left) - 1u);
+      for (int l = 0; l < 8; ++l) tail[l] = l < left ? q[l] : i;
+      q = tail;
+    }
     const __m512d a0 = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(p + 4 * q[0])),
                                           _mm256_loadu_pd(p + 4 * q[4]), 1);
     const __m512d a1 = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(p + 4 * q[1])),
@@ -105,31 +136,33 @@ POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index k
     const __m512d zj = _mm512_permutex2var_pd(t0, hi, t2);
     const __m512d yj = _mm512_permutex2var_pd(t1, lo, t3);
     const __m512d rj = _mm512_permutex2var_pd(t1, hi, t3);
-    // d = -(p_j - p_i) with the minimum image applied to p_j - p_i, as the scalar loop.
-    __m512d ex = _mm512_sub_pd(xj, xi), ey = _mm512_sub_pd(yj, yi), ez = _mm512_sub_pd(zj, zi);
+    // d = p_i - p_j, the minimum image when periodic.
+    __m512d dx = _mm512_sub_pd(xi, xj), dy = _mm512_sub_pd(yi, yj), dz = _mm512_sub_pd(zi, zj);
     if (a.periodic) {
       constexpr int kNearest = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
-      ex = _mm512_sub_pd(ex, _mm512_mul_pd(_mm512_set1_pd(a.len[0]),
-                                           _mm512_roundscale_pd(_mm512_mul_pd(ex, _mm512_set1_pd(a.inv_len[0])), kNearest)));
-      ey = _mm512_sub_pd(ey, _mm512_mul_pd(_mm512_set1_pd(a.len[1]),
-                                           _mm512_roundscale_pd(_mm512_mul_pd(ey, _mm512_set1_pd(a.inv_len[1])), kNearest)));
-      ez = _mm512_sub_pd(ez, _mm512_mul_pd(_mm512_set1_pd(a.len[2]),
-                                           _mm512_roundscale_pd(_mm512_mul_pd(ez, _mm512_set1_pd(a.inv_len[2])), kNearest)));
+      auto image = [&](__m512d v, int c) {
+        const __m512d w =
+            _mm512_roundscale_pd(_mm512_mul_pd(v, _mm512_set1_pd(a.inv_len[c])), kNearest);
+        return _mm512_fnmadd_pd(_mm512_set1_pd(a.len[c]), w, v);
+      };
+      dx = image(dx, 0);
+      dy = image(dy, 1);
+      dz = image(dz, 2);
     }
-    const __m512d dx = _mm512_xor_pd(ex, sign), dy = _mm512_xor_pd(ey, sign),
-                  dz = _mm512_xor_pd(ez, sign);
-    const __m512d r2 =
-        _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz));
-    const __m512d r = _mm512_sqrt_pd(r2);
-    const __m512d one = _mm512_set1_pd(1.0);
-    const __m512d rinv = _mm512_div_pd(one, r);
+    const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
+    // 1 / r: y <- y (3/2 - r^2 y^2 / 2), twice.
+    __m512d rinv = _mm512_rsqrt14_pd(r2);
+    rinv = _mm512_mul_pd(rinv, _mm512_fnmadd_pd(_mm512_mul_pd(half, r2),
+                                                _mm512_mul_pd(rinv, rinv), three_halves));
+    rinv = _mm512_mul_pd(rinv, _mm512_fnmadd_pd(_mm512_mul_pd(half, r2),
+                                                _mm512_mul_pd(rinv, rinv), three_halves));
     __m512d fo = zero, en = zero;
     __mmask8 listed = 0;
     __mmask8 todo = valid;
     if (!a.uniform) {
       for (int l = 0; l < 8; ++l) {
-        const std::int32_t zj = a.zone[q[l]];
-        law_of[l] = zi_in && zj < a.zones ? zone_i * a.zones + zj : dflt;
+        const std::int32_t zj_l = a.zone[q[l]];
+        law_of[l] = zi_in && zj_l < a.zones ? zone_i * a.zones + zj_l : dflt;
       }
     }
     while (todo) {
@@ -142,64 +175,82 @@ POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index k
       }
       todo = static_cast<__mmask8>(todo & ~m);
       const LawConst& L = a.laws[law_index];
-      const __m512d r0 = L.r0fix > 0.0
-                             ? _mm512_set1_pd(L.r0fix)
-                             : _mm512_mul_pd(_mm512_set1_pd(L.r0scale), _mm512_add_pd(ri, rj));
-      const __m512d cf = _mm512_set1_pd(L.cf);
-      const __m512d rc = _mm512_mul_pd(cf, r0);
-      const __mmask8 in_list = _mm512_mask_cmp_pd_mask(m, r2, _mm512_mul_pd(rc, rc), _CMP_LT_OQ);
-      if (!in_list) continue;
-      const __mmask8 inside = _mm512_mask_cmp_pd_mask(
-          in_list, r2, _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.cf2), r0), r0), _CMP_LT_OQ);
-      const __m512d inv_r0 =
-          L.r0fix > 0.0 ? _mm512_set1_pd(1.0 / L.r0fix) : _mm512_div_pd(one, r0);
+      __m512d r0, inv_r0;
+      if (L.r0fix > 0.0) {
+        r0 = _mm512_set1_pd(L.r0fix);
+        inv_r0 = _mm512_set1_pd(1.0 / L.r0fix);
+      } else {
+        r0 = _mm512_mul_pd(_mm512_set1_pd(L.r0scale), _mm512_add_pd(ri, rj));
+        inv_r0 = _mm512_rcp14_pd(r0);  // y <- y (2 - r0 y), twice
+        inv_r0 = _mm512_mul_pd(inv_r0, _mm512_fnmadd_pd(r0, inv_r0, two));
+        inv_r0 = _mm512_mul_pd(inv_r0, _mm512_fnmadd_pd(r0, inv_r0, two));
+      }
+      // The per-pair loop's two tests: r^2 < (cf r0)^2 (compute) and r^2 < cf^2 r0^2 (the law).
+      const __m512d rc = _mm512_mul_pd(_mm512_set1_pd(L.cf), r0);
+      __mmask8 inside = _mm512_mask_cmp_pd_mask(m, r2, _mm512_mul_pd(rc, rc), _CMP_LT_OQ);
+      inside = _mm512_mask_cmp_pd_mask(
+          inside, r2, _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.cf2), r0), r0), _CMP_LT_OQ);
+      if (!inside) continue;
       const __m512d s = _mm512_mul_pd(r0, rinv);
-      const __m512d sm = ipowV(s, L.mi), sn = ipowV(s, L.ni);
-      __m512d g = _mm512_mul_pd(_mm512_sub_pd(_mm512_mul_pd(_mm512_set1_pd(L.n), sm),
-                                              _mm512_mul_pd(_mm512_set1_pd(L.m), sn)),
+      const __m512d sn = ipowV(s, L.ni);
+      const __m512d sm = L.mi == 2 * L.ni ? _mm512_mul_pd(sn, sn) : ipowV(s, L.mi);
+      __m512d g = _mm512_mul_pd(_mm512_fmsub_pd(_mm512_set1_pd(L.n), sm,
+                                                _mm512_mul_pd(_mm512_set1_pd(L.m), sn)),
                                 _mm512_set1_pd(L.inv_mn));
       __m512d h = _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.mn_mn), _mm512_sub_pd(sm, sn)), s);
       if (a.mode == 1) {
         g = _mm512_sub_pd(g, _mm512_set1_pd(L.g_c));
       } else if (a.mode == 2) {
-        const __m512d tail = _mm512_mul_pd(
-            _mm512_sub_pd(_mm512_mul_pd(r, inv_r0), cf), _mm512_set1_pd(L.h_c));
-        g = _mm512_add_pd(g, _mm512_add_pd(_mm512_set1_pd(-L.g_c), tail));
+        const __m512d x = _mm512_mul_pd(_mm512_mul_pd(r2, rinv), inv_r0);  // r / r0
+        g = _mm512_add_pd(g, _mm512_fmsub_pd(_mm512_sub_pd(x, _mm512_set1_pd(L.cf)),
+                                             _mm512_set1_pd(L.h_c), _mm512_set1_pd(L.g_c)));
         h = _mm512_sub_pd(h, _mm512_set1_pd(L.h_c));
       }
       const __m512d eps = _mm512_set1_pd(L.eps);
-      en = _mm512_mask_mov_pd(en, inside, _mm512_mul_pd(eps, g));
-      fo = _mm512_mask_mov_pd(fo, inside,
-                              _mm512_mul_pd(_mm512_mul_pd(eps, inv_r0), _mm512_mul_pd(h, rinv)));
-      listed = static_cast<__mmask8>(listed | in_list);
+      en = _mm512_mask_mul_pd(en, inside, eps, g);
+      fo = _mm512_mask_mul_pd(fo, inside, _mm512_mul_pd(eps, inv_r0), _mm512_mul_pd(h, rinv));
+      listed = static_cast<__mmask8>(listed | inside);
     }
     if (!listed) continue;
-    _mm512_store_pd(ofo, fo);
-    _mm512_store_pd(oen, en);
-    _mm512_store_pd(odx, dx);
-    _mm512_store_pd(ody, dy);
-    _mm512_store_pd(odz, dz);
-    for (unsigned bits = listed; bits; bits &= bits - 1) {
-      const int l = __builtin_ctz(bits);
-      const double gx = ofo[l] * odx[l], gy = ofo[l] * ody[l], gz = ofo[l] * odz[l];
-      if (accumulate) {
-        fx += gx;
-        fy += gy;
-        fz += gz;
-        en_sum += oen[l];
-      }
-      if (k + l < ks) {
-        Vec3& fj = a.force[q[l]];
-        fj.x() -= gx;
-        fj.y() -= gy;
-        fj.z() -= gz;
-      }
+    const __m512d gx = _mm512_mul_pd(fo, dx), gy = _mm512_mul_pd(fo, dy),
+                  gz = _mm512_mul_pd(fo, dz);
+    if (kAccumulate) {
+      afx = _mm512_add_pd(afx, gx);
+      afy = _mm512_add_pd(afy, gy);
+      afz = _mm512_add_pd(afz, gz);
+      aen = _mm512_add_pd(aen, en);
+    }
+    if (kScatter) {
+      // Compress in registers, then plain stores (the buffers have room for 8 more).
+      const __m256i idx = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q));
+      _mm512_storeu_pd(bx + count, _mm512_maskz_compress_pd(listed, gx));
+      _mm512_storeu_pd(by + count, _mm512_maskz_compress_pd(listed, gy));
+      _mm512_storeu_pd(bz + count, _mm512_maskz_compress_pd(listed, gz));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(bj + count),
+                          _mm256_maskz_compress_epi32(listed, idx));
+      count += __builtin_popcount(listed);
+      if (count > kBlock - 8) flush();
     }
   }
-  fi[0] = fx;
-  fi[1] = fy;
-  fi[2] = fz;
-  *energy = en_sum;
+  if (kScatter) flush();
+  if (kAccumulate) {
+    alignas(64) double lx[8], ly[8], lz[8], le[8];
+    _mm512_store_pd(lx, afx);
+    _mm512_store_pd(ly, afy);
+    _mm512_store_pd(lz, afz);
+    _mm512_store_pd(le, aen);
+    double sx = 0.0, sy = 0.0, sz = 0.0, se = 0.0;
+    for (int l = 0; l < 8; ++l) {
+      sx += lx[l];
+      sy += ly[l];
+      sz += lz[l];
+      se += le[l];
+    }
+    fi[0] += sx;
+    fi[1] += sy;
+    fi[2] += sz;
+    *energy += se;
+  }
 }
 #pragma GCC pop_options
 #endif
@@ -450,12 +501,11 @@ double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPo
         const Index ke = static_cast<Index>(std::lower_bound(nb + kb, nb + e, last) - nb);
         if (kb == ke) continue;
         double unused[3] = {0.0, 0.0, 0.0}, unused_energy = 0.0;
-        ljSegmentAvx512(args, static_cast<Index>(i), kb, ke, ke, false, unused, &unused_energy);
+        ljSegmentAvx512<false, true>(args, static_cast<Index>(i), kb, ke, last, unused,
+                                     &unused_energy);
       } else {
-        const Index ks =
-            nb[e - 1] < last ? e : static_cast<Index>(std::lower_bound(nb + b, nb + e, last) - nb);
         double fi[3] = {0.0, 0.0, 0.0}, energy = 0.0;
-        ljSegmentAvx512(args, static_cast<Index>(i), b, e, ks, true, fi, &energy);
+        ljSegmentAvx512<true, true>(args, static_cast<Index>(i), b, e, last, fi, &energy);
         ps.force[i] += Vec3(fi[0], fi[1], fi[2]);
         particle_energy_[i] = energy;
       }
@@ -495,7 +545,8 @@ double LennardJones::computeSymmetric(ParticleSet& ps, const NeighborSearch& ns,
   parallelChunks(pool, n, 1024, [&](std::size_t b, std::size_t e, int) {
     for (std::size_t i = b; i < e; ++i) {
       double fi[3] = {0.0, 0.0, 0.0}, energy = 0.0;
-      ljSegmentAvx512(args, static_cast<Index>(i), off[i], off[i + 1], off[i], true, fi, &energy);
+      ljSegmentAvx512<true, false>(args, static_cast<Index>(i), off[i], off[i + 1], 0, fi,
+                                    &energy);
       ps.force[i] += Vec3(fi[0], fi[1], fi[2]);
       particle_energy_[i] = energy;
     }

@@ -299,6 +299,17 @@ LjResult evaluate(const LennardJones& lj, const ParticleSet& ps, const NeighborS
   return r;
 }
 
+// Largest |a_i - b_i| over the largest |b_i - base_i| (the forces' scale, base = forces before).
+double relativeForceError(const std::vector<Vec3>& a, const std::vector<Vec3>& b,
+                          const std::vector<Vec3>& base) {
+  double err = 0.0, scale = 0.0;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    err = std::max(err, (a[i] - b[i]).norm());
+    scale = std::max(scale, (b[i] - base[i]).norm());
+  }
+  return scale > 0.0 ? err / scale : err;
+}
+
 std::size_t bitsDiffer(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   std::size_t differ = a.size() == b.size() ? 0 : 1;
   for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i)
@@ -309,10 +320,11 @@ std::size_t bitsDiffer(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
 
 }  // namespace
 
-TEST(LennardJones, VectorLoopHasThePerPairLoopsBits) {
+TEST(LennardJones, VectorLoopMatchesThePerPairLoop) {
   // The vector loop against the per-pair loop (scalar_kernel) on random clusters: several laws
   // per zone pair (even, odd and mixed exponents; fixed and radius-based r0), every cutoff mode,
-  // forces already present, 1 to 3 threads: forces and energy bitwise equal.
+  // forces already present: forces and energy within 1e-12 relative; and the vector loop's bits
+  // the same on 1, 2 and 3 threads.
   const LjCutoffMode modes[] = {LjCutoffMode::kTruncate, LjCutoffMode::kShiftEnergy,
                                 LjCutoffMode::kShiftForce};
   int vector_cases = 0;
@@ -350,15 +362,19 @@ TEST(LennardJones, VectorLoopHasThePerPairLoopsBits) {
         ns.build(ps.position);
         const LjResult want = evaluate(ref, ps, ns, 1);
         EXPECT_GT(std::fabs(want.e_half), 0.0);
-        for (int threads : {1, 2, 3}) {
+        const LjResult one = evaluate(lj, ps, ns, 1);
+        const std::string what =
+            std::string(ljCutoffModeName(mode)) + ", table " + std::to_string(table);
+        EXPECT_NEAR(one.e_half, want.e_half, 1e-12 * std::fabs(want.e_half)) << what;
+        EXPECT_NEAR(one.e_full, want.e_full, 1e-12 * std::fabs(want.e_full)) << what;
+        EXPECT_LT(relativeForceError(one.half, want.half, ps.force), 1e-12) << what;
+        EXPECT_LT(relativeForceError(one.full, want.full, ps.force), 1e-12) << what;
+        for (int threads : {2, 3}) {
           const LjResult got = evaluate(lj, ps, ns, threads);
-          const std::string what = std::string(ljCutoffModeName(mode)) + ", table " +
-                                   std::to_string(table) + ", " + std::to_string(threads) +
-                                   " threads";
-          EXPECT_EQ(got.e_half, want.e_half) << what;
-          EXPECT_EQ(got.e_full, want.e_full) << what;
-          EXPECT_EQ(bitsDiffer(got.half, want.half), 0u) << what;
-          EXPECT_EQ(bitsDiffer(got.full, want.full), 0u) << what;
+          EXPECT_EQ(got.e_half, one.e_half) << what << ", " << threads << " threads";
+          EXPECT_EQ(got.e_full, one.e_full) << what << ", " << threads << " threads";
+          EXPECT_EQ(bitsDiffer(got.half, one.half), 0u) << what << ", " << threads << " threads";
+          EXPECT_EQ(bitsDiffer(got.full, one.full), 0u) << what << ", " << threads << " threads";
         }
       }
     }
@@ -367,7 +383,7 @@ TEST(LennardJones, VectorLoopHasThePerPairLoopsBits) {
   if (vector_cases == 0) std::cout << "[ note ] no AVX-512: the vector loop was not exercised\n";
 }
 
-TEST(LennardJones, VectorLoopPeriodicHasThePerPairLoopsBits) {
+TEST(LennardJones, VectorLoopPeriodicMatchesThePerPairLoop) {
   // The bench system (minimum image in the loop), thermalised so forces do not vanish.
   const double a = fccLatticeConstant(0.8442);
   ParticleSet ps;
@@ -396,13 +412,16 @@ TEST(LennardJones, VectorLoopPeriodicHasThePerPairLoopsBits) {
   ParticleSet brute = ps;
   const double e_brute = lj.computeBruteForce(brute, true, no.box);
   EXPECT_NEAR(want.e_half, e_brute, 1e-12 * std::fabs(e_brute));
-  for (int threads : {1, 2}) {
-    const LjResult got = evaluate(lj, ps, ns, threads);
-    EXPECT_EQ(got.e_half, want.e_half);
-    EXPECT_EQ(got.e_full, want.e_full);
-    EXPECT_EQ(bitsDiffer(got.half, want.half), 0u) << threads << " threads";
-    EXPECT_EQ(bitsDiffer(got.full, want.full), 0u) << threads << " threads";
-  }
+  const LjResult one = evaluate(lj, ps, ns, 1);
+  EXPECT_NEAR(one.e_half, want.e_half, 1e-12 * std::fabs(want.e_half));
+  EXPECT_NEAR(one.e_full, want.e_full, 1e-12 * std::fabs(want.e_full));
+  EXPECT_LT(relativeForceError(one.half, want.half, ps.force), 1e-12);
+  EXPECT_LT(relativeForceError(one.full, want.full, ps.force), 1e-12);
+  const LjResult two = evaluate(lj, ps, ns, 2);
+  EXPECT_EQ(two.e_half, one.e_half);
+  EXPECT_EQ(two.e_full, one.e_full);
+  EXPECT_EQ(bitsDiffer(two.half, one.half), 0u);
+  EXPECT_EQ(bitsDiffer(two.full, one.full), 0u);
 }
 
 TEST(LennardJones, NonIntegerExponentsOrAFilterTakeThePerPairLoop) {
