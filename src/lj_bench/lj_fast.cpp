@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <sstream>
 #include <string>
 
@@ -273,6 +274,12 @@ ListRowFn pickListRow() {
   }
 #endif
   return &listRowScalar;
+}
+
+double threadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 }  // namespace
@@ -593,7 +600,9 @@ void FastLjSystem::run(int steps) {
                                std::to_string(steps_ + 1));
         }
       }
+      const double c0 = threadCpuSeconds();
       rebuild();
+      rebuild_cpu_ += threadCpuSeconds() - c0;
     } else {
       const std::size_t next = src_.size();
       pool_->run([&](int t) {
@@ -603,7 +612,10 @@ void FastLjSystem::run(int steps) {
       });
     }
     const bool last = s + 1 == steps;
+    const double c1 = threadCpuSeconds();
     const double pe = computeForces(last);
+    force_cpu_ += threadCpuSeconds() - c1;
+    for (int t = 0; t < threads; ++t) force_entries_ += static_cast<double>(row_end_[t]);
     pool_->run([&](int t) {
       std::size_t b, e;
       ThreadPool::chunk(n_, threads, t, &b, &e);

@@ -5,9 +5,9 @@
 // plain truncation. Prints LAMMPS-like thermo lines for the first and last step and, as its last
 // line, "throughput: <atom-steps/s>".
 #include <chrono>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -57,12 +57,14 @@ void thermo(long long step, double temp, double pe_atom, double etot_atom) {
 
 using core::Vec3;
 
-// CPU time of the process [s] (all threads): the stepping loop's cost on a shared machine.
-double processCpuSeconds() {
+// CPU time [s] of the process (all threads) or of the calling thread: costs on a shared machine.
+double cpuSeconds(clockid_t clock) {
   timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  clock_gettime(clock, &ts);
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
+double processCpuSeconds() { return cpuSeconds(CLOCK_PROCESS_CPUTIME_ID); }
+double threadCpuSeconds() { return cpuSeconds(CLOCK_THREAD_CPUTIME_ID); }
 
 int benchLj(const BenchArgs& a) {
   const double density = 0.8442, t0 = 1.44, cutoff = 2.5, skin = 0.3, dt = 0.005;
@@ -87,6 +89,9 @@ int benchLj(const BenchArgs& a) {
   double seconds = 0.0, cpu_seconds = 0.0, e_first = 0.0, e_last = 0.0;
   std::size_t builds = 0;
   double neighbours = 0.0;
+  // Calling thread's CPU time in the pair loop and in the list builds, and the list entries the
+  // pair loop evaluated (fast: full lists, each pair twice, rows padded to 8; general: half lists).
+  double force_cpu = 0.0, build_cpu = 0.0, entries = 0.0;
   thermoHeader();
   if (a.engine == "fast") {
     core::FastLjOptions o;
@@ -107,6 +112,9 @@ int benchLj(const BenchArgs& a) {
     if (a.steps > 0) thermo(a.steps, sys.temperature(), sys.potentialEnergy() / dn, e_last);
     builds = sys.rebuilds();
     neighbours = sys.neighborsPerAtom() / 2.0;
+    force_cpu = sys.forceCpuSeconds();
+    build_cpu = sys.rebuildCpuSeconds();
+    entries = sys.forceEntries();
   } else {
     core::ParticleSet ps;
     ps.reserve(n);
@@ -133,9 +141,18 @@ int benchLj(const BenchArgs& a) {
     io.method = "velocity_verlet";
     io.dt = dt;
     core::Integrator integ(io);
+    bool timed = false;
     const core::ForceFunction forces = [&](core::ParticleSet& p, double) {
-      ns.update(p.position);
-      return lj.compute(p, ns, &pool);
+      const double c0 = timed ? threadCpuSeconds() : 0.0;
+      ns.update(p.position, &pool);
+      const double c1 = timed ? threadCpuSeconds() : 0.0;
+      const double e = lj.compute(p, ns, &pool);
+      if (timed) {
+        build_cpu += c1 - c0;
+        force_cpu += threadCpuSeconds() - c1;
+        entries += static_cast<double>(ns.pairCount());
+      }
+      return e;
     };
     ns.update(ps.position);
     ps.clearForces();
@@ -145,6 +162,7 @@ int benchLj(const BenchArgs& a) {
     const auto t_start = std::chrono::steady_clock::now();
     const double c_start = processCpuSeconds();
     core::StepResult r;
+    timed = true;
     for (int s = 0; s < a.steps; ++s) {
       r = integ.stepOrThrow(ps, forces);
     }
@@ -166,6 +184,14 @@ int benchLj(const BenchArgs& a) {
   std::printf("loop time: %.6g s for %d steps with %zu atoms\n", seconds, a.steps, n);
   std::printf("loop cpu time: %.6g s (all threads), %.6g atom-steps per cpu second\n", cpu_seconds,
               cpu_seconds > 0.0 ? dn * a.steps / cpu_seconds : 0.0);
+  if (a.steps > 0) {
+    const double atom_steps = dn * a.steps;
+    std::printf(
+        "pair loop (calling thread's cpu): %.4g ns per atom-step, %.4g ns per list entry (%.4g "
+        "entries per atom-step); list builds: %.4g ns per atom-step\n",
+        1e9 * force_cpu / atom_steps, entries > 0.0 ? 1e9 * force_cpu / entries : 0.0,
+        entries / atom_steps, 1e9 * build_cpu / atom_steps);
+  }
   const double throughput = seconds > 0.0 ? dn * a.steps / seconds : 0.0;
   std::printf("throughput: %.6g atom-steps/s\n", throughput);
   std::fflush(stdout);

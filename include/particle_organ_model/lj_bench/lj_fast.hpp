@@ -70,6 +70,12 @@ class FastLjSystem {
   std::vector<Vec3> velocities() const;
   std::vector<Vec3> forces() const;
   std::size_t rebuilds() const { return rebuilds_; }
+  /// CPU time [s] of the calling thread in the force loop and in the list builds of run() (with
+  /// one thread: the whole cost of each), and the neighbour-list entries the force loop has
+  /// evaluated (each pair twice: full lists), summed over the steps of run().
+  double forceCpuSeconds() const { return force_cpu_; }
+  double rebuildCpuSeconds() const { return rebuild_cpu_; }
+  double forceEntries() const { return force_entries_; }
   std::size_t steps() const { return steps_; }
   /// Mean full-list neighbours per atom (within r_c + skin, without padding) at the last build.
   double neighborsPerAtom() const;
@@ -107,6 +113,7 @@ class FastLjSystem {
   std::vector<double> thread_disp_;
   double pe_ = 0.0;
   std::size_t rebuilds_ = 0, steps_ = 0;
+  double force_cpu_ = 0.0, rebuild_cpu_ = 0.0, force_entries_ = 0.0;
 };
 
 }  // namespace core

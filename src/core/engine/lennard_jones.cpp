@@ -28,7 +28,6 @@ bool isInteger(double v) { return v == std::floor(v) && std::fabs(v) < 64.0; }
   throw InvalidArgument(s.str());
 }
 
-
 // ---------------------------------------------------------------------------------------------
 // The vector pair loop: 8 entries of a row at a time (AVX-512), the same pairs as the per-pair
 // loop (the same two cutoff tests on the same r^2 and r0), 1 / r from a reciprocal square root
@@ -79,8 +78,9 @@ POM_AVX512 inline __m512d ipowV(__m512d s, int e) {
 // from the 14-bit estimate and two Newton steps (relative error ~1e-16), like the benchmark's
 // kernel.
 template <bool kAccumulate, bool kScatter>
-POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index ke, Index last,
-                                double* fi, double* energy) {
+POM_AVX512 inline __attribute__((always_inline)) void ljSegment(const SegmentArgs& a, Index i,
+                                                                Index kb, Index ke, Index last,
+                                                                double* fi, double* energy) {
   const double* p = a.pxyzr;
   const __m512d xi = _mm512_set1_pd(p[4 * i]), yi = _mm512_set1_pd(p[4 * i + 1]),
                 zi = _mm512_set1_pd(p[4 * i + 2]), ri = _mm512_set1_pd(p[4 * i + 3]);
@@ -117,7 +117,8 @@ POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index k
     if (left < 8) {
       // The missing lanes of the last group point at i itself (masked out below).
       valid = static_cast<__mmask8>((1u << left) - 1u);
-      for (int l = 0; l < 8; ++l) tail[l] = l < left ? q[l] : i;
+      _mm256_store_si256(reinterpret_cast<__m256i*>(tail),
+                         _mm256_mask_loadu_epi32(_mm256_set1_epi32(i), valid, q));
       q = tail;
     }
     const __m512d a0 = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(p + 4 * q[0])),
@@ -152,29 +153,16 @@ POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index k
     const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
     // 1 / r: y <- y (3/2 - r^2 y^2 / 2), twice.
     __m512d rinv = _mm512_rsqrt14_pd(r2);
-    rinv = _mm512_mul_pd(rinv, _mm512_fnmadd_pd(_mm512_mul_pd(half, r2),
-                                                _mm512_mul_pd(rinv, rinv), three_halves));
-    rinv = _mm512_mul_pd(rinv, _mm512_fnmadd_pd(_mm512_mul_pd(half, r2),
-                                                _mm512_mul_pd(rinv, rinv), three_halves));
+    rinv = _mm512_mul_pd(
+        rinv, _mm512_fnmadd_pd(_mm512_mul_pd(half, r2), _mm512_mul_pd(rinv, rinv), three_halves));
+    rinv = _mm512_mul_pd(
+        rinv, _mm512_fnmadd_pd(_mm512_mul_pd(half, r2), _mm512_mul_pd(rinv, rinv), three_halves));
+    const __m512d r2inv = _mm512_mul_pd(rinv, rinv);
     __m512d fo = zero, en = zero;
     __mmask8 listed = 0;
-    __mmask8 todo = valid;
-    if (!a.uniform) {
-      for (int l = 0; l < 8; ++l) {
-        const std::int32_t zj_l = a.zone[q[l]];
-        law_of[l] = zi_in && zj_l < a.zones ? zone_i * a.zones + zj_l : dflt;
-      }
-    }
-    while (todo) {
-      int law_index = 0;
-      __mmask8 m = todo;
-      if (!a.uniform) {
-        law_index = law_of[__builtin_ctz(todo)];
-        const __m256i lv = _mm256_load_si256(reinterpret_cast<const __m256i*>(law_of));
-        m = todo & _mm256_cmpeq_epi32_mask(lv, _mm256_set1_epi32(law_index));
-      }
-      todo = static_cast<__mmask8>(todo & ~m);
-      const LawConst& L = a.laws[law_index];
+    // One law on the lanes m: E = eps g and F/r = eps (h - h_c) / (r0 r) with the cutoff mode,
+    // written as e_n s^m - e_m s^n (+ shifts) and e_mn (s^m - s^n) / r^2 (- e_hc / (r0 r)).
+    auto law = [&](const LawConst& L, __mmask8 m) {
       __m512d r0, inv_r0;
       if (L.r0fix > 0.0) {
         r0 = _mm512_set1_pd(L.r0fix);
@@ -186,32 +174,50 @@ POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index k
         inv_r0 = _mm512_mul_pd(inv_r0, _mm512_fnmadd_pd(r0, inv_r0, two));
       }
       // The per-pair loop's two tests: r^2 < (cf r0)^2 (compute) and r^2 < cf^2 r0^2 (the law).
-      const __m512d rc = _mm512_mul_pd(_mm512_set1_pd(L.cf), r0);
-      __mmask8 inside = _mm512_mask_cmp_pd_mask(m, r2, _mm512_mul_pd(rc, rc), _CMP_LT_OQ);
-      inside = _mm512_mask_cmp_pd_mask(
-          inside, r2, _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.cf2), r0), r0), _CMP_LT_OQ);
-      if (!inside) continue;
+      __mmask8 inside;
+      if (L.r0fix > 0.0) {
+        inside = _mm512_mask_cmp_pd_mask(m, r2, _mm512_set1_pd(L.rc2_list), _CMP_LT_OQ);
+        inside = _mm512_mask_cmp_pd_mask(inside, r2, _mm512_set1_pd(L.rc2_law), _CMP_LT_OQ);
+      } else {
+        const __m512d rc = _mm512_mul_pd(_mm512_set1_pd(L.cf), r0);
+        inside = _mm512_mask_cmp_pd_mask(m, r2, _mm512_mul_pd(rc, rc), _CMP_LT_OQ);
+        inside = _mm512_mask_cmp_pd_mask(
+            inside, r2, _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.cf2), r0), r0), _CMP_LT_OQ);
+      }
       const __m512d s = _mm512_mul_pd(r0, rinv);
       const __m512d sn = ipowV(s, L.ni);
       const __m512d sm = L.mi == 2 * L.ni ? _mm512_mul_pd(sn, sn) : ipowV(s, L.mi);
-      __m512d g = _mm512_mul_pd(_mm512_fmsub_pd(_mm512_set1_pd(L.n), sm,
-                                                _mm512_mul_pd(_mm512_set1_pd(L.m), sn)),
-                                _mm512_set1_pd(L.inv_mn));
-      __m512d h = _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.mn_mn), _mm512_sub_pd(sm, sn)), s);
+      __m512d e =
+          _mm512_fmsub_pd(_mm512_set1_pd(L.e_n), sm, _mm512_mul_pd(_mm512_set1_pd(L.e_m), sn));
+      __m512d f =
+          _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.e_mn), _mm512_sub_pd(sm, sn)), r2inv);
       if (a.mode == 1) {
-        g = _mm512_sub_pd(g, _mm512_set1_pd(L.g_c));
+        e = _mm512_sub_pd(e, _mm512_set1_pd(L.e_gc));
       } else if (a.mode == 2) {
         const __m512d x = _mm512_mul_pd(_mm512_mul_pd(r2, rinv), inv_r0);  // r / r0
-        g = _mm512_add_pd(g, _mm512_fmsub_pd(_mm512_sub_pd(x, _mm512_set1_pd(L.cf)),
-                                             _mm512_set1_pd(L.h_c), _mm512_set1_pd(L.g_c)));
-        h = _mm512_sub_pd(h, _mm512_set1_pd(L.h_c));
+        e = _mm512_add_pd(e, _mm512_fmsub_pd(_mm512_sub_pd(x, _mm512_set1_pd(L.cf)),
+                                             _mm512_set1_pd(L.e_hc), _mm512_set1_pd(L.e_gc)));
+        f = _mm512_fnmadd_pd(_mm512_mul_pd(_mm512_set1_pd(L.e_hc), inv_r0), rinv, f);
       }
-      const __m512d eps = _mm512_set1_pd(L.eps);
-      en = _mm512_mask_mul_pd(en, inside, eps, g);
-      fo = _mm512_mask_mul_pd(fo, inside, _mm512_mul_pd(eps, inv_r0), _mm512_mul_pd(h, rinv));
+      en = _mm512_mask_mov_pd(en, inside, e);
+      fo = _mm512_mask_mov_pd(fo, inside, f);
       listed = static_cast<__mmask8>(listed | inside);
+    };
+    if (a.uniform) {
+      law(a.laws[0], valid);
+    } else {
+      for (int l = 0; l < 8; ++l) {
+        const std::int32_t zj_l = a.zone[q[l]];
+        law_of[l] = zi_in && zj_l < a.zones ? zone_i * a.zones + zj_l : dflt;
+      }
+      const __m256i lv = _mm256_load_si256(reinterpret_cast<const __m256i*>(law_of));
+      for (__mmask8 todo = valid; todo;) {
+        const int law_index = law_of[__builtin_ctz(todo)];
+        const __mmask8 m = todo & _mm256_cmpeq_epi32_mask(lv, _mm256_set1_epi32(law_index));
+        todo = static_cast<__mmask8>(todo & ~m);
+        law(a.laws[law_index], m);
+      }
     }
-    if (!listed) continue;
     const __m512d gx = _mm512_mul_pd(fo, dx), gy = _mm512_mul_pd(fo, dy),
                   gz = _mm512_mul_pd(fo, dz);
     if (kAccumulate) {
@@ -250,6 +256,43 @@ POM_AVX512 void ljSegmentAvx512(const SegmentArgs& a, Index i, Index kb, Index k
     fi[1] += sy;
     fi[2] += sz;
     *energy += se;
+  }
+}
+
+// The owned rows [b, e) of a half list: each row's sum onto f_i and into row_energy[i], -f_ij
+// onto the partners j < last.
+POM_AVX512 void ljOwnedRowsAvx512(const SegmentArgs& a, const Index* off, Index b, Index e,
+                                  Index last, double* row_energy) {
+  for (Index i = b; i < e; ++i) {
+    double fi[3] = {0.0, 0.0, 0.0}, energy = 0.0;
+    if (off[i] < off[i + 1]) {
+      ljSegment<true, true>(a, i, off[i], off[i + 1], last, fi, &energy);
+      double* f = a.force[i].data();
+      f[0] += fi[0];
+      f[1] += fi[1];
+      f[2] += fi[2];
+    }
+    row_energy[i] = energy;
+  }
+}
+
+// Entries [kb, ke) of row i, whose partners are all below last: -f_ij onto each partner only.
+POM_AVX512 void ljPartnersAvx512(const SegmentArgs& a, Index i, Index kb, Index ke, Index last) {
+  double unused[3] = {0.0, 0.0, 0.0}, unused_energy = 0.0;
+  ljSegment<false, true>(a, i, kb, ke, last, unused, &unused_energy);
+}
+
+// Rows [b, e) of a full list: each row's sum onto f_i and into row_energy[i].
+POM_AVX512 void ljFullRowsAvx512(const SegmentArgs& a, const Index* off, Index b, Index e,
+                                 double* row_energy) {
+  for (Index i = b; i < e; ++i) {
+    double fi[3] = {0.0, 0.0, 0.0}, energy = 0.0;
+    ljSegment<true, false>(a, i, off[i], off[i + 1], 0, fi, &energy);
+    double* f = a.force[i].data();
+    f[0] += fi[0];
+    f[1] += fi[1];
+    f[2] += fi[2];
+    row_energy[i] = energy;
   }
 }
 #pragma GCC pop_options
@@ -392,6 +435,14 @@ LennardJones::LennardJones(const LennardJonesOptions& options)
     c.h_c = k.h_c_;
     c.mi = k.mi_;
     c.ni = k.ni_;
+    c.e_n = q.epsilon * q.n * k.inv_mn_;
+    c.e_m = q.epsilon * q.m * k.inv_mn_;
+    c.e_mn = q.epsilon * k.mn_mn_;
+    c.e_gc = q.epsilon * k.g_c_;
+    c.e_hc = q.epsilon * k.h_c_;
+    const double rc = q.cutoff_factor * q.r0;
+    c.rc2_list = rc * rc;
+    c.rc2_law = c.cf2 * q.r0 * q.r0;
     return c;
   };
   for (const LjPairKernel& k : table_) {
@@ -486,32 +537,20 @@ double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPo
   SegmentArgs args = makeArgs(ns, ps, packed_, laws_, zones_, uniform_, options_.cutoff_mode);
   args.nb = nb;
   particle_energy_.resize(n);
-  // As computeScalar: thread t owns [lo, hi) and walks the rows up to hi; an earlier row only
-  // for its entries in [lo, hi), a contiguous part of the ascending row.
+  // As computeScalar: thread t owns [lo, hi); first the earlier rows, each only for its entries
+  // in [lo, hi) (a contiguous part of the ascending row), then its own rows in order.
   auto rows = [&](int t) {
     std::size_t lo, hi;
     ThreadPool::chunk(n, threads, t, &lo, &hi);
     const Index first = static_cast<Index>(lo), last = static_cast<Index>(hi);
-    for (std::size_t i = 0; i < hi; ++i) {
+    for (std::size_t i = 0; i < lo; ++i) {
       const Index b = off[i], e = off[i + 1];
-      if (b == e) continue;
-      if (i < lo) {
-        if (nb[e - 1] < first) continue;
-        const Index kb = static_cast<Index>(std::lower_bound(nb + b, nb + e, first) - nb);
-        const Index ke = static_cast<Index>(std::lower_bound(nb + kb, nb + e, last) - nb);
-        if (kb == ke) continue;
-        double unused[3] = {0.0, 0.0, 0.0}, unused_energy = 0.0;
-        ljSegmentAvx512<false, true>(args, static_cast<Index>(i), kb, ke, last, unused,
-                                     &unused_energy);
-      } else {
-        double fi[3] = {0.0, 0.0, 0.0}, energy = 0.0;
-        ljSegmentAvx512<true, true>(args, static_cast<Index>(i), b, e, last, fi, &energy);
-        ps.force[i] += Vec3(fi[0], fi[1], fi[2]);
-        particle_energy_[i] = energy;
-      }
+      if (b == e || nb[e - 1] < first) continue;
+      const Index kb = static_cast<Index>(std::lower_bound(nb + b, nb + e, first) - nb);
+      const Index ke = static_cast<Index>(std::lower_bound(nb + kb, nb + e, last) - nb);
+      if (kb < ke) ljPartnersAvx512(args, static_cast<Index>(i), kb, ke, last);
     }
-    for (std::size_t i = lo; i < hi; ++i)
-      if (off[i] == off[i + 1]) particle_energy_[i] = 0.0;
+    ljOwnedRowsAvx512(args, off.data(), first, last, last, particle_energy_.data());
   };
   if (pool && threads > 1) {
     pool->run(rows);
@@ -543,13 +582,8 @@ double LennardJones::computeSymmetric(ParticleSet& ps, const NeighborSearch& ns,
   args.nb = full.neighbors().data();
   particle_energy_.resize(n);
   parallelChunks(pool, n, 1024, [&](std::size_t b, std::size_t e, int) {
-    for (std::size_t i = b; i < e; ++i) {
-      double fi[3] = {0.0, 0.0, 0.0}, energy = 0.0;
-      ljSegmentAvx512<true, false>(args, static_cast<Index>(i), off[i], off[i + 1], 0, fi,
-                                    &energy);
-      ps.force[i] += Vec3(fi[0], fi[1], fi[2]);
-      particle_energy_[i] = energy;
-    }
+    ljFullRowsAvx512(args, off.data(), static_cast<Index>(b), static_cast<Index>(e),
+                     particle_energy_.data());
   });
   double total = 0.0;
   for (std::size_t i = 0; i < n; ++i) total += particle_energy_[i];

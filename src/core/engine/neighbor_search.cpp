@@ -370,59 +370,65 @@ void NeighborSearch::build(const std::vector<Vec3>& positions, ThreadPool* pool)
     std::vector<Index>& out = parts_[static_cast<std::size_t>(t)];
     std::size_t at = 0;
     RunRange runs[75];
+    Index runs_cell = -1;  // the cell whose stencil `runs` holds
+    int nruns = 0;
+    std::size_t candidates = 0;
     for (std::size_t j = lo; j < hi; ++j) {
       const Index cj = cell_of[j];
-      const int c[3] = {static_cast<int>(cj % nc[0]), static_cast<int>((cj / nc[0]) % nc[1]),
-                        static_cast<int>(cj / (static_cast<Index>(nc[0]) * nc[1]))};
-      int nruns = 0;
-      std::size_t candidates = 0;
-      for (int dz = -reach; dz <= reach; ++dz) {
-        int cz = c[2] + dz;
-        double hz = 0.0;
-        if (periodic) {
-          if (cz < 0) {
-            cz += nc[2];
-            hz = -length_[2];
-          } else if (cz >= nc[2]) {
-            cz -= nc[2];
-            hz = length_[2];
-          }
-        } else if (cz < 0 || cz >= nc[2]) {
-          continue;
-        }
-        for (int dy = -reach; dy <= reach; ++dy) {
-          int cy = c[1] + dy;
-          double hy = 0.0;
+      if (cj != runs_cell) {
+        runs_cell = cj;
+        const int c[3] = {static_cast<int>(cj % nc[0]), static_cast<int>((cj / nc[0]) % nc[1]),
+                          static_cast<int>(cj / (static_cast<Index>(nc[0]) * nc[1]))};
+        nruns = 0;
+        candidates = 0;
+        for (int dz = -reach; dz <= reach; ++dz) {
+          int cz = c[2] + dz;
+          double hz = 0.0;
           if (periodic) {
-            if (cy < 0) {
-              cy += nc[1];
-              hy = -length_[1];
-            } else if (cy >= nc[1]) {
-              cy -= nc[1];
-              hy = length_[1];
+            if (cz < 0) {
+              cz += nc[2];
+              hz = -length_[2];
+            } else if (cz >= nc[2]) {
+              cz -= nc[2];
+              hz = length_[2];
             }
-          } else if (cy < 0 || cy >= nc[1]) {
+          } else if (cz < 0 || cz >= nc[2]) {
             continue;
           }
-          const std::size_t base = (static_cast<std::size_t>(cz) * nc[1] + cy) * nc[0];
-          // The x cells [c - R, c + R]: up to three runs (below 0, inside, beyond nc - 1).
-          const int x0 = c[0] - reach, x1 = c[0] + reach;
-          auto run = [&](int a, int b, double hx) {  // cells [a, b] of this (y, z) row
-            if (a > b) return;
-            RunRange& u = runs[nruns++];
-            u.k0 = start[base + static_cast<std::size_t>(a)];
-            u.k1 = start[base + static_cast<std::size_t>(b) + 1];
-            u.hx = hx;
-            u.hy = hy;
-            u.hz = hz;
-            candidates += static_cast<std::size_t>(u.k1 - u.k0);
-          };
-          if (periodic) {
-            run(std::max(x0, 0 - nc[0]) + nc[0], std::min(x1, -1) + nc[0], -length_[0]);
-            run(std::max(x0, 0), std::min(x1, nc[0] - 1), 0.0);
-            run(std::max(x0, nc[0]) - nc[0], std::min(x1, 2 * nc[0] - 1) - nc[0], length_[0]);
-          } else {
-            run(std::max(x0, 0), std::min(x1, nc[0] - 1), 0.0);
+          for (int dy = -reach; dy <= reach; ++dy) {
+            int cy = c[1] + dy;
+            double hy = 0.0;
+            if (periodic) {
+              if (cy < 0) {
+                cy += nc[1];
+                hy = -length_[1];
+              } else if (cy >= nc[1]) {
+                cy -= nc[1];
+                hy = length_[1];
+              }
+            } else if (cy < 0 || cy >= nc[1]) {
+              continue;
+            }
+            const std::size_t base = (static_cast<std::size_t>(cz) * nc[1] + cy) * nc[0];
+            // The x cells [c - R, c + R]: up to three runs (below 0, inside, beyond nc - 1).
+            const int x0 = c[0] - reach, x1 = c[0] + reach;
+            auto run = [&](int a, int b, double hx) {  // cells [a, b] of this (y, z) row
+              if (a > b) return;
+              RunRange& u = runs[nruns++];
+              u.k0 = start[base + static_cast<std::size_t>(a)];
+              u.k1 = start[base + static_cast<std::size_t>(b) + 1];
+              u.hx = hx;
+              u.hy = hy;
+              u.hz = hz;
+              candidates += static_cast<std::size_t>(u.k1 - u.k0);
+            };
+            if (periodic) {
+              run(std::max(x0, 0 - nc[0]) + nc[0], std::min(x1, -1) + nc[0], -length_[0]);
+              run(std::max(x0, 0), std::min(x1, nc[0] - 1), 0.0);
+              run(std::max(x0, nc[0]) - nc[0], std::min(x1, 2 * nc[0] - 1) - nc[0], length_[0]);
+            } else {
+              run(std::max(x0, 0), std::min(x1, nc[0] - 1), 0.0);
+            }
           }
         }
       }

@@ -120,6 +120,9 @@ struct LennardJonesOptions {
 /// One law's constants as the vector pair loop reads them (internal to LennardJones).
 struct LjLawConstants {
   double r0fix, r0scale, cf, cf2, eps, inv_mn, mn_mn, m, n, g_c, h_c;
+  double rc2_list, rc2_law;  // with r0fix > 0: (cf r0)^2 and cf^2 r0 r0, the two cutoff tests
+  double e_n, e_m, e_mn, e_gc, e_hc;  // eps n / (m - n), eps m / (m - n), eps m n / (m - n),
+                                      // eps g(cf), eps h(cf)
   int mi, ni;
 };
 
