@@ -151,13 +151,19 @@ POM_AVX512 inline __attribute__((always_inline)) void ljSegment(const SegmentArg
       dz = image(dz, 2);
     }
     const __m512d r2 = _mm512_fmadd_pd(dz, dz, _mm512_fmadd_pd(dy, dy, _mm512_mul_pd(dx, dx)));
-    // 1 / r: y <- y (3/2 - r^2 y^2 / 2), twice.
-    __m512d rinv = _mm512_rsqrt14_pd(r2);
-    rinv = _mm512_mul_pd(
-        rinv, _mm512_fnmadd_pd(_mm512_mul_pd(half, r2), _mm512_mul_pd(rinv, rinv), three_halves));
-    rinv = _mm512_mul_pd(
-        rinv, _mm512_fnmadd_pd(_mm512_mul_pd(half, r2), _mm512_mul_pd(rinv, rinv), three_halves));
-    const __m512d r2inv = _mm512_mul_pd(rinv, rinv);
+    // 1 / r: y <- y (3/2 - r^2 y^2 / 2), twice; computed for the first law with a pair within
+    // its cutoff (most groups of a repulsion-only law have none).
+    __m512d rinv = zero, r2inv = zero;
+    bool have_rinv = false;
+    auto needRinv = [&]() {
+      if (have_rinv) return;
+      const __m512d hr2 = _mm512_mul_pd(half, r2);
+      rinv = _mm512_rsqrt14_pd(r2);
+      rinv = _mm512_mul_pd(rinv, _mm512_fnmadd_pd(hr2, _mm512_mul_pd(rinv, rinv), three_halves));
+      rinv = _mm512_mul_pd(rinv, _mm512_fnmadd_pd(hr2, _mm512_mul_pd(rinv, rinv), three_halves));
+      r2inv = _mm512_mul_pd(rinv, rinv);
+      have_rinv = true;
+    };
     __m512d fo = zero, en = zero;
     __mmask8 listed = 0;
     // One law on the lanes m: E = eps g and F/r = eps (h - h_c) / (r0 r) with the cutoff mode,
@@ -184,6 +190,8 @@ POM_AVX512 inline __attribute__((always_inline)) void ljSegment(const SegmentArg
         inside = _mm512_mask_cmp_pd_mask(
             inside, r2, _mm512_mul_pd(_mm512_mul_pd(_mm512_set1_pd(L.cf2), r0), r0), _CMP_LT_OQ);
       }
+      if (!inside) return;
+      needRinv();
       const __m512d s = _mm512_mul_pd(r0, rinv);
       const __m512d sn = ipowV(s, L.ni);
       const __m512d sm = L.mi == 2 * L.ni ? _mm512_mul_pd(sn, sn) : ipowV(s, L.mi);
@@ -218,6 +226,7 @@ POM_AVX512 inline __attribute__((always_inline)) void ljSegment(const SegmentArg
         law(a.laws[law_index], m);
       }
     }
+    if (!listed) continue;
     const __m512d gx = _mm512_mul_pd(fo, dx), gy = _mm512_mul_pd(fo, dy),
                   gz = _mm512_mul_pd(fo, dz);
     if (kAccumulate) {
