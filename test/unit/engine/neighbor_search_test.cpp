@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <random>
+#include <string>
 
 #include "particle_organ_model/core/common/errors.hpp"
 #include "particle_organ_model/core/common/parallel.hpp"
@@ -278,5 +279,59 @@ TEST(SymmetricNeighbors, HoldsEveryPairBothWaysAscendingAndFollowsRebuilds) {
     // Far moves: the half list is rebuilt, the full list follows it.
     for (auto& q : p) q += Vec3(0.03, -0.02, 0.01);
     p[0] = Vec3(0.25, 0.2, 0.15);
+  }
+}
+
+namespace {
+
+// Every row ascending and the list equal to the brute-force pairs within cutoff + skin.
+void expectExactAscendingLists(const NeighborSearch& ns, const std::vector<Vec3>& p, bool periodic,
+                               const Aabb& box, const std::string& what) {
+  const auto& off = ns.offsets();
+  const auto& nb = ns.neighbors();
+  for (std::size_t i = 0; i + 1 < off.size(); ++i)
+    for (Index k = off[i]; k + 1 < off[i + 1]; ++k)
+      ASSERT_LT(nb[k], nb[k + 1]) << what << " row " << i;
+  EXPECT_EQ(ns.pairsWithin(p, 1e9),
+            NeighborSearch::bruteForcePairs(p, ns.listRadius(), periodic, box))
+      << what;
+}
+
+}  // namespace
+
+TEST(NeighborSearch, SparseSetWithGrownCellsEqualsBruteForce) {
+  // Two clusters 1 km apart: half-size cells over the whole span would exceed ~2 cells per
+  // particle, so the cells grow (to the 3 x 3 x 3 stencil); the lists stay exact and ascending.
+  auto p = randomPoints(400, makeBox(Vec3(0, 0, 0), Vec3(0.2, 0.2, 0.2)), 31);
+  const auto far = randomPoints(400, makeBox(Vec3(1000, 0, 0), Vec3(1000.2, 0.2, 0.2)), 32);
+  p.insert(p.end(), far.begin(), far.end());
+  std::shuffle(p.begin(), p.end(), std::mt19937_64(3));
+  NeighborSearchOptions o;
+  o.cutoff = 0.04;
+  o.skin = 0.01;
+  NeighborSearch ns(o);
+  ns.build(p);
+  EXPECT_GT(ns.pairCount(), 1000u);
+  expectExactAscendingLists(ns, p, false, Aabb(), "sparse");
+}
+
+TEST(NeighborSearch, PeriodicBoxOfTwoListRadiiEqualsBruteForce) {
+  // x spans 2.05 (cutoff + skin): four half-size cells, so the 5-cell stencil reaches one cell
+  // through both faces (two images, at most one within range); particles partly outside the box.
+  const double rl = 0.1;
+  const Aabb box = makeBox(Vec3(-0.3, 0.0, 0.0), Vec3(-0.3 + 2.05 * rl, 0.7, 0.5));
+  auto p = randomPoints(3000, box, 41);  // above the 2 048 where the build goes parallel
+  for (std::size_t i = 0; i < p.size(); i += 3)
+    p[i] += Vec3(2.05 * rl * ((i % 2) ? 3.0 : -2.0), 0.7, 0.0);
+  for (int threads : {1, 2}) {
+    ThreadPool pool(threads);
+    NeighborSearchOptions o;
+    o.cutoff = 0.08;
+    o.skin = rl - o.cutoff;
+    o.periodic = true;
+    o.box = box;
+    NeighborSearch ns(o);
+    ns.build(p, &pool);
+    expectExactAscendingLists(ns, p, true, box, std::to_string(threads) + " threads");
   }
 }
