@@ -365,7 +365,8 @@ void NeighborSearch::build(const std::vector<Vec3>& positions, ThreadPool* pool)
   const int nt = pool && n >= kParallelMin ? pool->threads() : 1;
   parts_.resize(static_cast<std::size_t>(nt));
   lower_.resize(n);
-  static const LowerRowFn lower_row = pickLowerRow();
+  static const LowerRowFn best_row = pickLowerRow();
+  const LowerRowFn lower_row = options_.portable_build ? &lowerRowScalar : best_row;
   parallelChunks(pool, n, kParallelMin, [&](std::size_t lo, std::size_t hi, int t) {
     std::vector<Index>& out = parts_[static_cast<std::size_t>(t)];
     std::size_t at = 0;

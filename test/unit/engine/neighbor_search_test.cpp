@@ -335,3 +335,27 @@ TEST(NeighborSearch, PeriodicBoxOfTwoListRadiiEqualsBruteForce) {
     expectExactAscendingLists(ns, p, true, box, std::to_string(threads) + " threads");
   }
 }
+
+TEST(NeighborSearch, PortableBuildGivesTheSameLists) {
+  // The scalar distance filter (CPUs without AVX-512) against the default one, open and periodic.
+  const Aabb box = makeBox(Vec3(-0.2, 0.0, 0.1), Vec3(0.3, 0.4, 0.5));
+  auto p = randomPoints(3000, box, 51);
+  for (std::size_t i = 0; i < p.size(); i += 5) p[i].y() += 0.4;  // outside the box
+  for (bool periodic : {false, true}) {
+    NeighborSearchOptions o;
+    o.cutoff = 0.03;
+    o.skin = 0.006;
+    o.periodic = periodic;
+    o.box = box;
+    NeighborSearch fast(o);
+    o.portable_build = true;
+    NeighborSearch portable(o);
+    fast.build(p);
+    portable.build(p);
+    EXPECT_GT(fast.pairCount(), 5000u);
+    EXPECT_EQ(portable.offsets(), fast.offsets()) << "periodic " << periodic;
+    EXPECT_EQ(portable.neighbors(), fast.neighbors()) << "periodic " << periodic;
+    EXPECT_EQ(portable.pairsWithin(p, 1e9),
+              NeighborSearch::bruteForcePairs(p, o.cutoff + o.skin, periodic, box));
+  }
+}

@@ -31,6 +31,9 @@ struct NeighborSearchOptions {
   double skin = 0.0;      ///< [m] Verlet skin, >= 0 (0 = rebuild on any motion)
   bool periodic = false;  ///< periodic box in x, y and z (minimum image convention)
   Aabb box;               ///< [m] the periodic box (used only when periodic)
+  /// true: the build's portable distance filter (what CPUs without AVX-512 run) instead of the
+  /// AVX-512 one; both give the same lists.
+  bool portable_build = false;
   /// Throws InvalidArgument naming the bad field (cutoff/skin not finite or out of range, box
   /// empty, periodic box shorter than 2 (cutoff + skin) along an axis).
   void validate() const;
