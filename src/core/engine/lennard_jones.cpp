@@ -454,9 +454,14 @@ LennardJones::LennardJones(const LennardJonesOptions& options)
     c.rc2_law = c.cf2 * q.r0 * q.r0;
     return c;
   };
+  table_uniform_ = !table_.empty();
   for (const LjPairKernel& k : table_) {
     integer = integer && k.m_int_ && k.n_int_;
     uniform_ = uniform_ && same(k.params_);
+    const LjPairParams& t = table_.front().params_;
+    table_uniform_ = table_uniform_ && k.params_.m == t.m && k.params_.n == t.n &&
+                     k.params_.epsilon == t.epsilon && k.params_.r0 == t.r0 &&
+                     k.params_.r0_scale == t.r0_scale && k.params_.cutoff_factor == t.cutoff_factor;
     laws_.push_back(constants(k));
   }
   laws_.push_back(constants(default_kernel_));
@@ -497,12 +502,16 @@ double LennardJones::maxCutoff(const ParticleSet& ps) const {
 
 namespace {
 
-void checkZones(const ParticleSet& ps) {
+// Throws for a negative zone; returns the largest zone (-1 for no particle).
+std::int32_t checkZones(const ParticleSet& ps) {
+  std::int32_t top = -1;
   for (std::size_t i = 0; i < ps.size(); ++i) {
     if (ps.zone[i] < 0) {
       throw InvalidArgument("LennardJones: particle " + std::to_string(i) + " has negative zone");
     }
+    top = std::max(top, ps.zone[i]);
   }
+  return top;
 }
 
 #ifdef POM_HAVE_AVX512_LJ
@@ -536,14 +545,17 @@ double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPo
     throw InvalidArgument("LennardJones: neighbour list has " + std::to_string(ns.size()) +
                           " particles, the set has " + std::to_string(n) + " (call update())");
   }
-  checkZones(ps);
+  const std::int32_t top_zone = checkZones(ps);
 #ifdef POM_HAVE_AVX512_LJ
   if (!vector_) return computeScalar(ps, ns, pool);
   packParticles(ps, pool);
   const int threads = pool ? pool->threads() : 1;
   const auto& off = ns.offsets();
   const Index* nb = ns.neighbors().data();
-  SegmentArgs args = makeArgs(ns, ps, packed_, laws_, zones_, uniform_, options_.cutoff_mode);
+  // One law for every pair of this set: a uniform table (with the default law), or a table of
+  // one law that covers every zone of the set (laws_[0] is its first entry).
+  const bool one_law = uniform_ || (table_uniform_ && top_zone < zones_);
+  SegmentArgs args = makeArgs(ns, ps, packed_, laws_, zones_, one_law, options_.cutoff_mode);
   args.nb = nb;
   particle_energy_.resize(n);
   // As computeScalar: thread t owns [lo, hi); first the earlier rows, each only for its entries
@@ -570,6 +582,7 @@ double LennardJones::compute(ParticleSet& ps, const NeighborSearch& ns, ThreadPo
   for (std::size_t i = 0; i < n; ++i) total += particle_energy_[i];
   return total;
 #else
+  (void)top_zone;
   return computeScalar(ps, ns, pool);
 #endif
 }
@@ -582,12 +595,15 @@ double LennardJones::computeSymmetric(ParticleSet& ps, const NeighborSearch& ns,
                           " and " + std::to_string(full.size()) + " particles, the set has " +
                           std::to_string(n) + " (call update())");
   }
-  checkZones(ps);
+  const std::int32_t top_zone = checkZones(ps);
 #ifdef POM_HAVE_AVX512_LJ
   if (!vector_) return computeSymmetricScalar(ps, ns, full, pool);
   packParticles(ps, pool);
   const auto& off = full.offsets();
-  SegmentArgs args = makeArgs(ns, ps, packed_, laws_, zones_, uniform_, options_.cutoff_mode);
+  // One law for every pair of this set: a uniform table (with the default law), or a table of
+  // one law that covers every zone of the set (laws_[0] is its first entry).
+  const bool one_law = uniform_ || (table_uniform_ && top_zone < zones_);
+  SegmentArgs args = makeArgs(ns, ps, packed_, laws_, zones_, one_law, options_.cutoff_mode);
   args.nb = full.neighbors().data();
   particle_energy_.resize(n);
   parallelChunks(pool, n, 1024, [&](std::size_t b, std::size_t e, int) {
@@ -598,6 +614,7 @@ double LennardJones::computeSymmetric(ParticleSet& ps, const NeighborSearch& ns,
   for (std::size_t i = 0; i < n; ++i) total += particle_energy_[i];
   return 0.5 * total;
 #else
+  (void)top_zone;
   return computeSymmetricScalar(ps, ns, full, pool);
 #endif
 }

@@ -322,7 +322,8 @@ std::size_t bitsDiffer(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
 
 TEST(LennardJones, VectorLoopMatchesThePerPairLoop) {
   // The vector loop against the per-pair loop (scalar_kernel) on random clusters: several laws
-  // per zone pair (even, odd and mixed exponents; fixed and radius-based r0), every cutoff mode,
+  // per zone pair (even, odd and mixed exponents; fixed and radius-based r0) or one law for every
+  // zone other than the default, every cutoff mode,
   // forces already present: forces and energy within 1e-12 relative; and the vector loop's bits
   // the same on 1, 2 and 3 threads.
   const LjCutoffMode modes[] = {LjCutoffMode::kTruncate, LjCutoffMode::kShiftEnergy,
@@ -335,7 +336,7 @@ TEST(LennardJones, VectorLoopMatchesThePerPairLoop) {
       ps.zone[i] = static_cast<std::int32_t>((i * 7 + seed) % 4);  // zone 3: outside the table
     }
     for (LjCutoffMode mode : modes) {
-      for (int table : {0, 1}) {
+      for (int table : {0, 1, 2}) {
         LennardJonesOptions o;
         o.cutoff_mode = mode;
         o.defaults = params(12, 6, 1e-6, 2.0);
@@ -348,6 +349,11 @@ TEST(LennardJones, VectorLoopMatchesThePerPairLoop) {
           LjPairParams scaled = params(13, 6, 1e-6, 1.9);
           scaled.r0_scale = 0.93;
           o.zone_pairs.push_back({0, 2, scaled});
+        }
+        if (table == 2) {  // one law for every zone of the set, other than the default law
+          for (int za = 0; za < 4; ++za)
+            for (int zb = za; zb < 4; ++zb)
+              o.zone_pairs.push_back({za, zb, params(8, 4, 2e-6, 1.7)});
         }
         LennardJones lj(o);
         LennardJonesOptions so = o;

@@ -184,6 +184,7 @@ class LennardJones {
   mutable std::vector<double> particle_energy_;  // per particle (compute: per row)
   bool vector_ = false;                          // the vector loop applies
   bool uniform_ = true;                          // every pair has the same law
+  bool table_uniform_ = false;                   // the table's entries are one law
   std::vector<LjLawConstants> laws_;             // the table's laws, then the default one
   mutable std::vector<double> packed_;           // (x, y, z, radius) per particle (vector loop)
 };
