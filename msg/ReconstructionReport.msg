@@ -17,7 +17,8 @@ bool precision_met              # coverage_max <= coverage_tolerance
 uint32 uncovered_samples        # [1] boundary samples farther than coverage_tolerance from the skin
 geometry_msgs/Point[] worst_gap_positions  # [m] where the precision is not met: up to 8 boundary
                                 # samples, largest gap first, one per neighbourhood of 4 skin radii
-                                # (empty when precision_met); in the model's frame
+                                # (empty when precision_met); in the model's frame. Not saved in
+                                # .pom files: 0 / empty for a model loaded from one
 float64[] worst_gaps            # [m] their gaps to the nearest skin particle's surface
 uint32 edge_particles           # [1] skin particles smaller than the skin radius, added where a
                                 # skin sphere cannot reach the boundary (sharp edges, thin parts)

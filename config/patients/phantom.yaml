@@ -43,8 +43,8 @@ organs:
     roi: right_lung
     fill: reconstruct
     # no edge particles (docs/recon.md): at this 11 mm skin the contours' rims and the body's
-    # thin shell would take 541 of them, of 1/64 to 1/2 of a skin particle's mass, which
-    # the explicit 4 ms step carries only by sub-stepping (real-time factor 0.36 against 4.2)
+    # thin shell would take 541 of them, of about 1/55 to 1/2 of a skin particle's mass, which
+    # the explicit 4 ms step carries only by sub-stepping (real-time factor 0.36 against 3.7)
     edge_radius_ratio: 1.0
     seed: 1
     density: 600

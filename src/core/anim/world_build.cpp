@@ -146,8 +146,9 @@ void World::Impl::appendOrgan(int k) {
     const int zone = zoneOf(k, layer, r.position[i]);
     const int mat = materialIndex(k, layer, zone);
     const Material& m = materials[mat];
-    const double radius = m.radius_override.value_or(r.radius[i]);
-    const double mass = m.mass_override.value_or(r.mass[i]);
+    const double e = edgeScale(k, i);
+    const double radius = m.radius_override ? *m.radius_override * e : r.radius[i];
+    const double mass = m.mass_override ? *m.mass_override * e * e * e : r.mass[i];
     const Index idx = ps.add(r.position[i], radius, mass, k, layer, mat, r.flags[i]);
     ps.velocity[idx] = o.config.initial_velocity;
     rest.push_back(r.position[i]);

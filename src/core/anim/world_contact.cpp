@@ -216,7 +216,7 @@ int World::Impl::projectRestOutOfObstacles(int k, const std::vector<Obstacle>& w
     const int zone = zoneOf(k, r.layer[i], r.position[i]);
     const std::optional<double>& zr =
         zone >= 0 ? organs[k].config.zones[zone].params.radius : std::optional<double>();
-    const double R = zr.value_or(r.radius[i]);
+    const double R = zr ? *zr * edgeScale(k, i) : r.radius[i];
     bool any = false;
     for (int pass = 0; pass < 2; ++pass) {
       bool again = false;

@@ -237,6 +237,10 @@ struct World::Impl {
   int materialIndex(int organ, int layer, int zone);
   /// The configured zone of a particle at rest position p in layer `layer` (-1: none).
   int zoneOf(int organ, int layer, const Vec3& p) const;
+  /// Model particle i of organ k against its layer: radius / the layer's radius, below 1 for
+  /// an edge particle of the fill (docs/recon.md), 1 otherwise. A zone's radius and mass
+  /// overrides are scaled by it and its cube, so that an edge particle stays inside.
+  double edgeScale(int organ, std::size_t i) const;
   void rebuildLennardJones();
   void rebuildNeighbors();
 

@@ -61,6 +61,15 @@ int World::Impl::materialIndex(int organ, int layer, int zone) {
   return static_cast<int>(materials.size() - 1);
 }
 
+double World::Impl::edgeScale(int organ, std::size_t i) const {
+  const OrganReconstruction& rec = organs[organ].rec;
+  const int layer = rec.particles.layer[i];
+  if (layer < 0 || layer >= static_cast<int>(rec.layers.size())) return 1.0;
+  const double R = rec.layers[layer].radius;
+  const double r = rec.particles.radius[i];
+  return R > 0.0 && r < R ? r / R : 1.0;
+}
+
 int World::Impl::zoneOf(int organ, int layer, const Vec3& p) const {
   const OrganRuntime& o = organs[organ];
   int zone = -1;

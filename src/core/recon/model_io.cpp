@@ -398,6 +398,8 @@ OrganReconstruction decodeModel(const std::string& bytes, const std::string& nam
     throw ParseError(name + ": invalid layers: " + e.what());
   }
   m.options.seed = r.pod<std::uint64_t>("options.seed");
+  // A file written before edge particles existed has no edge_radius_ratio: it has none (1).
+  m.options.edge_radius_ratio = 1.0;
   readFields(&r, optionFields(), &m.options, "options");
   m.options.layers = m.layers;
   try {

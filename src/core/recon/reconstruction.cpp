@@ -1311,13 +1311,17 @@ std::pair<std::size_t, std::size_t> enforceBands(const Boundary& b,
 /// inside (in a wedge, along its bisector), then towards the centre of the hole between the
 /// particles it overlaps, kept if it covers the sample within the refinement threshold and
 /// overlaps no particle by more than overlap_tolerance. It joins the skin with the layer's
-/// density (mass m (r / R)^3). Placed after the last relaxation, so that nothing moves them.
+/// density (mass m (r / R)^3). Placed after the last relaxation: the reconstruction does not
+/// relax them. Since the ladder starts at 0.8 R, a ratio above 0.8 adds none.
 std::size_t addEdgeParticles(const Boundary& b, const std::vector<Layer>& layers,
                              const ReconstructionOptions& o, double tolerance,
                              const std::vector<Vec3>& samples, ParticleSet* ps) {
   if (!(o.edge_radius_ratio < 1.0) || samples.empty() || ps->empty()) return 0;
   const int nl = static_cast<int>(layers.size());
   const int skin = nl - 1;
+  // No skin at all (a boundary thinner than the skin's band): the report measures the coverage
+  // on the deepest layer that has particles; edge particles are not what it lacks.
+  if (std::find(ps->layer.begin(), ps->layer.end(), skin) == ps->layer.end()) return 0;
   const Layer& l = layers[skin];
   const double R = l.radius;
   const double threshold = o.refine_threshold * tolerance;

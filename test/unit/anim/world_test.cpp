@@ -490,6 +490,41 @@ TEST(World, TooLargeAStepIsRefusedWithoutChangingTheState) {
   EXPECT_EQ(r2.substeps, 2);
 }
 
+TEST(World, AZoneRadiusScalesTheFillsEdgeParticles) {
+  // A box (sharp edges: the fill adds edge particles there) whose skin is a zone of radius
+  // 2 mm and mass 0.1 g. An edge particle of radius r < R = 2.5 mm gets 2 mm x r / R and
+  // 0.1 g x (r / R)^3: every particle keeps the zone's mass / radius^3 and stays inside.
+  const SceneConfig sc = parseScene(R"(
+integrator: {dt: 1.0e-4}
+organs:
+  - name: block
+    shape: "box:x=0.03,y=0.02,z=0.015"
+    layers:
+      - {name: skin, radius: 0.0025, density: 1060}
+    links: {mode: springs, springs: {ks: 5.0}}
+    zones:
+      - {name: skin_zone, layer: skin, radius: 0.002, mass: 1.0e-4}
+)",
+                                    "t.yaml");
+  const World w(sc);
+  const ParticleSet& ps = w.particles();
+  ASSERT_GT(ps.size(), 20u);
+  std::size_t edge = 0;
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    EXPECT_LE(ps.radius[i], 0.002) << i;
+    edge += ps.radius[i] < 0.002;
+    EXPECT_NEAR(ps.mass[i] / std::pow(ps.radius[i], 3), 1.0e-4 / std::pow(0.002, 3),
+                1e-9 * 1.0e-4 / std::pow(0.002, 3))
+        << i;
+    // Inside the box (half sizes 15, 10, 7.5 mm), as the model's sphere was.
+    const Vec3& p = ps.position[i];
+    EXPECT_LE(std::abs(p.x()) + ps.radius[i], 0.015 * (1.0 + 1e-6)) << i;
+    EXPECT_LE(std::abs(p.y()) + ps.radius[i], 0.010 * (1.0 + 1e-6)) << i;
+    EXPECT_LE(std::abs(p.z()) + ps.radius[i], 0.0075 * (1.0 + 1e-6)) << i;
+  }
+  EXPECT_GT(edge, 0u);
+}
+
 TEST(World, TotalParticleLimit) {
   const std::string scene = ballScene("{mode: lj, drag: 0.005}");
   const std::size_t n0 = World(parseScene(scene, "t.yaml")).particles().size();

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <string>
 
 #include "mesh_test_util.hpp"
@@ -195,16 +196,25 @@ TEST(OrganRtStruct, ZoneFromRoiSetsTheParticlesInsideIt) {
   const World w(sc);
   const ParticleSet& ps = w.particles();
   ASSERT_GT(ps.size(), 100u);
-  int in = 0;
+  int in = 0, edge_in = 0;
+  double zone_density = 0.0;
   for (std::size_t i = 0; i < ps.size(); ++i) {
     const bool inside = zb->inside(ps.position[i]);
     in += inside;
     if (inside) {
-      EXPECT_EQ(ps.radius[i], 0.0025) << i;
+      // The zone's radius, scaled for an edge particle of the fill by its radius / the skin's
+      // (its mass by the cube): the same mass / radius^3 as every other particle of the zone.
+      EXPECT_LE(ps.radius[i], 0.0025) << i;
+      EXPECT_GE(ps.radius[i], sc.organs[0].edge_radius_ratio * 0.0025 * (1.0 - 1e-9)) << i;
+      edge_in += ps.radius[i] < 0.0025;
+      const double density = ps.mass[i] / std::pow(ps.radius[i], 3);
+      if (zone_density == 0.0) zone_density = density;
+      EXPECT_NEAR(density, zone_density, 1e-9 * zone_density) << i;
     } else if (ps.radius[i] != 0.003) {  // an edge particle of the fill (docs/recon.md)
       EXPECT_LT(ps.radius[i], 0.003) << i;
       EXPECT_GE(ps.radius[i], sc.organs[0].edge_radius_ratio * 0.003 * (1.0 - 1e-9)) << i;
     }
   }
   EXPECT_GT(in, 5);
+  std::cout << in << " particles in the zone, " << edge_in << " of them edge particles\n";
 }

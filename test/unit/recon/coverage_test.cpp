@@ -198,7 +198,11 @@ TEST(ReconstructionCoverage, ThreadCountDoesNotChangeTheModelOnAnOrganLikeMesh) 
   for (std::size_t i = 0; i < a.particles.size(); ++i) {
     ASSERT_EQ(a.particles.position[i], b.particles.position[i]) << i;
     ASSERT_EQ(a.particles.layer[i], b.particles.layer[i]) << i;
+    ASSERT_EQ(a.particles.radius[i], b.particles.radius[i]) << i;
+    ASSERT_EQ(a.particles.mass[i], b.particles.mass[i]) << i;
   }
+  EXPECT_GT(a.report.edge_particles, 0u);
+  EXPECT_EQ(a.report.edge_particles, b.report.edge_particles);
   EXPECT_EQ(a.report.coverage_max, b.report.coverage_max);
   EXPECT_EQ(a.report.coverage_p95, b.report.coverage_p95);
 }

@@ -104,7 +104,8 @@ struct ReconstructionOptions {
   /// Edge particles: where a skin sphere inside the boundary cannot come within the tolerance
   /// of it (a convex edge sharper than 60 degrees, a part thinner than the skin), smaller skin
   /// particles down to edge_radius_ratio x the skin radius are added after the last
-  /// relaxation (the layer's density, mass ~ r^3). 1 = none.
+  /// relaxation (the layer's density, mass ~ r^3), of radii 0.8^k R >= edge_radius_ratio R: a
+  /// ratio above 0.8 adds none. Lattice fills have none.
   double edge_radius_ratio = 0.25;
 
   /// @throw ConfigError naming the bad key.
