@@ -1071,28 +1071,43 @@ class Filler {
     const Vec3 lo = box_.min, size = box_.size();
     const int nx = static_cast<int>(size.x() / h) + 1, ny = static_cast<int>(size.y() / h) + 1,
               nz = static_cast<int>(size.z() / h) + 1;
-    std::size_t inserted = 0;
     const bool snap = o_.snap_skin && layer == nl_ - 1;
-    for (int z = 0; z < nz; ++z) {
-      for (int y = 0; y < ny; ++y) {
-        for (int x = 0; x < nx; ++x) {
-          const Vec3 q = lo + h * Vec3(x + 0.5, y + 0.5, z + 0.5);
-          double lower, upper;
-          dg_.depthBounds(q, &lower, &upper);
-          if (upper < lo_[layer] || lower >= hi_[layer]) continue;
-          if (!isFree(q, layer, 0.0)) continue;
-          Vec3 at = q;
-          double depth = -b_.signedDistance(at);
-          if (!inBand(depth, layer)) continue;
-          if (surface_only_ && depth >= lo_[layer] + layers_[layer].radius) continue;
-          if (snap && depth < lo_[layer] + layers_[layer].radius) {
-            if (!snapToWall(&at, layer, &depth) || !isFree(at, layer, 0.0)) continue;
-          }
-          const std::int32_t k = addParticle(at, layer, depth);
-          active_.push_back(k);
-          ++inserted;
-        }
+    // Candidates on the pool: grid nodes in the band and free of the particles there at the
+    // scan's start (the costly exact depth and neighbour queries). Then, in grid order, each is
+    // checked again against the particles the scan has added meanwhile: a node not free at the
+    // start is not free later (particles are only added), so the model is the serial scan's.
+    const std::size_t nodes = static_cast<std::size_t>(nx) * ny * nz;
+    std::vector<double> depth_at(nodes, kInf);
+    auto node = [&](std::size_t k) {
+      const int x = static_cast<int>(k % nx), y = static_cast<int>((k / nx) % ny),
+                z = static_cast<int>(k / (static_cast<std::size_t>(nx) * ny));
+      return Vec3(lo + h * Vec3(x + 0.5, y + 0.5, z + 0.5));
+    };
+    parallelFor(pool_, nodes, [&](std::size_t begin, std::size_t end, int) {
+      for (std::size_t k = begin; k < end; ++k) {
+        const Vec3 q = node(k);
+        double lower, upper;
+        dg_.depthBounds(q, &lower, &upper);
+        if (upper < lo_[layer] || lower >= hi_[layer]) continue;
+        if (!isFree(q, layer, 0.0)) continue;
+        const double depth = -b_.signedDistance(q);
+        if (!inBand(depth, layer)) continue;
+        if (surface_only_ && depth >= lo_[layer] + layers_[layer].radius) continue;
+        depth_at[k] = depth;
       }
+    });
+    std::size_t inserted = 0;
+    for (std::size_t k = 0; k < nodes; ++k) {
+      if (!std::isfinite(depth_at[k])) continue;
+      Vec3 at = node(k);
+      double depth = depth_at[k];
+      if (inserted > 0 && !isFree(at, layer, 0.0)) continue;
+      if (snap && depth < lo_[layer] + layers_[layer].radius) {
+        if (!snapToWall(&at, layer, &depth) || !isFree(at, layer, 0.0)) continue;
+      }
+      const std::int32_t k2 = addParticle(at, layer, depth);
+      active_.push_back(k2);
+      ++inserted;
     }
     return inserted;
   }
