@@ -1317,6 +1317,23 @@ std::pair<std::size_t, std::size_t> enforceBands(const Boundary& b,
   return {projected, discarded};
 }
 
+/// The particles of a finished fill in a grid per layer (cells of a diameter), over the
+/// boundary's box padded by the largest diameter: what the edge pass and the report query.
+LayerIndex particleIndex(const Boundary& b, const std::vector<Layer>& layers,
+                         const ParticleSet& ps) {
+  double rmax = 0.0;
+  for (const Layer& l : layers) rmax = std::max(rmax, l.radius);
+  Aabb box = b.bounds();
+  box.min -= Vec3::Constant(2.0 * rmax);
+  box.max += Vec3::Constant(2.0 * rmax);
+  LayerIndex index;
+  std::vector<double> cells;
+  for (const Layer& l : layers) cells.push_back(2.0 * l.radius);
+  index.init(box, cells);
+  index.rebuild(ps);
+  return index;
+}
+
 /// Edge particles (the precision criterion where the skin cannot reach): at a sharp convex
 /// edge of dihedral angle t or a part thinner than the skin, a skin sphere of radius R inside
 /// the boundary stays R (1 / sin(t / 2) - 1) from the edge, above the tolerance for t < 60
@@ -1340,16 +1357,7 @@ std::size_t addEdgeParticles(const Boundary& b, const std::vector<Layer>& layers
   const Layer& l = layers[skin];
   const double R = l.radius;
   const double threshold = o.refine_threshold * tolerance;
-  double rmax = 0.0;
-  for (const Layer& x : layers) rmax = std::max(rmax, x.radius);
-  Aabb box = b.bounds();
-  box.min -= Vec3::Constant(2.0 * rmax);
-  box.max += Vec3::Constant(2.0 * rmax);
-  LayerIndex index;
-  std::vector<double> cells;
-  for (const Layer& x : layers) cells.push_back(2.0 * x.radius);
-  index.init(box, cells);
-  index.rebuild(*ps);
+  LayerIndex index = particleIndex(b, layers, *ps);
   auto gap = [&](const Vec3& q) {
     double best = kInf;
     index.grid(skin).visit(q, threshold + R, index.next(), [&](std::int32_t j) {
@@ -1466,16 +1474,7 @@ QualityReport measureQuality(const ParticleSet& ps, const std::vector<Layer>& la
   q.filled_fraction = q.enclosed_volume > 0.0 ? q.particle_volume / q.enclosed_volume : 0.0;
 
   // Spatial index.
-  double rmax = 0.0;
-  for (const Layer& l : layers) rmax = std::max(rmax, l.radius);
-  Aabb box = boundary.bounds();
-  box.min -= Vec3::Constant(2.0 * rmax);
-  box.max += Vec3::Constant(2.0 * rmax);
-  LayerIndex index;
-  std::vector<double> cells;
-  for (const Layer& l : layers) cells.push_back(2.0 * l.radius);
-  index.init(box, cells);
-  index.rebuild(ps);
+  const LayerIndex index = particleIndex(boundary, layers, ps);
 
   // Overlap: smallest |p_i - p_j| / (R_i + R_j) over pairs within 2 r0.
   q.min_pair_ratio = 2.0;
